@@ -1,0 +1,66 @@
+//! 2D object detection: the [`Detector`] trait the pipeline calls, the detections it returns, and
+//! the class table of the LOCO classes.
+//!
+//! Implementations live in submodules. The trait takes a whole [`CameraFrame`] so that a
+//! `ground_truth` detector can read the boxes a recording carries.
+
+use crate::frame::CameraFrame;
+use crate::image::PixelBox;
+
+/// The LOCO classes in the order the paper's models use (class id = index).
+pub const LOCO_CLASSES: [&str; 5] = [
+    "forklift",
+    "pallet",
+    "pallet_truck",
+    "small_load_carrier",
+    "stillage",
+];
+
+/// A mask of one detection's box: `bbox.area()` bytes, row-major within the box, 255 = object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxMask {
+    pub data: Vec<u8>,
+}
+
+/// One 2D detection in original-image pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection2D {
+    /// Index into the detector's class names.
+    pub class_id: u32,
+    pub score: f32,
+    /// Box corners `[x1, y1, x2, y2]` in original-image pixels, as the model gives them.
+    pub box_xyxy: [f32; 4],
+    /// The box as inclusive pixels clipped to the image: the filter's region of interest.
+    pub bbox: PixelBox,
+    /// Instance mask within `bbox`, for segmentation models.
+    pub mask: Option<BoxMask>,
+}
+
+/// Why a detector failed on a frame or could not be created.
+#[derive(Debug, thiserror::Error)]
+pub enum DetectorError {
+    #[error("frame has no RGB image of the expected size ({0})")]
+    BadInput(String),
+    #[error("frame carries no ground truth, so the ground_truth detector has nothing to return")]
+    NoGroundTruth,
+    #[error("unknown class {0:?}: not in the detector's class table")]
+    UnknownClass(String),
+    #[error("ONNX Runtime: {0}")]
+    Runtime(String),
+    #[error("model {path}: {reason}")]
+    Model { path: String, reason: String },
+}
+
+/// A 2D detector. One instance per inference thread: `detect` takes `&mut self`.
+pub trait Detector: Send {
+    /// A short description for status reports (model file, or `ground_truth`).
+    fn name(&self) -> &str;
+    /// Class names indexed by class id.
+    fn class_names(&self) -> &[String];
+    /// Detects objects in `frame`, replacing the contents of `out`, highest score first.
+    fn detect(
+        &mut self,
+        frame: &CameraFrame,
+        out: &mut Vec<Detection2D>,
+    ) -> Result<(), DetectorError>;
+}

@@ -1,0 +1,32 @@
+//! One RGB-D camera frame as it moves through the pipeline, whatever its source (a recording, a
+//! live camera): images, intrinsics, timing, and ground-truth boxes when the source has them.
+
+use crate::geometry::Intrinsics;
+use crate::image::{DepthImage, PixelBox, RgbImage};
+
+/// A ground-truth 2D box carried by a recorded frame (used by the `ground_truth` detector and by
+/// evaluation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundTruthBox {
+    /// Index of the instance in the image's ground-truth list (BOP `GTIDX`).
+    pub gt_idx: usize,
+    /// Class name (from `classes.json`).
+    pub class_name: String,
+    /// The instance's visible box (`bbox_visib`), clipped to the image.
+    pub bbox: PixelBox,
+}
+
+/// One RGB-D frame.
+#[derive(Debug, Clone, Default)]
+pub struct CameraFrame {
+    /// Sequence number from the source, counting from 0.
+    pub seq: u64,
+    /// Capture time, Unix nanoseconds.
+    pub capture_time_ns: u64,
+    pub rgb: RgbImage,
+    /// Planar Z depth in metres, registered to `rgb`.
+    pub depth: DepthImage,
+    pub intrinsics: Option<Intrinsics>,
+    /// Ground-truth boxes when the source has them.
+    pub ground_truth: Option<Vec<GroundTruthBox>>,
+}

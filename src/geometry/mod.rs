@@ -1,0 +1,234 @@
+//! Camera geometry and 3D pose from kept depth pixels.
+//!
+//! Owns the pinhole intrinsics, back-projection of pixels to camera-frame points (OpenCV
+//! convention: X right, Y down, Z forward, metres) and the two pose estimators:
+//! - [`PoseMode::Paper`]: the paper's Section III.C as pinned down in
+//!   `shared/docs/hdf-reference.md`: an axis-aligned camera-frame box and a signed yaw from
+//!   Point I (leftmost) and Point II (closest);
+//! - [`PoseMode::Oriented`]: ours, yaw and extents from the minimum-area rectangle of the kept
+//!   points in the camera's X-Z plane.
+//!
+//! Pure: no I/O, no transport.
+
+use serde::{Deserialize, Serialize};
+
+use crate::hdf::{HdfDecision, Roi};
+use crate::image::DepthImage;
+
+pub mod oriented;
+
+/// Pinhole camera intrinsics in pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+impl Intrinsics {
+    /// Whether the focal lengths are finite and non-zero and the centre finite (so that
+    /// back-projection never divides by zero or produces NaN).
+    pub fn is_valid(&self) -> bool {
+        self.fx.is_finite()
+            && self.fy.is_finite()
+            && self.cx.is_finite()
+            && self.cy.is_finite()
+            && self.fx != 0.0
+            && self.fy != 0.0
+    }
+
+    /// The camera-frame point of pixel `(u, v)` at planar depth `z_m`:
+    /// `X = (u - cx) Z / fx`, `Y = (v - cy) Z / fy`.
+    #[inline]
+    pub fn back_project(&self, u: f64, v: f64, z_m: f64) -> [f64; 3] {
+        [
+            (u - self.cx) * z_m / self.fx,
+            (v - self.cy) * z_m / self.fy,
+            z_m,
+        ]
+    }
+
+    /// The pixel `(u, v)` a camera-frame point projects to; `None` behind the camera.
+    pub fn project(&self, p: [f64; 3]) -> Option<(f64, f64)> {
+        if p[2] > 0.0 && p[2].is_finite() {
+            Some((
+                self.fx * p[0] / p[2] + self.cx,
+                self.fy * p[1] / p[2] + self.cy,
+            ))
+        } else {
+            None
+        }
+    }
+}
+
+/// How the 3D box and yaw are estimated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum PoseMode {
+    /// The paper's axis-aligned box and Point I / Point II yaw.
+    #[default]
+    Paper,
+    /// Minimum-area rectangle of the kept points in the X-Z plane.
+    Oriented,
+}
+
+/// A 3D box estimate in the camera frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Pose3D {
+    /// Box centre, metres, camera frame.
+    pub center_m: [f64; 3],
+    /// Box extent along its own axes, metres. In paper mode the axes are the camera's; in
+    /// oriented mode X and Z are the rectangle's axes (X along the yaw direction).
+    pub size_m: [f64; 3],
+    /// Rotation about the camera Y axis, radians.
+    pub yaw_rad: f64,
+    /// Number of kept points the estimate used.
+    pub points: usize,
+}
+
+/// Reusable pose state (the oriented mode keeps its point buffer here).
+#[derive(Debug, Default, Clone)]
+pub struct PoseEstimator {
+    /// Per box column: nearest and farthest kept depth.
+    cols: Vec<[f64; 2]>,
+    xz: Vec<[f64; 2]>,
+    hull: Vec<[f64; 2]>,
+}
+
+/// Running axis-aligned bounds and the Point I / Point II candidates of the paper's pose.
+#[derive(Debug, Clone, Copy)]
+struct PaperAccumulator {
+    min: [f64; 3],
+    max: [f64; 3],
+    /// Point I: smallest X, first in row-major order on ties: (x, z).
+    leftmost: [f64; 2],
+    /// Point II: smallest Z, first in row-major order on ties: (x, z).
+    closest: [f64; 2],
+    points: usize,
+}
+
+impl PaperAccumulator {
+    fn new() -> Self {
+        Self {
+            min: [f64::INFINITY; 3],
+            max: [f64::NEG_INFINITY; 3],
+            leftmost: [f64::INFINITY, 0.0],
+            closest: [0.0, f64::INFINITY],
+            points: 0,
+        }
+    }
+
+    #[inline]
+    fn add(&mut self, p: [f64; 3]) {
+        for ((lo, hi), &x) in self.min.iter_mut().zip(self.max.iter_mut()).zip(&p) {
+            *lo = lo.min(x);
+            *hi = hi.max(x);
+        }
+        // Strict comparisons keep the first point in row-major order on ties.
+        if p[0] < self.leftmost[0] {
+            self.leftmost = [p[0], p[2]];
+        }
+        if p[2] < self.closest[1] {
+            self.closest = [p[0], p[2]];
+        }
+        self.points += 1;
+    }
+
+    fn finish(&self) -> Option<Pose3D> {
+        if self.points == 0 {
+            return None;
+        }
+        let mut center_m = [0.0; 3];
+        let mut size_m = [0.0; 3];
+        for a in 0..3 {
+            center_m[a] = (self.min[a] + self.max[a]) / 2.0;
+            size_m[a] = self.max[a] - self.min[a];
+        }
+        let [x1, z1] = self.leftmost;
+        let [x2, z2] = self.closest;
+        Some(Pose3D {
+            center_m,
+            size_m,
+            yaw_rad: (z2 - z1).atan2(x2 - x1),
+            points: self.points,
+        })
+    }
+}
+
+impl PoseEstimator {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Estimates the pose of the pixels of `roi` that `decision` keeps. `None` when no pixel is
+    /// kept (or the intrinsics cannot back-project).
+    pub fn estimate(
+        &mut self,
+        depth: &DepthImage,
+        roi: &Roi<'_>,
+        decision: &HdfDecision,
+        intrinsics: &Intrinsics,
+        mode: PoseMode,
+    ) -> Option<Pose3D> {
+        if !intrinsics.is_valid() {
+            return None;
+        }
+        match mode {
+            PoseMode::Paper => {
+                let mut acc = PaperAccumulator::new();
+                roi.for_each(depth, |u, v, d| {
+                    if decision.keeps(d) {
+                        acc.add(intrinsics.back_project(u as f64, v as f64, d));
+                    }
+                });
+                acc.finish()
+            }
+            PoseMode::Oriented => {
+                // In the X-Z plane every point of one pixel column lies on that column's ray
+                // (X = (u - cx) Z / fx), so only its nearest and farthest points can be hull
+                // vertices: keep those two per column instead of every point.
+                let (x1, w) = (roi.bbox.x1, roi.bbox.width());
+                let mut min_y = f64::INFINITY;
+                let mut max_y = f64::NEG_INFINITY;
+                let mut points = 0usize;
+                self.cols.clear();
+                self.cols.resize(w, [f64::INFINITY, f64::NEG_INFINITY]);
+                let cols = &mut self.cols;
+                roi.for_each(depth, |u, v, d| {
+                    if decision.keeps(d) {
+                        let y = (v as f64 - intrinsics.cy) * d / intrinsics.fy;
+                        min_y = min_y.min(y);
+                        max_y = max_y.max(y);
+                        let c = &mut cols[u - x1];
+                        c[0] = c[0].min(d);
+                        c[1] = c[1].max(d);
+                        points += 1;
+                    }
+                });
+                if points == 0 {
+                    return None;
+                }
+                self.xz.clear();
+                for (i, c) in self.cols.iter().enumerate() {
+                    if c[0] <= c[1] {
+                        let u = (x1 + i) as f64;
+                        for z in [c[0], c[1]] {
+                            self.xz.push([(u - intrinsics.cx) * z / intrinsics.fx, z]);
+                        }
+                    }
+                }
+                let rect = oriented::min_area_rect(&mut self.xz, &mut self.hull);
+                Some(Pose3D {
+                    center_m: [rect.center[0], (min_y + max_y) / 2.0, rect.center[1]],
+                    size_m: [rect.length, max_y - min_y, rect.width],
+                    yaw_rad: rect.yaw_rad,
+                    points,
+                })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,31 @@
+//! hdf3d: 3D detection of logistics objects from RGB-D frames with a 2D detector and the
+//! Cumulative Histogram Depth Filter (HDF), published over Zenoh.
+//!
+//! # Layout
+//! Algorithms (pure, no I/O, no transport):
+//! - [`image`]: depth (metres) and RGB images, inclusive pixel boxes.
+//! - [`hdf`]: the depth filter, paper mode, and its per-class parameters.
+//! - [`geometry`]: intrinsics, back-projection, the paper and oriented 3D pose.
+//!
+//! Data:
+//! - [`frame`]: one RGB-D frame as it moves through the pipeline.
+//! - [`recording`]: BOP-layout recordings (read and write).
+//! - [`eval`]: the paper's metrics, `eval` and `sweep`.
+//! - [`synth`]: synthetic warehouse scenes with exact ground truth.
+//! - [`detector`]: the 2D detector trait and its implementations (ONNX YOLO, ground truth).
+//!
+//! Edge (the only modules that know tokio, Zenoh or protobuf):
+//! - [`wire`]: protobuf messages and their conversion from domain types.
+//! - [`transport`]: Zenoh key expressions, sessions, publishers and queryables.
+//! - [`daemon`]: config, per-camera pipelines, the service's `run`.
+//! - [`cli`]: the `hdf3d` subcommands.
+//!
+//! Dependencies point inward: edge -> data -> algorithms, never the other way.
+
+pub mod cli;
+pub mod detector;
+pub mod frame;
+pub mod geometry;
+pub mod hdf;
+pub mod image;
+pub mod wire;

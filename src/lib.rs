@@ -28,4 +28,5 @@ pub mod frame;
 pub mod geometry;
 pub mod hdf;
 pub mod image;
+pub mod recording;
 pub mod wire;

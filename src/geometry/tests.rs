@@ -1,5 +1,31 @@
+//! Pose tests: the paper mode as `shared/docs/hdf-reference.md` pins it down (axis-aligned box,
+//! Point I / Point II tie rules, signed atan2), and the oriented mode on a rotated box.
+
 use super::*;
 use crate::image::PixelBox;
+
+fn whole(depth: &DepthImage) -> Roi<'static> {
+    Roi::boxed(PixelBox {
+        x1: 0,
+        y1: 0,
+        x2: depth.width - 1,
+        y2: depth.height - 1,
+    })
+}
+
+fn keep_all(depth: &DepthImage) -> HdfDecision {
+    let valid = depth
+        .depth_m
+        .iter()
+        .filter(|&&d| crate::image::is_valid_depth(d))
+        .count();
+    HdfDecision::KeepAll {
+        bins: 1,
+        valid,
+        min_m: 0.0,
+        max_m: 0.0,
+    }
+}
 
 #[test]
 fn paper_pose_of_a_flat_patch() {
@@ -11,24 +37,246 @@ fn paper_pose_of_a_flat_patch() {
     };
     let mut depth = DepthImage::new(3, 3);
     depth.depth_m.iter_mut().for_each(|d| *d = 2.0);
-    let roi = Roi::boxed(PixelBox {
-        x1: 0,
-        y1: 0,
-        x2: 2,
-        y2: 2,
-    });
-    let decision = HdfDecision::KeepAll {
-        bins: 1,
-        valid: 9,
-        min_m: 2.0,
-        max_m: 2.0,
-    };
     let pose = PoseEstimator::new()
-        .estimate(&depth, &roi, &decision, &k, PoseMode::Paper)
+        .estimate(
+            &depth,
+            &whole(&depth),
+            &keep_all(&depth),
+            &k,
+            PoseMode::Paper,
+        )
         .unwrap();
     assert_eq!(pose.points, 9);
     assert_eq!(pose.center_m, [0.0, 0.0, 2.0]);
     assert!((pose.size_m[0] - 0.04).abs() < 1e-12);
     // Point I is (-0.02, 2), Point II the first of the equally close points, the same one.
     assert_eq!(pose.yaw_rad, 0.0);
+}
+
+/// fx = fy = 1, cx = 2, cy = 1, so X = (u - 2) Z and Y = (v - 1) Z exactly.
+fn unit_k() -> Intrinsics {
+    Intrinsics {
+        fx: 1.0,
+        fy: 1.0,
+        cx: 2.0,
+        cy: 1.0,
+    }
+}
+
+/// A 4 x 3 image with ties for Point I and Point II:
+/// - X = -2 at (1, 0) with Z = 2 and at (0, 1) with Z = 1: Point I is (1, 0), first in row order;
+/// - Z = 1 at (0, 1) with X = -2 and at (1, 1) with X = -1: Point II is (0, 1).
+fn tie_image() -> DepthImage {
+    DepthImage {
+        width: 4,
+        height: 3,
+        depth_m: vec![
+            0.0, 2.0, 3.0, 1.5, //
+            1.0, 1.0, 3.0, 2.0, //
+            0.0, 0.0, 1.5, 0.0,
+        ],
+    }
+}
+
+#[test]
+fn paper_pose_box_ties_and_signed_yaw() {
+    let depth = tie_image();
+    let pose = PoseEstimator::new()
+        .estimate(
+            &depth,
+            &whole(&depth),
+            &keep_all(&depth),
+            &unit_k(),
+            PoseMode::Paper,
+        )
+        .unwrap();
+    assert_eq!(pose.points, 8);
+    // X in [-2, 2], Y in [-3, 1.5], Z in [1, 3].
+    assert_eq!(pose.center_m, [0.0, -0.75, 2.0]);
+    assert_eq!(pose.size_m, [4.0, 4.5, 2.0]);
+    // Point I = (-2, 2), Point II = (-2, 1): atan2(1 - 2, -2 + 2) = -pi/2, signed (the paper's
+    // printed |.| would give +pi/2; a later tie candidate, (0, 1) as Point I, would give 0).
+    assert_eq!(pose.yaw_rad, -std::f64::consts::FRAC_PI_2);
+}
+
+#[test]
+fn paper_yaw_is_the_signed_angle_from_point_i_to_point_ii() {
+    // Row 0: leftmost point far, row 1: closest point to its right and nearer: positive slope
+    // towards the camera means negative dz.
+    let k = Intrinsics {
+        fx: 1.0,
+        fy: 1.0,
+        cx: 0.0,
+        cy: 0.0,
+    };
+    // X = u Z. Point I: (0, 0) at Z = 4 -> (0, 4). Point II: (2, 0) at Z = 1 -> (2, 1).
+    let depth = DepthImage {
+        width: 3,
+        height: 1,
+        depth_m: vec![4.0, 3.0, 1.0],
+    };
+    let pose = PoseEstimator::new()
+        .estimate(
+            &depth,
+            &whole(&depth),
+            &keep_all(&depth),
+            &k,
+            PoseMode::Paper,
+        )
+        .unwrap();
+    assert_eq!(pose.yaw_rad, (1.0f64 - 4.0).atan2(2.0 - 0.0));
+    assert!(pose.yaw_rad < 0.0);
+    // Mirror it: the closest point now left of a far right end, positive yaw.
+    let depth = DepthImage {
+        width: 3,
+        height: 1,
+        depth_m: vec![1.0, 3.0, 4.0],
+    };
+    let pose = PoseEstimator::new()
+        .estimate(
+            &depth,
+            &whole(&depth),
+            &keep_all(&depth),
+            &k,
+            PoseMode::Paper,
+        )
+        .unwrap();
+    // Point I = (0, 1) is also Point II: yaw 0.
+    assert_eq!(pose.yaw_rad, 0.0);
+}
+
+#[test]
+fn paper_pose_uses_only_kept_pixels() {
+    let depth = tie_image();
+    let decision = HdfDecision::Region {
+        bins: 3,
+        valid: 8,
+        regions: 1,
+        chosen: crate::hdf::PeakRegion {
+            peak: 1,
+            left: 0,
+            right: 1,
+            count: 6,
+        },
+        lower_m: 1.5,
+        upper_m: 2.0,
+    };
+    let pose = PoseEstimator::new()
+        .estimate(
+            &depth,
+            &whole(&depth),
+            &decision,
+            &unit_k(),
+            PoseMode::Paper,
+        )
+        .unwrap();
+    // Kept: Z in [1.5, 2]: (1,0) Z=2, (3,0) Z=1.5, (3,1) Z=2, (2,2) Z=1.5.
+    assert_eq!(pose.points, 4);
+    assert_eq!(pose.size_m[2], 0.5);
+    // Nothing kept, or unusable intrinsics: no pose.
+    let none = HdfDecision::Empty;
+    assert!(PoseEstimator::new()
+        .estimate(&depth, &whole(&depth), &none, &unit_k(), PoseMode::Paper)
+        .is_none());
+    let bad = Intrinsics {
+        fx: 0.0,
+        ..unit_k()
+    };
+    assert!(PoseEstimator::new()
+        .estimate(
+            &depth,
+            &whole(&depth),
+            &keep_all(&depth),
+            &bad,
+            PoseMode::Oriented
+        )
+        .is_none());
+}
+
+/// The top face of a box (length 1.2 m along its yaw direction, width 0.8 m), yawed by `yaw`
+/// about the camera Y axis, centred at `(cx_m, cz_m)`, lying 1 m below the camera (`Y = 1`), seen
+/// by a 640 x 480 camera: each pixel ray below the horizon meets the plane `Y = 1` at
+/// `Z = fy / (v - cy)`, and is kept where that point falls inside the rotated rectangle.
+fn top_face(yaw: f64, cx_m: f64, cz_m: f64) -> (DepthImage, Intrinsics) {
+    let k = Intrinsics {
+        fx: 500.0,
+        fy: 500.0,
+        cx: 319.5,
+        cy: 239.5,
+    };
+    let (w, h) = (640, 480);
+    let mut depth = DepthImage::new(w, h);
+    let (c, s) = (yaw.cos(), yaw.sin());
+    for v in 0..h {
+        let dv = v as f64 - k.cy;
+        if dv <= 0.0 {
+            continue;
+        }
+        let z = k.fy / dv;
+        for u in 0..w {
+            let x = (u as f64 - k.cx) * z / k.fx;
+            let (dx, dz) = (x - cx_m, z - cz_m);
+            // Coordinates along the box's axes.
+            let along = dx * c + dz * s;
+            let across = -dx * s + dz * c;
+            if along.abs() <= 0.6 && across.abs() <= 0.4 {
+                depth.depth_m[v * w + u] = z;
+            }
+        }
+    }
+    (depth, k)
+}
+
+#[test]
+fn oriented_pose_recovers_a_rotated_box() {
+    for yaw_deg in [-60.0f64, -25.0, 0.0, 30.0, 75.0] {
+        let yaw = yaw_deg.to_radians();
+        let (depth, k) = top_face(yaw, 0.3, 3.0);
+        let pose = PoseEstimator::new()
+            .estimate(
+                &depth,
+                &whole(&depth),
+                &keep_all(&depth),
+                &k,
+                PoseMode::Oriented,
+            )
+            .unwrap();
+        let err = (oriented::normalize_half_turn(pose.yaw_rad - yaw))
+            .abs()
+            .to_degrees();
+        assert!(
+            err < 2.0,
+            "yaw {yaw_deg}: got {} deg",
+            pose.yaw_rad.to_degrees()
+        );
+        assert!(
+            (pose.size_m[0] - 1.2).abs() < 0.05,
+            "{yaw_deg}: {:?}",
+            pose.size_m
+        );
+        assert!(
+            (pose.size_m[2] - 0.8).abs() < 0.05,
+            "{yaw_deg}: {:?}",
+            pose.size_m
+        );
+        assert!((pose.center_m[0] - 0.3).abs() < 0.03 && (pose.center_m[2] - 3.0).abs() < 0.03);
+        assert!(pose.size_m[1].abs() < 1e-9, "a flat face has no height");
+        // The paper's axis-aligned box on the same points is as large as the rotated footprint.
+        let paper = PoseEstimator::new()
+            .estimate(
+                &depth,
+                &whole(&depth),
+                &keep_all(&depth),
+                &k,
+                PoseMode::Paper,
+            )
+            .unwrap();
+        assert_eq!(paper.points, pose.points);
+        let (c, s) = (yaw.cos().abs(), yaw.sin().abs());
+        assert!(
+            (paper.size_m[0] - (1.2 * c + 0.8 * s)).abs() < 0.05,
+            "{:?}",
+            paper.size_m
+        );
+    }
 }

@@ -1,10 +1,98 @@
-//! `hdf3d detect`.
+//! `hdf3d detect`: the 2D detector on one image, boxes printed as text or one JSON array.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use crate::detector::yolo::{YoloConfig, YoloDetector};
+use crate::detector::Detector;
+use crate::image::RgbImage;
 
 /// Arguments of `hdf3d detect`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The YOLO `.onnx` model (Ultralytics detect or segment export).
+    #[arg(long)]
+    pub model: PathBuf,
+    /// The RGB image (PNG or JPEG).
+    #[arg(long)]
+    pub image: PathBuf,
+    /// Print one JSON array instead of text.
+    #[arg(long)]
+    pub json: bool,
+    /// Minimum score.
+    #[arg(long, default_value_t = 0.25)]
+    pub conf: f32,
+    /// NMS IoU threshold.
+    #[arg(long, default_value_t = 0.7)]
+    pub iou: f32,
+    /// Input size (square) for models with a dynamic input.
+    #[arg(long)]
+    pub imgsz: Option<usize>,
+    /// The ONNX Runtime library (default: ORT_DYLIB_PATH).
+    #[arg(long)]
+    pub ort_library: Option<PathBuf>,
+    /// Intra-op threads (0 = ONNX Runtime's default).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+#[derive(serde::Serialize)]
+struct JsonDetection<'a> {
+    class: &'a str,
+    class_id: u32,
+    score: f32,
+    #[serde(rename = "box")]
+    box_xyxy: [f32; 4],
+}
 
 /// Runs `hdf3d detect`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("hdf3d detect is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut config = YoloConfig::new(&args.model);
+    config.confidence = args.conf;
+    config.iou = args.iou;
+    config.input_size = args.imgsz.map(|s| [s, s]);
+    config.runtime.library = args.ort_library;
+    config.runtime.intra_threads = args.threads;
+    let mut detector = YoloDetector::new(&config)?;
+
+    let img = image::open(&args.image)
+        .with_context(|| format!("reading image {}", args.image.display()))?
+        .into_rgb8();
+    let rgb = RgbImage {
+        width: img.width() as usize,
+        height: img.height() as usize,
+        rgb: img.into_raw(),
+    };
+    let mut detections = Vec::new();
+    detector.detect_rgb(&rgb, &mut detections)?;
+
+    let names = detector.class_names();
+    let name = |id: u32| names.get(id as usize).map_or("?", String::as_str);
+    if args.json {
+        let out: Vec<JsonDetection> = detections
+            .iter()
+            .map(|d| JsonDetection {
+                class: name(d.class_id),
+                class_id: d.class_id,
+                score: d.score,
+                box_xyxy: d.box_xyxy,
+            })
+            .collect();
+        println!("{}", serde_json::to_string(&out)?);
+    } else {
+        for d in &detections {
+            let [x1, y1, x2, y2] = d.box_xyxy;
+            let mask = d.mask.as_ref().map_or(String::new(), |m| {
+                format!("  mask {} px", m.data.iter().filter(|&&v| v > 0).count())
+            });
+            println!(
+                "{:<20} {:.3}  [{x1:.1}, {y1:.1}, {x2:.1}, {y2:.1}]{mask}",
+                name(d.class_id),
+                d.score
+            );
+        }
+        eprintln!("{} detections", detections.len());
+    }
+    Ok(())
 }

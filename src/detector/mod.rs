@@ -3,6 +3,18 @@
 //!
 //! Implementations live in submodules. The trait takes a whole [`CameraFrame`] so that a
 //! `ground_truth` detector can read the boxes a recording carries.
+//!
+//! - [`yolo`]: YOLO11 / YOLOv8 detect and segment models on ONNX Runtime, built from the pure
+//!   stages [`letterbox`], [`postprocess`] (decode, thresholds, NMS) and [`mask`];
+//! - [`runtime`]: loading the ONNX Runtime library, execution providers, threads;
+//! - [`names`]: class names from model metadata.
+
+pub mod letterbox;
+pub mod mask;
+pub mod names;
+pub mod postprocess;
+pub mod runtime;
+pub mod yolo;
 
 use crate::frame::CameraFrame;
 use crate::image::PixelBox;
@@ -49,6 +61,10 @@ pub enum DetectorError {
     Runtime(String),
     #[error("model {path}: {reason}")]
     Model { path: String, reason: String },
+    #[error(transparent)]
+    Library(#[from] runtime::RuntimeError),
+    #[error("detector config: {0}")]
+    Config(String),
 }
 
 /// A 2D detector. One instance per inference thread: `detect` takes `&mut self`.

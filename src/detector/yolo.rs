@@ -1,0 +1,502 @@
+//! [`YoloDetector`]: Ultralytics YOLO11 / YOLOv8 detect and segment models on ONNX Runtime.
+//!
+//! A model has one input `images [1, 3, H, W]` (float RGB in `[0, 1]`) and either one output
+//! (`output0 [1, 4 + nc, N]`, detect) or two (also `output1 [1, nm, H/4, W/4]` mask prototypes,
+//! segment, with `nm` coefficients per anchor at the end of `output0`). The input size comes from
+//! the model; a dynamic input takes [`YoloConfig::input_size`]. Class names come from the model's
+//! `names` metadata unless the config gives them.
+//!
+//! One detector owns one session and all per-frame buffers: run it on one thread (`&mut self`).
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use ort::session::Session;
+use ort::value::{TensorRef, ValueType};
+
+use crate::detector::letterbox::{letterbox_into, normalise_chw, Letterbox, ResizeScratch};
+use crate::detector::mask::{decode_mask, MaskScratch, ProtoLayout};
+use crate::detector::names::parse_names;
+use crate::detector::postprocess::{decode, nms, Candidate, DecodeScratch, OutputLayout};
+use crate::detector::runtime::{open_session, RuntimeConfig};
+use crate::detector::{BoxMask, Detection2D, Detector, DetectorError};
+use crate::frame::CameraFrame;
+use crate::image::{PixelBox, RgbImage};
+
+fn default_confidence() -> f32 {
+    0.25
+}
+fn default_iou() -> f32 {
+    0.7
+}
+fn default_max_detections() -> usize {
+    300
+}
+fn default_true() -> bool {
+    true
+}
+
+/// Configuration of a [`YoloDetector`].
+#[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct YoloConfig {
+    /// The `.onnx` model file.
+    pub model: PathBuf,
+    #[serde(default)]
+    pub runtime: RuntimeConfig,
+    /// `[width, height]` of the input for models with a dynamic input size (ignored otherwise).
+    #[serde(default)]
+    pub input_size: Option<[usize; 2]>,
+    /// Class names by id, overriding the model's `names` metadata.
+    #[serde(default)]
+    pub class_names: Option<Vec<String>>,
+    /// Minimum score (exclusive) of a detection.
+    #[serde(default = "default_confidence")]
+    pub confidence: f32,
+    /// Per-class minimum scores by class name, overriding `confidence`.
+    #[serde(default)]
+    pub class_confidence: BTreeMap<String, f32>,
+    /// NMS IoU threshold: a box overlapping a better box of its class by more is dropped.
+    #[serde(default = "default_iou")]
+    pub iou: f32,
+    #[serde(default = "default_max_detections")]
+    pub max_detections: usize,
+    /// Decode instance masks when the model is a segment model.
+    #[serde(default = "default_true")]
+    pub masks: bool,
+}
+
+impl YoloConfig {
+    /// The defaults of Ultralytics' `predict` (confidence 0.25, IoU 0.7, 300 detections).
+    pub fn new(model: impl Into<PathBuf>) -> Self {
+        Self {
+            model: model.into(),
+            runtime: RuntimeConfig::default(),
+            input_size: None,
+            class_names: None,
+            confidence: default_confidence(),
+            class_confidence: BTreeMap::new(),
+            iou: default_iou(),
+            max_detections: default_max_detections(),
+            masks: true,
+        }
+    }
+}
+
+/// What a model outputs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelKind {
+    Detect,
+    /// Segment model with `num_masks` prototype channels.
+    Segment {
+        num_masks: usize,
+    },
+}
+
+/// Per-frame buffers, kept between frames.
+#[derive(Debug, Default)]
+struct FrameState {
+    resize: ResizeScratch,
+    hwc: Vec<u8>,
+    input: Vec<f32>,
+    decode: DecodeScratch,
+    candidates: Vec<Candidate>,
+    coeffs: Vec<f32>,
+    mask: MaskScratch,
+    mask_pool: Vec<Vec<u8>>,
+}
+
+/// A YOLO detector on one ONNX Runtime session.
+pub struct YoloDetector {
+    session: Session,
+    name: String,
+    class_names: Vec<String>,
+    kind: ModelKind,
+    input_width: usize,
+    input_height: usize,
+    /// Index of `output0` and (segment) `output1` among the session outputs.
+    pred_output: usize,
+    proto_output: Option<usize>,
+    thresholds: Vec<f32>,
+    iou: f32,
+    max_detections: usize,
+    masks: bool,
+    state: FrameState,
+}
+
+impl std::fmt::Debug for YoloDetector {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("YoloDetector")
+            .field("name", &self.name)
+            .field("kind", &self.kind)
+            .field("input", &(self.input_width, self.input_height))
+            .field("class_names", &self.class_names)
+            .finish_non_exhaustive()
+    }
+}
+
+fn tensor_shape(t: &ValueType) -> Option<&[i64]> {
+    match t {
+        ValueType::Tensor { shape, .. } => Some(shape),
+        _ => None,
+    }
+}
+
+/// A positive dimension, or `None` for a dynamic one.
+fn dim(d: i64) -> Option<usize> {
+    usize::try_from(d).ok().filter(|&d| d > 0)
+}
+
+impl YoloDetector {
+    /// Loads ONNX Runtime (once per process) and the model, and checks the model is a YOLO detect
+    /// or segment export.
+    pub fn new(config: &YoloConfig) -> Result<Self, DetectorError> {
+        let path = config.model.as_path();
+        let model_err = |reason: String| DetectorError::Model {
+            path: path.display().to_string(),
+            reason,
+        };
+        if !path.is_file() {
+            return Err(model_err("file does not exist".into()));
+        }
+        let config_err = |reason: String| DetectorError::Config(reason);
+        if !(0.0..=1.0).contains(&config.confidence) {
+            return Err(config_err(format!(
+                "confidence {} is not in [0, 1]",
+                config.confidence
+            )));
+        }
+        if !(0.0..=1.0).contains(&config.iou) {
+            return Err(config_err(format!("iou {} is not in [0, 1]", config.iou)));
+        }
+        if config.max_detections == 0 {
+            return Err(config_err("max_detections must be at least 1".into()));
+        }
+
+        let session = open_session(&config.runtime, path)?;
+
+        // Input: [1, 3, H, W].
+        let [input] = session.inputs() else {
+            return Err(model_err(format!(
+                "expected one input (images [1,3,H,W]), found {}",
+                session.inputs().len()
+            )));
+        };
+        let shape = tensor_shape(input.dtype())
+            .filter(|s| s.len() == 4 && dim(s[1]) == Some(3) && s[0] != 0 && s[0] <= 1)
+            .ok_or_else(|| {
+                model_err(format!("input {} is not a [1,3,H,W] tensor", input.name()))
+            })?;
+        let (input_width, input_height) = match (dim(shape[3]), dim(shape[2]), config.input_size) {
+            (Some(w), Some(h), _) => (w, h),
+            (_, _, Some([w, h])) if w > 0 && h > 0 && w % 32 == 0 && h % 32 == 0 => (w, h),
+            (_, _, Some([w, h])) => {
+                return Err(config_err(format!(
+                    "input_size [{w}, {h}] must be positive multiples of 32"
+                )))
+            }
+            _ => {
+                return Err(model_err(
+                    "the input size is dynamic: set input_size [width, height] in the config"
+                        .into(),
+                ))
+            }
+        };
+
+        // Outputs: the 3-D predictions and, for segment models, the 4-D prototypes.
+        let outputs = session.outputs();
+        let rank = |i: usize| tensor_shape(outputs[i].dtype()).map_or(0, <[i64]>::len);
+        let pred_output = (0..outputs.len())
+            .find(|&i| rank(i) == 3)
+            .ok_or_else(|| model_err("no [1, 4+nc, N] prediction output".into()))?;
+        let proto_output = (0..outputs.len()).find(|&i| rank(i) == 4);
+        let num_masks = match proto_output {
+            Some(i) => tensor_shape(outputs[i].dtype())
+                .and_then(|s| dim(s[1]))
+                .ok_or_else(|| {
+                    model_err(format!(
+                        "prototype output {} has no fixed channel count",
+                        outputs[i].name()
+                    ))
+                })?,
+            None => 0,
+        };
+        let rows = tensor_shape(outputs[pred_output].dtype()).and_then(|s| dim(s[1]));
+
+        // Class names: config, else metadata, else from the output size.
+        let metadata_names = session
+            .metadata()
+            .ok()
+            .and_then(|m| m.custom("names"))
+            .map(|s| parse_names(&s).map_err(|e| model_err(e.to_string())))
+            .transpose()?;
+        let class_names = match (&config.class_names, metadata_names, rows) {
+            (Some(names), _, _) => names.clone(),
+            (None, Some(names), _) => names,
+            (None, None, Some(rows)) if rows > 4 + num_masks => {
+                tracing::warn!(model = %path.display(), "model has no `names` metadata; classes are named class0..");
+                (0..rows - 4 - num_masks)
+                    .map(|i| format!("class{i}"))
+                    .collect()
+            }
+            _ => {
+                return Err(model_err(
+                    "no `names` metadata and no class_names in the config".into(),
+                ))
+            }
+        };
+        if class_names.is_empty() {
+            return Err(config_err("class_names is empty".into()));
+        }
+        if let Some(rows) = rows {
+            if rows != 4 + class_names.len() + num_masks {
+                return Err(model_err(format!(
+                    "output {} has {rows} rows but {} classes{} need {}",
+                    outputs[pred_output].name(),
+                    class_names.len(),
+                    if num_masks > 0 {
+                        format!(" and {num_masks} mask coefficients")
+                    } else {
+                        String::new()
+                    },
+                    4 + class_names.len() + num_masks
+                )));
+            }
+        }
+
+        let mut thresholds = vec![config.confidence; class_names.len()];
+        for (name, &t) in &config.class_confidence {
+            let id = class_names
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| DetectorError::UnknownClass(name.clone()))?;
+            if !(0.0..=1.0).contains(&t) {
+                return Err(config_err(format!(
+                    "class_confidence.{name} = {t} is not in [0, 1]"
+                )));
+            }
+            thresholds[id] = t;
+        }
+
+        let kind = match proto_output {
+            Some(_) => ModelKind::Segment { num_masks },
+            None => ModelKind::Detect,
+        };
+        tracing::info!(model = %path.display(), ?kind, input_width, input_height, classes = class_names.len(), "loaded YOLO model");
+        Ok(Self {
+            session,
+            name: path.display().to_string(),
+            class_names,
+            kind,
+            input_width,
+            input_height,
+            pred_output,
+            proto_output,
+            thresholds,
+            iou: config.iou,
+            max_detections: config.max_detections,
+            masks: config.masks,
+            state: FrameState::default(),
+        })
+    }
+
+    pub fn kind(&self) -> ModelKind {
+        self.kind
+    }
+
+    /// The model input `(width, height)`.
+    pub fn input_size(&self) -> (usize, usize) {
+        (self.input_width, self.input_height)
+    }
+
+    /// Detects objects in an RGB image, replacing `out`, highest score first.
+    pub fn detect_rgb(
+        &mut self,
+        rgb: &RgbImage,
+        out: &mut Vec<Detection2D>,
+    ) -> Result<(), DetectorError> {
+        let Self {
+            session, state: st, ..
+        } = self;
+        // Recycle last frame's mask buffers.
+        st.mask_pool
+            .extend(out.drain(..).filter_map(|d| d.mask.map(|m| m.data)));
+        if rgb.width == 0 || rgb.height == 0 || rgb.rgb.len() != rgb.width * rgb.height * 3 {
+            return Err(DetectorError::BadInput(format!(
+                "RGB image {}x{} with {} bytes",
+                rgb.width,
+                rgb.height,
+                rgb.rgb.len()
+            )));
+        }
+        let lb = Letterbox::new(rgb.width, rgb.height, self.input_width, self.input_height)
+            .ok_or_else(|| DetectorError::BadInput("empty image".into()))?;
+        letterbox_into(rgb, &lb, &mut st.resize, &mut st.hwc);
+        normalise_chw(&st.hwc, self.input_width, self.input_height, &mut st.input);
+
+        let rt = |e: ort::Error| DetectorError::Runtime(e.to_string());
+        let tensor = TensorRef::from_array_view((
+            [1usize, 3, self.input_height, self.input_width],
+            st.input.as_slice(),
+        ))
+        .map_err(rt)?;
+        let outputs = session.run(ort::inputs![tensor]).map_err(rt)?;
+        let (shape, pred) = outputs[self.pred_output]
+            .try_extract_tensor::<f32>()
+            .map_err(rt)?;
+        let num_masks = match self.kind {
+            ModelKind::Segment { num_masks } => num_masks,
+            ModelKind::Detect => 0,
+        };
+        let layout = OutputLayout {
+            num_classes: self.class_names.len(),
+            num_masks,
+            num_anchors: shape
+                .get(2)
+                .and_then(|&d| usize::try_from(d).ok())
+                .unwrap_or(0),
+        };
+        if shape.len() != 3
+            || shape[0] != 1
+            || dim(shape[1]) != Some(layout.rows())
+            || pred.len() != layout.len()
+        {
+            return Err(DetectorError::Runtime(format!(
+                "prediction output has shape {:?}, expected [1, {}, N]",
+                &shape[..],
+                layout.rows()
+            )));
+        }
+        decode(
+            pred,
+            &layout,
+            &self.thresholds,
+            &mut st.decode,
+            &mut st.candidates,
+        );
+        nms(&mut st.candidates, self.iou, self.max_detections);
+
+        let protos = match (self.proto_output, self.masks) {
+            (Some(i), true) => {
+                let (pshape, pdata) = outputs[i].try_extract_tensor::<f32>().map_err(rt)?;
+                let p = ProtoLayout {
+                    num_masks,
+                    height: pshape.get(2).and_then(|&d| dim(d)).unwrap_or(0),
+                    width: pshape.get(3).and_then(|&d| dim(d)).unwrap_or(0),
+                };
+                if pshape.len() != 4
+                    || dim(pshape[1]) != Some(num_masks)
+                    || pdata.len() != p.len()
+                    || p.is_empty()
+                {
+                    return Err(DetectorError::Runtime(format!(
+                        "prototype output has shape {:?}, expected [1, {num_masks}, H, W]",
+                        &pshape[..]
+                    )));
+                }
+                Some((p, pdata))
+            }
+            _ => None,
+        };
+
+        for c in &st.candidates {
+            let box_xyxy = lb.box_to_original(c.xyxy);
+            let Some(bbox) = pixel_box(&box_xyxy, rgb.width, rgb.height) else {
+                continue;
+            };
+            let mask = protos.map(|(p, pdata)| {
+                st.coeffs.clear();
+                let n = layout.num_anchors;
+                let first = 4 + layout.num_classes;
+                st.coeffs
+                    .extend((first..first + num_masks).map(|r| pred[r * n + c.anchor]));
+                let mut m = BoxMask {
+                    data: st.mask_pool.pop().unwrap_or_default(),
+                };
+                decode_mask(&st.coeffs, pdata, &p, &lb, &bbox, &mut st.mask, &mut m);
+                m
+            });
+            out.push(Detection2D {
+                class_id: c.class_id,
+                score: c.score,
+                box_xyxy,
+                bbox,
+                mask,
+            });
+        }
+        tracing::trace!(
+            detections = out.len(),
+            candidates = st.candidates.len(),
+            "detected"
+        );
+        Ok(())
+    }
+}
+
+/// The inclusive pixels a box `[x1, y1, x2, y2]` (original pixels, already clipped) covers:
+/// columns `floor(x1)..ceil(x2)`. `None` for a box of zero width or height.
+pub fn pixel_box(xyxy: &[f32; 4], width: usize, height: usize) -> Option<PixelBox> {
+    let [x1, y1, x2, y2] = *xyxy;
+    if !(x2 > x1 && y2 > y1) {
+        return None;
+    }
+    // Finite (x2 > x1 is false for NaN) and clipped to the image, so the casts are in range.
+    let (ix1, iy1) = (x1.floor() as i64, y1.floor() as i64);
+    let ix2 = (x2.ceil() as i64 - 1).max(ix1);
+    let iy2 = (y2.ceil() as i64 - 1).max(iy1);
+    PixelBox::from_corners_clipped(ix1, iy1, ix2, iy2, width, height)
+}
+
+impl Detector for YoloDetector {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn class_names(&self) -> &[String] {
+        &self.class_names
+    }
+
+    fn detect(
+        &mut self,
+        frame: &CameraFrame,
+        out: &mut Vec<Detection2D>,
+    ) -> Result<(), DetectorError> {
+        self.detect_rgb(&frame.rgb, out)
+    }
+}
+
+/// Loads `path` with the default configuration (for tools and tests).
+pub fn load(path: &Path) -> Result<YoloDetector, DetectorError> {
+    YoloDetector::new(&YoloConfig::new(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pixel_boxes_cover_the_box() {
+        let b = pixel_box(&[10.0, 20.0, 30.0, 40.0], 100, 100).unwrap();
+        assert_eq!((b.x1, b.y1, b.x2, b.y2), (10, 20, 29, 39));
+        let b = pixel_box(&[10.2, 20.7, 10.9, 21.1], 100, 100).unwrap();
+        assert_eq!((b.x1, b.y1, b.x2, b.y2), (10, 20, 10, 21));
+        let b = pixel_box(&[90.5, 0.0, 100.0, 100.0], 100, 100).unwrap();
+        assert_eq!((b.x1, b.x2, b.y2), (90, 99, 99));
+        assert!(pixel_box(&[5.0, 5.0, 5.0, 9.0], 100, 100).is_none());
+        assert!(pixel_box(&[f32::NAN, 5.0, 7.0, 9.0], 100, 100).is_none());
+    }
+
+    #[test]
+    fn config_defaults_and_unknown_keys() {
+        let c: YoloConfig = toml::from_str("model = \"m.onnx\"").unwrap();
+        assert_eq!(c, YoloConfig::new("m.onnx"));
+        assert!(toml::from_str::<YoloConfig>("model = \"m.onnx\"\nconf = 0.3").is_err());
+        let c: YoloConfig = toml::from_str(
+            "model = \"m.onnx\"\ninput_size = [320, 320]\n[class_confidence]\npallet = 0.5\n[runtime]\nintra_threads = 2",
+        )
+        .unwrap();
+        assert_eq!(c.input_size, Some([320, 320]));
+        assert_eq!(c.class_confidence["pallet"], 0.5);
+        assert_eq!(c.runtime.intra_threads, 2);
+    }
+}

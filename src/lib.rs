@@ -24,6 +24,7 @@
 
 pub mod cli;
 pub mod detector;
+pub mod eval;
 pub mod frame;
 pub mod geometry;
 pub mod hdf;

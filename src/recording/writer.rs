@@ -104,6 +104,18 @@ pub fn mask_box_and_count(mask: &[u8], width: usize) -> ([i64; 4], u64) {
     )
 }
 
+/// Writes a full-image 8-bit mask PNG (non-zero samples written as 255), with the writer's fixed
+/// PNG settings: what `mask_visib/` holds, and what `hdf3d eval --dump-masks` writes.
+pub fn write_mask_png(
+    path: &Path,
+    mask: &[u8],
+    width: usize,
+    height: usize,
+) -> Result<(), RecordingError> {
+    let data: Vec<u8> = mask.iter().map(|&m| if m != 0 { 255 } else { 0 }).collect();
+    write_png(path, &data, width, height, ExtendedColorType::L8)
+}
+
 /// Creates a dataset root and its scenes.
 #[derive(Debug, Clone)]
 pub struct DatasetWriter {

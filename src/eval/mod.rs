@@ -1,0 +1,474 @@
+//! Evaluation of the filter and the pose on recordings with ground truth, with the metrics of
+//! `shared/docs/hdf-reference.md` ("Metrics"): the engine behind `hdf3d eval` (paper Tables 3, 5,
+//! 7) and `hdf3d sweep` (Tables 2, 4, 6).
+//!
+//! Owns: walking a dataset's ground-truth frames ([`for_each_gt_frame`], each frame read once,
+//! with its visible masks and ground-truth 3D boxes), scoring one instance
+//! ([`InstanceEvaluator`]), accumulating per-class metrics ([`metrics`]), the 3D IoU
+//! ([`iou3d`]), the parameter grid ([`sweep`]) and the printed / JSON reports ([`report`]).
+//!
+//! Conventions (ours, since the paper publishes no evaluation code):
+//! - one estimate per ground-truth instance whose `px_count_visib > 0`, on its `bbox_visib`;
+//! - mask IoU over the full image against `mask_visib`; an empty kept mask has IoU 0, counts as
+//!   FP, has no 3D estimate and is left out of the distance, yaw and 3D IoU means;
+//! - the ground-truth centre is the centre of the model box of `models_info.json` placed by
+//!   `cam_R_m2c` / `cam_t_m2c`; without `models_info.json` the model origin (`cam_t_m2c`) stands
+//!   in for it ([`GtCentre::ModelOrigin`], reported) and there is no 3D IoU;
+//! - yaw: ground truth is the direction of the model's X axis in the camera's X-Z plane,
+//!   `atan2(R[2][0], R[0][0])` ([`crate::recording::model_box::gt_yaw_rad`]); the error is the
+//!   absolute difference folded modulo 180 degrees, so it lies in `[0, 90]`;
+//! - overall numbers pool every instance (not a mean of class means).
+//!
+//! With a real detector instead of ground-truth boxes, a per-frame hook ([`for_each_gt_frame`]'s
+//! callback sees the whole [`GtFrame`]) lets box/mask AP be computed on the same frames.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use crate::frame::CameraFrame;
+use crate::geometry::oriented::normalize_half_turn;
+use crate::geometry::{Intrinsics, Pose3D, PoseEstimator, PoseMode};
+use crate::hdf::{ClassParams, HdfDecision, HdfFilter, HdfParams, ParamsError, Roi};
+use crate::image::PixelBox;
+use crate::recording::model_box::{gt_box, gt_yaw_rad, GtBox3D};
+use crate::recording::{bop_id, Dataset, RecordingError};
+
+pub mod iou3d;
+pub mod metrics;
+pub mod report;
+pub mod sweep;
+
+use metrics::MetricsAccumulator;
+
+/// Why an evaluation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum EvalError {
+    #[error(transparent)]
+    Recording(#[from] RecordingError),
+    #[error("{}: ground truth needed for evaluation but missing", path.display())]
+    NoGroundTruth { path: PathBuf },
+    #[error("split {split:?} of {} has no scene {scene_id:06}", root.display())]
+    NoSuchScene {
+        root: PathBuf,
+        split: String,
+        scene_id: u32,
+    },
+    #[error("split {split:?} of {} has no scenes to evaluate", root.display())]
+    NoScenes { root: PathBuf, split: String },
+    #[error("no ground-truth instance with visible pixels in the selected scenes of {}", root.display())]
+    NoInstances { root: PathBuf },
+    #[error("{}: frame has no usable intrinsics", path.display())]
+    NoIntrinsics { path: PathBuf },
+    #[error("filter parameters for {class}: {source}")]
+    Params { class: String, source: ParamsError },
+    #[error("{}: cannot write mask: {reason}", path.display())]
+    DumpMask { path: PathBuf, reason: String },
+}
+
+/// Which frames to evaluate.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Selection {
+    pub split: String,
+    /// Scene ids; `None` = every scene of the split.
+    pub scenes: Option<Vec<u32>>,
+}
+
+impl Default for Selection {
+    fn default() -> Self {
+        Self {
+            split: "test".into(),
+            scenes: None,
+        }
+    }
+}
+
+/// Where the ground-truth 3D centre comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GtCentre {
+    /// The centre of the model box of `models_info.json`, transformed.
+    ModelBox,
+    /// `cam_t_m2c`, the model frame's origin (no `models_info.json`).
+    ModelOrigin,
+}
+
+/// One ground-truth instance of a frame, ready for scoring.
+#[derive(Debug, Clone)]
+pub struct GtEntry<'a> {
+    pub gt_idx: usize,
+    pub obj_id: u32,
+    pub class_name: &'a str,
+    /// `bbox_visib`, clipped to the image.
+    pub bbox: PixelBox,
+    /// `mask_visib`, full image, 0 or 255.
+    pub mask: &'a [u8],
+    /// Number of pixels in `mask`.
+    pub mask_pixels: u64,
+    /// Camera-frame centre, metres (see [`GtCentre`]).
+    pub centre_m: [f64; 3],
+    /// The ground-truth 3D box, when `models_info.json` has the model.
+    pub box3d: Option<GtBox3D>,
+    /// Ground-truth yaw about camera Y, radians, when defined.
+    pub yaw_rad: Option<f64>,
+}
+
+/// One frame with its evaluable ground truth.
+#[derive(Debug)]
+pub struct GtFrame<'a> {
+    pub scene_id: u32,
+    pub im_id: u32,
+    pub frame: &'a CameraFrame,
+    pub intrinsics: Intrinsics,
+    /// Instances with `px_count_visib > 0` and a non-empty visible box, in `GTIDX` order.
+    pub instances: &'a [GtEntry<'a>],
+}
+
+/// Counts from a walk over a dataset.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct WalkStats {
+    pub scenes: usize,
+    pub frames: usize,
+    pub instances: usize,
+    /// Instances left out because `px_count_visib == 0` or their visible box is empty.
+    pub skipped_invisible: usize,
+    pub gt_centre_from_origin: usize,
+}
+
+/// Reads every selected frame once, with its visible masks and ground-truth boxes, and calls `f`
+/// on it. A selected scene without `scene_gt.json` / `scene_gt_info.json` is an error, as is a
+/// selection with no scene.
+pub fn for_each_gt_frame(
+    dataset: &Dataset,
+    selection: &Selection,
+    mut f: impl FnMut(&GtFrame<'_>) -> Result<(), EvalError>,
+) -> Result<WalkStats, EvalError> {
+    let available = dataset.scene_ids(&selection.split)?;
+    let scene_ids = match &selection.scenes {
+        None => available,
+        Some(wanted) => {
+            for &s in wanted {
+                if !available.contains(&s) {
+                    return Err(EvalError::NoSuchScene {
+                        root: dataset.root().to_path_buf(),
+                        split: selection.split.clone(),
+                        scene_id: s,
+                    });
+                }
+            }
+            wanted.clone()
+        }
+    };
+    if scene_ids.is_empty() {
+        return Err(EvalError::NoScenes {
+            root: dataset.root().to_path_buf(),
+            split: selection.split.clone(),
+        });
+    }
+    let mut stats = WalkStats::default();
+    let mut frame = CameraFrame::default();
+    let mut masks: Vec<Vec<u8>> = Vec::new();
+    for scene_id in scene_ids {
+        let mut scene = dataset.open_scene(&selection.split, scene_id)?;
+        if !scene.has_ground_truth() {
+            return Err(EvalError::NoGroundTruth {
+                path: scene.dir().join("scene_gt.json"),
+            });
+        }
+        if !scene.has_gt_info() {
+            return Err(EvalError::NoGroundTruth {
+                path: scene.dir().join("scene_gt_info.json"),
+            });
+        }
+        stats.scenes += 1;
+        for im_id in scene.image_ids().to_vec() {
+            scene.read_frame(im_id, &mut frame)?;
+            let intrinsics = frame
+                .intrinsics
+                .filter(Intrinsics::is_valid)
+                .ok_or_else(|| EvalError::NoIntrinsics {
+                    path: scene.dir().join("scene_camera.json"),
+                })?;
+            let (w, h) = (frame.depth.width, frame.depth.height);
+            // Which instances are evaluated, and their masks (buffers reused across frames).
+            let gts = scene.ground_truth(im_id)?.to_vec();
+            let mut picked = Vec::with_capacity(gts.len());
+            for inst in &gts {
+                let info = inst.info.unwrap_or_default();
+                match info.visible_box(w, h) {
+                    Some(bbox) if info.px_count_visib > 0 => picked.push((inst, bbox)),
+                    _ => stats.skipped_invisible += 1,
+                }
+            }
+            if masks.len() < picked.len() {
+                masks.resize_with(picked.len(), Vec::new);
+            }
+            for (slot, (inst, _)) in masks.iter_mut().zip(&picked) {
+                scene.read_mask_visib(im_id, inst.gt_idx, w, h, slot)?;
+            }
+            let mut entries = Vec::with_capacity(picked.len());
+            for ((inst, bbox), mask) in picked.iter().zip(&masks) {
+                let box3d = dataset
+                    .models_info()
+                    .and_then(|m| m.get(&inst.pose.obj_id))
+                    .map(|model| gt_box(model, &inst.pose));
+                let centre_m = match &box3d {
+                    Some(b) => b.center_m,
+                    None => {
+                        stats.gt_centre_from_origin += 1;
+                        let t = inst.pose.translation_m();
+                        [t.x, t.y, t.z]
+                    }
+                };
+                entries.push(GtEntry {
+                    gt_idx: inst.gt_idx,
+                    obj_id: inst.pose.obj_id,
+                    class_name: &inst.class_name,
+                    bbox: *bbox,
+                    mask,
+                    mask_pixels: mask.iter().filter(|&&m| m != 0).count() as u64,
+                    centre_m,
+                    box3d,
+                    yaw_rad: gt_yaw_rad(&inst.pose),
+                });
+            }
+            stats.frames += 1;
+            stats.instances += entries.len();
+            f(&GtFrame {
+                scene_id,
+                im_id,
+                frame: &frame,
+                intrinsics,
+                instances: &entries,
+            })?;
+        }
+    }
+    Ok(stats)
+}
+
+/// The score of one instance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct InstanceResult {
+    pub gt_idx: usize,
+    pub decision: HdfDecision,
+    /// Kept pixels (inside the box).
+    pub kept_pixels: u64,
+    /// Kept pixels that are in `mask_visib`.
+    pub overlap_pixels: u64,
+    /// Mask IoU over the full image.
+    pub iou: f64,
+    /// 3D estimate; `None` when nothing was kept.
+    pub pose: Option<Pose3D>,
+    /// Distance between estimated and ground-truth centre, metres.
+    pub dist_error_m: Option<f64>,
+    /// Yaw error folded modulo 180 degrees, in `[0, 90]`.
+    pub yaw_error_deg: Option<f64>,
+    /// 3D IoU against the ground-truth box (needs `models_info.json`).
+    pub iou_3d: Option<f64>,
+}
+
+impl InstanceResult {
+    pub fn is_empty(&self) -> bool {
+        self.kept_pixels == 0
+    }
+}
+
+/// Reusable state to score instances: filter, pose and mask buffers.
+#[derive(Debug, Default, Clone)]
+pub struct InstanceEvaluator {
+    filter: HdfFilter,
+    pose: PoseEstimator,
+    mask: Vec<u8>,
+}
+
+impl InstanceEvaluator {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Filters the instance's box, estimates its pose and scores both. With `want_mask`, the
+    /// full-image kept mask (255 = kept) is left in [`InstanceEvaluator::last_mask`].
+    pub fn evaluate(
+        &mut self,
+        frame: &GtFrame<'_>,
+        entry: &GtEntry<'_>,
+        params: &HdfParams,
+        mode: PoseMode,
+        want_mask: bool,
+    ) -> InstanceResult {
+        let depth = &frame.frame.depth;
+        let roi = Roi::boxed(entry.bbox);
+        let decision = if want_mask {
+            self.filter.run_mask(depth, &roi, params, &mut self.mask)
+        } else {
+            self.filter.run(depth, &roi, params)
+        };
+        let (mut kept, mut overlap) = (0u64, 0u64);
+        let w = depth.width;
+        let gt = entry.mask;
+        roi.for_each(depth, |u, v, d| {
+            if decision.keeps(d) {
+                kept += 1;
+                if gt.get(v * w + u).is_some_and(|&m| m != 0) {
+                    overlap += 1;
+                }
+            }
+        });
+        let union = kept + entry.mask_pixels - overlap;
+        let iou = if union > 0 {
+            overlap as f64 / union as f64
+        } else {
+            0.0
+        };
+        let pose = if kept > 0 {
+            self.pose
+                .estimate(depth, &roi, &decision, &frame.intrinsics, mode)
+        } else {
+            None
+        };
+        let dist_error_m = pose.map(|p| {
+            let d: f64 = (0..3)
+                .map(|a| (p.center_m[a] - entry.centre_m[a]).powi(2))
+                .sum();
+            d.sqrt()
+        });
+        let yaw_error_deg = match (pose, entry.yaw_rad) {
+            (Some(p), Some(g)) => Some(normalize_half_turn(p.yaw_rad - g).abs().to_degrees()),
+            _ => None,
+        };
+        let iou_3d = match (pose, &entry.box3d) {
+            (Some(p), Some(b)) => Some(iou3d::iou(
+                &iou3d::UprightBox::from_pose(&p, mode),
+                &iou3d::UprightBox::from_gt(b),
+            )),
+            _ => None,
+        };
+        InstanceResult {
+            gt_idx: entry.gt_idx,
+            decision,
+            kept_pixels: kept,
+            overlap_pixels: overlap,
+            iou,
+            pose,
+            dist_error_m: dist_error_m.filter(|d| d.is_finite()),
+            yaw_error_deg: yaw_error_deg.filter(|d| d.is_finite()),
+            iou_3d,
+        }
+    }
+
+    /// The full-image kept mask of the last [`InstanceEvaluator::evaluate`] with `want_mask`.
+    pub fn last_mask(&self) -> &[u8] {
+        &self.mask
+    }
+}
+
+/// What `hdf3d eval` runs.
+#[derive(Debug, Clone)]
+pub struct EvalConfig {
+    pub selection: Selection,
+    pub params: ClassParams,
+    pub pose: PoseMode,
+    /// Write each kept mask to `DIR/SCENE_ID/IMID_GTIDX.png`.
+    pub dump_masks: Option<PathBuf>,
+}
+
+/// Per-class and overall metrics of one evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalReport {
+    pub overall: metrics::ClassMetrics,
+    pub per_class: BTreeMap<String, metrics::ClassMetrics>,
+}
+
+/// Per-class accumulators, keyed by class name.
+#[derive(Debug, Clone, Default)]
+pub struct ClassAccumulators {
+    pub overall: MetricsAccumulator,
+    pub per_class: BTreeMap<String, MetricsAccumulator>,
+}
+
+impl ClassAccumulators {
+    pub fn add(&mut self, class: &str, result: &InstanceResult) {
+        self.overall.add(result);
+        if let Some(acc) = self.per_class.get_mut(class) {
+            acc.add(result);
+        } else {
+            let mut acc = MetricsAccumulator::default();
+            acc.add(result);
+            self.per_class.insert(class.to_string(), acc);
+        }
+    }
+
+    pub fn report(&self) -> EvalReport {
+        EvalReport {
+            overall: self.overall.finish(),
+            per_class: self
+                .per_class
+                .iter()
+                .map(|(k, v)| (k.clone(), v.finish()))
+                .collect(),
+        }
+    }
+}
+
+/// Runs the evaluation on ground-truth boxes. `on_frame` sees every frame and its results (for
+/// extra metrics); pass `|_, _| Ok(())` when none are needed.
+pub fn evaluate(
+    dataset: &Dataset,
+    config: &EvalConfig,
+    mut on_frame: impl FnMut(&GtFrame<'_>, &[InstanceResult]) -> Result<(), EvalError>,
+) -> Result<(EvalReport, WalkStats), EvalError> {
+    config
+        .params
+        .validate()
+        .map_err(|(class, source)| EvalError::Params { class, source })?;
+    let mut evaluator = InstanceEvaluator::new();
+    let mut acc = ClassAccumulators::default();
+    let mut results = Vec::new();
+    let stats = for_each_gt_frame(dataset, &config.selection, |gf| {
+        results.clear();
+        for entry in gf.instances {
+            let params = config.params.get(entry.class_name);
+            let r = evaluator.evaluate(gf, entry, params, config.pose, config.dump_masks.is_some());
+            if let Some(dir) = &config.dump_masks {
+                dump_mask(dir, gf, entry.gt_idx, evaluator.last_mask())?;
+            }
+            tracing::trace!(
+                scene = gf.scene_id,
+                im = gf.im_id,
+                gt = entry.gt_idx,
+                iou = r.iou,
+                "instance scored"
+            );
+            acc.add(entry.class_name, &r);
+            results.push(r);
+        }
+        on_frame(gf, &results)
+    })?;
+    if stats.instances == 0 {
+        return Err(EvalError::NoInstances {
+            root: dataset.root().to_path_buf(),
+        });
+    }
+    Ok((acc.report(), stats))
+}
+
+/// Writes `DIR/SCENE_ID/IMID_GTIDX.png`.
+fn dump_mask(dir: &Path, gf: &GtFrame<'_>, gt_idx: usize, mask: &[u8]) -> Result<(), EvalError> {
+    let scene_dir = dir.join(bop_id(gf.scene_id));
+    let path = scene_dir.join(format!("{}_{:06}.png", bop_id(gf.im_id), gt_idx));
+    std::fs::create_dir_all(&scene_dir).map_err(|e| EvalError::DumpMask {
+        path: scene_dir.clone(),
+        reason: e.to_string(),
+    })?;
+    let depth = &gf.frame.depth;
+    crate::recording::writer::write_mask_png(&path, mask, depth.width, depth.height).map_err(|e| {
+        EvalError::DumpMask {
+            path: path.clone(),
+            reason: e.to_string(),
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,222 @@
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use super::*;
+use crate::image::RgbImage;
+use crate::recording::writer::{mask_box_and_count, DatasetWriter, FrameToWrite, InstanceToWrite};
+use crate::recording::{GtInfo, GtPose, ModelInfo, SceneCamera};
+
+const W: usize = 40;
+const H: usize = 30;
+
+fn k() -> Intrinsics {
+    Intrinsics {
+        fx: 40.0,
+        fy: 40.0,
+        cx: 19.5,
+        cy: 14.5,
+    }
+}
+
+/// A wall at 6 m and an object at 2 m on pixels x 10..=19, y 8..=17 (100 pixels); the visible
+/// box is 1 pixel larger on each side (44 wall pixels, fewer than the object's 100). The kept object's box centre is (-0.25, -0.1, 2.0); the
+/// ground-truth centre is put 0.3 m behind it.
+fn write_dataset(root: &Path, with_gt: bool) {
+    let classes = BTreeMap::from([(3, "pallet".to_string())]);
+    let models = BTreeMap::from([(
+        3,
+        ModelInfo {
+            min_mm: [-100.0, -100.0, -100.0],
+            size_mm: [200.0, 200.0, 200.0],
+            diameter_mm: None,
+        },
+    )]);
+    let writer = DatasetWriter::create(root, &classes, Some(&models), None).unwrap();
+    let mut scene = writer.scene("test", 1).unwrap();
+    let mut raw = vec![6000u16; W * H];
+    let mut mask = vec![0u8; W * H];
+    for v in 8..=17 {
+        for u in 10..=19 {
+            raw[v * W + u] = 2000;
+            mask[v * W + u] = 255;
+        }
+    }
+    let (bbox, count) = mask_box_and_count(&mask, W);
+    assert_eq!((bbox, count), ([10, 8, 10, 10], 100));
+    let info = GtInfo {
+        bbox_obj: bbox,
+        bbox_visib: [9, 7, 12, 12],
+        px_count_all: count,
+        px_count_valid: count,
+        px_count_visib: count,
+        visib_fract: 1.0,
+    };
+    let hidden = GtInfo {
+        px_count_visib: 0,
+        bbox_visib: [-1, -1, 0, 0],
+        ..info
+    };
+    let pose = GtPose {
+        obj_id: 3,
+        cam_r_m2c: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        cam_t_m2c_mm: [-250.0, -100.0, 2300.0],
+    };
+    let empty = vec![0u8; W * H];
+    let instances = [
+        InstanceToWrite {
+            pose,
+            info,
+            mask_visib: Some(&mask),
+        },
+        InstanceToWrite {
+            pose,
+            info: hidden,
+            mask_visib: Some(&empty),
+        },
+    ];
+    let rgb = RgbImage {
+        width: W,
+        height: H,
+        rgb: vec![90; W * H * 3],
+    };
+    scene
+        .write_frame(
+            4,
+            &FrameToWrite {
+                rgb: &rgb,
+                depth_raw: &raw,
+                camera: SceneCamera {
+                    intrinsics: k(),
+                    depth_scale: 1.0,
+                    cam_r_w2c: None,
+                    cam_t_w2c_mm: None,
+                },
+                instances: with_gt.then_some(&instances[..]),
+            },
+        )
+        .unwrap();
+    scene.finish().unwrap();
+}
+
+fn config(params: HdfParams) -> EvalConfig {
+    EvalConfig {
+        selection: Selection::default(),
+        params: ClassParams::uniform(params),
+        pose: PoseMode::Paper,
+        dump_masks: None,
+    }
+}
+
+#[test]
+fn scores_a_separable_object() {
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), true);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let mut frames = 0;
+    for params in crate::eval::sweep::paper_grid() {
+        let (report, stats) = evaluate(&ds, &config(params), |gf, results| {
+            frames += 1;
+            assert_eq!((gf.scene_id, gf.im_id, results.len()), (1, 4, 1));
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!(stats.skipped_invisible, 1);
+        let m = &report.overall;
+        assert_eq!((m.entries, m.fp, m.empty_masks), (1, 0, 0), "{params:?}");
+        assert_eq!(m.mean_iou, 1.0);
+        assert!((m.dist_error_m.unwrap() - 0.3).abs() < 1e-9, "{m:?}");
+        assert_eq!(m.yaw_error_deg, Some(0.0));
+        assert!(
+            m.iou_3d.unwrap() < 0.01,
+            "the estimate is a flat face 0.3 m away"
+        );
+        assert_eq!(report.per_class["pallet"], *m);
+    }
+    assert_eq!(frames, 12);
+}
+
+#[test]
+fn dumps_masks_where_the_contract_says() {
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), true);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let out = tempfile::tempdir().unwrap();
+    let mut cfg = config(HdfParams::default());
+    cfg.dump_masks = Some(out.path().to_path_buf());
+    evaluate(&ds, &cfg, |_, _| Ok(())).unwrap();
+    let img = image::open(out.path().join("000001/000004_000000.png"))
+        .unwrap()
+        .into_luma8();
+    assert_eq!(img.dimensions(), (W as u32, H as u32));
+    assert_eq!(img.pixels().filter(|p| p.0[0] == 255).count(), 100);
+    assert_eq!(img.get_pixel(10, 8).0[0], 255);
+    assert!(!out.path().join("000001/000004_000001.png").exists());
+}
+
+#[test]
+fn missing_ground_truth_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), false);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let e = evaluate(&ds, &config(HdfParams::default()), |_, _| Ok(())).unwrap_err();
+    assert!(
+        matches!(&e, EvalError::NoGroundTruth { path } if path.ends_with("scene_gt.json")),
+        "{e}"
+    );
+    let e = sweep::sweep(
+        &ds,
+        &Selection::default(),
+        &sweep::paper_grid(),
+        PoseMode::Paper,
+    )
+    .unwrap_err();
+    assert!(matches!(e, EvalError::NoGroundTruth { .. }));
+}
+
+#[test]
+fn selection_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), true);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let mut cfg = config(HdfParams::default());
+    cfg.selection.scenes = Some(vec![2]);
+    assert!(matches!(
+        evaluate(&ds, &cfg, |_, _| Ok(())),
+        Err(EvalError::NoSuchScene { scene_id: 2, .. })
+    ));
+    cfg.selection = Selection {
+        split: "train".into(),
+        scenes: None,
+    };
+    assert!(matches!(
+        evaluate(&ds, &cfg, |_, _| Ok(())),
+        Err(EvalError::Recording(RecordingError::MissingFile { .. }))
+    ));
+    let mut bad = config(HdfParams::default());
+    bad.params.default.resolution = 0.0;
+    assert!(matches!(
+        evaluate(&ds, &bad, |_, _| Ok(())),
+        Err(EvalError::Params { .. })
+    ));
+}
+
+#[test]
+fn sweep_reads_each_frame_once_and_covers_the_grid() {
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), true);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let (report, stats) = sweep::sweep(
+        &ds,
+        &Selection::default(),
+        &sweep::paper_grid(),
+        PoseMode::Oriented,
+    )
+    .unwrap();
+    assert_eq!(stats.frames, 1);
+    assert_eq!(report.grid.len(), 12);
+    assert!(report.grid.iter().all(|r| r.report.overall.mean_iou == 1.0));
+    let json = serde_json::to_value(&report).unwrap();
+    assert_eq!(json["grid"][3]["ignore_bg"], true);
+    assert_eq!(json["grid"][3]["overall"]["entries"], 1);
+    assert!(report::sweep_table(&report).lines().count() == 13);
+}

@@ -1,0 +1,158 @@
+//! Detector speed: pre-processing (letterbox + normalise), post-processing (decode + NMS) and
+//! `session.run` for YOLO11n (random weights, models/yolo11n-random-dyn.onnx) at 640 and 320 on
+//! the CPU, plus the whole `detect_rgb`. Goal: everything outside `session.run` under 5 % of it.
+//!
+//!     ORT_DYLIB_PATH=$(scripts/fetch-ort.sh) cargo bench --bench detector
+//!
+//! `HDF3D_BENCH_THREADS` sets ONNX Runtime's intra-op threads (default 0 = one per core).
+//! Post-processing is measured on two outputs: the model's own (random weights score most of the
+//! anchors near 0.5, so thousands pass 0.25: a worst case for NMS) and a typical one with 40
+//! objects, each predicted by a cluster of 6 overlapping anchors, the rest below threshold.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hdf3d::detector::letterbox::{letterbox_into, normalise_chw, Letterbox, ResizeScratch};
+use hdf3d::detector::postprocess::{decode, nms, DecodeScratch, OutputLayout};
+use hdf3d::detector::runtime::{open_session, RuntimeConfig};
+use hdf3d::detector::yolo::{YoloConfig, YoloDetector};
+use hdf3d::image::RgbImage;
+use ort::value::TensorRef;
+
+const NC: usize = 80;
+
+fn image(width: usize, height: usize) -> RgbImage {
+    let rgb = (0..width * height * 3)
+        .map(|i| ((i * 7919) % 251) as u8)
+        .collect();
+    RgbImage { width, height, rgb }
+}
+
+fn threads() -> usize {
+    std::env::var("HDF3D_BENCH_THREADS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0)
+}
+
+/// A typical output: 40 objects x 6 anchors above threshold, everything else at 0.01.
+fn typical_output(n: usize, size: f32) -> Vec<f32> {
+    let rows = 4 + NC;
+    let mut out = vec![0.01f32; rows * n];
+    for i in 0..n {
+        let (x, y) = (
+            (i * 37 % 97) as f32 / 97.0 * size,
+            (i * 53 % 89) as f32 / 89.0 * size,
+        );
+        out[i] = x;
+        out[n + i] = y;
+        out[2 * n + i] = 20.0;
+        out[3 * n + i] = 30.0;
+    }
+    for obj in 0..40 {
+        for k in 0..6 {
+            let i = (obj * 6 + k) * (n / 240);
+            out[i] = 15.0 + (obj % 8) as f32 * size / 9.0 + k as f32;
+            out[n + i] = 15.0 + (obj / 8) as f32 * size / 6.0 + k as f32;
+            out[(4 + obj % NC) * n + i] = 0.5 + 0.05 * k as f32;
+        }
+    }
+    out
+}
+
+fn bench(c: &mut Criterion) {
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/yolo11n-random-dyn.onnx");
+    let runtime = RuntimeConfig {
+        intra_threads: threads(),
+        ..RuntimeConfig::default()
+    };
+    let camera = image(1280, 720);
+    for size in [640usize, 320] {
+        let n = (size / 8).pow(2) + (size / 16).pow(2) + (size / 32).pow(2);
+        let mut g = c.benchmark_group(format!("yolo11n_{size}"));
+
+        // Pre-processing.
+        let lb = Letterbox::new(camera.width, camera.height, size, size).unwrap();
+        let (mut scratch, mut hwc, mut input) = (ResizeScratch::default(), Vec::new(), Vec::new());
+        g.bench_function("preprocess_1280x720", |b| {
+            b.iter(|| {
+                letterbox_into(black_box(&camera), &lb, &mut scratch, &mut hwc);
+                normalise_chw(&hwc, size, size, &mut input);
+            })
+        });
+
+        // session.run alone, on the pre-processed input.
+        let mut session = open_session(&runtime, &model).expect("ORT_DYLIB_PATH and the model");
+        let mut output0 = Vec::new();
+        g.bench_function("session_run", |b| {
+            b.iter(|| {
+                let t = TensorRef::from_array_view(([1usize, 3, size, size], input.as_slice()))
+                    .unwrap();
+                let outputs = session.run(ort::inputs![t]).unwrap();
+                let (_, data) = outputs[0].try_extract_tensor::<f32>().unwrap();
+                output0.clear();
+                output0.extend_from_slice(data);
+            })
+        });
+        assert_eq!(output0.len(), (4 + NC) * n);
+
+        // Post-processing.
+        let layout = OutputLayout {
+            num_classes: NC,
+            num_masks: 0,
+            num_anchors: n,
+        };
+        let thresholds = vec![0.25f32; NC];
+        let (mut ds, mut cands) = (DecodeScratch::default(), Vec::new());
+        decode(&output0, &layout, &thresholds, &mut ds, &mut cands);
+        let random_candidates = cands.len();
+        g.bench_function("postprocess_random_weights", |b| {
+            b.iter(|| {
+                decode(
+                    black_box(&output0),
+                    &layout,
+                    &thresholds,
+                    &mut ds,
+                    &mut cands,
+                );
+                nms(&mut cands, 0.7, 300);
+            })
+        });
+        let typical = typical_output(n, size as f32);
+        g.bench_function("postprocess_typical", |b| {
+            b.iter(|| {
+                decode(
+                    black_box(&typical),
+                    &layout,
+                    &thresholds,
+                    &mut ds,
+                    &mut cands,
+                );
+                nms(&mut cands, 0.7, 300);
+            })
+        });
+        eprintln!(
+            "yolo11n_{size}: random-weight output has {random_candidates} candidates above 0.25; typical keeps {}",
+            cands.len()
+        );
+
+        // The whole detector.
+        let mut config = YoloConfig::new(&model);
+        config.runtime = runtime.clone();
+        config.input_size = Some([size, size]);
+        let mut det = YoloDetector::new(&config).unwrap();
+        let mut out = Vec::new();
+        g.bench_function("detect_rgb_1280x720", |b| {
+            b.iter(|| det.detect_rgb(black_box(&camera), &mut out).unwrap())
+        });
+        g.finish();
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().sample_size(20).warm_up_time(std::time::Duration::from_secs(1)).measurement_time(std::time::Duration::from_secs(4));
+    targets = bench
+}
+criterion_main!(benches);

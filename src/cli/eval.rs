@@ -2,10 +2,16 @@
 //! Table 3). The command line is a contract other tools call:
 //!
 //! ```text
-//! hdf3d eval --dataset DIR [--split test] [--scenes 1,2] --boxes gt
+//! hdf3d eval --dataset DIR [--split test] [--scenes 1,2] --boxes gt|model
+//!            [--model M.onnx [--conf 0.001] [--iou 0.7] [--imgsz N] [--ort-library LIB]]
+//!            [--roi box|mask]
 //!            [--params FILE.toml | --resolution R --height-pct P --ignore-bg true|false]
 //!            [--pose paper|oriented] [--json OUT.json] [--dump-masks DIR]
 //! ```
+//!
+//! `--boxes model` runs the detector and adds box and mask AP@50 (`eval::detected`); `--roi mask`
+//! runs the filter on the segment model's mask inside the box, and with `--boxes gt` on the
+//! ground-truth visible mask (the oracle segmenter).
 
 use std::path::PathBuf;
 
@@ -62,6 +68,32 @@ pub struct Args {
     /// Write each kept mask to DIR/SCENE_ID/IMID_GTIDX.png (8-bit, full image, 255 = kept).
     #[arg(long = "dump-masks")]
     pub dump_masks: Option<PathBuf>,
+    /// The detector model for `--boxes model` (YOLO ONNX, detect or segment).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// What the filter reads: the box, or the mask inside it (segment model; with `--boxes gt`
+    /// the ground-truth visible mask).
+    #[arg(long, value_enum, default_value_t = RoiArg::Box)]
+    pub roi: RoiArg,
+    /// Detector minimum score (low, as for AP).
+    #[arg(long, default_value_t = 0.001)]
+    pub conf: f32,
+    /// Detector NMS IoU threshold.
+    #[arg(long, default_value_t = 0.7)]
+    pub iou: f32,
+    /// Detector input size (square) for models with a dynamic input.
+    #[arg(long)]
+    pub imgsz: Option<usize>,
+    /// The ONNX Runtime library (default: ORT_DYLIB_PATH).
+    #[arg(long)]
+    pub ort_library: Option<PathBuf>,
+}
+
+/// What the filter reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RoiArg {
+    Box,
+    Mask,
 }
 
 /// The filter parameters from `--params FILE` or the single-set flags (defaults filled in from
@@ -102,12 +134,6 @@ pub fn write_json(path: &PathBuf, value: &impl serde::Serialize) -> anyhow::Resu
 
 /// Runs `hdf3d eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    if args.boxes == BoxSource::Model {
-        anyhow::bail!(
-            "--boxes model needs a 2D detector model (--model M.onnx), which this build does not \
-             support yet; use --boxes gt"
-        );
-    }
     let params = class_params(
         args.params.as_ref(),
         args.resolution,
@@ -118,13 +144,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
     let config = EvalConfig {
         selection: Selection {
-            split: args.split,
-            scenes: args.scenes,
+            split: args.split.clone(),
+            scenes: args.scenes.clone(),
         },
         params,
         pose: args.pose,
-        dump_masks: args.dump_masks,
+        dump_masks: args.dump_masks.clone(),
     };
+    if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
+        return run_detected(&args, &dataset, &config);
+    }
     let (report, stats) = eval::evaluate(&dataset, &config, |_, _| Ok(()))?;
     println!(
         "{} scenes, {} frames, {} instances ({} without visible pixels skipped), pose {:?}",
@@ -138,6 +167,74 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     print!("{}", report::eval_table(&report));
+    if let Some(path) = &args.json {
+        write_json(path, &report)?;
+    }
+    Ok(())
+}
+
+/// `--boxes model`, or `--boxes gt --roi mask` (oracle segmenter).
+fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::Result<()> {
+    use crate::detector::yolo::{YoloConfig, YoloDetector};
+    use crate::eval::detected::{evaluate_detected, RoiSource};
+    if config.dump_masks.is_some() {
+        anyhow::bail!("--dump-masks works with --boxes gt --roi box only");
+    }
+    let mut detector = match args.boxes {
+        BoxSource::Model => {
+            let model = args
+                .model
+                .as_ref()
+                .context("--boxes model needs --model M.onnx")?;
+            let mut yc = YoloConfig::new(model);
+            yc.confidence = args.conf;
+            yc.iou = args.iou;
+            yc.input_size = args.imgsz.map(|s| [s, s]);
+            yc.runtime.library = args.ort_library.clone();
+            Some(YoloDetector::new(&yc)?)
+        }
+        BoxSource::Gt => None,
+    };
+    let roi = match (args.boxes, args.roi) {
+        (BoxSource::Gt, _) => RoiSource::GroundTruthMask,
+        (BoxSource::Model, RoiArg::Box) => RoiSource::Box,
+        (BoxSource::Model, RoiArg::Mask) => RoiSource::Mask,
+    };
+    let det = detector
+        .as_mut()
+        .map(|d| d as &mut dyn crate::detector::Detector);
+    let (report, stats) = evaluate_detected(dataset, config, det, roi)?;
+    println!(
+        "{} scenes, {} frames, {} instances, regions {:?}: {} detections, {} matched no instance, \
+         {} instances missed",
+        stats.scenes,
+        stats.frames,
+        stats.instances,
+        roi,
+        report.detections,
+        report.unmatched_detections,
+        report.missed_instances
+    );
+    print!("{}", report::eval_table(&report.filter));
+    for (title, ap) in [
+        ("Box AP@50", &report.box_ap50),
+        ("Mask AP@50", &report.mask_ap50),
+    ] {
+        if let Some(ap) = ap {
+            println!("{title}:");
+            for (class, v) in &ap.per_class {
+                println!(
+                    "  {class:<20} {}",
+                    v.map_or("-".into(), |v| format!("{v:.4}"))
+                );
+            }
+            println!(
+                "  {:<20} {}",
+                "mean",
+                ap.mean.map_or("-".into(), |v| format!("{v:.4}"))
+            );
+        }
+    }
     if let Some(path) = &args.json {
         write_json(path, &report)?;
     }

@@ -17,14 +17,15 @@
 
 /// Matches one image's detections of one class to its ground truths. `scores[d]` is detection
 /// `d`'s score; `iou(d, g)` the IoU of detection `d` and ground truth `g` (`0..num_gt`).
-/// Returns `(score, true_positive)` of the first `max_detections` detections in score order.
-pub fn match_image(
+/// Returns `(detection, matched ground truth)` for the first `max_detections` detections in
+/// score order.
+pub fn greedy_match(
     scores: &[f32],
     num_gt: usize,
     iou: impl Fn(usize, usize) -> f64,
     iou_threshold: f64,
     max_detections: usize,
-) -> Vec<(f32, bool)> {
+) -> Vec<(usize, Option<usize>)> {
     let mut order: Vec<usize> = (0..scores.len()).collect();
     // Stable sort: ties keep detection order, as COCO's mergesort does.
     order.sort_by(|&a, &b| scores[b].total_cmp(&scores[a]));
@@ -49,8 +50,22 @@ pub fn match_image(
             if let Some(g) = matched {
                 gt_taken[g] = true;
             }
-            (scores[d], matched.is_some())
+            (d, matched)
         })
+        .collect()
+}
+
+/// [`greedy_match`] as `(score, true_positive)` records.
+pub fn match_image(
+    scores: &[f32],
+    num_gt: usize,
+    iou: impl Fn(usize, usize) -> f64,
+    iou_threshold: f64,
+    max_detections: usize,
+) -> Vec<(f32, bool)> {
+    greedy_match(scores, num_gt, iou, iou_threshold, max_detections)
+        .into_iter()
+        .map(|(d, g)| (scores[d], g.is_some()))
         .collect()
 }
 
@@ -197,7 +212,10 @@ mod tests {
         let m = match_image(&[0.9, 0.8], 2, |_, _| 0.49, 0.5, 100);
         assert_eq!(m, vec![(0.9, false), (0.8, false)]);
         // At most max_detections per image.
-        assert_eq!(match_image(&[0.1, 0.2, 0.3], 0, |_, _| 0.0, 0.5, 2).len(), 2);
+        assert_eq!(
+            match_image(&[0.1, 0.2, 0.3], 0, |_, _| 0.0, 0.5, 2).len(),
+            2
+        );
     }
 
     #[test]
@@ -236,16 +254,28 @@ mod tests {
                         .as_array()
                         .unwrap()
                         .iter()
-                        .filter(|v| &v["image_id"] == img && v["class"].as_u64() == Some(class as u64))
+                        .filter(|v| {
+                            &v["image_id"] == img && v["class"].as_u64() == Some(class as u64)
+                        })
                         .cloned()
                         .collect()
                 };
                 let (dets, gts) = (of("detections"), of("ground_truth"));
-                let scores: Vec<f32> = dets.iter().map(|d| d["score"].as_f64().unwrap() as f32).collect();
-                acc.add_image(class, &scores, gts.len(), |d, g| iou(xywh(&dets[d]), xywh(&gts[g])));
+                let scores: Vec<f32> = dets
+                    .iter()
+                    .map(|d| d["score"].as_f64().unwrap() as f32)
+                    .collect();
+                acc.add_image(class, &scores, gts.len(), |d, g| {
+                    iou(xywh(&dets[d]), xywh(&gts[g]))
+                });
             }
         }
-        let expected: Vec<Option<f64>> = f["ap50"].as_array().unwrap().iter().map(|v| v.as_f64()).collect();
+        let expected: Vec<Option<f64>> = f["ap50"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64())
+            .collect();
         let got = acc.per_class();
         for (g, e) in got.iter().zip(&expected) {
             assert!(

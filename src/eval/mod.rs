@@ -5,7 +5,9 @@
 //! Owns: walking a dataset's ground-truth frames ([`for_each_gt_frame`], each frame read once,
 //! with its visible masks and ground-truth 3D boxes), scoring one instance
 //! ([`InstanceEvaluator`]), accumulating per-class metrics ([`metrics`]), the 3D IoU
-//! ([`iou3d`]), the parameter grid ([`sweep`]) and the printed / JSON reports ([`report`]).
+//! ([`iou3d`]), the parameter grid ([`sweep`]) and the printed / JSON reports ([`report`]);
+//! with a 2D detector's regions instead of ground-truth boxes, [`detected`], with box and mask
+//! AP@50 ([`ap`]).
 //!
 //! Conventions (ours, since the paper publishes no evaluation code):
 //! - one estimate per ground-truth instance whose `px_count_visib > 0`, on its `bbox_visib`;
@@ -35,6 +37,8 @@ use crate::image::PixelBox;
 use crate::recording::model_box::{gt_box, gt_yaw_rad, GtBox3D};
 use crate::recording::{bop_id, Dataset, RecordingError};
 
+pub mod ap;
+pub mod detected;
 pub mod iou3d;
 pub mod metrics;
 pub mod report;
@@ -63,6 +67,8 @@ pub enum EvalError {
     NoIntrinsics { path: PathBuf },
     #[error("filter parameters for {class}: {source}")]
     Params { class: String, source: ParamsError },
+    #[error("2D detector: {0}")]
+    Detector(String),
     #[error("{}: cannot write mask: {reason}", path.display())]
     DumpMask { path: PathBuf, reason: String },
 }
@@ -297,8 +303,40 @@ impl InstanceEvaluator {
         mode: PoseMode,
         want_mask: bool,
     ) -> InstanceResult {
+        self.evaluate_region(
+            frame,
+            entry,
+            &Roi::boxed(entry.bbox),
+            params,
+            mode,
+            want_mask,
+        )
+    }
+
+    /// Like [`InstanceEvaluator::evaluate`] on another region than the instance's box (a
+    /// detector's box or mask), scored against the instance.
+    pub fn evaluate_roi(
+        &mut self,
+        frame: &GtFrame<'_>,
+        entry: &GtEntry<'_>,
+        roi: &Roi<'_>,
+        params: &HdfParams,
+        mode: PoseMode,
+    ) -> InstanceResult {
+        self.evaluate_region(frame, entry, roi, params, mode, false)
+    }
+
+    fn evaluate_region(
+        &mut self,
+        frame: &GtFrame<'_>,
+        entry: &GtEntry<'_>,
+        roi: &Roi<'_>,
+        params: &HdfParams,
+        mode: PoseMode,
+        want_mask: bool,
+    ) -> InstanceResult {
+        let roi = *roi;
         let depth = &frame.frame.depth;
-        let roi = Roi::boxed(entry.bbox);
         let decision = if want_mask {
             self.filter.run_mask(depth, &roi, params, &mut self.mask)
         } else {

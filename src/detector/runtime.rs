@@ -122,6 +122,8 @@ pub fn environment(library: Option<&Path>) -> Result<Environment, RuntimeError> 
         .with_name("hdf3d")
         .build()
         .map_err(|e| RuntimeError::Ort(e.to_string()))?;
+    // ONNX Runtime's own INFO messages are per-allocation chatter: keep its warnings and errors.
+    env.set_log_level(ort::logging::LogLevel::Warning);
     tracing::info!(library = %path.display(), "loaded ONNX Runtime");
     *loaded = Some(Loaded {
         path,

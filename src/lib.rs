@@ -13,6 +13,8 @@
 //! - [`eval`]: the paper's metrics, `eval` and `sweep`.
 //! - [`synth`]: synthetic warehouse scenes with exact ground truth.
 //! - [`detector`]: the 2D detector trait and its implementations (ONNX YOLO, ground truth).
+//! - [`source`]: the frame source trait and the recorded-frame source.
+//! - [`detections`]: the pipeline output (3D detections) in domain units.
 //!
 //! Edge (the only modules that know tokio, Zenoh or protobuf):
 //! - [`wire`]: protobuf messages and their conversion from domain types.
@@ -23,6 +25,8 @@
 //! Dependencies point inward: edge -> data -> algorithms, never the other way.
 
 pub mod cli;
+pub mod daemon;
+pub mod detections;
 pub mod detector;
 pub mod eval;
 pub mod frame;
@@ -30,4 +34,6 @@ pub mod geometry;
 pub mod hdf;
 pub mod image;
 pub mod recording;
+pub mod source;
+pub mod transport;
 pub mod wire;

@@ -1,10 +1,63 @@
-//! `hdf3d config`.
+//! `hdf3d config get ROBOT/CAMERA` and `hdf3d config set ROBOT/CAMERA key=value ...`: read or
+//! change a camera's remotely changeable settings (for example
+//! `classes.pallet.resolution=10`). The daemon validates the whole change, applies it from the
+//! next frame, persists it and replies the new config; an invalid change is refused naming the
+//! field and nothing changes.
+
+use super::status::{pretty, query};
+use super::watch::{runtime, ClientArgs};
+use crate::daemon::config::change_from_pairs;
+use crate::transport::keys::parse_target;
 
 /// Arguments of `hdf3d config`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    #[command(subcommand)]
+    pub action: Action,
+    #[command(flatten)]
+    pub client: ClientArgs,
+    /// Seconds to wait for the reply.
+    #[arg(long, default_value_t = 5.0, global = true)]
+    pub timeout: f64,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub enum Action {
+    /// Print the camera's config as JSON.
+    Get {
+        /// The camera, as ROBOT/CAMERA.
+        target: String,
+    },
+    /// Change settings: key=value pairs, dotted keys for nested fields.
+    Set {
+        /// The camera, as ROBOT/CAMERA.
+        target: String,
+        /// For example classes.pallet.resolution=10 pose=oriented min_score=0.5.
+        #[arg(required = true)]
+        changes: Vec<String>,
+    },
+}
 
 /// Runs `hdf3d config`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("hdf3d config is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let (target, payload) = match &args.action {
+        Action::Get { target } => (target, None),
+        Action::Set { target, changes } => (
+            target,
+            Some(
+                change_from_pairs(changes)
+                    .map_err(|e| anyhow::anyhow!("{e}"))?
+                    .to_string(),
+            ),
+        ),
+    };
+    let (robot, camera) = parse_target(target)?;
+    let key = args.client.keys()?.config(&robot, &camera)?;
+    runtime()?.block_on(async {
+        let session = args.client.open().await?;
+        let reply = query(&session, &key, payload, args.timeout).await;
+        let _ = session.close().await;
+        println!("{}", pretty(&reply?));
+        Ok(())
+    })
 }

@@ -1,10 +1,76 @@
-//! `hdf3d status`.
+//! `hdf3d status ROBOT/CAMERA`: prints the camera's status (frames in / out / dropped, fps,
+//! latency per stage, uptime, model, last error) as JSON.
+
+use std::time::Duration;
+
+use super::watch::{runtime, ClientArgs};
+use crate::transport::keys::parse_target;
 
 /// Arguments of `hdf3d status`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The camera, as ROBOT/CAMERA.
+    pub target: String,
+    /// Seconds to wait for the reply.
+    #[arg(long, default_value_t = 5.0)]
+    pub timeout: f64,
+    #[command(flatten)]
+    pub client: ClientArgs,
+}
 
 /// Runs `hdf3d status`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("hdf3d status is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    runtime()?.block_on(async {
+        let (robot, camera) = parse_target(&args.target)?;
+        let key = args.client.keys()?.status(&robot, &camera)?;
+        let session = args.client.open().await?;
+        let reply = query(&session, &key, None, args.timeout).await;
+        let _ = session.close().await;
+        println!("{}", pretty(&reply?));
+        Ok(())
+    })
+}
+
+/// Pretty-prints a JSON text, or returns it unchanged if it is not JSON.
+pub fn pretty(text: &str) -> String {
+    serde_json::from_str::<serde_json::Value>(text)
+        .ok()
+        .and_then(|v| serde_json::to_string_pretty(&v).ok())
+        .unwrap_or_else(|| text.to_string())
+}
+
+/// Sends one query (with an optional payload) and returns the first reply's payload as text;
+/// an error reply is an error carrying its payload.
+pub async fn query(
+    session: &zenoh::Session,
+    key: &str,
+    payload: Option<String>,
+    timeout_s: f64,
+) -> anyhow::Result<String> {
+    let timeout = Duration::from_secs_f64(timeout_s.max(0.1));
+    let mut get = session.get(key).timeout(timeout);
+    if let Some(p) = payload {
+        get = get.payload(p);
+    }
+    let replies = get.await.map_err(|e| anyhow::anyhow!("query {key}: {e}"))?;
+    let reply = tokio::time::timeout(timeout + Duration::from_secs(1), replies.recv_async())
+        .await
+        .ok()
+        .and_then(Result::ok)
+        .ok_or_else(|| {
+            anyhow::anyhow!(
+                "no reply from {key} within {timeout_s} s: is the daemon running and reachable?"
+            )
+        })?;
+    match reply.result() {
+        Ok(sample) => Ok(String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned()),
+        Err(err) => {
+            let text = String::from_utf8_lossy(&err.payload().to_bytes()).into_owned();
+            let message = serde_json::from_str::<serde_json::Value>(&text)
+                .ok()
+                .and_then(|v| v.get("error").and_then(|e| e.as_str()).map(str::to_string))
+                .unwrap_or(text);
+            anyhow::bail!("{key} refused: {message}")
+        }
+    }
 }

@@ -16,6 +16,8 @@ pub mod postprocess;
 pub mod runtime;
 pub mod yolo;
 
+pub mod ground_truth;
+
 use crate::frame::CameraFrame;
 use crate::image::PixelBox;
 

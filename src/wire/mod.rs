@@ -1,7 +1,319 @@
-//! The wire format: protobuf messages generated from `proto/hdf3d/v1/*.proto` at build time.
-//! Protobuf stops here: conversions between domain types and wire types live in this module.
+//! The wire format: protobuf messages generated from `proto/hdf3d/v1/*.proto` at build time, and
+//! every conversion between the domain types of [`crate::detections`] and the wire types, with a
+//! typed [`WireError`] naming the field that was missing or out of range.
+//!
+//! Protobuf stops here. Units on the wire: millimetres, milliradians, pixels and score in 1/10000,
+//! within ranges chosen so one detection is at most [`MAX_DETECTION_BYTES`] on the wire.
+
+use prost::Message;
+
+use crate::detections::{Detection3D, DetectionFrame};
+use crate::geometry::Pose3D;
+use crate::image::PixelBox;
 
 /// Generated `hdf3d.v1` messages.
 pub mod v1 {
     include!(concat!(env!("OUT_DIR"), "/hdf3d.v1.rs"));
 }
+
+/// Most bytes one detection takes inside a `DetectionFrame` (its tag, length and body).
+pub const MAX_DETECTION_BYTES: usize = 48;
+/// Largest class id, pixel coordinate: two-byte varints.
+pub const MAX_CLASS_ID: u32 = (1 << 14) - 1;
+pub const MAX_PIXEL: usize = (1 << 14) - 1;
+/// Largest |centre| coordinate in millimetres: a three-byte zig-zag varint.
+pub const MAX_CENTER_MM: i64 = (1 << 20) - 1;
+/// Largest size in millimetres, and the saturation point of the point count: three-byte varints.
+pub const MAX_SIZE_MM: i64 = (1 << 21) - 1;
+pub const MAX_POINT_COUNT: u32 = (1 << 21) - 1;
+/// The yaw range in milliradians: `round(pi * 1000)`.
+pub const MAX_YAW_MRAD: i32 = 3142;
+/// Score units per 1.0.
+pub const SCORE_SCALE: f32 = 10_000.0;
+
+/// Why a message could not be converted or decoded. Each names the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum WireError {
+    #[error("field {field}: not a finite number ({value})")]
+    NonFinite { field: &'static str, value: f64 },
+    #[error("field {field}: {value} is outside the wire range {min}..={max}")]
+    OutOfRange {
+        field: &'static str,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    #[error("field {field}: expected {expected} values, got {got}")]
+    WrongLength {
+        field: &'static str,
+        expected: usize,
+        got: usize,
+    },
+    #[error("field box_px: corners [{x1}, {y1}, {x2}, {y2}] are not an inclusive box (x1 <= x2, y1 <= y2)")]
+    InvalidBox { x1: u32, y1: u32, x2: u32, y2: u32 },
+    #[error("malformed DetectionFrame: {0}")]
+    Decode(String),
+}
+
+fn finite(field: &'static str, value: f64) -> Result<f64, WireError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(WireError::NonFinite { field, value })
+    }
+}
+
+fn in_range(field: &'static str, value: f64, min: f64, max: f64) -> Result<f64, WireError> {
+    if (min..=max).contains(&value) {
+        Ok(value)
+    } else {
+        Err(WireError::OutOfRange {
+            field,
+            value,
+            min,
+            max,
+        })
+    }
+}
+
+/// Metres to rounded millimetres, checked against `±max_mm` (or `0..=max_mm` when `unsigned`).
+fn mm(field: &'static str, metres: f64, max_mm: i64, unsigned: bool) -> Result<i64, WireError> {
+    let v = (finite(field, metres)? * 1000.0).round();
+    let min = if unsigned { 0.0 } else { -(max_mm as f64) };
+    // In range of i64 after the check, so the cast is exact.
+    Ok(in_range(field, v, min, max_mm as f64)? as i64)
+}
+
+/// Wraps an angle into `[-pi, pi]`.
+fn wrap_angle(rad: f64) -> f64 {
+    let two_pi = std::f64::consts::TAU;
+    let mut a = rad % two_pi;
+    if a > std::f64::consts::PI {
+        a -= two_pi;
+    } else if a < -std::f64::consts::PI {
+        a += two_pi;
+    }
+    a
+}
+
+/// Converts one detection into `out`, reusing its buffers.
+pub fn detection_to_wire(d: &Detection3D, out: &mut v1::Detection3D) -> Result<(), WireError> {
+    if d.class_id > MAX_CLASS_ID {
+        return Err(WireError::OutOfRange {
+            field: "class_id",
+            value: f64::from(d.class_id),
+            min: 0.0,
+            max: f64::from(MAX_CLASS_ID),
+        });
+    }
+    let score = finite("score", f64::from(d.score))?;
+    let score_e4 = in_range(
+        "score",
+        (score * f64::from(SCORE_SCALE)).round(),
+        0.0,
+        f64::from(SCORE_SCALE),
+    )? as u32;
+    let b = d.bbox;
+    if b.x1 > b.x2 || b.y1 > b.y2 {
+        return Err(WireError::InvalidBox {
+            x1: b.x1.min(u32::MAX as usize) as u32,
+            y1: b.y1.min(u32::MAX as usize) as u32,
+            x2: b.x2.min(u32::MAX as usize) as u32,
+            y2: b.y2.min(u32::MAX as usize) as u32,
+        });
+    }
+    let max_px = b.x1.max(b.y1).max(b.x2).max(b.y2);
+    if max_px > MAX_PIXEL {
+        return Err(WireError::OutOfRange {
+            field: "box_px",
+            value: max_px as f64,
+            min: 0.0,
+            max: MAX_PIXEL as f64,
+        });
+    }
+    let p = &d.pose;
+    let mut center = [0i32; 3];
+    for (c, &m) in center.iter_mut().zip(&p.center_m) {
+        // Within ±2^20 after the check.
+        *c = mm("center", m, MAX_CENTER_MM, false)? as i32;
+    }
+    let mut size = [0u32; 3];
+    for (s, &m) in size.iter_mut().zip(&p.size_m) {
+        // Within 0..2^21 after the check.
+        *s = mm("size", m, MAX_SIZE_MM, true)? as u32;
+    }
+    let yaw = wrap_angle(finite("yaw", p.yaw_rad)?);
+    // |yaw| <= pi, so |round(yaw * 1000)| <= 3142.
+    let yaw_mrad = ((yaw * 1000.0).round() as i32).clamp(-MAX_YAW_MRAD, MAX_YAW_MRAD);
+
+    out.class_id = d.class_id;
+    out.score_e4 = score_e4;
+    out.box_px.clear();
+    // Each is at most MAX_PIXEL, checked above.
+    out.box_px
+        .extend([b.x1, b.y1, b.x2, b.y2].iter().map(|&v| v as u32));
+    out.center_mm.clear();
+    out.center_mm.extend_from_slice(&center);
+    out.size_mm.clear();
+    out.size_mm.extend_from_slice(&size);
+    out.yaw_mrad = yaw_mrad;
+    out.point_count = u32::try_from(p.points)
+        .unwrap_or(u32::MAX)
+        .min(MAX_POINT_COUNT);
+    Ok(())
+}
+
+fn exactly<const N: usize, T: Copy + Default>(
+    field: &'static str,
+    values: &[T],
+) -> Result<[T; N], WireError> {
+    if values.len() != N {
+        return Err(WireError::WrongLength {
+            field,
+            expected: N,
+            got: values.len(),
+        });
+    }
+    let mut out = [T::default(); N];
+    out.copy_from_slice(values);
+    Ok(out)
+}
+
+/// Converts a wire detection back into domain units (metres, radians, score in `[0, 1]`).
+pub fn detection_from_wire(w: &v1::Detection3D) -> Result<Detection3D, WireError> {
+    let [x1, y1, x2, y2] = exactly::<4, u32>("box_px", &w.box_px)?;
+    if x1 > x2 || y1 > y2 {
+        return Err(WireError::InvalidBox { x1, y1, x2, y2 });
+    }
+    let center = exactly::<3, i32>("center_mm", &w.center_mm)?;
+    let size = exactly::<3, u32>("size_mm", &w.size_mm)?;
+    if w.score_e4 > SCORE_SCALE as u32 {
+        return Err(WireError::OutOfRange {
+            field: "score_e4",
+            value: f64::from(w.score_e4),
+            min: 0.0,
+            max: f64::from(SCORE_SCALE),
+        });
+    }
+    if w.yaw_mrad.abs() > MAX_YAW_MRAD {
+        return Err(WireError::OutOfRange {
+            field: "yaw_mrad",
+            value: f64::from(w.yaw_mrad),
+            min: -f64::from(MAX_YAW_MRAD),
+            max: f64::from(MAX_YAW_MRAD),
+        });
+    }
+    Ok(Detection3D {
+        class_id: w.class_id,
+        score: w.score_e4 as f32 / SCORE_SCALE,
+        bbox: PixelBox {
+            x1: x1 as usize,
+            y1: y1 as usize,
+            x2: x2 as usize,
+            y2: y2 as usize,
+        },
+        pose: Pose3D {
+            center_m: center.map(|v| f64::from(v) / 1000.0),
+            size_m: size.map(|v| f64::from(v) / 1000.0),
+            yaw_rad: f64::from(w.yaw_mrad) / 1000.0,
+            points: w.point_count as usize,
+        },
+    })
+}
+
+/// Reusable state for encoding frames: the wire message and the byte buffer are kept between
+/// frames, so encoding does not allocate once warm.
+#[derive(Debug, Default)]
+pub struct FrameEncoder {
+    msg: v1::DetectionFrame,
+    buf: Vec<u8>,
+    /// Detections that could not be put on the wire in the last call (skipped), with why.
+    pub last_skipped: Vec<WireError>,
+}
+
+impl FrameEncoder {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Encodes `frame` and returns the bytes. A detection that cannot be represented is left out
+    /// and its error recorded in [`FrameEncoder::last_skipped`]; the rest of the frame is sent.
+    pub fn encode(&mut self, frame: &DetectionFrame) -> &[u8] {
+        self.last_skipped.clear();
+        let m = &mut self.msg;
+        m.robot.clone_from(&frame.robot);
+        m.camera.clone_from(&frame.camera);
+        m.seq = frame.seq;
+        m.capture_time_ns = frame.capture_time_ns;
+        m.publish_time_ns = frame.publish_time_ns;
+        m.class_names.clone_from(&frame.class_names);
+        // Keep the detection structs (and their Vecs) around for the next frame.
+        let mut used = 0;
+        for d in &frame.detections {
+            if m.detections.len() <= used {
+                m.detections.push(v1::Detection3D::default());
+            }
+            match detection_to_wire(d, &mut m.detections[used]) {
+                Ok(()) => used += 1,
+                Err(e) => self.last_skipped.push(e),
+            }
+        }
+        let spare = m.detections.split_off(used);
+        self.buf.clear();
+        // Encoding into a Vec cannot run out of room: it grows.
+        let _ = m.encode(&mut self.buf);
+        m.detections.extend(spare);
+        &self.buf
+    }
+}
+
+/// Converts a frame to its wire message, failing on the first detection that cannot be
+/// represented.
+pub fn frame_to_wire(frame: &DetectionFrame) -> Result<v1::DetectionFrame, WireError> {
+    let mut detections = Vec::with_capacity(frame.detections.len());
+    for d in &frame.detections {
+        let mut w = v1::Detection3D::default();
+        detection_to_wire(d, &mut w)?;
+        detections.push(w);
+    }
+    Ok(v1::DetectionFrame {
+        robot: frame.robot.clone(),
+        camera: frame.camera.clone(),
+        seq: frame.seq,
+        capture_time_ns: frame.capture_time_ns,
+        publish_time_ns: frame.publish_time_ns,
+        detections,
+        class_names: frame.class_names.clone(),
+    })
+}
+
+/// Converts a wire frame to domain units; the error names the first bad field.
+pub fn frame_from_wire(w: &v1::DetectionFrame) -> Result<DetectionFrame, WireError> {
+    Ok(DetectionFrame {
+        robot: w.robot.clone(),
+        camera: w.camera.clone(),
+        seq: w.seq,
+        capture_time_ns: w.capture_time_ns,
+        publish_time_ns: w.publish_time_ns,
+        detections: w
+            .detections
+            .iter()
+            .map(detection_from_wire)
+            .collect::<Result<_, _>>()?,
+        class_names: w.class_names.clone(),
+    })
+}
+
+/// Decodes the bytes of a `DetectionFrame` into domain units.
+pub fn decode_frame(bytes: &[u8]) -> Result<DetectionFrame, WireError> {
+    let w = v1::DetectionFrame::decode(bytes).map_err(|e| WireError::Decode(e.to_string()))?;
+    frame_from_wire(&w)
+}
+
+/// Bytes one wire detection takes inside a `DetectionFrame` (field tag, length and body).
+pub fn detection_wire_len(w: &v1::Detection3D) -> usize {
+    prost::encoding::message::encoded_len(6, w)
+}
+
+#[cfg(test)]
+mod tests;

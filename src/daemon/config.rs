@@ -1,0 +1,518 @@
+//! The daemon's typed configuration, parsed once from TOML (`deploy/hdf3d.toml` documents every
+//! key) with `deny_unknown_fields`: an unknown or invalid key refuses to start with a message
+//! naming it.
+//!
+//! [`Settings`] is the part of a camera's config that the fleet manager may change remotely
+//! (filter parameters per class, pose mode, thresholds); [`Settings::apply_change`] merges a JSON
+//! object of changes into it, naming the field of any invalid change.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::geometry::PoseMode;
+use crate::hdf::{HdfParams, ParamsError};
+use crate::transport::keys::{check_name, Keys, DEFAULT_PREFIX};
+use crate::transport::SessionOptions;
+
+/// Why a config was refused. Each names the key (and the file, when it came from one).
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error("config file {path}: {reason}")]
+    Read { path: String, reason: String },
+    #[error("config file {path}: {reason}")]
+    Parse { path: String, reason: String },
+    #[error("config key {key}: {reason}")]
+    Invalid { key: String, reason: String },
+}
+
+fn invalid(key: impl Into<String>, reason: impl Into<String>) -> ConfigError {
+    ConfigError::Invalid {
+        key: key.into(),
+        reason: reason.into(),
+    }
+}
+
+/// The whole daemon.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DaemonConfig {
+    /// First chunk(s) of every key.
+    #[serde(default = "default_prefix")]
+    pub prefix: String,
+    /// Where remote config changes are kept so they survive a restart.
+    #[serde(default = "default_state_file")]
+    pub state_file: PathBuf,
+    /// The Zenoh session.
+    #[serde(default)]
+    pub zenoh: SessionOptions,
+    /// One entry per camera.
+    pub cameras: Vec<CameraConfig>,
+}
+
+fn default_prefix() -> String {
+    DEFAULT_PREFIX.to_string()
+}
+
+fn default_state_file() -> PathBuf {
+    PathBuf::from("hdf3d-state.json")
+}
+
+/// One camera's pipeline.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraConfig {
+    pub robot: String,
+    pub camera: String,
+    /// `ground_truth` (the boxes a recording carries) or the path of a YOLO `.onnx` model.
+    #[serde(default = "default_detector")]
+    pub detector: String,
+    pub source: SourceConfig,
+    /// The remotely changeable part: filter parameters, pose mode, thresholds.
+    #[serde(default)]
+    pub settings: Settings,
+}
+
+fn default_detector() -> String {
+    "ground_truth".to_string()
+}
+
+/// Where a camera's frames come from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SourceConfig {
+    /// A BOP recording played back at a fixed rate.
+    Recorded {
+        /// The dataset directory (with `camera.json`, `classes.json`, `SPLIT/SCENE_ID/`).
+        dataset: PathBuf,
+        /// The split directory.
+        #[serde(default = "default_split")]
+        split: String,
+        /// Scene id; the first scene of the split when absent.
+        #[serde(default)]
+        scene: Option<u32>,
+        /// Playback rate, frames per second, in (0, 1000].
+        #[serde(default = "default_rate")]
+        rate_hz: f64,
+        /// Start over at the end instead of stopping.
+        #[serde(default, rename = "loop")]
+        looping: bool,
+    },
+}
+
+fn default_split() -> String {
+    "test".to_string()
+}
+
+fn default_rate() -> f64 {
+    10.0
+}
+
+/// A camera's remotely changeable settings, applied from the next frame after a change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// How the 3D box and yaw are estimated: `paper` or `oriented`.
+    #[serde(default)]
+    pub pose: PoseMode,
+    /// 2D detections scoring below this are dropped, in [0, 1].
+    #[serde(default = "default_min_score")]
+    pub min_score: f32,
+    /// 3D boxes estimated from fewer kept depth points are dropped.
+    #[serde(default = "default_min_points")]
+    pub min_points: usize,
+    /// HDF parameters for classes without their own entry.
+    #[serde(default)]
+    pub default: HdfParams,
+    /// HDF parameters by class name.
+    #[serde(default)]
+    pub classes: BTreeMap<String, HdfParams>,
+}
+
+fn default_min_score() -> f32 {
+    0.25
+}
+
+fn default_min_points() -> usize {
+    10
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            pose: PoseMode::default(),
+            min_score: default_min_score(),
+            min_points: default_min_points(),
+            default: HdfParams::default(),
+            classes: BTreeMap::new(),
+        }
+    }
+}
+
+fn params_field(e: &ParamsError) -> &'static str {
+    match e {
+        ParamsError::Resolution(_) => "resolution",
+        ParamsError::HeightPercentage(_) => "max_height_percentage",
+    }
+}
+
+/// A refused remote change: the field (dotted path) and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("field {field}: {reason}")]
+pub struct ChangeError {
+    pub field: String,
+    pub reason: String,
+}
+
+fn change_err(field: impl Into<String>, reason: impl Into<String>) -> ChangeError {
+    ChangeError {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+impl Settings {
+    /// The HDF parameters for `class`.
+    pub fn params_for(&self, class: &str) -> &HdfParams {
+        self.classes.get(class).unwrap_or(&self.default)
+    }
+
+    /// Checks every value; `class_names` (when known) are the classes `classes` may name.
+    /// The error's field is the dotted path under the settings.
+    pub fn validate(&self, class_names: Option<&[String]>) -> Result<(), ChangeError> {
+        if !(self.min_score.is_finite() && (0.0..=1.0).contains(&self.min_score)) {
+            return Err(change_err(
+                "min_score",
+                format!("must be in [0, 1], got {}", self.min_score),
+            ));
+        }
+        self.default
+            .validate()
+            .map_err(|e| change_err(format!("default.{}", params_field(&e)), e.to_string()))?;
+        for (name, p) in &self.classes {
+            if let Some(names) = class_names {
+                if !names.iter().any(|n| n == name) {
+                    return Err(change_err(
+                        format!("classes.{name}"),
+                        format!("not a class of the detector (known: {})", names.join(", ")),
+                    ));
+                }
+            }
+            p.validate().map_err(|e| {
+                change_err(
+                    format!("classes.{name}.{}", params_field(&e)),
+                    e.to_string(),
+                )
+            })?;
+        }
+        Ok(())
+    }
+
+    /// These settings with a JSON object of changes merged in (for example
+    /// `{"classes": {"pallet": {"resolution": 10}}}`; a class not yet listed starts from
+    /// `default`), validated. `self` is untouched; on error nothing is applied.
+    pub fn apply_change(
+        &self,
+        change: &Value,
+        class_names: Option<&[String]>,
+    ) -> Result<Settings, ChangeError> {
+        if !change.is_object() {
+            return Err(change_err("(root)", "a change must be a JSON object"));
+        }
+        let mut current =
+            serde_json::to_value(self).map_err(|e| change_err("(root)", e.to_string()))?;
+        let default_params = current.get("default").cloned().unwrap_or(Value::Null);
+        let mut changed = Vec::new();
+        merge(&mut current, change, "", &default_params, &mut changed)?;
+        let next: Settings = serde_json::from_value(current)
+            .map_err(|e| change_err(changed.join(", "), e.to_string()))?;
+        next.validate(class_names)?;
+        Ok(next)
+    }
+}
+
+fn join(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
+}
+
+fn kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
+
+/// Merges `change` into `target`, refusing keys `target` lacks (except new classes) and values
+/// of another type, naming the dotted path.
+fn merge(
+    target: &mut Value,
+    change: &Value,
+    path: &str,
+    default_params: &Value,
+    changed: &mut Vec<String>,
+) -> Result<(), ChangeError> {
+    match (target, change) {
+        (Value::Object(t), Value::Object(c)) => {
+            for (k, v) in c {
+                let p = join(path, k);
+                if !t.contains_key(k) {
+                    if path == "classes" {
+                        t.insert(k.clone(), default_params.clone());
+                    } else {
+                        return Err(change_err(p, "unknown field"));
+                    }
+                }
+                // Present: inserted just above if it was not.
+                if let Some(slot) = t.get_mut(k) {
+                    merge(slot, v, &p, default_params, changed)?;
+                }
+            }
+            Ok(())
+        }
+        (t, c) if std::mem::discriminant(t) == std::mem::discriminant(c) && !c.is_object() => {
+            *t = c.clone();
+            changed.push(path.to_string());
+            Ok(())
+        }
+        (t, c) => Err(change_err(
+            path,
+            format!("expected {}, got {}", kind(t), kind(c)),
+        )),
+    }
+}
+
+/// Parses `key=value` pairs (as `hdf3d config set` takes them) into a JSON object of changes:
+/// `classes.pallet.resolution=10` becomes `{"classes": {"pallet": {"resolution": 10}}}`. A value
+/// that parses as JSON (number, boolean) is taken as such, otherwise as a string.
+pub fn change_from_pairs<S: AsRef<str>>(pairs: &[S]) -> Result<Value, ChangeError> {
+    let mut root = serde_json::Map::new();
+    for pair in pairs {
+        let pair = pair.as_ref();
+        let (key, raw) = pair
+            .split_once('=')
+            .ok_or_else(|| change_err(pair, "expected key=value"))?;
+        let value = serde_json::from_str::<Value>(raw)
+            .ok()
+            .filter(|v| !v.is_object() && !v.is_array())
+            .unwrap_or_else(|| Value::String(raw.to_string()));
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(change_err(key, "empty key segment"));
+        }
+        let mut map = &mut root;
+        for (i, part) in parts.iter().enumerate() {
+            if i + 1 == parts.len() {
+                map.insert(part.to_string(), value.clone());
+            } else {
+                let entry = map
+                    .entry(part.to_string())
+                    .or_insert_with(|| Value::Object(serde_json::Map::new()));
+                map = match entry {
+                    Value::Object(m) => m,
+                    _ => return Err(change_err(key, "a value and a table at the same key")),
+                };
+            }
+        }
+    }
+    Ok(Value::Object(root))
+}
+
+impl DaemonConfig {
+    /// Reads and validates a TOML config file.
+    pub fn from_file(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Read {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let config = Self::from_toml(&text).map_err(|e| match e {
+            ConfigError::Parse { reason, .. } => ConfigError::Parse {
+                path: path.display().to_string(),
+                reason,
+            },
+            other => other,
+        })?;
+        Ok(config)
+    }
+
+    /// Parses and validates TOML text.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let config: DaemonConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: "(text)".to_string(),
+            reason: e.to_string(),
+        })?;
+        config.validate()?;
+        Ok(config)
+    }
+
+    /// Checks what types alone cannot: names, ranges, duplicates.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        Keys::new(&self.prefix).map_err(|e| invalid("prefix", e.to_string()))?;
+        if self.cameras.is_empty() {
+            return Err(invalid("cameras", "at least one camera is needed"));
+        }
+        for (i, cam) in self.cameras.iter().enumerate() {
+            let key = |k: &str| format!("cameras[{i}].{k}");
+            check_name("robot", &cam.robot).map_err(|e| invalid(key("robot"), e.to_string()))?;
+            check_name("camera", &cam.camera).map_err(|e| invalid(key("camera"), e.to_string()))?;
+            if self.cameras[..i]
+                .iter()
+                .any(|c| c.robot == cam.robot && c.camera == cam.camera)
+            {
+                return Err(invalid(
+                    key("camera"),
+                    format!("{}/{} is configured twice", cam.robot, cam.camera),
+                ));
+            }
+            if cam.detector != "ground_truth" && !cam.detector.ends_with(".onnx") {
+                return Err(invalid(
+                    key("detector"),
+                    format!(
+                        "expected \"ground_truth\" or a path to an .onnx model, got {:?}",
+                        cam.detector
+                    ),
+                ));
+            }
+            match &cam.source {
+                SourceConfig::Recorded { rate_hz, .. } => {
+                    if !(rate_hz.is_finite() && *rate_hz > 0.0 && *rate_hz <= 1000.0) {
+                        return Err(invalid(
+                            key("source.rate_hz"),
+                            format!("must be in (0, 1000], got {rate_hz}"),
+                        ));
+                    }
+                }
+            }
+            cam.settings
+                .validate(None)
+                .map_err(|e| invalid(key(&format!("settings.{}", e.field)), e.reason))?;
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+[[cameras]]
+robot = "r1"
+camera = "front"
+source = { type = "recorded", dataset = "data" }
+"#;
+
+    #[test]
+    fn a_minimal_config_gets_the_documented_defaults() {
+        let c = DaemonConfig::from_toml(MINIMAL).unwrap();
+        assert_eq!(c.prefix, "hdf3d");
+        assert_eq!(c.cameras[0].detector, "ground_truth");
+        assert_eq!(c.cameras[0].settings, Settings::default());
+        match &c.cameras[0].source {
+            SourceConfig::Recorded {
+                rate_hz,
+                looping,
+                split,
+                ..
+            } => {
+                assert_eq!(*rate_hz, 10.0);
+                assert!(!looping);
+                assert_eq!(split, "test");
+            }
+        }
+    }
+
+    #[test]
+    fn unknown_and_invalid_keys_are_named() {
+        let e = DaemonConfig::from_toml(&format!("{MINIMAL}colour = 3\n")).unwrap_err();
+        assert!(e.to_string().contains("colour"), "{e}");
+        let bad = MINIMAL.replace("dataset = \"data\"", "dataset = \"data\", rate = 3");
+        let e = DaemonConfig::from_toml(&bad).unwrap_err();
+        assert!(e.to_string().contains("rate"), "{e}");
+        let bad = MINIMAL.replace("dataset = \"data\"", "dataset = \"data\", rate_hz = -1");
+        let e = DaemonConfig::from_toml(&bad).unwrap_err();
+        assert!(e.to_string().contains("cameras[0].source.rate_hz"), "{e}");
+        let bad = format!("{MINIMAL}[cameras.settings.classes.pallet]\nresolution = 0\nmax_height_percentage = 5\nignore_bg = true\n");
+        let e = DaemonConfig::from_toml(&bad).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("cameras[0].settings.classes.pallet.resolution"),
+            "{e}"
+        );
+        let e = DaemonConfig::from_toml(&MINIMAL.replace("\"r1\"", "\"r/1\"")).unwrap_err();
+        assert!(e.to_string().contains("cameras[0].robot"), "{e}");
+    }
+
+    #[test]
+    fn a_change_merges_and_new_classes_start_from_the_default() {
+        let s = Settings::default();
+        let names: Vec<String> = ["pallet", "forklift"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let change =
+            serde_json::json!({"classes": {"pallet": {"resolution": 10}}, "pose": "oriented"});
+        let next = s.apply_change(&change, Some(&names)).unwrap();
+        assert_eq!(next.classes["pallet"].resolution, 10.0);
+        assert_eq!(
+            next.classes["pallet"].max_height_percentage,
+            s.default.max_height_percentage
+        );
+        assert_eq!(next.pose, PoseMode::Oriented);
+        assert_eq!(next.default, s.default);
+    }
+
+    #[test]
+    fn an_invalid_change_names_the_field() {
+        let s = Settings::default();
+        let names = vec!["pallet".to_string()];
+        let cases = [
+            (
+                serde_json::json!({"classes": {"pallet": {"resolution": -1}}}),
+                "classes.pallet.resolution",
+            ),
+            (
+                serde_json::json!({"classes": {"pallet": {"colour": 1}}}),
+                "classes.pallet.colour",
+            ),
+            (
+                serde_json::json!({"classes": {"truck": {"resolution": 2}}}),
+                "classes.truck",
+            ),
+            (serde_json::json!({"min_score": "high"}), "min_score"),
+            (serde_json::json!({"min_score": 2.0}), "min_score"),
+            (serde_json::json!({"pose": "sideways"}), "pose"),
+            (serde_json::json!({"nope": 1}), "nope"),
+            (serde_json::json!([1]), "(root)"),
+        ];
+        for (change, field) in cases {
+            let e = s.apply_change(&change, Some(&names)).unwrap_err();
+            assert_eq!(e.field, field, "{change}: {e}");
+        }
+    }
+
+    #[test]
+    fn pairs_become_a_nested_change() {
+        let v = change_from_pairs(&[
+            "classes.pallet.resolution=10",
+            "pose=oriented",
+            "default.ignore_bg=false",
+        ])
+        .unwrap();
+        assert_eq!(
+            v,
+            serde_json::json!({"classes": {"pallet": {"resolution": 10}}, "pose": "oriented", "default": {"ignore_bg": false}})
+        );
+        assert!(change_from_pairs(&["resolution"]).is_err());
+        assert!(change_from_pairs(&["a..b=1"]).is_err());
+    }
+}

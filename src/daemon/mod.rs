@@ -1,0 +1,436 @@
+//! The edge daemon: typed config ([`config`]), per-camera pipelines with latest-wins frame slots
+//! and named inference threads ([`pipeline`]), status ([`stats`]), remote config with
+//! persistence ([`state`]) and the service lifecycle ([`run`]).
+//!
+//! Per camera it publishes `DetectionFrame`s on `<prefix>/<robot>/<camera>/detections`, answers
+//! `.../config` and `.../status` queries, and holds the liveliness token `<prefix>/<robot>/<camera>`
+//! while the camera runs. On shutdown it finishes the frame in flight, undeclares everything and
+//! closes the session.
+
+pub mod config;
+pub mod pipeline;
+pub mod slot;
+pub mod state;
+pub mod stats;
+
+use std::future::Future;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Arc, Mutex};
+
+use serde_json::json;
+use tokio::sync::watch;
+use zenoh::bytes::Encoding;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::qos::CongestionControl;
+use zenoh::query::{Query, Queryable};
+
+pub use config::{CameraConfig, ConfigError, DaemonConfig, Settings, SourceConfig};
+
+use crate::detector::ground_truth::GroundTruthDetector;
+use crate::detector::Detector;
+use crate::source::FrameSource;
+use crate::transport::session::Role;
+use crate::transport::{self, Keys};
+use pipeline::{CameraShared, PipelineParts};
+use state::StateFile;
+use stats::CameraStats;
+
+/// Why the daemon could not start (or had to stop).
+#[derive(Debug, thiserror::Error)]
+pub enum DaemonError {
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    #[error(transparent)]
+    State(#[from] state::StateError),
+    #[error("camera {camera}: {reason}")]
+    Camera { camera: String, reason: String },
+    #[error(transparent)]
+    Session(#[from] transport::SessionError),
+    #[error("zenoh: {0}")]
+    Zenoh(String),
+    #[error("thread: {0}")]
+    Thread(String),
+}
+
+fn zerr(e: impl std::fmt::Display) -> DaemonError {
+    DaemonError::Zenoh(e.to_string())
+}
+
+/// Creates a camera's detector: `ground_truth` (class table from the source, else LOCO) or an
+/// ONNX model.
+pub fn make_detector(
+    spec: &str,
+    source_classes: Option<Vec<String>>,
+) -> Result<Box<dyn Detector>, String> {
+    if spec == "ground_truth" {
+        return Ok(Box::new(match source_classes {
+            Some(c) => GroundTruthDetector::new(c),
+            None => GroundTruthDetector::loco(),
+        }));
+    }
+    Err(format!(
+        "detector {spec:?}: the ONNX detector is not part of this build yet; use ground_truth"
+    ))
+}
+
+/// Builds a camera's frame source from its config.
+pub fn make_source(config: &SourceConfig) -> Result<Box<dyn FrameSource>, String> {
+    match config {
+        SourceConfig::Recorded { .. } => {
+            Err("the recorded-frame source is not part of this build yet".to_string())
+        }
+    }
+}
+
+/// Runs the daemon until `shutdown` completes (or every camera's source has ended), with the
+/// sources its config describes.
+pub async fn run(
+    config: DaemonConfig,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(), DaemonError> {
+    config.validate()?;
+    let mut sources = Vec::with_capacity(config.cameras.len());
+    for cam in &config.cameras {
+        sources.push(
+            make_source(&cam.source).map_err(|reason| DaemonError::Camera {
+                camera: format!("{}/{}", cam.robot, cam.camera),
+                reason,
+            })?,
+        );
+    }
+    run_with_sources(config, sources, shutdown).await
+}
+
+/// A camera checked and ready to start: shared state, source, detector, initial settings.
+type Prepared = (
+    Arc<CameraShared>,
+    Box<dyn FrameSource>,
+    Box<dyn Detector>,
+    Settings,
+);
+
+struct Camera {
+    shared: Arc<CameraShared>,
+    threads: pipeline::CameraThreads,
+    token: Option<zenoh::liveliness::LivelinessToken>,
+    servers: Vec<tokio::task::JoinHandle<Queryable<FifoChannelHandler<Query>>>>,
+}
+
+/// Runs the daemon with the given frame sources, one per configured camera in order (the way
+/// to plug in live cameras, and what tests use). The config's `source` entries are not read.
+pub async fn run_with_sources(
+    config: DaemonConfig,
+    sources: Vec<Box<dyn FrameSource>>,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(), DaemonError> {
+    config.validate()?;
+    if sources.len() != config.cameras.len() {
+        return Err(DaemonError::Thread(format!(
+            "{} sources for {} cameras",
+            sources.len(),
+            config.cameras.len()
+        )));
+    }
+    // The key prefix was validated with the config.
+    let keys = Keys::new(&config.prefix).map_err(|e| ConfigError::Invalid {
+        key: "prefix".into(),
+        reason: e.to_string(),
+    })?;
+    let state = Arc::new(StateFile::load(&config.state_file)?);
+
+    // Everything that can be refused is checked before the network is touched.
+    let mut prepared = Vec::new();
+    for (cam, source) in config.cameras.iter().zip(sources) {
+        let name = format!("{}/{}", cam.robot, cam.camera);
+        let camera_err = |reason: String| DaemonError::Camera {
+            camera: name.clone(),
+            reason,
+        };
+        let detector = make_detector(&cam.detector, source.class_names()).map_err(camera_err)?;
+        let classes = detector.class_names().to_vec();
+        let settings = match state.get(&cam.robot, &cam.camera) {
+            Some(s) => {
+                s.validate(Some(&classes)).map_err(|e| {
+                    camera_err(format!("state file {}: {e}", state.path().display()))
+                })?;
+                s
+            }
+            None => {
+                cam.settings
+                    .validate(Some(&classes))
+                    .map_err(|e| camera_err(format!("settings.{}: {}", e.field, e.reason)))?;
+                cam.settings.clone()
+            }
+        };
+        let shared = Arc::new(CameraShared {
+            robot: cam.robot.clone(),
+            camera: cam.camera.clone(),
+            model: detector.name().to_string(),
+            source: source.describe(),
+            classes,
+            frames_in: AtomicU64::new(0),
+            frames_dropped: AtomicU64::new(0),
+            finished: AtomicBool::new(false),
+            stats: Mutex::new(CameraStats::default()),
+        });
+        prepared.push((shared, source, detector, settings));
+    }
+
+    let session = transport::open(&config.zenoh, Role::Daemon).await?;
+    tracing::info!(zid = %session.zid(), cameras = prepared.len(), "daemon session open");
+    let stop = Arc::new(AtomicBool::new(false));
+    let (stop_tx, stop_rx) = watch::channel(false);
+    let (done_tx, mut done_rx) = tokio::sync::mpsc::unbounded_channel();
+    let mut cameras: Vec<Camera> = Vec::new();
+
+    let started = start_cameras(
+        &session,
+        &keys,
+        &state,
+        prepared,
+        &stop,
+        &stop_rx,
+        &done_tx,
+        &mut cameras,
+    )
+    .await;
+    if let Err(e) = started {
+        stop_all(&session, cameras, &stop, &stop_tx).await;
+        return Err(e);
+    }
+    drop(done_tx);
+
+    tokio::pin!(shutdown);
+    let mut running = cameras.len();
+    while running > 0 {
+        tokio::select! {
+            _ = &mut shutdown => {
+                tracing::info!("shutting down");
+                break;
+            }
+            done = done_rx.recv() => match done {
+                Some(i) => {
+                    running -= 1;
+                    if let Some(token) = cameras.get_mut(i).and_then(|c| c.token.take()) {
+                        if let Err(e) = token.undeclare().await {
+                            tracing::warn!("undeclaring liveliness token: {e}");
+                        }
+                    }
+                }
+                None => break,
+            }
+        }
+    }
+    stop_all(&session, cameras, &stop, &stop_tx).await;
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+async fn start_cameras(
+    session: &zenoh::Session,
+    keys: &Keys,
+    state: &Arc<StateFile>,
+    prepared: Vec<Prepared>,
+    stop: &Arc<AtomicBool>,
+    stop_rx: &watch::Receiver<bool>,
+    done_tx: &tokio::sync::mpsc::UnboundedSender<usize>,
+    cameras: &mut Vec<Camera>,
+) -> Result<(), DaemonError> {
+    for (index, (shared, source, detector, settings)) in prepared.into_iter().enumerate() {
+        let key = |r: Result<String, transport::KeyError>| {
+            r.map_err(|e| DaemonError::Camera {
+                camera: format!("{}/{}", shared.robot, shared.camera),
+                reason: e.to_string(),
+            })
+        };
+        let (robot, camera) = (shared.robot.as_str(), shared.camera.as_str());
+        let publisher = session
+            .declare_publisher(key(keys.detections(robot, camera))?)
+            .encoding(Encoding::APPLICATION_PROTOBUF)
+            .congestion_control(CongestionControl::Drop)
+            .express(true)
+            .await
+            .map_err(zerr)?;
+        let config_q = session
+            .declare_queryable(key(keys.config(robot, camera))?)
+            .await
+            .map_err(zerr)?;
+        let status_q = session
+            .declare_queryable(key(keys.status(robot, camera))?)
+            .await
+            .map_err(zerr)?;
+        let token = session
+            .liveliness()
+            .declare_token(key(keys.liveliness(robot, camera))?)
+            .await
+            .map_err(zerr)?;
+        let (settings_tx, settings_rx) = watch::channel(Arc::new(settings));
+        let servers = vec![
+            tokio::spawn(serve_config(
+                config_q,
+                ConfigServer {
+                    shared: Arc::clone(&shared),
+                    settings: settings_tx,
+                    state: Arc::clone(state),
+                },
+                stop_rx.clone(),
+            )),
+            tokio::spawn(serve_status(status_q, Arc::clone(&shared), stop_rx.clone())),
+        ];
+        let threads = pipeline::start(PipelineParts {
+            shared: Arc::clone(&shared),
+            source,
+            detector,
+            settings: settings_rx,
+            publisher,
+            stop: Arc::clone(stop),
+            done: done_tx.clone(),
+            index,
+        })
+        .map_err(|e| DaemonError::Thread(e.to_string()))?;
+        tracing::info!(robot, camera, model = %shared.model, source = %shared.source, "camera started");
+        cameras.push(Camera {
+            shared,
+            threads,
+            token: Some(token),
+            servers,
+        });
+    }
+    Ok(())
+}
+
+/// Stops every camera: the source threads stop, the inference threads finish their frame in
+/// flight; then publishers, queryables and tokens are undeclared and the session closed.
+async fn stop_all(
+    session: &zenoh::Session,
+    cameras: Vec<Camera>,
+    stop: &AtomicBool,
+    stop_tx: &watch::Sender<bool>,
+) {
+    stop.store(true, Ordering::Relaxed);
+    let _ = stop_tx.send(true);
+    for cam in cameras {
+        let name = format!("{}/{}", cam.shared.robot, cam.shared.camera);
+        let threads = cam.threads;
+        let joined = tokio::task::spawn_blocking(move || {
+            let _ = threads.source.join();
+            threads.inference.join()
+        })
+        .await;
+        match joined {
+            Ok(Ok(publisher)) => {
+                if let Err(e) = publisher.undeclare().await {
+                    tracing::warn!(camera = %name, "undeclaring publisher: {e}");
+                }
+            }
+            _ => tracing::error!(camera = %name, "inference thread panicked"),
+        }
+        for server in cam.servers {
+            if let Ok(q) = server.await {
+                if let Err(e) = q.undeclare().await {
+                    tracing::warn!(camera = %name, "undeclaring queryable: {e}");
+                }
+            }
+        }
+        if let Some(token) = cam.token {
+            if let Err(e) = token.undeclare().await {
+                tracing::warn!(camera = %name, "undeclaring liveliness token: {e}");
+            }
+        }
+        tracing::info!(camera = %name, "camera stopped");
+    }
+    if let Err(e) = session.close().await {
+        tracing::warn!("closing the session: {e}");
+    }
+}
+
+struct ConfigServer {
+    shared: Arc<CameraShared>,
+    settings: watch::Sender<Arc<Settings>>,
+    state: Arc<StateFile>,
+}
+
+fn to_json<T: serde::Serialize>(v: &T) -> String {
+    // Settings and Status hold only strings, numbers, booleans and maps with string keys.
+    serde_json::to_string(v).unwrap_or_else(|e| json!({ "error": e.to_string() }).to_string())
+}
+
+impl ConfigServer {
+    /// The reply to a config query: `Ok(json)` or `Err(json error)`.
+    fn answer(&self, payload: Option<Vec<u8>>) -> Result<String, String> {
+        let current = Arc::clone(&self.settings.borrow());
+        let Some(bytes) = payload.filter(|b| !b.iter().all(u8::is_ascii_whitespace)) else {
+            return Ok(to_json(&*current));
+        };
+        let err = |field: &str, reason: String| {
+            json!({ "error": format!("field {field}: {reason}"), "field": field, "reason": reason })
+                .to_string()
+        };
+        let change: serde_json::Value = serde_json::from_slice(&bytes)
+            .map_err(|e| err("(root)", format!("payload is not JSON: {e}")))?;
+        let next = current
+            .apply_change(&change, Some(&self.shared.classes))
+            .map_err(|e| err(&e.field, e.reason))?;
+        self.state
+            .store(&self.shared.robot, &self.shared.camera, &next)
+            .map_err(|e| err("(state)", e.to_string()))?;
+        tracing::info!(robot = %self.shared.robot, camera = %self.shared.camera, change = %change, "config changed");
+        let reply = to_json(&next);
+        self.settings.send_replace(Arc::new(next));
+        Ok(reply)
+    }
+}
+
+async fn serve_config(
+    queryable: Queryable<FifoChannelHandler<Query>>,
+    server: ConfigServer,
+    mut stop: watch::Receiver<bool>,
+) -> Queryable<FifoChannelHandler<Query>> {
+    loop {
+        tokio::select! {
+            _ = stop.changed() => break,
+            q = queryable.recv_async() => {
+                let Ok(query) = q else { break };
+                let payload = query.payload().map(|p| p.to_bytes().into_owned());
+                let result = match server.answer(payload) {
+                    Ok(json) => query
+                        .reply(query.key_expr().clone(), json)
+                        .encoding(Encoding::APPLICATION_JSON)
+                        .await,
+                    Err(json) => query
+                        .reply_err(json)
+                        .encoding(Encoding::APPLICATION_JSON)
+                        .await,
+                };
+                if let Err(e) = result {
+                    tracing::warn!("replying to a config query: {e}");
+                }
+            }
+        }
+    }
+    queryable
+}
+
+async fn serve_status(
+    queryable: Queryable<FifoChannelHandler<Query>>,
+    shared: Arc<CameraShared>,
+    mut stop: watch::Receiver<bool>,
+) -> Queryable<FifoChannelHandler<Query>> {
+    loop {
+        tokio::select! {
+            _ = stop.changed() => break,
+            q = queryable.recv_async() => {
+                let Ok(query) = q else { break };
+                let json = to_json(&shared.status());
+                if let Err(e) = query
+                    .reply(query.key_expr().clone(), json)
+                    .encoding(Encoding::APPLICATION_JSON)
+                    .await
+                {
+                    tracing::warn!("replying to a status query: {e}");
+                }
+            }
+        }
+    }
+    queryable
+}

@@ -1,0 +1,261 @@
+use proptest::prelude::*;
+
+use super::*;
+
+fn detection(center_m: [f64; 3], size_m: [f64; 3], yaw_rad: f64) -> Detection3D {
+    Detection3D {
+        class_id: 1,
+        score: 0.87,
+        bbox: PixelBox {
+            x1: 10,
+            y1: 20,
+            x2: 110,
+            y2: 220,
+        },
+        pose: Pose3D {
+            center_m,
+            size_m,
+            yaw_rad,
+            points: 1234,
+        },
+    }
+}
+
+#[test]
+fn largest_detection_fits_48_bytes() {
+    let d = Detection3D {
+        class_id: MAX_CLASS_ID,
+        score: 1.0,
+        bbox: PixelBox {
+            x1: MAX_PIXEL,
+            y1: MAX_PIXEL,
+            x2: MAX_PIXEL,
+            y2: MAX_PIXEL,
+        },
+        pose: Pose3D {
+            center_m: [-1048.575; 3],
+            size_m: [2097.151; 3],
+            yaw_rad: -std::f64::consts::PI,
+            points: usize::MAX,
+        },
+    };
+    let mut w = v1::Detection3D::default();
+    detection_to_wire(&d, &mut w).unwrap();
+    assert_eq!(w.point_count, MAX_POINT_COUNT);
+    assert_eq!(w.yaw_mrad, -MAX_YAW_MRAD);
+    let len = detection_wire_len(&w);
+    assert!(len <= MAX_DETECTION_BYTES, "{len} bytes");
+    // And the bound is what a frame really grows by.
+    let empty = frame_to_wire(&DetectionFrame::default())
+        .unwrap()
+        .encoded_len();
+    let one = frame_to_wire(&DetectionFrame {
+        detections: vec![d],
+        ..Default::default()
+    })
+    .unwrap()
+    .encoded_len();
+    assert_eq!(one - empty, len);
+}
+
+#[test]
+fn out_of_range_values_are_refused_naming_the_field() {
+    let mut w = v1::Detection3D::default();
+    let e = detection_to_wire(&detection([f64::NAN, 0.0, 1.0], [1.0; 3], 0.0), &mut w);
+    assert!(matches!(
+        e,
+        Err(WireError::NonFinite {
+            field: "center",
+            ..
+        })
+    ));
+    let e = detection_to_wire(&detection([0.0, 0.0, 2000.0], [1.0; 3], 0.0), &mut w);
+    assert!(matches!(
+        e,
+        Err(WireError::OutOfRange {
+            field: "center",
+            ..
+        })
+    ));
+    let e = detection_to_wire(&detection([0.0; 3], [-1.0, 1.0, 1.0], 0.0), &mut w);
+    assert!(matches!(
+        e,
+        Err(WireError::OutOfRange { field: "size", .. })
+    ));
+    let mut d = detection([0.0; 3], [1.0; 3], 0.0);
+    d.score = 1.5;
+    assert!(matches!(
+        detection_to_wire(&d, &mut w),
+        Err(WireError::OutOfRange { field: "score", .. })
+    ));
+    d.score = 0.5;
+    d.bbox.x2 = 20_000;
+    assert!(matches!(
+        detection_to_wire(&d, &mut w),
+        Err(WireError::OutOfRange {
+            field: "box_px",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn malformed_wire_detections_are_refused_naming_the_field() {
+    let mut w = v1::Detection3D::default();
+    detection_to_wire(&detection([0.1, 0.2, 3.0], [1.0; 3], 0.5), &mut w).unwrap();
+    let mut bad = w.clone();
+    bad.box_px.pop();
+    assert_eq!(
+        detection_from_wire(&bad),
+        Err(WireError::WrongLength {
+            field: "box_px",
+            expected: 4,
+            got: 3
+        })
+    );
+    let mut bad = w.clone();
+    bad.center_mm.clear();
+    assert!(matches!(
+        detection_from_wire(&bad),
+        Err(WireError::WrongLength {
+            field: "center_mm",
+            ..
+        })
+    ));
+    let mut bad = w.clone();
+    bad.box_px = vec![5, 5, 4, 9];
+    assert!(matches!(
+        detection_from_wire(&bad),
+        Err(WireError::InvalidBox { .. })
+    ));
+    let mut bad = w.clone();
+    bad.yaw_mrad = 4000;
+    assert!(matches!(
+        detection_from_wire(&bad),
+        Err(WireError::OutOfRange {
+            field: "yaw_mrad",
+            ..
+        })
+    ));
+    assert!(matches!(
+        decode_frame(&[0xff, 0xff, 0xff]),
+        Err(WireError::Decode(_))
+    ));
+}
+
+#[test]
+fn yaw_is_wrapped_into_a_half_turn_each_side() {
+    let mut w = v1::Detection3D::default();
+    detection_to_wire(
+        &detection([0.0; 3], [1.0; 3], 3.0 * std::f64::consts::PI),
+        &mut w,
+    )
+    .unwrap();
+    assert!(w.yaw_mrad.abs() == 3142);
+    detection_to_wire(&detection([0.0; 3], [1.0; 3], -0.25), &mut w).unwrap();
+    assert_eq!(w.yaw_mrad, -250);
+}
+
+#[test]
+fn encoder_skips_unrepresentable_detections_and_reuses_its_buffers() {
+    let mut enc = FrameEncoder::new();
+    let frame = DetectionFrame {
+        robot: "r1".into(),
+        camera: "front".into(),
+        seq: 7,
+        capture_time_ns: 1,
+        publish_time_ns: 2,
+        detections: vec![
+            detection([0.1, 0.2, 3.0], [1.0; 3], 0.5),
+            detection([0.1, f64::INFINITY, 3.0], [1.0; 3], 0.5),
+        ],
+        class_names: vec!["pallet".into()],
+    };
+    let bytes = enc.encode(&frame).to_vec();
+    assert_eq!(enc.last_skipped.len(), 1);
+    let back = decode_frame(&bytes).unwrap();
+    assert_eq!(back.detections.len(), 1);
+    assert_eq!(back.seq, 7);
+    assert_eq!(back.class_names, vec!["pallet".to_string()]);
+    let again = enc.encode(&frame).to_vec();
+    assert_eq!(bytes, again);
+}
+
+fn arb_detection() -> impl Strategy<Value = Detection3D> {
+    (
+        0..=MAX_CLASS_ID,
+        0.0f32..=1.0,
+        (0..=MAX_PIXEL, 0..=MAX_PIXEL, 0..=MAX_PIXEL, 0..=MAX_PIXEL),
+        prop::array::uniform3(-1048.0f64..1048.0),
+        prop::array::uniform3(0.0f64..2097.0),
+        -10.0f64..10.0,
+        0usize..5_000_000,
+    )
+        .prop_map(
+            |(class_id, score, (a, b, c, d), center_m, size_m, yaw_rad, points)| Detection3D {
+                class_id,
+                score,
+                bbox: PixelBox {
+                    x1: a.min(c),
+                    y1: b.min(d),
+                    x2: a.max(c),
+                    y2: b.max(d),
+                },
+                pose: Pose3D {
+                    center_m,
+                    size_m,
+                    yaw_rad,
+                    points,
+                },
+            },
+        )
+}
+
+proptest! {
+    #[test]
+    fn every_representable_detection_fits_the_bound(d in arb_detection()) {
+        let mut w = v1::Detection3D::default();
+        detection_to_wire(&d, &mut w).unwrap();
+        prop_assert!(detection_wire_len(&w) <= MAX_DETECTION_BYTES);
+    }
+
+    #[test]
+    fn frames_round_trip_within_quantisation(
+        dets in prop::collection::vec(arb_detection(), 0..8),
+        seq in any::<u64>(),
+        t in any::<u64>(),
+    ) {
+        let frame = DetectionFrame {
+            robot: "robot-7".into(),
+            camera: "front".into(),
+            seq,
+            capture_time_ns: t,
+            publish_time_ns: t.wrapping_add(5),
+            detections: dets.clone(),
+            class_names: vec!["pallet".into(), "forklift".into()],
+        };
+        let mut enc = FrameEncoder::new();
+        let back = decode_frame(enc.encode(&frame)).unwrap();
+        prop_assert!(enc.last_skipped.is_empty());
+        prop_assert_eq!(back.seq, seq);
+        prop_assert_eq!(back.capture_time_ns, t);
+        prop_assert_eq!(&back.class_names, &frame.class_names);
+        prop_assert_eq!(back.detections.len(), dets.len());
+        for (a, b) in dets.iter().zip(&back.detections) {
+            prop_assert_eq!(a.class_id, b.class_id);
+            prop_assert_eq!(a.bbox, b.bbox);
+            prop_assert!((a.score - b.score).abs() <= 0.5 / SCORE_SCALE + 1e-6);
+            for k in 0..3 {
+                prop_assert!((a.pose.center_m[k] - b.pose.center_m[k]).abs() <= 0.0005 + 1e-9);
+                prop_assert!((a.pose.size_m[k] - b.pose.size_m[k]).abs() <= 0.0005 + 1e-9);
+            }
+            let dyaw = wrap_angle(a.pose.yaw_rad - b.pose.yaw_rad).abs();
+            prop_assert!(dyaw <= 0.0006, "yaw {} vs {}", a.pose.yaw_rad, b.pose.yaw_rad);
+            prop_assert_eq!(b.pose.points, a.pose.points.min(MAX_POINT_COUNT as usize));
+        }
+        // The wire form itself is stable: decode(encode(w)) == w.
+        let w = frame_to_wire(&back).unwrap();
+        let w2 = v1::DetectionFrame::decode(w.encode_to_vec().as_slice()).unwrap();
+        prop_assert_eq!(w, w2);
+    }
+}

@@ -198,3 +198,81 @@ pub async fn client_of_router(port: u16) -> zenoh::Session {
         .unwrap();
     within("client of router", zenoh::open(c)).await.unwrap()
 }
+
+/// Writes a three-image BOP recording of [`test_frame`] to `root` with the crate's recording
+/// writer (classes 1 = pallet, 2 = stillage; depth scale 0.1 mm; ground truth with
+/// `scene_gt_info.json` boxes): the fixture of the recorded-scene tests, made here in code.
+pub fn write_recording(root: &Path) {
+    use hdf3d::recording::writer::{depth_to_raw, DatasetWriter, FrameToWrite, InstanceToWrite};
+    use hdf3d::recording::{DatasetCamera, GtInfo, GtPose, SceneCamera};
+    use std::collections::BTreeMap;
+
+    let frame = test_frame();
+    let intrinsics = frame.intrinsics.unwrap();
+    let (w, h) = (frame.depth.width, frame.depth.height);
+    let classes: BTreeMap<u32, String> =
+        [(1, "pallet".to_string()), (2, "stillage".to_string())].into();
+    let camera = DatasetCamera {
+        intrinsics,
+        width: w,
+        height: h,
+        depth_scale: 0.1,
+    };
+    let ds = DatasetWriter::create(root, &classes, None, Some(&camera)).unwrap();
+    let mut scene = ds.scene("test", 1).unwrap();
+    let rgb = hdf3d::image::RgbImage {
+        width: w,
+        height: h,
+        rgb: vec![128; w * h * 3],
+    };
+    let mut raw = Vec::new();
+    depth_to_raw(&frame.depth, 0.1, &mut raw);
+    let gt = frame.ground_truth.clone().unwrap();
+    let instances: Vec<InstanceToWrite<'_>> = gt
+        .iter()
+        .map(|b| {
+            let xywh = [
+                b.bbox.x1 as i64,
+                b.bbox.y1 as i64,
+                b.bbox.width() as i64,
+                b.bbox.height() as i64,
+            ];
+            let count = b.bbox.area() as u64;
+            InstanceToWrite {
+                pose: GtPose {
+                    obj_id: if b.class_name == "pallet" { 1 } else { 2 },
+                    cam_r_m2c: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+                    cam_t_m2c_mm: [0.0, 0.0, 2000.0],
+                },
+                info: GtInfo {
+                    bbox_obj: xywh,
+                    bbox_visib: xywh,
+                    px_count_all: count,
+                    px_count_valid: count,
+                    px_count_visib: count,
+                    visib_fract: 1.0,
+                },
+                mask_visib: None,
+            }
+        })
+        .collect();
+    for im_id in 0..3 {
+        scene
+            .write_frame(
+                im_id,
+                &FrameToWrite {
+                    rgb: &rgb,
+                    depth_raw: &raw,
+                    camera: SceneCamera {
+                        intrinsics,
+                        depth_scale: 0.1,
+                        cam_r_w2c: None,
+                        cam_t_w2c_mm: None,
+                    },
+                    instances: Some(&instances),
+                },
+            )
+            .unwrap();
+    }
+    scene.finish().unwrap();
+}

@@ -14,10 +14,15 @@ use crate::transport::keys::parse_target;
 pub struct Args {
     #[command(subcommand)]
     pub action: Action,
+}
+
+/// What every `config` action takes besides its own arguments.
+#[derive(Debug, clap::Args)]
+pub struct Common {
     #[command(flatten)]
     pub client: ClientArgs,
     /// Seconds to wait for the reply.
-    #[arg(long, default_value_t = 5.0, global = true)]
+    #[arg(long, default_value_t = 5.0)]
     pub timeout: f64,
 }
 
@@ -27,6 +32,8 @@ pub enum Action {
     Get {
         /// The camera, as ROBOT/CAMERA.
         target: String,
+        #[command(flatten)]
+        common: Common,
     },
     /// Change settings: key=value pairs, dotted keys for nested fields.
     Set {
@@ -35,27 +42,34 @@ pub enum Action {
         /// For example classes.pallet.resolution=10 pose=oriented min_score=0.5.
         #[arg(required = true)]
         changes: Vec<String>,
+        #[command(flatten)]
+        common: Common,
     },
 }
 
 /// Runs `hdf3d config`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let (target, payload) = match &args.action {
-        Action::Get { target } => (target, None),
-        Action::Set { target, changes } => (
+    let (target, payload, common) = match &args.action {
+        Action::Get { target, common } => (target, None, common),
+        Action::Set {
+            target,
+            changes,
+            common,
+        } => (
             target,
             Some(
                 change_from_pairs(changes)
                     .map_err(|e| anyhow::anyhow!("{e}"))?
                     .to_string(),
             ),
+            common,
         ),
     };
     let (robot, camera) = parse_target(target)?;
-    let key = args.client.keys()?.config(&robot, &camera)?;
+    let key = common.client.keys()?.config(&robot, &camera)?;
     runtime()?.block_on(async {
-        let session = args.client.open().await?;
-        let reply = query(&session, &key, payload, args.timeout).await;
+        let session = common.client.open().await?;
+        let reply = query(&session, &key, payload, common.timeout).await;
         let _ = session.close().await;
         println!("{}", pretty(&reply?));
         Ok(())

@@ -27,7 +27,8 @@ use zenoh::query::{Query, Queryable};
 pub use config::{CameraConfig, ConfigError, DaemonConfig, Settings, SourceConfig};
 
 use crate::detector::ground_truth::GroundTruthDetector;
-use crate::detector::Detector;
+use crate::detector::{Detector, LOCO_CLASSES};
+use crate::source::recorded::RecordedSource;
 use crate::source::FrameSource;
 use crate::transport::session::Role;
 use crate::transport::{self, Keys};
@@ -56,17 +57,22 @@ fn zerr(e: impl std::fmt::Display) -> DaemonError {
     DaemonError::Zenoh(e.to_string())
 }
 
-/// Creates a camera's detector: `ground_truth` (class table from the source, else LOCO) or an
-/// ONNX model.
+/// Creates a camera's detector: `ground_truth` (class table: LOCO, then the source's other
+/// classes) or an ONNX model.
 pub fn make_detector(
     spec: &str,
     source_classes: Option<Vec<String>>,
 ) -> Result<Box<dyn Detector>, String> {
     if spec == "ground_truth" {
-        return Ok(Box::new(match source_classes {
-            Some(c) => GroundTruthDetector::new(c),
-            None => GroundTruthDetector::loco(),
-        }));
+        // The LOCO table first, so class ids agree with the YOLO models; then any other class
+        // the recording names.
+        let mut names: Vec<String> = LOCO_CLASSES.iter().map(|s| s.to_string()).collect();
+        for c in source_classes.unwrap_or_default() {
+            if !names.contains(&c) {
+                names.push(c);
+            }
+        }
+        return Ok(Box::new(GroundTruthDetector::new(names)));
     }
     Err(format!(
         "detector {spec:?}: the ONNX detector is not part of this build yet; use ground_truth"
@@ -76,9 +82,16 @@ pub fn make_detector(
 /// Builds a camera's frame source from its config.
 pub fn make_source(config: &SourceConfig) -> Result<Box<dyn FrameSource>, String> {
     match config {
-        SourceConfig::Recorded { .. } => {
-            Err("the recorded-frame source is not part of this build yet".to_string())
-        }
+        SourceConfig::Recorded {
+            dataset,
+            split,
+            scene,
+            rate_hz,
+            looping,
+        } => Ok(Box::new(
+            RecordedSource::open(dataset, split, *scene, *rate_hz, *looping)
+                .map_err(|e| e.to_string())?,
+        )),
     }
 }
 

@@ -8,6 +8,8 @@ use std::time::Duration;
 
 use crate::frame::CameraFrame;
 
+pub mod recorded;
+
 /// Why a source could not produce a frame.
 #[derive(Debug, thiserror::Error)]
 pub enum SourceError {

@@ -93,3 +93,81 @@ async fn a_missing_recording_refuses_to_start_naming_it() {
         .to_string();
     assert!(e.contains("r1/front") && e.contains("nowhere"), "{e}");
 }
+
+/// The ONNX detector in the daemon: the known-output tiny YOLO model in `models/` (see
+/// the detector tests for how it was made) on the committed `tests/data/bop_small` recording.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_onnx_detector_runs_on_its_named_thread() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let mut cfg = config(dir.path(), vec![ep(port)], vec![]);
+    cfg.cameras[0].detector = root.join("models/tiny-detect.onnx").display().to_string();
+    cfg.cameras[0].source = SourceConfig::Recorded {
+        dataset: root.join("tests/data/bop_small"),
+        split: "test".into(),
+        scene: None,
+        rate_hz: 20.0,
+        looping: true,
+    };
+    let mut daemon = tokio::spawn(hdf3d::daemon::run(cfg, std::future::pending()));
+    let session = client(vec![ep(port)]).await;
+    // Wait until the daemon answers (loading the model takes a moment); fail with its error if
+    // it stopped.
+    within("daemon up", async {
+        loop {
+            if daemon.is_finished() {
+                panic!("daemon stopped: {:?}", (&mut daemon).await);
+            }
+            if hdf3d::cli::status::query(&session, "hdf3d/r1/front/status", None, 0.5)
+                .await
+                .is_ok()
+            {
+                break;
+            }
+        }
+    })
+    .await;
+    let sub = within(
+        "subscribe",
+        session.declare_subscriber("hdf3d/r1/front/detections"),
+    )
+    .await
+    .unwrap();
+    let f = frame_where(&sub, "a frame from the model", |f| {
+        !f.class_names.is_empty()
+    })
+    .await;
+    assert_eq!(f.class_names, hdf3d::detector::LOCO_CLASSES);
+    let status = within("status", async {
+        loop {
+            if let Ok(s) =
+                hdf3d::cli::status::query(&session, "hdf3d/r1/front/status", None, 2.0).await
+            {
+                let v: serde_json::Value = serde_json::from_str(&s).unwrap();
+                if v["frames_out"].as_u64().unwrap_or(0) >= 2 {
+                    break v;
+                }
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+        }
+    })
+    .await;
+    assert!(
+        status["model"].as_str().unwrap().contains("tiny-detect"),
+        "{status}"
+    );
+    assert!(status["last_error"].is_null(), "{status}");
+    assert!(status["latency"]["detect"]["p50_us"].as_f64().unwrap() > 0.0);
+    // The detector lives on the camera's named inference thread (Linux shows thread names).
+    if let Ok(tasks) = std::fs::read_dir("/proc/self/task") {
+        let names: Vec<String> = tasks
+            .filter_map(|t| std::fs::read_to_string(t.ok()?.path().join("comm")).ok())
+            .map(|n| n.trim().to_string())
+            .collect();
+        assert!(names.iter().any(|n| n == "infer r1/front"), "{names:?}");
+        assert!(names.iter().any(|n| n == "source r1/front"), "{names:?}");
+    }
+    within("close", session.close()).await.unwrap();
+    daemon.abort();
+}

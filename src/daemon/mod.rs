@@ -27,6 +27,7 @@ use zenoh::query::{Query, Queryable};
 pub use config::{CameraConfig, ConfigError, DaemonConfig, Settings, SourceConfig};
 
 use crate::detector::ground_truth::GroundTruthDetector;
+use crate::detector::yolo::{YoloConfig, YoloDetector};
 use crate::detector::{Detector, LOCO_CLASSES};
 use crate::source::recorded::RecordedSource;
 use crate::source::FrameSource;
@@ -58,7 +59,8 @@ fn zerr(e: impl std::fmt::Display) -> DaemonError {
 }
 
 /// Creates a camera's detector: `ground_truth` (class table: LOCO, then the source's other
-/// classes) or an ONNX model.
+/// classes) or a YOLO `.onnx` model with Ultralytics' default thresholds (its ONNX Runtime
+/// session is created here and then owned by the camera's inference thread).
 pub fn make_detector(
     spec: &str,
     source_classes: Option<Vec<String>>,
@@ -74,9 +76,8 @@ pub fn make_detector(
         }
         return Ok(Box::new(GroundTruthDetector::new(names)));
     }
-    Err(format!(
-        "detector {spec:?}: the ONNX detector is not part of this build yet; use ground_truth"
-    ))
+    let detector = YoloDetector::new(&YoloConfig::new(spec)).map_err(|e| e.to_string())?;
+    Ok(Box::new(detector))
 }
 
 /// Builds a camera's frame source from its config.

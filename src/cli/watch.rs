@@ -91,6 +91,18 @@ impl ClassTables {
         }
         entry
     }
+
+    /// Whether the camera's table is known.
+    pub fn knows(&self, f: &DetectionFrame) -> bool {
+        self.0
+            .get(&format!("{}/{}", f.robot, f.camera))
+            .is_some_and(|t| !t.is_empty())
+    }
+
+    /// Sets a camera's table (as learnt from its status).
+    pub fn set(&mut self, robot: &str, camera: &str, names: Vec<String>) {
+        self.0.insert(format!("{robot}/{camera}"), names);
+    }
 }
 
 fn class_name(classes: &[String], id: u32) -> String {
@@ -159,6 +171,18 @@ pub fn format_json(f: &DetectionFrame, classes: &[String]) -> String {
     .to_string()
 }
 
+/// The class table in a camera's status, if it answers within a second.
+async fn classes_from_status(
+    session: &zenoh::Session,
+    keys: &Keys,
+    f: &DetectionFrame,
+) -> Option<Vec<String>> {
+    let key = keys.status(&f.robot, &f.camera).ok()?;
+    let text = super::status::query(session, &key, None, 1.0).await.ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    serde_json::from_value(v.get("classes")?.clone()).ok()
+}
+
 async fn watch(args: Args) -> anyhow::Result<()> {
     let keys = args.client.keys()?;
     let keyexpr = args
@@ -184,6 +208,12 @@ async fn watch(args: Args) -> anyhow::Result<()> {
                 let Ok(sample) = s else { break };
                 match crate::wire::decode_frame(&sample.payload().to_bytes()) {
                     Ok(frame) => {
+                        if !tables.knows(&frame) && frame.class_names.is_empty() {
+                            // Joined between two frames carrying the table: ask the camera.
+                            if let Some(names) = classes_from_status(&session, &keys, &frame).await {
+                                tables.set(&frame.robot, &frame.camera, names);
+                            }
+                        }
                         let classes = tables.update(&frame);
                         let line = if args.json { format_json(&frame, classes) } else { format_line(&frame, classes) };
                         println!("{line}");

@@ -19,6 +19,7 @@ async fn frames_arrive_with_the_expected_detections() {
         vec![memory_source(20.0, true)],
     );
     let session = client(vec![ep(port)]).await;
+    ready(&session).await;
     let sub = within(
         "subscribe",
         session.declare_subscriber("hdf3d/*/*/detections"),
@@ -63,6 +64,7 @@ async fn config_get_set_refuse_and_survive_a_restart() {
     let cfg = config(dir.path(), vec![ep(port)], vec![]);
     let daemon = spawn_daemon(cfg.clone(), vec![memory_source(20.0, true)]);
     let session = client(vec![ep(port)]).await;
+    ready(&session).await;
     let key = "hdf3d/r1/front/config";
 
     let get = |s: &zenoh::Session| {
@@ -115,6 +117,7 @@ async fn config_get_set_refuse_and_survive_a_restart() {
     // A new daemon on the same state file starts with the change.
     let daemon = spawn_daemon(cfg, vec![memory_source(20.0, true)]);
     let session = client(vec![ep(port)]).await;
+    ready(&session).await;
     let restarted = within("get after restart", async {
         loop {
             match query(&session, key, None, 2.0).await {
@@ -138,6 +141,7 @@ async fn a_change_applies_from_the_next_frame() {
         vec![memory_source(20.0, true)],
     );
     let session = client(vec![ep(port)]).await;
+    ready(&session).await;
     let sub = within(
         "subscribe",
         session.declare_subscriber("hdf3d/r1/front/detections"),
@@ -172,6 +176,7 @@ async fn status_reports_counts_latency_and_model() {
         vec![memory_source(50.0, true)],
     );
     let session = client(vec![ep(port)]).await;
+    ready(&session).await;
     let status = within("status with frames", async {
         loop {
             if let Ok(t) = query(&session, "hdf3d/r1/front/status", None, 2.0).await {
@@ -282,6 +287,7 @@ async fn publishing_resumes_after_the_router_restarts() {
     };
     let daemon = spawn_daemon(cfg, vec![memory_source(20.0, true)]);
     let session = client_of_router(port).await;
+    ready(&session).await;
     let sub = within(
         "subscribe",
         session.declare_subscriber("hdf3d/r1/front/detections"),
@@ -314,4 +320,68 @@ async fn publishing_resumes_after_the_router_restarts() {
     within("close", session.close()).await.unwrap();
     daemon.stop().await;
     within("router close", r.close()).await.unwrap();
+}
+
+/// A source far faster than the pipeline (a 640x480 frame whose one box covers it, offered at
+/// 1000 Hz): frames waiting are replaced by newer ones, never queued, and every frame is
+/// accounted for as published, dropped or in flight.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_slow_pipeline_drops_old_frames_and_counts_them() {
+    use hdf3d::frame::{CameraFrame, GroundTruthBox};
+    use hdf3d::image::{DepthImage, PixelBox};
+    let (w, h) = (640, 480);
+    let mut depth = DepthImage::new(w, h);
+    for (i, d) in depth.depth_m.iter_mut().enumerate() {
+        *d = 2.0 + (i % 97) as f64 * 0.01;
+    }
+    let big = CameraFrame {
+        depth,
+        intrinsics: test_frame().intrinsics,
+        ground_truth: Some(vec![GroundTruthBox {
+            gt_idx: 0,
+            class_name: "pallet".into(),
+            bbox: PixelBox {
+                x1: 0,
+                y1: 0,
+                x2: w - 1,
+                y2: h - 1,
+            },
+        }]),
+        ..Default::default()
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let source = Box::new(hdf3d::source::MemorySource::new(
+        vec![big],
+        None,
+        1000.0,
+        true,
+    ));
+    let daemon = spawn_daemon(config(dir.path(), vec![ep(port)], vec![]), vec![source]);
+    let session = client(vec![ep(port)]).await;
+    ready(&session).await;
+    let status = within("drops", async {
+        loop {
+            if let Ok(t) = query(&session, "hdf3d/r1/front/status", None, 2.0).await {
+                let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+                if v["frames_dropped"].as_u64().unwrap_or(0) >= 3
+                    && v["frames_out"].as_u64().unwrap_or(0) >= 2
+                {
+                    break v;
+                }
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    })
+    .await;
+    let n = |k: &str| status[k].as_u64().unwrap();
+    let accounted = n("frames_out") + n("frames_dropped") + n("frame_errors");
+    // At most one frame in the slot and one in inference are not yet accounted for (the counters
+    // are read at slightly different moments, hence the slack of one more).
+    assert!(
+        n("frames_in") >= accounted && n("frames_in") <= accounted + 3,
+        "{status}"
+    );
+    within("close", session.close()).await.unwrap();
+    daemon.stop().await;
 }

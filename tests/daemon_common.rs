@@ -276,3 +276,24 @@ pub fn write_recording(root: &Path) {
     }
     scene.finish().unwrap();
 }
+
+/// Waits until camera r1/front answers a status query through `session` (the daemon is up and
+/// this session connected to it).
+pub async fn ready(session: &zenoh::Session) {
+    ready_camera(session, "hdf3d/r1/front/status").await
+}
+
+/// Waits until the status queryable `key` answers through `session`.
+pub async fn ready_camera(session: &zenoh::Session, key: &str) {
+    within("daemon ready", async {
+        loop {
+            if hdf3d::cli::status::query(session, key, None, 0.5)
+                .await
+                .is_ok()
+            {
+                break;
+            }
+        }
+    })
+    .await
+}

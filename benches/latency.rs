@@ -139,10 +139,9 @@ fn latency(c: &mut Criterion) {
     >|
      -> (f64, usize, usize) {
         let s: zenoh::sample::Sample = rt
-            .block_on(tokio::time::timeout(
-                Duration::from_secs(10),
-                sub.recv_async(),
-            ))
+            .block_on(async {
+                tokio::time::timeout(Duration::from_secs(10), sub.recv_async()).await
+            })
             .expect("a frame within 10 s")
             .unwrap();
         let now = unix_now_ns();

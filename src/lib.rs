@@ -35,5 +35,6 @@ pub mod hdf;
 pub mod image;
 pub mod recording;
 pub mod source;
+pub mod synth;
 pub mod transport;
 pub mod wire;

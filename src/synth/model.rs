@@ -1,0 +1,798 @@
+//! The objects of a synthetic warehouse, built from boxes at real dimensions, in their model
+//! frames: the five LOCO classes (EUR pallet, small load carriers, wire-mesh stillage, pallet
+//! truck, counterbalance forklift) and distractors without ground truth.
+//!
+//! Model frames: X along the object's length (for the forklift and the pallet truck, towards the
+//! fork tips), Y along its width, Z up; the origin is the centre of the footprint on the floor, so
+//! the model box is `[-L/2, -W/2, 0] + [L, W, H]`. Every part lies inside that box, and the box
+//! is tight (the parts reach all six faces), so `models_info.json` states the real outer size.
+
+use super::rng::Rng;
+
+/// A surface colour: diffuse RGB albedo in `[0, 1]`. Its luminance also stands for the surface's
+/// near-infrared reflectivity, which the time-of-flight sensor model uses for dropouts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Material {
+    pub rgb: [f32; 3],
+}
+
+impl Material {
+    pub const fn new(r: f32, g: f32, b: f32) -> Self {
+        Self { rgb: [r, g, b] }
+    }
+
+    /// Luminance in `[0, 1]`.
+    pub fn luminance(&self) -> f32 {
+        0.299 * self.rgb[0] + 0.587 * self.rgb[1] + 0.114 * self.rgb[2]
+    }
+
+    /// The colour scaled by `f` (clamped to `[0, 1]`), for per-instance variation.
+    pub fn scaled(&self, f: f32) -> Self {
+        Self {
+            rgb: self.rgb.map(|c| (c * f).clamp(0.0, 1.0)),
+        }
+    }
+}
+
+/// A box part: centre, unit axes (the columns of its rotation) and half extents along them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Part {
+    pub center: [f64; 3],
+    pub axes: [[f64; 3]; 3],
+    pub half: [f64; 3],
+    pub material: Material,
+}
+
+const IDENTITY_AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+impl Part {
+    /// An axis-aligned part from its corners.
+    pub fn cuboid(min: [f64; 3], max: [f64; 3], material: Material) -> Self {
+        Self {
+            center: [0, 1, 2].map(|i| 0.5 * (min[i] + max[i])),
+            axes: IDENTITY_AXES,
+            half: [0, 1, 2].map(|i| 0.5 * (max[i] - min[i]).abs()),
+            material,
+        }
+    }
+
+    /// A part rotated by `angle` about the Z axis (yaw).
+    pub fn yawed(center: [f64; 3], size: [f64; 3], angle: f64, material: Material) -> Self {
+        let (s, c) = angle.sin_cos();
+        Self {
+            center,
+            axes: [[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]],
+            half: size.map(|v| 0.5 * v),
+            material,
+        }
+    }
+
+    /// A thin bar from `a` to `b` with a square cross-section of side `thickness`, its
+    /// cross-section axes chosen so that one lies in the horizontal plane.
+    pub fn bar(a: [f64; 3], b: [f64; 3], thickness: f64, material: Material) -> Self {
+        let d = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
+        let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
+        let x = d.map(|v| v / len);
+        // A horizontal axis perpendicular to the bar (Y when the bar is vertical).
+        let h = (x[0] * x[0] + x[1] * x[1]).sqrt();
+        let y = if h > 1e-9 {
+            [-x[1] / h, x[0] / h, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let z = [
+            x[1] * y[2] - x[2] * y[1],
+            x[2] * y[0] - x[0] * y[2],
+            x[0] * y[1] - x[1] * y[0],
+        ];
+        Self {
+            center: [0, 1, 2].map(|i| 0.5 * (a[i] + b[i])),
+            axes: [x, y, z],
+            half: [0.5 * len, 0.5 * thickness, 0.5 * thickness],
+            material,
+        }
+    }
+
+    /// The eight corners.
+    pub fn corners(&self) -> [[f64; 3]; 8] {
+        let mut out = [[0.0; 3]; 8];
+        for (k, o) in out.iter_mut().enumerate() {
+            let s = [
+                if k & 1 == 0 { -1.0 } else { 1.0 },
+                if k & 2 == 0 { -1.0 } else { 1.0 },
+                if k & 4 == 0 { -1.0 } else { 1.0 },
+            ];
+            for (i, oi) in o.iter_mut().enumerate() {
+                *oi = self.center[i]
+                    + s[0] * self.half[0] * self.axes[0][i]
+                    + s[1] * self.half[1] * self.axes[1][i]
+                    + s[2] * self.half[2] * self.axes[2][i];
+            }
+        }
+        out
+    }
+}
+
+/// The axis-aligned bounds `(min, max)` of some parts; `None` for no parts.
+pub fn bounds(parts: &[Part]) -> Option<([f64; 3], [f64; 3])> {
+    let mut it = parts.iter().flat_map(|p| p.corners());
+    let first = it.next()?;
+    let (mut lo, mut hi) = (first, first);
+    for c in it {
+        for i in 0..3 {
+            lo[i] = lo[i].min(c[i]);
+            hi[i] = hi[i].max(c[i]);
+        }
+    }
+    Some((lo, hi))
+}
+
+/// Moves parts so that their bounds are centred on X and Y and start at Z = 0.
+fn recentre(parts: &mut [Part]) {
+    if let Some((lo, hi)) = bounds(parts) {
+        shift(parts, [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2]]);
+    }
+}
+
+/// Moves parts by `-off`.
+fn shift(parts: &mut [Part], off: [f64; 3]) {
+    for p in parts.iter_mut() {
+        for i in 0..3 {
+            p.center[i] -= off[i];
+        }
+    }
+}
+
+/// A ground-truth model: one BOP `obj_id`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum ModelKind {
+    Forklift,
+    Pallet,
+    PalletTruck,
+    /// A small load carrier (KLT) 600 x 400 x 280 mm.
+    Klt6428,
+    Stillage,
+    /// KLT 400 x 300 x 220 mm.
+    Klt4322,
+    /// KLT 300 x 200 x 147 mm.
+    Klt3215,
+}
+
+impl ModelKind {
+    /// Every model in `obj_id` order.
+    pub const ALL: [ModelKind; 7] = [
+        ModelKind::Forklift,
+        ModelKind::Pallet,
+        ModelKind::PalletTruck,
+        ModelKind::Klt6428,
+        ModelKind::Stillage,
+        ModelKind::Klt4322,
+        ModelKind::Klt3215,
+    ];
+
+    /// The BOP object id: 1-5 are the LOCO classes in [`crate::detector::LOCO_CLASSES`] order
+    /// (the 600 x 400 KLT stands for `small_load_carrier`); 6 and 7 are the other KLT sizes.
+    pub fn obj_id(self) -> u32 {
+        match self {
+            ModelKind::Forklift => 1,
+            ModelKind::Pallet => 2,
+            ModelKind::PalletTruck => 3,
+            ModelKind::Klt6428 => 4,
+            ModelKind::Stillage => 5,
+            ModelKind::Klt4322 => 6,
+            ModelKind::Klt3215 => 7,
+        }
+    }
+
+    /// The LOCO class name.
+    pub fn class_name(self) -> &'static str {
+        use crate::detector::LOCO_CLASSES;
+        match self {
+            ModelKind::Forklift => LOCO_CLASSES[0],
+            ModelKind::Pallet => LOCO_CLASSES[1],
+            ModelKind::PalletTruck => LOCO_CLASSES[2],
+            ModelKind::Klt6428 | ModelKind::Klt4322 | ModelKind::Klt3215 => LOCO_CLASSES[3],
+            ModelKind::Stillage => LOCO_CLASSES[4],
+        }
+    }
+
+    /// The model box `(min, size)` in metres, model frame: the bounds of the canonical parts.
+    pub fn model_box(self) -> ([f64; 3], [f64; 3]) {
+        let parts = self.parts(&Look::canonical(self));
+        // Every model has parts; the fallback is never taken.
+        let (lo, hi) = bounds(&parts).unwrap_or(([0.0; 3], [0.0; 3]));
+        (lo, [hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2]])
+    }
+
+    /// The parts of one instance with look `look`, in the model frame.
+    pub fn parts(self, look: &Look) -> Vec<Part> {
+        let mut parts = self.raw_parts(look);
+        // The model frame is the canonical look's recentred frame, so that a variant (raised
+        // forks) moves within the same model box instead of shifting the frame.
+        let canonical = self.raw_parts(&Look::canonical(self));
+        if let Some((lo, hi)) = bounds(&canonical) {
+            let off = [0.5 * (lo[0] + hi[0]), 0.5 * (lo[1] + hi[1]), lo[2]];
+            shift(&mut parts, off);
+        }
+        parts
+    }
+
+    /// Converts a point from the coordinates the part builders use into the model frame.
+    pub fn raw_to_model(self, p: [f64; 3]) -> [f64; 3] {
+        match bounds(&self.raw_parts(&Look::canonical(self))) {
+            Some((lo, hi)) => [
+                p[0] - 0.5 * (lo[0] + hi[0]),
+                p[1] - 0.5 * (lo[1] + hi[1]),
+                p[2] - lo[2],
+            ],
+            None => p,
+        }
+    }
+
+    fn raw_parts(self, look: &Look) -> Vec<Part> {
+        match self {
+            ModelKind::Forklift => forklift(look),
+            ModelKind::Pallet => eur_pallet(look.body),
+            ModelKind::PalletTruck => pallet_truck(look),
+            ModelKind::Klt6428 => klt([0.6, 0.4, 0.28], look.body),
+            ModelKind::Klt4322 => klt([0.4, 0.3, 0.22], look.body),
+            ModelKind::Klt3215 => klt([0.3, 0.2, 0.147], look.body),
+            ModelKind::Stillage => stillage(look.body),
+        }
+    }
+}
+
+/// Per-instance appearance and articulation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Look {
+    /// Main colour.
+    pub body: Material,
+    /// Second colour (forklift counterweight and mast).
+    pub trim: Material,
+    /// Fork height above the lowest position, metres (forklift only, `0..=1.0`).
+    pub fork_lift_m: f64,
+}
+
+pub const WOOD: Material = Material::new(0.72, 0.58, 0.40);
+pub const DARK: Material = Material::new(0.035, 0.035, 0.04);
+pub const STEEL_DARK: Material = Material::new(0.22, 0.22, 0.24);
+pub const GALVANISED: Material = Material::new(0.62, 0.63, 0.65);
+
+impl Look {
+    /// The look the model box is computed from (forks down).
+    pub fn canonical(kind: ModelKind) -> Self {
+        let body = match kind {
+            ModelKind::Pallet => WOOD,
+            ModelKind::Stillage => GALVANISED,
+            _ => Material::new(0.9, 0.7, 0.1),
+        };
+        Self {
+            body,
+            trim: STEEL_DARK,
+            fork_lift_m: 0.0,
+        }
+    }
+
+    /// A random plausible look for `kind`.
+    pub fn random(kind: ModelKind, rng: &mut Rng) -> Self {
+        let shade = rng.range(0.8, 1.1) as f32;
+        let body = match kind {
+            ModelKind::Pallet => {
+                if rng.chance(0.15) {
+                    // Black plastic pallets: hard for time-of-flight sensors.
+                    Material::new(0.06, 0.06, 0.065)
+                } else if rng.chance(0.1) {
+                    Material::new(0.25, 0.35, 0.6)
+                } else {
+                    WOOD.scaled(shade)
+                }
+            }
+            ModelKind::Klt6428 | ModelKind::Klt4322 | ModelKind::Klt3215 => *rng.pick(&[
+                Material::new(0.15, 0.35, 0.75),
+                Material::new(0.55, 0.57, 0.6),
+                Material::new(0.2, 0.5, 0.85),
+                Material::new(0.75, 0.2, 0.15),
+            ]),
+            ModelKind::Stillage => GALVANISED.scaled(shade),
+            ModelKind::Forklift | ModelKind::PalletTruck => *rng.pick(&[
+                Material::new(0.95, 0.75, 0.1),
+                Material::new(0.95, 0.45, 0.08),
+                Material::new(0.8, 0.12, 0.1),
+                Material::new(0.15, 0.35, 0.7),
+                Material::new(0.2, 0.55, 0.25),
+            ]),
+        };
+        Self {
+            body,
+            trim: STEEL_DARK.scaled(shade),
+            fork_lift_m: if kind == ModelKind::Forklift && rng.chance(0.4) {
+                rng.range(0.1, 1.0)
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+/// A EUR (EPAL) pallet, 1200 x 800 x 144 mm: 3 bottom boards, 9 blocks, 3 cross boards, 5 deck
+/// boards. The fork pockets between the blocks are open on all four sides.
+pub fn eur_pallet(m: Material) -> Vec<Part> {
+    let (l, w) = (1.2, 0.8);
+    let mut parts = Vec::with_capacity(20);
+    // Bottom boards and block rows run along X, at these Y positions and widths.
+    let rows = [(-w / 2.0, 0.1), (-0.0725, 0.145), (w / 2.0 - 0.1, 0.1)];
+    let block_x = [
+        (-l / 2.0, 0.145),
+        (-0.0725, 0.145),
+        (l / 2.0 - 0.145, 0.145),
+    ];
+    for &(y0, wy) in &rows {
+        parts.push(Part::cuboid(
+            [-l / 2.0, y0, 0.0],
+            [l / 2.0, y0 + wy, 0.022],
+            m,
+        ));
+        for &(x0, wx) in &block_x {
+            parts.push(Part::cuboid(
+                [x0, y0, 0.022],
+                [x0 + wx, y0 + wy, 0.1],
+                m.scaled(0.9),
+            ));
+        }
+    }
+    // Cross boards along Y over the block columns.
+    for &(x0, wx) in &block_x {
+        parts.push(Part::cuboid(
+            [x0, -w / 2.0, 0.1],
+            [x0 + wx, w / 2.0, 0.122],
+            m,
+        ));
+    }
+    // Deck boards along X: 145, 100, 145, 100, 145 mm wide, evenly spaced.
+    let widths = [0.145, 0.1, 0.145, 0.1, 0.145];
+    let gap = (w - widths.iter().sum::<f64>()) / 4.0;
+    let mut y = -w / 2.0;
+    for wy in widths {
+        parts.push(Part::cuboid(
+            [-l / 2.0, y, 0.122],
+            [l / 2.0, y + wy, 0.144],
+            m.scaled(1.05),
+        ));
+        y += wy + gap;
+    }
+    parts
+}
+
+/// An open small load carrier (KLT) of outer size `[l, w, h]`: floor and four walls.
+pub fn klt(size: [f64; 3], m: Material) -> Vec<Part> {
+    let [l, w, h] = size;
+    let t = 0.012;
+    let (x, y) = (l / 2.0, w / 2.0);
+    vec![
+        Part::cuboid([-x, -y, 0.0], [x, y, 0.012], m.scaled(0.9)),
+        Part::cuboid([-x, -y, 0.0], [x, -y + t, h], m),
+        Part::cuboid([-x, y - t, 0.0], [x, y, h], m),
+        Part::cuboid([-x, -y + t, 0.0], [-x + t, y - t, h], m.scaled(0.95)),
+        Part::cuboid([x - t, -y + t, 0.0], [x, y - t, h], m.scaled(0.95)),
+        // The reinforced rim, inside the outer box.
+        Part::cuboid([-x, -y, h - 0.02], [x, -y + 0.02, h], m.scaled(1.1)),
+        Part::cuboid([-x, y - 0.02, h - 0.02], [x, y, h], m.scaled(1.1)),
+    ]
+}
+
+/// A wire-mesh stillage 1200 x 800 x 970 mm: corner posts, a solid floor, a top rim and mesh
+/// sides of 6 mm wires on a 100 mm grid (see-through).
+pub fn stillage(m: Material) -> Vec<Part> {
+    let (x, y, h) = (0.6, 0.4, 0.97);
+    let post = 0.04;
+    let floor_z = [0.10, 0.13];
+    let wire = 0.006;
+    let mut parts = Vec::with_capacity(160);
+    for (sx, sy) in [(-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0), (1.0, 1.0)] {
+        let cx: f64 = sx * (x - post / 2.0);
+        let cy: f64 = sy * (y - post / 2.0);
+        parts.push(Part::cuboid(
+            [cx - post / 2.0, cy - post / 2.0, 0.0],
+            [cx + post / 2.0, cy + post / 2.0, h],
+            m.scaled(0.85),
+        ));
+    }
+    parts.push(Part::cuboid(
+        [-x + post, -y + post, floor_z[0]],
+        [x - post, y - post, floor_z[1]],
+        m.scaled(0.8),
+    ));
+    // Bottom frame and top rim.
+    for &(z0, z1) in &[(floor_z[0] - 0.02, floor_z[1]), (h - 0.03, h)] {
+        parts.push(Part::cuboid([-x, -y, z0], [x, -y + 0.03, z1], m));
+        parts.push(Part::cuboid([-x, y - 0.03, z0], [x, y, z1], m));
+        parts.push(Part::cuboid([-x, -y, z0], [-x + 0.03, y, z1], m));
+        parts.push(Part::cuboid([x - 0.03, -y, z0], [x, y, z1], m));
+    }
+    let (z_lo, z_hi) = (floor_z[1], h - 0.03);
+    let m_wire = m.scaled(1.05);
+    // Long sides (normal Y) and short sides (normal X).
+    for sy in [-1.0, 1.0] {
+        let yc: f64 = sy * (y - wire / 2.0);
+        let mut xi = -x + 0.1;
+        while xi < x - 0.05 {
+            parts.push(Part::cuboid(
+                [xi - wire / 2.0, yc - wire / 2.0, z_lo],
+                [xi + wire / 2.0, yc + wire / 2.0, z_hi],
+                m_wire,
+            ));
+            xi += 0.1;
+        }
+    }
+    for sx in [-1.0, 1.0] {
+        let xc: f64 = sx * (x - wire / 2.0);
+        let mut yi = -y + 0.1;
+        while yi < y - 0.05 {
+            parts.push(Part::cuboid(
+                [xc - wire / 2.0, yi - wire / 2.0, z_lo],
+                [xc + wire / 2.0, yi + wire / 2.0, z_hi],
+                m_wire,
+            ));
+            yi += 0.1;
+        }
+    }
+    let mut z = z_lo + 0.1;
+    while z < z_hi - 0.03 {
+        let (z0, z1) = (z - wire / 2.0, z + wire / 2.0);
+        parts.push(Part::cuboid([-x, -y, z0], [x, -y + wire, z1], m_wire));
+        parts.push(Part::cuboid([-x, y - wire, z0], [x, y, z1], m_wire));
+        parts.push(Part::cuboid([-x, -y, z0], [-x + wire, y, z1], m_wire));
+        parts.push(Part::cuboid([x - wire, -y, z0], [x, y, z1], m_wire));
+        z += 0.1;
+    }
+    parts
+}
+
+/// A hand pallet truck: two low forks 1150 mm long, the pump body at their heel, steering wheels
+/// and a thin dark handle leaning back (L-shaped in side view).
+pub fn pallet_truck(look: &Look) -> Vec<Part> {
+    let body = look.body;
+    let mut parts = Vec::with_capacity(16);
+    // Forks: X from the heel (0) to the tips (1.15).
+    for yc in [-0.2, 0.2] {
+        parts.push(Part::cuboid(
+            [0.0, yc - 0.08, 0.03],
+            [1.15, yc + 0.08, 0.085],
+            body,
+        ));
+        // Load rollers under the tips.
+        parts.push(Part::cuboid(
+            [0.95, yc - 0.05, 0.0],
+            [1.08, yc + 0.05, 0.03],
+            DARK,
+        ));
+    }
+    // Frame and pump body.
+    parts.push(Part::cuboid([-0.3, -0.28, 0.03], [0.0, 0.28, 0.2], body));
+    parts.push(Part::cuboid(
+        [-0.25, -0.11, 0.2],
+        [-0.05, 0.11, 0.48],
+        body.scaled(0.85),
+    ));
+    parts.push(Part::cuboid([-0.28, -0.09, 0.0], [-0.1, 0.09, 0.18], DARK));
+    // The handle: two bars from the pivot leaning back 18 degrees, and a grip.
+    let pivot = [-0.15, 0.0, 0.46];
+    let lean = 18f64.to_radians();
+    let len = 0.8;
+    let top = [
+        pivot[0] - len * lean.sin(),
+        0.0,
+        pivot[2] + len * lean.cos(),
+    ];
+    for yc in [-0.06, 0.06] {
+        parts.push(Part::bar(
+            [pivot[0], yc, pivot[2]],
+            [top[0], yc, top[2]],
+            0.03,
+            DARK,
+        ));
+    }
+    parts.push(Part::bar(
+        [top[0], -0.06, top[2]],
+        [top[0] - 0.05, -0.17, top[2] + 0.06],
+        0.03,
+        DARK,
+    ));
+    parts.push(Part::bar(
+        [top[0], 0.06, top[2]],
+        [top[0] - 0.05, 0.17, top[2] + 0.06],
+        0.03,
+        DARK,
+    ));
+    parts.push(Part::bar(
+        [top[0] - 0.05, -0.17, top[2] + 0.06],
+        [top[0] - 0.05, 0.17, top[2] + 0.06],
+        0.035,
+        DARK,
+    ));
+    parts
+}
+
+/// A counterbalance forklift, about 3.55 x 1.16 x 2.2 m: chassis, counterweight, wheels, seat,
+/// overhead guard, mast, carriage and forks (raised by `look.fork_lift_m`).
+pub fn forklift(look: &Look) -> Vec<Part> {
+    let (body, trim) = (look.body, look.trim);
+    let lift = look.fork_lift_m.clamp(0.0, 1.0);
+    let mut p = Vec::with_capacity(40);
+    p.push(Part::cuboid([-2.1, -0.55, 0.15], [-0.35, 0.55, 0.95], body));
+    p.push(Part::cuboid(
+        [-2.45, -0.55, 0.12],
+        [-1.85, 0.55, 1.08],
+        trim,
+    ));
+    // Wheels.
+    for (x0, x1, z1) in [(-0.75, -0.15, 0.6), (-2.12, -1.68, 0.44)] {
+        for (y0, y1) in [(-0.58, -0.36), (0.36, 0.58)] {
+            p.push(Part::cuboid([x0, y0, 0.0], [x1, y1, z1], DARK));
+        }
+    }
+    // Seat and steering.
+    p.push(Part::cuboid(
+        [-1.65, -0.25, 0.95],
+        [-1.15, 0.25, 1.05],
+        DARK,
+    ));
+    p.push(Part::cuboid([-1.7, -0.25, 1.05], [-1.6, 0.25, 1.45], DARK));
+    p.push(Part::bar([-0.9, 0.0, 0.95], [-1.0, 0.0, 1.35], 0.05, DARK));
+    p.push(Part::cuboid(
+        [-1.12, -0.17, 1.35],
+        [-0.88, 0.17, 1.39],
+        DARK,
+    ));
+    // Overhead guard: four posts and a slatted roof.
+    let guard = STEEL_DARK.scaled(0.5);
+    for x0 in [-0.78, -1.86] {
+        for y0 in [-0.52, 0.46] {
+            p.push(Part::cuboid(
+                [x0, y0, 0.95],
+                [x0 + 0.06, y0 + 0.06, 2.1],
+                guard,
+            ));
+        }
+    }
+    for k in 0..5 {
+        let y0 = -0.52 + f64::from(k) * 0.245;
+        p.push(Part::cuboid(
+            [-1.86, y0, 2.1],
+            [-0.72, y0 + 0.06, 2.16],
+            guard,
+        ));
+    }
+    p.push(Part::cuboid([-1.86, -0.52, 2.1], [-1.8, 0.52, 2.16], guard));
+    p.push(Part::cuboid(
+        [-0.78, -0.52, 2.1],
+        [-0.72, 0.52, 2.16],
+        guard,
+    ));
+    // Mast: two uprights with cross members, and the lift cylinder.
+    for y0 in [-0.42, 0.3] {
+        p.push(Part::cuboid(
+            [-0.32, y0, 0.05],
+            [-0.17, y0 + 0.12, 2.2],
+            trim,
+        ));
+    }
+    for z0 in [0.3, 2.05] {
+        p.push(Part::cuboid(
+            [-0.32, -0.42, z0],
+            [-0.22, 0.42, z0 + 0.1],
+            trim,
+        ));
+    }
+    p.push(Part::bar(
+        [-0.28, 0.0, 0.1],
+        [-0.28, 0.0, 1.6],
+        0.08,
+        trim.scaled(1.3),
+    ));
+    // Carriage, backrest and forks.
+    let z = lift;
+    p.push(Part::cuboid(
+        [-0.17, -0.45, z + 0.08],
+        [-0.12, 0.45, z + 0.5],
+        trim,
+    ));
+    for dz in [0.75, 1.0] {
+        p.push(Part::cuboid(
+            [-0.17, -0.45, z + dz],
+            [-0.13, 0.45, z + dz + 0.04],
+            trim,
+        ));
+    }
+    for yc in [-0.4, 0.0, 0.4] {
+        p.push(Part::cuboid(
+            [-0.17, yc - 0.02, z + 0.5],
+            [-0.13, yc + 0.02, z + 1.04],
+            trim,
+        ));
+    }
+    for yc in [-0.3, 0.3] {
+        p.push(Part::cuboid(
+            [-0.12, yc - 0.06, z],
+            [-0.07, yc + 0.06, z + 0.5],
+            STEEL_DARK,
+        ));
+        p.push(Part::cuboid(
+            [-0.12, yc - 0.06, z],
+            [1.1, yc + 0.06, z + 0.045],
+            STEEL_DARK,
+        ));
+    }
+    p
+}
+
+/// Distractors: objects in the scene without ground truth.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Distractor {
+    CardboardStack,
+    Barrel,
+    Transporter,
+    Pillar,
+    Cone,
+}
+
+impl Distractor {
+    pub const ALL: [Distractor; 5] = [
+        Distractor::CardboardStack,
+        Distractor::Barrel,
+        Distractor::Transporter,
+        Distractor::Pillar,
+        Distractor::Cone,
+    ];
+
+    /// Random parts for one distractor, recentred like the models.
+    pub fn parts(self, rng: &mut Rng) -> Vec<Part> {
+        let mut parts = match self {
+            Distractor::CardboardStack => cardboard_stack(rng, [0.8, 0.6], 3),
+            Distractor::Barrel => {
+                let m = *rng.pick(&[
+                    Material::new(0.1, 0.3, 0.7),
+                    Material::new(0.15, 0.5, 0.2),
+                    Material::new(0.7, 0.15, 0.1),
+                ]);
+                let (r, h) = (0.29, 0.88);
+                (0..4)
+                    .map(|k| {
+                        Part::yawed(
+                            [0.0, 0.0, h / 2.0],
+                            [2.0 * r, 2.0 * r * 0.414, h],
+                            f64::from(k) * std::f64::consts::FRAC_PI_4,
+                            m.scaled(1.0 - 0.05 * k as f32),
+                        )
+                    })
+                    .collect()
+            }
+            Distractor::Transporter => vec![
+                Part::cuboid(
+                    [-0.5, -0.35, 0.05],
+                    [0.5, 0.35, 0.3],
+                    Material::new(0.85, 0.85, 0.88),
+                ),
+                Part::cuboid([-0.45, -0.3, 0.0], [0.45, 0.3, 0.05], DARK),
+                Part::cuboid([0.3, -0.06, 0.3], [0.42, 0.06, 0.38], DARK),
+            ],
+            Distractor::Pillar => vec![Part::cuboid(
+                [-0.2, -0.2, 0.0],
+                [0.2, 0.2, 4.0],
+                Material::new(0.85, 0.75, 0.15),
+            )],
+            Distractor::Cone => vec![
+                Part::cuboid(
+                    [-0.18, -0.18, 0.0],
+                    [0.18, 0.18, 0.03],
+                    Material::new(0.1, 0.1, 0.1),
+                ),
+                Part::cuboid(
+                    [-0.1, -0.1, 0.03],
+                    [0.1, 0.1, 0.35],
+                    Material::new(0.95, 0.35, 0.05),
+                ),
+                Part::cuboid(
+                    [-0.05, -0.05, 0.35],
+                    [0.05, 0.05, 0.7],
+                    Material::new(0.95, 0.9, 0.9),
+                ),
+            ],
+        };
+        recentre(&mut parts);
+        parts
+    }
+}
+
+/// A stack of cardboard boxes within a `footprint` (x, y), up to `layers` high.
+pub fn cardboard_stack(rng: &mut Rng, footprint: [f64; 2], layers: usize) -> Vec<Part> {
+    let mut parts = Vec::new();
+    let n_layers = rng.int(1, layers.max(1));
+    let mut z = 0.0;
+    for _ in 0..n_layers {
+        let h = rng.range(0.2, 0.45);
+        let nx = rng.int(1, 2);
+        let ny = rng.int(1, 2);
+        let (cx, cy) = (footprint[0] / nx as f64, footprint[1] / ny as f64);
+        for i in 0..nx {
+            for j in 0..ny {
+                let m = Material::new(0.62, 0.47, 0.3).scaled(rng.range(0.85, 1.1) as f32);
+                let x0 = -footprint[0] / 2.0 + i as f64 * cx + 0.01;
+                let y0 = -footprint[1] / 2.0 + j as f64 * cy + 0.01;
+                parts.push(Part::cuboid(
+                    [x0, y0, z],
+                    [x0 + cx - 0.02, y0 + cy - 0.02, z + h],
+                    m,
+                ));
+            }
+        }
+        z += h;
+    }
+    parts
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pallet_box_is_exactly_eur_size() {
+        let (min, size) = ModelKind::Pallet.model_box();
+        for (a, b) in size.iter().zip([1.2, 0.8, 0.144]) {
+            assert!((a - b).abs() < 1e-12, "{size:?}");
+        }
+        assert!((min[0] + 0.6).abs() < 1e-12 && (min[1] + 0.4).abs() < 1e-12);
+        assert!(min[2].abs() < 1e-12);
+    }
+
+    #[test]
+    fn model_boxes_have_real_dimensions() {
+        let close = |k: ModelKind, want: [f64; 3]| {
+            let (_, s) = k.model_box();
+            for (a, b) in s.iter().zip(want) {
+                assert!((a - b).abs() < 1e-9, "{k:?}: {s:?} vs {want:?}");
+            }
+        };
+        close(ModelKind::Klt6428, [0.6, 0.4, 0.28]);
+        close(ModelKind::Klt4322, [0.4, 0.3, 0.22]);
+        close(ModelKind::Klt3215, [0.3, 0.2, 0.147]);
+        close(ModelKind::Stillage, [1.2, 0.8, 0.97]);
+        let (_, t) = ModelKind::PalletTruck.model_box();
+        assert!(
+            (t[0] - 1.55).abs() < 0.1 && (t[1] - 0.56).abs() < 0.01,
+            "{t:?}"
+        );
+        assert!(t[2] > 1.1 && t[2] < 1.4, "{t:?}");
+        let (_, f) = ModelKind::Forklift.model_box();
+        assert!(
+            (f[0] - 3.55).abs() < 1e-9 && (f[2] - 2.2).abs() < 1e-9,
+            "{f:?}"
+        );
+    }
+
+    #[test]
+    fn every_look_stays_inside_the_model_box() {
+        let mut rng = Rng::new(3);
+        for kind in ModelKind::ALL {
+            let (min, size) = kind.model_box();
+            for _ in 0..20 {
+                let look = Look::random(kind, &mut rng);
+                let parts = kind.parts(&look);
+                let (lo, hi) = bounds(&parts).unwrap();
+                for i in 0..3 {
+                    assert!(lo[i] >= min[i] - 1e-9, "{kind:?} {i}");
+                    assert!(hi[i] <= min[i] + size[i] + 1e-9, "{kind:?} {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn obj_ids_map_to_loco_classes_in_order() {
+        for (i, name) in crate::detector::LOCO_CLASSES.iter().enumerate() {
+            let kind = ModelKind::ALL[i];
+            assert_eq!(kind.obj_id() as usize, i + 1);
+            assert_eq!(kind.class_name(), *name);
+        }
+    }
+}

@@ -1,10 +1,68 @@
-//! `hdf3d synth`.
+//! `hdf3d synth`: generates synthetic warehouse recordings with exact ground truth, in the BOP
+//! layout.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use crate::synth::{write_dataset, SensorKind, SynthConfig};
 
 /// Arguments of `hdf3d synth`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Output directory (the data set root; created if missing, files in it overwritten).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Number of scenes (each a separate warehouse aisle and camera drive).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=999_999))]
+    pub scenes: u32,
+    /// Images per scene, played in order along the camera path.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=999_999))]
+    pub images: u32,
+    /// Seed: the same seed and arguments write the same bytes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Depth sensor model.
+    #[arg(long, value_enum, default_value_t = SensorKind::Ideal)]
+    pub sensor: SensorKind,
+    /// Image width, pixels.
+    #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    pub width: u32,
+    /// Image height, pixels.
+    #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(16..=8192))]
+    pub height: u32,
+}
 
 /// Runs `hdf3d synth`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("hdf3d synth is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let cfg = SynthConfig {
+        out: args.out.clone(),
+        scenes: args.scenes,
+        images_per_scene: args.images,
+        seed: args.seed,
+        sensor: args.sensor,
+        width: args.width as usize,
+        height: args.height as usize,
+    };
+    let started = std::time::Instant::now();
+    let summary = write_dataset(&cfg)
+        .with_context(|| format!("generating a synthetic data set in {}", args.out.display()))?;
+    let per_class: Vec<String> = summary
+        .visible_per_class
+        .iter()
+        .map(|(k, v)| format!("{k} {v}"))
+        .collect();
+    println!(
+        "wrote {} images ({} scenes, sensor {}, {}x{}) to {} in {:.1} s: {} ground-truth entries, visible: {}",
+        summary.images,
+        cfg.scenes,
+        cfg.sensor.name(),
+        cfg.width,
+        cfg.height,
+        cfg.out.display(),
+        started.elapsed().as_secs_f64(),
+        summary.instances,
+        per_class.join(", ")
+    );
+    Ok(())
 }

@@ -123,8 +123,14 @@ impl FrameGenerator {
         self.renderer
             .resolve(&scene.world, &mut self.ids, &mut self.rgb, &mut self.ir);
         let fx = self.renderer.intrinsics.fx;
-        self.sensor
-            .apply(&self.ideal_m, &self.ir, w, h, fx, rng, &mut self.measured_m);
+        self.sensor.apply(
+            &self.ideal_m,
+            &self.ir,
+            (w, h),
+            fx,
+            rng,
+            &mut self.measured_m,
+        );
         self.depth_raw.clear();
         self.depth_raw.extend(self.measured_m.iter().map(|&d| {
             let raw = (d * 1000.0 / DEPTH_SCALE_MM).round();

@@ -137,8 +137,8 @@ fn recentre(parts: &mut [Part]) {
 /// Moves parts by `-off`.
 fn shift(parts: &mut [Part], off: [f64; 3]) {
     for p in parts.iter_mut() {
-        for i in 0..3 {
-            p.center[i] -= off[i];
+        for (c, o) in p.center.iter_mut().zip(off) {
+            *c -= o;
         }
     }
 }

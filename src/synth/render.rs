@@ -213,6 +213,39 @@ impl World {
         self.boxes.len()
     }
 
+    /// The nearest surface along a world ray `origin + t * dir` with `t > t_min`: `(t, instance
+    /// id)`. A plain ray caster (slab tests against every box), independent of the rasteriser;
+    /// tests check the renderer against it.
+    pub fn raycast(&self, origin: [f64; 3], dir: [f64; 3], t_min: f64) -> Option<(f64, u16)> {
+        let mut best: Option<(f64, u16)> = None;
+        for g in &self.groups {
+            let far = best.map_or(f64::INFINITY, |b| b.0);
+            let aabb_axes = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+            let c = scale(add(g.lo, g.hi), 0.5);
+            let half = scale(sub(g.hi, g.lo), 0.5);
+            if slab(origin, dir, c, &aabb_axes, half, t_min, far).is_none() {
+                continue;
+            }
+            for b in &self.boxes[g.start..g.end] {
+                let mut units = [[0.0; 3]; 3];
+                let mut half = [0.0; 3];
+                for i in 0..3 {
+                    half[i] = dot(b.axes[i], b.axes[i]).sqrt();
+                    units[i] = if half[i] > 0.0 {
+                        scale(b.axes[i], 1.0 / half[i])
+                    } else {
+                        b.axes[i]
+                    };
+                }
+                let far = best.map_or(f64::INFINITY, |b| b.0);
+                if let Some(t) = slab(origin, dir, b.center, &units, half, t_min, far) {
+                    best = Some((t, b.id));
+                }
+            }
+        }
+        best
+    }
+
     /// A group's world bounds.
     pub fn group_bounds(&self, group: usize) -> Option<([f64; 3], [f64; 3])> {
         self.groups.get(group).map(|g| (g.lo, g.hi))
@@ -394,6 +427,12 @@ impl Renderer {
         let Some(g) = world.groups.get(group).copied() else {
             return Coverage::default();
         };
+        let frustum = Frustum::new(&self.intrinsics, self.width, self.height);
+        if culls_bounds(&frustum, world_to_camera, g.lo, g.hi) {
+            // Nothing of it in the image; BOP's enlarged-image bbox_obj is not needed, because
+            // an instance out of view is not listed.
+            return Coverage::default();
+        }
         if self.stamp_gen == u32::MAX {
             self.stamp.fill(0);
             self.stamp_gen = 0;
@@ -422,11 +461,12 @@ impl Renderer {
                     hi[1] = hi[1].max(p[1]);
                 }
                 scan_polygon(&sf.uv[..sf.n], w, h, |v, u0, u1| {
-                    for i in v * w + u0..v * w + u1 {
-                        if stamp[i] != gen {
-                            stamp[i] = gen;
+                    let base = v * w + u0;
+                    for (k, s) in stamp[base..v * w + u1].iter_mut().enumerate() {
+                        if *s != gen {
+                            *s = gen;
                             px_all += 1;
-                            if valid(i) {
+                            if valid(base + k) {
                                 px_valid += 1;
                             }
                         }
@@ -452,6 +492,39 @@ impl Renderer {
             bbox,
         }
     }
+}
+
+/// Entry distance of a ray into an oriented box (centre `c`, unit axes, half extents) within
+/// `(t_min, t_max)`; `None` when it misses. A ray starting inside hits at its exit.
+fn slab(
+    o: [f64; 3],
+    d: [f64; 3],
+    c: [f64; 3],
+    units: &[[f64; 3]; 3],
+    half: [f64; 3],
+    t_min: f64,
+    t_max: f64,
+) -> Option<f64> {
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    let oc = sub(o, c);
+    for i in 0..3 {
+        let p = dot(oc, units[i]);
+        let q = dot(d, units[i]);
+        if q.abs() < 1e-15 {
+            if p.abs() > half[i] {
+                return None;
+            }
+            continue;
+        }
+        let (a, b) = ((-half[i] - p) / q, (half[i] - p) / q);
+        lo = lo.max(a.min(b));
+        hi = hi.min(a.max(b));
+    }
+    if lo > hi {
+        return None;
+    }
+    let t = if lo > t_min { lo } else { hi };
+    (t > t_min && t < t_max).then_some(t)
 }
 
 /// Whether a world box `lo..hi` lies outside the camera's frustum.

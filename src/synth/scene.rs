@@ -49,7 +49,7 @@ impl CameraPath {
             pan_period_m: rng.range(3.0, 8.0),
             pan_phase: rng.range(0.0, std::f64::consts::TAU),
             height_m: rng.range(0.5, 1.5),
-            pitch_rad: rng.range(3.0, 20.0).to_radians(),
+            pitch_rad: rng.range(2.0, 12.0).to_radians(),
         }
     }
 

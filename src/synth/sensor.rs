@@ -95,8 +95,7 @@ impl SensorModel {
         &mut self,
         ideal_m: &[f64],
         ir: &[u8],
-        w: usize,
-        h: usize,
+        (w, h): (usize, usize),
         fx: f64,
         rng: &mut Rng,
         out: &mut Vec<f64>,
@@ -304,7 +303,7 @@ mod tests {
         let ir = vec![lum; w * h];
         let mut m = SensorModel::new(kind);
         let mut out = Vec::new();
-        m.apply(&ideal, &ir, w, h, 50.0, &mut Rng::new(9), &mut out);
+        m.apply(&ideal, &ir, (w, h), 50.0, &mut Rng::new(9), &mut out);
         let valid: Vec<f64> = out.iter().copied().filter(|&v| v > 0.0).collect();
         let n = valid.len() as f64;
         if valid.is_empty() {
@@ -322,8 +321,7 @@ mod tests {
         SensorModel::new(SensorKind::Ideal).apply(
             &ideal,
             &[0; 12],
-            4,
-            3,
+            (4, 3),
             50.0,
             &mut Rng::new(1),
             &mut out,
@@ -380,7 +378,7 @@ mod tests {
         let ir = vec![150; w * h];
         let mut out = Vec::new();
         let mut m = SensorModel::new(SensorKind::Stereo);
-        m.apply(&ideal, &ir, w, h, 50.0, &mut Rng::new(1), &mut out);
+        m.apply(&ideal, &ir, (w, h), 50.0, &mut Rng::new(1), &mut out);
         // Just right of the near block (radius 1 at this width), background pixels often read
         // near depths.
         let fat = (0..h)
@@ -388,7 +386,7 @@ mod tests {
             .count();
         assert!(fat >= 2, "{fat}");
         let mut k = SensorModel::new(SensorKind::Kinect);
-        k.apply(&ideal, &ir, w, h, 50.0, &mut Rng::new(1), &mut out);
+        k.apply(&ideal, &ir, (w, h), 50.0, &mut Rng::new(1), &mut out);
         let broken = (0..h)
             .filter(|v| {
                 let z = out[v * w + 19];

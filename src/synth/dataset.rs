@@ -1,0 +1,214 @@
+//! Writing a whole synthetic data set in the BOP layout through [`crate::recording::writer`]:
+//! `classes.json`, `models_info.json`, `camera.json`, then `test/SCENE_ID/` for each scene with
+//! its images, masks and ground-truth JSON.
+//!
+//! Ids: scenes `000001..`, images `000000..` within a scene. Object ids 1-5 are the LOCO classes
+//! in [`crate::detector::LOCO_CLASSES`] order; 6 and 7 are the two smaller KLT sizes, also named
+//! `small_load_carrier` in `classes.json` (one BOP model per distinct box size).
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use super::frame::{FrameGenerator, DEPTH_SCALE_MM};
+use super::model::ModelKind;
+use super::rng::Rng;
+use super::scene::{build_scene, LayoutParams};
+use super::sensor::SensorKind;
+use crate::image::RgbImage;
+use crate::recording::writer::{DatasetWriter, FrameToWrite, InstanceToWrite};
+use crate::recording::{DatasetCamera, GtInfo, GtPose, ModelInfo, RecordingError, SceneCamera};
+
+/// The split the generator writes.
+pub const SPLIT: &str = "test";
+
+/// Largest image side accepted.
+pub const MAX_SIDE: usize = 8192;
+/// Most scenes, and most images a scene, that six-digit BOP ids can name.
+pub const MAX_IDS: u32 = 999_999;
+
+/// What to generate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthConfig {
+    pub out: PathBuf,
+    pub scenes: u32,
+    pub images_per_scene: u32,
+    pub seed: u64,
+    pub sensor: SensorKind,
+    pub width: usize,
+    pub height: usize,
+}
+
+/// Why a data set could not be generated.
+#[derive(Debug, thiserror::Error)]
+pub enum SynthError {
+    #[error("invalid {field}: {reason}")]
+    Invalid { field: &'static str, reason: String },
+    #[error(transparent)]
+    Recording(#[from] RecordingError),
+}
+
+/// What was written.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SynthSummary {
+    pub images: u64,
+    /// Ground-truth entries written (instances in view, occluded ones included).
+    pub instances: u64,
+    /// Entries with at least one visible pixel, per class name.
+    pub visible_per_class: BTreeMap<String, u64>,
+}
+
+impl SynthConfig {
+    /// Checks the numbers before anything is written.
+    pub fn validate(&self) -> Result<(), SynthError> {
+        let bad = |field, reason: String| Err(SynthError::Invalid { field, reason });
+        if self.scenes == 0 || self.scenes > MAX_IDS {
+            return bad("scenes", format!("{} (must be 1..={MAX_IDS})", self.scenes));
+        }
+        if self.images_per_scene == 0 || self.images_per_scene > MAX_IDS {
+            return bad(
+                "images",
+                format!("{} (must be 1..={MAX_IDS})", self.images_per_scene),
+            );
+        }
+        for (field, v) in [("width", self.width), ("height", self.height)] {
+            if !(16..=MAX_SIDE).contains(&v) {
+                return bad(field, format!("{v} pixels (must be 16..={MAX_SIDE})"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The class table: every model's `obj_id` and class name.
+pub fn classes() -> BTreeMap<u32, String> {
+    ModelKind::ALL
+        .iter()
+        .map(|k| (k.obj_id(), k.class_name().to_string()))
+        .collect()
+}
+
+/// Every model's box in millimetres.
+pub fn models_info() -> BTreeMap<u32, ModelInfo> {
+    ModelKind::ALL
+        .iter()
+        .map(|k| {
+            let (min, size) = k.model_box();
+            (
+                k.obj_id(),
+                ModelInfo {
+                    min_mm: min.map(|v| round_um(v * 1000.0)),
+                    size_mm: size.map(|v| round_um(v * 1000.0)),
+                    diameter_mm: None,
+                },
+            )
+        })
+        .collect()
+}
+
+/// Rounds millimetres to micrometres, so that `1200.0000000000002` is written as `1200.0`.
+fn round_um(mm: f64) -> f64 {
+    (mm * 1000.0).round() / 1000.0
+}
+
+/// Generates and writes the data set of `cfg`. The same configuration writes the same bytes.
+pub fn write_dataset(cfg: &SynthConfig) -> Result<SynthSummary, SynthError> {
+    cfg.validate()?;
+    let mut gen = FrameGenerator::new(cfg.width, cfg.height, cfg.sensor);
+    let intrinsics = gen.intrinsics();
+    let writer = DatasetWriter::create(
+        &cfg.out,
+        &classes(),
+        Some(&models_info()),
+        Some(&DatasetCamera {
+            intrinsics,
+            width: cfg.width,
+            height: cfg.height,
+            depth_scale: DEPTH_SCALE_MM,
+        }),
+    )?;
+    let names = classes();
+    let mut summary = SynthSummary::default();
+    let mut rgb = RgbImage {
+        width: cfg.width,
+        height: cfg.height,
+        rgb: Vec::new(),
+    };
+    let mut masks: Vec<Vec<u8>> = Vec::new();
+    let count = cfg.images_per_scene as usize;
+    for scene_id in 1..=cfg.scenes {
+        let scene = build_scene(
+            cfg.seed,
+            u64::from(scene_id),
+            &LayoutParams { images: count },
+        );
+        tracing::info!(
+            scene_id,
+            instances = scene.instances.len(),
+            boxes = scene.world.box_count(),
+            "synth: scene"
+        );
+        let mut sw = writer.scene(SPLIT, scene_id)?;
+        for im in 0..cfg.images_per_scene {
+            let mut rng = Rng::for_stream(cfg.seed, &[2, u64::from(scene_id), u64::from(im)]);
+            gen.generate(&scene, im as usize, count, &mut rng);
+            std::mem::swap(&mut rgb.rgb, &mut gen.rgb);
+            while masks.len() < gen.gt.len() {
+                masks.push(Vec::new());
+            }
+            for (g, m) in gen.gt.iter().zip(masks.iter_mut()) {
+                gen.mask_into(g, m);
+            }
+            let instances: Vec<InstanceToWrite<'_>> = gen
+                .gt
+                .iter()
+                .zip(&masks)
+                .map(|(g, m)| InstanceToWrite {
+                    pose: GtPose {
+                        obj_id: g.obj_id,
+                        cam_r_m2c: g.r_m2c,
+                        cam_t_m2c_mm: g.t_m2c_mm,
+                    },
+                    info: GtInfo {
+                        bbox_obj: g.bbox_obj,
+                        bbox_visib: g.bbox_visib,
+                        px_count_all: g.px_count_all,
+                        px_count_valid: g.px_count_valid,
+                        px_count_visib: g.px_count_visib,
+                        visib_fract: g.visib_fract,
+                    },
+                    mask_visib: Some(m.as_slice()),
+                })
+                .collect();
+            let cam = gen.world_to_camera;
+            let mut r_w2c = [0.0; 9];
+            for i in 0..3 {
+                for j in 0..3 {
+                    r_w2c[3 * i + j] = cam.r[i][j];
+                }
+            }
+            sw.write_frame(
+                im,
+                &FrameToWrite {
+                    rgb: &rgb,
+                    depth_raw: &gen.depth_raw,
+                    camera: SceneCamera {
+                        intrinsics,
+                        depth_scale: DEPTH_SCALE_MM,
+                        cam_r_w2c: Some(r_w2c),
+                        cam_t_w2c_mm: Some(cam.t.map(|v| v * 1000.0)),
+                    },
+                    instances: Some(&instances),
+                },
+            )?;
+            std::mem::swap(&mut rgb.rgb, &mut gen.rgb);
+            summary.images += 1;
+            summary.instances += gen.gt.len() as u64;
+            for g in gen.gt.iter().filter(|g| g.px_count_visib > 0) {
+                let name = names.get(&g.obj_id).cloned().unwrap_or_default();
+                *summary.visible_per_class.entry(name).or_insert(0) += 1;
+            }
+        }
+        sw.finish()?;
+    }
+    Ok(summary)
+}

@@ -1,0 +1,234 @@
+//! Filter + pose speed on realistic crops of a generated 640 x 480 frame: a level camera 1 m
+//! above a floor, a back wall at 9 m, and ten box-shaped objects (some yawed) at 1.5-7 m, with
+//! sensor-like noise and holes, quantised to millimetres like a BOP depth PNG.
+//!
+//! Goals (issue 2): filter + pose under 50 us for a 200 x 150 box, under 0.5 ms for the full
+//! frame with 10 boxes, on one core. Run: `cargo bench --bench filter`.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use hdf3d::geometry::{Intrinsics, PoseEstimator, PoseMode};
+use hdf3d::hdf::{HdfFilter, HdfParams, Roi};
+use hdf3d::image::{DepthImage, PixelBox};
+
+const W: usize = 640;
+const H: usize = 480;
+
+fn intrinsics() -> Intrinsics {
+    Intrinsics {
+        fx: 525.0,
+        fy: 525.0,
+        cx: 319.5,
+        cy: 239.5,
+    }
+}
+
+/// Deterministic pseudo-random numbers (xorshift), uniform in [0, 1).
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// A box object standing on the floor: centre (x, z) on the floor, size (length, height,
+/// width), yaw about Y.
+struct Object {
+    x: f64,
+    z: f64,
+    length: f64,
+    height: f64,
+    width: f64,
+    yaw: f64,
+}
+
+const CAMERA_HEIGHT: f64 = 1.0;
+const WALL_Z: f64 = 9.0;
+
+fn objects() -> Vec<Object> {
+    let spec = [
+        (-1.2, 2.0, 1.2, 0.15, 0.8, 0.0), // pallet
+        (0.6, 2.4, 0.6, 0.4, 0.4, 0.3),   // small load carrier
+        (2.0, 3.5, 1.2, 1.0, 0.8, -0.4),  // stillage
+        (-2.5, 4.0, 2.0, 2.1, 1.0, 0.2),  // forklift-sized box
+        (0.0, 5.0, 1.2, 0.15, 0.8, 0.6),  // pallet
+        (3.5, 6.0, 1.5, 1.2, 0.6, 0.0),   // pallet truck-sized box
+        (-0.9, 3.0, 0.4, 0.3, 0.3, -0.8), // small carrier
+        (1.4, 1.6, 0.5, 0.5, 0.5, 0.1),   // near carrier
+        (-3.5, 6.5, 1.2, 1.5, 0.8, 0.0),  // stacked pallets
+        (0.8, 7.0, 1.2, 1.0, 0.8, -0.2),  // stillage far
+    ];
+    spec.iter()
+        .map(|&(x, z, length, height, width, yaw)| Object {
+            x,
+            z,
+            length,
+            height,
+            width,
+            yaw,
+        })
+        .collect()
+}
+
+/// Ray-casts the scene: floor at Y = +CAMERA_HEIGHT (Y points down), wall at Z = WALL_Z, boxes.
+fn render(objects: &[Object]) -> DepthImage {
+    let k = intrinsics();
+    let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+    let mut depth = DepthImage::new(W, H);
+    for v in 0..H {
+        for u in 0..W {
+            let (dx, dy) = ((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy);
+            // Ray (dx, dy, 1) * z.
+            let mut z = WALL_Z;
+            if dy > 0.0 {
+                z = z.min(CAMERA_HEIGHT / dy);
+            }
+            for o in objects {
+                // Slab test in the box's frame: X-Z rotated by -yaw, Y from floor up.
+                let (c, s) = (o.yaw.cos(), o.yaw.sin());
+                let (ox, oz) = (-o.x, -o.z);
+                let (rx0, rz0) = (ox * c + oz * s, -ox * s + oz * c);
+                let (rdx, rdz) = (dx * c + s, -dx * s + c);
+                let mut t0: f64 = 0.0;
+                let mut t1 = f64::INFINITY;
+                for (p0, d, half) in [(rx0, rdx, o.length / 2.0), (rz0, rdz, o.width / 2.0)] {
+                    if d.abs() < 1e-12 {
+                        if p0.abs() > half {
+                            t1 = -1.0;
+                        }
+                    } else {
+                        let (a, b) = ((-half - p0) / d, (half - p0) / d);
+                        t0 = t0.max(a.min(b));
+                        t1 = t1.min(a.max(b));
+                    }
+                }
+                let (y_top, y_bottom) = (CAMERA_HEIGHT - o.height, CAMERA_HEIGHT);
+                if dy.abs() > 1e-12 {
+                    let (a, b) = (y_top / dy, y_bottom / dy);
+                    t0 = t0.max(a.min(b));
+                    t1 = t1.min(a.max(b));
+                } else if !(y_top..=y_bottom).contains(&0.0) {
+                    t1 = -1.0;
+                }
+                if t0 <= t1 && t0 > 0.0 {
+                    z = z.min(t0);
+                }
+            }
+            // Noise growing with distance, holes, millimetre quantisation.
+            let noisy = z * (1.0 + 0.002 * z * (rng.next() - 0.5));
+            let hole = rng.next() < 0.02;
+            depth.depth_m[v * W + u] = if hole {
+                0.0
+            } else {
+                (noisy * 1000.0).round() / 1000.0
+            };
+        }
+    }
+    depth
+}
+
+/// The objects' 2D boxes, padded by 8 pixels like a detector's, clipped to the image.
+fn boxes(objects: &[Object]) -> Vec<PixelBox> {
+    let k = intrinsics();
+    objects
+        .iter()
+        .filter_map(|o| {
+            let (c, s) = (o.yaw.cos(), o.yaw.sin());
+            let (mut u0, mut v0, mut u1, mut v1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+            for (a, b) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+                let x = o.x + a * o.length / 2.0 * c - b * o.width / 2.0 * s;
+                let z = o.z + a * o.length / 2.0 * s + b * o.width / 2.0 * c;
+                for y in [CAMERA_HEIGHT - o.height, CAMERA_HEIGHT] {
+                    let (u, v) = k.project([x, y, z])?;
+                    u0 = u0.min(u);
+                    v0 = v0.min(v);
+                    u1 = u1.max(u);
+                    v1 = v1.max(v);
+                }
+            }
+            PixelBox::from_corners_clipped(
+                u0 as i64 - 8,
+                v0 as i64 - 8,
+                u1 as i64 + 8,
+                v1 as i64 + 8,
+                W,
+                H,
+            )
+        })
+        .collect()
+}
+
+/// A 200 x 150 box around the near pallet and the floor in front of it.
+fn box_200x150() -> PixelBox {
+    PixelBox {
+        x1: 20,
+        y1: 250,
+        x2: 219,
+        y2: 399,
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let objs = objects();
+    let depth = render(&objs);
+    let all = boxes(&objs);
+    assert_eq!(all.len(), 10, "every object is in view");
+    let k = intrinsics();
+    let crop = box_200x150();
+    assert_eq!((crop.width(), crop.height()), (200, 150));
+    let mut filter = HdfFilter::new();
+    let mut pose = PoseEstimator::new();
+    let pixels: usize = all.iter().map(PixelBox::area).sum();
+    eprintln!(
+        "full frame: 10 boxes, {pixels} pixels ({:.0} % of the frame); box sizes {:?}",
+        100.0 * pixels as f64 / (W * H) as f64,
+        all.iter()
+            .map(|b| (b.width(), b.height()))
+            .collect::<Vec<_>>()
+    );
+
+    for (name, params) in [
+        ("r1_p5_bg", HdfParams::default()),
+        (
+            "r100_p5_bg",
+            HdfParams {
+                resolution: 100.0,
+                ..HdfParams::default()
+            },
+        ),
+    ] {
+        for mode in [PoseMode::Paper, PoseMode::Oriented] {
+            let label = format!("{name}_{mode:?}").to_lowercase();
+            c.bench_function(&format!("filter+pose 200x150 {label}"), |b| {
+                b.iter(|| {
+                    let roi = Roi::boxed(black_box(crop));
+                    let d = filter.run(black_box(&depth), &roi, &params);
+                    black_box(pose.estimate(&depth, &roi, &d, &k, mode))
+                })
+            });
+            c.bench_function(&format!("filter+pose 640x480 10 boxes {label}"), |b| {
+                b.iter(|| {
+                    for bbox in &all {
+                        let roi = Roi::boxed(*bbox);
+                        let d = filter.run(black_box(&depth), &roi, &params);
+                        black_box(pose.estimate(&depth, &roi, &d, &k, mode));
+                    }
+                })
+            });
+        }
+    }
+    c.bench_function("filter only 200x150 r1_p5_bg", |b| {
+        b.iter(|| {
+            let roi = Roi::boxed(black_box(crop));
+            black_box(filter.run(black_box(&depth), &roi, &HdfParams::default()))
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

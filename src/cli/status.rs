@@ -47,21 +47,25 @@ pub async fn query(
     payload: Option<String>,
     timeout_s: f64,
 ) -> anyhow::Result<String> {
-    let timeout = Duration::from_secs_f64(timeout_s.max(0.1));
+    let timeout = Duration::try_from_secs_f64(timeout_s.clamp(0.1, 3600.0))
+        .map_err(|_| anyhow::anyhow!("--timeout {timeout_s}: not a number of seconds"))?;
     let mut get = session.get(key).timeout(timeout);
     if let Some(p) = payload {
         get = get.payload(p);
     }
     let replies = get.await.map_err(|e| anyhow::anyhow!("query {key}: {e}"))?;
-    let reply = tokio::time::timeout(timeout + Duration::from_secs(1), replies.recv_async())
-        .await
-        .ok()
-        .and_then(Result::ok)
-        .ok_or_else(|| {
-            anyhow::anyhow!(
-                "no reply from {key} within {timeout_s} s: is the daemon running and reachable?"
-            )
-        })?;
+    let reply = tokio::time::timeout(
+        timeout.saturating_add(Duration::from_secs(1)),
+        replies.recv_async(),
+    )
+    .await
+    .ok()
+    .and_then(Result::ok)
+    .ok_or_else(|| {
+        anyhow::anyhow!(
+            "no reply from {key} within {timeout_s} s: is the daemon running and reachable?"
+        )
+    })?;
     match reply.result() {
         Ok(sample) => Ok(String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned()),
         Err(err) => {

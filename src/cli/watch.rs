@@ -195,7 +195,13 @@ async fn watch(args: Args) -> anyhow::Result<()> {
         .await
         .map_err(|e| anyhow::anyhow!("subscribing to {keyexpr}: {e}"))?;
     tracing::info!("watching {keyexpr}");
-    let deadline = args.duration.map(Duration::from_secs_f64);
+    let deadline = args
+        .duration
+        .map(|d| {
+            Duration::try_from_secs_f64(d)
+                .map_err(|_| anyhow::anyhow!("--duration {d}: not a number of seconds"))
+        })
+        .transpose()?;
     let sleep = tokio::time::sleep(deadline.unwrap_or(Duration::from_secs(u64::MAX / 4)));
     tokio::pin!(sleep);
     let mut tables = ClassTables::default();

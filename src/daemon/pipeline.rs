@@ -375,7 +375,11 @@ fn inference_loop(
                     .last_skipped
                     .first()
                     .map(|e| e.to_string());
-                let n = processor.out.detections.len() - processor.encoder.last_skipped.len();
+                let n = processor
+                    .out
+                    .detections
+                    .len()
+                    .saturating_sub(processor.encoder.last_skipped.len());
                 tracing::trace!(seq = frame.seq, detections = n, "frame out");
                 let mut s = shared.stats();
                 match result {

@@ -89,7 +89,7 @@ impl MemorySource {
 /// The interval of a rate in Hz; rates that are not positive and finite mean "as fast as asked".
 pub fn interval_from_rate(rate_hz: f64) -> Duration {
     if rate_hz.is_finite() && rate_hz > 0.0 {
-        Duration::from_secs_f64(1.0 / rate_hz)
+        Duration::try_from_secs_f64(1.0 / rate_hz).unwrap_or(Duration::MAX)
     } else {
         Duration::ZERO
     }

@@ -161,8 +161,8 @@ impl Builder<'_> {
     }
 
     /// A pallet at `pose` with a random load on top: nothing, cardboard, or a layer or two of
-    /// KLTs. `max_load_m` bounds the load's height.
-    fn loaded_pallet(&mut self, pose: Rigid, max_load_m: f64) {
+    /// KLTs (when `klts`). `max_load_m` bounds the load's height.
+    fn loaded_pallet(&mut self, pose: Rigid, max_load_m: f64, klts: bool) {
         let look = Look::random(ModelKind::Pallet, self.rng);
         self.instance(ModelKind::Pallet, &look, pose);
         let top = pose.compose(&Rigid::yaw_translation(0.0, [0.0, 0.0, 0.144]));
@@ -171,7 +171,7 @@ impl Builder<'_> {
             let layers = ((max_load_m / 0.35).floor() as usize).clamp(1, 3);
             let parts = model::cardboard_stack(self.rng, [1.2, 0.8], layers);
             self.clutter(&parts, top);
-        } else if r < 0.75 && max_load_m > 0.3 {
+        } else if r < 0.65 && klts && max_load_m > 0.3 {
             self.klt_layers(top, max_load_m);
         }
     }
@@ -184,7 +184,7 @@ impl Builder<'_> {
         } else {
             (ModelKind::Klt4322, [0.3, 0.4, 0.22], 4, 2)
         };
-        let layers = if max_h > 2.0 * size[2] + 0.05 && self.rng.chance(0.5) {
+        let layers = if max_h > 2.0 * size[2] + 0.05 && self.rng.chance(0.25) {
             2
         } else {
             1
@@ -357,13 +357,15 @@ fn racking(b: &mut Builder<'_>, x0: f64, x1: f64, aisle_half: f64, depth: f64) {
                         yaw,
                         [cx + b.rng.normal() * 0.02, cy + b.rng.normal() * 0.02, z],
                     );
+                    // Most rack slots hold cardboard or nothing: labelled objects stand mostly
+                    // on the aisle floor, where a robot meets them.
                     let r = b.rng.f64();
-                    if r < 0.3 {
-                        b.loaded_pallet(pose, clear.min(1.2));
-                    } else if r < 0.42 {
+                    if r < 0.12 {
+                        b.loaded_pallet(pose, clear.min(1.2), false);
+                    } else if r < 0.16 {
                         let look = Look::random(ModelKind::Stillage, b.rng);
                         b.instance(ModelKind::Stillage, &look, pose);
-                    } else if r < 0.6 {
+                    } else if r < 0.55 {
                         let parts = model::cardboard_stack(b.rng, [0.75, 1.0], 2);
                         b.clutter(&parts, pose);
                     }
@@ -462,7 +464,7 @@ fn place_floor_object(b: &mut Builder<'_>, kind: FloorKind, pose: Rigid) {
                 );
                 let p = pose.compose(&local);
                 if k + 1 == n {
-                    b.loaded_pallet(p, 1.0);
+                    b.loaded_pallet(p, 1.0, true);
                 } else {
                     let look = Look::random(ModelKind::Pallet, b.rng);
                     b.instance(ModelKind::Pallet, &look, p);
@@ -509,7 +511,7 @@ fn place_floor_object(b: &mut Builder<'_>, kind: FloorKind, pose: Rigid) {
                 // A pallet on the forks: the forks run between its bottom boards.
                 let forks = ModelKind::PalletTruck.raw_to_model([0.62, 0.0, 0.0]);
                 let local = Rigid::yaw_translation(0.0, forks);
-                b.loaded_pallet(pose.compose(&local), 1.0);
+                b.loaded_pallet(pose.compose(&local), 1.0, true);
             }
         }
         FloorKind::Forklift => {
@@ -520,7 +522,7 @@ fn place_floor_object(b: &mut Builder<'_>, kind: FloorKind, pose: Rigid) {
                 // blades and its bottom boards pass under them.
                 let at = ModelKind::Forklift.raw_to_model([0.5, 0.0, look.fork_lift_m - 0.055]);
                 let local = Rigid::yaw_translation(std::f64::consts::FRAC_PI_2, at);
-                b.loaded_pallet(pose.compose(&local), 0.9);
+                b.loaded_pallet(pose.compose(&local), 0.9, true);
             }
         }
         FloorKind::Distractor(d) => {

@@ -5,9 +5,9 @@
 //!     ORT_DYLIB_PATH=$(scripts/fetch-ort.sh) cargo bench --bench detector
 //!
 //! `HDF3D_BENCH_THREADS` sets ONNX Runtime's intra-op threads (default 0 = one per core).
-//! Post-processing is measured on two outputs: the model's own (random weights score most of the
-//! anchors near 0.5, so thousands pass 0.25: a worst case for NMS) and a typical one with 40
-//! objects, each predicted by a cluster of 6 overlapping anchors, the rest below threshold.
+//! Post-processing is measured on two outputs: the model's own (random weights: no anchor passes
+//! 0.25, so this is decode alone) and a typical one with 40 objects, each predicted by a cluster
+//! of 6 overlapping anchors (240 candidates, 80 boxes survive NMS), the rest below threshold.
 
 use std::hint::black_box;
 use std::path::Path;
@@ -36,7 +36,7 @@ fn threads() -> usize {
         .unwrap_or(0)
 }
 
-/// A typical output: 40 objects x 6 anchors above threshold, everything else at 0.01.
+/// A typical output: 40 objects x 6 shifted anchors above threshold, everything else at 0.01.
 fn typical_output(n: usize, size: f32) -> Vec<f32> {
     let rows = 4 + NC;
     let mut out = vec![0.01f32; rows * n];

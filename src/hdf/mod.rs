@@ -191,6 +191,21 @@ impl<'a> Roi<'a> {
         }
     }
 
+    /// Calls `f(row)` with the depth values of each row of the box (valid or not), top to
+    /// bottom. Ignores the mask: for unmasked regions only. A box outside the image reads
+    /// nothing.
+    #[inline]
+    pub fn for_each_row(&self, depth: &DepthImage, mut f: impl FnMut(&[f64])) {
+        let b = self.bbox;
+        if !b.fits(depth.width, depth.height) || depth.depth_m.len() < depth.width * depth.height {
+            return;
+        }
+        for v in b.y1..=b.y2 {
+            let row = v * depth.width;
+            f(&depth.depth_m[row + b.x1..=row + b.x2]);
+        }
+    }
+
     /// Calls `f(u, v, depth_m)` for every pixel of the region (valid or not), row-major, in
     /// full-image coordinates. A box outside the image reads nothing.
     #[inline]
@@ -231,7 +246,14 @@ pub struct HdfFilter {
     hist: Vec<u64>,
     edges: Vec<f64>,
     regions: Vec<PeakRegion>,
+    /// `LANES` interleaved partial histograms (`lane * bins + bin`), so that runs of equal bins
+    /// do not serialise on one counter; summed into `hist`.
+    lanes: Vec<u32>,
 }
+
+/// Partial histograms used when the bin count is small enough for them to stay in cache.
+const LANES: usize = 4;
+const LANE_MAX_BINS: usize = 4096;
 
 impl HdfFilter {
     pub fn new() -> Self {
@@ -320,25 +342,54 @@ impl HdfFilter {
         self.edges[bins] = hi;
         self.hist.clear();
         self.hist.resize(bins, 0);
-        let edges = &self.edges;
-        let hist = &mut self.hist;
-        let denom = hi - lo;
+        let edges = &self.edges[..];
         let last = bins - 1;
-        roi.for_each(depth, |_, _, d| {
-            if !is_valid_depth(d) {
-                return;
-            }
-            // NumPy's estimate, then corrected against the exact edges.
-            let f = (d - lo) / denom * bins as f64;
-            let mut i = if f >= bins as f64 { last } else { f as usize };
+        // NumPy's estimate of the bin, then corrected against the exact edges, so the estimate's
+        // rounding never matters: bin i holds e[i] <= d < e[i+1], the last bin also d == e[n].
+        let scale = bins as f64 / (hi - lo);
+        let bin_of = |d: f64| -> usize {
+            let f = (d - lo) * scale;
+            let mut i = if f >= last as f64 { last } else { f as usize };
             while i > 0 && d < edges[i] {
                 i -= 1;
             }
             while i < last && d >= edges[i + 1] {
                 i += 1;
             }
-            hist[i] += 1;
-        });
+            i
+        };
+        if bins <= LANE_MAX_BINS && roi.mask.is_none() {
+            self.lanes.clear();
+            self.lanes.resize(LANES * bins, 0);
+            let lanes = &mut self.lanes[..];
+            roi.for_each_row(depth, |values| {
+                let mut chunks = values.chunks_exact(LANES);
+                for chunk in &mut chunks {
+                    for (lane, &d) in chunk.iter().enumerate() {
+                        if is_valid_depth(d) {
+                            lanes[lane * bins + bin_of(d)] += 1;
+                        }
+                    }
+                }
+                for &d in chunks.remainder() {
+                    if is_valid_depth(d) {
+                        lanes[bin_of(d)] += 1;
+                    }
+                }
+            });
+            for (i, h) in self.hist.iter_mut().enumerate() {
+                *h = (0..LANES)
+                    .map(|l| u64::from(self.lanes[l * bins + i]))
+                    .sum();
+            }
+        } else {
+            let hist = &mut self.hist;
+            roi.for_each(depth, |_, _, d| {
+                if is_valid_depth(d) {
+                    hist[bin_of(d)] += 1;
+                }
+            });
+        }
     }
 
     /// Steps 4-9 of the reference on the filled histogram. `None` means no peak: keep all.

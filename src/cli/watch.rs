@@ -5,6 +5,8 @@ use std::collections::HashMap;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use std::io::Write;
+
 use anyhow::Context;
 
 use crate::detections::DetectionFrame;
@@ -112,7 +114,10 @@ fn class_name(classes: &[String], id: u32) -> String {
         .unwrap_or_else(|| format!("class#{id}"))
 }
 
-/// One human-readable line for a frame.
+/// Detections spelled out on a human-readable line; `--json` prints every one.
+pub const LINE_DETECTIONS: usize = 6;
+
+/// One human-readable line for a frame (its first [`LINE_DETECTIONS`] detections).
 pub fn format_line(f: &DetectionFrame, classes: &[String]) -> String {
     let latency_ms = crate::source::unix_now_ns().saturating_sub(f.capture_time_ns) as f64 / 1e6;
     let mut line = format!(
@@ -123,7 +128,7 @@ pub fn format_line(f: &DetectionFrame, classes: &[String]) -> String {
         latency_ms,
         f.detections.len()
     );
-    for d in &f.detections {
+    for d in f.detections.iter().take(LINE_DETECTIONS) {
         let p = &d.pose;
         line.push_str(&format!(
             " | {} {:.2} xyz=({:.2},{:.2},{:.2})m size=({:.2},{:.2},{:.2})m yaw={:.1}deg pts={}",
@@ -137,6 +142,12 @@ pub fn format_line(f: &DetectionFrame, classes: &[String]) -> String {
             p.size_m[2],
             p.yaw_rad.to_degrees(),
             p.points
+        ));
+    }
+    if f.detections.len() > LINE_DETECTIONS {
+        line.push_str(&format!(
+            " | ... {} more (--json prints all)",
+            f.detections.len() - LINE_DETECTIONS
         ));
     }
     line
@@ -206,6 +217,7 @@ async fn watch(args: Args) -> anyhow::Result<()> {
     tokio::pin!(sleep);
     let mut tables = ClassTables::default();
     let mut seen = 0u64;
+    let mut stdout = std::io::stdout().lock();
     loop {
         tokio::select! {
             _ = &mut sleep => break,
@@ -222,7 +234,10 @@ async fn watch(args: Args) -> anyhow::Result<()> {
                         }
                         let classes = tables.update(&frame);
                         let line = if args.json { format_json(&frame, classes) } else { format_line(&frame, classes) };
-                        println!("{line}");
+                        // A closed stdout (`| head`) ends the watch.
+                        if writeln!(stdout, "{line}").and_then(|()| stdout.flush()).is_err() {
+                            break;
+                        }
                         seen += 1;
                         if args.count.is_some_and(|n| seen >= n) {
                             break;

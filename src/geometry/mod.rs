@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::hdf::{HdfDecision, Roi};
 use crate::image::DepthImage;
 
+pub mod floor;
 pub mod oriented;
 
 /// Pinhole camera intrinsics in pixels.

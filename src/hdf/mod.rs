@@ -173,21 +173,40 @@ impl HdfDecision {
 /// The region of interest the filter reads: a pixel box, optionally narrowed by a mask of the
 /// box (for example an instance-segmentation mask): `bbox.area()` bytes, row-major within the
 /// box, non-zero = inside. A mask of any other length is ignored (the whole box is read).
+///
+/// Optionally, an image-sized `exclude` mask (row-major, non-zero = left out) removes pixels
+/// from the region, for example the floor ([`crate::geometry::floor::write_floor_mask`]); not
+/// paper mode, and off unless set. An `exclude` mask of any other length than the image's is
+/// ignored.
 #[derive(Debug, Clone, Copy)]
 pub struct Roi<'a> {
     pub bbox: PixelBox,
     pub mask: Option<&'a [u8]>,
+    pub exclude: Option<&'a [u8]>,
 }
 
 impl<'a> Roi<'a> {
     pub fn boxed(bbox: PixelBox) -> Self {
-        Self { bbox, mask: None }
+        Self {
+            bbox,
+            mask: None,
+            exclude: None,
+        }
     }
 
     pub fn masked(bbox: PixelBox, mask: &'a [u8]) -> Self {
         Self {
             bbox,
             mask: Some(mask),
+            exclude: None,
+        }
+    }
+
+    /// The same region without the pixels that `exclude` (image-sized) marks non-zero.
+    pub fn excluding(self, exclude: &'a [u8]) -> Self {
+        Self {
+            exclude: Some(exclude),
+            ..self
         }
     }
 
@@ -216,6 +235,21 @@ impl<'a> Roi<'a> {
         }
         let bw = b.width();
         let mask = self.mask.filter(|m| m.len() == b.area());
+        if let Some(ex) = self.exclude.filter(|e| e.len() == depth.width * depth.height) {
+            for v in b.y1..=b.y2 {
+                let row = v * depth.width;
+                let values = &depth.depth_m[row + b.x1..=row + b.x2];
+                let ex_row = &ex[row + b.x1..=row + b.x2];
+                let start = (v - b.y1) * bw;
+                let m_row = mask.map(|m| &m[start..start + bw]);
+                for (i, (&d, &e)) in values.iter().zip(ex_row).enumerate() {
+                    if e == 0 && m_row.is_none_or(|m| m[i] != 0) {
+                        f(b.x1 + i, v, d);
+                    }
+                }
+            }
+            return;
+        }
         for v in b.y1..=b.y2 {
             let row = v * depth.width;
             let values = &depth.depth_m[row + b.x1..=row + b.x2];

@@ -128,6 +128,7 @@ fn config() -> EvalConfig {
         params: ClassParams::uniform(HdfParams::default()),
         pose: PoseMode::Paper,
         dump_masks: None,
+        floor: Default::default(),
     }
 }
 

@@ -7,7 +7,13 @@
 //!            [--roi box|mask]
 //!            [--params FILE.toml | --resolution R --height-pct P --ignore-bg true|false]
 //!            [--pose paper|oriented] [--json OUT.json] [--dump-masks DIR]
+//!            [--floor none|extrinsics|ransac [--floor-margin 0.03]]
 //! ```
+//!
+//! `--floor` (ours, default none = paper mode) leaves the pixels within `--floor-margin` metres
+//! of the floor plane out of the filter and the pose: the plane from the recording's
+//! `cam_R_w2c` / `cam_t_w2c` (world Z = 0), or a RANSAC fit per frame. With `--boxes gt --roi
+//! box` only.
 //!
 //! `--boxes model` runs the detector and adds box and mask AP@50 (`eval::detected`); `--roi mask`
 //! runs the filter on the segment model's mask inside the box, and with `--boxes gt` on the
@@ -17,7 +23,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::eval::{self, report, EvalConfig, Selection};
+use crate::eval::{self, report, EvalConfig, FloorOption, FloorSource, Selection};
 use crate::geometry::PoseMode;
 use crate::hdf::{ClassParams, HdfParams};
 use crate::recording::Dataset;
@@ -68,6 +74,13 @@ pub struct Args {
     /// Write each kept mask to DIR/SCENE_ID/IMID_GTIDX.png (8-bit, full image, 255 = kept).
     #[arg(long = "dump-masks")]
     pub dump_masks: Option<PathBuf>,
+    /// Floor removal before the histogram (ours; none = paper mode): the floor plane from the
+    /// recording's extrinsics (world Z = 0) or a RANSAC fit per frame.
+    #[arg(long, value_enum, default_value_t = FloorSource::None)]
+    pub floor: FloorSource,
+    /// Pixels within this many metres of the floor plane are left out (with --floor).
+    #[arg(long = "floor-margin", default_value_t = 0.03)]
+    pub floor_margin: f64,
     /// The detector model for `--boxes model` (YOLO ONNX, detect or segment).
     #[arg(long)]
     pub model: Option<PathBuf>,
@@ -150,6 +163,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         params,
         pose: args.pose,
         dump_masks: args.dump_masks.clone(),
+        floor: FloorOption {
+            source: args.floor,
+            margin_m: args.floor_margin,
+            ..FloorOption::default()
+        },
     };
     if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
         return run_detected(&args, &dataset, &config);
@@ -159,6 +177,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "{} scenes, {} frames, {} instances ({} without visible pixels skipped), pose {:?}",
         stats.scenes, stats.frames, stats.instances, stats.skipped_invisible, config.pose
     );
+    if config.floor.source != FloorSource::None {
+        println!(
+            "floor removal: {:?}, margin {} m; {} frames without a floor plane (evaluated \
+             without removal)",
+            config.floor.source, config.floor.margin_m, stats.frames_without_floor
+        );
+    }
     if stats.gt_centre_from_origin > 0 {
         println!(
             "note: no models_info.json box for {} instances: their ground-truth centre is the \
@@ -179,6 +204,9 @@ fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::
     use crate::eval::detected::{evaluate_detected, RoiSource};
     if config.dump_masks.is_some() {
         anyhow::bail!("--dump-masks works with --boxes gt --roi box only");
+    }
+    if config.floor.source != FloorSource::None {
+        anyhow::bail!("--floor works with --boxes gt --roi box only");
     }
     let mut detector = match args.boxes {
         BoxSource::Model => {

@@ -30,6 +30,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::frame::CameraFrame;
+use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
 use crate::geometry::oriented::normalize_half_turn;
 use crate::geometry::{Intrinsics, Pose3D, PoseEstimator, PoseMode};
 use crate::hdf::{ClassParams, HdfDecision, HdfFilter, HdfParams, ParamsError, Roi};
@@ -69,6 +70,13 @@ pub enum EvalError {
     Params { class: String, source: ParamsError },
     #[error("2D detector: {0}")]
     Detector(String),
+    #[error(
+        "scene {scene_id:06} image {im_id}: floor from extrinsics needs cam_R_w2c and cam_t_w2c \
+         in scene_camera.json"
+    )]
+    NoExtrinsics { scene_id: u32, im_id: u32 },
+    #[error("floor margin must be a finite number >= 0 metres, got {0}")]
+    FloorMargin(f64),
     #[error("{}: cannot write mask: {reason}", path.display())]
     DumpMask { path: PathBuf, reason: String },
 }
@@ -127,6 +135,9 @@ pub struct GtFrame<'a> {
     pub im_id: u32,
     pub frame: &'a CameraFrame,
     pub intrinsics: Intrinsics,
+    /// The floor (world `Z = 0`) in this camera's frame, from `cam_R_w2c` / `cam_t_w2c` when the
+    /// recording has them.
+    pub floor_from_extrinsics: Option<FloorPlane>,
     /// Instances with `px_count_visib > 0` and a non-empty visible box, in `GTIDX` order.
     pub instances: &'a [GtEntry<'a>],
 }
@@ -140,6 +151,9 @@ pub struct WalkStats {
     /// Instances left out because `px_count_visib == 0` or their visible box is empty.
     pub skipped_invisible: usize,
     pub gt_centre_from_origin: usize,
+    /// Frames where floor removal was asked for but no floor plane was found (RANSAC): they were
+    /// evaluated without it.
+    pub frames_without_floor: usize,
 }
 
 /// Reads every selected frame once, with its visible masks and ground-truth boxes, and calls `f`
@@ -239,6 +253,10 @@ pub fn for_each_gt_frame(
                     yaw_rad: gt_yaw_rad(&inst.pose),
                 });
             }
+            let floor_from_extrinsics = scene.camera(im_id).and_then(|c| {
+                let (r, t_mm) = (c.cam_r_w2c?, c.cam_t_w2c_mm?);
+                FloorPlane::from_world_to_camera(&r, &t_mm.map(|v| v / 1000.0)).ok()
+            });
             stats.frames += 1;
             stats.instances += entries.len();
             f(&GtFrame {
@@ -246,6 +264,7 @@ pub fn for_each_gt_frame(
                 im_id,
                 frame: &frame,
                 intrinsics,
+                floor_from_extrinsics,
                 instances: &entries,
             })?;
         }
@@ -311,6 +330,21 @@ impl InstanceEvaluator {
             mode,
             want_mask,
         )
+    }
+
+    /// Like [`InstanceEvaluator::evaluate`] on the instance's box without the pixels an
+    /// image-sized `exclude` mask marks (the floor, see [`FloorOption`]).
+    pub fn evaluate_excluding(
+        &mut self,
+        frame: &GtFrame<'_>,
+        entry: &GtEntry<'_>,
+        exclude: &[u8],
+        params: &HdfParams,
+        mode: PoseMode,
+        want_mask: bool,
+    ) -> InstanceResult {
+        let roi = Roi::boxed(entry.bbox).excluding(exclude);
+        self.evaluate_region(frame, entry, &roi, params, mode, want_mask)
     }
 
     /// Like [`InstanceEvaluator::evaluate`] on another region than the instance's box (a
@@ -401,12 +435,88 @@ impl InstanceEvaluator {
     }
 }
 
+/// Where the floor plane for floor removal comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum FloorSource {
+    /// No floor removal: paper mode.
+    #[default]
+    None,
+    /// World `Z = 0` through the recording's `cam_R_w2c` / `cam_t_w2c`.
+    Extrinsics,
+    /// A RANSAC plane fit on the whole depth frame, once per frame.
+    Ransac,
+}
+
+/// Floor removal before the histogram (ours, off by default): pixels within `margin_m` of the
+/// floor plane are left out of the filter, the kept mask and the pose.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloorOption {
+    pub source: FloorSource,
+    pub margin_m: f64,
+    pub ransac: RansacParams,
+}
+
+impl Default for FloorOption {
+    fn default() -> Self {
+        Self {
+            source: FloorSource::None,
+            margin_m: 0.03,
+            ransac: RansacParams::default(),
+        }
+    }
+}
+
+/// Reusable floor state: the RANSAC fitter and the frame's floor mask.
+#[derive(Debug, Default, Clone)]
+struct FloorState {
+    fitter: FloorFitter,
+    mask: Vec<u8>,
+}
+
+impl FloorState {
+    /// Writes the frame's floor mask; `Ok(false)` when no plane was found (RANSAC).
+    fn prepare(&mut self, option: &FloorOption, gf: &GtFrame<'_>) -> Result<bool, EvalError> {
+        let depth = &gf.frame.depth;
+        let plane = match option.source {
+            FloorSource::None => return Ok(false),
+            FloorSource::Extrinsics => {
+                Some(gf.floor_from_extrinsics.ok_or(EvalError::NoExtrinsics {
+                    scene_id: gf.scene_id,
+                    im_id: gf.im_id,
+                })?)
+            }
+            FloorSource::Ransac => self.fitter.fit(depth, &gf.intrinsics, &option.ransac),
+        };
+        let Some(plane) = plane else {
+            return Ok(false);
+        };
+        let n = write_floor_mask(
+            depth,
+            &gf.intrinsics,
+            &plane,
+            option.margin_m,
+            &mut self.mask,
+        );
+        tracing::trace!(
+            scene = gf.scene_id,
+            im = gf.im_id,
+            floor_px = n,
+            ?plane,
+            "floor"
+        );
+        Ok(true)
+    }
+}
+
 /// What `hdf3d eval` runs.
 #[derive(Debug, Clone)]
 pub struct EvalConfig {
     pub selection: Selection,
     pub params: ClassParams,
     pub pose: PoseMode,
+    /// Floor removal (default: none, paper mode).
+    pub floor: FloorOption,
     /// Write each kept mask to `DIR/SCENE_ID/IMID_GTIDX.png`.
     pub dump_masks: Option<PathBuf>,
 }
@@ -460,14 +570,29 @@ pub fn evaluate(
         .params
         .validate()
         .map_err(|(class, source)| EvalError::Params { class, source })?;
+    let margin = config.floor.margin_m;
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(EvalError::FloorMargin(margin));
+    }
     let mut evaluator = InstanceEvaluator::new();
     let mut acc = ClassAccumulators::default();
     let mut results = Vec::new();
-    let stats = for_each_gt_frame(dataset, &config.selection, |gf| {
+    let mut floor = FloorState::default();
+    let mut frames_without_floor = 0;
+    let mut stats = for_each_gt_frame(dataset, &config.selection, |gf| {
         results.clear();
+        let floor_ready = floor.prepare(&config.floor, gf)?;
+        if config.floor.source != FloorSource::None && !floor_ready {
+            frames_without_floor += 1;
+        }
         for entry in gf.instances {
             let params = config.params.get(entry.class_name);
-            let r = evaluator.evaluate(gf, entry, params, config.pose, config.dump_masks.is_some());
+            let want_mask = config.dump_masks.is_some();
+            let r = if floor_ready {
+                evaluator.evaluate_excluding(gf, entry, &floor.mask, params, config.pose, want_mask)
+            } else {
+                evaluator.evaluate(gf, entry, params, config.pose, want_mask)
+            };
             if let Some(dir) = &config.dump_masks {
                 dump_mask(dir, gf, entry.gt_idx, evaluator.last_mask())?;
             }
@@ -483,6 +608,7 @@ pub fn evaluate(
         }
         on_frame(gf, &results)
     })?;
+    stats.frames_without_floor = frames_without_floor;
     if stats.instances == 0 {
         return Err(EvalError::NoInstances {
             root: dataset.root().to_path_buf(),

@@ -104,6 +104,7 @@ fn config(params: HdfParams) -> EvalConfig {
         params: ClassParams::uniform(params),
         pose: PoseMode::Paper,
         dump_masks: None,
+        floor: Default::default(),
     }
 }
 
@@ -219,4 +220,155 @@ fn sweep_reads_each_frame_once_and_covers_the_grid() {
     assert_eq!(json["grid"][3]["ignore_bg"], true);
     assert_eq!(json["grid"][3]["overall"]["entries"], 1);
     assert!(report::sweep_table(&report).lines().count() == 13);
+}
+
+/// A camera 0.5 m above the floor, looking horizontally (extrinsics written); an object face at
+/// 2 m on columns 10..=19 from the floor up to 0.4 m (rows 17..=24, 80 pixels), the floor in
+/// front of it (rows >= 18 where nothing else is), a wall at 6 m elsewhere. The visible box
+/// reaches down to the bottom of the image, so it holds floor pixels nearer than the object.
+fn write_floor_dataset(root: &Path, extrinsics: bool) {
+    let classes = BTreeMap::from([(5, "pallet_truck".to_string())]);
+    let models = BTreeMap::from([(
+        5,
+        ModelInfo {
+            min_mm: [-100.0, -100.0, -100.0],
+            size_mm: [200.0, 200.0, 200.0],
+            diameter_mm: None,
+        },
+    )]);
+    let writer = DatasetWriter::create(root, &classes, Some(&models), None).unwrap();
+    let mut scene = writer.scene("test", 1).unwrap();
+    let mut raw = vec![6000u16; W * H];
+    let mut mask = vec![0u8; W * H];
+    for v in 0..H {
+        for u in 0..W {
+            if (10..=19).contains(&u) && (17..=24).contains(&v) {
+                raw[v * W + u] = 2000;
+                mask[v * W + u] = 255;
+            } else if v >= 18 {
+                // Floor: Y = 0.5 m, so Z = 0.5 fy / (v - cy), in mm.
+                raw[v * W + u] = (500.0 * 40.0 / (v as f64 - 14.5)).round() as u16;
+            }
+        }
+    }
+    let (_, count) = mask_box_and_count(&mask, W);
+    let info = GtInfo {
+        bbox_obj: [10, 17, 10, 8],
+        bbox_visib: [9, 16, 12, 14],
+        px_count_all: count,
+        px_count_valid: count,
+        px_count_visib: count,
+        visib_fract: 1.0,
+    };
+    let pose = GtPose {
+        obj_id: 5,
+        cam_r_m2c: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        cam_t_m2c_mm: [-250.0, 300.0, 2000.0],
+    };
+    let instances = [InstanceToWrite {
+        pose,
+        info,
+        mask_visib: Some(&mask),
+    }];
+    let rgb = RgbImage {
+        width: W,
+        height: H,
+        rgb: vec![90; W * H * 3],
+    };
+    // World X forward, Y left, Z up -> camera X right, Y down, Z forward; camera at Z = 0.5 m.
+    let r = [0.0, -1.0, 0.0, 0.0, 0.0, -1.0, 1.0, 0.0, 0.0];
+    scene
+        .write_frame(
+            0,
+            &FrameToWrite {
+                rgb: &rgb,
+                depth_raw: &raw,
+                camera: SceneCamera {
+                    intrinsics: k(),
+                    depth_scale: 1.0,
+                    cam_r_w2c: extrinsics.then_some(r),
+                    cam_t_w2c_mm: extrinsics.then_some([0.0, 500.0, 0.0]),
+                },
+                instances: Some(&instances[..]),
+            },
+        )
+        .unwrap();
+    scene.finish().unwrap();
+}
+
+fn floor_config(source: FloorSource) -> EvalConfig {
+    EvalConfig {
+        floor: FloorOption {
+            source,
+            margin_m: 0.02,
+            ..FloorOption::default()
+        },
+        ..config(HdfParams::default())
+    }
+}
+
+#[test]
+fn floor_removal_separates_an_object_from_the_floor() {
+    let dir = tempfile::tempdir().unwrap();
+    write_floor_dataset(dir.path(), true);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let run = |source| evaluate(&ds, &floor_config(source), |_, _| Ok(())).unwrap();
+
+    // Paper mode: the floor in front of the object shares its bin and is kept.
+    let (paper, stats) = run(FloorSource::None);
+    assert_eq!(stats.frames_without_floor, 0);
+    let m = &paper.per_class["pallet_truck"];
+    assert!(m.mean_iou < 0.7, "{m:?}");
+    assert!(m.dist_error_m.unwrap() > 0.1, "{m:?}");
+
+    // Floor from the extrinsics: exactly the object is kept, its box centre is the truth.
+    let (ext, stats) = run(FloorSource::Extrinsics);
+    assert_eq!(stats.frames_without_floor, 0);
+    let m = &ext.per_class["pallet_truck"];
+    assert_eq!(m.mean_iou, 1.0, "{m:?}");
+    assert!(m.dist_error_m.unwrap() < 1e-9, "{m:?}");
+
+    // RANSAC finds the same floor on the depth alone (every pixel sampled: the image is tiny).
+    let mut cfg = floor_config(FloorSource::Ransac);
+    cfg.floor.ransac.stride = 1;
+    let (ransac, stats) = evaluate(&ds, &cfg, |_, _| Ok(())).unwrap();
+    assert_eq!(stats.frames_without_floor, 0);
+    let m = &ransac.per_class["pallet_truck"];
+    assert!(m.mean_iou > 0.9, "{m:?}");
+    assert!(m.dist_error_m.unwrap() < 0.05, "{m:?}");
+}
+
+#[test]
+fn floor_removal_needs_a_plane() {
+    let dir = tempfile::tempdir().unwrap();
+    write_floor_dataset(dir.path(), false);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let err = evaluate(&ds, &floor_config(FloorSource::Extrinsics), |_, _| Ok(())).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            EvalError::NoExtrinsics {
+                scene_id: 1,
+                im_id: 0
+            }
+        ),
+        "{err}"
+    );
+    // When RANSAC finds no plane (here: every sample must be an inlier), the frame is evaluated
+    // as in paper mode and counted.
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), true);
+    let ds = Dataset::open(dir.path()).unwrap();
+    let (paper, _) = evaluate(&ds, &config(HdfParams::default()), |_, _| Ok(())).unwrap();
+    let mut strict = floor_config(FloorSource::Ransac);
+    strict.floor.ransac.min_inlier_share = 1.0;
+    let (ransac, stats) = evaluate(&ds, &strict, |_, _| Ok(())).unwrap();
+    assert_eq!(stats.frames_without_floor, 1);
+    assert_eq!(paper, ransac);
+    let mut bad = floor_config(FloorSource::Ransac);
+    bad.floor.margin_m = f64::NAN;
+    assert!(matches!(
+        evaluate(&ds, &bad, |_, _| Ok(())),
+        Err(EvalError::FloorMargin(_))
+    ));
 }

@@ -123,6 +123,9 @@ pub struct RansacParams {
     pub max_tilt_deg: f64,
     /// Sample every `stride`-th pixel in both directions.
     pub stride: usize,
+    /// The second and third point of a hypothesis are drawn within this many samples (in
+    /// both directions) of the first, so that hypotheses rarely straddle a depth edge.
+    pub window: usize,
     /// Fewest inliers, as a share of the sampled points, for a plane to count as the floor.
     pub min_inlier_share: f64,
     /// Seed of the hypothesis sampler (same frame and seed give the same plane).
@@ -136,16 +139,20 @@ impl Default for RansacParams {
             inlier_m: 0.03,
             max_tilt_deg: 45.0,
             stride: 4,
-            min_inlier_share: 0.05,
+            window: 8,
+            min_inlier_share: 0.10,
             seed: 0x5eed_f100,
         }
     }
 }
 
-/// Reusable RANSAC state: the sampled camera-frame points.
+/// Reusable RANSAC state: the sampled camera-frame points, and the grid of samples (index into
+/// `points`, or `usize::MAX` where the depth was invalid).
 #[derive(Debug, Default, Clone)]
 pub struct FloorFitter {
     points: Vec<[f64; 3]>,
+    grid: Vec<usize>,
+    grid_pos: Vec<(usize, usize)>,
 }
 
 impl FloorFitter {
@@ -167,13 +174,20 @@ impl FloorFitter {
             return None;
         }
         let stride = params.stride.max(1);
+        let (gw, gh) = (w.div_ceil(stride), h.div_ceil(stride));
         self.points.clear();
-        for v in (0..h).step_by(stride) {
-            for u in (0..w).step_by(stride) {
+        self.grid.clear();
+        self.grid_pos.clear();
+        for (gy, v) in (0..h).step_by(stride).enumerate() {
+            for (gx, u) in (0..w).step_by(stride).enumerate() {
                 let z = depth.depth_m[v * w + u];
                 if is_valid_depth(z) {
+                    self.grid.push(self.points.len());
+                    self.grid_pos.push((gx, gy));
                     self.points
                         .push(intrinsics.back_project(u as f64, v as f64, z));
+                } else {
+                    self.grid.push(usize::MAX);
                 }
             }
         }
@@ -182,12 +196,24 @@ impl FloorFitter {
             return None;
         }
         let min_cos = params.max_tilt_deg.to_radians().cos();
+        let win = params.window.max(1);
         let mut rng = SplitMix64(params.seed);
         let mut best: Option<(usize, FloorPlane)> = None;
         for _ in 0..params.iterations {
-            let a = self.points[rng.below(n)];
-            let b = self.points[rng.below(n)];
-            let c = self.points[rng.below(n)];
+            let first = rng.below(n);
+            let (gx, gy) = self.grid_pos[first];
+            let mut near = || {
+                let x = (gx + rng.below(2 * win + 1)).checked_sub(win)?;
+                let y = (gy + rng.below(2 * win + 1)).checked_sub(win)?;
+                if x >= gw || y >= gh {
+                    return None;
+                }
+                self.points.get(self.grid[y * gw + x]).copied()
+            };
+            let (Some(b), Some(c)) = (near(), near()) else {
+                continue;
+            };
+            let a = self.points[first];
             let Some(plane) = plane_through(a, b, c) else {
                 continue;
             };

@@ -6,7 +6,10 @@
 //!   `shared/docs/hdf-reference.md`: an axis-aligned camera-frame box and a signed yaw from
 //!   Point I (leftmost) and Point II (closest);
 //! - [`PoseMode::Oriented`]: ours, yaw and extents from the minimum-area rectangle of the kept
-//!   points in the camera's X-Z plane.
+//!   points in the camera's X-Z plane;
+//!
+//! and the floor plane and floor mask of the floor-removal option ([`floor`], ours, off by
+//! default).
 //!
 //! Pure: no I/O, no transport.
 

@@ -235,7 +235,10 @@ impl<'a> Roi<'a> {
         }
         let bw = b.width();
         let mask = self.mask.filter(|m| m.len() == b.area());
-        if let Some(ex) = self.exclude.filter(|e| e.len() == depth.width * depth.height) {
+        if let Some(ex) = self
+            .exclude
+            .filter(|e| e.len() == depth.width * depth.height)
+        {
             for v in b.y1..=b.y2 {
                 let row = v * depth.width;
                 let values = &depth.depth_m[row + b.x1..=row + b.x2];

@@ -115,10 +115,7 @@ fn floor_and_box() -> (DepthImage, Vec<Label>, FloorPlane) {
 fn floor_removal_keeps_the_box_and_drops_the_floor() {
     let (depth, labels, plane) = floor_and_box();
     let floor_px = labels.iter().filter(|l| **l == Label::Floor).count();
-    let box_px = labels
-        .iter()
-        .filter(|l| matches!(l, Label::Box(_)))
-        .count();
+    let box_px = labels.iter().filter(|l| matches!(l, Label::Box(_))).count();
     assert!(floor_px > 1000 && box_px > 1000, "{floor_px} {box_px}");
 
     let margin = 0.03;
@@ -155,7 +152,12 @@ fn floor_removal_keeps_the_box_and_drops_the_floor() {
         assert_eq!(kept[i] != 0, want, "pixel {i} {l:?}");
     }
     // A wrong-sized exclusion mask is ignored.
-    let d = filter.run_mask(&depth, &Roi::boxed(bbox).excluding(&[0u8; 3]), &params, &mut kept);
+    let d = filter.run_mask(
+        &depth,
+        &Roi::boxed(bbox).excluding(&[0u8; 3]),
+        &params,
+        &mut kept,
+    );
     assert_eq!(d.valid(), floor_px + box_px);
 }
 
@@ -200,7 +202,10 @@ fn ransac_finds_a_noisy_floor() {
         let got = fitter.fit(&depth, &K, &params).unwrap();
         let angle = dot(got.normal, truth.normal).clamp(-1.0, 1.0).acos();
         assert!(angle.to_degrees() < 1.0, "{got:?} vs {truth:?}");
-        assert!(close(got.offset_m, truth.offset_m, 0.02), "{got:?} vs {truth:?}");
+        assert!(
+            close(got.offset_m, truth.offset_m, 0.02),
+            "{got:?} vs {truth:?}"
+        );
         // Deterministic: the same frame and seed give the same plane.
         assert_eq!(fitter.fit(&depth, &K, &params), Some(got));
     }
@@ -214,6 +219,15 @@ fn ransac_refuses_frames_without_a_floor() {
     for v in 0..H {
         for u in 0..W {
             depth.depth_m[v * W + u] = 2.0;
+        }
+    }
+    assert_eq!(fitter.fit(&depth, &K, &RansacParams::default()), None);
+    // A wall at 6 m and a box at 2 m in front of it: the planes through the depth edge do not
+    // count as a floor.
+    for v in 0..H {
+        for u in 0..W {
+            let box_px = (40..120).contains(&u) && (30..90).contains(&v);
+            depth.depth_m[v * W + u] = if box_px { 2.0 } else { 6.0 };
         }
     }
     assert_eq!(fitter.fit(&depth, &K, &RansacParams::default()), None);

@@ -211,7 +211,7 @@ impl<'a> Roi<'a> {
     }
 
     /// Calls `f(row)` with the depth values of each row of the box (valid or not), top to
-    /// bottom. Ignores the mask: for unmasked regions only. A box outside the image reads
+    /// bottom. Ignores `mask` and `exclude`: for plain boxes only. A box outside the image reads
     /// nothing.
     #[inline]
     pub fn for_each_row(&self, depth: &DepthImage, mut f: impl FnMut(&[f64])) {
@@ -395,7 +395,7 @@ impl HdfFilter {
             }
             i
         };
-        if bins <= LANE_MAX_BINS && roi.mask.is_none() {
+        if bins <= LANE_MAX_BINS && roi.mask.is_none() && roi.exclude.is_none() {
             self.lanes.clear();
             self.lanes.resize(LANES * bins, 0);
             let lanes = &mut self.lanes[..];

@@ -238,3 +238,32 @@ fn ransac_refuses_frames_without_a_floor() {
     };
     assert_eq!(fitter.fit(&empty, &K, &RansacParams::default()), None);
 }
+
+#[test]
+fn excluded_pixels_are_out_of_the_histogram() {
+    // One row: 60 pixels at 2 m, then 40 at 5 m; exclude the 2 m ones.
+    let mut depth_m = vec![2.0; 60];
+    depth_m.extend([5.0; 40]);
+    let depth = DepthImage {
+        width: 100,
+        height: 1,
+        depth_m,
+    };
+    let exclude: Vec<u8> = (0..100).map(|i| if i < 60 { 255 } else { 0 }).collect();
+    let bbox = PixelBox {
+        x1: 0,
+        y1: 0,
+        x2: 99,
+        y2: 0,
+    };
+    let params = HdfParams::default();
+    let mut filter = HdfFilter::new();
+    let paper = filter.run(&depth, &Roi::boxed(bbox), &params);
+    assert!(paper.keeps(2.0) && !paper.keeps(5.0), "{paper:?}");
+    let d = filter.run(&depth, &Roi::boxed(bbox).excluding(&exclude), &params);
+    match d {
+        HdfDecision::Region { valid, chosen, .. } => assert_eq!((valid, chosen.count), (40, 40)),
+        other => panic!("{other:?}"),
+    }
+    assert!(d.keeps(5.0));
+}

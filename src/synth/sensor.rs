@@ -2,8 +2,8 @@
 //! - [`SensorKind::Ideal`]: the rendered depth as is;
 //! - [`SensorKind::Kinect`]: a time-of-flight camera like the Azure Kinect: Gaussian noise with
 //!   `sigma(z) = 1.2 mm + 1.9 mm * (z - 0.4 m)^2`, readings only from 0.5 to 5.5 m, dropouts on
-//!   dark (low-reflectivity) surfaces and far away, and at depth edges either dropouts or flying
-//!   pixels between the two surfaces;
+//!   dark (low-reflectivity) surfaces and far away, and on the background side of depth edges
+//!   either dropouts or flying pixels between the two surfaces;
 //! - [`SensorKind::Stereo`]: a stereo camera like the ZED2: noise in disparity (white plus
 //!   spatially correlated), so the depth error grows with `z^2`; foreground fattening and smeared
 //!   edges from window matching; holes where the second camera cannot see; readings from 0.3 to
@@ -202,19 +202,15 @@ fn kinect(ideal: &[f64], ir: &[u8], w: usize, h: usize, rng: &mut Rng, out: &mut
                 out[i] = 0.0;
                 continue;
             }
-            // Depth edge: the 4-neighbour with the largest jump.
+            // Depth edge: the background side of a jump, where the pixel's footprint also
+            // catches the nearer surface (the 4-neighbour nearest in front of this pixel).
             let mut jump = 0.0f64;
             let mut other = z;
             let mut check = |j: usize| {
                 let zj = ideal[j];
-                let d = if zj > 0.0 {
-                    (zj - z).abs()
-                } else {
-                    f64::INFINITY
-                };
-                if d > jump {
-                    jump = d;
-                    other = if zj > 0.0 { zj } else { z };
+                if zj > 0.0 && z - zj > jump {
+                    jump = z - zj;
+                    other = zj;
                 }
             };
             if u > 0 {

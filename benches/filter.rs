@@ -222,6 +222,18 @@ fn bench(c: &mut Criterion) {
             });
         }
     }
+    // A floor for the figures above on this machine: one pass summing the crop's valid depth.
+    c.bench_function("baseline one pass 200x150", |b| {
+        b.iter(|| {
+            let mut sum = 0.0;
+            Roi::boxed(black_box(crop)).for_each(black_box(&depth), |_, _, d| {
+                if hdf3d::image::is_valid_depth(d) {
+                    sum += d;
+                }
+            });
+            black_box(sum)
+        })
+    });
     c.bench_function("filter only 200x150 r1_p5_bg", |b| {
         b.iter(|| {
             let roi = Roi::boxed(black_box(crop));

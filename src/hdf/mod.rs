@@ -286,6 +286,9 @@ pub struct HdfFilter {
     /// `LANES` interleaved partial histograms (`lane * bins + bin`), so that runs of equal bins
     /// do not serialise on one counter; summed into `hist`.
     lanes: Vec<u32>,
+    /// The valid depth values of the region, compacted by the first pass, so the histogram pass
+    /// reads a dense slice with no validity tests.
+    values: Vec<f64>,
 }
 
 /// Partial histograms used when the bin count is small enough for them to stay in cache.
@@ -300,22 +303,33 @@ impl HdfFilter {
     /// Runs the filter on a region of a depth image. With an invalid region (outside the image)
     /// the decision is [`HdfDecision::Empty`].
     pub fn run(&mut self, depth: &DepthImage, roi: &Roi<'_>, params: &HdfParams) -> HdfDecision {
-        // Pass 1: count and range of the valid values.
+        // Pass 1: the valid values, compacted into `self.values`, and their range. Branch-free:
+        // every value is written, and the write position advances only for valid ones.
+        let area = roi.bbox.area();
+        self.values.clear();
+        self.values.resize(area + 1, 0.0);
+        let buf = &mut self.values[..];
         let mut valid = 0usize;
         let mut lo = f64::INFINITY;
         let mut hi = f64::NEG_INFINITY;
-        roi.for_each(depth, |_, _, d| {
-            if is_valid_depth(d) {
-                valid += 1;
-                lo = lo.min(d);
-                hi = hi.max(d);
-            }
-        });
+        let mut push = |d: f64| {
+            let ok = is_valid_depth(d);
+            buf[valid] = d;
+            valid += usize::from(ok);
+            lo = lo.min(if ok { d } else { f64::INFINITY });
+            hi = hi.max(if ok { d } else { f64::NEG_INFINITY });
+        };
+        if roi.mask.is_none() && roi.exclude.is_none() {
+            roi.for_each_row(depth, |row| row.iter().for_each(|&d| push(d)));
+        } else {
+            roi.for_each(depth, |_, _, d| push(d));
+        }
+        self.values.truncate(valid);
         if valid == 0 {
             return HdfDecision::Empty;
         }
         let bins = bin_count(hi, params.resolution);
-        self.histogram(depth, roi, lo, hi, bins);
+        self.histogram(lo, hi, bins);
         self.decide(valid, params).unwrap_or(HdfDecision::KeepAll {
             bins,
             valid,
@@ -366,7 +380,7 @@ impl HdfFilter {
     }
 
     /// Fills `self.hist` with NumPy `np.histogram(V, bins)` semantics over `[lo, hi]`.
-    fn histogram(&mut self, depth: &DepthImage, roi: &Roi<'_>, lo: f64, hi: f64, bins: usize) {
+    fn histogram(&mut self, lo: f64, hi: f64, bins: usize) {
         let (lo, hi) = if lo == hi {
             (lo - 0.5, hi + 0.5)
         } else {
@@ -395,37 +409,29 @@ impl HdfFilter {
             }
             i
         };
-        if bins <= LANE_MAX_BINS && roi.mask.is_none() && roi.exclude.is_none() {
+        let values = &self.values[..];
+        if bins <= LANE_MAX_BINS {
             self.lanes.clear();
             self.lanes.resize(LANES * bins, 0);
             let lanes = &mut self.lanes[..];
-            roi.for_each_row(depth, |values| {
-                let mut chunks = values.chunks_exact(LANES);
-                for chunk in &mut chunks {
-                    for (lane, &d) in chunk.iter().enumerate() {
-                        if is_valid_depth(d) {
-                            lanes[lane * bins + bin_of(d)] += 1;
-                        }
-                    }
+            let mut chunks = values.chunks_exact(LANES);
+            for chunk in &mut chunks {
+                for (lane, &d) in chunk.iter().enumerate() {
+                    lanes[lane * bins + bin_of(d)] += 1;
                 }
-                for &d in chunks.remainder() {
-                    if is_valid_depth(d) {
-                        lanes[bin_of(d)] += 1;
-                    }
-                }
-            });
+            }
+            for &d in chunks.remainder() {
+                lanes[bin_of(d)] += 1;
+            }
             for (i, h) in self.hist.iter_mut().enumerate() {
                 *h = (0..LANES)
                     .map(|l| u64::from(self.lanes[l * bins + i]))
                     .sum();
             }
         } else {
-            let hist = &mut self.hist;
-            roi.for_each(depth, |_, _, d| {
-                if is_valid_depth(d) {
-                    hist[bin_of(d)] += 1;
-                }
-            });
+            for &d in values {
+                self.hist[bin_of(d)] += 1;
+            }
         }
     }
 

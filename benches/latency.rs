@@ -90,6 +90,7 @@ fn latency(c: &mut Criterion) {
     let config = DaemonConfig {
         prefix: "hdf3d".into(),
         state_file: state.path().join("state.json"),
+        onnxruntime_library: None,
         zenoh: SessionOptions {
             config_file: None,
             listen: Some(vec![ep.clone()]),

@@ -95,6 +95,7 @@ pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> Da
     DaemonConfig {
         prefix: "hdf3d".into(),
         state_file: state_dir.join("state.json"),
+        onnxruntime_library: None,
         zenoh: SessionOptions {
             config_file: None,
             listen: Some(listen),

@@ -68,6 +68,7 @@ impl Args {
         let config = DaemonConfig {
             prefix: self.prefix.clone(),
             state_file: self.state_file.clone(),
+            onnxruntime_library: None,
             zenoh: SessionOptions {
                 config_file: self.zenoh_config.clone(),
                 listen: (!self.listen.is_empty()).then(|| self.listen.clone()),

@@ -45,6 +45,9 @@ pub struct DaemonConfig {
     /// Where remote config changes are kept so they survive a restart.
     #[serde(default = "default_state_file")]
     pub state_file: PathBuf,
+    /// The ONNX Runtime shared library for `.onnx` detectors; `None` reads `ORT_DYLIB_PATH`.
+    #[serde(default)]
+    pub onnxruntime_library: Option<PathBuf>,
     /// The Zenoh session.
     #[serde(default)]
     pub zenoh: SessionOptions,
@@ -410,6 +413,29 @@ robot = "r1"
 camera = "front"
 source = { type = "recorded", dataset = "data" }
 "#;
+
+    #[test]
+    fn the_onnxruntime_library_reaches_the_detector() {
+        assert_eq!(
+            DaemonConfig::from_toml(MINIMAL)
+                .unwrap()
+                .onnxruntime_library,
+            None
+        );
+        let text = format!("onnxruntime_library = \"/nonexistent/libonnxruntime.so\"\n{MINIMAL}");
+        let c = DaemonConfig::from_toml(&text).unwrap();
+        let lib = c.onnxruntime_library.as_deref();
+        assert_eq!(
+            lib,
+            Some(std::path::Path::new("/nonexistent/libonnxruntime.so"))
+        );
+        // The model exists; the library does not: the error names the library, not the model.
+        let model = concat!(env!("CARGO_MANIFEST_DIR"), "/models/tiny-detect.onnx");
+        let err = crate::daemon::make_detector(model, None, lib)
+            .err()
+            .unwrap();
+        assert!(err.contains("/nonexistent/libonnxruntime.so"), "{err}");
+    }
 
     #[test]
     fn a_minimal_config_gets_the_documented_defaults() {

@@ -64,6 +64,7 @@ fn zerr(e: impl std::fmt::Display) -> DaemonError {
 pub fn make_detector(
     spec: &str,
     source_classes: Option<Vec<String>>,
+    onnxruntime_library: Option<&std::path::Path>,
 ) -> Result<Box<dyn Detector>, String> {
     if spec == "ground_truth" {
         // The LOCO table first, so class ids agree with the YOLO models; then any other class
@@ -76,7 +77,9 @@ pub fn make_detector(
         }
         return Ok(Box::new(GroundTruthDetector::new(names)));
     }
-    let detector = YoloDetector::new(&YoloConfig::new(spec)).map_err(|e| e.to_string())?;
+    let mut config = YoloConfig::new(spec);
+    config.runtime.library = onnxruntime_library.map(std::path::Path::to_path_buf);
+    let detector = YoloDetector::new(&config).map_err(|e| e.to_string())?;
     Ok(Box::new(detector))
 }
 
@@ -160,7 +163,12 @@ pub async fn run_with_sources(
             camera: name.clone(),
             reason,
         };
-        let detector = make_detector(&cam.detector, source.class_names()).map_err(camera_err)?;
+        let detector = make_detector(
+            &cam.detector,
+            source.class_names(),
+            config.onnxruntime_library.as_deref(),
+        )
+        .map_err(camera_err)?;
         let classes = detector.class_names().to_vec();
         let settings = match state.get(&cam.robot, &cam.camera) {
             Some(s) => {

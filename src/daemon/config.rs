@@ -6,6 +6,7 @@
 //! (filter parameters per class, pose mode, thresholds); [`Settings::apply_change`] merges a JSON
 //! object of changes into it, naming the field of any invalid change.
 
+use crate::recording::json_kind;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -244,17 +245,6 @@ fn join(path: &str, key: &str) -> String {
     }
 }
 
-fn kind(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
-}
-
 /// Merges `change` into `target`, refusing keys `target` lacks (except new classes) and values
 /// of another type, naming the dotted path.
 fn merge(
@@ -289,7 +279,7 @@ fn merge(
         }
         (t, c) => Err(change_err(
             path,
-            format!("expected {}, got {}", kind(t), kind(c)),
+            format!("expected {}, got {}", json_kind(t), json_kind(c)),
         )),
     }
 }

@@ -252,7 +252,8 @@ fn push_key(s: &mut String, key: &str) {
     s.push('"');
 }
 
-fn kind(v: &Value) -> &'static str {
+/// What kind of JSON value `v` is, for error messages ("a number", "an object", ...).
+pub fn kind(v: &Value) -> &'static str {
     match v {
         Value::Null => "null",
         Value::Bool(_) => "a boolean",

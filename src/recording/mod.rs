@@ -34,6 +34,7 @@ use crate::geometry::Intrinsics;
 use crate::image::PixelBox;
 
 mod json;
+pub use json::kind as json_kind;
 pub mod model_box;
 pub mod writer;
 

@@ -701,84 +701,79 @@ fn read_scene_camera(
     })
 }
 
-fn read_scene_gt(
+/// Reads a per-image file of BOP's shape `{"IM_ID": [item, ...], ...}` (`scene_gt.json`,
+/// `scene_gt_info.json`), each item parsed by `parse`.
+fn read_per_image_lists<T>(
     path: &Path,
-    classes: &BTreeMap<u32, String>,
-) -> Result<BTreeMap<u32, Vec<GtPose>>, RecordingError> {
+    mut parse: impl FnMut(Field<'_>) -> Result<T, RecordingError>,
+) -> Result<BTreeMap<u32, Vec<T>>, RecordingError> {
     let value = read_json(path)?;
     root(path, &value, |f| {
         let mut out = BTreeMap::new();
         f.each_member(|key, m| {
             let im_id = parse_id_key(&m, key)?;
             let items = m.array()?;
-            let mut poses = Vec::with_capacity(items.len());
+            let mut list = Vec::with_capacity(items.len());
             for (i, item) in items.iter().enumerate() {
-                poses.push(m.index(i, item, |g| {
-                    let obj_id = g.key("obj_id", |h| {
-                        let id = h.u32()?;
-                        if classes.contains_key(&id) {
-                            Ok(id)
-                        } else {
-                            Err(RecordingError::UnknownObjId {
-                                path: path.to_path_buf(),
-                                field: h.name(),
-                                obj_id: id,
-                            })
-                        }
-                    })?;
-                    Ok(GtPose {
-                        obj_id,
-                        cam_r_m2c: g.key("cam_R_m2c", |h| h.f64_array::<9>())?,
-                        cam_t_m2c_mm: g.key("cam_t_m2c", |h| h.f64_array::<3>())?,
-                    })
-                })?);
+                list.push(m.index(i, item, &mut parse)?);
             }
-            out.insert(im_id, poses);
+            out.insert(im_id, list);
             Ok(())
         })?;
         Ok(out)
     })
 }
 
-fn read_scene_gt_info(path: &Path) -> Result<BTreeMap<u32, Vec<GtInfo>>, RecordingError> {
-    let value = read_json(path)?;
-    root(path, &value, |f| {
-        let mut out = BTreeMap::new();
-        f.each_member(|key, m| {
-            let im_id = parse_id_key(&m, key)?;
-            let items = m.array()?;
-            let mut infos = Vec::with_capacity(items.len());
-            for (i, item) in items.iter().enumerate() {
-                infos.push(m.index(i, item, |g| {
-                    let bbox = |h: Field<'_>| {
-                        let b = h.i64_array::<4>()?;
-                        if b[2] < 0 || b[3] < 0 {
-                            Err(h.error(format!(
-                                "box width and height must not be negative, got {b:?}"
-                            )))
-                        } else {
-                            Ok(b)
-                        }
-                    };
-                    let px_count_all = g.key_opt("px_count_all", |h| h.u64())?.unwrap_or(0);
-                    let px_count_visib = g.key("px_count_visib", |h| h.u64())?;
-                    let visib = g.key_opt("visib_fract", |h| h.f64())?;
-                    let mut info = GtInfo {
-                        bbox_obj: g.key_opt("bbox_obj", bbox)?.unwrap_or([-1, -1, 0, 0]),
-                        bbox_visib: g.key("bbox_visib", bbox)?,
-                        px_count_all,
-                        px_count_valid: g.key_opt("px_count_valid", |h| h.u64())?.unwrap_or(0),
-                        px_count_visib,
-                        visib_fract: 0.0,
-                    };
-                    info.visib_fract = visib.unwrap_or_else(|| info.visib_fract_from_counts());
-                    Ok(info)
-                })?);
+fn read_scene_gt(
+    path: &Path,
+    classes: &BTreeMap<u32, String>,
+) -> Result<BTreeMap<u32, Vec<GtPose>>, RecordingError> {
+    read_per_image_lists(path, |g| {
+        let obj_id = g.key("obj_id", |h| {
+            let id = h.u32()?;
+            if classes.contains_key(&id) {
+                Ok(id)
+            } else {
+                Err(RecordingError::UnknownObjId {
+                    path: path.to_path_buf(),
+                    field: h.name(),
+                    obj_id: id,
+                })
             }
-            out.insert(im_id, infos);
-            Ok(())
         })?;
-        Ok(out)
+        Ok(GtPose {
+            obj_id,
+            cam_r_m2c: g.key("cam_R_m2c", |h| h.f64_array::<9>())?,
+            cam_t_m2c_mm: g.key("cam_t_m2c", |h| h.f64_array::<3>())?,
+        })
+    })
+}
+
+fn read_scene_gt_info(path: &Path) -> Result<BTreeMap<u32, Vec<GtInfo>>, RecordingError> {
+    read_per_image_lists(path, |g| {
+        let bbox = |h: Field<'_>| {
+            let b = h.i64_array::<4>()?;
+            if b[2] < 0 || b[3] < 0 {
+                Err(h.error(format!(
+                    "box width and height must not be negative, got {b:?}"
+                )))
+            } else {
+                Ok(b)
+            }
+        };
+        let px_count_all = g.key_opt("px_count_all", |h| h.u64())?.unwrap_or(0);
+        let px_count_visib = g.key("px_count_visib", |h| h.u64())?;
+        let visib = g.key_opt("visib_fract", |h| h.f64())?;
+        let mut info = GtInfo {
+            bbox_obj: g.key_opt("bbox_obj", bbox)?.unwrap_or([-1, -1, 0, 0]),
+            bbox_visib: g.key("bbox_visib", bbox)?,
+            px_count_all,
+            px_count_valid: g.key_opt("px_count_valid", |h| h.u64())?.unwrap_or(0),
+            px_count_visib,
+            visib_fract: 0.0,
+        };
+        info.visib_fract = visib.unwrap_or_else(|| info.visib_fract_from_counts());
+        Ok(info)
     })
 }
 

@@ -303,27 +303,42 @@ impl HdfFilter {
     /// Runs the filter on a region of a depth image. With an invalid region (outside the image)
     /// the decision is [`HdfDecision::Empty`].
     pub fn run(&mut self, depth: &DepthImage, roi: &Roi<'_>, params: &HdfParams) -> HdfDecision {
-        // Pass 1: the valid values, compacted into `self.values`, and their range. Branch-free:
-        // every value is written, and the write position advances only for valid ones.
-        let area = roi.bbox.area();
+        let plain = roi.mask.is_none() && roi.exclude.is_none();
+        self.collect(roi.bbox.area(), params, |c| {
+            if plain {
+                roi.for_each_row(depth, |row| row.iter().for_each(|&d| c.push(d)));
+            } else {
+                roi.for_each(depth, |_, _, d| c.push(d));
+            }
+        })
+    }
+
+    /// Runs the filter on a plain slice of depth values (a crop, already cut out). Same semantics
+    /// as [`HdfFilter::run`].
+    pub fn run_values(&mut self, values_m: &[f64], params: &HdfParams) -> HdfDecision {
+        self.collect(values_m.len(), params, |c| {
+            values_m.iter().for_each(|&d| c.push(d))
+        })
+    }
+
+    /// Pass 1 over at most `capacity` values fed by `feed`: the valid ones compacted into
+    /// `self.values`, and their range. Then the histogram and the decision.
+    fn collect(
+        &mut self,
+        capacity: usize,
+        params: &HdfParams,
+        feed: impl FnOnce(&mut Compactor<'_>),
+    ) -> HdfDecision {
         self.values.clear();
-        self.values.resize(area + 1, 0.0);
-        let buf = &mut self.values[..];
-        let mut valid = 0usize;
-        let mut lo = f64::INFINITY;
-        let mut hi = f64::NEG_INFINITY;
-        let mut push = |d: f64| {
-            let ok = is_valid_depth(d);
-            buf[valid] = d;
-            valid += usize::from(ok);
-            lo = lo.min(if ok { d } else { f64::INFINITY });
-            hi = hi.max(if ok { d } else { f64::NEG_INFINITY });
+        self.values.resize(capacity + 1, 0.0);
+        let mut c = Compactor {
+            buf: &mut self.values[..],
+            valid: 0,
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
         };
-        if roi.mask.is_none() && roi.exclude.is_none() {
-            roi.for_each_row(depth, |row| row.iter().for_each(|&d| push(d)));
-        } else {
-            roi.for_each(depth, |_, _, d| push(d));
-        }
+        feed(&mut c);
+        let Compactor { valid, lo, hi, .. } = c;
         self.values.truncate(valid);
         if valid == 0 {
             return HdfDecision::Empty;
@@ -336,26 +351,6 @@ impl HdfFilter {
             min_m: lo,
             max_m: hi,
         })
-    }
-
-    /// Runs the filter on a plain slice of depth values (a crop, already cut out). Same semantics
-    /// as [`HdfFilter::run`].
-    pub fn run_values(&mut self, values_m: &[f64], params: &HdfParams) -> HdfDecision {
-        let img = DepthImage {
-            width: values_m.len(),
-            height: usize::from(!values_m.is_empty()),
-            depth_m: values_m.to_vec(),
-        };
-        if values_m.is_empty() {
-            return HdfDecision::Empty;
-        }
-        let roi = Roi::boxed(PixelBox {
-            x1: 0,
-            y1: 0,
-            x2: values_m.len() - 1,
-            y2: 0,
-        });
-        self.run(&img, &roi, params)
     }
 
     /// Runs the filter and writes the kept mask into `mask_out` (image-sized, 255 = kept, 0 =
@@ -504,6 +499,27 @@ impl HdfFilter {
             lower_m: self.edges[chosen.left],
             upper_m: self.edges[chosen.right],
         })
+    }
+}
+
+/// Pass 1's state: valid values compacted into `buf`, and their range.
+struct Compactor<'a> {
+    buf: &'a mut [f64],
+    valid: usize,
+    lo: f64,
+    hi: f64,
+}
+
+impl Compactor<'_> {
+    /// Branch-free: every value is written, and the write position advances only for valid
+    /// ones (`buf` has one spare slot for the last write).
+    #[inline]
+    fn push(&mut self, d: f64) {
+        let ok = is_valid_depth(d);
+        self.buf[self.valid] = d;
+        self.valid += usize::from(ok);
+        self.lo = self.lo.min(if ok { d } else { f64::INFINITY });
+        self.hi = self.hi.max(if ok { d } else { f64::NEG_INFINITY });
     }
 }
 

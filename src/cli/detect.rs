@@ -23,6 +23,16 @@ pub struct Args {
     /// Minimum score.
     #[arg(long, default_value_t = 0.25)]
     pub conf: f32,
+    #[command(flatten)]
+    pub model_options: ModelOptions,
+    /// Intra-op threads (0 = ONNX Runtime's default).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// Detector options shared by `hdf3d detect` and `hdf3d eval --boxes model`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ModelOptions {
     /// NMS IoU threshold.
     #[arg(long, default_value_t = 0.7)]
     pub iou: f32,
@@ -32,9 +42,18 @@ pub struct Args {
     /// The ONNX Runtime library (default: ORT_DYLIB_PATH).
     #[arg(long)]
     pub ort_library: Option<PathBuf>,
-    /// Intra-op threads (0 = ONNX Runtime's default).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
+}
+
+impl ModelOptions {
+    /// The detector config for `model` with minimum score `confidence`.
+    pub fn yolo_config(&self, model: &std::path::Path, confidence: f32) -> YoloConfig {
+        let mut config = YoloConfig::new(model);
+        config.confidence = confidence;
+        config.iou = self.iou;
+        config.input_size = self.imgsz.map(|s| [s, s]);
+        config.runtime.library = self.ort_library.clone();
+        config
+    }
 }
 
 #[derive(serde::Serialize)]
@@ -48,11 +67,7 @@ struct JsonDetection<'a> {
 
 /// Runs `hdf3d detect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let mut config = YoloConfig::new(&args.model);
-    config.confidence = args.conf;
-    config.iou = args.iou;
-    config.input_size = args.imgsz.map(|s| [s, s]);
-    config.runtime.library = args.ort_library;
+    let mut config = args.model_options.yolo_config(&args.model, args.conf);
     config.runtime.intra_threads = args.threads;
     let mut detector = YoloDetector::new(&config)?;
 

@@ -91,15 +91,8 @@ pub struct Args {
     /// Detector minimum score (low, as for AP).
     #[arg(long, default_value_t = 0.001)]
     pub conf: f32,
-    /// Detector NMS IoU threshold.
-    #[arg(long, default_value_t = 0.7)]
-    pub iou: f32,
-    /// Detector input size (square) for models with a dynamic input.
-    #[arg(long)]
-    pub imgsz: Option<usize>,
-    /// The ONNX Runtime library (default: ORT_DYLIB_PATH).
-    #[arg(long)]
-    pub ort_library: Option<PathBuf>,
+    #[command(flatten)]
+    pub model_options: crate::cli::detect::ModelOptions,
 }
 
 /// What the filter reads.
@@ -200,7 +193,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 
 /// `--boxes model`, or `--boxes gt --roi mask` (oracle segmenter).
 fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::Result<()> {
-    use crate::detector::yolo::{YoloConfig, YoloDetector};
+    use crate::detector::yolo::YoloDetector;
     use crate::eval::detected::{evaluate_detected, RoiSource};
     if config.dump_masks.is_some() {
         anyhow::bail!("--dump-masks works with --boxes gt --roi box only");
@@ -214,12 +207,9 @@ fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::
                 .model
                 .as_ref()
                 .context("--boxes model needs --model M.onnx")?;
-            let mut yc = YoloConfig::new(model);
-            yc.confidence = args.conf;
-            yc.iou = args.iou;
-            yc.input_size = args.imgsz.map(|s| [s, s]);
-            yc.runtime.library = args.ort_library.clone();
-            Some(YoloDetector::new(&yc)?)
+            Some(YoloDetector::new(
+                &args.model_options.yolo_config(model, args.conf),
+            )?)
         }
         BoxSource::Gt => None,
     };

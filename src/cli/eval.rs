@@ -8,7 +8,15 @@
 //!            [--params FILE.toml | --resolution R --height-pct P --ignore-bg true|false]
 //!            [--pose paper|oriented] [--json OUT.json] [--dump-masks DIR]
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03]]
+//!            [--per-instance OUT.csv] [--max-depth M]
 //! ```
+//!
+//! `--max-depth M` (with `--boxes gt`) scores only the instances whose ground-truth centre is at
+//! most M metres away (planar Z): a sensor's working range (the Azure Kinect's is 5.5 m).
+//!
+//! `--per-instance` (with `--boxes gt --roi box`) writes one CSV row per scored instance: where it
+//! is, how far, how much of its box it covers, what the filter decided and how it scored, so
+//! that failures can be sorted and looked at (`--dump-masks` has the masks by the same ids).
 //!
 //! `--floor` (ours, default none = paper mode) leaves the pixels within `--floor-margin` metres
 //! of the floor plane out of the filter and the pose: the plane from the recording's
@@ -74,6 +82,13 @@ pub struct Args {
     /// Write each kept mask to DIR/SCENE_ID/IMID_GTIDX.png (8-bit, full image, 255 = kept).
     #[arg(long = "dump-masks")]
     pub dump_masks: Option<PathBuf>,
+    /// Only instances whose ground-truth centre is at most this many metres away (planar Z):
+    /// a sensor's working range (with --boxes gt).
+    #[arg(long = "max-depth")]
+    pub max_depth: Option<f64>,
+    /// Write one CSV row per scored instance (ids, class, depth, box share, decision, scores).
+    #[arg(long = "per-instance")]
+    pub per_instance: Option<PathBuf>,
     /// Floor removal before the histogram (ours; none = paper mode): the floor plane from the
     /// recording's extrinsics (world Z = 0) or a RANSAC fit per frame.
     #[arg(long, value_enum, default_value_t = FloorSource::None)]
@@ -152,6 +167,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         selection: Selection {
             split: args.split.clone(),
             scenes: args.scenes.clone(),
+            max_depth_m: args.max_depth,
         },
         params,
         pose: args.pose,
@@ -162,14 +178,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             ..FloorOption::default()
         },
     };
+    if args.boxes == BoxSource::Model && args.max_depth.is_some() {
+        anyhow::bail!(
+            "--max-depth works with --boxes gt only (a detector's boxes of farther objects would \
+             count as false detections)"
+        );
+    }
     if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
         return run_detected(&args, &dataset, &config);
     }
-    let (report, stats) = eval::evaluate(&dataset, &config, |_, _| Ok(()))?;
+    let mut rows = match &args.per_instance {
+        Some(path) => Some(PerInstanceCsv::create(path)?),
+        None => None,
+    };
+    let (report, stats) = eval::evaluate(&dataset, &config, |gf, results| {
+        if let Some(rows) = rows.as_mut() {
+            rows.write_frame(gf, results)
+                .map_err(|e| eval::EvalError::Output {
+                    path: rows.path.clone(),
+                    reason: e.to_string(),
+                })?;
+        }
+        Ok(())
+    })?;
+    if let Some(rows) = rows {
+        rows.finish()?;
+    }
     println!(
         "{} scenes, {} frames, {} instances ({} without visible pixels skipped), pose {:?}",
         stats.scenes, stats.frames, stats.instances, stats.skipped_invisible, config.pose
     );
+    if let Some(d) = args.max_depth {
+        println!(
+            "{} instances beyond {d} m left out (--max-depth)",
+            stats.skipped_beyond_depth
+        );
+    }
     if config.floor.source != FloorSource::None {
         println!(
             "floor removal: {:?}, margin {} m; {} frames without a floor plane (evaluated \
@@ -191,12 +235,82 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The `--per-instance` CSV writer.
+struct PerInstanceCsv {
+    path: PathBuf,
+    out: std::io::BufWriter<std::fs::File>,
+}
+
+impl PerInstanceCsv {
+    const HEADER: &'static str = "scene_id,im_id,gt_idx,class,gt_z_m,box_px,mask_px,mask_share,\
+        decision,bins,valid_px,kept_px,overlap_px,iou,dist_error_m,yaw_error_deg,iou_3d";
+
+    fn create(path: &PathBuf) -> anyhow::Result<Self> {
+        use std::io::Write;
+        let file =
+            std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let mut out = std::io::BufWriter::new(file);
+        writeln!(out, "{}", Self::HEADER).with_context(|| format!("writing {}", path.display()))?;
+        Ok(Self {
+            path: path.clone(),
+            out,
+        })
+    }
+
+    fn write_frame(
+        &mut self,
+        gf: &eval::GtFrame<'_>,
+        results: &[eval::InstanceResult],
+    ) -> std::io::Result<()> {
+        use crate::hdf::HdfDecision;
+        use std::io::Write;
+        let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
+        for (entry, r) in gf.instances.iter().zip(results) {
+            let box_px = entry.bbox.area() as u64;
+            let (decision, bins, valid) = match r.decision {
+                HdfDecision::Empty => ("empty", 0, 0),
+                HdfDecision::KeepAll { bins, valid, .. } => ("keep_all", bins, valid),
+                HdfDecision::Region { bins, valid, .. } => ("region", bins, valid),
+            };
+            writeln!(
+                self.out,
+                "{},{},{},{},{:.3},{},{},{:.4},{},{},{},{},{},{:.4},{},{},{}",
+                gf.scene_id,
+                gf.im_id,
+                entry.gt_idx,
+                entry.class_name,
+                entry.centre_m[2],
+                box_px,
+                entry.mask_pixels,
+                entry.mask_pixels as f64 / box_px.max(1) as f64,
+                decision,
+                bins,
+                valid,
+                r.kept_pixels,
+                r.overlap_pixels,
+                r.iou,
+                opt(r.dist_error_m),
+                opt(r.yaw_error_deg),
+                opt(r.iou_3d),
+            )?;
+        }
+        Ok(())
+    }
+
+    fn finish(mut self) -> anyhow::Result<()> {
+        use std::io::Write;
+        self.out
+            .flush()
+            .with_context(|| format!("writing {}", self.path.display()))
+    }
+}
+
 /// `--boxes model`, or `--boxes gt --roi mask` (oracle segmenter).
 fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::Result<()> {
     use crate::detector::yolo::YoloDetector;
     use crate::eval::detected::{evaluate_detected, RoiSource};
-    if config.dump_masks.is_some() {
-        anyhow::bail!("--dump-masks works with --boxes gt --roi box only");
+    if config.dump_masks.is_some() || args.per_instance.is_some() {
+        anyhow::bail!("--dump-masks and --per-instance work with --boxes gt --roi box only");
     }
     if config.floor.source != FloorSource::None {
         anyhow::bail!("--floor works with --boxes gt --roi box only");

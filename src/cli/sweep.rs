@@ -28,6 +28,10 @@ pub struct Args {
     /// 3D pose estimator.
     #[arg(long, value_enum, default_value_t = PoseMode::Paper)]
     pub pose: PoseMode,
+    /// Only instances whose ground-truth centre is at most this many metres away (planar Z):
+    /// a sensor's working range.
+    #[arg(long = "max-depth")]
+    pub max_depth: Option<f64>,
     /// Write the grid as JSON: {"pose": ..., "grid": [{"resolution", "max_height_percentage",
     /// "ignore_bg", "overall", "per_class"}, ...]}.
     #[arg(long)]
@@ -41,12 +45,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let selection = Selection {
         split: args.split,
         scenes: args.scenes,
+        max_depth_m: args.max_depth,
     };
     let (report, stats) = sweep::sweep(&dataset, &selection, &sweep::paper_grid(), args.pose)?;
     println!(
         "{} scenes, {} frames, {} instances, pose {:?}",
         stats.scenes, stats.frames, stats.instances, args.pose
     );
+    if let Some(d) = args.max_depth {
+        println!(
+            "{} instances beyond {d} m left out (--max-depth)",
+            stats.skipped_beyond_depth
+        );
+    }
     print!("{}", report::sweep_table(&report));
     if let Some(path) = &args.json {
         super::eval::write_json(path, &report)?;

@@ -75,18 +75,25 @@ pub enum EvalError {
          in scene_camera.json"
     )]
     NoExtrinsics { scene_id: u32, im_id: u32 },
+    #[error("max depth must be a finite number > 0 metres, got {0}")]
+    MaxDepth(f64),
     #[error("floor margin must be a finite number >= 0 metres, got {0}")]
     FloorMargin(f64),
     #[error("{}: cannot write mask: {reason}", path.display())]
     DumpMask { path: PathBuf, reason: String },
+    #[error("{}: cannot write: {reason}", path.display())]
+    Output { path: PathBuf, reason: String },
 }
 
-/// Which frames to evaluate.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// Which frames, and which instances in them, to evaluate.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Selection {
     pub split: String,
     /// Scene ids; `None` = every scene of the split.
     pub scenes: Option<Vec<u32>>,
+    /// Only instances whose ground-truth centre is at most this far (planar Z, metres): a
+    /// sensor's working range. `None` = every instance.
+    pub max_depth_m: Option<f64>,
 }
 
 impl Default for Selection {
@@ -94,6 +101,7 @@ impl Default for Selection {
         Self {
             split: "test".into(),
             scenes: None,
+            max_depth_m: None,
         }
     }
 }
@@ -150,6 +158,8 @@ pub struct WalkStats {
     pub instances: usize,
     /// Instances left out because `px_count_visib == 0` or their visible box is empty.
     pub skipped_invisible: usize,
+    /// Instances left out because their centre is beyond [`Selection::max_depth_m`].
+    pub skipped_beyond_depth: usize,
     pub gt_centre_from_origin: usize,
     /// Frames where floor removal was asked for but no floor plane was found (RANSAC): they were
     /// evaluated without it.
@@ -164,6 +174,11 @@ pub fn for_each_gt_frame(
     selection: &Selection,
     mut f: impl FnMut(&GtFrame<'_>) -> Result<(), EvalError>,
 ) -> Result<WalkStats, EvalError> {
+    if let Some(d) = selection.max_depth_m {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(EvalError::MaxDepth(d));
+        }
+    }
     let available = dataset.scene_ids(&selection.split)?;
     let scene_ids = match &selection.scenes {
         None => available,
@@ -236,11 +251,17 @@ pub fn for_each_gt_frame(
                 let centre_m = match &box3d {
                     Some(b) => b.center_m,
                     None => {
-                        stats.gt_centre_from_origin += 1;
                         let t = inst.pose.translation_m();
                         [t.x, t.y, t.z]
                     }
                 };
+                if selection.max_depth_m.is_some_and(|d| centre_m[2] > d) {
+                    stats.skipped_beyond_depth += 1;
+                    continue;
+                }
+                if box3d.is_none() {
+                    stats.gt_centre_from_origin += 1;
+                }
                 entries.push(GtEntry {
                     gt_idx: inst.gt_idx,
                     obj_id: inst.pose.obj_id,

@@ -187,7 +187,7 @@ fn selection_errors() {
     ));
     cfg.selection = Selection {
         split: "train".into(),
-        scenes: None,
+        ..Selection::default()
     };
     assert!(matches!(
         evaluate(&ds, &cfg, |_, _| Ok(())),
@@ -371,4 +371,39 @@ fn floor_removal_needs_a_plane() {
         evaluate(&ds, &bad, |_, _| Ok(())),
         Err(EvalError::FloorMargin(_))
     ));
+}
+
+#[test]
+fn max_depth_leaves_out_farther_instances() {
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), true);
+    let ds = Dataset::open(dir.path()).unwrap();
+    // The visible instance's ground-truth centre is at Z = 2.3 m.
+    for (max, kept, beyond) in [(None, 1, 0), (Some(2.4), 1, 0), (Some(2.2), 0, 1)] {
+        let selection = Selection {
+            max_depth_m: max,
+            ..Selection::default()
+        };
+        let mut seen = 0;
+        let stats = for_each_gt_frame(&ds, &selection, |gf| {
+            seen += gf.instances.len();
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!((seen, stats.instances), (kept, kept), "{max:?}");
+        assert_eq!(stats.skipped_beyond_depth, beyond, "{max:?}");
+    }
+    let mut cfg = config(HdfParams::default());
+    cfg.selection.max_depth_m = Some(2.2);
+    assert!(matches!(
+        evaluate(&ds, &cfg, |_, _| Ok(())),
+        Err(EvalError::NoInstances { .. })
+    ));
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        cfg.selection.max_depth_m = Some(bad);
+        assert!(matches!(
+            evaluate(&ds, &cfg, |_, _| Ok(())),
+            Err(EvalError::MaxDepth(_))
+        ));
+    }
 }

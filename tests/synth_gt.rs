@@ -13,7 +13,7 @@ use hdf3d::recording::model_box::gt_box;
 use hdf3d::recording::Dataset;
 use hdf3d::synth::rng::Rng;
 use hdf3d::synth::{
-    build_scene, write_dataset, FrameGenerator, LayoutParams, SensorKind, SynthConfig,
+    build_scene, write_dataset, FrameGenerator, LabelPolicy, LayoutParams, SensorKind, SynthConfig,
 };
 
 fn config(out: &Path, sensor: SensorKind, seed: u64) -> SynthConfig {
@@ -25,6 +25,7 @@ fn config(out: &Path, sensor: SensorKind, seed: u64) -> SynthConfig {
         sensor,
         width: 160,
         height: 120,
+        labels: LabelPolicy::ALL,
     }
 }
 
@@ -234,5 +235,64 @@ fn sensor_sets_keep_their_ranges() {
             zeros > 0 && zeros < n,
             "{sensor:?}: {zeros} of {n} without reading"
         );
+    }
+}
+
+#[test]
+fn label_policy_lists_only_what_it_labels() {
+    let (all_dir, some_dir) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let all = config(all_dir.path(), SensorKind::Ideal, 21);
+    let policy = LabelPolicy {
+        min_visib_px: 60,
+        min_visib_fract: 0.3,
+    };
+    let some = SynthConfig {
+        out: some_dir.path().to_path_buf(),
+        labels: policy,
+        ..all.clone()
+    };
+    let (sa, ss) = (write_dataset(&all).unwrap(), write_dataset(&some).unwrap());
+    assert!(
+        ss.instances > 0 && ss.instances < sa.instances,
+        "{ss:?} vs {sa:?}"
+    );
+    let (da, ds) = (
+        Dataset::open(all_dir.path()).unwrap(),
+        Dataset::open(some_dir.path()).unwrap(),
+    );
+    let mut kept = 0;
+    for scene_id in 1..=2 {
+        let (a, s) = (
+            da.open_scene("test", scene_id).unwrap(),
+            ds.open_scene("test", scene_id).unwrap(),
+        );
+        for im in a.image_ids().to_vec() {
+            let labelled = s.ground_truth(im).unwrap();
+            // The labelled entries are exactly the entries of the full listing that pass.
+            let expected: Vec<_> = a
+                .ground_truth(im)
+                .unwrap()
+                .iter()
+                .filter(|g| {
+                    let info = g.info.unwrap();
+                    info.px_count_visib >= 60 && info.visib_fract >= 0.3
+                })
+                .map(|g| (g.pose.obj_id, g.info.unwrap().bbox_visib))
+                .collect();
+            let got: Vec<_> = labelled
+                .iter()
+                .map(|g| (g.pose.obj_id, g.info.unwrap().bbox_visib))
+                .collect();
+            assert_eq!(got, expected, "scene {scene_id} image {im}");
+            kept += got.len();
+        }
+    }
+    assert_eq!(kept as u64, ss.instances);
+    // Same pixels: the policy changes the listing, not the images.
+    let (ta, ts) = (tree(all_dir.path()), tree(some_dir.path()));
+    for (k, v) in &ta {
+        if k.to_string_lossy().contains("/depth/") || k.to_string_lossy().contains("/rgb/") {
+            assert!(ts[k] == *v, "{} differs", k.display());
+        }
     }
 }

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::synth::{write_dataset, SensorKind, SynthConfig};
+use crate::synth::{write_dataset, LabelPolicy, SensorKind, SynthConfig};
 
 /// Arguments of `hdf3d synth`.
 #[derive(Debug, clap::Args)]
@@ -31,6 +31,13 @@ pub struct Args {
     /// Image height, pixels.
     #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(16..=8192))]
     pub height: u32,
+    /// Label an instance only with at least this many visible pixels (0 with
+    /// --min-visib-fract 0: every instance in view, fully occluded ones included).
+    #[arg(long = "min-visib-px", default_value_t = LabelPolicy::default().min_visib_px)]
+    pub min_visib_px: u64,
+    /// Label an instance only with at least this share of its silhouette visible (0..=1).
+    #[arg(long = "min-visib-fract", default_value_t = LabelPolicy::default().min_visib_fract)]
+    pub min_visib_fract: f64,
 }
 
 /// Runs `hdf3d synth`.
@@ -43,6 +50,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         sensor: args.sensor,
         width: args.width as usize,
         height: args.height as usize,
+        labels: LabelPolicy {
+            min_visib_px: args.min_visib_px,
+            min_visib_fract: args.min_visib_fract,
+        },
     };
     let started = std::time::Instant::now();
     let summary = write_dataset(&cfg)

@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-use super::frame::{FrameGenerator, DEPTH_SCALE_MM};
+use super::frame::{FrameGenerator, InstanceGt, DEPTH_SCALE_MM};
 use super::model::ModelKind;
 use super::rng::Rng;
 use super::scene::{build_scene, LayoutParams};
@@ -36,6 +36,42 @@ pub struct SynthConfig {
     pub sensor: SensorKind,
     pub width: usize,
     pub height: usize,
+    /// Which instances each image labels.
+    pub labels: LabelPolicy,
+}
+
+/// Which instances in view an image labels (lists in `scene_gt.json`), like an annotator who
+/// boxes what can be recognised: at least `min_visib_px` visible pixels and at least
+/// `min_visib_fract` of the silhouette visible. Unlabelled instances are scene content like any
+/// distractor. `LabelPolicy::ALL` lists every instance in view, fully occluded ones included
+/// (BOP's own listing).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LabelPolicy {
+    pub min_visib_px: u64,
+    pub min_visib_fract: f64,
+}
+
+impl LabelPolicy {
+    pub const ALL: Self = Self {
+        min_visib_px: 0,
+        min_visib_fract: 0.0,
+    };
+
+    /// Whether entry `gt` is labelled.
+    pub fn labels(&self, gt: &InstanceGt) -> bool {
+        gt.px_count_visib >= self.min_visib_px && gt.visib_fract >= self.min_visib_fract
+    }
+}
+
+impl Default for LabelPolicy {
+    /// At least 400 visible pixels (a 20 x 20 patch at 640 x 480) and BOP's evaluation
+    /// threshold, 10 % of the object visible.
+    fn default() -> Self {
+        Self {
+            min_visib_px: 400,
+            min_visib_fract: 0.1,
+        }
+    }
 }
 
 /// Why a data set could not be generated.
@@ -51,7 +87,7 @@ pub enum SynthError {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct SynthSummary {
     pub images: u64,
-    /// Ground-truth entries written (instances in view, occluded ones included).
+    /// Ground-truth entries written (the instances in view that [`LabelPolicy`] labels).
     pub instances: u64,
     /// Entries with at least one visible pixel, per class name.
     pub visible_per_class: BTreeMap<String, u64>,
@@ -69,6 +105,10 @@ impl SynthConfig {
                 "images",
                 format!("{} (must be 1..={MAX_IDS})", self.images_per_scene),
             );
+        }
+        let f = self.labels.min_visib_fract;
+        if !(0.0..=1.0).contains(&f) {
+            return bad("min-visib-fract", format!("{f} (must be 0..=1)"));
         }
         for (field, v) in [("width", self.width), ("height", self.height)] {
             if !(16..=MAX_SIDE).contains(&v) {
@@ -151,6 +191,7 @@ pub fn write_dataset(cfg: &SynthConfig) -> Result<SynthSummary, SynthError> {
         for im in 0..cfg.images_per_scene {
             let mut rng = Rng::for_stream(cfg.seed, &[2, u64::from(scene_id), u64::from(im)]);
             gen.generate(&scene, im as usize, count, &mut rng);
+            gen.gt.retain(|g| cfg.labels.labels(g));
             std::mem::swap(&mut rgb.rgb, &mut gen.rgb);
             while masks.len() < gen.gt.len() {
                 masks.push(Vec::new());

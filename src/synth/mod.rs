@@ -19,7 +19,7 @@ pub mod rng;
 pub mod scene;
 pub mod sensor;
 
-pub use dataset::{write_dataset, SynthConfig, SynthError, SynthSummary};
+pub use dataset::{write_dataset, LabelPolicy, SynthConfig, SynthError, SynthSummary};
 pub use frame::{FrameGenerator, InstanceGt};
 pub use scene::{build_scene, LayoutParams, Scene};
 pub use sensor::SensorKind;

@@ -360,9 +360,9 @@ fn racking(b: &mut Builder<'_>, x0: f64, x1: f64, aisle_half: f64, depth: f64) {
                     // Most rack slots hold cardboard or nothing: labelled objects stand mostly
                     // on the aisle floor, where a robot meets them.
                     let r = b.rng.f64();
-                    if r < 0.12 {
+                    if r < 0.06 {
                         b.loaded_pallet(pose, clear.min(1.2), false);
-                    } else if r < 0.16 {
+                    } else if r < 0.085 {
                         let look = Look::random(ModelKind::Stillage, b.rng);
                         b.instance(ModelKind::Stillage, &look, pose);
                     } else if r < 0.55 {
@@ -395,19 +395,22 @@ fn floor_objects(b: &mut Builder<'_>, length_m: f64, aisle_half: f64) {
         half: [0.5 * (length_m + 3.0), 0.95],
         yaw: 0.0,
     };
-    let zone_x = (1.0, length_m + 9.0);
-    let target = ((zone_x.1 - zone_x.0) * b.rng.range(0.9, 1.4)).round() as usize;
+    // Objects stand up to 7 m past the end of the path (the last image looks that far into the
+    // labelled zone), about one every 1.5 m of aisle, in a class mix close to the paper's
+    // balanced set (every class about a fifth of the labels).
+    let zone_x = (1.0, length_m + 7.0);
+    let target = ((zone_x.1 - zone_x.0) * b.rng.range(0.5, 0.8)).round() as usize;
     for _ in 0..target {
         let r = b.rng.f64();
-        let kind = if r < 0.2 {
+        let kind = if r < 0.16 {
             FloorKind::PalletStack
-        } else if r < 0.35 {
+        } else if r < 0.32 {
             FloorKind::KltStack
-        } else if r < 0.5 {
+        } else if r < 0.47 {
             FloorKind::Stillage
-        } else if r < 0.64 {
+        } else if r < 0.65 {
             FloorKind::PalletTruck
-        } else if r < 0.78 {
+        } else if r < 0.83 {
             FloorKind::Forklift
         } else {
             FloorKind::Distractor(*b.rng.pick(&Distractor::ALL))
@@ -452,7 +455,7 @@ fn floor_objects(b: &mut Builder<'_>, length_m: f64, aisle_half: f64) {
 fn place_floor_object(b: &mut Builder<'_>, kind: FloorKind, pose: Rigid) {
     match kind {
         FloorKind::PalletStack => {
-            let n = *b.rng.pick(&[1, 1, 1, 2, 2, 3, 4, 5]);
+            let n = *b.rng.pick(&[1, 1, 1, 1, 2, 2, 3, 4]);
             for k in 0..n {
                 let local = Rigid::yaw_translation(
                     b.rng.normal() * 0.02,

@@ -47,7 +47,9 @@ fn writes_a_small_data_set() {
 fn refuses_bad_arguments_clearly() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().to_str().unwrap();
-    let cases: [(&[&str], &str); 6] = [
+    let cases: [(&[&str], &str); 8] = [
+        (&["--out", d, "--min-visib-fract", "1.5"], "min-visib-fract"),
+        (&["--out", d, "--min-visib-px=-1"], "--min-visib-px"),
         (&["--out", d, "--scenes", "0"], "--scenes"),
         (&["--out", d, "--images=-3"], "--images"),
         (&["--out", d, "--sensor", "lidar"], "lidar"),

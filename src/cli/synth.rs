@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
+use crate::synth::dataset::DEFAULT_MIN_VISIB_FRACT;
 use crate::synth::{write_dataset, LabelPolicy, SensorKind, SynthConfig};
 
 /// Arguments of `hdf3d synth`.
@@ -31,12 +32,13 @@ pub struct Args {
     /// Image height, pixels.
     #[arg(long, default_value_t = 480, value_parser = clap::value_parser!(u32).range(16..=8192))]
     pub height: u32,
-    /// Label an instance only with at least this many visible pixels (0 with
-    /// --min-visib-fract 0: every instance in view, fully occluded ones included).
-    #[arg(long = "min-visib-px", default_value_t = LabelPolicy::default().min_visib_px)]
-    pub min_visib_px: u64,
+    /// Label an instance only with at least this many visible pixels (default 400 at 640 x 480,
+    /// scaled with the image area; 0 with --min-visib-fract 0: every instance in view, fully
+    /// occluded ones included).
+    #[arg(long = "min-visib-px")]
+    pub min_visib_px: Option<u64>,
     /// Label an instance only with at least this share of its silhouette visible (0..=1).
-    #[arg(long = "min-visib-fract", default_value_t = LabelPolicy::default().min_visib_fract)]
+    #[arg(long = "min-visib-fract", default_value_t = DEFAULT_MIN_VISIB_FRACT)]
     pub min_visib_fract: f64,
 }
 
@@ -51,7 +53,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         width: args.width as usize,
         height: args.height as usize,
         labels: LabelPolicy {
-            min_visib_px: args.min_visib_px,
+            min_visib_px: args.min_visib_px.unwrap_or(
+                LabelPolicy::default_for(args.width as usize, args.height as usize).min_visib_px,
+            ),
             min_visib_fract: args.min_visib_fract,
         },
     };

@@ -63,13 +63,19 @@ impl LabelPolicy {
     }
 }
 
-impl Default for LabelPolicy {
-    /// At least 400 visible pixels (a 20 x 20 patch at 640 x 480) and BOP's evaluation
-    /// threshold, 10 % of the object visible.
-    fn default() -> Self {
+/// The default visible-pixel minimum at 640 x 480: a 20 x 20 patch.
+pub const DEFAULT_MIN_VISIB_PX_VGA: u64 = 400;
+/// The default visible share: BOP's evaluation threshold.
+pub const DEFAULT_MIN_VISIB_FRACT: f64 = 0.1;
+
+impl LabelPolicy {
+    /// The default policy for `width` x `height` images: [`DEFAULT_MIN_VISIB_PX_VGA`] scaled
+    /// with the image area (at least 1 pixel), and [`DEFAULT_MIN_VISIB_FRACT`].
+    pub fn default_for(width: usize, height: usize) -> Self {
+        let scaled = DEFAULT_MIN_VISIB_PX_VGA as f64 * (width * height) as f64 / (640.0 * 480.0);
         Self {
-            min_visib_px: 400,
-            min_visib_fract: 0.1,
+            min_visib_px: (scaled.round() as u64).max(1),
+            min_visib_fract: DEFAULT_MIN_VISIB_FRACT,
         }
     }
 }
@@ -107,7 +113,7 @@ impl SynthConfig {
             );
         }
         let f = self.labels.min_visib_fract;
-        if !(0.0..=1.0).contains(&f) {
+        if !(0.0..=1.0).contains(&f) || f.is_nan() {
             return bad("min-visib-fract", format!("{f} (must be 0..=1)"));
         }
         for (field, v) in [("width", self.width), ("height", self.height)] {

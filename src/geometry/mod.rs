@@ -101,40 +101,71 @@ pub struct PoseEstimator {
 }
 
 /// Running axis-aligned bounds and the Point I / Point II candidates of the paper's pose.
+///
+/// No division per point: `X = (u - cx) Z / fx` is kept as its numerator `a = (u - cx) Z` times
+/// the sign of `fx` (exact), and divided by `|fx|` only where needed. Correctly rounded
+/// division by a positive number is monotone and sign-symmetric, so `min X` is `min a / |fx|`,
+/// bit for bit; Point I (smallest X, first in row-major order on ties of the rounded X) is only
+/// re-checked, with one division, when a point's numerator is smaller than the current Point
+/// I's, since a larger numerator can never round to a smaller X.
 #[derive(Debug, Clone, Copy)]
 struct PaperAccumulator {
+    cx: f64,
+    cy: f64,
+    /// Sign of fx and fy.
+    sx: f64,
+    sy: f64,
+    fx_abs: f64,
+    fy_abs: f64,
+    /// Bounds of (signed X numerator, signed Y numerator, Z).
     min: [f64; 3],
     max: [f64; 3],
-    /// Point I: smallest X, first in row-major order on ties: (x, z).
-    leftmost: [f64; 2],
-    /// Point II: smallest Z, first in row-major order on ties: (x, z).
+    /// Point I: (X, X numerator, Z).
+    leftmost: [f64; 3],
+    /// Point II: (X numerator, Z).
     closest: [f64; 2],
     points: usize,
 }
 
 impl PaperAccumulator {
-    fn new() -> Self {
+    fn new(k: &Intrinsics) -> Self {
         Self {
+            cx: k.cx,
+            cy: k.cy,
+            sx: k.fx.signum(),
+            sy: k.fy.signum(),
+            fx_abs: k.fx.abs(),
+            fy_abs: k.fy.abs(),
             min: [f64::INFINITY; 3],
             max: [f64::NEG_INFINITY; 3],
-            leftmost: [f64::INFINITY, 0.0],
+            leftmost: [f64::INFINITY, f64::INFINITY, 0.0],
             closest: [0.0, f64::INFINITY],
             points: 0,
         }
     }
 
+    /// Adds the kept pixel `(u, v)` at valid depth `z` (finite, > 0).
     #[inline]
-    fn add(&mut self, p: [f64; 3]) {
-        for ((lo, hi), &x) in self.min.iter_mut().zip(self.max.iter_mut()).zip(&p) {
-            *lo = lo.min(x);
-            *hi = hi.max(x);
+    fn add(&mut self, u: f64, v: f64, z: f64) {
+        let p = [(u - self.cx) * z * self.sx, (v - self.cy) * z * self.sy, z];
+        // Plain comparisons (no NaN can occur here) compile to min/max instructions.
+        for ((lo, hi), &c) in self.min.iter_mut().zip(self.max.iter_mut()).zip(&p) {
+            if c < *lo {
+                *lo = c;
+            }
+            if c > *hi {
+                *hi = c;
+            }
         }
         // Strict comparisons keep the first point in row-major order on ties.
-        if p[0] < self.leftmost[0] {
-            self.leftmost = [p[0], p[2]];
+        if p[0] < self.leftmost[1] {
+            let x = p[0] / self.fx_abs;
+            if x < self.leftmost[0] {
+                self.leftmost = [x, p[0], z];
+            }
         }
-        if p[2] < self.closest[1] {
-            self.closest = [p[0], p[2]];
+        if z < self.closest[1] {
+            self.closest = [p[0], z];
         }
         self.points += 1;
     }
@@ -143,14 +174,17 @@ impl PaperAccumulator {
         if self.points == 0 {
             return None;
         }
+        let scale = [self.fx_abs, self.fy_abs, 1.0];
         let mut center_m = [0.0; 3];
         let mut size_m = [0.0; 3];
         for a in 0..3 {
-            center_m[a] = (self.min[a] + self.max[a]) / 2.0;
-            size_m[a] = self.max[a] - self.min[a];
+            let (lo, hi) = (self.min[a] / scale[a], self.max[a] / scale[a]);
+            center_m[a] = (lo + hi) / 2.0;
+            size_m[a] = hi - lo;
         }
-        let [x1, z1] = self.leftmost;
-        let [x2, z2] = self.closest;
+        let [x1, _, z1] = self.leftmost;
+        let [a2, z2] = self.closest;
+        let x2 = a2 / self.fx_abs;
         Some(Pose3D {
             center_m,
             size_m,
@@ -180,10 +214,10 @@ impl PoseEstimator {
         }
         match mode {
             PoseMode::Paper => {
-                let mut acc = PaperAccumulator::new();
+                let mut acc = PaperAccumulator::new(intrinsics);
                 roi.for_each(depth, |u, v, d| {
                     if decision.keeps(d) {
-                        acc.add(intrinsics.back_project(u as f64, v as f64, d));
+                        acc.add(u as f64, v as f64, d);
                     }
                 });
                 acc.finish()

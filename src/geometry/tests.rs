@@ -280,3 +280,68 @@ fn oriented_pose_recovers_a_rotated_box() {
         );
     }
 }
+
+/// The paper's pose written the obvious way: every kept pixel back-projected with two
+/// divisions, NaN-aware min / max, strict comparisons for the tie rules.
+fn naive_paper_pose(
+    depth: &DepthImage,
+    roi: &Roi<'_>,
+    d: &HdfDecision,
+    k: &Intrinsics,
+) -> Option<Pose3D> {
+    let (mut min, mut max) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    let (mut left, mut close) = ([f64::INFINITY, 0.0], [0.0, f64::INFINITY]);
+    let mut points = 0;
+    roi.for_each(depth, |u, v, z| {
+        if d.keeps(z) {
+            let p = k.back_project(u as f64, v as f64, z);
+            for a in 0..3 {
+                min[a] = min[a].min(p[a]);
+                max[a] = max[a].max(p[a]);
+            }
+            if p[0] < left[0] {
+                left = [p[0], p[2]];
+            }
+            if p[2] < close[1] {
+                close = [p[0], p[2]];
+            }
+            points += 1;
+        }
+    });
+    (points > 0).then(|| Pose3D {
+        center_m: [0, 1, 2].map(|a| (min[a] + max[a]) / 2.0),
+        size_m: [0, 1, 2].map(|a| max[a] - min[a]),
+        yaw_rad: (close[1] - left[1]).atan2(close[0] - left[0]),
+        points,
+    })
+}
+
+proptest::proptest! {
+    /// Bit for bit the obvious computation, ties and negative focal lengths included.
+    #[test]
+    fn paper_pose_without_divisions_is_bit_exact(
+        w in 1usize..12,
+        h in 1usize..9,
+        levels in proptest::collection::vec(0u16..6, 96),
+        fx in proptest::prop_oneof![0.3f64..900.0, -900.0f64..-0.3],
+        fy in proptest::prop_oneof![0.3f64..900.0, -900.0f64..-0.3],
+        cx in -5.0f64..15.0,
+        cy in -5.0f64..10.0,
+        step in 0.001f64..0.7,
+    ) {
+        let mut depth = DepthImage::new(w, h);
+        for (i, z) in depth.depth_m.iter_mut().enumerate() {
+            // Few distinct depths, so that ties happen; level 0 is no reading.
+            *z = f64::from(levels[i % levels.len()]) * step;
+        }
+        let k = Intrinsics { fx, fy, cx, cy };
+        let roi = whole(&depth);
+        let decision = keep_all(&depth);
+        let fast = PoseEstimator::new().estimate(&depth, &roi, &decision, &k, PoseMode::Paper);
+        let slow = naive_paper_pose(&depth, &roi, &decision, &k);
+        let bits = |p: Option<Pose3D>| p.map(|p| {
+            (p.center_m.map(f64::to_bits), p.size_m.map(f64::to_bits), p.yaw_rad.to_bits(), p.points)
+        });
+        proptest::prop_assert_eq!(bits(fast), bits(slow));
+    }
+}

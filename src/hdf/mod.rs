@@ -306,7 +306,7 @@ impl HdfFilter {
         let plain = roi.mask.is_none() && roi.exclude.is_none();
         self.collect(roi.bbox.area(), params, |c| {
             if plain {
-                roi.for_each_row(depth, |row| row.iter().for_each(|&d| c.push(d)));
+                roi.for_each_row(depth, |row| c.push_row(row));
             } else {
                 roi.for_each(depth, |_, _, d| c.push(d));
             }
@@ -316,9 +316,7 @@ impl HdfFilter {
     /// Runs the filter on a plain slice of depth values (a crop, already cut out). Same semantics
     /// as [`HdfFilter::run`].
     pub fn run_values(&mut self, values_m: &[f64], params: &HdfParams) -> HdfDecision {
-        self.collect(values_m.len(), params, |c| {
-            values_m.iter().for_each(|&d| c.push(d))
-        })
+        self.collect(values_m.len(), params, |c| c.push_row(values_m))
     }
 
     /// Pass 1 over at most `capacity` values fed by `feed`: the valid ones compacted into
@@ -512,14 +510,58 @@ struct Compactor<'a> {
 
 impl Compactor<'_> {
     /// Branch-free: every value is written, and the write position advances only for valid
-    /// ones (`buf` has one spare slot for the last write).
+    /// ones (`buf` has one spare slot for the last write). Invalid values count as +inf / -inf
+    /// for the range, so the plain comparisons (no NaN reaches them) compile to min / max.
     #[inline]
     fn push(&mut self, d: f64) {
-        let ok = is_valid_depth(d);
+        let (ok, lo, hi) = Self::classify(d);
         self.buf[self.valid] = d;
         self.valid += usize::from(ok);
-        self.lo = self.lo.min(if ok { d } else { f64::INFINITY });
-        self.hi = self.hi.max(if ok { d } else { f64::NEG_INFINITY });
+        if lo < self.lo {
+            self.lo = lo;
+        }
+        if hi > self.hi {
+            self.hi = hi;
+        }
+    }
+
+    /// Whether `d` is valid, and what it contributes to the minimum and the maximum.
+    #[inline]
+    fn classify(d: f64) -> (bool, f64, f64) {
+        if is_valid_depth(d) {
+            (true, d, d)
+        } else {
+            (false, f64::INFINITY, f64::NEG_INFINITY)
+        }
+    }
+
+    /// [`Compactor::push`] for a whole row, with the range kept in four independent
+    /// accumulators so that consecutive values do not wait on one min / max chain.
+    #[inline]
+    fn push_row(&mut self, row: &[f64]) {
+        let mut lo = [self.lo; 4];
+        let mut hi = [self.hi; 4];
+        let mut chunks = row.chunks_exact(4);
+        for chunk in &mut chunks {
+            for (l, &d) in chunk.iter().enumerate() {
+                let (ok, dl, dh) = Self::classify(d);
+                self.buf[self.valid] = d;
+                self.valid += usize::from(ok);
+                if dl < lo[l] {
+                    lo[l] = dl;
+                }
+                if dh > hi[l] {
+                    hi[l] = dh;
+                }
+            }
+        }
+        for &d in chunks.remainder() {
+            self.push(d);
+        }
+        for (l, h) in lo.into_iter().zip(hi) {
+            self.lo = self.lo.min(l);
+            self.hi = self.hi.max(h);
+        }
     }
 }
 

@@ -402,6 +402,24 @@ impl HdfFilter {
             }
             i
         };
+        // Fast path: the estimate `f` is within `eps` bins of the exact position of every edge
+        // (rounding errors of a few ulps in `f` and in the edges, bounded below), so when its
+        // fraction is farther than `eps` from an integer, `floor(f)` is the bin, with no look
+        // at the edges. Values near an edge, and `d == hi`, take the exact path.
+        let span = hi - lo;
+        let eps = 4.0 * f64::EPSILON * bins as f64 * (12.0 + 2.0 * lo.abs().max(hi.abs()) / span);
+        let fast = eps < 0.25;
+        let bin_of = |d: f64| -> usize {
+            if fast {
+                let f = (d - lo) * scale;
+                let i = f as i64;
+                let frac = f - i as f64;
+                if frac > eps && frac < 1.0 - eps && i >= 0 && (i as usize) <= last {
+                    return i as usize;
+                }
+            }
+            bin_of(d)
+        };
         let values = &self.values[..];
         if bins <= LANE_MAX_BINS {
             self.lanes.clear();

@@ -429,6 +429,33 @@ proptest! {
             prop_assert_eq!(&counts, &f.hist);
         }
     }
+
+    /// Values exactly on the edges and one ulp either side, where the histogram's fast path
+    /// must hand over to the exact one.
+    #[test]
+    fn values_on_and_beside_every_edge_land_in_their_bins(
+        lo in 0.2f64..12.0,
+        span in prop_oneof![1e-9f64..1e-6, 1e-3f64..0.1, 0.1f64..20.0],
+        res in prop_oneof![Just(1.0), Just(10.0), Just(100.0), 1.0f64..300.0],
+    ) {
+        let hi = lo + span;
+        let n = bin_count(hi, res);
+        let step = (hi - lo) / n as f64;
+        let mut v = vec![lo, hi];
+        for i in 0..=n {
+            let e = if i == n { hi } else { i as f64 * step + lo };
+            v.extend([e.next_down(), e, e.next_up()].into_iter().filter(|x| (lo..=hi).contains(x)));
+        }
+        let mut f = HdfFilter::new();
+        let d = f.run_values(&v, &params(res, 5.0, true));
+        prop_assert_eq!(d.bins(), n);
+        let mut counts = vec![0u64; n];
+        for &x in &v {
+            let i = (0..n).rev().find(|&i| x >= f.edges[i]).unwrap_or(0);
+            counts[i] += 1;
+        }
+        prop_assert_eq!(&counts, &f.hist);
+    }
 }
 
 // ---- cross-check against the NumPy reference ----

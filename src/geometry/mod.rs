@@ -96,6 +96,8 @@ pub struct Pose3D {
 pub struct PoseEstimator {
     /// Per box column: nearest and farthest kept depth.
     cols: Vec<[f64; 2]>,
+    /// Per box column: its image column as `f64`.
+    us: Vec<f64>,
     xz: Vec<[f64; 2]>,
     hull: Vec<[f64; 2]>,
 }
@@ -215,11 +217,28 @@ impl PoseEstimator {
         match mode {
             PoseMode::Paper => {
                 let mut acc = PaperAccumulator::new(intrinsics);
-                roi.for_each(depth, |u, v, d| {
-                    if decision.keeps(d) {
-                        acc.add(u as f64, v as f64, d);
-                    }
-                });
+                if roi.mask.is_none() && roi.exclude.is_none() {
+                    // Plain box, row by row: the column coordinates converted once per call.
+                    let (x1, y1) = (roi.bbox.x1, roi.bbox.y1);
+                    self.us.clear();
+                    self.us.extend((x1..=roi.bbox.x2).map(|u| u as f64));
+                    let us = &self.us[..];
+                    let mut v = y1 as f64;
+                    roi.for_each_row(depth, |row| {
+                        for (&u, &d) in us.iter().zip(row) {
+                            if decision.keeps(d) {
+                                acc.add(u, v, d);
+                            }
+                        }
+                        v += 1.0;
+                    });
+                } else {
+                    roi.for_each(depth, |u, v, d| {
+                        if decision.keeps(d) {
+                            acc.add(u as f64, v as f64, d);
+                        }
+                    });
+                }
                 acc.finish()
             }
             PoseMode::Oriented => {
@@ -233,20 +252,32 @@ impl PoseEstimator {
                 self.cols.clear();
                 self.cols.resize(w, [f64::INFINITY, f64::NEG_INFINITY]);
                 let cols = &mut self.cols;
+                // Y's numerator (v - cy) Z times the sign of fy, divided once at the end: the
+                // same bounds bit for bit (see `PaperAccumulator`).
+                let (sy, fy_abs) = (intrinsics.fy.signum(), intrinsics.fy.abs());
                 roi.for_each(depth, |u, v, d| {
                     if decision.keeps(d) {
-                        let y = (v as f64 - intrinsics.cy) * d / intrinsics.fy;
-                        min_y = min_y.min(y);
-                        max_y = max_y.max(y);
+                        let b = (v as f64 - intrinsics.cy) * d * sy;
+                        if b < min_y {
+                            min_y = b;
+                        }
+                        if b > max_y {
+                            max_y = b;
+                        }
                         let c = &mut cols[u - x1];
-                        c[0] = c[0].min(d);
-                        c[1] = c[1].max(d);
+                        if d < c[0] {
+                            c[0] = d;
+                        }
+                        if d > c[1] {
+                            c[1] = d;
+                        }
                         points += 1;
                     }
                 });
                 if points == 0 {
                     return None;
                 }
+                let (min_y, max_y) = (min_y / fy_abs, max_y / fy_abs);
                 self.xz.clear();
                 for (i, c) in self.cols.iter().enumerate() {
                     if c[0] <= c[1] {

@@ -343,5 +343,9 @@ proptest::proptest! {
             (p.center_m.map(f64::to_bits), p.size_m.map(f64::to_bits), p.yaw_rad.to_bits(), p.points)
         });
         proptest::prop_assert_eq!(bits(fast), bits(slow));
+        // The oriented mode's vertical extent is the same box's, bit for bit.
+        let oriented = PoseEstimator::new().estimate(&depth, &roi, &decision, &k, PoseMode::Oriented);
+        proptest::prop_assert_eq!(oriented.map(|p| (p.center_m[1].to_bits(), p.size_m[1].to_bits(), p.points)),
+            slow.map(|p| (p.center_m[1].to_bits(), p.size_m[1].to_bits(), p.points)));
     }
 }

@@ -31,11 +31,15 @@ eval_one ideal ideal 1 --per-instance "$out/ideal.csv"
 eval_one ideal-floor ideal 1 --floor extrinsics
 eval_one ideal-oriented ideal 1 --pose oriented
 eval_one ideal-mask ideal 1 --roi mask
+big="forklift,pallet_truck,stillage"
+eval_one ideal-floor-big ideal 1 --floor ransac --floor-classes "$big"
 eval_one kinect kinect 10 --per-instance "$out/kinect.csv"
 eval_one kinect-range kinect 10 --max-depth 5.5
 eval_one kinect-range-floor kinect 10 --max-depth 5.5 --floor extrinsics
+eval_one kinect-range-floor-big kinect 10 --max-depth 5.5 --floor ransac --floor-classes "$big"
 eval_one stereo stereo 10 --per-instance "$out/stereo.csv"
 eval_one stereo-floor stereo 10 --floor extrinsics
+eval_one stereo-floor-big stereo 10 --floor ransac --floor-classes "$big"
 "$bin" sweep --dataset "$out/ideal" --json "$out/sweep-ideal.json" > "$out/sweep-ideal.txt"
 
 python3 - "$out" <<'PY'
@@ -93,11 +97,14 @@ overall("Our options against paper mode (overall rows)", [
     ("ideal, paper mode", "ideal"),
     ("ideal, --pose oriented", "ideal-oriented"),
     ("ideal, --floor extrinsics", "ideal-floor"),
+    ("ideal, --floor ransac for forklift, pallet_truck, stillage", "ideal-floor-big"),
     ("ideal, --roi mask (ground-truth mask: an ideal segmenter)", "ideal-mask"),
     ("stereo, paper mode", "stereo"),
     ("stereo, --floor extrinsics", "stereo-floor"),
+    ("stereo, --floor ransac for forklift, pallet_truck, stillage", "stereo-floor-big"),
     ("kinect <= 5.5 m, paper mode", "kinect-range"),
     ("kinect <= 5.5 m, --floor extrinsics", "kinect-range-floor"),
+    ("kinect <= 5.5 m, --floor ransac for forklift, pallet_truck, stillage", "kinect-range-floor-big"),
 ])
 s = load("sweep-ideal")
 print("\n**Sensitivity grid on the ideal set** (beside Table 2)\n")

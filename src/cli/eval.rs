@@ -7,7 +7,7 @@
 //!            [--roi box|mask]
 //!            [--params FILE.toml | --resolution R --height-pct P --ignore-bg true|false]
 //!            [--pose paper|oriented] [--json OUT.json] [--dump-masks DIR]
-//!            [--floor none|extrinsics|ransac [--floor-margin 0.03]]
+//!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
 //!            [--per-instance OUT.csv] [--max-depth M]
 //! ```
 //!
@@ -93,6 +93,9 @@ pub struct Args {
     /// recording's extrinsics (world Z = 0) or a RANSAC fit per frame.
     #[arg(long, value_enum, default_value_t = FloorSource::None)]
     pub floor: FloorSource,
+    /// The classes floor removal applies to, comma-separated (default: every class).
+    #[arg(long = "floor-classes", value_delimiter = ',')]
+    pub floor_classes: Option<Vec<String>>,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]
     pub floor_margin: f64,
@@ -163,6 +166,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
+    if let Some(classes) = &args.floor_classes {
+        let known: Vec<&str> = dataset
+            .classes()
+            .values()
+            .map(String::as_str)
+            .collect::<std::collections::BTreeSet<_>>()
+            .into_iter()
+            .collect();
+        if let Some(bad) = classes.iter().find(|c| !known.contains(&c.as_str())) {
+            anyhow::bail!(
+                "--floor-classes: {bad:?} is not a class of {} (known: {})",
+                args.dataset.display(),
+                known.join(", ")
+            );
+        }
+    }
     let config = EvalConfig {
         selection: Selection {
             split: args.split.clone(),
@@ -175,6 +194,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         floor: FloorOption {
             source: args.floor,
             margin_m: args.floor_margin,
+            classes: args.floor_classes.clone(),
             ..FloorOption::default()
         },
     };

@@ -471,11 +471,22 @@ pub enum FloorSource {
 
 /// Floor removal before the histogram (ours, off by default): pixels within `margin_m` of the
 /// floor plane are left out of the filter, the kept mask and the pose.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct FloorOption {
     pub source: FloorSource,
     pub margin_m: f64,
     pub ransac: RansacParams,
+    /// The classes it applies to; `None` = every class.
+    pub classes: Option<Vec<String>>,
+}
+
+impl FloorOption {
+    /// Whether floor removal applies to `class`.
+    pub fn applies_to(&self, class: &str) -> bool {
+        self.classes
+            .as_ref()
+            .is_none_or(|c| c.iter().any(|n| n == class))
+    }
 }
 
 impl Default for FloorOption {
@@ -484,6 +495,7 @@ impl Default for FloorOption {
             source: FloorSource::None,
             margin_m: 0.03,
             ransac: RansacParams::default(),
+            classes: None,
         }
     }
 }
@@ -609,7 +621,7 @@ pub fn evaluate(
         for entry in gf.instances {
             let params = config.params.get(entry.class_name);
             let want_mask = config.dump_masks.is_some();
-            let r = if floor_ready {
+            let r = if floor_ready && config.floor.applies_to(entry.class_name) {
                 evaluator.evaluate_excluding(gf, entry, &floor.mask, params, config.pose, want_mask)
             } else {
                 evaluator.evaluate(gf, entry, params, config.pose, want_mask)

@@ -133,6 +133,115 @@ pub struct Settings {
     /// HDF parameters by class name.
     #[serde(default)]
     pub classes: BTreeMap<String, HdfParams>,
+    /// Floor removal before the filter (ours; off by default, which is paper mode).
+    #[serde(default)]
+    pub floor: FloorSettings,
+}
+
+/// Where the floor plane comes from, for [`FloorSettings`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FloorMode {
+    /// No floor removal: paper mode.
+    #[default]
+    Off,
+    /// The plane from the camera's mounting: `height_m` above the floor, tilted down by
+    /// `pitch_deg`, no roll.
+    Mounting,
+    /// A RANSAC plane fit on each frame that needs it.
+    Ransac,
+}
+
+/// Floor removal: depth pixels within `margin_m` of the floor plane are left out of the filter
+/// and the pose of the listed classes' boxes (the paper's named limit: forklifts and pallet
+/// trucks whose boxes are mostly floor).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FloorSettings {
+    #[serde(default)]
+    pub mode: FloorMode,
+    /// Camera height above the floor, metres (`mounting`).
+    #[serde(default = "default_floor_height")]
+    pub height_m: f64,
+    /// Downward tilt of the camera, degrees (`mounting`).
+    #[serde(default)]
+    pub pitch_deg: f64,
+    /// Pixels within this distance of the plane are floor, metres.
+    #[serde(default = "default_floor_margin")]
+    pub margin_m: f64,
+    /// The classes it applies to.
+    #[serde(default = "default_floor_classes")]
+    pub classes: Vec<String>,
+}
+
+fn default_floor_height() -> f64 {
+    1.0
+}
+
+fn default_floor_margin() -> f64 {
+    0.03
+}
+
+/// The classes whose boxes hold the most floor; on the synthetic sets floor removal lowers
+/// pallets' and KLTs' IoU (their bottom boards sit in the margin) and raises these.
+pub fn default_floor_classes() -> Vec<String> {
+    ["forklift", "pallet_truck", "stillage"]
+        .map(String::from)
+        .to_vec()
+}
+
+impl Default for FloorSettings {
+    fn default() -> Self {
+        Self {
+            mode: FloorMode::Off,
+            height_m: default_floor_height(),
+            pitch_deg: 0.0,
+            margin_m: default_floor_margin(),
+            classes: default_floor_classes(),
+        }
+    }
+}
+
+impl FloorSettings {
+    /// Whether floor removal applies to `class`.
+    pub fn applies_to(&self, class: &str) -> bool {
+        self.mode != FloorMode::Off && self.classes.iter().any(|c| c == class)
+    }
+
+    fn validate(&self, class_names: Option<&[String]>) -> Result<(), ChangeError> {
+        if !(self.height_m.is_finite() && self.height_m > 0.0 && self.height_m <= 100.0) {
+            return Err(change_err(
+                "floor.height_m",
+                format!("must be in (0, 100] metres, got {}", self.height_m),
+            ));
+        }
+        if !(self.pitch_deg.is_finite() && self.pitch_deg.abs() < 90.0) {
+            return Err(change_err(
+                "floor.pitch_deg",
+                format!("must be in (-90, 90) degrees, got {}", self.pitch_deg),
+            ));
+        }
+        if !(self.margin_m.is_finite() && (0.0..=1.0).contains(&self.margin_m)) {
+            return Err(change_err(
+                "floor.margin_m",
+                format!("must be in [0, 1] metres, got {}", self.margin_m),
+            ));
+        }
+        // The classes are checked once floor removal is on (the defaults name LOCO classes that
+        // another detector may not have).
+        if let Some(names) = class_names.filter(|_| self.mode != FloorMode::Off) {
+            if let Some(bad) = self.classes.iter().find(|c| !names.contains(c)) {
+                return Err(change_err(
+                    "floor.classes",
+                    format!(
+                        "{bad:?} is not a class of the detector (known: {})",
+                        names.join(", ")
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 fn default_min_score() -> f32 {
@@ -151,6 +260,7 @@ impl Default for Settings {
             min_points: default_min_points(),
             default: HdfParams::default(),
             classes: BTreeMap::new(),
+            floor: FloorSettings::default(),
         }
     }
 }
@@ -186,6 +296,7 @@ impl Settings {
     /// Checks every value; `class_names` (when known) are the classes `classes` may name.
     /// The error's field is the dotted path under the settings.
     pub fn validate(&self, class_names: Option<&[String]>) -> Result<(), ChangeError> {
+        self.floor.validate(class_names)?;
         if !(self.min_score.is_finite() && (0.0..=1.0).contains(&self.min_score)) {
             return Err(change_err(
                 "min_score",
@@ -286,7 +397,8 @@ fn merge(
 
 /// Parses `key=value` pairs (as `hdf3d config set` takes them) into a JSON object of changes:
 /// `classes.pallet.resolution=10` becomes `{"classes": {"pallet": {"resolution": 10}}}`. A value
-/// that parses as JSON (number, boolean) is taken as such, otherwise as a string.
+/// that parses as JSON (number, boolean, array: `floor.classes=["forklift"]`) is taken as
+/// such, otherwise as a string.
 pub fn change_from_pairs<S: AsRef<str>>(pairs: &[S]) -> Result<Value, ChangeError> {
     let mut root = serde_json::Map::new();
     for pair in pairs {
@@ -296,7 +408,7 @@ pub fn change_from_pairs<S: AsRef<str>>(pairs: &[S]) -> Result<Value, ChangeErro
             .ok_or_else(|| change_err(pair, "expected key=value"))?;
         let value = serde_json::from_str::<Value>(raw)
             .ok()
-            .filter(|v| !v.is_object() && !v.is_array())
+            .filter(|v| !v.is_object())
             .unwrap_or_else(|| Value::String(raw.to_string()));
         let parts: Vec<&str> = key.split('.').collect();
         if parts.iter().any(|p| p.is_empty()) {
@@ -509,11 +621,57 @@ source = { type = "recorded", dataset = "data" }
             (serde_json::json!({"pose": "sideways"}), "pose"),
             (serde_json::json!({"nope": 1}), "nope"),
             (serde_json::json!([1]), "(root)"),
+            (
+                serde_json::json!({"floor": {"mode": "laser"}}),
+                "floor.mode",
+            ),
+            (
+                serde_json::json!({"floor": {"margin_m": -0.1}}),
+                "floor.margin_m",
+            ),
+            (
+                serde_json::json!({"floor": {"pitch_deg": 95.0}}),
+                "floor.pitch_deg",
+            ),
+            (
+                serde_json::json!({"floor": {"height_m": 0.0}}),
+                "floor.height_m",
+            ),
+            (
+                serde_json::json!({"floor": {"classes": "pallet"}}),
+                "floor.classes",
+            ),
+            (
+                serde_json::json!({"floor": {"mode": "ransac", "classes": ["truck"]}}),
+                "floor.classes",
+            ),
         ];
         for (change, field) in cases {
             let e = s.apply_change(&change, Some(&names)).unwrap_err();
             assert_eq!(e.field, field, "{change}: {e}");
         }
+    }
+
+    #[test]
+    fn floor_removal_is_off_by_default_and_changes_remotely() {
+        let s = Settings::default();
+        assert_eq!(s.floor.mode, FloorMode::Off);
+        assert!(!s.floor.applies_to("forklift"));
+        let names: Vec<String> = ["forklift", "pallet"].map(String::from).to_vec();
+        let next = s
+            .apply_change(
+                &serde_json::json!({"floor": {"mode": "mounting", "height_m": 0.8,
+                    "pitch_deg": 10.0, "classes": ["forklift"]}}),
+                Some(&names),
+            )
+            .unwrap();
+        assert!(next.floor.applies_to("forklift") && !next.floor.applies_to("pallet"));
+        assert_eq!((next.floor.height_m, next.floor.pitch_deg), (0.8, 10.0));
+        // With floor removal off, the default class list need not match the detector's.
+        let other = vec!["person".to_string()];
+        assert!(s
+            .apply_change(&serde_json::json!({"min_score": 0.5}), Some(&other))
+            .is_ok());
     }
 
     #[test]
@@ -527,6 +685,10 @@ source = { type = "recorded", dataset = "data" }
         assert_eq!(
             v,
             serde_json::json!({"classes": {"pallet": {"resolution": 10}}, "pose": "oriented", "default": {"ignore_bg": false}})
+        );
+        assert_eq!(
+            change_from_pairs(&["floor.classes=[\"forklift\"]", "floor.mode=ransac"]).unwrap(),
+            serde_json::json!({"floor": {"classes": ["forklift"], "mode": "ransac"}})
         );
         assert!(change_from_pairs(&["resolution"]).is_err());
         assert!(change_from_pairs(&["a..b=1"]).is_err());

@@ -14,13 +14,14 @@ use std::time::{Duration, Instant};
 use tokio::sync::watch;
 use zenoh::Wait;
 
-use super::config::Settings;
+use super::config::{FloorMode, FloorSettings, Settings};
 use super::slot::LatestSlot;
 use super::stats::{CameraStats, Status};
 use crate::detections::{Detection3D, DetectionFrame};
 use crate::detector::{Detection2D, Detector, DetectorError};
 use crate::frame::CameraFrame;
-use crate::geometry::PoseEstimator;
+use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
+use crate::geometry::{Intrinsics, PoseEstimator};
 use crate::hdf::{HdfFilter, Roi};
 use crate::source::{unix_now_ns, FrameSource};
 use crate::wire::FrameEncoder;
@@ -111,6 +112,46 @@ pub struct FrameProcessor {
     pub out: DetectionFrame,
     pub encoder: FrameEncoder,
     published: u64,
+    floor: FloorMask,
+}
+
+/// Floor removal's per-frame state: the RANSAC fitter and the frame's floor mask, computed on
+/// first use in a frame (only frames with a box of a listed class pay for it).
+#[derive(Debug, Default)]
+struct FloorMask {
+    fitter: FloorFitter,
+    mask: Vec<u8>,
+    /// `Some(found)` once computed for the current frame.
+    state: Option<bool>,
+}
+
+impl FloorMask {
+    /// The floor mask of `frame` (image-sized, non-zero = floor); `None` when no plane.
+    fn get(
+        &mut self,
+        frame: &CameraFrame,
+        intrinsics: &Intrinsics,
+        s: &FloorSettings,
+    ) -> Option<&[u8]> {
+        if self.state.is_none() {
+            let plane = match s.mode {
+                FloorMode::Off => None,
+                FloorMode::Mounting => {
+                    FloorPlane::from_height_pitch(s.height_m, s.pitch_deg.to_radians()).ok()
+                }
+                FloorMode::Ransac => {
+                    self.fitter
+                        .fit(&frame.depth, intrinsics, &RansacParams::default())
+                }
+            };
+            let found = plane.map(|p| {
+                write_floor_mask(&frame.depth, intrinsics, &p, s.margin_m, &mut self.mask)
+            });
+            tracing::trace!(seq = frame.seq, floor_px = ?found, "floor");
+            self.state = Some(found.is_some());
+        }
+        (self.state == Some(true)).then_some(&self.mask[..])
+    }
 }
 
 fn us(d: Duration) -> f64 {
@@ -148,6 +189,7 @@ impl FrameProcessor {
         self.out.seq = frame.seq;
         self.out.capture_time_ns = frame.capture_time_ns;
         self.out.detections.clear();
+        self.floor.state = None;
         let names = detector.class_names();
         for d in &self.detections_2d {
             if d.score < s.min_score {
@@ -158,11 +200,20 @@ impl FrameProcessor {
                 .map(String::as_str)
                 .unwrap_or("");
             let params = s.params_for(class);
+            let t1 = Instant::now();
             let roi = match &d.mask {
                 Some(m) => Roi::masked(d.bbox, &m.data),
                 None => Roi::boxed(d.bbox),
             };
-            let t1 = Instant::now();
+            let floor = if s.floor.applies_to(class) {
+                self.floor.get(frame, &intrinsics, &s.floor)
+            } else {
+                None
+            };
+            let roi = match floor {
+                Some(mask) => roi.excluding(mask),
+                None => roi,
+            };
             let decision = self.filter.run(&frame.depth, &roi, params);
             let t2 = Instant::now();
             let pose = self
@@ -477,6 +528,76 @@ mod tests {
         // The second frame does not repeat the class table.
         p.process(&mut det, &tiny_frame(), &s).unwrap();
         assert!(p.out.class_names.is_empty());
+    }
+
+    /// A 40x30 frame from a level camera 1 m above the floor (f = 20 px): a wall at 8 m, a
+    /// "forklift" face at 3 m on columns 10..=29 down to the floor (rows 0..=21), the floor in
+    /// front of it, and a box around both.
+    fn frame_with_floor() -> CameraFrame {
+        let (w, h) = (40, 30);
+        let k = Intrinsics {
+            fx: 20.0,
+            fy: 20.0,
+            cx: 20.0,
+            cy: 15.0,
+        };
+        let mut depth = DepthImage::new(w, h);
+        for v in 0..h {
+            for u in 0..w {
+                // The floor (Y = 1 m) seen at row v lies at Z = fy * 1 m / (v - cy).
+                let floor = (v as f64 > k.cy).then(|| k.fy / (v as f64 - k.cy));
+                let object = (10..30).contains(&u).then_some(3.0);
+                let z = [floor, object, Some(8.0)]
+                    .into_iter()
+                    .flatten()
+                    .fold(f64::INFINITY, f64::min);
+                depth.depth_m[v * w + u] = z;
+            }
+        }
+        CameraFrame {
+            intrinsics: Some(k),
+            depth,
+            ground_truth: Some(vec![GroundTruthBox {
+                gt_idx: 0,
+                class_name: "forklift".into(),
+                bbox: PixelBox {
+                    x1: 10,
+                    y1: 5,
+                    x2: 29,
+                    y2: 29,
+                },
+            }]),
+            ..tiny_frame()
+        }
+    }
+
+    #[test]
+    fn floor_removal_keeps_the_object_not_the_floor() {
+        let mut det = GroundTruthDetector::loco();
+        let mut p = FrameProcessor::new("r", "c");
+        let frame = frame_with_floor();
+        // Paper mode: the object is the farthest bin, so ignore_bg keeps the floor.
+        p.process(&mut det, &frame, &Settings::default()).unwrap();
+        let paper = p.out.detections[0].pose;
+        assert!(paper.center_m[2] < 2.9, "{paper:?}");
+        let on = |classes: &[&str]| Settings {
+            floor: FloorSettings {
+                mode: FloorMode::Mounting,
+                height_m: 1.0,
+                pitch_deg: 0.0,
+                margin_m: 0.03,
+                classes: classes.iter().map(|c| c.to_string()).collect(),
+            },
+            ..Settings::default()
+        };
+        p.process(&mut det, &frame, &on(&["forklift"])).unwrap();
+        let pose = p.out.detections[0].pose;
+        // Rows 5..=21 of the face, 20 columns: the floor rows are left out.
+        assert_eq!(pose.points, 17 * 20, "{pose:?}");
+        assert!((pose.center_m[2] - 3.0).abs() < 1e-9);
+        // Not for a class that is not listed.
+        p.process(&mut det, &frame, &on(&["pallet_truck"])).unwrap();
+        assert_eq!(p.out.detections[0].pose, paper);
     }
 
     #[test]

@@ -13,7 +13,7 @@ use std::hint::black_box;
 use std::path::Path;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hdf3d::detector::letterbox::{letterbox_into, normalise_chw, Letterbox, ResizeScratch};
+use hdf3d::detector::letterbox::{letterbox_chw_into, Letterbox, ResizeScratch};
 use hdf3d::detector::postprocess::{decode, nms, DecodeScratch, OutputLayout};
 use hdf3d::detector::runtime::{open_session, RuntimeConfig};
 use hdf3d::detector::yolo::{YoloConfig, YoloDetector};
@@ -74,12 +74,9 @@ fn bench(c: &mut Criterion) {
 
         // Pre-processing.
         let lb = Letterbox::new(camera.width, camera.height, size, size).unwrap();
-        let (mut scratch, mut hwc, mut input) = (ResizeScratch::default(), Vec::new(), Vec::new());
+        let (mut scratch, mut input) = (ResizeScratch::default(), Vec::new());
         g.bench_function("preprocess_1280x720", |b| {
-            b.iter(|| {
-                letterbox_into(black_box(&camera), &lb, &mut scratch, &mut hwc);
-                normalise_chw(&hwc, size, size, &mut input);
-            })
+            b.iter(|| letterbox_chw_into(black_box(&camera), &lb, &mut scratch, &mut input))
         });
 
         // session.run alone, on the pre-processed input.

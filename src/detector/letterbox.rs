@@ -102,6 +102,8 @@ pub struct ResizeScratch {
     /// Horizontally resized source rows (two, as in OpenCV), tagged with their source row.
     rows: [Vec<i32>; 2],
     row_ids: [Option<usize>; 2],
+    /// The current destination row, vertically interpolated.
+    line: Vec<u8>,
     key: Option<(usize, usize, usize, usize)>,
 }
 
@@ -141,6 +143,70 @@ pub fn letterbox_into(
     let dst_stride = lb.dst_width * 3;
     out.clear();
     out.resize(lb.dst_height * dst_stride, PAD_VALUE);
+    resized_rows(src, lb, scratch, |dy, row| {
+        let d = (dy + lb.pad_top) * dst_stride + lb.pad_left * 3;
+        out[d..d + row.len()].copy_from_slice(row);
+    });
+}
+
+/// [`letterbox_into`] then [`normalise_chw`] in one pass: the network input (CHW f32 in
+/// `[0, 1]`, `3 * dst_width * dst_height` values) straight from the camera image, without the
+/// intermediate HWC image. The same values bit for bit.
+pub fn letterbox_chw_into(
+    src: &RgbImage,
+    lb: &Letterbox,
+    scratch: &mut ResizeScratch,
+    out: &mut Vec<f32>,
+) {
+    let plane = lb.dst_width * lb.dst_height;
+    let table = unit_table();
+    let pad = table[usize::from(PAD_VALUE)];
+    out.resize(3 * plane, pad);
+    // Only the padding is filled here: the resized rows overwrite the rest. (A source that does
+    // not match `lb` leaves the inside unwritten, so then everything is padding.)
+    let matches = src.width == lb.src_width
+        && src.height == lb.src_height
+        && src.rgb.len() >= src.width * src.height * 3;
+    for channel in out.chunks_exact_mut(plane) {
+        if !matches {
+            channel.fill(pad);
+            continue;
+        }
+        let (w, top, bottom) = (lb.dst_width, lb.pad_top, lb.pad_top + lb.new_height);
+        channel[..top * w].fill(pad);
+        channel[bottom * w..].fill(pad);
+        for line in channel[top * w..bottom * w].chunks_exact_mut(w) {
+            line[..lb.pad_left].fill(pad);
+            line[lb.pad_left + lb.new_width..].fill(pad);
+        }
+    }
+    let (r, rest) = out.split_at_mut(plane);
+    let (g, b) = rest.split_at_mut(plane);
+    resized_rows(src, lb, scratch, |dy, row| {
+        let base = (dy + lb.pad_top) * lb.dst_width + lb.pad_left;
+        let n = row.len() / 3;
+        let (r, g, b) = (
+            &mut r[base..base + n],
+            &mut g[base..base + n],
+            &mut b[base..base + n],
+        );
+        for (i, px) in row.chunks_exact(3).enumerate() {
+            r[i] = table[usize::from(px[0])];
+            g[i] = table[usize::from(px[1])];
+            b[i] = table[usize::from(px[2])];
+        }
+    });
+}
+
+/// The resized image (`new_width` x `new_height`, before padding), row by row: calls
+/// `row(dy, pixels)` with `new_width * 3` HWC bytes for each `dy` in order. Reads nothing when
+/// `src` does not match `lb` or holds too few bytes.
+fn resized_rows(
+    src: &RgbImage,
+    lb: &Letterbox,
+    scratch: &mut ResizeScratch,
+    mut row: impl FnMut(usize, &[u8]),
+) {
     let src_stride = src.width * 3;
     if src.rgb.len() < src.height * src_stride
         || src.width != lb.src_width
@@ -150,8 +216,7 @@ pub fn letterbox_into(
     }
     if lb.new_width == src.width && lb.new_height == src.height {
         for y in 0..src.height {
-            let d = (y + lb.pad_top) * dst_stride + lb.pad_left * 3;
-            out[d..d + src_stride].copy_from_slice(&src.rgb[y * src_stride..(y + 1) * src_stride]);
+            row(y, &src.rgb[y * src_stride..(y + 1) * src_stride]);
         }
         return;
     }
@@ -168,6 +233,8 @@ pub fn letterbox_into(
         r.clear();
         r.resize(lb.new_width * 3, 0);
     }
+    scratch.line.clear();
+    scratch.line.resize(lb.new_width * 3, 0);
     scratch.row_ids = [None, None];
     let scale_y = src.height as f64 / lb.new_height as f64;
     for dy in 0..lb.new_height {
@@ -175,13 +242,12 @@ pub fn letterbox_into(
         let slot0 = horizontal_row(src, sy0, scratch);
         let slot1 = horizontal_row(src, sy1, scratch);
         let (r0, r1) = (&scratch.rows[slot0], &scratch.rows[slot1]);
-        let d = (dy + lb.pad_top) * dst_stride + lb.pad_left * 3;
-        let dst = &mut out[d..d + lb.new_width * 3];
         // OpenCV's vectorised VResizeLinear for 8-bit: mulhi of 16-bit values, then (+2) >> 2.
-        for ((o, &s0), &s1) in dst.iter_mut().zip(r0.iter()).zip(r1.iter()) {
+        for ((o, &s0), &s1) in scratch.line.iter_mut().zip(r0.iter()).zip(r1.iter()) {
             let v = (((b0 * (s0 >> 4)) >> 16) + ((b1 * (s1 >> 4)) >> 16) + 2) >> 2;
             *o = v.clamp(0, 255) as u8;
         }
+        row(dy, &scratch.line);
     }
 }
 
@@ -200,8 +266,17 @@ fn horizontal_row(src: &RgbImage, sy: usize, scratch: &mut ResizeScratch) -> usi
     let row = &src.rgb[sy * stride..(sy + 1) * stride];
     let dst = &mut scratch.rows[slot];
     for (d, &(sx0, sx1, a0, a1)) in dst.chunks_exact_mut(3).zip(scratch.x_ofs.iter()) {
+        // Both taps as 3-byte arrays: one bounds check each instead of one per channel.
+        let (Some(p0), Some(p1)) = (
+            row.get(sx0 * 3..sx0 * 3 + 3)
+                .and_then(|p| <&[u8; 3]>::try_from(p).ok()),
+            row.get(sx1 * 3..sx1 * 3 + 3)
+                .and_then(|p| <&[u8; 3]>::try_from(p).ok()),
+        ) else {
+            continue;
+        };
         for c in 0..3 {
-            d[c] = i32::from(row[sx0 * 3 + c]) * a0 + i32::from(row[sx1 * 3 + c]) * a1;
+            d[c] = i32::from(p0[c]) * a0 + i32::from(p1[c]) * a1;
         }
     }
     scratch.row_ids[slot] = Some(sy);
@@ -379,6 +454,38 @@ mod tests {
                 diffs.first().map(|&i| (i, out[i], expected[i]))
             );
         }
+    }
+
+    #[test]
+    fn the_fused_pass_equals_letterbox_then_normalise() {
+        let cases = [
+            (1280, 720, 640, 640),
+            (37, 23, 64, 64),
+            (640, 480, 320, 320),
+            (64, 64, 64, 64),
+            (10, 300, 96, 128),
+        ];
+        let mut scratch = ResizeScratch::default();
+        for (sw, sh, dw, dh) in cases {
+            let src = image(sw, sh, |x, y, c| ((x * 7 + y * 13 + c * 71) % 251) as u8);
+            let lb = Letterbox::new(sw, sh, dw, dh).unwrap();
+            let (mut hwc, mut want, mut got) = (Vec::new(), Vec::new(), Vec::new());
+            letterbox_into(&src, &lb, &mut scratch, &mut hwc);
+            normalise_chw(&hwc, dw, dh, &mut want);
+            letterbox_chw_into(&src, &lb, &mut scratch, &mut got);
+            assert_eq!(got.len(), 3 * dw * dh);
+            assert!(
+                got.iter()
+                    .zip(&want)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()),
+                "{sw}x{sh} -> {dw}x{dh}"
+            );
+        }
+        // A source that does not match the letterbox: all padding, as letterbox_into.
+        let lb = Letterbox::new(100, 50, 64, 64).unwrap();
+        let mut got = Vec::new();
+        letterbox_chw_into(&image(99, 50, |_, _, _| 9), &lb, &mut scratch, &mut got);
+        assert!(got.iter().all(|&v| v == 114.0 / 255.0));
     }
 
     #[test]

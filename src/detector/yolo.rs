@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use ort::session::Session;
 use ort::value::{TensorRef, ValueType};
 
-use crate::detector::letterbox::{letterbox_into, normalise_chw, Letterbox, ResizeScratch};
+use crate::detector::letterbox::{letterbox_chw_into, Letterbox, ResizeScratch};
 use crate::detector::mask::{decode_mask, MaskScratch, ProtoLayout};
 use crate::detector::names::parse_names;
 use crate::detector::postprocess::{decode, nms, Candidate, DecodeScratch, OutputLayout};
@@ -97,7 +97,6 @@ pub enum ModelKind {
 #[derive(Debug, Default)]
 struct FrameState {
     resize: ResizeScratch,
-    hwc: Vec<u8>,
     input: Vec<f32>,
     decode: DecodeScratch,
     candidates: Vec<Candidate>,
@@ -331,8 +330,7 @@ impl YoloDetector {
         }
         let lb = Letterbox::new(rgb.width, rgb.height, self.input_width, self.input_height)
             .ok_or_else(|| DetectorError::BadInput("empty image".into()))?;
-        letterbox_into(rgb, &lb, &mut st.resize, &mut st.hwc);
-        normalise_chw(&st.hwc, self.input_width, self.input_height, &mut st.input);
+        letterbox_chw_into(rgb, &lb, &mut st.resize, &mut st.input);
 
         let rt = |e: ort::Error| DetectorError::Runtime(e.to_string());
         let tensor = TensorRef::from_array_view((

@@ -214,6 +214,8 @@ impl PoseEstimator {
         if !intrinsics.is_valid() {
             return None;
         }
+        let (lo, hi) = decision.kept_interval()?;
+        let keeps = |d: f64| lo <= d && d <= hi;
         match mode {
             PoseMode::Paper => {
                 let mut acc = PaperAccumulator::new(intrinsics);
@@ -226,7 +228,7 @@ impl PoseEstimator {
                     let mut v = y1 as f64;
                     roi.for_each_row(depth, |row| {
                         for (&u, &d) in us.iter().zip(row) {
-                            if decision.keeps(d) {
+                            if keeps(d) {
                                 acc.add(u, v, d);
                             }
                         }
@@ -234,7 +236,7 @@ impl PoseEstimator {
                     });
                 } else {
                     roi.for_each(depth, |u, v, d| {
-                        if decision.keeps(d) {
+                        if keeps(d) {
                             acc.add(u as f64, v as f64, d);
                         }
                     });
@@ -256,7 +258,7 @@ impl PoseEstimator {
                 // same bounds bit for bit (see `PaperAccumulator`).
                 let (sy, fy_abs) = (intrinsics.fy.signum(), intrinsics.fy.abs());
                 roi.for_each(depth, |u, v, d| {
-                    if decision.keeps(d) {
+                    if keeps(d) {
                         let b = (v as f64 - intrinsics.cy) * d * sy;
                         if b < min_y {
                             min_y = b;

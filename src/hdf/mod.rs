@@ -144,12 +144,24 @@ impl HdfDecision {
     /// Whether a depth value (in metres) is kept by this decision.
     #[inline]
     pub fn keeps(&self, depth_m: f64) -> bool {
+        self.kept_interval()
+            .is_some_and(|(lo, hi)| lo <= depth_m && depth_m <= hi)
+    }
+
+    /// The kept depths as one closed interval `[lo, hi]` (validity included: `lo > 0`,
+    /// `hi` finite, and NaN fails both comparisons), so that a loop over pixels tests
+    /// `lo <= d && d <= hi` and nothing else; `None` when nothing is kept. Exactly
+    /// [`HdfDecision::keeps`].
+    #[inline]
+    pub fn kept_interval(&self) -> Option<(f64, f64)> {
+        // The smallest positive double: `d >= POS` is `d > 0` (NaN aside).
+        const POS: f64 = f64::from_bits(1);
         match *self {
-            HdfDecision::Empty => false,
-            HdfDecision::KeepAll { .. } => is_valid_depth(depth_m),
+            HdfDecision::Empty => None,
+            HdfDecision::KeepAll { .. } => Some((POS, f64::MAX)),
             HdfDecision::Region {
                 lower_m, upper_m, ..
-            } => is_valid_depth(depth_m) && lower_m <= depth_m && depth_m <= upper_m,
+            } => Some((lower_m.max(POS), upper_m.min(f64::MAX))),
         }
     }
 

@@ -546,3 +546,63 @@ fn matches_the_numpy_reference_mask_for_mask() {
         failures.join("\n")
     );
 }
+
+#[test]
+fn kept_interval_is_keeps_with_validity_included() {
+    let region = |lower_m: f64, upper_m: f64| HdfDecision::Region {
+        bins: 3,
+        valid: 10,
+        regions: 1,
+        chosen: PeakRegion {
+            peak: 1,
+            left: 0,
+            right: 1,
+            count: 10,
+        },
+        lower_m,
+        upper_m,
+    };
+    let decisions = [
+        HdfDecision::Empty,
+        HdfDecision::KeepAll {
+            bins: 1,
+            valid: 3,
+            min_m: 1.0,
+            max_m: 2.0,
+        },
+        region(1.0, 2.0),
+        // min == max below 0.5 m widens the range below zero.
+        region(-0.2, 0.3),
+        region(0.3, 0.3),
+    ];
+    let values = [
+        0.0,
+        -0.0,
+        -1.0,
+        f64::from_bits(1),
+        f64::MIN_POSITIVE,
+        0.3,
+        1.0,
+        1.5,
+        2.0,
+        2.0f64.next_up(),
+        f64::MAX,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+    ];
+    for d in &decisions {
+        for &v in &values {
+            let want = match *d {
+                HdfDecision::Empty => false,
+                HdfDecision::KeepAll { .. } => is_valid_depth(v),
+                HdfDecision::Region {
+                    lower_m, upper_m, ..
+                } => is_valid_depth(v) && lower_m <= v && v <= upper_m,
+            };
+            assert_eq!(d.keeps(v), want, "{d:?} {v}");
+            let via = d.kept_interval().is_some_and(|(lo, hi)| lo <= v && v <= hi);
+            assert_eq!(via, want, "{d:?} {v}");
+        }
+    }
+}

@@ -286,6 +286,89 @@ fn sweep_covers_the_paper_grid() {
 }
 
 #[test]
+fn eval_writes_one_csv_row_per_instance_with_the_dumped_masks_counts() {
+    let ds = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("rows.csv");
+    let out = hdf3d(&[
+        "eval",
+        "--dataset",
+        ds.to_str().unwrap(),
+        "--boxes",
+        "gt",
+        "--per-instance",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    // The same instances and kept counts as the dumped masks of `eval_dumps_masks`.
+    let kept: Vec<(&str, &str, &str, &str)> = rows
+        .iter()
+        .map(|r| {
+            (
+                r[col("scene_id")],
+                r[col("im_id")],
+                r[col("gt_idx")],
+                r[col("kept_px")],
+            )
+        })
+        .collect();
+    for want in [
+        ("1", "0", "0", "96"),
+        ("1", "0", "1", "40"),
+        ("1", "1", "0", "90"),
+        ("2", "0", "0", "96"),
+    ] {
+        assert!(kept.contains(&want), "{want:?} not in {kept:?}");
+    }
+    assert!(rows.iter().all(|r| r.len() == header.len()));
+}
+
+#[test]
+fn eval_max_depth_and_floor_classes() {
+    let ds = fixture();
+    let d = ds.to_str().unwrap();
+    // Centres at 2.4, 3.3, 2.9 and 3.4 m: three are within 3.35 m.
+    let (all, _) = run_json(&["eval", "--dataset", d, "--boxes", "gt"]);
+    let (near, stdout) = run_json(&[
+        "eval",
+        "--dataset",
+        d,
+        "--boxes",
+        "gt",
+        "--max-depth",
+        "3.35",
+    ]);
+    assert_eq!(all["overall"]["entries"], 4);
+    assert_eq!(near["overall"]["entries"], 3);
+    assert!(
+        stdout.contains("1 instances beyond 3.35 m left out"),
+        "{stdout}"
+    );
+    for (args, needle) in [
+        (vec!["--max-depth=-1"], "max depth"),
+        (vec!["--max-depth", "1"], "within --max-depth 1 m"),
+        (
+            vec!["--floor", "ransac", "--floor-classes", "palet"],
+            "palet",
+        ),
+    ] {
+        let mut full = vec!["eval", "--dataset", d, "--boxes", "gt"];
+        full.extend(args);
+        let out = hdf3d(&full);
+        assert!(!out.status.success(), "{full:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(needle),
+            "{full:?}"
+        );
+    }
+}
+
+#[test]
 fn clear_errors() {
     let ds = fixture();
     // --boxes model is parsed but needs a model.

@@ -249,9 +249,7 @@ pub fn evaluate_detected(
         Ok(())
     })?;
     if stats.instances == 0 {
-        return Err(EvalError::NoInstances {
-            root: dataset.root().to_path_buf(),
-        });
+        return Err(super::no_instances(dataset, &config.selection, &stats));
     }
     let has_detector = !names.is_empty();
     Ok((

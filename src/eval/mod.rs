@@ -64,6 +64,16 @@ pub enum EvalError {
     NoScenes { root: PathBuf, split: String },
     #[error("no ground-truth instance with visible pixels in the selected scenes of {}", root.display())]
     NoInstances { root: PathBuf },
+    #[error(
+        "no ground-truth instance within --max-depth {max_depth_m} m in the selected scenes of {} \
+         ({beyond} beyond it)",
+        root.display()
+    )]
+    NoneWithinDepth {
+        root: PathBuf,
+        max_depth_m: f64,
+        beyond: usize,
+    },
     #[error("{}: frame has no usable intrinsics", path.display())]
     NoIntrinsics { path: PathBuf },
     #[error("filter parameters for {class}: {source}")]
@@ -643,11 +653,22 @@ pub fn evaluate(
     })?;
     stats.frames_without_floor = frames_without_floor;
     if stats.instances == 0 {
-        return Err(EvalError::NoInstances {
-            root: dataset.root().to_path_buf(),
-        });
+        return Err(no_instances(dataset, &config.selection, &stats));
     }
     Ok((acc.report(), stats))
+}
+
+/// The error for a walk that found nothing to score: because of `--max-depth`, or at all.
+pub fn no_instances(dataset: &Dataset, selection: &Selection, stats: &WalkStats) -> EvalError {
+    let root = dataset.root().to_path_buf();
+    match selection.max_depth_m {
+        Some(max_depth_m) if stats.skipped_beyond_depth > 0 => EvalError::NoneWithinDepth {
+            root,
+            max_depth_m,
+            beyond: stats.skipped_beyond_depth,
+        },
+        _ => EvalError::NoInstances { root },
+    }
 }
 
 /// Writes `DIR/SCENE_ID/IMID_GTIDX.png`.

@@ -72,9 +72,7 @@ pub fn sweep(
         Ok(())
     })?;
     if stats.instances == 0 {
-        return Err(EvalError::NoInstances {
-            root: dataset.root().to_path_buf(),
-        });
+        return Err(super::no_instances(dataset, selection, &stats));
     }
     let grid = grid
         .iter()

@@ -397,7 +397,7 @@ fn max_depth_leaves_out_farther_instances() {
     cfg.selection.max_depth_m = Some(2.2);
     assert!(matches!(
         evaluate(&ds, &cfg, |_, _| Ok(())),
-        Err(EvalError::NoInstances { .. })
+        Err(EvalError::NoneWithinDepth { beyond: 1, .. })
     ));
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         cfg.selection.max_depth_m = Some(bad);

@@ -40,6 +40,11 @@ pub struct SynthConfig {
     pub labels: LabelPolicy,
 }
 
+/// The default visible-pixel minimum at 640 x 480: a 20 x 20 patch.
+pub const DEFAULT_MIN_VISIB_PX_VGA: u64 = 400;
+/// The default visible share: BOP's evaluation threshold.
+pub const DEFAULT_MIN_VISIB_FRACT: f64 = 0.1;
+
 /// Which instances in view an image labels (lists in `scene_gt.json`), like an annotator who
 /// boxes what can be recognised: at least `min_visib_px` visible pixels and at least
 /// `min_visib_fract` of the silhouette visible. Unlabelled instances are scene content like any
@@ -61,14 +66,7 @@ impl LabelPolicy {
     pub fn labels(&self, gt: &InstanceGt) -> bool {
         gt.px_count_visib >= self.min_visib_px && gt.visib_fract >= self.min_visib_fract
     }
-}
 
-/// The default visible-pixel minimum at 640 x 480: a 20 x 20 patch.
-pub const DEFAULT_MIN_VISIB_PX_VGA: u64 = 400;
-/// The default visible share: BOP's evaluation threshold.
-pub const DEFAULT_MIN_VISIB_FRACT: f64 = 0.1;
-
-impl LabelPolicy {
     /// The default policy for `width` x `height` images: [`DEFAULT_MIN_VISIB_PX_VGA`] scaled
     /// with the image area (at least 1 pixel), and [`DEFAULT_MIN_VISIB_FRACT`].
     pub fn default_for(width: usize, height: usize) -> Self {

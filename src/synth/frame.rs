@@ -13,7 +13,8 @@
 //! Listing: an image lists the scene's instances whose silhouette covers at least one pixel of
 //! the image (so also fully occluded ones, with `px_count_visib` 0 and `bbox_visib`
 //! `[-1, -1, 0, 0]`), in the scene's instance order. BOP lists every object of a scene in
-//! every image; we leave out the ones outside the field of view to keep the files small.
+//! every image; we leave out the ones outside the field of view to keep the files small. The
+//! data set's [`super::LabelPolicy`] then decides which of these an image's files list.
 
 use super::render::{Renderer, Rigid};
 use super::rng::Rng;

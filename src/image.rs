@@ -124,12 +124,22 @@ impl PixelBox {
         })
     }
 
+    /// Columns covered; 0 for an inverted box (`x2 < x1`, which only a hand-built box can be).
     pub fn width(&self) -> usize {
-        self.x2 - self.x1 + 1
+        if self.x2 >= self.x1 {
+            self.x2 - self.x1 + 1
+        } else {
+            0
+        }
     }
 
+    /// Rows covered; 0 for an inverted box.
     pub fn height(&self) -> usize {
-        self.y2 - self.y1 + 1
+        if self.y2 >= self.y1 {
+            self.y2 - self.y1 + 1
+        } else {
+            0
+        }
     }
 
     pub fn area(&self) -> usize {
@@ -145,6 +155,18 @@ impl PixelBox {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_inverted_box_is_empty_not_a_panic() {
+        let b = PixelBox {
+            x1: 5,
+            y1: 5,
+            x2: 4,
+            y2: 2,
+        };
+        assert_eq!((b.width(), b.height(), b.area()), (0, 0, 0));
+        assert!(!b.fits(100, 100));
+    }
 
     #[test]
     fn xywh_is_inclusive_and_clipped() {

@@ -430,6 +430,39 @@ proptest! {
         }
     }
 
+    /// A plain box (two passes over the image rows) and the same values as a slice (pass 1
+    /// compacts them) give the same decision and histogram, inside a larger image too.
+    #[test]
+    fn plain_boxes_and_value_slices_agree(
+        v in crop_strategy(),
+        p in params_strategy(),
+        w in 1usize..40,
+        pad in 0usize..3,
+        fill in prop_oneof![Just(0.0), Just(f64::INFINITY), Just(3.0)],
+    ) {
+        let h = v.len().div_ceil(w).max(1);
+        let mut values = v.clone();
+        values.resize(w * h, 0.0);
+        // The crop at (pad, pad) of a larger image filled with `fill`.
+        let (iw, ih) = (w + 2 * pad, h + 2 * pad);
+        let mut depth = DepthImage::new(iw, ih);
+        depth.depth_m.iter_mut().for_each(|d| *d = fill);
+        for y in 0..h {
+            for x in 0..w {
+                depth.depth_m[(y + pad) * iw + x + pad] = values[y * w + x];
+            }
+        }
+        let roi = Roi::boxed(PixelBox { x1: pad, y1: pad, x2: pad + w - 1, y2: pad + h - 1 });
+        let mut a = HdfFilter::new();
+        let mut b = HdfFilter::new();
+        let da = a.run(&depth, &roi, &p);
+        let db = b.run_values(&values, &p);
+        prop_assert_eq!(da, db);
+        if da != HdfDecision::Empty {
+            prop_assert_eq!(&a.hist, &b.hist);
+        }
+    }
+
     /// Values exactly on the edges and one ulp either side, where the histogram's fast path
     /// must hand over to the exact one.
     #[test]

@@ -76,6 +76,7 @@ impl CameraShared {
             frames_out: s.frames_out,
             frames_dropped: self.frames_dropped.load(Ordering::Relaxed),
             frame_errors: s.frame_errors,
+            frames_without_floor: s.frames_without_floor,
             detections_out: s.detections_out,
             fps: s.fps(now),
             latency: s.latency.report(),
@@ -100,6 +101,9 @@ pub struct StageTimes {
     pub detect_us: f64,
     pub filter_us: f64,
     pub pose_us: f64,
+    /// Floor removal was asked for (a listed class was boxed) but no floor plane was found:
+    /// the frame was filtered without it.
+    pub no_floor: bool,
 }
 
 /// The inference thread's reusable state: everything between a frame and its message.
@@ -206,7 +210,9 @@ impl FrameProcessor {
                 None => Roi::boxed(d.bbox),
             };
             let floor = if s.floor.applies_to(class) {
-                self.floor.get(frame, &intrinsics, &s.floor)
+                let mask = self.floor.get(frame, &intrinsics, &s.floor);
+                times.no_floor |= mask.is_none();
+                mask
             } else {
                 None
             };
@@ -433,6 +439,7 @@ fn inference_loop(
                     .saturating_sub(processor.encoder.last_skipped.len());
                 tracing::trace!(seq = frame.seq, detections = n, "frame out");
                 let mut s = shared.stats();
+                s.frames_without_floor += u64::from(times.no_floor);
                 match result {
                     Ok(()) => {
                         s.published(Instant::now(), n);
@@ -596,8 +603,22 @@ mod tests {
         assert_eq!(pose.points, 17 * 20, "{pose:?}");
         assert!((pose.center_m[2] - 3.0).abs() < 1e-9);
         // Not for a class that is not listed.
-        p.process(&mut det, &frame, &on(&["pallet_truck"])).unwrap();
+        let times = p.process(&mut det, &frame, &on(&["pallet_truck"])).unwrap();
         assert_eq!(p.out.detections[0].pose, paper);
+        assert!(!times.no_floor);
+        // RANSAC finds no floor in a frame without one: filtered without it, and said so.
+        let mut flat = tiny_frame();
+        flat.ground_truth.as_mut().unwrap()[0].class_name = "forklift".into();
+        let ransac = Settings {
+            floor: FloorSettings {
+                mode: FloorMode::Ransac,
+                ..on(&["forklift"]).floor
+            },
+            ..Settings::default()
+        };
+        let times = p.process(&mut det, &flat, &ransac).unwrap();
+        assert!(times.no_floor);
+        assert_eq!(p.out.detections.len(), 1);
     }
 
     #[test]

@@ -76,6 +76,8 @@ pub struct CameraStats {
     pub frames_out: u64,
     pub detections_out: u64,
     pub frame_errors: u64,
+    /// Frames filtered without floor removal because no floor plane was found.
+    pub frames_without_floor: u64,
     pub latency: StageLatency,
     /// Publish instants of the most recent frames, for fps.
     recent: VecDeque<Instant>,
@@ -89,6 +91,7 @@ impl Default for CameraStats {
             frames_out: 0,
             detections_out: 0,
             frame_errors: 0,
+            frames_without_floor: 0,
             latency: StageLatency::default(),
             recent: VecDeque::with_capacity(64),
             last_error: None,
@@ -151,6 +154,8 @@ pub struct Status {
     pub frames_out: u64,
     pub frames_dropped: u64,
     pub frame_errors: u64,
+    /// Frames filtered without floor removal because no floor plane was found.
+    pub frames_without_floor: u64,
     pub detections_out: u64,
     pub fps: f64,
     pub latency: LatencyReport,

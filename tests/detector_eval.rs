@@ -129,6 +129,7 @@ fn config() -> EvalConfig {
         pose: PoseMode::Paper,
         dump_masks: None,
         floor: Default::default(),
+        height_windows: Default::default(),
     }
 }
 

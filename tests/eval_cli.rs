@@ -349,6 +349,17 @@ fn eval_max_depth_and_floor_classes() {
         stdout.contains("1 instances beyond 3.35 m left out"),
         "{stdout}"
     );
+    // A height window taller than any object here changes nothing.
+    let (wide, _) = run_json(&[
+        "eval",
+        "--dataset",
+        d,
+        "--boxes",
+        "gt",
+        "--height-window",
+        "pallet=50",
+    ]);
+    assert_eq!(wide["overall"], all["overall"]);
     for (args, needle) in [
         (vec!["--max-depth=-1"], "max depth"),
         (vec!["--max-depth", "1"], "within --max-depth 1 m"),
@@ -356,6 +367,9 @@ fn eval_max_depth_and_floor_classes() {
             vec!["--floor", "ransac", "--floor-classes", "palet"],
             "palet",
         ),
+        (vec!["--height-window", "palet=0.2"], "palet"),
+        (vec!["--height-window", "pallet=-1"], "-1"),
+        (vec!["--height-window", "pallet"], "CLASS=METRES"),
     ] {
         let mut full = vec!["eval", "--dataset", d, "--boxes", "gt"];
         full.extend(args);

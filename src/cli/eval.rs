@@ -8,7 +8,7 @@
 //!            [--params FILE.toml | --resolution R --height-pct P --ignore-bg true|false]
 //!            [--pose paper|oriented] [--json OUT.json] [--dump-masks DIR]
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
-//!            [--per-instance OUT.csv] [--max-depth M]
+//!            [--per-instance OUT.csv] [--max-depth M] [--height-window CLASS=METRES,...]
 //! ```
 //!
 //! `--max-depth M` (with `--boxes gt`) scores only the instances whose ground-truth centre is at
@@ -96,6 +96,11 @@ pub struct Args {
     /// The classes floor removal applies to, comma-separated (default: every class).
     #[arg(long = "floor-classes", value_delimiter = ',')]
     pub floor_classes: Option<Vec<String>>,
+    /// Height windows for stacked objects (ours), CLASS=METRES comma-separated, e.g.
+    /// `pallet=0.2`: the class's kept pixels narrowed to the band of camera-frame height that
+    /// holds the most of them.
+    #[arg(long = "height-window", value_delimiter = ',')]
+    pub height_window: Vec<String>,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]
     pub floor_margin: f64,
@@ -166,21 +171,41 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
-    if let Some(classes) = &args.floor_classes {
-        let known: Vec<&str> = dataset
-            .classes()
-            .values()
-            .map(String::as_str)
-            .collect::<std::collections::BTreeSet<_>>()
-            .into_iter()
-            .collect();
-        if let Some(bad) = classes.iter().find(|c| !known.contains(&c.as_str())) {
+    let known: Vec<&str> = dataset
+        .classes()
+        .values()
+        .map(String::as_str)
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    let check_class = |flag: &str, class: &str| -> anyhow::Result<()> {
+        if known.contains(&class) {
+            Ok(())
+        } else {
             anyhow::bail!(
-                "--floor-classes: {bad:?} is not a class of {} (known: {})",
+                "{flag}: {class:?} is not a class of {} (known: {})",
                 args.dataset.display(),
                 known.join(", ")
-            );
+            )
         }
+    };
+    for class in args.floor_classes.iter().flatten() {
+        check_class("--floor-classes", class)?;
+    }
+    let mut height_windows = std::collections::BTreeMap::new();
+    for item in &args.height_window {
+        let (class, metres) = item
+            .split_once('=')
+            .with_context(|| format!("--height-window: {item:?} is not CLASS=METRES"))?;
+        check_class("--height-window", class)?;
+        let m: f64 = metres
+            .parse()
+            .ok()
+            .filter(|m: &f64| m.is_finite() && *m > 0.0)
+            .with_context(|| {
+                format!("--height-window: {metres:?} for {class} is not a number of metres > 0")
+            })?;
+        height_windows.insert(class.to_string(), m);
     }
     let config = EvalConfig {
         selection: Selection {
@@ -191,6 +216,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         params,
         pose: args.pose,
         dump_masks: args.dump_masks.clone(),
+        height_windows,
         floor: FloorOption {
             source: args.floor,
             margin_m: args.floor_margin,

@@ -169,7 +169,7 @@ pub fn evaluate_detected(
     let mut box_ap = ApAccumulator::new(names.len(), AP_IOU, MAX_DETECTIONS_PER_IMAGE);
     let mut mask_ap = ApAccumulator::new(names.len(), AP_IOU, MAX_DETECTIONS_PER_IMAGE);
     let mut any_mask = false;
-    let mut evaluator = InstanceEvaluator::new();
+    let mut evaluator = InstanceEvaluator::new().with_height_windows(config.height_windows.clone());
     let mut acc = ClassAccumulators::default();
     let (mut n_det, mut unmatched, mut n_missed) = (0u64, 0u64, 0u64);
     let mut dets: Vec<Detection2D> = Vec::new();

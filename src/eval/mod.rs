@@ -32,6 +32,7 @@ use serde::Serialize;
 use crate::frame::CameraFrame;
 use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
 use crate::geometry::oriented::normalize_half_turn;
+use crate::geometry::stack::HeightWindow;
 use crate::geometry::{Intrinsics, Pose3D, PoseEstimator, PoseMode};
 use crate::hdf::{ClassParams, HdfDecision, HdfFilter, HdfParams, ParamsError, Roi};
 use crate::image::PixelBox;
@@ -336,9 +337,19 @@ pub struct InstanceEvaluator {
     filter: HdfFilter,
     pose: PoseEstimator,
     mask: Vec<u8>,
+    window: HeightWindow,
+    /// Height windows for stacked objects, by class (see [`EvalConfig::height_windows`]).
+    windows: BTreeMap<String, f64>,
 }
 
 impl InstanceEvaluator {
+    /// Narrows the kept pixels of the listed classes to their height window (ours, see
+    /// [`crate::geometry::stack`]).
+    pub fn with_height_windows(mut self, windows: BTreeMap<String, f64>) -> Self {
+        self.windows = windows;
+        self
+    }
+
     pub fn new() -> Self {
         Self::default()
     }
@@ -400,13 +411,32 @@ impl InstanceEvaluator {
         mode: PoseMode,
         want_mask: bool,
     ) -> InstanceResult {
-        let roi = *roi;
+        let mut roi = *roi;
         let depth = &frame.frame.depth;
         let decision = if want_mask {
             self.filter.run_mask(depth, &roi, params, &mut self.mask)
         } else {
             self.filter.run(depth, &roi, params)
         };
+        if let Some(&height) = self.windows.get(entry.class_name) {
+            if self
+                .window
+                .narrow(depth, &roi, &decision, &frame.intrinsics, height)
+                .is_some()
+            {
+                roi = Roi::masked(roi.bbox, self.window.mask());
+                if want_mask {
+                    let w = depth.width;
+                    let mask = &mut self.mask;
+                    mask.iter_mut().for_each(|m| *m = 0);
+                    roi.for_each(depth, |u, v, d| {
+                        if decision.keeps(d) {
+                            mask[v * w + u] = 255;
+                        }
+                    });
+                }
+            }
+        }
         let (mut kept, mut overlap) = (0u64, 0u64);
         let w = depth.width;
         let gt = entry.mask;
@@ -562,6 +592,9 @@ pub struct EvalConfig {
     pub floor: FloorOption,
     /// Write each kept mask to `DIR/SCENE_ID/IMID_GTIDX.png`.
     pub dump_masks: Option<PathBuf>,
+    /// Height windows for stacked objects (ours; empty = paper mode): class name -> band of
+    /// camera-frame height, metres, the kept pixels are narrowed to.
+    pub height_windows: BTreeMap<String, f64>,
 }
 
 /// Per-class and overall metrics of one evaluation.
@@ -617,7 +650,7 @@ pub fn evaluate(
     if !(margin.is_finite() && margin >= 0.0) {
         return Err(EvalError::FloorMargin(margin));
     }
-    let mut evaluator = InstanceEvaluator::new();
+    let mut evaluator = InstanceEvaluator::new().with_height_windows(config.height_windows.clone());
     let mut acc = ClassAccumulators::default();
     let mut results = Vec::new();
     let mut floor = FloorState::default();

@@ -105,6 +105,7 @@ fn config(params: HdfParams) -> EvalConfig {
         pose: PoseMode::Paper,
         dump_masks: None,
         floor: Default::default(),
+        height_windows: Default::default(),
     }
 }
 

@@ -9,7 +9,7 @@
 //!   points in the camera's X-Z plane;
 //!
 //! and the floor plane and floor mask of the floor-removal option ([`floor`], ours, off by
-//! default).
+//! default), and the height window for stacked objects ([`stack`], ours, off by default).
 //!
 //! Pure: no I/O, no transport.
 
@@ -20,6 +20,7 @@ use crate::image::DepthImage;
 
 pub mod floor;
 pub mod oriented;
+pub mod stack;
 
 /// Pinhole camera intrinsics in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]

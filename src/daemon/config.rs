@@ -136,6 +136,11 @@ pub struct Settings {
     /// Floor removal before the filter (ours; off by default, which is paper mode).
     #[serde(default)]
     pub floor: FloorSettings,
+    /// Height windows for stacked objects (ours; empty by default, which is paper mode): class
+    /// name -> metres; the class's kept pixels are narrowed to the band of camera-frame height
+    /// that holds the most of them ([`crate::geometry::stack`]).
+    #[serde(default)]
+    pub height_windows: BTreeMap<String, f64>,
 }
 
 /// Where the floor plane comes from, for [`FloorSettings`].
@@ -261,6 +266,7 @@ impl Default for Settings {
             default: HdfParams::default(),
             classes: BTreeMap::new(),
             floor: FloorSettings::default(),
+            height_windows: BTreeMap::new(),
         }
     }
 }
@@ -297,6 +303,23 @@ impl Settings {
     /// The error's field is the dotted path under the settings.
     pub fn validate(&self, class_names: Option<&[String]>) -> Result<(), ChangeError> {
         self.floor.validate(class_names)?;
+        for (class, &m) in &self.height_windows {
+            let field = format!("height_windows.{class}");
+            if let Some(names) = class_names {
+                if !names.contains(class) {
+                    return Err(change_err(
+                        field,
+                        format!("not a class of the detector (known: {})", names.join(", ")),
+                    ));
+                }
+            }
+            if !(m.is_finite() && m > 0.0 && m <= 100.0) {
+                return Err(change_err(
+                    field,
+                    format!("must be in (0, 100] metres, got {m}"),
+                ));
+            }
+        }
         if !(self.min_score.is_finite() && (0.0..=1.0).contains(&self.min_score)) {
             return Err(change_err(
                 "min_score",
@@ -370,10 +393,15 @@ fn merge(
             for (k, v) in c {
                 let p = join(path, k);
                 if !t.contains_key(k) {
-                    if path == "classes" {
-                        t.insert(k.clone(), default_params.clone());
-                    } else {
-                        return Err(change_err(p, "unknown field"));
+                    match path {
+                        "classes" => {
+                            t.insert(k.clone(), default_params.clone());
+                        }
+                        // A new class's window: taken as given (checked by `validate`).
+                        "height_windows" => {
+                            t.insert(k.clone(), v.clone());
+                        }
+                        _ => return Err(change_err(p, "unknown field")),
                     }
                 }
                 // Present: inserted just above if it was not.
@@ -645,6 +673,18 @@ source = { type = "recorded", dataset = "data" }
                 serde_json::json!({"floor": {"mode": "ransac", "classes": ["truck"]}}),
                 "floor.classes",
             ),
+            (
+                serde_json::json!({"height_windows": {"truck": 0.2}}),
+                "height_windows.truck",
+            ),
+            (
+                serde_json::json!({"height_windows": {"pallet": -0.2}}),
+                "height_windows.pallet",
+            ),
+            (
+                serde_json::json!({"height_windows": {"pallet": "tall"}}),
+                "height_windows.pallet",
+            ),
         ];
         for (change, field) in cases {
             let e = s.apply_change(&change, Some(&names)).unwrap_err();
@@ -667,6 +707,13 @@ source = { type = "recorded", dataset = "data" }
             .unwrap();
         assert!(next.floor.applies_to("forklift") && !next.floor.applies_to("pallet"));
         assert_eq!((next.floor.height_m, next.floor.pitch_deg), (0.8, 10.0));
+        let windowed = s
+            .apply_change(
+                &serde_json::json!({"height_windows": {"pallet": 0.2}}),
+                Some(&names),
+            )
+            .unwrap();
+        assert_eq!(windowed.height_windows.get("pallet"), Some(&0.2));
         // With floor removal off, the default class list need not match the detector's.
         let other = vec!["person".to_string()];
         assert!(s

@@ -21,6 +21,7 @@ use crate::detections::{Detection3D, DetectionFrame};
 use crate::detector::{Detection2D, Detector, DetectorError};
 use crate::frame::CameraFrame;
 use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
+use crate::geometry::stack::HeightWindow;
 use crate::geometry::{Intrinsics, PoseEstimator};
 use crate::hdf::{HdfFilter, Roi};
 use crate::source::{unix_now_ns, FrameSource};
@@ -117,6 +118,7 @@ pub struct FrameProcessor {
     pub encoder: FrameEncoder,
     published: u64,
     floor: FloorMask,
+    window: HeightWindow,
 }
 
 /// Floor removal's per-frame state: the RANSAC fitter and the frame's floor mask, computed on
@@ -221,6 +223,13 @@ impl FrameProcessor {
                 None => roi,
             };
             let decision = self.filter.run(&frame.depth, &roi, params);
+            let roi = match s.height_windows.get(class).and_then(|&h| {
+                self.window
+                    .narrow(&frame.depth, &roi, &decision, &intrinsics, h)
+            }) {
+                Some(_) => Roi::masked(roi.bbox, self.window.mask()),
+                None => roi,
+            };
             let t2 = Instant::now();
             let pose = self
                 .pose
@@ -619,6 +628,51 @@ mod tests {
         let times = p.process(&mut det, &flat, &ransac).unwrap();
         assert!(times.no_floor);
         assert_eq!(p.out.detections.len(), 1);
+    }
+
+    #[test]
+    fn a_height_window_keeps_one_pallet_of_a_stack() {
+        // Three pallets at 2 m (rows of 2 cm) with seam rows 47 and 56 without reading; the box
+        // is drawn around the middle one (rows 48..=55) and catches a row of each neighbour.
+        let mut depth = DepthImage::new(100, 100);
+        for v in 0..100 {
+            for u in 0..100 {
+                depth.depth_m[v * 100 + u] = if v == 47 || v == 56 { 0.0 } else { 2.0 };
+            }
+        }
+        let frame = CameraFrame {
+            depth,
+            intrinsics: Some(Intrinsics {
+                fx: 100.0,
+                fy: 100.0,
+                cx: 50.0,
+                cy: 50.0,
+            }),
+            ground_truth: Some(vec![GroundTruthBox {
+                gt_idx: 0,
+                class_name: "pallet".into(),
+                bbox: PixelBox {
+                    x1: 20,
+                    y1: 46,
+                    x2: 79,
+                    y2: 57,
+                },
+            }]),
+            ..tiny_frame()
+        };
+        let mut det = GroundTruthDetector::loco();
+        let mut p = FrameProcessor::new("r", "c");
+        p.process(&mut det, &frame, &Settings::default()).unwrap();
+        assert_eq!(p.out.detections[0].pose.points, 10 * 60);
+        let s = Settings {
+            height_windows: [("pallet".to_string(), 0.15)].into_iter().collect(),
+            ..Settings::default()
+        };
+        p.process(&mut det, &frame, &s).unwrap();
+        let pose = p.out.detections[0].pose;
+        assert_eq!(pose.points, 8 * 60);
+        // The middle pallet's rows 48..=55: Y from -0.04 to 0.10 m.
+        assert!((pose.center_m[1] - 0.03).abs() < 1e-9, "{pose:?}");
     }
 
     #[test]

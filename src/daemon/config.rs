@@ -234,15 +234,11 @@ impl FloorSettings {
         }
         // The classes are checked once floor removal is on (the defaults name LOCO classes that
         // another detector may not have).
-        if let Some(names) = class_names.filter(|_| self.mode != FloorMode::Off) {
-            if let Some(bad) = self.classes.iter().find(|c| !names.contains(c)) {
-                return Err(change_err(
-                    "floor.classes",
-                    format!(
-                        "{bad:?} is not a class of the detector (known: {})",
-                        names.join(", ")
-                    ),
-                ));
+        if self.mode != FloorMode::Off {
+            for class in &self.classes {
+                known_class(class, class_names).map_err(|reason| {
+                    change_err("floor.classes", format!("{class:?} is {reason}"))
+                })?;
             }
         }
         Ok(())
@@ -278,6 +274,17 @@ fn params_field(e: &ParamsError) -> &'static str {
     }
 }
 
+/// `Err(reason)` when the detector's classes are known and `class` is not one of them.
+fn known_class(class: &str, class_names: Option<&[String]>) -> Result<(), String> {
+    match class_names {
+        Some(names) if !names.iter().any(|n| n == class) => Err(format!(
+            "not a class of the detector (known: {})",
+            names.join(", ")
+        )),
+        _ => Ok(()),
+    }
+}
+
 /// A refused remote change: the field (dotted path) and why.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("field {field}: {reason}")]
@@ -305,14 +312,7 @@ impl Settings {
         self.floor.validate(class_names)?;
         for (class, &m) in &self.height_windows {
             let field = format!("height_windows.{class}");
-            if let Some(names) = class_names {
-                if !names.contains(class) {
-                    return Err(change_err(
-                        field,
-                        format!("not a class of the detector (known: {})", names.join(", ")),
-                    ));
-                }
-            }
+            known_class(class, class_names).map_err(|reason| change_err(&field, reason))?;
             if !(m.is_finite() && m > 0.0 && m <= 100.0) {
                 return Err(change_err(
                     field,
@@ -330,14 +330,8 @@ impl Settings {
             .validate()
             .map_err(|e| change_err(format!("default.{}", params_field(&e)), e.to_string()))?;
         for (name, p) in &self.classes {
-            if let Some(names) = class_names {
-                if !names.iter().any(|n| n == name) {
-                    return Err(change_err(
-                        format!("classes.{name}"),
-                        format!("not a class of the detector (known: {})", names.join(", ")),
-                    ));
-                }
-            }
+            known_class(name, class_names)
+                .map_err(|reason| change_err(format!("classes.{name}"), reason))?;
             p.validate().map_err(|e| {
                 change_err(
                     format!("classes.{name}.{}", params_field(&e)),

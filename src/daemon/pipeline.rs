@@ -632,31 +632,15 @@ mod tests {
 
     #[test]
     fn a_height_window_keeps_one_pallet_of_a_stack() {
-        // Three pallets at 2 m (rows of 2 cm) with seam rows 47 and 56 without reading; the box
-        // is drawn around the middle one (rows 48..=55) and catches a row of each neighbour.
-        let mut depth = DepthImage::new(100, 100);
-        for v in 0..100 {
-            for u in 0..100 {
-                depth.depth_m[v * 100 + u] = if v == 47 || v == 56 { 0.0 } else { 2.0 };
-            }
-        }
+        // Three pallets at 2 m; the box is drawn around the middle one (rows 48..=55).
+        let (depth, k, bbox) = crate::geometry::stack::tests::stacked_pallets();
         let frame = CameraFrame {
             depth,
-            intrinsics: Some(Intrinsics {
-                fx: 100.0,
-                fy: 100.0,
-                cx: 50.0,
-                cy: 50.0,
-            }),
+            intrinsics: Some(k),
             ground_truth: Some(vec![GroundTruthBox {
                 gt_idx: 0,
                 class_name: "pallet".into(),
-                bbox: PixelBox {
-                    x1: 20,
-                    y1: 46,
-                    x2: 79,
-                    y2: 57,
-                },
+                bbox,
             }]),
             ..tiny_frame()
         };

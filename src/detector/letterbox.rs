@@ -164,9 +164,7 @@ pub fn letterbox_chw_into(
     out.resize(3 * plane, pad);
     // Only the padding is filled here: the resized rows overwrite the rest. (A source that does
     // not match `lb` leaves the inside unwritten, so then everything is padding.)
-    let matches = src.width == lb.src_width
-        && src.height == lb.src_height
-        && src.rgb.len() >= src.width * src.height * 3;
+    let matches = source_matches(src, lb);
     for channel in out.chunks_exact_mut(plane) {
         if !matches {
             channel.fill(pad);
@@ -198,6 +196,13 @@ pub fn letterbox_chw_into(
     });
 }
 
+/// Whether `src` is the image `lb` was made for, with all its bytes.
+fn source_matches(src: &RgbImage, lb: &Letterbox) -> bool {
+    src.width == lb.src_width
+        && src.height == lb.src_height
+        && src.rgb.len() >= src.width * src.height * 3
+}
+
 /// The resized image (`new_width` x `new_height`, before padding), row by row: calls
 /// `row(dy, pixels)` with `new_width * 3` HWC bytes for each `dy` in order. Reads nothing when
 /// `src` does not match `lb` or holds too few bytes.
@@ -207,13 +212,10 @@ fn resized_rows(
     scratch: &mut ResizeScratch,
     mut row: impl FnMut(usize, &[u8]),
 ) {
-    let src_stride = src.width * 3;
-    if src.rgb.len() < src.height * src_stride
-        || src.width != lb.src_width
-        || src.height != lb.src_height
-    {
+    if !source_matches(src, lb) {
         return;
     }
+    let src_stride = src.width * 3;
     if lb.new_width == src.width && lb.new_height == src.height {
         for y in 0..src.height {
             row(y, &src.rgb[y * src_stride..(y + 1) * src_stride]);

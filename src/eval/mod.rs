@@ -34,7 +34,9 @@ use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacPa
 use crate::geometry::oriented::normalize_half_turn;
 use crate::geometry::stack::HeightWindow;
 use crate::geometry::{Intrinsics, Pose3D, PoseEstimator, PoseMode};
-use crate::hdf::{ClassParams, HdfDecision, HdfFilter, HdfParams, ParamsError, Roi};
+use crate::hdf::{
+    write_kept_mask, ClassParams, HdfDecision, HdfFilter, HdfParams, ParamsError, Roi,
+};
 use crate::image::PixelBox;
 use crate::recording::model_box::{gt_box, gt_yaw_rad, GtBox3D};
 use crate::recording::{bop_id, Dataset, RecordingError};
@@ -239,22 +241,14 @@ pub fn for_each_gt_frame(
             let (w, h) = (frame.depth.width, frame.depth.height);
             // Which instances are evaluated, and their masks (buffers reused across frames).
             let gts = scene.ground_truth(im_id)?.to_vec();
+            // The instances to score and their ground-truth boxes, before any mask is read.
             let mut picked = Vec::with_capacity(gts.len());
             for inst in &gts {
                 let info = inst.info.unwrap_or_default();
-                match info.visible_box(w, h) {
-                    Some(bbox) if info.px_count_visib > 0 => picked.push((inst, bbox)),
-                    _ => stats.skipped_invisible += 1,
-                }
-            }
-            if masks.len() < picked.len() {
-                masks.resize_with(picked.len(), Vec::new);
-            }
-            for (slot, (inst, _)) in masks.iter_mut().zip(&picked) {
-                scene.read_mask_visib(im_id, inst.gt_idx, w, h, slot)?;
-            }
-            let mut entries = Vec::with_capacity(picked.len());
-            for ((inst, bbox), mask) in picked.iter().zip(&masks) {
+                let Some(bbox) = info.visible_box(w, h).filter(|_| info.px_count_visib > 0) else {
+                    stats.skipped_invisible += 1;
+                    continue;
+                };
                 let box3d = dataset
                     .models_info()
                     .and_then(|m| m.get(&inst.pose.obj_id))
@@ -273,11 +267,21 @@ pub fn for_each_gt_frame(
                 if box3d.is_none() {
                     stats.gt_centre_from_origin += 1;
                 }
+                picked.push((inst, bbox, box3d, centre_m));
+            }
+            if masks.len() < picked.len() {
+                masks.resize_with(picked.len(), Vec::new);
+            }
+            for (slot, (inst, ..)) in masks.iter_mut().zip(&picked) {
+                scene.read_mask_visib(im_id, inst.gt_idx, w, h, slot)?;
+            }
+            let mut entries = Vec::with_capacity(picked.len());
+            for ((inst, bbox, box3d, centre_m), mask) in picked.into_iter().zip(&masks) {
                 entries.push(GtEntry {
                     gt_idx: inst.gt_idx,
                     obj_id: inst.pose.obj_id,
                     class_name: &inst.class_name,
-                    bbox: *bbox,
+                    bbox,
                     mask,
                     mask_pixels: mask.iter().filter(|&&m| m != 0).count() as u64,
                     centre_m,
@@ -413,11 +417,7 @@ impl InstanceEvaluator {
     ) -> InstanceResult {
         let mut roi = *roi;
         let depth = &frame.frame.depth;
-        let decision = if want_mask {
-            self.filter.run_mask(depth, &roi, params, &mut self.mask)
-        } else {
-            self.filter.run(depth, &roi, params)
-        };
+        let decision = self.filter.run(depth, &roi, params);
         if let Some(&height) = self.windows.get(entry.class_name) {
             if self
                 .window
@@ -425,17 +425,10 @@ impl InstanceEvaluator {
                 .is_some()
             {
                 roi = Roi::masked(roi.bbox, self.window.mask());
-                if want_mask {
-                    let w = depth.width;
-                    let mask = &mut self.mask;
-                    mask.iter_mut().for_each(|m| *m = 0);
-                    roi.for_each(depth, |u, v, d| {
-                        if decision.keeps(d) {
-                            mask[v * w + u] = 255;
-                        }
-                    });
-                }
             }
+        }
+        if want_mask {
+            write_kept_mask(depth, &roi, &decision, &mut self.mask);
         }
         let (mut kept, mut overlap) = (0u64, 0u64);
         let w = depth.width;

@@ -80,15 +80,14 @@ impl HeightWindow {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::image::PixelBox;
 
     /// Three "pallets" stacked at 2 m, seen by a level camera (f = 100 px, cy = 50: a row is
     /// 2 cm at 2 m), with a seam row without reading between them: the box (rows 46..=57) is
     /// drawn around the middle one (rows 48..=55) and catches a row of each neighbour (46, 57).
-    #[test]
-    fn keeps_the_band_the_box_is_drawn_around() {
+    pub(crate) fn stacked_pallets() -> (DepthImage, Intrinsics, PixelBox) {
         let k = Intrinsics {
             fx: 100.0,
             fy: 100.0,
@@ -107,6 +106,12 @@ mod tests {
             x2: 79,
             y2: 57,
         };
+        (depth, k, bbox)
+    }
+
+    #[test]
+    fn keeps_the_band_the_box_is_drawn_around() {
+        let (depth, k, bbox) = stacked_pallets();
         let roi = Roi::boxed(bbox);
         let all = HdfDecision::KeepAll {
             bins: 1,

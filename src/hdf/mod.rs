@@ -373,14 +373,7 @@ impl HdfFilter {
         mask_out: &mut Vec<u8>,
     ) -> HdfDecision {
         let decision = self.run(depth, roi, params);
-        mask_out.clear();
-        mask_out.resize(depth.width * depth.height, 0);
-        let w = depth.width;
-        roi.for_each(depth, |u, v, d| {
-            if decision.keeps(d) {
-                mask_out[v * w + u] = 255;
-            }
-        });
+        write_kept_mask(depth, roi, &decision, mask_out);
         decision
     }
 
@@ -593,6 +586,24 @@ impl Compactor<'_> {
             self.hi = self.hi.max(h);
         }
     }
+}
+
+/// Writes the pixels of `roi` that `decision` keeps into `mask_out` (image-sized, 255 = kept,
+/// 0 = not, outside the region too).
+pub fn write_kept_mask(
+    depth: &DepthImage,
+    roi: &Roi<'_>,
+    decision: &HdfDecision,
+    mask_out: &mut Vec<u8>,
+) {
+    mask_out.clear();
+    mask_out.resize(depth.width * depth.height, 0);
+    let w = depth.width;
+    roi.for_each(depth, |u, v, d| {
+        if decision.keeps(d) {
+            mask_out[v * w + u] = 255;
+        }
+    });
 }
 
 /// `n = max(1, round_half_to_even(max(V) * r))`, capped at [`MAX_BINS`].

@@ -1,16 +1,23 @@
-//! Filter + pose speed on realistic crops of a generated 640 x 480 frame: a level camera 1 m
-//! above a floor, a back wall at 9 m, and ten box-shaped objects (some yawed) at 1.5-7 m, with
-//! sensor-like noise and holes, quantised to millimetres like a BOP depth PNG.
+//! Perception-core speed (filter + pose, through `Perception::process`, the daemon's and eval's
+//! code) on realistic crops of a generated 640 x 480 frame: a level camera 1 m above a floor, a
+//! back wall at 9 m, and ten box-shaped objects (some yawed) at 1.5-7 m, with sensor-like noise
+//! and holes, as raw 16-bit millimetres like a depth camera or a BOP depth PNG gives them (and
+//! the same frame as `f32` metres, the ROS `32FC1` / ZED type).
 //!
-//! Goals (issue 2): filter + pose under 50 us for a 200 x 150 box, under 0.5 ms for the full
-//! frame with 10 boxes, on one core. Run: `cargo bench --bench filter`.
+//! Goals (issue 8): filter + paper pose <= 50 us for a 200 x 150 box, <= 0.5 ms for the full
+//! frame with 10 boxes, on one core. Run: `cargo bench --bench filter`. The ratio against the
+//! NumPy reference on the same crops is `scripts/bench-vs-numpy.sh`.
 
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hdf3d::geometry::{Intrinsics, PoseEstimator, PoseMode};
-use hdf3d::hdf::{HdfFilter, HdfParams, Roi};
+use hdf3d::detections::Detection2D;
+use hdf3d::detector::LOCO_CLASSES;
+use hdf3d::frame::CameraFrame;
+use hdf3d::geometry::{Intrinsics, PoseMode};
+use hdf3d::hdf::HdfParams;
 use hdf3d::image::{DepthImage, PixelBox};
+use hdf3d::perception::{Compiled, Perception, Settings};
 
 const W: usize = 640;
 const H: usize = 480;
@@ -79,7 +86,7 @@ fn objects() -> Vec<Object> {
 fn render(objects: &[Object]) -> DepthImage {
     let k = intrinsics();
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
-    let mut depth = DepthImage::new(W, H);
+    let mut raw = vec![0u16; W * H];
     for v in 0..H {
         for u in 0..W {
             let (dx, dy) = ((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy);
@@ -122,14 +129,14 @@ fn render(objects: &[Object]) -> DepthImage {
             // Noise growing with distance, holes, millimetre quantisation.
             let noisy = z * (1.0 + 0.002 * z * (rng.next() - 0.5));
             let hole = rng.next() < 0.02;
-            depth.depth_m[v * W + u] = if hole {
-                0.0
+            raw[v * W + u] = if hole {
+                0
             } else {
-                (noisy * 1000.0).round() / 1000.0
+                (noisy * 1000.0).round().clamp(1.0, 65535.0) as u16
             };
         }
     }
-    depth
+    DepthImage::from_raw_u16(W, H, raw, 1.0).expect("a 640 x 480 frame")
 }
 
 /// The objects' 2D boxes, padded by 8 pixels like a detector's, clipped to the image.
@@ -173,16 +180,27 @@ fn box_200x150() -> PixelBox {
     }
 }
 
+/// The boxes as a detector's detections (class 0, score 1).
+fn detections(boxes: &[PixelBox]) -> Vec<Detection2D> {
+    boxes
+        .iter()
+        .map(|&bbox| Detection2D {
+            class_id: 0,
+            score: 1.0,
+            box_xyxy: [0.0; 4],
+            bbox,
+            mask: None,
+        })
+        .collect()
+}
+
 fn bench(c: &mut Criterion) {
     let objs = objects();
     let depth = render(&objs);
     let all = boxes(&objs);
     assert_eq!(all.len(), 10, "every object is in view");
-    let k = intrinsics();
     let crop = box_200x150();
     assert_eq!((crop.width(), crop.height()), (200, 150));
-    let mut filter = HdfFilter::new();
-    let mut pose = PoseEstimator::new();
     let pixels: usize = all.iter().map(PixelBox::area).sum();
     eprintln!(
         "full frame: 10 boxes, {pixels} pixels ({:.0} % of the frame); box sizes {:?}",
@@ -191,6 +209,21 @@ fn bench(c: &mut Criterion) {
             .map(|b| (b.width(), b.height()))
             .collect::<Vec<_>>()
     );
+    let raw_frame = CameraFrame {
+        depth: depth.clone(),
+        intrinsics: Some(intrinsics()),
+        ..CameraFrame::default()
+    };
+    let metres: Vec<f32> = depth.to_metres().into_iter().map(|m| m as f32).collect();
+    let metric_frame = CameraFrame {
+        depth: DepthImage::from_metres(W, H, metres).expect("a 640 x 480 frame"),
+        ..raw_frame.clone()
+    };
+    let names: Vec<String> = LOCO_CLASSES.iter().map(|s| s.to_string()).collect();
+    let one = detections(&[crop]);
+    let ten = detections(&all);
+    let mut core = Perception::new();
+    let mut out = Vec::new();
 
     for (name, params) in [
         ("r1_p5_bg", HdfParams::default()),
@@ -203,41 +236,49 @@ fn bench(c: &mut Criterion) {
         ),
     ] {
         for mode in [PoseMode::Paper, PoseMode::Oriented] {
+            let settings = Settings {
+                pose: mode,
+                default: params,
+                min_points: 1,
+                ..Settings::default()
+            };
+            let config = Compiled::new(settings, &names).expect("valid settings");
             let label = format!("{name}_{mode:?}").to_lowercase();
-            c.bench_function(&format!("filter+pose 200x150 {label}"), |b| {
-                b.iter(|| {
-                    let roi = Roi::boxed(black_box(crop));
-                    let d = filter.run(black_box(&depth), &roi, &params);
-                    black_box(pose.estimate(&depth, &roi, &d, &k, mode))
-                })
-            });
-            c.bench_function(&format!("filter+pose 640x480 10 boxes {label}"), |b| {
-                b.iter(|| {
-                    for bbox in &all {
-                        let roi = Roi::boxed(*bbox);
-                        let d = filter.run(black_box(&depth), &roi, &params);
-                        black_box(pose.estimate(&depth, &roi, &d, &k, mode));
-                    }
-                })
-            });
+            for (kind, frame) in [("", &raw_frame), (" f32", &metric_frame)] {
+                c.bench_function(&format!("filter+pose 200x150 {label}{kind}"), |b| {
+                    b.iter(|| {
+                        core.process(black_box(frame), black_box(&one), &config, &mut out)
+                            .expect("a valid frame");
+                        black_box(out.len())
+                    })
+                });
+                c.bench_function(
+                    &format!("filter+pose 640x480 10 boxes {label}{kind}"),
+                    |b| {
+                        b.iter(|| {
+                            core.process(black_box(frame), black_box(&ten), &config, &mut out)
+                                .expect("a valid frame");
+                            black_box(out.len())
+                        })
+                    },
+                );
+            }
         }
     }
-    // A floor for the figures above on this machine: one pass summing the crop's valid depth.
+    // A floor for the figures above on this machine: one pass summing the crop's raw depth.
+    let hdf3d::image::DepthPixels::Raw16 { raw, .. } = depth.pixels() else {
+        unreachable!("rendered as raw depth")
+    };
     c.bench_function("baseline one pass 200x150", |b| {
         b.iter(|| {
-            let mut sum = 0.0;
-            Roi::boxed(black_box(crop)).for_each(black_box(&depth), |_, _, d| {
-                if hdf3d::image::is_valid_depth(d) {
-                    sum += d;
+            let b = black_box(crop);
+            let mut sum = 0u64;
+            for v in b.y1..=b.y2 {
+                for &r in &raw[v * W + b.x1..=v * W + b.x2] {
+                    sum += u64::from(r);
                 }
-            });
+            }
             black_box(sum)
-        })
-    });
-    c.bench_function("filter only 200x150 r1_p5_bg", |b| {
-        b.iter(|| {
-            let roi = Roi::boxed(black_box(crop));
-            black_box(filter.run(black_box(&depth), &roi, &HdfParams::default()))
         })
     });
 }

@@ -29,18 +29,15 @@ fn frame() -> CameraFrame {
         ("stillage", (350, 150, 550, 400), 3.5),
         ("small_load_carrier", (250, 100, 330, 160), 1.5),
     ];
-    let mut depth = DepthImage::new(w, h);
-    for v in 0..h {
-        for u in 0..w {
-            let mut d = 6.0 + 0.001 * (u as f64);
-            for (_, (x1, y1, x2, y2), z) in objects {
-                if (x1..=x2).contains(&u) && (y1..=y2).contains(&v) {
-                    d = z + 0.0005 * ((u + v) % 20) as f64;
-                }
+    let depth = DepthImage::metres_from_fn(w, h, |u, v| {
+        let mut d = 6.0 + 0.001 * (u as f64);
+        for (_, (x1, y1, x2, y2), z) in objects {
+            if (x1..=x2).contains(&u) && (y1..=y2).contains(&v) {
+                d = z + 0.0005 * ((u + v) % 20) as f64;
             }
-            depth.depth_m[v * w + u] = d;
         }
-    }
+        d as f32
+    });
     CameraFrame {
         depth,
         intrinsics: Some(Intrinsics {

@@ -1,9 +1,30 @@
-//! The pipeline's output in domain units: one 3D detection (2D box, class, score and the 3D box
-//! from the filter and pose) and one processed frame of them. Plain data: the wire format and its
-//! quantisation live in [`crate::wire`].
+//! Detections in domain units, plain data: the 2D detections a detector gives the perception
+//! core ([`Detection2D`]), the 3D detections the core makes of them ([`Detection3D`]) and one
+//! processed frame of them. The wire format and its quantisation live in [`crate::wire`].
 
 use crate::geometry::Pose3D;
 use crate::image::PixelBox;
+
+/// A mask of one detection's box: `bbox.area()` bytes, row-major within the box, non-zero =
+/// object.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoxMask {
+    pub data: Vec<u8>,
+}
+
+/// One 2D detection in original-image pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Detection2D {
+    /// Index into the detector's class names.
+    pub class_id: u32,
+    pub score: f32,
+    /// Box corners `[x1, y1, x2, y2]` in original-image pixels, as the model gives them.
+    pub box_xyxy: [f32; 4],
+    /// The box as inclusive pixels clipped to the image: the filter's region of interest.
+    pub bbox: PixelBox,
+    /// Instance mask within `bbox`, for segmentation models.
+    pub mask: Option<BoxMask>,
+}
 
 /// One object found in a frame.
 #[derive(Debug, Clone, PartialEq)]

@@ -1,6 +1,7 @@
 //! One RGB-D camera frame as it moves through the pipeline, whatever its source (a recording, a
 //! live camera): images, intrinsics, timing, and ground-truth boxes when the source has them.
 
+use crate::geometry::floor::FloorPlane;
 use crate::geometry::Intrinsics;
 use crate::image::{DepthImage, PixelBox, RgbImage};
 
@@ -24,9 +25,12 @@ pub struct CameraFrame {
     /// Capture time, Unix nanoseconds.
     pub capture_time_ns: u64,
     pub rgb: RgbImage,
-    /// Planar Z depth in metres, registered to `rgb`.
+    /// Planar Z depth, registered to `rgb`, in the sensor's pixel type.
     pub depth: DepthImage,
     pub intrinsics: Option<Intrinsics>,
+    /// The floor (world `Z = 0`) in this camera's frame, when the source knows the camera's
+    /// extrinsics (a recording's `cam_R_w2c` / `cam_t_w2c`).
+    pub floor_from_extrinsics: Option<FloorPlane>,
     /// Ground-truth boxes when the source has them.
     pub ground_truth: Option<Vec<GroundTruthBox>>,
 }

@@ -33,6 +33,7 @@ pub mod frame;
 pub mod geometry;
 pub mod hdf;
 pub mod image;
+pub mod perception;
 pub mod recording;
 pub mod source;
 pub mod synth;

@@ -330,10 +330,8 @@ async fn a_slow_pipeline_drops_old_frames_and_counts_them() {
     use hdf3d::frame::{CameraFrame, GroundTruthBox};
     use hdf3d::image::{DepthImage, PixelBox};
     let (w, h) = (640, 480);
-    let mut depth = DepthImage::new(w, h);
-    for (i, d) in depth.depth_m.iter_mut().enumerate() {
-        *d = 2.0 + (i % 97) as f64 * 0.01;
-    }
+    let raw = (0..w * h).map(|i| 2000 + (i % 97) as u16 * 10).collect();
+    let depth = DepthImage::from_raw_u16(w, h, raw, 1.0).unwrap();
     let big = CameraFrame {
         depth,
         intrinsics: test_frame().intrinsics,

@@ -40,19 +40,15 @@ pub fn ep(port: u16) -> String {
 /// code; nothing is read from disk.
 pub fn test_frame() -> CameraFrame {
     let (w, h) = (64, 48);
-    let mut depth = DepthImage::new(w, h);
-    for v in 0..h {
-        for u in 0..w {
-            let d = if (20..40).contains(&u) && (10..30).contains(&v) {
-                2.0
-            } else if (45..55).contains(&u) && (30..40).contains(&v) {
-                3.0
-            } else {
-                4.0
-            };
-            depth.depth_m[v * w + u] = d;
+    let depth = DepthImage::metres_from_fn(w, h, |u, v| {
+        if (20..40).contains(&u) && (10..30).contains(&v) {
+            2.0
+        } else if (45..55).contains(&u) && (30..40).contains(&v) {
+            3.0
+        } else {
+            4.0
         }
-    }
+    });
     let gt = |i, class: &str, x1, y1, x2, y2| GroundTruthBox {
         gt_idx: i,
         class_name: class.into(),

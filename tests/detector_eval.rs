@@ -16,9 +16,10 @@ use hdf3d::detector::yolo::{YoloConfig, YoloDetector};
 use hdf3d::detector::Detector;
 use hdf3d::eval::detected::{evaluate_detected, RoiSource};
 use hdf3d::eval::{EvalConfig, Selection};
-use hdf3d::geometry::{Intrinsics, PoseMode};
-use hdf3d::hdf::{ClassParams, HdfParams};
+use hdf3d::geometry::floor::RansacParams;
+use hdf3d::geometry::Intrinsics;
 use hdf3d::image::RgbImage;
+use hdf3d::perception::Settings;
 use hdf3d::recording::writer::{mask_box_and_count, DatasetWriter, FrameToWrite, InstanceToWrite};
 use hdf3d::recording::{Dataset, GtInfo, GtPose, SceneCamera};
 
@@ -125,11 +126,14 @@ fn detector(model: &str) -> YoloDetector {
 fn config() -> EvalConfig {
     EvalConfig {
         selection: Selection::default(),
-        params: ClassParams::uniform(HdfParams::default()),
-        pose: PoseMode::Paper,
+        // What `hdf3d eval` runs: the daemon's settings, every detection and estimate scored.
+        settings: Settings {
+            min_score: 0.0,
+            min_points: 1,
+            ..Settings::default()
+        },
+        ransac: RansacParams::default(),
         dump_masks: None,
-        floor: Default::default(),
-        height_windows: Default::default(),
     }
 }
 

@@ -74,7 +74,7 @@ fn ground_truth_is_consistent_through_the_reader() {
             assert!(camera.cam_r_w2c.is_some() && camera.cam_t_w2c_mm.is_some());
             let intr = camera.intrinsics;
             // Ideal depth: a reading everywhere inside the hall.
-            assert!(frame.depth.depth_m.iter().all(|&d| d > 0.0));
+            assert!(frame.depth.to_metres().iter().all(|&d| d > 0.0));
             let gts = scene.ground_truth(im).unwrap().to_vec();
             assert!(!gts.is_empty());
             let mut owner = vec![usize::MAX; 160 * 120];
@@ -217,7 +217,7 @@ fn sensor_sets_keep_their_ranges() {
         let (mut zeros, mut n) = (0, 0);
         for im in scene.image_ids().to_vec() {
             scene.read_frame(im, &mut frame).unwrap();
-            for &d in &frame.depth.depth_m {
+            for d in frame.depth.to_metres() {
                 n += 1;
                 if d == 0.0 {
                     zeros += 1;

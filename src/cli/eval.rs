@@ -9,7 +9,17 @@
 //!            [--pose paper|oriented] [--json OUT.json] [--dump-masks DIR]
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
 //!            [--per-instance OUT.csv] [--max-depth M] [--height-window CLASS=METRES,...]
+//!            [--min-score S] [--min-points N] [--timing]
 //! ```
+//!
+//! Every option fills the daemon's own `Settings` (`perception::Settings`), and the
+//! evaluation runs the daemon's perception core on them: `eval` measures what the daemon runs.
+//! Two defaults differ, so that every estimate is scored as the paper scores it: `--min-score
+//! 0` and `--min-points 1` (the daemon: 0.25 and 10).
+//!
+//! `--timing` adds a `timing` object to the JSON (and a line to the output), measured around
+//! the perception core only (no file reads, decoding or scoring): `{"boxes", "pixels_per_box",
+//! "filter_pose_us_per_box", "frames", "core_us_per_frame"}`.
 //!
 //! `--max-depth M` (with `--boxes gt`) scores only the instances whose ground-truth centre is at
 //! most M metres away (planar Z): a sensor's working range (the Azure Kinect's is 5.5 m).
@@ -19,9 +29,9 @@
 //! that failures can be sorted and looked at (`--dump-masks` has the masks by the same ids).
 //!
 //! `--floor` (ours, default none = paper mode) leaves the pixels within `--floor-margin` metres
-//! of the floor plane out of the filter and the pose: the plane from the recording's
-//! `cam_R_w2c` / `cam_t_w2c` (world Z = 0), or a RANSAC fit per frame. With `--boxes gt --roi
-//! box` only.
+//! of the floor plane out of the filter and the pose of the `--floor-classes` (default, as in
+//! the daemon: forklift, pallet_truck, stillage): the plane from the recording's `cam_R_w2c` /
+//! `cam_t_w2c` (world Z = 0), or a RANSAC fit per frame. With `--boxes gt --roi box` only.
 //!
 //! `--boxes model` runs the detector and adds box and mask AP@50 (`eval::detected`); `--roi mask`
 //! runs the filter on the segment model's mask inside the box, and with `--boxes gt` on the
@@ -31,10 +41,53 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::eval::{self, report, EvalConfig, FloorOption, FloorSource, Selection};
+use std::collections::BTreeMap;
+
+use crate::eval::{self, report, EvalConfig, Selection, Timing};
+use crate::geometry::floor::RansacParams;
 use crate::geometry::PoseMode;
-use crate::hdf::{ClassParams, HdfParams};
+use crate::hdf::HdfParams;
+use crate::perception::{settings::default_floor_classes, FloorMode, FloorSettings, Settings};
 use crate::recording::Dataset;
+
+/// The 3D pose estimator, as the command line names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PoseArg {
+    /// The paper's axis-aligned box and Point I / Point II yaw.
+    Paper,
+    /// Minimum-area rectangle of the kept points in the X-Z plane.
+    Oriented,
+}
+
+impl From<PoseArg> for PoseMode {
+    fn from(p: PoseArg) -> Self {
+        match p {
+            PoseArg::Paper => PoseMode::Paper,
+            PoseArg::Oriented => PoseMode::Oriented,
+        }
+    }
+}
+
+/// Where the floor plane for floor removal comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FloorArg {
+    /// No floor removal: paper mode.
+    None,
+    /// World `Z = 0` through the recording's `cam_R_w2c` / `cam_t_w2c`.
+    Extrinsics,
+    /// A RANSAC plane fit on the whole depth frame, once per frame.
+    Ransac,
+}
+
+impl From<FloorArg> for FloorMode {
+    fn from(f: FloorArg) -> Self {
+        match f {
+            FloorArg::None => FloorMode::Off,
+            FloorArg::Extrinsics => FloorMode::Extrinsics,
+            FloorArg::Ransac => FloorMode::Ransac,
+        }
+    }
+}
 
 /// Where the regions of interest come from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -74,9 +127,9 @@ pub struct Args {
     #[arg(long = "ignore-bg", action = clap::ArgAction::Set)]
     pub ignore_bg: Option<bool>,
     /// 3D pose estimator.
-    #[arg(long, value_enum, default_value_t = PoseMode::Paper)]
-    pub pose: PoseMode,
-    /// Write the metrics as JSON: {"overall": {...}, "per_class": {...}}.
+    #[arg(long, value_enum, default_value_t = PoseArg::Paper)]
+    pub pose: PoseArg,
+    /// Write the metrics as JSON: {"overall": {...}, "per_class": {...}, ...}.
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Write each kept mask to DIR/SCENE_ID/IMID_GTIDX.png (8-bit, full image, 255 = kept).
@@ -91,9 +144,10 @@ pub struct Args {
     pub per_instance: Option<PathBuf>,
     /// Floor removal before the histogram (ours; none = paper mode): the floor plane from the
     /// recording's extrinsics (world Z = 0) or a RANSAC fit per frame.
-    #[arg(long, value_enum, default_value_t = FloorSource::None)]
-    pub floor: FloorSource,
-    /// The classes floor removal applies to, comma-separated (default: every class).
+    #[arg(long, value_enum, default_value_t = FloorArg::None)]
+    pub floor: FloorArg,
+    /// The classes floor removal applies to, comma-separated (default, as in the daemon:
+    /// forklift, pallet_truck, stillage).
     #[arg(long = "floor-classes", value_delimiter = ',')]
     pub floor_classes: Option<Vec<String>>,
     /// Height windows for stacked objects (ours), CLASS=METRES comma-separated, e.g.
@@ -114,6 +168,15 @@ pub struct Args {
     /// Detector minimum score (low, as for AP).
     #[arg(long, default_value_t = 0.001)]
     pub conf: f32,
+    /// Detections scoring below this are not filtered (the daemon's `min_score`; 0 here).
+    #[arg(long = "min-score", default_value_t = 0.0)]
+    pub min_score: f32,
+    /// Estimates from fewer kept points are no estimate (the daemon's `min_points`; 1 here).
+    #[arg(long = "min-points", default_value_t = 1)]
+    pub min_points: usize,
+    /// Add the perception core's timing to the output and the JSON (`timing`).
+    #[arg(long)]
+    pub timing: bool,
     #[command(flatten)]
     pub model_options: crate::cli::detect::ModelOptions,
 }
@@ -125,33 +188,79 @@ pub enum RoiArg {
     Mask,
 }
 
+/// A `--params` file: `[default]` and `[classes.NAME]` tables of resolution /
+/// max_height_percentage / ignore_bg (the daemon settings' `default` and `classes`).
+#[derive(Debug, Default, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ParamsFile {
+    #[serde(default)]
+    default: HdfParams,
+    #[serde(default)]
+    classes: BTreeMap<String, HdfParams>,
+}
+
 /// The filter parameters from `--params FILE` or the single-set flags (defaults filled in from
-/// the paper's best simulated setting, `HdfParams::default()`).
+/// the paper's best simulated setting, `HdfParams::default()`), into `settings`.
 pub fn class_params(
     params: Option<&PathBuf>,
     resolution: Option<f64>,
     height_pct: Option<f64>,
     ignore_bg: Option<bool>,
-) -> anyhow::Result<ClassParams> {
-    let cp = match params {
+    settings: &mut Settings,
+) -> anyhow::Result<()> {
+    let file = match params {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("reading parameters {}", path.display()))?;
-            toml::from_str::<ClassParams>(&text)
+            toml::from_str::<ParamsFile>(&text)
                 .with_context(|| format!("parameters {}", path.display()))?
         }
         None => {
             let d = HdfParams::default();
-            ClassParams::uniform(HdfParams {
-                resolution: resolution.unwrap_or(d.resolution),
-                max_height_percentage: height_pct.unwrap_or(d.max_height_percentage),
-                ignore_bg: ignore_bg.unwrap_or(d.ignore_bg),
-            })
+            ParamsFile {
+                default: HdfParams {
+                    resolution: resolution.unwrap_or(d.resolution),
+                    max_height_percentage: height_pct.unwrap_or(d.max_height_percentage),
+                    ignore_bg: ignore_bg.unwrap_or(d.ignore_bg),
+                },
+                classes: BTreeMap::new(),
+            }
         }
     };
-    cp.validate()
-        .map_err(|(class, e)| anyhow::anyhow!("filter parameters for {class}: {e}"))?;
-    Ok(cp)
+    settings.default = file.default;
+    settings.classes = file.classes;
+    Ok(())
+}
+
+/// The evaluation's settings: the daemon's defaults, but every estimate scored (minimum score
+/// 0, minimum points 1), with `pose`.
+pub fn eval_settings(pose: PoseArg) -> Settings {
+    Settings {
+        pose: pose.into(),
+        min_score: 0.0,
+        min_points: 1,
+        ..Settings::default()
+    }
+}
+
+/// The report's JSON with the `timing` object beside `overall` and `per_class` when asked.
+fn with_timing(
+    report: &impl serde::Serialize,
+    timing: Option<&Timing>,
+) -> anyhow::Result<serde_json::Value> {
+    let mut v = serde_json::to_value(report)?;
+    if let (Some(t), Some(obj)) = (timing, v.as_object_mut()) {
+        obj.insert("timing".into(), serde_json::to_value(t)?);
+    }
+    Ok(v)
+}
+
+/// Prints the timing line.
+fn print_timing(t: &Timing) {
+    println!(
+        "timing (perception core only): {} boxes of {:.0} px: {:.1} us a box (filter + pose);          {} frames: {:.1} us a frame",
+        t.boxes, t.pixels_per_box, t.filter_pose_us_per_box, t.frames, t.core_us_per_frame
+    );
 }
 
 /// Writes `value` as pretty JSON to `path`.
@@ -163,12 +272,16 @@ pub fn write_json(path: &PathBuf, value: &impl serde::Serialize) -> anyhow::Resu
 
 /// Runs `hdf3d eval`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let params = class_params(
+    let mut settings = eval_settings(args.pose);
+    class_params(
         args.params.as_ref(),
         args.resolution,
         args.height_pct,
         args.ignore_bg,
+        &mut settings,
     )?;
+    settings.min_score = args.min_score;
+    settings.min_points = args.min_points;
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
     let known: Vec<&str> = dataset
@@ -192,7 +305,6 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for class in args.floor_classes.iter().flatten() {
         check_class("--floor-classes", class)?;
     }
-    let mut height_windows = std::collections::BTreeMap::new();
     for item in &args.height_window {
         let (class, metres) = item
             .split_once('=')
@@ -205,24 +317,29 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .with_context(|| {
                 format!("--height-window: {metres:?} for {class} is not a number of metres > 0")
             })?;
-        height_windows.insert(class.to_string(), m);
+        settings.height_windows.insert(class.to_string(), m);
     }
+    settings.floor = FloorSettings {
+        mode: args.floor.into(),
+        margin_m: args.floor_margin,
+        // Only the dataset's classes: the default list names LOCO classes it may not have.
+        classes: args.floor_classes.clone().unwrap_or_else(|| {
+            default_floor_classes()
+                .into_iter()
+                .filter(|c| known.contains(&c.as_str()))
+                .collect()
+        }),
+        ..FloorSettings::default()
+    };
     let config = EvalConfig {
         selection: Selection {
             split: args.split.clone(),
             scenes: args.scenes.clone(),
             max_depth_m: args.max_depth,
         },
-        params,
-        pose: args.pose,
+        settings,
+        ransac: RansacParams::default(),
         dump_masks: args.dump_masks.clone(),
-        height_windows,
-        floor: FloorOption {
-            source: args.floor,
-            margin_m: args.floor_margin,
-            classes: args.floor_classes.clone(),
-            ..FloorOption::default()
-        },
     };
     if args.boxes == BoxSource::Model && args.max_depth.is_some() {
         anyhow::bail!(
@@ -237,7 +354,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(path) => Some(PerInstanceCsv::create(path)?),
         None => None,
     };
-    let (report, stats) = eval::evaluate(&dataset, &config, |gf, results| {
+    let (report, stats, timing) = eval::evaluate(&dataset, &config, |gf, results| {
         if let Some(rows) = rows.as_mut() {
             rows.write_frame(gf, results)
                 .map_err(|e| eval::EvalError::Output {
@@ -252,7 +369,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     println!(
         "{} scenes, {} frames, {} instances ({} without visible pixels skipped), pose {:?}",
-        stats.scenes, stats.frames, stats.instances, stats.skipped_invisible, config.pose
+        stats.scenes, stats.frames, stats.instances, stats.skipped_invisible, config.settings.pose
     );
     if let Some(d) = args.max_depth {
         println!(
@@ -260,11 +377,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             stats.skipped_beyond_depth
         );
     }
-    if config.floor.source != FloorSource::None {
+    let floor = &config.settings.floor;
+    if floor.mode != FloorMode::Off {
         println!(
-            "floor removal: {:?}, margin {} m; {} frames without a floor plane (evaluated \
-             without removal)",
-            config.floor.source, config.floor.margin_m, stats.frames_without_floor
+            "floor removal: {:?} for {}, margin {} m; {} frames without a floor plane \
+             (evaluated without removal)",
+            floor.mode,
+            floor.classes.join(", "),
+            floor.margin_m,
+            stats.frames_without_floor
         );
     }
     if stats.gt_centre_from_origin > 0 {
@@ -275,8 +396,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     print!("{}", report::eval_table(&report));
+    let timing = args.timing.then_some(timing);
+    if let Some(t) = &timing {
+        print_timing(t);
+    }
     if let Some(path) = &args.json {
-        write_json(path, &report)?;
+        write_json(path, &with_timing(&report, timing.as_ref())?)?;
     }
     Ok(())
 }
@@ -358,7 +483,7 @@ fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::
     if config.dump_masks.is_some() || args.per_instance.is_some() {
         anyhow::bail!("--dump-masks and --per-instance work with --boxes gt --roi box only");
     }
-    if config.floor.source != FloorSource::None {
+    if config.settings.floor.mode != FloorMode::Off {
         anyhow::bail!("--floor works with --boxes gt --roi box only");
     }
     let mut detector = match args.boxes {
@@ -413,8 +538,12 @@ fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::
             );
         }
     }
+    let timing = args.timing.then_some(report.timing);
+    if let Some(t) = &timing {
+        print_timing(t);
+    }
     if let Some(path) = &args.json {
-        write_json(path, &report)?;
+        write_json(path, &with_timing(&report, timing.as_ref())?)?;
     }
     Ok(())
 }

@@ -9,8 +9,8 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
+use super::eval::{eval_settings, PoseArg};
 use crate::eval::{report, sweep, Selection};
-use crate::geometry::PoseMode;
 use crate::recording::Dataset;
 
 /// Arguments of `hdf3d sweep`.
@@ -26,8 +26,8 @@ pub struct Args {
     #[arg(long, value_delimiter = ',')]
     pub scenes: Option<Vec<u32>>,
     /// 3D pose estimator.
-    #[arg(long, value_enum, default_value_t = PoseMode::Paper)]
-    pub pose: PoseMode,
+    #[arg(long, value_enum, default_value_t = PoseArg::Paper)]
+    pub pose: PoseArg,
     /// Only instances whose ground-truth centre is at most this many metres away (planar Z):
     /// a sensor's working range.
     #[arg(long = "max-depth")]
@@ -47,10 +47,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scenes: args.scenes,
         max_depth_m: args.max_depth,
     };
-    let (report, stats) = sweep::sweep(&dataset, &selection, &sweep::paper_grid(), args.pose)?;
+    let base = eval_settings(args.pose);
+    let (report, stats) = sweep::sweep(&dataset, &selection, &base, &sweep::paper_grid())?;
     println!(
         "{} scenes, {} frames, {} instances, pose {:?}",
-        stats.scenes, stats.frames, stats.instances, args.pose
+        stats.scenes, stats.frames, stats.instances, base.pose
     );
     if let Some(d) = args.max_depth {
         println!(

@@ -19,21 +19,21 @@ use std::sync::{Arc, Mutex};
 
 use serde_json::json;
 use tokio::sync::watch;
-use zenoh::bytes::Encoding;
-use zenoh::handlers::FifoChannelHandler;
-use zenoh::qos::CongestionControl;
-use zenoh::query::{Query, Queryable};
 
 pub use config::{CameraConfig, ConfigError, DaemonConfig, Settings, SourceConfig};
 
 use crate::detector::ground_truth::GroundTruthDetector;
 use crate::detector::yolo::{YoloConfig, YoloDetector};
-use crate::detector::{Detector, LOCO_CLASSES};
+use crate::detector::Detector;
+use crate::perception::Compiled;
 use crate::source::recorded::RecordedSource;
 use crate::source::FrameSource;
 use crate::transport::session::Role;
-use crate::transport::{self, Keys};
-use pipeline::{CameraShared, PipelineParts};
+use crate::transport::{
+    self, CameraEndpoints, CameraId, DeclareError, DetectionPublisher, JsonQueryable, Keys,
+    Liveliness,
+};
+use pipeline::{CameraShared, FrameSink, PipelineParts};
 use state::StateFile;
 use stats::CameraStats;
 
@@ -48,14 +48,10 @@ pub enum DaemonError {
     Camera { camera: String, reason: String },
     #[error(transparent)]
     Session(#[from] transport::SessionError),
-    #[error("zenoh: {0}")]
-    Zenoh(String),
+    #[error(transparent)]
+    Declare(#[from] DeclareError),
     #[error("thread: {0}")]
     Thread(String),
-}
-
-fn zerr(e: impl std::fmt::Display) -> DaemonError {
-    DaemonError::Zenoh(e.to_string())
 }
 
 /// Creates a camera's detector: `ground_truth` (class table: LOCO, then the source's other
@@ -67,14 +63,7 @@ pub fn make_detector(
     onnxruntime_library: Option<&std::path::Path>,
 ) -> Result<Box<dyn Detector>, String> {
     if spec == "ground_truth" {
-        // The LOCO table first, so class ids agree with the YOLO models; then any other class
-        // the recording names.
-        let mut names: Vec<String> = LOCO_CLASSES.iter().map(|s| s.to_string()).collect();
-        for c in source_classes.unwrap_or_default() {
-            if !names.contains(&c) {
-                names.push(c);
-            }
-        }
+        let names = GroundTruthDetector::class_table(source_classes.unwrap_or_default());
         return Ok(Box::new(GroundTruthDetector::new(names)));
     }
     let mut config = YoloConfig::new(spec);
@@ -118,19 +107,26 @@ pub async fn run(
     run_with_sources(config, sources, shutdown).await
 }
 
-/// A camera checked and ready to start: shared state, source, detector, initial settings.
+/// A camera checked and ready to start: shared state, source, detector, compiled settings.
 type Prepared = (
     Arc<CameraShared>,
     Box<dyn FrameSource>,
     Box<dyn Detector>,
-    Settings,
+    Compiled,
 );
+
+/// The frame loop's sink in the daemon: the camera's Zenoh publisher.
+impl FrameSink for DetectionPublisher {
+    fn send(&mut self, frame: &[u8]) -> Result<(), String> {
+        self.put(frame)
+    }
+}
 
 struct Camera {
     shared: Arc<CameraShared>,
-    threads: pipeline::CameraThreads,
-    token: Option<zenoh::liveliness::LivelinessToken>,
-    servers: Vec<tokio::task::JoinHandle<Queryable<FifoChannelHandler<Query>>>>,
+    threads: pipeline::CameraThreads<DetectionPublisher>,
+    token: Option<Liveliness>,
+    servers: Vec<tokio::task::JoinHandle<JsonQueryable>>,
 }
 
 /// Runs the daemon with the given frame sources, one per configured camera in order (the way
@@ -158,9 +154,12 @@ pub async fn run_with_sources(
     // Everything that can be refused is checked before the network is touched.
     let mut prepared = Vec::new();
     for (cam, source) in config.cameras.iter().zip(sources) {
-        let name = format!("{}/{}", cam.robot, cam.camera);
+        let id = CameraId::new(&cam.robot, &cam.camera).map_err(|e| ConfigError::Invalid {
+            key: "cameras".into(),
+            reason: e.to_string(),
+        })?;
         let camera_err = |reason: String| DaemonError::Camera {
-            camera: name.clone(),
+            camera: id.to_string(),
             reason,
         };
         let detector = make_detector(
@@ -170,23 +169,14 @@ pub async fn run_with_sources(
         )
         .map_err(camera_err)?;
         let classes = detector.class_names().to_vec();
-        let settings = match state.get(&cam.robot, &cam.camera) {
-            Some(s) => {
-                s.validate(Some(&classes)).map_err(|e| {
-                    camera_err(format!("state file {}: {e}", state.path().display()))
-                })?;
-                s
-            }
-            None => {
-                cam.settings
-                    .validate(Some(&classes))
-                    .map_err(|e| camera_err(format!("settings.{}: {}", e.field, e.reason)))?;
-                cam.settings.clone()
-            }
+        let compiled = match state.get(&cam.robot, &cam.camera) {
+            Some(s) => Compiled::new(s, &classes)
+                .map_err(|e| camera_err(format!("state file {}: {e}", state.path().display())))?,
+            None => Compiled::new(cam.settings.clone(), &classes)
+                .map_err(|e| camera_err(format!("settings.{}: {}", e.field, e.reason)))?,
         };
         let shared = Arc::new(CameraShared {
-            robot: cam.robot.clone(),
-            camera: cam.camera.clone(),
+            id,
             model: detector.name().to_string(),
             source: source.describe(),
             classes,
@@ -195,7 +185,7 @@ pub async fn run_with_sources(
             finished: AtomicBool::new(false),
             stats: Mutex::new(CameraStats::default()),
         });
-        prepared.push((shared, source, detector, settings));
+        prepared.push((shared, source, detector, compiled));
     }
 
     let session = transport::open(&config.zenoh, Role::Daemon).await?;
@@ -258,63 +248,39 @@ async fn start_cameras(
     done_tx: &tokio::sync::mpsc::UnboundedSender<usize>,
     cameras: &mut Vec<Camera>,
 ) -> Result<(), DaemonError> {
-    for (index, (shared, source, detector, settings)) in prepared.into_iter().enumerate() {
-        let key = |r: Result<String, transport::KeyError>| {
-            r.map_err(|e| DaemonError::Camera {
-                camera: format!("{}/{}", shared.robot, shared.camera),
-                reason: e.to_string(),
-            })
+    for (index, (shared, source, detector, compiled)) in prepared.into_iter().enumerate() {
+        let endpoints = CameraEndpoints::declare(session, keys, &shared.id).await?;
+        let (settings_tx, settings_rx) = watch::channel(Arc::new(compiled));
+        let config_server = ConfigServer {
+            shared: Arc::clone(&shared),
+            settings: settings_tx,
+            state: Arc::clone(state),
         };
-        let (robot, camera) = (shared.robot.as_str(), shared.camera.as_str());
-        let publisher = session
-            .declare_publisher(key(keys.detections(robot, camera))?)
-            .encoding(Encoding::APPLICATION_PROTOBUF)
-            .congestion_control(CongestionControl::Drop)
-            .express(true)
-            .await
-            .map_err(zerr)?;
-        let config_q = session
-            .declare_queryable(key(keys.config(robot, camera))?)
-            .await
-            .map_err(zerr)?;
-        let status_q = session
-            .declare_queryable(key(keys.status(robot, camera))?)
-            .await
-            .map_err(zerr)?;
-        let token = session
-            .liveliness()
-            .declare_token(key(keys.liveliness(robot, camera))?)
-            .await
-            .map_err(zerr)?;
-        let (settings_tx, settings_rx) = watch::channel(Arc::new(settings));
+        let status_shared = Arc::clone(&shared);
         let servers = vec![
-            tokio::spawn(serve_config(
-                config_q,
-                ConfigServer {
-                    shared: Arc::clone(&shared),
-                    settings: settings_tx,
-                    state: Arc::clone(state),
-                },
-                stop_rx.clone(),
-            )),
-            tokio::spawn(serve_status(status_q, Arc::clone(&shared), stop_rx.clone())),
+            tokio::spawn(endpoints.config.serve(stop_rx.clone(), move |payload| {
+                config_server.answer(payload)
+            })),
+            tokio::spawn(endpoints.status.serve(stop_rx.clone(), move |_| {
+                Ok(to_json(&status_shared.status()))
+            })),
         ];
         let threads = pipeline::start(PipelineParts {
             shared: Arc::clone(&shared),
             source,
             detector,
             settings: settings_rx,
-            publisher,
+            sink: endpoints.publisher,
             stop: Arc::clone(stop),
             done: done_tx.clone(),
             index,
         })
         .map_err(|e| DaemonError::Thread(e.to_string()))?;
-        tracing::info!(robot, camera, model = %shared.model, source = %shared.source, "camera started");
+        tracing::info!(camera = %shared.id, model = %shared.model, source = %shared.source, "camera started");
         cameras.push(Camera {
             shared,
             threads,
-            token: Some(token),
+            token: Some(endpoints.token),
             servers,
         });
     }
@@ -332,7 +298,7 @@ async fn stop_all(
     stop.store(true, Ordering::Relaxed);
     let _ = stop_tx.send(true);
     for cam in cameras {
-        let name = format!("{}/{}", cam.shared.robot, cam.shared.camera);
+        let name = cam.shared.id.to_string();
         let threads = cam.threads;
         let joined = tokio::task::spawn_blocking(move || {
             let _ = threads.source.join();
@@ -368,7 +334,7 @@ async fn stop_all(
 
 struct ConfigServer {
     shared: Arc<CameraShared>,
-    settings: watch::Sender<Arc<Settings>>,
+    settings: watch::Sender<Arc<Compiled>>,
     state: Arc<StateFile>,
 }
 
@@ -378,11 +344,12 @@ fn to_json<T: serde::Serialize>(v: &T) -> String {
 }
 
 impl ConfigServer {
-    /// The reply to a config query: `Ok(json)` or `Err(json error)`.
+    /// The reply to a config query: `Ok(json)` or `Err(json error)`. A change is validated and
+    /// compiled, stored, and only then handed to the frame loop: all or nothing.
     fn answer(&self, payload: Option<Vec<u8>>) -> Result<String, String> {
         let current = Arc::clone(&self.settings.borrow());
         let Some(bytes) = payload.filter(|b| !b.iter().all(u8::is_ascii_whitespace)) else {
-            return Ok(to_json(&*current));
+            return Ok(to_json(current.settings()));
         };
         let err = |field: &str, reason: String| {
             json!({ "error": format!("field {field}: {reason}"), "field": field, "reason": reason })
@@ -391,68 +358,18 @@ impl ConfigServer {
         let change: serde_json::Value = serde_json::from_slice(&bytes)
             .map_err(|e| err("(root)", format!("payload is not JSON: {e}")))?;
         let next = current
+            .settings()
             .apply_change(&change, Some(&self.shared.classes))
             .map_err(|e| err(&e.field, e.reason))?;
+        let compiled =
+            Compiled::new(next, &self.shared.classes).map_err(|e| err(&e.field, e.reason))?;
+        let id = &self.shared.id;
         self.state
-            .store(&self.shared.robot, &self.shared.camera, &next)
+            .store(id.robot(), id.camera(), compiled.settings())
             .map_err(|e| err("(state)", e.to_string()))?;
-        tracing::info!(robot = %self.shared.robot, camera = %self.shared.camera, change = %change, "config changed");
-        let reply = to_json(&next);
-        self.settings.send_replace(Arc::new(next));
+        tracing::info!(camera = %id, change = %change, "config changed");
+        let reply = to_json(compiled.settings());
+        self.settings.send_replace(Arc::new(compiled));
         Ok(reply)
     }
-}
-
-async fn serve_config(
-    queryable: Queryable<FifoChannelHandler<Query>>,
-    server: ConfigServer,
-    mut stop: watch::Receiver<bool>,
-) -> Queryable<FifoChannelHandler<Query>> {
-    loop {
-        tokio::select! {
-            _ = stop.changed() => break,
-            q = queryable.recv_async() => {
-                let Ok(query) = q else { break };
-                let payload = query.payload().map(|p| p.to_bytes().into_owned());
-                let result = match server.answer(payload) {
-                    Ok(json) => query
-                        .reply(query.key_expr().clone(), json)
-                        .encoding(Encoding::APPLICATION_JSON)
-                        .await,
-                    Err(json) => query
-                        .reply_err(json)
-                        .encoding(Encoding::APPLICATION_JSON)
-                        .await,
-                };
-                if let Err(e) = result {
-                    tracing::warn!("replying to a config query: {e}");
-                }
-            }
-        }
-    }
-    queryable
-}
-
-async fn serve_status(
-    queryable: Queryable<FifoChannelHandler<Query>>,
-    shared: Arc<CameraShared>,
-    mut stop: watch::Receiver<bool>,
-) -> Queryable<FifoChannelHandler<Query>> {
-    loop {
-        tokio::select! {
-            _ = stop.changed() => break,
-            q = queryable.recv_async() => {
-                let Ok(query) = q else { break };
-                let json = to_json(&shared.status());
-                if let Err(e) = query
-                    .reply(query.key_expr().clone(), json)
-                    .encoding(Encoding::APPLICATION_JSON)
-                    .await
-                {
-                    tracing::warn!("replying to a status query: {e}");
-                }
-            }
-        }
-    }
-    queryable
 }

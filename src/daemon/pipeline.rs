@@ -12,20 +12,19 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use tokio::sync::watch;
-use zenoh::Wait;
 
-use super::config::{FloorMode, FloorSettings, Settings};
 use super::slot::LatestSlot;
 use super::stats::{CameraStats, Status};
-use crate::detections::{Detection3D, DetectionFrame};
+use crate::detections::DetectionFrame;
 use crate::detector::{Detection2D, Detector, DetectorError};
 use crate::frame::CameraFrame;
-use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
-use crate::geometry::stack::HeightWindow;
-use crate::geometry::{Intrinsics, PoseEstimator};
-use crate::hdf::{HdfFilter, Roi};
+use crate::perception::{Compiled, Perception, PerceptionError};
 use crate::source::{unix_now_ns, FrameSource};
+use crate::transport::CameraId;
 use crate::wire::FrameEncoder;
+
+/// The shortest interval between two logged errors of one camera.
+pub const WARN_EVERY: Duration = Duration::from_secs(5);
 
 /// How often (in published frames) the class table is repeated for late subscribers.
 pub const CLASS_TABLE_EVERY: u64 = 30;
@@ -33,8 +32,7 @@ pub const CLASS_TABLE_EVERY: u64 = 30;
 /// What a camera's threads and its queryables share.
 #[derive(Debug)]
 pub struct CameraShared {
-    pub robot: String,
-    pub camera: String,
+    pub id: CameraId,
     pub model: String,
     pub source: String,
     pub classes: Vec<String>,
@@ -50,12 +48,27 @@ impl CameraShared {
         self.stats.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// Notes an error as the camera's last error.
+    /// Notes an error as the camera's last error, and logs it: at most once every
+    /// [`WARN_EVERY`] (a bad live source must not write a line per frame), saying how many were
+    /// not logged since.
     pub fn error(&self, message: String) {
-        tracing::warn!(robot = %self.robot, camera = %self.camera, "{message}");
-        let mut s = self.stats();
-        s.frame_errors += 1;
-        s.last_error = Some(message);
+        let now = Instant::now();
+        let logged = {
+            let mut s = self.stats();
+            s.frame_errors += 1;
+            let due = s.warned.is_none_or(|t| now.duration_since(t) >= WARN_EVERY);
+            let suppressed = std::mem::take(&mut s.warnings_suppressed);
+            if due {
+                s.warned = Some(now);
+            } else {
+                s.warnings_suppressed = suppressed + 1;
+            }
+            s.last_error = Some(message.clone());
+            due.then_some(suppressed)
+        };
+        if let Some(suppressed) = logged {
+            tracing::warn!(camera = %self.id, suppressed, "{message}");
+        }
     }
 
     /// The status as reported on the `status` queryable.
@@ -63,8 +76,8 @@ impl CameraShared {
         let s = self.stats();
         let now = Instant::now();
         Status {
-            robot: self.robot.clone(),
-            camera: self.camera.clone(),
+            robot: self.id.robot().to_string(),
+            camera: self.id.camera().to_string(),
             state: if self.finished.load(Ordering::Relaxed) {
                 "finished".into()
             } else {
@@ -92,8 +105,8 @@ impl CameraShared {
 pub enum FrameError {
     #[error("detector: {0}")]
     Detector(#[from] DetectorError),
-    #[error("frame {0} has no camera intrinsics: cannot place boxes in 3D")]
-    NoIntrinsics(u64),
+    #[error(transparent)]
+    Perception(#[from] PerceptionError),
 }
 
 /// Stage timings of one processed frame, microseconds.
@@ -107,57 +120,16 @@ pub struct StageTimes {
     pub no_floor: bool,
 }
 
-/// The inference thread's reusable state: everything between a frame and its message.
+/// The inference thread's reusable state: the detector's output, the perception core and the
+/// outgoing frame with its encoder.
 #[derive(Debug, Default)]
 pub struct FrameProcessor {
     detections_2d: Vec<Detection2D>,
-    filter: HdfFilter,
-    pose: PoseEstimator,
+    core: Perception,
     /// The outgoing frame in domain units (its vectors are reused).
     pub out: DetectionFrame,
     pub encoder: FrameEncoder,
     published: u64,
-    floor: FloorMask,
-    window: HeightWindow,
-}
-
-/// Floor removal's per-frame state: the RANSAC fitter and the frame's floor mask, computed on
-/// first use in a frame (only frames with a box of a listed class pay for it).
-#[derive(Debug, Default)]
-struct FloorMask {
-    fitter: FloorFitter,
-    mask: Vec<u8>,
-    /// `Some(found)` once computed for the current frame.
-    state: Option<bool>,
-}
-
-impl FloorMask {
-    /// The floor mask of `frame` (image-sized, non-zero = floor); `None` when no plane.
-    fn get(
-        &mut self,
-        frame: &CameraFrame,
-        intrinsics: &Intrinsics,
-        s: &FloorSettings,
-    ) -> Option<&[u8]> {
-        if self.state.is_none() {
-            let plane = match s.mode {
-                FloorMode::Off => None,
-                FloorMode::Mounting => {
-                    FloorPlane::from_height_pitch(s.height_m, s.pitch_deg.to_radians()).ok()
-                }
-                FloorMode::Ransac => {
-                    self.fitter
-                        .fit(&frame.depth, intrinsics, &RansacParams::default())
-                }
-            };
-            let found = plane.map(|p| {
-                write_floor_mask(&frame.depth, intrinsics, &p, s.margin_m, &mut self.mask)
-            });
-            tracing::trace!(seq = frame.seq, floor_px = ?found, "floor");
-            self.state = Some(found.is_some());
-        }
-        (self.state == Some(true)).then_some(&self.mask[..])
-    }
 }
 
 fn us(d: Duration) -> f64 {
@@ -176,82 +148,36 @@ impl FrameProcessor {
         }
     }
 
-    /// Detects, filters and poses `frame` into [`FrameProcessor::out`] (publish time not yet
-    /// set), with settings `s`.
+    /// Detects `frame` and runs the perception core on it into [`FrameProcessor::out`]
+    /// (publish time not yet set), with the compiled settings `config`.
     pub fn process(
         &mut self,
         detector: &mut dyn Detector,
         frame: &CameraFrame,
-        s: &Settings,
+        config: &Compiled,
     ) -> Result<StageTimes, FrameError> {
-        let mut times = StageTimes::default();
-        let intrinsics = frame
-            .intrinsics
-            .ok_or(FrameError::NoIntrinsics(frame.seq))?;
         let t0 = Instant::now();
         detector.detect(frame, &mut self.detections_2d)?;
-        times.detect_us = us(t0.elapsed());
-
+        let detect_us = us(t0.elapsed());
         self.out.seq = frame.seq;
         self.out.capture_time_ns = frame.capture_time_ns;
-        self.out.detections.clear();
-        self.floor.state = None;
-        let names = detector.class_names();
-        for d in &self.detections_2d {
-            if d.score < s.min_score {
-                continue;
-            }
-            let class = names
-                .get(d.class_id as usize)
-                .map(String::as_str)
-                .unwrap_or("");
-            let params = s.params_for(class);
-            let t1 = Instant::now();
-            let roi = match &d.mask {
-                Some(m) => Roi::masked(d.bbox, &m.data),
-                None => Roi::boxed(d.bbox),
-            };
-            let floor = if s.floor.applies_to(class) {
-                let mask = self.floor.get(frame, &intrinsics, &s.floor);
-                times.no_floor |= mask.is_none();
-                mask
-            } else {
-                None
-            };
-            let roi = match floor {
-                Some(mask) => roi.excluding(mask),
-                None => roi,
-            };
-            let decision = self.filter.run(&frame.depth, &roi, params);
-            let roi = match s.height_windows.get(class).and_then(|&h| {
-                self.window
-                    .narrow(&frame.depth, &roi, &decision, &intrinsics, h)
-            }) {
-                Some(_) => Roi::masked(roi.bbox, self.window.mask()),
-                None => roi,
-            };
-            let t2 = Instant::now();
-            let pose = self
-                .pose
-                .estimate(&frame.depth, &roi, &decision, &intrinsics, s.pose);
-            times.filter_us += us(t2 - t1);
-            times.pose_us += us(t2.elapsed());
-            if let Some(pose) = pose.filter(|p| p.points >= s.min_points.max(1)) {
-                self.out.detections.push(Detection3D {
-                    class_id: d.class_id,
-                    score: d.score,
-                    bbox: d.bbox,
-                    pose,
-                });
-            }
-        }
+        let report =
+            self.core
+                .process(frame, &self.detections_2d, config, &mut self.out.detections)?;
         // The class table rides along on the first frame and then every CLASS_TABLE_EVERY.
         if self.published.is_multiple_of(CLASS_TABLE_EVERY) {
-            self.out.class_names.clone_from_slice_or_set(names);
+            self.out
+                .class_names
+                .clone_from_slice_or_set(config.class_names());
         } else {
             self.out.class_names.clear();
         }
-        Ok(times)
+        Ok(StageTimes {
+            detect_us,
+            filter_us: report.filter_us,
+            pose_us: report.pose_us,
+            no_floor: report.no_floor,
+        })
     }
 
     /// Stamps the publish time and encodes the frame; the bytes are valid until the next call.
@@ -279,19 +205,27 @@ impl SetFrom for Vec<String> {
     }
 }
 
-/// The running threads of one camera.
-pub struct CameraThreads {
+/// Where the inference thread sends each encoded frame: the camera's Zenoh publisher in the
+/// daemon, anything else in tests (the frame loop needs no network).
+pub trait FrameSink: Send {
+    /// Sends one encoded `DetectionFrame`.
+    fn send(&mut self, frame: &[u8]) -> Result<(), String>;
+}
+
+/// The running threads of one camera; the inference thread gives its sink back when it ends.
+pub struct CameraThreads<S> {
     pub source: JoinHandle<()>,
-    pub inference: JoinHandle<zenoh::pubsub::Publisher<'static>>,
+    pub inference: JoinHandle<S>,
 }
 
 /// Everything a camera's threads need.
-pub struct PipelineParts {
+pub struct PipelineParts<S> {
     pub shared: Arc<CameraShared>,
     pub source: Box<dyn FrameSource>,
     pub detector: Box<dyn Detector>,
-    pub settings: watch::Receiver<Arc<Settings>>,
-    pub publisher: zenoh::pubsub::Publisher<'static>,
+    /// The compiled settings; a remote change sends new ones.
+    pub settings: watch::Receiver<Arc<Compiled>>,
+    pub sink: S,
     pub stop: Arc<AtomicBool>,
     /// Told the camera's index when its inference thread ends.
     pub done: tokio::sync::mpsc::UnboundedSender<usize>,
@@ -299,20 +233,20 @@ pub struct PipelineParts {
 }
 
 /// Starts the source and inference threads of one camera.
-pub fn start(parts: PipelineParts) -> std::io::Result<CameraThreads> {
+pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result<CameraThreads<S>> {
     let PipelineParts {
         shared,
         source,
         detector,
         settings,
-        publisher,
+        mut sink,
         stop,
         done,
         index,
     } = parts;
     let slot: Arc<LatestSlot<CameraFrame>> = Arc::new(LatestSlot::new());
     let recycle: Arc<LatestSlot<CameraFrame>> = Arc::new(LatestSlot::new());
-    let name = format!("{}/{}", shared.robot, shared.camera);
+    let name = shared.id.to_string();
 
     let inference = {
         let (slot, recycle, shared) =
@@ -320,10 +254,10 @@ pub fn start(parts: PipelineParts) -> std::io::Result<CameraThreads> {
         std::thread::Builder::new()
             .name(format!("infer {name}"))
             .spawn(move || {
-                let p = inference_loop(shared, detector, settings, &publisher, &slot, &recycle);
+                let p = inference_loop(shared, detector, settings, &mut sink, &slot, &recycle);
                 let _ = done.send(index);
                 drop(p);
-                publisher
+                sink
             })?
     };
     let source = {
@@ -386,7 +320,7 @@ fn source_loop(
                 }
             }
             Ok(false) => {
-                tracing::info!(robot = %shared.robot, camera = %shared.camera, "source ended");
+                tracing::info!(camera = %shared.id, "source ended");
                 break;
             }
             Err(e) => {
@@ -408,12 +342,12 @@ fn source_loop(
 fn inference_loop(
     shared: Arc<CameraShared>,
     mut detector: Box<dyn Detector>,
-    mut settings_rx: watch::Receiver<Arc<Settings>>,
-    publisher: &zenoh::pubsub::Publisher<'static>,
+    mut settings_rx: watch::Receiver<Arc<Compiled>>,
+    sink: &mut dyn FrameSink,
     slot: &LatestSlot<CameraFrame>,
     recycle: &LatestSlot<CameraFrame>,
 ) -> FrameProcessor {
-    let mut processor = FrameProcessor::new(&shared.robot, &shared.camera);
+    let mut processor = FrameProcessor::new(shared.id.robot(), shared.id.camera());
     let mut settings = Arc::clone(&settings_rx.borrow_and_update());
     loop {
         let frame = match slot.take_timeout(Duration::from_millis(200)) {
@@ -429,7 +363,7 @@ fn inference_loop(
             Ok(times) => {
                 let t_pub = Instant::now();
                 let bytes = processor.encode();
-                let result = publisher.put(bytes.to_vec()).wait();
+                let result = sink.send(bytes);
                 let publish_us = us(t_pub.elapsed());
                 let total_us = processor
                     .out
@@ -480,56 +414,24 @@ fn inference_loop(
 mod tests {
     use super::*;
     use crate::detector::ground_truth::GroundTruthDetector;
-    use crate::frame::GroundTruthBox;
-    use crate::geometry::Intrinsics;
-    use crate::image::{DepthImage, PixelBox};
+    use crate::perception::tests::tiny_frame;
+    use crate::perception::Settings;
 
-    /// A 40x30 frame: background at 4 m, a 10x10 "pallet" at 2 m at columns 10..=19, rows
-    /// 10..=19, its ground-truth box two pixels wider on each side.
-    pub(crate) fn tiny_frame() -> CameraFrame {
-        let (w, h) = (40, 30);
-        let mut depth = DepthImage::new(w, h);
-        for v in 0..h {
-            for u in 0..w {
-                let inside = (10..20).contains(&u) && (10..20).contains(&v);
-                depth.depth_m[v * w + u] = if inside { 2.0 } else { 4.0 };
-            }
-        }
-        CameraFrame {
-            seq: 0,
-            capture_time_ns: 1,
-            rgb: Default::default(),
-            depth,
-            intrinsics: Some(Intrinsics {
-                fx: 50.0,
-                fy: 50.0,
-                cx: 20.0,
-                cy: 15.0,
-            }),
-            ground_truth: Some(vec![GroundTruthBox {
-                gt_idx: 0,
-                class_name: "pallet".into(),
-                bbox: PixelBox {
-                    x1: 8,
-                    y1: 8,
-                    x2: 21,
-                    y2: 21,
-                },
-            }]),
-        }
+    fn compiled(s: Settings) -> Compiled {
+        Compiled::new(s, GroundTruthDetector::loco().class_names()).unwrap()
     }
 
     #[test]
     fn a_frame_becomes_filtered_3d_boxes() {
         let mut det = GroundTruthDetector::loco();
         let mut p = FrameProcessor::new("r", "c");
-        let s = Settings {
+        let s = compiled(Settings {
             default: crate::hdf::HdfParams {
                 resolution: 10.0,
                 ..Default::default()
             },
             ..Default::default()
-        };
+        });
         p.process(&mut det, &tiny_frame(), &s).unwrap();
         assert_eq!(p.out.detections.len(), 1);
         let d = &p.out.detections[0];
@@ -546,134 +448,97 @@ mod tests {
         assert!(p.out.class_names.is_empty());
     }
 
-    /// A 40x30 frame from a level camera 1 m above the floor (f = 20 px): a wall at 8 m, a
-    /// "forklift" face at 3 m on columns 10..=29 down to the floor (rows 0..=21), the floor in
-    /// front of it, and a box around both.
-    fn frame_with_floor() -> CameraFrame {
-        let (w, h) = (40, 30);
-        let k = Intrinsics {
-            fx: 20.0,
-            fy: 20.0,
-            cx: 20.0,
-            cy: 15.0,
-        };
-        let mut depth = DepthImage::new(w, h);
-        for v in 0..h {
-            for u in 0..w {
-                // The floor (Y = 1 m) seen at row v lies at Z = fy * 1 m / (v - cy).
-                let floor = (v as f64 > k.cy).then(|| k.fy / (v as f64 - k.cy));
-                let object = (10..30).contains(&u).then_some(3.0);
-                let z = [floor, object, Some(8.0)]
-                    .into_iter()
-                    .flatten()
-                    .fold(f64::INFINITY, f64::min);
-                depth.depth_m[v * w + u] = z;
-            }
-        }
-        CameraFrame {
-            intrinsics: Some(k),
-            depth,
-            ground_truth: Some(vec![GroundTruthBox {
-                gt_idx: 0,
-                class_name: "forklift".into(),
-                bbox: PixelBox {
-                    x1: 10,
-                    y1: 5,
-                    x2: 29,
-                    y2: 29,
-                },
-            }]),
-            ..tiny_frame()
-        }
-    }
-
     #[test]
-    fn floor_removal_keeps_the_object_not_the_floor() {
+    fn a_frame_without_intrinsics_is_an_error_naming_it() {
         let mut det = GroundTruthDetector::loco();
         let mut p = FrameProcessor::new("r", "c");
-        let frame = frame_with_floor();
-        // Paper mode: the object is the farthest bin, so ignore_bg keeps the floor.
-        p.process(&mut det, &frame, &Settings::default()).unwrap();
-        let paper = p.out.detections[0].pose;
-        assert!(paper.center_m[2] < 2.9, "{paper:?}");
-        let on = |classes: &[&str]| Settings {
-            floor: FloorSettings {
-                mode: FloorMode::Mounting,
-                height_m: 1.0,
-                pitch_deg: 0.0,
-                margin_m: 0.03,
-                classes: classes.iter().map(|c| c.to_string()).collect(),
-            },
-            ..Settings::default()
-        };
-        p.process(&mut det, &frame, &on(&["forklift"])).unwrap();
-        let pose = p.out.detections[0].pose;
-        // Rows 5..=21 of the face, 20 columns: the floor rows are left out.
-        assert_eq!(pose.points, 17 * 20, "{pose:?}");
-        assert!((pose.center_m[2] - 3.0).abs() < 1e-9);
-        // Not for a class that is not listed.
-        let times = p.process(&mut det, &frame, &on(&["pallet_truck"])).unwrap();
-        assert_eq!(p.out.detections[0].pose, paper);
-        assert!(!times.no_floor);
-        // RANSAC finds no floor in a frame without one: filtered without it, and said so.
-        let mut flat = tiny_frame();
-        flat.ground_truth.as_mut().unwrap()[0].class_name = "forklift".into();
-        let ransac = Settings {
-            floor: FloorSettings {
-                mode: FloorMode::Ransac,
-                ..on(&["forklift"]).floor
-            },
-            ..Settings::default()
-        };
-        let times = p.process(&mut det, &flat, &ransac).unwrap();
-        assert!(times.no_floor);
-        assert_eq!(p.out.detections.len(), 1);
-    }
-
-    #[test]
-    fn a_height_window_keeps_one_pallet_of_a_stack() {
-        // Three pallets at 2 m; the box is drawn around the middle one (rows 48..=55).
-        let (depth, k, bbox) = crate::geometry::stack::tests::stacked_pallets();
-        let frame = CameraFrame {
-            depth,
-            intrinsics: Some(k),
-            ground_truth: Some(vec![GroundTruthBox {
-                gt_idx: 0,
-                class_name: "pallet".into(),
-                bbox,
-            }]),
-            ..tiny_frame()
-        };
-        let mut det = GroundTruthDetector::loco();
-        let mut p = FrameProcessor::new("r", "c");
-        p.process(&mut det, &frame, &Settings::default()).unwrap();
-        assert_eq!(p.out.detections[0].pose.points, 10 * 60);
-        let s = Settings {
-            height_windows: [("pallet".to_string(), 0.15)].into_iter().collect(),
-            ..Settings::default()
-        };
-        p.process(&mut det, &frame, &s).unwrap();
-        let pose = p.out.detections[0].pose;
-        assert_eq!(pose.points, 8 * 60);
-        // The middle pallet's rows 48..=55: Y from -0.04 to 0.10 m.
-        assert!((pose.center_m[1] - 0.03).abs() < 1e-9, "{pose:?}");
-    }
-
-    #[test]
-    fn min_score_min_points_and_missing_intrinsics() {
-        let mut det = GroundTruthDetector::loco();
-        let mut p = FrameProcessor::new("r", "c");
-        let s = Settings {
-            min_points: 1000,
-            ..Default::default()
-        };
-        p.process(&mut det, &tiny_frame(), &s).unwrap();
-        assert!(p.out.detections.is_empty());
         let mut f = tiny_frame();
+        f.seq = 7;
         f.intrinsics = None;
+        let e = p
+            .process(&mut det, &f, &compiled(Settings::default()))
+            .unwrap_err();
         assert!(matches!(
-            p.process(&mut det, &f, &Settings::default()),
-            Err(FrameError::NoIntrinsics(0))
+            e,
+            FrameError::Perception(PerceptionError::NoIntrinsics { seq: 7 })
         ));
+        assert!(p.out.detections.is_empty());
+    }
+
+    /// A sink that keeps what it is sent: the frame loop runs without a network.
+    struct Collect(Arc<Mutex<Vec<Vec<u8>>>>);
+
+    impl FrameSink for Collect {
+        fn send(&mut self, frame: &[u8]) -> Result<(), String> {
+            self.0
+                .lock()
+                .map_err(|e| e.to_string())?
+                .push(frame.to_vec());
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_frame_loop_publishes_through_its_sink() {
+        let sent = Arc::new(Mutex::new(Vec::new()));
+        let frames: Vec<CameraFrame> = (0..3).map(|_| tiny_frame()).collect();
+        let source = crate::source::MemorySource::new(frames, None, 200.0, false);
+        let shared = Arc::new(CameraShared {
+            id: CameraId::new("r", "c").unwrap(),
+            model: "ground_truth".into(),
+            source: "memory".into(),
+            classes: GroundTruthDetector::loco().class_names().to_vec(),
+            frames_in: AtomicU64::new(0),
+            frames_dropped: AtomicU64::new(0),
+            finished: AtomicBool::new(false),
+            stats: Mutex::new(CameraStats::default()),
+        });
+        let (_tx, rx) = watch::channel(Arc::new(compiled(Settings::default())));
+        let (done, mut done_rx) = tokio::sync::mpsc::unbounded_channel();
+        let threads = start(PipelineParts {
+            shared: Arc::clone(&shared),
+            source: Box::new(source),
+            detector: Box::new(GroundTruthDetector::loco()),
+            settings: rx,
+            sink: Collect(Arc::clone(&sent)),
+            stop: Arc::new(AtomicBool::new(false)),
+            done,
+            index: 0,
+        })
+        .unwrap();
+        threads.source.join().unwrap();
+        threads.inference.join().unwrap();
+        assert_eq!(done_rx.try_recv().ok(), Some(0));
+        let sent = sent.lock().unwrap();
+        let total = shared.frames_dropped.load(Ordering::Relaxed) as usize + sent.len();
+        assert_eq!(total, 3);
+        for bytes in sent.iter() {
+            let f = crate::wire::decode_frame(bytes).unwrap();
+            assert_eq!(f.detections.len(), 1);
+            assert_eq!((f.robot.as_str(), f.camera.as_str()), ("r", "c"));
+        }
+        assert_eq!(shared.stats().frames_out as usize, sent.len());
+    }
+
+    #[test]
+    fn repeated_errors_are_logged_once_per_interval_and_all_counted() {
+        let shared = CameraShared {
+            id: CameraId::new("r", "c").unwrap(),
+            model: String::new(),
+            source: String::new(),
+            classes: Vec::new(),
+            frames_in: AtomicU64::new(0),
+            frames_dropped: AtomicU64::new(0),
+            finished: AtomicBool::new(false),
+            stats: Mutex::new(CameraStats::default()),
+        };
+        for i in 0..50 {
+            shared.error(format!("frame {i}: bad"));
+        }
+        let s = shared.stats();
+        assert_eq!(s.frame_errors, 50);
+        // The first was logged, the 49 after it within the interval were not.
+        assert_eq!(s.warnings_suppressed, 49);
+        assert_eq!(s.last_error.as_deref(), Some("frame 49: bad"));
     }
 }

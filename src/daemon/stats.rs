@@ -82,6 +82,9 @@ pub struct CameraStats {
     /// Publish instants of the most recent frames, for fps.
     recent: VecDeque<Instant>,
     pub last_error: Option<String>,
+    /// When an error was last logged, and how many were not logged since.
+    pub warned: Option<Instant>,
+    pub warnings_suppressed: u64,
 }
 
 impl Default for CameraStats {
@@ -95,6 +98,8 @@ impl Default for CameraStats {
             latency: StageLatency::default(),
             recent: VecDeque::with_capacity(64),
             last_error: None,
+            warned: None,
+            warnings_suppressed: 0,
         }
     }
 }

@@ -18,6 +18,19 @@ impl GroundTruthDetector {
         Self { class_names }
     }
 
+    /// The class table a `ground_truth` detector uses for a source that names `source_classes`:
+    /// the LOCO classes first (so class ids agree with the YOLO models), then any other class
+    /// the source names.
+    pub fn class_table(source_classes: impl IntoIterator<Item = String>) -> Vec<String> {
+        let mut names: Vec<String> = LOCO_CLASSES.iter().map(|s| s.to_string()).collect();
+        for c in source_classes {
+            if !names.contains(&c) {
+                names.push(c);
+            }
+        }
+        names
+    }
+
     /// With the LOCO class table.
     pub fn loco() -> Self {
         Self::new(LOCO_CLASSES.iter().map(|s| s.to_string()).collect())

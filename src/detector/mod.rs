@@ -19,7 +19,6 @@ pub mod yolo;
 pub mod ground_truth;
 
 use crate::frame::CameraFrame;
-use crate::image::PixelBox;
 
 /// The LOCO classes in the order the paper's models use (class id = index).
 pub const LOCO_CLASSES: [&str; 5] = [
@@ -30,25 +29,7 @@ pub const LOCO_CLASSES: [&str; 5] = [
     "stillage",
 ];
 
-/// A mask of one detection's box: `bbox.area()` bytes, row-major within the box, 255 = object.
-#[derive(Debug, Clone, PartialEq)]
-pub struct BoxMask {
-    pub data: Vec<u8>,
-}
-
-/// One 2D detection in original-image pixels.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Detection2D {
-    /// Index into the detector's class names.
-    pub class_id: u32,
-    pub score: f32,
-    /// Box corners `[x1, y1, x2, y2]` in original-image pixels, as the model gives them.
-    pub box_xyxy: [f32; 4],
-    /// The box as inclusive pixels clipped to the image: the filter's region of interest.
-    pub bbox: PixelBox,
-    /// Instance mask within `bbox`, for segmentation models.
-    pub mask: Option<BoxMask>,
-}
+pub use crate::detections::{BoxMask, Detection2D};
 
 /// Why a detector failed on a frame or could not be created.
 #[derive(Debug, thiserror::Error)]

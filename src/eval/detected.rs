@@ -23,11 +23,10 @@ use serde::Serialize;
 
 use super::ap::{greedy_match, ApAccumulator};
 use super::{
-    for_each_gt_frame, ClassAccumulators, EvalConfig, EvalError, EvalReport, InstanceEvaluator,
-    InstanceResult, WalkStats,
+    for_each_gt_frame, ClassAccumulators, EvalConfig, EvalError, EvalReport, InstanceResult,
+    Scorer, Timing, WalkStats,
 };
 use crate::detector::{Detection2D, Detector};
-use crate::hdf::{HdfDecision, Roi};
 use crate::image::PixelBox;
 use crate::recording::Dataset;
 
@@ -68,7 +67,9 @@ impl ApReport {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct DetectedReport {
     pub roi: RoiSource,
-    /// The filter and pose metrics, as with ground-truth boxes.
+    /// The filter and pose metrics, as with ground-truth boxes (`overall` and `per_class` at
+    /// the top level of the JSON, as for every `eval`).
+    #[serde(flatten)]
     pub filter: EvalReport,
     pub box_ap50: Option<ApReport>,
     /// Only for models that give masks.
@@ -78,6 +79,9 @@ pub struct DetectedReport {
     pub unmatched_detections: u64,
     /// Ground-truth instances no detection matched.
     pub missed_instances: u64,
+    /// Time in the perception core.
+    #[serde(skip)]
+    pub timing: Timing,
 }
 
 /// IoU of a detection's box and a ground-truth pixel box (inclusive pixels, so `x2 + 1`).
@@ -130,20 +134,6 @@ pub fn mask_iou(det: &Detection2D, gt_mask: &[u8], gt_pixels: u64, width: usize)
     }
 }
 
-fn missed(gt_idx: usize) -> InstanceResult {
-    InstanceResult {
-        gt_idx,
-        decision: HdfDecision::Empty,
-        kept_pixels: 0,
-        overlap_pixels: 0,
-        iou: 0.0,
-        pose: None,
-        dist_error_m: None,
-        yaw_error_deg: None,
-        iou_3d: None,
-    }
-}
-
 /// Evaluates the filter on `detector`'s regions (`roi` = [`RoiSource::Box`] or
 /// [`RoiSource::Mask`]), or with `detector = None` and [`RoiSource::GroundTruthMask`] on the
 /// ground-truth masks.
@@ -153,10 +143,6 @@ pub fn evaluate_detected(
     mut detector: Option<&mut dyn Detector>,
     roi: RoiSource,
 ) -> Result<(DetectedReport, WalkStats), EvalError> {
-    config
-        .params
-        .validate()
-        .map_err(|(class, source)| EvalError::Params { class, source })?;
     if (roi == RoiSource::GroundTruthMask) != detector.is_none() {
         return Err(EvalError::Detector(
             "a detector is needed for box or mask regions, and none for ground-truth masks".into(),
@@ -166,41 +152,52 @@ pub fn evaluate_detected(
         .as_ref()
         .map(|d| d.class_names().to_vec())
         .unwrap_or_default();
+    let compiled = match detector {
+        Some(_) => config.compile(&names)?,
+        None => config.compile(&super::gt_class_table(dataset))?,
+    };
     let mut box_ap = ApAccumulator::new(names.len(), AP_IOU, MAX_DETECTIONS_PER_IMAGE);
     let mut mask_ap = ApAccumulator::new(names.len(), AP_IOU, MAX_DETECTIONS_PER_IMAGE);
     let mut any_mask = false;
-    let mut evaluator = InstanceEvaluator::new().with_height_windows(config.height_windows.clone());
+    let mut scorer = Scorer::new();
     let mut acc = ClassAccumulators::default();
     let (mut n_det, mut unmatched, mut n_missed) = (0u64, 0u64, 0u64);
-    let mut dets: Vec<Detection2D> = Vec::new();
-    let mut crop: Vec<u8> = Vec::new();
+    let mut crops: Vec<Vec<u8>> = Vec::new();
+    let mut results: Vec<InstanceResult> = Vec::new();
+    let mut instance_of: Vec<Option<usize>> = Vec::new();
 
     let stats = for_each_gt_frame(dataset, &config.selection, |gf| {
         let width = gf.frame.depth.width;
+        results.clear();
+        results.extend(
+            gf.instances
+                .iter()
+                .map(|e| InstanceResult::missed(e.gt_idx)),
+        );
         let Some(det) = detector.as_deref_mut() else {
             // Oracle: ground-truth box narrowed by the ground-truth mask.
-            for entry in gf.instances {
+            crops.resize_with(gf.instances.len(), Vec::new);
+            for (crop, entry) in crops.iter_mut().zip(gf.instances) {
                 let b = entry.bbox;
                 crop.clear();
                 for v in b.y1..=b.y2 {
                     crop.extend_from_slice(&entry.mask[v * width + b.x1..=v * width + b.x2]);
                 }
-                let r = evaluator.evaluate_roi(
-                    gf,
-                    entry,
-                    &Roi::masked(b, &crop),
-                    config.params.get(entry.class_name),
-                    config.pose,
-                );
-                acc.add(entry.class_name, &r);
+            }
+            scorer.gt_detections(gf, &compiled, Some(&crops[..gf.instances.len()]))?;
+            scorer.run(gf, &compiled, Some, None, |i, r| results[i] = r)?;
+            for (entry, r) in gf.instances.iter().zip(&results) {
+                acc.add(entry.class_name, r);
             }
             return Ok(());
         };
-        det.detect(gf.frame, &mut dets)
+        let dets = scorer.detections_mut();
+        det.detect(gf.frame, dets)
             .map_err(|e| EvalError::Detector(e.to_string()))?;
         n_det += dets.len() as u64;
         any_mask |= dets.iter().any(|d| d.mask.is_some());
-        let mut matched_det: Vec<Option<usize>> = vec![None; gf.instances.len()];
+        instance_of.clear();
+        instance_of.resize(dets.len(), None);
         for (class, name) in names.iter().enumerate() {
             let di: Vec<usize> = (0..dets.len())
                 .filter(|&i| dets[i].class_id as usize == class)
@@ -218,33 +215,38 @@ pub fn evaluate_detected(
             });
             for (d, g) in greedy_match(&scores, gi.len(), biou, AP_IOU, usize::MAX) {
                 match g {
-                    Some(g) => matched_det[gi[g]] = Some(di[d]),
+                    Some(g) => instance_of[di[d]] = Some(gi[g]),
                     None => unmatched += 1,
                 }
             }
         }
-        for (entry, m) in gf.instances.iter().zip(&matched_det) {
-            let r = match m {
-                Some(i) => {
-                    let d = &dets[*i];
-                    let region = match (&d.mask, roi) {
-                        (Some(mask), RoiSource::Mask) => Roi::masked(d.bbox, &mask.data),
-                        _ => Roi::boxed(d.bbox),
-                    };
-                    evaluator.evaluate_roi(
-                        gf,
-                        entry,
-                        &region,
-                        config.params.get(entry.class_name),
-                        config.pose,
-                    )
+        if roi == RoiSource::Box {
+            // The box only: paper mode, whatever the model gives.
+            for d in dets.iter_mut() {
+                d.mask = None;
+            }
+        }
+        scorer.run(
+            gf,
+            &compiled,
+            |d| instance_of[d],
+            None,
+            |d, r| {
+                if let Some(i) = instance_of[d] {
+                    results[i] = r;
                 }
-                None => {
-                    n_missed += 1;
-                    missed(entry.gt_idx)
-                }
-            };
-            acc.add(entry.class_name, &r);
+            },
+        )?;
+        let scored: Vec<bool> = {
+            let mut s = vec![false; gf.instances.len()];
+            for i in instance_of.iter().flatten() {
+                s[*i] = true;
+            }
+            s
+        };
+        for ((entry, r), scored) in gf.instances.iter().zip(&results).zip(scored) {
+            n_missed += u64::from(!scored);
+            acc.add(entry.class_name, r);
         }
         Ok(())
     })?;
@@ -261,6 +263,7 @@ pub fn evaluate_detected(
             detections: n_det,
             unmatched_detections: unmatched,
             missed_instances: n_missed,
+            timing: scorer.timing.finish(),
         },
         stats,
     ))

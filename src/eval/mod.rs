@@ -3,14 +3,21 @@
 //! 7) and `hdf3d sweep` (Tables 2, 4, 6).
 //!
 //! Owns: walking a dataset's ground-truth frames ([`for_each_gt_frame`], each frame read once,
-//! with its visible masks and ground-truth 3D boxes), scoring one instance
-//! ([`InstanceEvaluator`]), accumulating per-class metrics ([`metrics`]), the 3D IoU
+//! with its visible masks and ground-truth 3D boxes), running the perception core on it and
+//! scoring what it kept ([`Scorer`]: the daemon's own per-box chain, with the same
+//! [`Settings`]), the core's timing (`--timing`), accumulating per-class metrics ([`metrics`]),
+//! the 3D IoU
 //! ([`iou3d`]), the parameter grid ([`sweep`]) and the printed / JSON reports ([`report`]);
 //! with a 2D detector's regions instead of ground-truth boxes, [`detected`], with box and mask
 //! AP@50 ([`ap`]).
 //!
 //! Conventions (ours, since the paper publishes no evaluation code):
-//! - one estimate per ground-truth instance whose `px_count_visib > 0`, on its `bbox_visib`;
+//! - one estimate per ground-truth instance whose `px_count_visib > 0`, on its `bbox_visib`
+//!   (as the `ground_truth` detector gives it to the daemon: score 1, class ids from the same
+//!   table);
+//! - an estimate the daemon would not publish (fewer kept points than `min_points`) is no
+//!   estimate; `hdf3d eval` sets `min_points` 1 unless told otherwise, so every kept pixel
+//!   counts, as in the paper;
 //! - mask IoU over the full image against `mask_visib`; an empty kept mask has IoU 0, counts as
 //!   FP, has no 3D estimate and is left out of the distance, yaw and 3D IoU means;
 //! - the ground-truth centre is the centre of the model box of `models_info.json` placed by
@@ -29,15 +36,17 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::detections::{BoxMask, Detection2D, Detection3D};
+use crate::detector::ground_truth::GroundTruthDetector;
 use crate::frame::CameraFrame;
-use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
+use crate::geometry::floor::RansacParams;
 use crate::geometry::oriented::normalize_half_turn;
-use crate::geometry::stack::HeightWindow;
-use crate::geometry::{Intrinsics, Pose3D, PoseEstimator, PoseMode};
-use crate::hdf::{
-    write_kept_mask, ClassParams, HdfDecision, HdfFilter, HdfParams, ParamsError, Roi,
-};
+use crate::geometry::{Intrinsics, Pose3D, PoseMode};
+use crate::hdf::HdfDecision;
 use crate::image::PixelBox;
+use crate::perception::{
+    BoxResult, ChangeError, Compiled, FloorMode, FrameReport, Perception, PerceptionError, Settings,
+};
 use crate::recording::model_box::{gt_box, gt_yaw_rad, GtBox3D};
 use crate::recording::{bop_id, Dataset, RecordingError};
 
@@ -79,8 +88,14 @@ pub enum EvalError {
     },
     #[error("{}: frame has no usable intrinsics", path.display())]
     NoIntrinsics { path: PathBuf },
-    #[error("filter parameters for {class}: {source}")]
-    Params { class: String, source: ParamsError },
+    #[error("settings: {0}")]
+    Settings(ChangeError),
+    #[error("scene {scene_id:06} image {im_id}: {source}")]
+    Frame {
+        scene_id: u32,
+        im_id: u32,
+        source: PerceptionError,
+    },
     #[error("2D detector: {0}")]
     Detector(String),
     #[error(
@@ -90,8 +105,6 @@ pub enum EvalError {
     NoExtrinsics { scene_id: u32, im_id: u32 },
     #[error("max depth must be a finite number > 0 metres, got {0}")]
     MaxDepth(f64),
-    #[error("floor margin must be a finite number >= 0 metres, got {0}")]
-    FloorMargin(f64),
     #[error("{}: cannot write mask: {reason}", path.display())]
     DumpMask { path: PathBuf, reason: String },
     #[error("{}: cannot write: {reason}", path.display())]
@@ -156,9 +169,6 @@ pub struct GtFrame<'a> {
     pub im_id: u32,
     pub frame: &'a CameraFrame,
     pub intrinsics: Intrinsics,
-    /// The floor (world `Z = 0`) in this camera's frame, from `cam_R_w2c` / `cam_t_w2c` when the
-    /// recording has them.
-    pub floor_from_extrinsics: Option<FloorPlane>,
     /// Instances with `px_count_visib > 0` and a non-empty visible box, in `GTIDX` order.
     pub instances: &'a [GtEntry<'a>],
 }
@@ -289,10 +299,6 @@ pub fn for_each_gt_frame(
                     yaw_rad: gt_yaw_rad(&inst.pose),
                 });
             }
-            let floor_from_extrinsics = scene.camera(im_id).and_then(|c| {
-                let (r, t_mm) = (c.cam_r_w2c?, c.cam_t_w2c_mm?);
-                FloorPlane::from_world_to_camera(&r, &t_mm.map(|v| v / 1000.0)).ok()
-            });
             stats.frames += 1;
             stats.instances += entries.len();
             f(&GtFrame {
@@ -300,7 +306,6 @@ pub fn for_each_gt_frame(
                 im_id,
                 frame: &frame,
                 intrinsics,
-                floor_from_extrinsics,
                 instances: &entries,
             })?;
         }
@@ -319,7 +324,7 @@ pub struct InstanceResult {
     pub overlap_pixels: u64,
     /// Mask IoU over the full image.
     pub iou: f64,
-    /// 3D estimate; `None` when nothing was kept.
+    /// 3D estimate; `None` when nothing was kept (or too little to publish).
     pub pose: Option<Pose3D>,
     /// Distance between estimated and ground-truth centre, metres.
     pub dist_error_m: Option<f64>,
@@ -333,113 +338,30 @@ impl InstanceResult {
     pub fn is_empty(&self) -> bool {
         self.kept_pixels == 0
     }
-}
 
-/// Reusable state to score instances: filter, pose and mask buffers.
-#[derive(Debug, Default, Clone)]
-pub struct InstanceEvaluator {
-    filter: HdfFilter,
-    pose: PoseEstimator,
-    mask: Vec<u8>,
-    window: HeightWindow,
-    /// Height windows for stacked objects, by class (see [`EvalConfig::height_windows`]).
-    windows: BTreeMap<String, f64>,
-}
-
-impl InstanceEvaluator {
-    /// Narrows the kept pixels of the listed classes to their height window (ours, see
-    /// [`crate::geometry::stack`]).
-    pub fn with_height_windows(mut self, windows: BTreeMap<String, f64>) -> Self {
-        self.windows = windows;
-        self
-    }
-
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Filters the instance's box, estimates its pose and scores both. With `want_mask`, the
-    /// full-image kept mask (255 = kept) is left in [`InstanceEvaluator::last_mask`].
-    pub fn evaluate(
-        &mut self,
-        frame: &GtFrame<'_>,
-        entry: &GtEntry<'_>,
-        params: &HdfParams,
-        mode: PoseMode,
-        want_mask: bool,
-    ) -> InstanceResult {
-        self.evaluate_region(
-            frame,
-            entry,
-            &Roi::boxed(entry.bbox),
-            params,
-            mode,
-            want_mask,
-        )
-    }
-
-    /// Like [`InstanceEvaluator::evaluate`] on the instance's box without the pixels an
-    /// image-sized `exclude` mask marks (the floor, see [`FloorOption`]).
-    pub fn evaluate_excluding(
-        &mut self,
-        frame: &GtFrame<'_>,
-        entry: &GtEntry<'_>,
-        exclude: &[u8],
-        params: &HdfParams,
-        mode: PoseMode,
-        want_mask: bool,
-    ) -> InstanceResult {
-        let roi = Roi::boxed(entry.bbox).excluding(exclude);
-        self.evaluate_region(frame, entry, &roi, params, mode, want_mask)
-    }
-
-    /// Like [`InstanceEvaluator::evaluate`] on another region than the instance's box (a
-    /// detector's box or mask), scored against the instance.
-    pub fn evaluate_roi(
-        &mut self,
-        frame: &GtFrame<'_>,
-        entry: &GtEntry<'_>,
-        roi: &Roi<'_>,
-        params: &HdfParams,
-        mode: PoseMode,
-    ) -> InstanceResult {
-        self.evaluate_region(frame, entry, roi, params, mode, false)
-    }
-
-    fn evaluate_region(
-        &mut self,
-        frame: &GtFrame<'_>,
-        entry: &GtEntry<'_>,
-        roi: &Roi<'_>,
-        params: &HdfParams,
-        mode: PoseMode,
-        want_mask: bool,
-    ) -> InstanceResult {
-        let mut roi = *roi;
-        let depth = &frame.frame.depth;
-        let decision = self.filter.run(depth, &roi, params);
-        if let Some(&height) = self.windows.get(entry.class_name) {
-            if self
-                .window
-                .narrow(depth, &roi, &decision, &frame.intrinsics, height)
-                .is_some()
-            {
-                roi = Roi::masked(roi.bbox, self.window.mask());
-            }
+    /// The result of an instance no region was filtered for (no detection matched it): IoU 0,
+    /// no estimate.
+    pub fn missed(gt_idx: usize) -> Self {
+        Self {
+            gt_idx,
+            decision: HdfDecision::Empty,
+            kept_pixels: 0,
+            overlap_pixels: 0,
+            iou: 0.0,
+            pose: None,
+            dist_error_m: None,
+            yaw_error_deg: None,
+            iou_3d: None,
         }
-        if want_mask {
-            write_kept_mask(depth, &roi, &decision, &mut self.mask);
-        }
+    }
+
+    /// Scores one box the perception core filtered against its ground-truth instance.
+    fn score(entry: &GtEntry<'_>, b: &BoxResult<'_>, width: usize, mode: PoseMode) -> Self {
         let (mut kept, mut overlap) = (0u64, 0u64);
-        let w = depth.width;
         let gt = entry.mask;
-        roi.for_each(depth, |u, v, d| {
-            if decision.keeps(d) {
-                kept += 1;
-                if gt.get(v * w + u).is_some_and(|&m| m != 0) {
-                    overlap += 1;
-                }
-            }
+        b.for_each_kept(|u, v| {
+            kept += 1;
+            overlap += u64::from(gt.get(v * width + u).is_some_and(|&m| m != 0));
         });
         let union = kept + entry.mask_pixels - overlap;
         let iou = if union > 0 {
@@ -447,12 +369,7 @@ impl InstanceEvaluator {
         } else {
             0.0
         };
-        let pose = if kept > 0 {
-            self.pose
-                .estimate(depth, &roi, &decision, &frame.intrinsics, mode)
-        } else {
-            None
-        };
+        let pose = b.pose.filter(|_| b.published);
         let dist_error_m = pose.map(|p| {
             let d: f64 = (0..3)
                 .map(|a| (p.center_m[a] - entry.centre_m[a]).powi(2))
@@ -464,15 +381,15 @@ impl InstanceEvaluator {
             _ => None,
         };
         let iou_3d = match (pose, &entry.box3d) {
-            (Some(p), Some(b)) => Some(iou3d::iou(
+            (Some(p), Some(g)) => Some(iou3d::iou(
                 &iou3d::UprightBox::from_pose(&p, mode),
-                &iou3d::UprightBox::from_gt(b),
+                &iou3d::UprightBox::from_gt(g),
             )),
             _ => None,
         };
         InstanceResult {
             gt_idx: entry.gt_idx,
-            decision,
+            decision: b.decision,
             kept_pixels: kept,
             overlap_pixels: overlap,
             iou,
@@ -482,96 +399,175 @@ impl InstanceEvaluator {
             iou_3d,
         }
     }
+}
 
-    /// The full-image kept mask of the last [`InstanceEvaluator::evaluate`] with `want_mask`.
-    pub fn last_mask(&self) -> &[u8] {
-        &self.mask
+/// Time spent in the perception core (`hdf3d eval --timing`): no file reads, no decoding, no
+/// scoring.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Timing {
+    pub boxes: u64,
+    pub pixels_per_box: f64,
+    pub filter_pose_us_per_box: f64,
+    pub frames: u64,
+    pub core_us_per_frame: f64,
+}
+
+/// Accumulates [`Timing`].
+#[derive(Debug, Clone, Copy, Default)]
+pub struct TimingAccumulator {
+    boxes: u64,
+    pixels: u64,
+    filter_pose_us: f64,
+    frames: u64,
+    core_us: f64,
+}
+
+impl TimingAccumulator {
+    fn add(&mut self, report: &FrameReport, core_us: f64) {
+        self.boxes += report.boxes as u64;
+        self.pixels += report.box_pixels as u64;
+        self.filter_pose_us += report.filter_us + report.pose_us;
+        self.frames += 1;
+        self.core_us += core_us;
     }
-}
 
-/// Where the floor plane for floor removal comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, clap::ValueEnum)]
-#[serde(rename_all = "snake_case")]
-pub enum FloorSource {
-    /// No floor removal: paper mode.
-    #[default]
-    None,
-    /// World `Z = 0` through the recording's `cam_R_w2c` / `cam_t_w2c`.
-    Extrinsics,
-    /// A RANSAC plane fit on the whole depth frame, once per frame.
-    Ransac,
-}
-
-/// Floor removal before the histogram (ours, off by default): pixels within `margin_m` of the
-/// floor plane are left out of the filter, the kept mask and the pose.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FloorOption {
-    pub source: FloorSource,
-    pub margin_m: f64,
-    pub ransac: RansacParams,
-    /// The classes it applies to; `None` = every class.
-    pub classes: Option<Vec<String>>,
-}
-
-impl FloorOption {
-    /// Whether floor removal applies to `class`.
-    pub fn applies_to(&self, class: &str) -> bool {
-        self.classes
-            .as_ref()
-            .is_none_or(|c| c.iter().any(|n| n == class))
-    }
-}
-
-impl Default for FloorOption {
-    fn default() -> Self {
-        Self {
-            source: FloorSource::None,
-            margin_m: 0.03,
-            ransac: RansacParams::default(),
-            classes: None,
+    pub fn finish(&self) -> Timing {
+        let per = |v: f64, n: u64| if n > 0 { v / n as f64 } else { 0.0 };
+        Timing {
+            boxes: self.boxes,
+            pixels_per_box: per(self.pixels as f64, self.boxes),
+            filter_pose_us_per_box: per(self.filter_pose_us, self.boxes),
+            frames: self.frames,
+            core_us_per_frame: per(self.core_us, self.frames),
         }
     }
 }
 
-/// Reusable floor state: the RANSAC fitter and the frame's floor mask.
-#[derive(Debug, Default, Clone)]
-struct FloorState {
-    fitter: FloorFitter,
+/// Runs the perception core on evaluation frames and scores what it kept: the same code the
+/// daemon runs, with 2D detections made of ground-truth boxes (score 1) or a detector's.
+#[derive(Debug, Default)]
+pub struct Scorer {
+    core: Perception,
+    dets: Vec<Detection2D>,
+    out: Vec<Detection3D>,
+    /// The image-sized kept mask of a box, for `--dump-masks`.
     mask: Vec<u8>,
+    pub timing: TimingAccumulator,
+    /// Frames where floor removal was asked for but no plane was found.
+    pub frames_without_floor: usize,
 }
 
-impl FloorState {
-    /// Writes the frame's floor mask; `Ok(false)` when no plane was found (RANSAC).
-    fn prepare(&mut self, option: &FloorOption, gf: &GtFrame<'_>) -> Result<bool, EvalError> {
-        let depth = &gf.frame.depth;
-        let plane = match option.source {
-            FloorSource::None => return Ok(false),
-            FloorSource::Extrinsics => {
-                Some(gf.floor_from_extrinsics.ok_or(EvalError::NoExtrinsics {
-                    scene_id: gf.scene_id,
-                    im_id: gf.im_id,
-                })?)
-            }
-            FloorSource::Ransac => self.fitter.fit(depth, &gf.intrinsics, &option.ransac),
-        };
-        let Some(plane) = plane else {
-            return Ok(false);
-        };
-        let n = write_floor_mask(
-            depth,
-            &gf.intrinsics,
-            &plane,
-            option.margin_m,
-            &mut self.mask,
+impl Scorer {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Ground-truth boxes as the frame's 2D detections (the `ground_truth` detector's), with
+    /// `masks` (box-local, one per instance) narrowing them when given.
+    pub fn gt_detections(
+        &mut self,
+        gf: &GtFrame<'_>,
+        config: &Compiled,
+        masks: Option<&[Vec<u8>]>,
+    ) -> Result<(), EvalError> {
+        self.dets.clear();
+        for (i, e) in gf.instances.iter().enumerate() {
+            let class_id = config.class_id(e.class_name).ok_or_else(|| {
+                EvalError::Detector(format!(
+                    "class {:?} is not in the class table",
+                    e.class_name
+                ))
+            })?;
+            self.dets.push(Detection2D {
+                class_id,
+                score: 1.0,
+                box_xyxy: [
+                    e.bbox.x1 as f32,
+                    e.bbox.y1 as f32,
+                    e.bbox.x2 as f32,
+                    e.bbox.y2 as f32,
+                ],
+                bbox: e.bbox,
+                mask: masks
+                    .and_then(|m| m.get(i))
+                    .map(|m| BoxMask { data: m.clone() }),
+            });
+        }
+        Ok(())
+    }
+
+    /// The 2D detections [`Scorer::run`] uses (to fill from a detector).
+    pub fn detections_mut(&mut self) -> &mut Vec<Detection2D> {
+        &mut self.dets
+    }
+
+    /// Runs the core on `gf` with the current detections and calls `on_box(det_index, result)`
+    /// for each filtered detection that `target` maps to an instance (`target(det_index)`),
+    /// scored against it. With `dump`, each scored box's kept mask goes to
+    /// `DIR/SCENE_ID/IMID_GTIDX.png`. Returns the frame's 3D detections.
+    pub fn run(
+        &mut self,
+        gf: &GtFrame<'_>,
+        config: &Compiled,
+        target: impl Fn(usize) -> Option<usize>,
+        dump: Option<&Path>,
+        mut on_box: impl FnMut(usize, InstanceResult),
+    ) -> Result<&[Detection3D], EvalError> {
+        let width = gf.frame.depth.width;
+        let mode = config.settings().pose;
+        let mut scoring = std::time::Duration::ZERO;
+        let mut dump_err = None;
+        let mask = &mut self.mask;
+        let t0 = std::time::Instant::now();
+        let report = self
+            .core
+            .process_with(gf.frame, &self.dets, config, &mut self.out, |b| {
+                let Some(entry) = target(b.index).and_then(|i| gf.instances.get(i)) else {
+                    return;
+                };
+                let t = std::time::Instant::now();
+                let r = InstanceResult::score(entry, b, width, mode);
+                if let (Some(dir), None) = (dump, &dump_err) {
+                    mask.clear();
+                    mask.resize(gf.frame.depth.len(), 0);
+                    b.for_each_kept(|u, v| mask[v * width + u] = 255);
+                    dump_err = dump_mask(dir, gf, entry.gt_idx, mask).err();
+                }
+                scoring += t.elapsed();
+                on_box(b.index, r);
+            })
+            .map_err(|e| EvalError::Frame {
+                scene_id: gf.scene_id,
+                im_id: gf.im_id,
+                source: e,
+            })?;
+        let core = t0.elapsed().saturating_sub(scoring);
+        self.timing.add(&report, core.as_secs_f64() * 1e6);
+        self.frames_without_floor += usize::from(report.no_floor);
+        if let Some(e) = dump_err {
+            return Err(e);
+        }
+        Ok(&self.out)
+    }
+
+    /// Scores every instance of `gf` on its ground-truth box (the `ground_truth` detector),
+    /// in `GTIDX` order, into `results`.
+    pub fn score_gt_boxes(
+        &mut self,
+        gf: &GtFrame<'_>,
+        config: &Compiled,
+        dump: Option<&Path>,
+        results: &mut Vec<InstanceResult>,
+    ) -> Result<(), EvalError> {
+        self.gt_detections(gf, config, None)?;
+        results.clear();
+        results.extend(
+            gf.instances
+                .iter()
+                .map(|e| InstanceResult::missed(e.gt_idx)),
         );
-        tracing::trace!(
-            scene = gf.scene_id,
-            im = gf.im_id,
-            floor_px = n,
-            ?plane,
-            "floor"
-        );
-        Ok(true)
+        self.run(gf, config, Some, dump, |i, r| results[i] = r)?;
+        Ok(())
     }
 }
 
@@ -579,15 +575,28 @@ impl FloorState {
 #[derive(Debug, Clone)]
 pub struct EvalConfig {
     pub selection: Selection,
-    pub params: ClassParams,
-    pub pose: PoseMode,
-    /// Floor removal (default: none, paper mode).
-    pub floor: FloorOption,
+    /// The perception settings, as a daemon's camera has them (filter parameters per class,
+    /// floor removal, height windows, pose, minimum score and points).
+    pub settings: Settings,
+    /// RANSAC parameters for `floor.mode = ransac`.
+    pub ransac: RansacParams,
     /// Write each kept mask to `DIR/SCENE_ID/IMID_GTIDX.png`.
     pub dump_masks: Option<PathBuf>,
-    /// Height windows for stacked objects (ours; empty = paper mode): class name -> band of
-    /// camera-frame height, metres, the kept pixels are narrowed to.
-    pub height_windows: BTreeMap<String, f64>,
+}
+
+impl EvalConfig {
+    /// The settings compiled for `class_names`; the error names the field.
+    pub fn compile(&self, class_names: &[String]) -> Result<Compiled, EvalError> {
+        Compiled::new(self.settings.clone(), class_names)
+            .map(|c| c.with_ransac(self.ransac))
+            .map_err(EvalError::Settings)
+    }
+}
+
+/// The class table of a dataset for ground-truth boxes: the `ground_truth` detector's (LOCO
+/// first, then the dataset's other classes), so class ids agree with the daemon's.
+pub fn gt_class_table(dataset: &Dataset) -> Vec<String> {
+    GroundTruthDetector::class_table(dataset.classes().values().cloned())
 }
 
 /// Per-class and overall metrics of one evaluation.
@@ -634,37 +643,21 @@ pub fn evaluate(
     dataset: &Dataset,
     config: &EvalConfig,
     mut on_frame: impl FnMut(&GtFrame<'_>, &[InstanceResult]) -> Result<(), EvalError>,
-) -> Result<(EvalReport, WalkStats), EvalError> {
-    config
-        .params
-        .validate()
-        .map_err(|(class, source)| EvalError::Params { class, source })?;
-    let margin = config.floor.margin_m;
-    if !(margin.is_finite() && margin >= 0.0) {
-        return Err(EvalError::FloorMargin(margin));
-    }
-    let mut evaluator = InstanceEvaluator::new().with_height_windows(config.height_windows.clone());
+) -> Result<(EvalReport, WalkStats, Timing), EvalError> {
+    let compiled = config.compile(&gt_class_table(dataset))?;
+    let floor_mode = config.settings.floor.mode;
+    let mut scorer = Scorer::new();
     let mut acc = ClassAccumulators::default();
     let mut results = Vec::new();
-    let mut floor = FloorState::default();
-    let mut frames_without_floor = 0;
     let mut stats = for_each_gt_frame(dataset, &config.selection, |gf| {
-        results.clear();
-        let floor_ready = floor.prepare(&config.floor, gf)?;
-        if config.floor.source != FloorSource::None && !floor_ready {
-            frames_without_floor += 1;
+        if floor_mode == FloorMode::Extrinsics && gf.frame.floor_from_extrinsics.is_none() {
+            return Err(EvalError::NoExtrinsics {
+                scene_id: gf.scene_id,
+                im_id: gf.im_id,
+            });
         }
-        for entry in gf.instances {
-            let params = config.params.get(entry.class_name);
-            let want_mask = config.dump_masks.is_some();
-            let r = if floor_ready && config.floor.applies_to(entry.class_name) {
-                evaluator.evaluate_excluding(gf, entry, &floor.mask, params, config.pose, want_mask)
-            } else {
-                evaluator.evaluate(gf, entry, params, config.pose, want_mask)
-            };
-            if let Some(dir) = &config.dump_masks {
-                dump_mask(dir, gf, entry.gt_idx, evaluator.last_mask())?;
-            }
+        scorer.score_gt_boxes(gf, &compiled, config.dump_masks.as_deref(), &mut results)?;
+        for (entry, r) in gf.instances.iter().zip(&results) {
             tracing::trace!(
                 scene = gf.scene_id,
                 im = gf.im_id,
@@ -672,16 +665,15 @@ pub fn evaluate(
                 iou = r.iou,
                 "instance scored"
             );
-            acc.add(entry.class_name, &r);
-            results.push(r);
+            acc.add(entry.class_name, r);
         }
         on_frame(gf, &results)
     })?;
-    stats.frames_without_floor = frames_without_floor;
+    stats.frames_without_floor = scorer.frames_without_floor;
     if stats.instances == 0 {
         return Err(no_instances(dataset, &config.selection, &stats));
     }
-    Ok((acc.report(), stats))
+    Ok((acc.report(), stats, scorer.timing.finish()))
 }
 
 /// The error for a walk that found nothing to score: because of `--max-depth`, or at all.

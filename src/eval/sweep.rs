@@ -5,11 +5,12 @@
 use serde::Serialize;
 
 use super::{
-    for_each_gt_frame, ClassAccumulators, EvalError, EvalReport, InstanceEvaluator, Selection,
+    for_each_gt_frame, gt_class_table, ClassAccumulators, EvalError, EvalReport, Scorer, Selection,
     WalkStats,
 };
 use crate::geometry::PoseMode;
 use crate::hdf::HdfParams;
+use crate::perception::{Compiled, Settings};
 use crate::recording::Dataset;
 
 /// The paper's grid, in Table 2's row order.
@@ -46,27 +47,34 @@ pub struct SweepReport {
     pub grid: Vec<SweepRow>,
 }
 
-/// Evaluates every parameter set of `grid` (the same for every class) on the selected frames,
-/// reading each frame once.
+/// Evaluates every parameter set of `grid` (the same for every class, the rest of `base` as
+/// given) on the selected frames, reading each frame once.
 pub fn sweep(
     dataset: &Dataset,
     selection: &Selection,
+    base: &Settings,
     grid: &[HdfParams],
-    pose: PoseMode,
 ) -> Result<(SweepReport, WalkStats), EvalError> {
-    for p in grid {
-        p.validate().map_err(|source| EvalError::Params {
-            class: "grid".into(),
-            source,
-        })?;
-    }
-    let mut evaluator = InstanceEvaluator::new();
+    let table = gt_class_table(dataset);
+    let compiled = grid
+        .iter()
+        .map(|&params| {
+            let settings = Settings {
+                default: params,
+                classes: Default::default(),
+                ..base.clone()
+            };
+            Compiled::new(settings, &table).map_err(EvalError::Settings)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut scorer = Scorer::new();
+    let mut results = Vec::new();
     let mut accs = vec![ClassAccumulators::default(); grid.len()];
     let stats = for_each_gt_frame(dataset, selection, |gf| {
-        for entry in gf.instances {
-            for (params, acc) in grid.iter().zip(accs.iter_mut()) {
-                let r = evaluator.evaluate(gf, entry, params, pose, false);
-                acc.add(entry.class_name, &r);
+        for (config, acc) in compiled.iter().zip(accs.iter_mut()) {
+            scorer.score_gt_boxes(gf, config, None, &mut results)?;
+            for (entry, r) in gf.instances.iter().zip(&results) {
+                acc.add(entry.class_name, r);
             }
         }
         Ok(())
@@ -84,5 +92,11 @@ pub fn sweep(
             report: acc.report(),
         })
         .collect();
-    Ok((SweepReport { pose, grid }, stats))
+    Ok((
+        SweepReport {
+            pose: base.pose,
+            grid,
+        },
+        stats,
+    ))
 }

@@ -2,6 +2,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::*;
+use crate::hdf::HdfParams;
 use crate::image::RgbImage;
 use crate::recording::writer::{mask_box_and_count, DatasetWriter, FrameToWrite, InstanceToWrite};
 use crate::recording::{GtInfo, GtPose, ModelInfo, SceneCamera};
@@ -98,14 +99,22 @@ fn write_dataset(root: &Path, with_gt: bool) {
     scene.finish().unwrap();
 }
 
+/// What `hdf3d eval` runs: the daemon's settings, every estimate scored.
+fn eval_settings(params: HdfParams) -> Settings {
+    Settings {
+        default: params,
+        min_score: 0.0,
+        min_points: 1,
+        ..Settings::default()
+    }
+}
+
 fn config(params: HdfParams) -> EvalConfig {
     EvalConfig {
         selection: Selection::default(),
-        params: ClassParams::uniform(params),
-        pose: PoseMode::Paper,
+        settings: eval_settings(params),
+        ransac: RansacParams::default(),
         dump_masks: None,
-        floor: Default::default(),
-        height_windows: Default::default(),
     }
 }
 
@@ -116,7 +125,7 @@ fn scores_a_separable_object() {
     let ds = Dataset::open(dir.path()).unwrap();
     let mut frames = 0;
     for params in crate::eval::sweep::paper_grid() {
-        let (report, stats) = evaluate(&ds, &config(params), |gf, results| {
+        let (report, stats, _) = evaluate(&ds, &config(params), |gf, results| {
             frames += 1;
             assert_eq!((gf.scene_id, gf.im_id, results.len()), (1, 4, 1));
             Ok(())
@@ -165,13 +174,8 @@ fn missing_ground_truth_is_an_error() {
         matches!(&e, EvalError::NoGroundTruth { path } if path.ends_with("scene_gt.json")),
         "{e}"
     );
-    let e = sweep::sweep(
-        &ds,
-        &Selection::default(),
-        &sweep::paper_grid(),
-        PoseMode::Paper,
-    )
-    .unwrap_err();
+    let base = eval_settings(HdfParams::default());
+    let e = sweep::sweep(&ds, &Selection::default(), &base, &sweep::paper_grid()).unwrap_err();
     assert!(matches!(e, EvalError::NoGroundTruth { .. }));
 }
 
@@ -195,10 +199,10 @@ fn selection_errors() {
         Err(EvalError::Recording(RecordingError::MissingFile { .. }))
     ));
     let mut bad = config(HdfParams::default());
-    bad.params.default.resolution = 0.0;
+    bad.settings.default.resolution = 0.0;
     assert!(matches!(
         evaluate(&ds, &bad, |_, _| Ok(())),
-        Err(EvalError::Params { .. })
+        Err(EvalError::Settings(e)) if e.field == "default.resolution"
     ));
 }
 
@@ -207,13 +211,12 @@ fn sweep_reads_each_frame_once_and_covers_the_grid() {
     let dir = tempfile::tempdir().unwrap();
     write_dataset(dir.path(), true);
     let ds = Dataset::open(dir.path()).unwrap();
-    let (report, stats) = sweep::sweep(
-        &ds,
-        &Selection::default(),
-        &sweep::paper_grid(),
-        PoseMode::Oriented,
-    )
-    .unwrap();
+    let base = Settings {
+        pose: PoseMode::Oriented,
+        ..eval_settings(HdfParams::default())
+    };
+    let (report, stats) =
+        sweep::sweep(&ds, &Selection::default(), &base, &sweep::paper_grid()).unwrap();
     assert_eq!(stats.frames, 1);
     assert_eq!(report.grid.len(), 12);
     assert!(report.grid.iter().all(|r| r.report.overall.mean_iou == 1.0));
@@ -297,15 +300,14 @@ fn write_floor_dataset(root: &Path, extrinsics: bool) {
     scene.finish().unwrap();
 }
 
-fn floor_config(source: FloorSource) -> EvalConfig {
-    EvalConfig {
-        floor: FloorOption {
-            source,
-            margin_m: 0.02,
-            ..FloorOption::default()
-        },
-        ..config(HdfParams::default())
-    }
+fn floor_config(mode: FloorMode) -> EvalConfig {
+    let mut c = config(HdfParams::default());
+    c.settings.floor = crate::perception::FloorSettings {
+        mode,
+        margin_m: 0.02,
+        ..Default::default()
+    };
+    c
 }
 
 #[test]
@@ -313,26 +315,29 @@ fn floor_removal_separates_an_object_from_the_floor() {
     let dir = tempfile::tempdir().unwrap();
     write_floor_dataset(dir.path(), true);
     let ds = Dataset::open(dir.path()).unwrap();
-    let run = |source| evaluate(&ds, &floor_config(source), |_, _| Ok(())).unwrap();
+    let run = |mode| {
+        let (r, s, _) = evaluate(&ds, &floor_config(mode), |_, _| Ok(())).unwrap();
+        (r, s)
+    };
 
     // Paper mode: the floor in front of the object shares its bin and is kept.
-    let (paper, stats) = run(FloorSource::None);
+    let (paper, stats) = run(FloorMode::Off);
     assert_eq!(stats.frames_without_floor, 0);
     let m = &paper.per_class["pallet_truck"];
     assert!(m.mean_iou < 0.7, "{m:?}");
     assert!(m.dist_error_m.unwrap() > 0.1, "{m:?}");
 
     // Floor from the extrinsics: exactly the object is kept, its box centre is the truth.
-    let (ext, stats) = run(FloorSource::Extrinsics);
+    let (ext, stats) = run(FloorMode::Extrinsics);
     assert_eq!(stats.frames_without_floor, 0);
     let m = &ext.per_class["pallet_truck"];
     assert_eq!(m.mean_iou, 1.0, "{m:?}");
     assert!(m.dist_error_m.unwrap() < 1e-9, "{m:?}");
 
     // RANSAC finds the same floor on the depth alone (every pixel sampled: the image is tiny).
-    let mut cfg = floor_config(FloorSource::Ransac);
-    cfg.floor.ransac.stride = 1;
-    let (ransac, stats) = evaluate(&ds, &cfg, |_, _| Ok(())).unwrap();
+    let mut cfg = floor_config(FloorMode::Ransac);
+    cfg.ransac.stride = 1;
+    let (ransac, stats, _) = evaluate(&ds, &cfg, |_, _| Ok(())).unwrap();
     assert_eq!(stats.frames_without_floor, 0);
     let m = &ransac.per_class["pallet_truck"];
     assert!(m.mean_iou > 0.9, "{m:?}");
@@ -344,7 +349,7 @@ fn floor_removal_needs_a_plane() {
     let dir = tempfile::tempdir().unwrap();
     write_floor_dataset(dir.path(), false);
     let ds = Dataset::open(dir.path()).unwrap();
-    let err = evaluate(&ds, &floor_config(FloorSource::Extrinsics), |_, _| Ok(())).unwrap_err();
+    let err = evaluate(&ds, &floor_config(FloorMode::Extrinsics), |_, _| Ok(())).unwrap_err();
     assert!(
         matches!(
             err,
@@ -360,17 +365,18 @@ fn floor_removal_needs_a_plane() {
     let dir = tempfile::tempdir().unwrap();
     write_dataset(dir.path(), true);
     let ds = Dataset::open(dir.path()).unwrap();
-    let (paper, _) = evaluate(&ds, &config(HdfParams::default()), |_, _| Ok(())).unwrap();
-    let mut strict = floor_config(FloorSource::Ransac);
-    strict.floor.ransac.min_inlier_share = 1.0;
-    let (ransac, stats) = evaluate(&ds, &strict, |_, _| Ok(())).unwrap();
+    let (paper, _, _) = evaluate(&ds, &config(HdfParams::default()), |_, _| Ok(())).unwrap();
+    let mut strict = floor_config(FloorMode::Ransac);
+    strict.ransac.min_inlier_share = 1.0;
+    strict.settings.floor.classes = vec!["pallet".into()];
+    let (ransac, stats, _) = evaluate(&ds, &strict, |_, _| Ok(())).unwrap();
     assert_eq!(stats.frames_without_floor, 1);
     assert_eq!(paper, ransac);
-    let mut bad = floor_config(FloorSource::Ransac);
-    bad.floor.margin_m = f64::NAN;
+    let mut bad = floor_config(FloorMode::Ransac);
+    bad.settings.floor.margin_m = f64::NAN;
     assert!(matches!(
         evaluate(&ds, &bad, |_, _| Ok(())),
-        Err(EvalError::FloorMargin(_))
+        Err(EvalError::Settings(e)) if e.field == "floor.margin_m"
     ));
 }
 
@@ -407,4 +413,92 @@ fn max_depth_leaves_out_farther_instances() {
             Err(EvalError::MaxDepth(_))
         ));
     }
+}
+
+/// The daemon's pipeline and `eval` give identical 3D detections for the same frames and
+/// settings: `eval`'s scorer and the daemon's `FrameProcessor` (with the `ground_truth`
+/// detector on the recorded source's frames) run the one perception core.
+#[test]
+fn the_daemon_and_eval_give_identical_detections() {
+    use crate::daemon::pipeline::FrameProcessor;
+    use crate::source::FrameSource as _;
+    // A generated warehouse recording: stacked pallets, floors, every class.
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    crate::synth::dataset::write_dataset(&crate::synth::dataset::SynthConfig {
+        out: root.to_path_buf(),
+        scenes: 2,
+        images_per_scene: 2,
+        seed: 7,
+        sensor: crate::synth::sensor::SensorKind::Kinect,
+        width: 160,
+        height: 120,
+        labels: crate::synth::dataset::LabelPolicy::default_for(160, 120),
+    })
+    .unwrap();
+    let ds = Dataset::open(root).unwrap();
+    let mut s = Settings {
+        pose: PoseMode::Oriented,
+        ..Settings::default()
+    };
+    s.classes.insert(
+        "pallet".into(),
+        HdfParams {
+            resolution: 10.0,
+            ..Default::default()
+        },
+    );
+    s.height_windows.insert("pallet".into(), 0.2);
+    s.floor = crate::perception::FloorSettings {
+        mode: FloorMode::Ransac,
+        ..Default::default()
+    };
+    let cfg = EvalConfig {
+        selection: Selection::default(),
+        settings: s,
+        ransac: RansacParams::default(),
+        dump_masks: None,
+    };
+    let compiled = cfg.compile(&gt_class_table(&ds)).unwrap();
+    let mut from_eval = Vec::new();
+    let mut scorer = Scorer::new();
+    let mut results = Vec::new();
+    for_each_gt_frame(&ds, &cfg.selection, |gf| {
+        scorer.gt_detections(gf, &compiled, None)?;
+        let out = scorer.run(gf, &compiled, Some, None, |i, r| {
+            results.push((i, r));
+        })?;
+        from_eval.push(out.to_vec());
+        Ok(())
+    })
+    .unwrap();
+
+    let mut from_daemon = Vec::new();
+    for scene in ds.scene_ids("test").unwrap() {
+        let mut source =
+            crate::source::recorded::RecordedSource::open(root, "test", Some(scene), 1000.0, false)
+                .unwrap();
+        let mut detector =
+            crate::daemon::make_detector("ground_truth", source.class_names(), None).unwrap();
+        let daemon_cfg = Compiled::new(cfg.settings.clone(), detector.class_names()).unwrap();
+        let mut p = FrameProcessor::new("r", "c");
+        let mut frame = CameraFrame::default();
+        while source.next_frame(&mut frame).unwrap() {
+            p.process(detector.as_mut(), &frame, &daemon_cfg).unwrap();
+            from_daemon.push(p.out.detections.clone());
+        }
+    }
+    // Eval skips instances without visible pixels, the ground-truth detector boxes whatever
+    // has a visible box: compare the detections eval's instances produced.
+    assert!(!from_eval.is_empty());
+    assert_eq!(from_eval.len(), from_daemon.len());
+    let mut compared = 0;
+    for (e, d) in from_eval.iter().zip(&from_daemon) {
+        for det in e {
+            assert!(d.contains(det), "{det:?} not in the daemon's {d:?}");
+            compared += 1;
+        }
+    }
+    assert!(compared >= 10, "{compared}");
+    assert!(results.iter().any(|(_, r)| r.pose.is_some()));
 }

@@ -6,7 +6,7 @@
 //! from a camera's world-to-camera extrinsics (world Z up, floor at Z = 0), from a camera height
 //! and pitch, or fitted to a depth frame with a bounded, deterministic RANSAC ([`FloorFitter`]);
 //! and [`write_floor_mask`], the image-sized mask of pixels within a margin of the plane, for
-//! [`crate::hdf::Roi::excluding`]. Pure: no I/O. Reusable buffers, no allocation once warm.
+//! the perception core (which leaves those pixels out of a box's region). Pure: no I/O. Reusable buffers, no allocation once warm.
 
 use nalgebra::{Matrix3, SymmetricEigen, Vector3};
 
@@ -91,14 +91,14 @@ pub fn write_floor_mask(
     let (w, h) = (depth.width, depth.height);
     mask_out.clear();
     mask_out.resize(w * h, 0);
-    if !intrinsics.is_valid() || depth.depth_m.len() < w * h || !margin_m.is_finite() {
+    if !intrinsics.is_valid() || depth.len() < w * h || !margin_m.is_finite() {
         return 0;
     }
     let mut floor = 0;
     for v in 0..h {
-        let row = &depth.depth_m[v * w..(v + 1) * w];
         let out = &mut mask_out[v * w..(v + 1) * w];
-        for (u, (&z, m)) in row.iter().zip(out.iter_mut()).enumerate() {
+        for (u, m) in out.iter_mut().enumerate() {
+            let z = depth.metres_at_index(v * w + u);
             if is_valid_depth(z) {
                 let p = intrinsics.back_project(u as f64, v as f64, z);
                 if plane.signed_distance_m(p).abs() <= margin_m {
@@ -170,7 +170,7 @@ impl FloorFitter {
         params: &RansacParams,
     ) -> Option<FloorPlane> {
         let (w, h) = (depth.width, depth.height);
-        if !intrinsics.is_valid() || depth.depth_m.len() < w * h {
+        if !intrinsics.is_valid() || depth.len() < w * h {
             return None;
         }
         let stride = params.stride.max(1);
@@ -180,7 +180,7 @@ impl FloorFitter {
         self.grid_pos.clear();
         for (gy, v) in (0..h).step_by(stride).enumerate() {
             for (gx, u) in (0..w).step_by(stride).enumerate() {
-                let z = depth.depth_m[v * w + u];
+                let z = depth.metres_at_index(v * w + u);
                 if is_valid_depth(z) {
                     self.grid.push(self.points.len());
                     self.grid_pos.push((gx, gy));

@@ -15,8 +15,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::hdf::{HdfDecision, Roi};
-use crate::image::DepthImage;
+use std::ops::RangeInclusive;
+
+use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, Roi};
 
 pub mod floor;
 pub mod oriented;
@@ -32,15 +33,16 @@ pub struct Intrinsics {
 }
 
 impl Intrinsics {
-    /// Whether the focal lengths are finite and non-zero and the centre finite (so that
-    /// back-projection never divides by zero or produces NaN).
+    /// Whether the focal lengths are finite and positive and the centre finite (so that
+    /// back-projection never divides by zero or produces NaN, and X grows to the right and Y
+    /// downwards, as every camera's does).
     pub fn is_valid(&self) -> bool {
         self.fx.is_finite()
             && self.fy.is_finite()
             && self.cx.is_finite()
             && self.cy.is_finite()
-            && self.fx != 0.0
-            && self.fy != 0.0
+            && self.fx > 0.0
+            && self.fy > 0.0
     }
 
     /// The camera-frame point of pixel `(u, v)` at planar depth `z_m`:
@@ -68,7 +70,7 @@ impl Intrinsics {
 }
 
 /// How the 3D box and yaw are estimated.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum PoseMode {
     /// The paper's axis-aligned box and Point I / Point II yaw.
@@ -92,108 +94,106 @@ pub struct Pose3D {
     pub points: usize,
 }
 
-/// Reusable pose state (the oriented mode keeps its point buffer here).
+/// Reusable pose state: the per-row and per-column extremes of the kept depth keys, and the
+/// oriented mode's point buffers.
 #[derive(Debug, Default, Clone)]
 pub struct PoseEstimator {
-    /// Per box column: nearest and farthest kept depth.
-    cols: Vec<[f64; 2]>,
-    /// Per box column: its image column as `f64`.
-    us: Vec<f64>,
+    ext16: Extremes<u16>,
+    ext32: Extremes<u32>,
     xz: Vec<[f64; 2]>,
     hull: Vec<[f64; 2]>,
 }
 
-/// Running axis-aligned bounds and the Point I / Point II candidates of the paper's pose.
-///
-/// No division per point: `X = (u - cx) Z / fx` is kept as its numerator `a = (u - cx) Z` times
-/// the sign of `fx` (exact), and divided by `|fx|` only where needed. Correctly rounded
-/// division by a positive number is monotone and sign-symmetric, so `min X` is `min a / |fx|`,
-/// bit for bit; Point I (smallest X, first in row-major order on ties of the rounded X) is only
-/// re-checked, with one division, when a point's numerator is smaller than the current Point
-/// I's, since a larger numerator can never round to a smaller X.
-#[derive(Debug, Clone, Copy)]
-struct PaperAccumulator {
-    cx: f64,
-    cy: f64,
-    /// Sign of fx and fy.
-    sx: f64,
-    sy: f64,
-    fx_abs: f64,
-    fy_abs: f64,
-    /// Bounds of (signed X numerator, signed Y numerator, Z).
-    min: [f64; 3],
-    max: [f64; 3],
-    /// Point I: (X, X numerator, Z).
-    leftmost: [f64; 3],
-    /// Point II: (X numerator, Z).
-    closest: [f64; 2],
-    points: usize,
+/// Per box row and column: the smallest and largest kept key (`MAX` / `0` where none is kept).
+#[derive(Debug, Default, Clone)]
+struct Extremes<K> {
+    row_lo: Vec<K>,
+    row_hi: Vec<K>,
+    col_lo: Vec<K>,
+    col_hi: Vec<K>,
 }
 
-impl PaperAccumulator {
-    fn new(k: &Intrinsics) -> Self {
-        Self {
-            cx: k.cx,
-            cy: k.cy,
-            sx: k.fx.signum(),
-            sy: k.fy.signum(),
-            fx_abs: k.fx.abs(),
-            fy_abs: k.fy.abs(),
-            min: [f64::INFINITY; 3],
-            max: [f64::NEG_INFINITY; 3],
-            leftmost: [f64::INFINITY, f64::INFINITY, 0.0],
-            closest: [0.0, f64::INFINITY],
-            points: 0,
-        }
-    }
+/// The pixel types the pose reads, each with its scratch buffers.
+trait PosePixel: Pixel {
+    fn extremes(est: &mut PoseEstimator) -> &mut Extremes<Self::Key>;
+}
 
-    /// Adds the kept pixel `(u, v)` at valid depth `z` (finite, > 0).
-    #[inline]
-    fn add(&mut self, u: f64, v: f64, z: f64) {
-        let p = [(u - self.cx) * z * self.sx, (v - self.cy) * z * self.sy, z];
-        // Plain comparisons (no NaN can occur here) compile to min/max instructions.
-        for ((lo, hi), &c) in self.min.iter_mut().zip(self.max.iter_mut()).zip(&p) {
-            if c < *lo {
-                *lo = c;
-            }
-            if c > *hi {
-                *hi = c;
-            }
-        }
-        // Strict comparisons keep the first point in row-major order on ties.
-        if p[0] < self.leftmost[1] {
-            let x = p[0] / self.fx_abs;
-            if x < self.leftmost[0] {
-                self.leftmost = [x, p[0], z];
-            }
-        }
-        if z < self.closest[1] {
-            self.closest = [p[0], z];
-        }
-        self.points += 1;
+impl PosePixel for u16 {
+    fn extremes(est: &mut PoseEstimator) -> &mut Extremes<u16> {
+        &mut est.ext16
     }
+}
 
-    fn finish(&self) -> Option<Pose3D> {
-        if self.points == 0 {
-            return None;
+impl PosePixel for f32 {
+    fn extremes(est: &mut PoseEstimator) -> &mut Extremes<u32> {
+        &mut est.ext32
+    }
+}
+
+impl<K: Copy + Ord + Default> Extremes<K> {
+    /// One pass over the region: the extremes of the keys in `keys` (and inside the mask).
+    /// Returns the number of kept pixels. Branch-free per pixel, so it vectorises.
+    fn fill<P: Pixel<Key = K>>(
+        &mut self,
+        view: &DepthView<'_, P>,
+        roi: &Roi<'_>,
+        keys: &RangeInclusive<K>,
+    ) -> usize {
+        let b = roi.bbox;
+        let (none_lo, none_hi) = (P::MAX_KEY, K::default());
+        for (v, fill) in [(&mut self.row_lo, none_lo), (&mut self.row_hi, none_hi)] {
+            v.clear();
+            v.resize(b.height(), fill);
         }
-        let scale = [self.fx_abs, self.fy_abs, 1.0];
-        let mut center_m = [0.0; 3];
-        let mut size_m = [0.0; 3];
-        for a in 0..3 {
-            let (lo, hi) = (self.min[a] / scale[a], self.max[a] / scale[a]);
-            center_m[a] = (lo + hi) / 2.0;
-            size_m[a] = hi - lo;
+        for (v, fill) in [(&mut self.col_lo, none_lo), (&mut self.col_hi, none_hi)] {
+            v.clear();
+            v.resize(b.width(), fill);
         }
-        let [x1, _, z1] = self.leftmost;
-        let [a2, z2] = self.closest;
-        let x2 = a2 / self.fx_abs;
-        Some(Pose3D {
-            center_m,
-            size_m,
-            yaw_rad: (z2 - z1).atan2(x2 - x1),
-            points: self.points,
-        })
+        let (lo, hi) = (*keys.start(), *keys.end());
+        let mut points = 0usize;
+        let (row_lo, row_hi) = (&mut self.row_lo, &mut self.row_hi);
+        let (col_lo, col_hi) = (&mut self.col_lo[..], &mut self.col_hi[..]);
+        roi.for_each_row(view, |v, row, mask| {
+            let (mut rl, mut rh, mut n) = (none_lo, none_hi, 0u32);
+            let mut step = |i: usize, k: K, inside: bool| {
+                let keep = inside & (lo <= k) & (k <= hi);
+                let kl = if keep { k } else { none_lo };
+                let kh = if keep { k } else { none_hi };
+                rl = rl.min(kl);
+                rh = rh.max(kh);
+                n += u32::from(keep);
+                col_lo[i] = col_lo[i].min(kl);
+                col_hi[i] = col_hi[i].max(kh);
+            };
+            match mask {
+                None => {
+                    for (i, &p) in row.iter().enumerate() {
+                        step(i, p.key(), true);
+                    }
+                }
+                Some(m) => {
+                    for (i, (&p, &mv)) in row.iter().zip(m).enumerate() {
+                        step(i, p.key(), mv != 0);
+                    }
+                }
+            }
+            row_lo[v - b.y1] = rl;
+            row_hi[v - b.y1] = rh;
+            points += n as usize;
+        });
+        points
+    }
+}
+
+/// The bounds of `a * z` over a set of depths whose smallest is `z_lo` and largest `z_hi`: a
+/// product with a fixed factor is monotone in `z` (correctly rounded multiplication is
+/// monotone), so its extremes are at the extreme depths, bit for bit the per-point ones.
+#[inline]
+fn product_bounds(a: f64, z_lo: f64, z_hi: f64) -> (f64, f64) {
+    if a >= 0.0 {
+        (a * z_lo, a * z_hi)
+    } else {
+        (a * z_hi, a * z_lo)
     }
 }
 
@@ -202,103 +202,176 @@ impl PoseEstimator {
         Self::default()
     }
 
-    /// Estimates the pose of the pixels of `roi` that `decision` keeps. `None` when no pixel is
-    /// kept (or the intrinsics cannot back-project).
+    /// Estimates the pose of the pixels of `roi` whose depth lies in `kept` (the filter's
+    /// decision). `None` when no pixel is kept, or the intrinsics cannot back-project.
     pub fn estimate(
         &mut self,
         depth: &DepthImage,
         roi: &Roi<'_>,
-        decision: &HdfDecision,
+        kept: &DepthRange,
         intrinsics: &Intrinsics,
         mode: PoseMode,
     ) -> Option<Pose3D> {
-        if !intrinsics.is_valid() {
+        if !intrinsics.is_valid() || roi.check(depth.width, depth.height).is_err() {
             return None;
         }
-        let (lo, hi) = decision.kept_interval()?;
-        let keeps = |d: f64| lo <= d && d <= hi;
-        match mode {
-            PoseMode::Paper => {
-                let mut acc = PaperAccumulator::new(intrinsics);
-                if roi.mask.is_none() && roi.exclude.is_none() {
-                    // Plain box, row by row: the column coordinates converted once per call.
-                    let (x1, y1) = (roi.bbox.x1, roi.bbox.y1);
-                    self.us.clear();
-                    self.us.extend((x1..=roi.bbox.x2).map(|u| u as f64));
-                    let us = &self.us[..];
-                    let mut v = y1 as f64;
-                    roi.for_each_row(depth, |row| {
-                        for (&u, &d) in us.iter().zip(row) {
-                            if keeps(d) {
-                                acc.add(u, v, d);
-                            }
-                        }
-                        v += 1.0;
-                    });
-                } else {
-                    roi.for_each(depth, |u, v, d| {
-                        if keeps(d) {
-                            acc.add(u as f64, v as f64, d);
-                        }
-                    });
+        with_depth_view!(depth, |view| self
+            .estimate_view(&view, roi, kept, intrinsics, mode))
+    }
+
+    fn estimate_view<P: PosePixel>(
+        &mut self,
+        view: &DepthView<'_, P>,
+        roi: &Roi<'_>,
+        kept: &DepthRange,
+        k: &Intrinsics,
+        mode: PoseMode,
+    ) -> Option<Pose3D> {
+        let keys = view.key_range(kept)?;
+        let mut ext = std::mem::take(P::extremes(self));
+        let points = ext.fill(view, roi, &keys);
+        let pose = (points > 0).then(|| match mode {
+            PoseMode::Paper => paper_pose(view, roi, &keys, &ext, k, points),
+            PoseMode::Oriented => self.oriented_pose(view, roi, &ext, k, points),
+        });
+        *P::extremes(self) = ext;
+        pose
+    }
+
+    /// Ours: yaw and the X-Z extents from the minimum-area rectangle of the kept points seen
+    /// from above. In the X-Z plane every point of one pixel column lies on that column's ray,
+    /// so only its nearest and farthest points can be hull vertices.
+    fn oriented_pose<P: Pixel>(
+        &mut self,
+        view: &DepthView<'_, P>,
+        roi: &Roi<'_>,
+        ext: &Extremes<P::Key>,
+        k: &Intrinsics,
+        points: usize,
+    ) -> Pose3D {
+        let (min_y, max_y) = y_bounds(view, roi, ext, k);
+        self.xz.clear();
+        for (i, (&lo, &hi)) in ext.col_lo.iter().zip(&ext.col_hi).enumerate() {
+            if lo <= hi {
+                let u = (roi.bbox.x1 + i) as f64;
+                for z in [view.metres(lo), view.metres(hi)] {
+                    self.xz.push([(u - k.cx) * z / k.fx, z]);
                 }
-                acc.finish()
-            }
-            PoseMode::Oriented => {
-                // In the X-Z plane every point of one pixel column lies on that column's ray
-                // (X = (u - cx) Z / fx), so only its nearest and farthest points can be hull
-                // vertices: keep those two per column instead of every point.
-                let (x1, w) = (roi.bbox.x1, roi.bbox.width());
-                let mut min_y = f64::INFINITY;
-                let mut max_y = f64::NEG_INFINITY;
-                let mut points = 0usize;
-                self.cols.clear();
-                self.cols.resize(w, [f64::INFINITY, f64::NEG_INFINITY]);
-                let cols = &mut self.cols;
-                // Y's numerator (v - cy) Z times the sign of fy, divided once at the end: the
-                // same bounds bit for bit (see `PaperAccumulator`).
-                let (sy, fy_abs) = (intrinsics.fy.signum(), intrinsics.fy.abs());
-                roi.for_each(depth, |u, v, d| {
-                    if keeps(d) {
-                        let b = (v as f64 - intrinsics.cy) * d * sy;
-                        if b < min_y {
-                            min_y = b;
-                        }
-                        if b > max_y {
-                            max_y = b;
-                        }
-                        let c = &mut cols[u - x1];
-                        if d < c[0] {
-                            c[0] = d;
-                        }
-                        if d > c[1] {
-                            c[1] = d;
-                        }
-                        points += 1;
-                    }
-                });
-                if points == 0 {
-                    return None;
-                }
-                let (min_y, max_y) = (min_y / fy_abs, max_y / fy_abs);
-                self.xz.clear();
-                for (i, c) in self.cols.iter().enumerate() {
-                    if c[0] <= c[1] {
-                        let u = (x1 + i) as f64;
-                        for z in [c[0], c[1]] {
-                            self.xz.push([(u - intrinsics.cx) * z / intrinsics.fx, z]);
-                        }
-                    }
-                }
-                let rect = oriented::min_area_rect(&mut self.xz, &mut self.hull);
-                Some(Pose3D {
-                    center_m: [rect.center[0], (min_y + max_y) / 2.0, rect.center[1]],
-                    size_m: [rect.length, max_y - min_y, rect.width],
-                    yaw_rad: rect.yaw_rad,
-                    points,
-                })
             }
         }
+        let rect = oriented::min_area_rect(&mut self.xz, &mut self.hull);
+        Pose3D {
+            center_m: [rect.center[0], (min_y + max_y) / 2.0, rect.center[1]],
+            size_m: [rect.length, max_y - min_y, rect.width],
+            yaw_rad: rect.yaw_rad,
+            points,
+        }
+    }
+}
+
+/// The bounds of camera Y (`(v - cy) Z / fy`) over the kept points, from each row's extremes.
+fn y_bounds<P: Pixel>(
+    view: &DepthView<'_, P>,
+    roi: &Roi<'_>,
+    ext: &Extremes<P::Key>,
+    k: &Intrinsics,
+) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for (j, (&zl, &zh)) in ext.row_lo.iter().zip(&ext.row_hi).enumerate() {
+        if zl <= zh {
+            let a = (roi.bbox.y1 + j) as f64 - k.cy;
+            let (l, h) = product_bounds(a, view.metres(zl), view.metres(zh));
+            lo = lo.min(l);
+            hi = hi.max(h);
+        }
+    }
+    (lo / k.fy, hi / k.fy)
+}
+
+/// The paper's pose (Section III.C as `shared/docs/hdf-reference.md` pins it down) from the
+/// kept points' extremes, bit for bit the per-point computation: the axis-aligned box of the
+/// points `X = (u - cx) Z / fx`, `Y = (v - cy) Z / fy`, and the yaw from Point I (smallest X,
+/// first in row-major order on ties) to Point II (smallest Z, likewise). Only the columns that
+/// hold Point I's X and the first row that holds Point II's Z are read again.
+fn paper_pose<P: Pixel>(
+    view: &DepthView<'_, P>,
+    roi: &Roi<'_>,
+    keys: &RangeInclusive<P::Key>,
+    ext: &Extremes<P::Key>,
+    k: &Intrinsics,
+    points: usize,
+) -> Pose3D {
+    let b = roi.bbox;
+    let (min_y, max_y) = y_bounds(view, roi, ext, k);
+    // X: per column, the numerator (u - cx) Z at the column's extreme depths.
+    let (mut min_xn, mut max_xn) = (f64::INFINITY, f64::NEG_INFINITY);
+    let mut min_x = f64::INFINITY;
+    for (i, (&zl, &zh)) in ext.col_lo.iter().zip(&ext.col_hi).enumerate() {
+        if zl <= zh {
+            let a = (b.x1 + i) as f64 - k.cx;
+            let (l, h) = product_bounds(a, view.metres(zl), view.metres(zh));
+            min_xn = min_xn.min(l);
+            max_xn = max_xn.max(h);
+            min_x = min_x.min(l / k.fx);
+        }
+    }
+    let z_lo_key = ext.row_lo.iter().copied().min().unwrap_or(P::MAX_KEY);
+    let z_hi_key = ext.row_hi.iter().copied().max().unwrap_or_default();
+    let (min_z, max_z) = (view.metres(z_lo_key), view.metres(z_hi_key));
+
+    // Point I: the first kept pixel in row-major order whose X is the smallest. Only columns
+    // whose smallest X is it can hold one; in each, the first such pixel from the top.
+    let inside = |u: usize, v: usize| -> Option<P::Key> {
+        let key = view.data[v * view.width + u].key();
+        let m = roi
+            .mask
+            .is_none_or(|m| m[(v - b.y1) * b.width() + (u - b.x1)] != 0);
+        (m && keys.contains(&key)).then_some(key)
+    };
+    let mut point_i: Option<(usize, usize, f64)> = None; // (v, u, Z)
+    for (i, (&zl, &zh)) in ext.col_lo.iter().zip(&ext.col_hi).enumerate() {
+        if zl > zh {
+            continue;
+        }
+        let u = b.x1 + i;
+        let a = u as f64 - k.cx;
+        let z_at_min = if a >= 0.0 { zl } else { zh };
+        if (a * view.metres(z_at_min)) / k.fx != min_x {
+            continue;
+        }
+        let limit = point_i.map_or(b.y2, |(v, _, _)| v);
+        for v in b.y1..=limit {
+            if let Some(key) = inside(u, v) {
+                let z = view.metres(key);
+                if (a * z) / k.fx == min_x {
+                    if point_i.is_none_or(|(pv, pu, _)| (v, u) < (pv, pu)) {
+                        point_i = Some((v, u, z));
+                    }
+                    break;
+                }
+            }
+        }
+    }
+    // Point II: the first kept pixel in row-major order at the smallest Z (keys up to the last
+    // one with the same metres).
+    let z_tie = P::key_at_most(min_z, view.scale).unwrap_or(z_lo_key);
+    let mut x2 = 0.0;
+    if let Some(j) = ext.row_lo.iter().position(|&zl| zl <= z_tie) {
+        let v = b.y1 + j;
+        if let Some(u) = (b.x1..=b.x2).find(|&u| inside(u, v).is_some_and(|key| key <= z_tie)) {
+            x2 = ((u as f64 - k.cx) * min_z) / k.fx;
+        }
+    }
+    let (x1, z1) = point_i.map_or((min_x, min_z), |(_, _, z)| (min_x, z));
+    Pose3D {
+        center_m: [
+            (min_xn / k.fx + max_xn / k.fx) / 2.0,
+            (min_y + max_y) / 2.0,
+            (min_z + max_z) / 2.0,
+        ],
+        size_m: [max_xn / k.fx - min_xn / k.fx, max_y - min_y, max_z - min_z],
+        yaw_rad: (min_z - z1).atan2(x2 - x1),
+        points,
     }
 }
 

@@ -5,8 +5,7 @@
 //! drawn around covers most of its box, its neighbours only the box's edges.
 
 use super::Intrinsics;
-use crate::hdf::{HdfDecision, Roi};
-use crate::image::DepthImage;
+use crate::image::{with_depth_view, DepthImage, DepthRange, Roi};
 
 /// Reusable state of the height window: the kept pixels' heights and the box-local mask.
 #[derive(Debug, Default, Clone)]
@@ -21,7 +20,7 @@ impl HeightWindow {
         Self::default()
     }
 
-    /// Narrows the pixels of `roi` that `decision` keeps to the `height_m` band of camera Y
+    /// Narrows the pixels of `roi` whose depth lies in `kept` to the `height_m` band of camera Y
     /// with the most of them (the lowest such band on ties). Returns the band `(top, bottom)`
     /// in metres; [`HeightWindow::mask`] then holds the box-local mask (255 = kept) for
     /// [`Roi::masked`]. `None` when nothing is kept, the intrinsics cannot back-project or
@@ -30,22 +29,23 @@ impl HeightWindow {
         &mut self,
         depth: &DepthImage,
         roi: &Roi<'_>,
-        decision: &HdfDecision,
+        kept: &DepthRange,
         k: &Intrinsics,
         height_m: f64,
     ) -> Option<(f64, f64)> {
         if !(k.is_valid() && height_m.is_finite() && height_m > 0.0) {
             return None;
         }
-        let (lo, hi) = decision.kept_interval()?;
         let b = roi.bbox;
         let w = b.width();
         self.points.clear();
-        roi.for_each(depth, |u, v, d| {
-            if lo <= d && d <= hi {
-                let y = (v as f64 - k.cy) * d / k.fy;
-                self.points.push((y, (v - b.y1) * w + (u - b.x1)));
-            }
+        let points = &mut self.points;
+        with_depth_view!(depth, |view| {
+            let keys = view.key_range(kept)?;
+            roi.for_each_kept(&view, &keys, |u, v, key| {
+                let y = (v as f64 - k.cy) * view.metres(key) / k.fy;
+                points.push((y, (v - b.y1) * w + (u - b.x1)));
+            });
         });
         if self.points.is_empty() {
             return None;
@@ -94,12 +94,8 @@ pub(crate) mod tests {
             cx: 50.0,
             cy: 50.0,
         };
-        let mut depth = DepthImage::new(100, 100);
-        for v in 0..100 {
-            for u in 0..100 {
-                depth.depth_m[v * 100 + u] = if v == 47 || v == 56 { 0.0 } else { 2.0 };
-            }
-        }
+        let depth =
+            DepthImage::metres_from_fn(100, 100, |_, v| if v == 47 || v == 56 { 0.0 } else { 2.0 });
         let bbox = PixelBox {
             x1: 20,
             y1: 46,
@@ -113,12 +109,7 @@ pub(crate) mod tests {
     fn keeps_the_band_the_box_is_drawn_around() {
         let (depth, k, bbox) = stacked_pallets();
         let roi = Roi::boxed(bbox);
-        let all = HdfDecision::KeepAll {
-            bins: 1,
-            valid: bbox.area(),
-            min_m: 2.0,
-            max_m: 2.0,
-        };
+        let all = DepthRange::ALL;
         let mut hw = HeightWindow::new();
         // A 0.15 m window spans 8 rows (0.14 m from the first to the last): only the middle
         // pallet's band holds 8 rows of points; any band reaching a neighbour holds 7.
@@ -135,7 +126,16 @@ pub(crate) mod tests {
             .all(|row| row.iter().all(|&m| m == row[0])));
         // Nothing kept, bad height, bad intrinsics: None.
         assert!(hw
-            .narrow(&depth, &roi, &HdfDecision::Empty, &k, 0.15)
+            .narrow(
+                &depth,
+                &roi,
+                &DepthRange {
+                    lo_m: 3.0,
+                    hi_m: 4.0
+                },
+                &k,
+                0.15
+            )
             .is_none());
         assert!(hw.narrow(&depth, &roi, &all, &k, 0.0).is_none());
         assert!(hw.narrow(&depth, &roi, &all, &k, f64::NAN).is_none());

@@ -13,18 +13,20 @@ fn whole(depth: &DepthImage) -> Roi<'static> {
     })
 }
 
-fn keep_all(depth: &DepthImage) -> HdfDecision {
-    let valid = depth
-        .depth_m
-        .iter()
-        .filter(|&&d| crate::image::is_valid_depth(d))
-        .count();
-    HdfDecision::KeepAll {
-        bins: 1,
-        valid,
-        min_m: 0.0,
-        max_m: 0.0,
-    }
+/// Every reading kept.
+fn keep_all(_depth: &DepthImage) -> DepthRange {
+    DepthRange::ALL
+}
+
+/// Nothing kept.
+const NONE: DepthRange = DepthRange {
+    lo_m: 5.0,
+    hi_m: 4.0,
+};
+
+/// Metric depth from rows of values.
+fn metres(width: usize, height: usize, m: &[f32]) -> DepthImage {
+    DepthImage::from_metres(width, height, m.to_vec()).unwrap()
 }
 
 #[test]
@@ -35,8 +37,7 @@ fn paper_pose_of_a_flat_patch() {
         cx: 1.0,
         cy: 1.0,
     };
-    let mut depth = DepthImage::new(3, 3);
-    depth.depth_m.iter_mut().for_each(|d| *d = 2.0);
+    let depth = DepthImage::metres_from_fn(3, 3, |_, _| 2.0);
     let pose = PoseEstimator::new()
         .estimate(
             &depth,
@@ -67,15 +68,15 @@ fn unit_k() -> Intrinsics {
 /// - X = -2 at (1, 0) with Z = 2 and at (0, 1) with Z = 1: Point I is (1, 0), first in row order;
 /// - Z = 1 at (0, 1) with X = -2 and at (1, 1) with X = -1: Point II is (0, 1).
 fn tie_image() -> DepthImage {
-    DepthImage {
-        width: 4,
-        height: 3,
-        depth_m: vec![
+    metres(
+        4,
+        3,
+        &[
             0.0, 2.0, 3.0, 1.5, //
             1.0, 1.0, 3.0, 2.0, //
             0.0, 0.0, 1.5, 0.0,
         ],
-    }
+    )
 }
 
 #[test]
@@ -110,11 +111,7 @@ fn paper_yaw_is_the_signed_angle_from_point_i_to_point_ii() {
         cy: 0.0,
     };
     // X = u Z. Point I: (0, 0) at Z = 4 -> (0, 4). Point II: (2, 0) at Z = 1 -> (2, 1).
-    let depth = DepthImage {
-        width: 3,
-        height: 1,
-        depth_m: vec![4.0, 3.0, 1.0],
-    };
+    let depth = metres(3, 1, &[4.0, 3.0, 1.0]);
     let pose = PoseEstimator::new()
         .estimate(
             &depth,
@@ -127,11 +124,7 @@ fn paper_yaw_is_the_signed_angle_from_point_i_to_point_ii() {
     assert_eq!(pose.yaw_rad, (1.0f64 - 4.0).atan2(2.0 - 0.0));
     assert!(pose.yaw_rad < 0.0);
     // Mirror it: the closest point now left of a far right end, positive yaw.
-    let depth = DepthImage {
-        width: 3,
-        height: 1,
-        depth_m: vec![1.0, 3.0, 4.0],
-    };
+    let depth = metres(3, 1, &[1.0, 3.0, 4.0]);
     let pose = PoseEstimator::new()
         .estimate(
             &depth,
@@ -148,18 +141,9 @@ fn paper_yaw_is_the_signed_angle_from_point_i_to_point_ii() {
 #[test]
 fn paper_pose_uses_only_kept_pixels() {
     let depth = tie_image();
-    let decision = HdfDecision::Region {
-        bins: 3,
-        valid: 8,
-        regions: 1,
-        chosen: crate::hdf::PeakRegion {
-            peak: 1,
-            left: 0,
-            right: 1,
-            count: 6,
-        },
-        lower_m: 1.5,
-        upper_m: 2.0,
+    let decision = DepthRange {
+        lo_m: 1.5,
+        hi_m: 2.0,
     };
     let pose = PoseEstimator::new()
         .estimate(
@@ -174,9 +158,8 @@ fn paper_pose_uses_only_kept_pixels() {
     assert_eq!(pose.points, 4);
     assert_eq!(pose.size_m[2], 0.5);
     // Nothing kept, or unusable intrinsics: no pose.
-    let none = HdfDecision::Empty;
     assert!(PoseEstimator::new()
-        .estimate(&depth, &whole(&depth), &none, &unit_k(), PoseMode::Paper)
+        .estimate(&depth, &whole(&depth), &NONE, &unit_k(), PoseMode::Paper)
         .is_none());
     let bad = Intrinsics {
         fx: 0.0,
@@ -205,7 +188,7 @@ fn top_face(yaw: f64, cx_m: f64, cz_m: f64) -> (DepthImage, Intrinsics) {
         cy: 239.5,
     };
     let (w, h) = (640, 480);
-    let mut depth = DepthImage::new(w, h);
+    let mut m = vec![0.0f32; w * h];
     let (c, s) = (yaw.cos(), yaw.sin());
     for v in 0..h {
         let dv = v as f64 - k.cy;
@@ -220,11 +203,11 @@ fn top_face(yaw: f64, cx_m: f64, cz_m: f64) -> (DepthImage, Intrinsics) {
             let along = dx * c + dz * s;
             let across = -dx * s + dz * c;
             if along.abs() <= 0.6 && across.abs() <= 0.4 {
-                depth.depth_m[v * w + u] = z;
+                m[v * w + u] = z as f32;
             }
         }
     }
-    (depth, k)
+    (DepthImage::from_metres(w, h, m).unwrap(), k)
 }
 
 #[test]
@@ -260,7 +243,8 @@ fn oriented_pose_recovers_a_rotated_box() {
             pose.size_m
         );
         assert!((pose.center_m[0] - 0.3).abs() < 0.03 && (pose.center_m[2] - 3.0).abs() < 0.03);
-        assert!(pose.size_m[1].abs() < 1e-9, "a flat face has no height");
+        // f32 depth: the face's points lie within a few f32 roundings of Y = 1.
+        assert!(pose.size_m[1].abs() < 1e-6, "a flat face has no height");
         // The paper's axis-aligned box on the same points is as large as the rotated footprint.
         let paper = PoseEstimator::new()
             .estimate(
@@ -281,19 +265,28 @@ fn oriented_pose_recovers_a_rotated_box() {
     }
 }
 
-/// The paper's pose written the obvious way: every kept pixel back-projected with two
-/// divisions, NaN-aware min / max, strict comparisons for the tie rules.
+/// The paper's pose written the obvious way: every kept pixel converted to metres as the
+/// reference converts it and back-projected with two divisions, NaN-aware min / max, strict
+/// comparisons for the tie rules.
 fn naive_paper_pose(
     depth: &DepthImage,
     roi: &Roi<'_>,
-    d: &HdfDecision,
+    kept: &DepthRange,
     k: &Intrinsics,
 ) -> Option<Pose3D> {
     let (mut min, mut max) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     let (mut left, mut close) = ([f64::INFINITY, 0.0], [0.0, f64::INFINITY]);
     let mut points = 0;
-    roi.for_each(depth, |u, v, z| {
-        if d.keeps(z) {
+    let b = roi.bbox;
+    for v in b.y1..=b.y2 {
+        for u in b.x1..=b.x2 {
+            let inside = roi
+                .mask
+                .is_none_or(|m| m[(v - b.y1) * b.width() + (u - b.x1)] != 0);
+            let z = depth.get(u, v).unwrap();
+            if !(inside && kept.keeps(z)) {
+                continue;
+            }
             let p = k.back_project(u as f64, v as f64, z);
             for a in 0..3 {
                 min[a] = min[a].min(p[a]);
@@ -307,7 +300,7 @@ fn naive_paper_pose(
             }
             points += 1;
         }
-    });
+    }
     (points > 0).then(|| Pose3D {
         center_m: [0, 1, 2].map(|a| (min[a] + max[a]) / 2.0),
         size_m: [0, 1, 2].map(|a| max[a] - min[a]),
@@ -317,34 +310,47 @@ fn naive_paper_pose(
 }
 
 proptest::proptest! {
-    /// Bit for bit the obvious computation, ties and negative focal lengths included.
+    /// Bit for bit the obvious computation, on raw and metric depth, boxes and masks, any kept
+    /// range, ties included (few distinct depths).
     #[test]
-    fn paper_pose_without_divisions_is_bit_exact(
+    fn paper_pose_from_extremes_is_bit_exact(
         w in 1usize..12,
         h in 1usize..9,
         levels in proptest::collection::vec(0u16..6, 96),
-        fx in proptest::prop_oneof![0.3f64..900.0, -900.0f64..-0.3],
-        fy in proptest::prop_oneof![0.3f64..900.0, -900.0f64..-0.3],
+        fx in 0.3f64..900.0,
+        fy in 0.3f64..900.0,
         cx in -5.0f64..15.0,
         cy in -5.0f64..10.0,
-        step in 0.001f64..0.7,
+        step in 1u16..700,
+        scale in proptest::prop_oneof![proptest::strategy::Just(1.0), 0.01f64..3.0],
+        range in proptest::prop_oneof![
+            proptest::strategy::Just(None),
+            proptest::strategy::Strategy::prop_map((0.0f64..3.0, 0.0f64..3.0), Some),
+        ],
+        masked in proptest::bool::ANY,
+        metric in proptest::bool::ANY,
+        sub in (0usize..3, 0usize..3),
     ) {
-        let mut depth = DepthImage::new(w, h);
-        for (i, z) in depth.depth_m.iter_mut().enumerate() {
-            // Few distinct depths, so that ties happen; level 0 is no reading.
-            *z = f64::from(levels[i % levels.len()]) * step;
-        }
+        let raw: Vec<u16> = (0..w * h).map(|i| levels[i % levels.len()] * step).collect();
+        let depth = if metric {
+            let m = raw.iter().map(|&r| (f64::from(r) * scale / 1000.0) as f32).collect();
+            DepthImage::from_metres(w, h, m).unwrap()
+        } else {
+            DepthImage::from_raw_u16(w, h, raw, scale).unwrap()
+        };
         let k = Intrinsics { fx, fy, cx, cy };
-        let roi = whole(&depth);
-        let decision = keep_all(&depth);
-        let fast = PoseEstimator::new().estimate(&depth, &roi, &decision, &k, PoseMode::Paper);
-        let slow = naive_paper_pose(&depth, &roi, &decision, &k);
+        let bbox = PixelBox { x1: sub.0.min(w - 1), y1: sub.1.min(h - 1), x2: w - 1, y2: h - 1 };
+        let mask: Vec<u8> = (0..bbox.area()).map(|i| if i % 4 == 2 { 0 } else { 1 }).collect();
+        let roi = if masked { Roi::masked(bbox, &mask) } else { Roi::boxed(bbox) };
+        let kept = range.map_or(DepthRange::ALL, |(a, b): (f64, f64)| DepthRange { lo_m: a.min(b), hi_m: a.max(b) });
+        let fast = PoseEstimator::new().estimate(&depth, &roi, &kept, &k, PoseMode::Paper);
+        let slow = naive_paper_pose(&depth, &roi, &kept, &k);
         let bits = |p: Option<Pose3D>| p.map(|p| {
             (p.center_m.map(f64::to_bits), p.size_m.map(f64::to_bits), p.yaw_rad.to_bits(), p.points)
         });
         proptest::prop_assert_eq!(bits(fast), bits(slow));
         // The oriented mode's vertical extent is the same box's, bit for bit.
-        let oriented = PoseEstimator::new().estimate(&depth, &roi, &decision, &k, PoseMode::Oriented);
+        let oriented = PoseEstimator::new().estimate(&depth, &roi, &kept, &k, PoseMode::Oriented);
         proptest::prop_assert_eq!(oriented.map(|p| (p.center_m[1].to_bits(), p.size_m[1].to_bits(), p.points)),
             slow.map(|p| (p.center_m[1].to_bits(), p.size_m[1].to_bits(), p.points)));
     }

@@ -2,19 +2,20 @@
 //! semantics of `shared/docs/hdf-reference.md` (NumPy `np.histogram` binning, peak regions grown
 //! with `min_height`, stable ordering by count, `ignore_bg`, bounds `e[left]..=e[right]`).
 //!
-//! Owns the filter parameters (per class, with a default set), the reusable filter state (no
-//! allocation per call once warm) and the decision it reports for diagnostics. Pure: it knows
-//! nothing of cameras, detectors or transport.
+//! Owns the filter parameters, the reusable filter state (no allocation per call once warm) and
+//! the decision it reports for diagnostics. Pure: it knows nothing of cameras, classes,
+//! detectors or transport.
 //!
-//! The filter's decision is a depth interval (or "keep every valid pixel"), so the kept mask is
-//! `valid && lower <= depth <= upper` over the region of interest; [`HdfDecision::keeps`] is that
-//! test, and [`HdfFilter::run_mask`] materialises it.
-
-use std::collections::BTreeMap;
+//! The filter reads depth as the sensor gave it ([`crate::image::DepthPixels`]): raw 16-bit
+//! depth is binned through a table over the region's raw values, never converted pixel by
+//! pixel; metric depth is compacted into `f64` and binned with NumPy's rule. Both give the
+//! reference's bins exactly. The decision is a depth interval (or "keep every valid pixel"), so
+//! the kept mask is `valid && lower <= depth <= upper` over the region of interest;
+//! [`HdfDecision::kept_range`] is that interval.
 
 use serde::{Deserialize, Serialize};
 
-use crate::image::{is_valid_depth, DepthImage, PixelBox};
+use crate::image::{is_valid_depth, DepthImage, DepthPixels, DepthRange, DepthView, Pixel, Roi};
 
 /// Most histogram bins a filter call may use (`max(depth) * resolution`). Larger requests are
 /// clamped by validation of the parameters rather than allocating without bound.
@@ -67,44 +68,6 @@ impl HdfParams {
     }
 }
 
-/// Filter parameters for each class, with a default for classes not named.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ClassParams {
-    /// Parameters for any class without its own entry.
-    #[serde(default)]
-    pub default: HdfParams,
-    /// Per-class overrides, by class name.
-    #[serde(default)]
-    pub classes: BTreeMap<String, HdfParams>,
-}
-
-impl ClassParams {
-    /// The same parameters for every class.
-    pub fn uniform(params: HdfParams) -> Self {
-        Self {
-            default: params,
-            classes: BTreeMap::new(),
-        }
-    }
-
-    /// The parameters for `class`.
-    pub fn get(&self, class: &str) -> &HdfParams {
-        self.classes.get(class).unwrap_or(&self.default)
-    }
-
-    /// Validates every entry; the error names the class.
-    pub fn validate(&self) -> Result<(), (String, ParamsError)> {
-        self.default
-            .validate()
-            .map_err(|e| ("default".to_string(), e))?;
-        for (name, p) in &self.classes {
-            p.validate().map_err(|e| (name.clone(), e))?;
-        }
-        Ok(())
-    }
-}
-
 /// The chosen peak region, in bin indices (inclusive) and its pixel count.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PeakRegion {
@@ -144,24 +107,22 @@ impl HdfDecision {
     /// Whether a depth value (in metres) is kept by this decision.
     #[inline]
     pub fn keeps(&self, depth_m: f64) -> bool {
-        self.kept_interval()
-            .is_some_and(|(lo, hi)| lo <= depth_m && depth_m <= hi)
+        self.kept_range().is_some_and(|r| r.keeps(depth_m))
     }
 
-    /// The kept depths as one closed interval `[lo, hi]` (validity included: `lo > 0`,
-    /// `hi` finite, and NaN fails both comparisons), so that a loop over pixels tests
-    /// `lo <= d && d <= hi` and nothing else; `None` when nothing is kept. Exactly
-    /// [`HdfDecision::keeps`].
+    /// The kept depths as one closed interval (validity aside: a pixel must also be a
+    /// reading); `None` when nothing is kept.
     #[inline]
-    pub fn kept_interval(&self) -> Option<(f64, f64)> {
-        // The smallest positive double: `d >= POS` is `d > 0` (NaN aside).
-        const POS: f64 = f64::from_bits(1);
+    pub fn kept_range(&self) -> Option<DepthRange> {
         match *self {
             HdfDecision::Empty => None,
-            HdfDecision::KeepAll { .. } => Some((POS, f64::MAX)),
+            HdfDecision::KeepAll { .. } => Some(DepthRange::ALL),
             HdfDecision::Region {
                 lower_m, upper_m, ..
-            } => Some((lower_m.max(POS), upper_m.min(f64::MAX))),
+            } => Some(DepthRange {
+                lo_m: lower_m,
+                hi_m: upper_m,
+            }),
         }
     }
 
@@ -182,112 +143,6 @@ impl HdfDecision {
     }
 }
 
-/// The region of interest the filter reads: a pixel box, optionally narrowed by a mask of the
-/// box (for example an instance-segmentation mask): `bbox.area()` bytes, row-major within the
-/// box, non-zero = inside. A mask of any other length is ignored (the whole box is read).
-///
-/// Optionally, an image-sized `exclude` mask (row-major, non-zero = left out) removes pixels
-/// from the region, for example the floor ([`crate::geometry::floor::write_floor_mask`]); not
-/// paper mode, and off unless set. An `exclude` mask of any other length than the image's is
-/// ignored.
-#[derive(Debug, Clone, Copy)]
-pub struct Roi<'a> {
-    pub bbox: PixelBox,
-    pub mask: Option<&'a [u8]>,
-    pub exclude: Option<&'a [u8]>,
-}
-
-impl<'a> Roi<'a> {
-    pub fn boxed(bbox: PixelBox) -> Self {
-        Self {
-            bbox,
-            mask: None,
-            exclude: None,
-        }
-    }
-
-    pub fn masked(bbox: PixelBox, mask: &'a [u8]) -> Self {
-        Self {
-            bbox,
-            mask: Some(mask),
-            exclude: None,
-        }
-    }
-
-    /// The same region without the pixels that `exclude` (image-sized) marks non-zero.
-    pub fn excluding(self, exclude: &'a [u8]) -> Self {
-        Self {
-            exclude: Some(exclude),
-            ..self
-        }
-    }
-
-    /// Calls `f(row)` with the depth values of each row of the box (valid or not), top to
-    /// bottom. Ignores `mask` and `exclude`: for plain boxes only. A box outside the image reads
-    /// nothing.
-    #[inline]
-    pub fn for_each_row(&self, depth: &DepthImage, mut f: impl FnMut(&[f64])) {
-        let b = self.bbox;
-        if !b.fits(depth.width, depth.height) || depth.depth_m.len() < depth.width * depth.height {
-            return;
-        }
-        for v in b.y1..=b.y2 {
-            let row = v * depth.width;
-            f(&depth.depth_m[row + b.x1..=row + b.x2]);
-        }
-    }
-
-    /// Calls `f(u, v, depth_m)` for every pixel of the region (valid or not), row-major, in
-    /// full-image coordinates. A box outside the image reads nothing.
-    #[inline]
-    pub fn for_each(&self, depth: &DepthImage, mut f: impl FnMut(usize, usize, f64)) {
-        let b = self.bbox;
-        if !b.fits(depth.width, depth.height) || depth.depth_m.len() < depth.width * depth.height {
-            return;
-        }
-        let bw = b.width();
-        let mask = self.mask.filter(|m| m.len() == b.area());
-        if let Some(ex) = self
-            .exclude
-            .filter(|e| e.len() == depth.width * depth.height)
-        {
-            for v in b.y1..=b.y2 {
-                let row = v * depth.width;
-                let values = &depth.depth_m[row + b.x1..=row + b.x2];
-                let ex_row = &ex[row + b.x1..=row + b.x2];
-                let start = (v - b.y1) * bw;
-                let m_row = mask.map(|m| &m[start..start + bw]);
-                for (i, (&d, &e)) in values.iter().zip(ex_row).enumerate() {
-                    if e == 0 && m_row.is_none_or(|m| m[i] != 0) {
-                        f(b.x1 + i, v, d);
-                    }
-                }
-            }
-            return;
-        }
-        for v in b.y1..=b.y2 {
-            let row = v * depth.width;
-            let values = &depth.depth_m[row + b.x1..=row + b.x2];
-            match mask {
-                None => {
-                    for (i, &d) in values.iter().enumerate() {
-                        f(b.x1 + i, v, d);
-                    }
-                }
-                Some(m) => {
-                    let start = (v - b.y1) * bw;
-                    let mrow = &m[start..start + bw];
-                    for (i, (&d, &mv)) in values.iter().zip(mrow).enumerate() {
-                        if mv != 0 {
-                            f(b.x1 + i, v, d);
-                        }
-                    }
-                }
-            }
-        }
-    }
-}
-
 /// Reusable filter state: the histogram, its edges and the candidate regions. Create one per
 /// worker and call [`HdfFilter::run`] for every box; after the first calls it does not allocate.
 #[derive(Debug, Default, Clone)]
@@ -298,9 +153,12 @@ pub struct HdfFilter {
     /// `LANES` interleaved partial histograms (`lane * bins + bin`), so that runs of equal bins
     /// do not serialise on one counter; summed into `hist`.
     lanes: Vec<u32>,
-    /// The valid depth values of the region, compacted by the first pass, so the histogram pass
-    /// reads a dense slice with no validity tests.
+    /// Metric depth: the valid values of the region, compacted by the first pass, so the
+    /// histogram pass reads a dense slice with no validity tests.
     values: Vec<f64>,
+    /// Raw 16-bit depth: the bin of every raw value from the region's smallest to its largest
+    /// (the conversion to metres is monotone, so each bin is a run of raw values).
+    bin_of_raw: Vec<u32>,
 }
 
 /// Partial histograms used when the bin count is small enough for them to stay in cache.
@@ -312,21 +170,46 @@ impl HdfFilter {
         Self::default()
     }
 
-    /// Runs the filter on a region of a depth image. With an invalid region (outside the image)
-    /// the decision is [`HdfDecision::Empty`].
+    /// Runs the filter on a region of a depth image. A region that cannot be read (outside the
+    /// image, a mask of the wrong length: see [`Roi::check`]) reads nothing: the decision is
+    /// [`HdfDecision::Empty`].
     pub fn run(&mut self, depth: &DepthImage, roi: &Roi<'_>, params: &HdfParams) -> HdfDecision {
-        let plain = roi.mask.is_none() && roi.exclude.is_none();
-        self.collect(roi.bbox.area(), params, |c| {
-            if plain {
-                roi.for_each_row(depth, |row| c.push_row(row));
-            } else {
-                roi.for_each(depth, |_, _, d| c.push(d));
+        if roi.check(depth.width, depth.height).is_err() {
+            return HdfDecision::Empty;
+        }
+        match depth.pixels() {
+            DepthPixels::Raw16 { raw, scale } => {
+                let view = DepthView {
+                    width: depth.width,
+                    height: depth.height,
+                    data: &raw[..],
+                    scale: *scale,
+                };
+                self.run_raw16(&view, roi, params)
             }
-        })
+            DepthPixels::Metres32(m) => {
+                let view = DepthView {
+                    width: depth.width,
+                    height: depth.height,
+                    data: &m[..],
+                    scale: 1.0,
+                };
+                self.collect(roi.bbox.area(), params, |c| {
+                    roi.for_each_row(&view, |_, row, mask| match mask {
+                        None => c.push_row_f32(row),
+                        Some(m) => {
+                            for (&d, &mv) in row.iter().zip(m) {
+                                c.push(if mv != 0 { f64::from(d) } else { 0.0 });
+                            }
+                        }
+                    })
+                })
+            }
+        }
     }
 
-    /// Runs the filter on a plain slice of depth values (a crop, already cut out). Same semantics
-    /// as [`HdfFilter::run`].
+    /// Runs the filter on a plain slice of depth values in metres (a crop, already cut out).
+    /// Same semantics as [`HdfFilter::run`].
     pub fn run_values(&mut self, values_m: &[f64], params: &HdfParams) -> HdfDecision {
         self.collect(values_m.len(), params, |c| c.push_row(values_m))
     }
@@ -363,32 +246,142 @@ impl HdfFilter {
         })
     }
 
-    /// Runs the filter and writes the kept mask into `mask_out` (image-sized, 255 = kept, 0 =
-    /// not); pixels outside the region are set to 0.
-    pub fn run_mask(
+    /// The filter on raw 16-bit depth, without converting a pixel: pass 1 finds the smallest and
+    /// largest raw value, the bin of every raw value in between is tabled from the edges
+    /// (exactly: the metres of a raw value are `raw * scale / 1000` as in the reference, and a
+    /// bin is the run of raw values whose metres lie between its edges), and pass 2 counts the
+    /// pixels into their bins through the table.
+    fn run_raw16(
         &mut self,
-        depth: &DepthImage,
+        view: &DepthView<'_, u16>,
         roi: &Roi<'_>,
         params: &HdfParams,
-        mask_out: &mut Vec<u8>,
     ) -> HdfDecision {
-        let decision = self.run(depth, roi, params);
-        write_kept_mask(depth, roi, &decision, mask_out);
-        decision
+        // Pass 1: range and count of the readings (0 = none; masked-out pixels count as 0).
+        let (mut lo, mut hi, mut valid) = (u16::MAX, 0u16, 0usize);
+        roi.for_each_row(view, |_, row, mask| {
+            let (mut l, mut h, mut n) = ([u16::MAX; 8], [0u16; 8], [0u32; 8]);
+            let mut step = |i: usize, r: u16| {
+                l[i] = l[i].min(if r == 0 { u16::MAX } else { r });
+                h[i] = h[i].max(r);
+                n[i] += u32::from(r != 0);
+            };
+            match mask {
+                None => {
+                    let mut chunks = row.chunks_exact(8);
+                    for c in &mut chunks {
+                        for (i, &r) in c.iter().enumerate() {
+                            step(i, r);
+                        }
+                    }
+                    for &r in chunks.remainder() {
+                        step(0, r);
+                    }
+                }
+                Some(m) => {
+                    for (&r, &mv) in row.iter().zip(m) {
+                        step(0, if mv != 0 { r } else { 0 });
+                    }
+                }
+            }
+            lo = lo.min(l.into_iter().min().unwrap_or(u16::MAX));
+            hi = hi.max(h.into_iter().max().unwrap_or(0));
+            valid += n.iter().map(|&c| c as usize).sum::<usize>();
+        });
+        if valid == 0 {
+            return HdfDecision::Empty;
+        }
+        let scale = view.scale;
+        let (lo_m, hi_m) = (view.metres(lo), view.metres(hi));
+        let bins = bin_count(hi_m, params.resolution);
+        self.set_edges(lo_m, hi_m, bins);
+        // The table: raw values lo..=hi; bin i holds the raws from the first whose metres reach
+        // e[i] to the one before the first reaching e[i + 1] (the last bin also holds e[n]).
+        let len = usize::from(hi - lo) + 1;
+        self.bin_of_raw.clear();
+        self.bin_of_raw.resize(len, 0);
+        let mut start = 0usize;
+        for i in 1..bins {
+            let t = <u16 as Pixel>::key_at_least(self.edges[i], scale)
+                .map_or(len, |k| usize::from(k.max(lo) - lo).min(len));
+            let t = t.max(start);
+            self.bin_of_raw[start..t].fill((i - 1) as u32);
+            start = t;
+        }
+        self.bin_of_raw[start..].fill((bins - 1) as u32);
+        // Pass 2: every pixel into its bin; no reading (and masked out) into a spare counter.
+        let spare = bins;
+        let stride = bins + 1;
+        let lanes = if bins <= LANE_MAX_BINS { LANES } else { 1 };
+        self.lanes.clear();
+        self.lanes.resize(lanes * stride, 0);
+        {
+            let table = &self.bin_of_raw[..];
+            let counts = &mut self.lanes[..];
+            // `r - lo` wraps for r = 0 (< lo) to at least `len`: the spare counter.
+            let bin = |r: u16| -> usize {
+                table
+                    .get(usize::from(r.wrapping_sub(lo)))
+                    .map_or(spare, |&b| b as usize)
+            };
+            roi.for_each_row(view, |_, row, mask| match mask {
+                None if lanes == LANES => {
+                    let mut chunks = row.chunks_exact(LANES);
+                    for c in &mut chunks {
+                        for (lane, &r) in c.iter().enumerate() {
+                            counts[lane * stride + bin(r)] += 1;
+                        }
+                    }
+                    for &r in chunks.remainder() {
+                        counts[bin(r)] += 1;
+                    }
+                }
+                None => {
+                    for &r in row {
+                        counts[bin(r)] += 1;
+                    }
+                }
+                Some(m) => {
+                    for (&r, &mv) in row.iter().zip(m) {
+                        counts[bin(if mv != 0 { r } else { 0 })] += 1;
+                    }
+                }
+            });
+        }
+        self.hist.clear();
+        self.hist.resize(bins, 0);
+        for (i, h) in self.hist.iter_mut().enumerate() {
+            *h = (0..lanes)
+                .map(|l| u64::from(self.lanes[l * stride + i]))
+                .sum();
+        }
+        self.decide(valid, params).unwrap_or(HdfDecision::KeepAll {
+            bins,
+            valid,
+            min_m: lo_m,
+            max_m: hi_m,
+        })
     }
 
-    /// Fills `self.hist` with NumPy `np.histogram(V, bins)` semantics over `[lo, hi]`.
-    fn histogram(&mut self, lo: f64, hi: f64, bins: usize) {
+    /// NumPy's edges for `bins` bins over `[lo, hi]` (widened by half a metre each side when
+    /// `lo == hi`): `np.linspace`, `e[i] = i * step + lo`, `e[n] = hi` exactly. Returns the
+    /// range used.
+    fn set_edges(&mut self, lo: f64, hi: f64, bins: usize) -> (f64, f64) {
         let (lo, hi) = if lo == hi {
             (lo - 0.5, hi + 0.5)
         } else {
             (lo, hi)
         };
-        // np.linspace(lo, hi, n + 1): e[i] = i * step + lo, e[n] = hi exactly.
         let step = (hi - lo) / bins as f64;
         self.edges.clear();
         self.edges.extend((0..=bins).map(|i| i as f64 * step + lo));
         self.edges[bins] = hi;
+        (lo, hi)
+    }
+
+    /// Fills `self.hist` with NumPy `np.histogram(V, bins)` semantics over `[lo, hi]`.
+    fn histogram(&mut self, lo: f64, hi: f64, bins: usize) {
+        let (lo, hi) = self.set_edges(lo, hi, bins);
         self.hist.clear();
         self.hist.resize(bins, 0);
         let edges = &self.edges[..];
@@ -561,6 +554,13 @@ impl Compactor<'_> {
     /// [`Compactor::push`] for a whole row, with the range kept in four independent
     /// accumulators so that consecutive values do not wait on one min / max chain.
     #[inline]
+    fn push_row_f32(&mut self, row: &[f32]) {
+        for &d in row {
+            self.push(f64::from(d));
+        }
+    }
+
+    #[inline]
     fn push_row(&mut self, row: &[f64]) {
         let mut lo = [self.lo; 4];
         let mut hi = [self.hi; 4];
@@ -586,24 +586,6 @@ impl Compactor<'_> {
             self.hi = self.hi.max(h);
         }
     }
-}
-
-/// Writes the pixels of `roi` that `decision` keeps into `mask_out` (image-sized, 255 = kept,
-/// 0 = not, outside the region too).
-pub fn write_kept_mask(
-    depth: &DepthImage,
-    roi: &Roi<'_>,
-    decision: &HdfDecision,
-    mask_out: &mut Vec<u8>,
-) {
-    mask_out.clear();
-    mask_out.resize(depth.width * depth.height, 0);
-    let w = depth.width;
-    roi.for_each(depth, |u, v, d| {
-        if decision.keeps(d) {
-            mask_out[v * w + u] = 255;
-        }
-    });
 }
 
 /// `n = max(1, round_half_to_even(max(V) * r))`, capped at [`MAX_BINS`].

@@ -5,6 +5,7 @@
 use proptest::prelude::*;
 
 use super::*;
+use crate::image::PixelBox;
 
 fn params(resolution: f64, p: f64, ignore_bg: bool) -> HdfParams {
     HdfParams {
@@ -258,30 +259,39 @@ fn peaks_of_one_run_are_one_region() {
     );
 }
 
-#[test]
-fn run_mask_matches_decision_and_clears_outside_the_box() {
-    let mut depth = DepthImage::new(6, 4);
-    for (i, d) in depth.depth_m.iter_mut().enumerate() {
-        *d = if i % 5 == 0 {
-            0.0
-        } else {
-            2.0 + (i % 3) as f64
-        };
+/// The kept pixels of `roi` in a full-image mask (255 = kept), as the core computes them.
+fn kept_mask(depth: &DepthImage, roi: &Roi<'_>, d: &HdfDecision) -> Vec<u8> {
+    let mut mask = vec![0u8; depth.len()];
+    let w = depth.width;
+    if let Some(range) = d.kept_range() {
+        crate::image::with_depth_view!(depth, |view| {
+            if let Some(keys) = view.key_range(&range) {
+                roi.for_each_kept(&view, &keys, |u, v, _| mask[v * w + u] = 255);
+            }
+        });
     }
+    mask
+}
+
+#[test]
+fn kept_pixels_match_the_decision_and_nothing_outside_the_box() {
+    let raw: Vec<u16> = (0..24)
+        .map(|i| if i % 5 == 0 { 0 } else { 2000 + (i % 3) * 1000 })
+        .collect();
+    let depth = DepthImage::from_raw_u16(6, 4, raw, 1.0).unwrap();
     let roi = Roi::boxed(PixelBox {
         x1: 1,
         y1: 1,
         x2: 4,
         y2: 2,
     });
-    let mut mask = vec![7u8; 3];
     let mut f = HdfFilter::new();
-    let d = f.run_mask(&depth, &roi, &params(10.0, 5.0, false), &mut mask);
-    assert_eq!(mask.len(), 24);
+    let d = f.run(&depth, &roi, &params(10.0, 5.0, false));
+    let mask = kept_mask(&depth, &roi, &d);
     for v in 0..4 {
         for u in 0..6 {
             let inside = (1..=4).contains(&u) && (1..=2).contains(&v);
-            let expect = inside && d.keeps(depth.depth_m[v * 6 + u]);
+            let expect = inside && d.keeps(depth.get(u, v).unwrap());
             assert_eq!(mask[v * 6 + u] == 255, expect, "({u}, {v})");
         }
     }
@@ -296,15 +306,19 @@ fn run_mask_matches_decision_and_clears_outside_the_box() {
         f.run(&depth, &outside, &params(10.0, 5.0, false)),
         HdfDecision::Empty
     );
+    // Nor does a mask of the wrong length.
+    assert_eq!(
+        f.run(
+            &depth,
+            &Roi::masked(roi.bbox, &[255; 3]),
+            &params(10.0, 5.0, false)
+        ),
+        HdfDecision::Empty
+    );
 }
 
 #[test]
 fn roi_mask_narrows_the_region() {
-    let depth = DepthImage {
-        width: 4,
-        height: 1,
-        depth_m: vec![1.0, 5.0, 5.0, 5.0],
-    };
     let bbox = PixelBox {
         x1: 0,
         y1: 0,
@@ -313,28 +327,20 @@ fn roi_mask_narrows_the_region() {
     };
     let inst = [255, 0, 0, 0];
     let mut f = HdfFilter::new();
-    let d = f.run(&depth, &Roi::masked(bbox, &inst), &params(10.0, 5.0, false));
-    assert_eq!(d.valid(), 1);
+    let raw = DepthImage::from_raw_u16(4, 1, vec![1000, 5000, 5000, 5000], 1.0).unwrap();
+    let metric = DepthImage::from_metres(4, 1, vec![1.0, 5.0, 5.0, 5.0]).unwrap();
+    for depth in [raw, metric] {
+        let d = f.run(&depth, &Roi::masked(bbox, &inst), &params(10.0, 5.0, false));
+        assert_eq!(d.valid(), 1);
+    }
 }
 
 #[test]
-fn params_validation_and_class_lookup() {
+fn params_validation() {
     assert!(HdfParams::default().validate().is_ok());
     assert!(params(0.0, 5.0, true).validate().is_err());
     assert!(params(f64::NAN, 5.0, true).validate().is_err());
     assert!(params(1.0, 101.0, true).validate().is_err());
-    let mut cp = ClassParams::uniform(params(10.0, 5.0, false));
-    cp.classes.insert("pallet".into(), params(1.0, 10.0, true));
-    assert_eq!(cp.get("pallet").resolution, 1.0);
-    assert_eq!(cp.get("forklift").resolution, 10.0);
-    cp.classes.insert("bad".into(), params(-1.0, 10.0, true));
-    assert_eq!(cp.validate().unwrap_err().0, "bad");
-    let toml: ClassParams = toml::from_str(
-        "[default]\nresolution = 1\nmax_height_percentage = 5\nignore_bg = true\n\
-         [classes.pallet]\nresolution = 10\nmax_height_percentage = 10\nignore_bg = false\n",
-    )
-    .unwrap();
-    assert_eq!(toml.get("pallet"), &params(10.0, 10.0, false));
 }
 
 // ---- properties ----
@@ -430,36 +436,61 @@ proptest! {
         }
     }
 
-    /// A plain box (two passes over the image rows) and the same values as a slice (pass 1
-    /// compacts them) give the same decision and histogram, inside a larger image too.
+    /// Raw 16-bit depth (binned through the raw-value table, inside a larger image, plain or
+    /// masked) and the same values converted to metres as the reference converts them (`raw *
+    /// scale / 1000`, binned in `f64`) give the same decision, the same histogram and the same
+    /// kept pixels.
     #[test]
-    fn plain_boxes_and_value_slices_agree(
-        v in crop_strategy(),
+    fn raw_depth_and_its_metres_agree(
+        raw in proptest::collection::vec(prop_oneof![
+            4 => 300u16..12_000,
+            1 => Just(0u16),
+            2 => 1u16..=u16::MAX,
+        ], 1..300),
+        scale in prop_oneof![Just(1.0), Just(0.1), Just(0.125), 0.05f64..2.0],
         p in params_strategy(),
         w in 1usize..40,
         pad in 0usize..3,
-        fill in prop_oneof![Just(0.0), Just(f64::INFINITY), Just(3.0)],
+        fill in prop_oneof![Just(0u16), Just(u16::MAX), Just(3000u16)],
+        masked in any::<bool>(),
     ) {
-        let h = v.len().div_ceil(w).max(1);
-        let mut values = v.clone();
-        values.resize(w * h, 0.0);
-        // The crop at (pad, pad) of a larger image filled with `fill`.
+        let h = raw.len().div_ceil(w).max(1);
+        let mut crop = raw.clone();
+        crop.resize(w * h, 0);
         let (iw, ih) = (w + 2 * pad, h + 2 * pad);
-        let mut depth = DepthImage::new(iw, ih);
-        depth.depth_m.iter_mut().for_each(|d| *d = fill);
+        let mut image = vec![fill; iw * ih];
         for y in 0..h {
             for x in 0..w {
-                depth.depth_m[(y + pad) * iw + x + pad] = values[y * w + x];
+                image[(y + pad) * iw + x + pad] = crop[y * w + x];
             }
         }
-        let roi = Roi::boxed(PixelBox { x1: pad, y1: pad, x2: pad + w - 1, y2: pad + h - 1 });
+        let depth = DepthImage::from_raw_u16(iw, ih, image, scale).unwrap();
+        let bbox = PixelBox { x1: pad, y1: pad, x2: pad + w - 1, y2: pad + h - 1 };
+        let mask: Vec<u8> = (0..w * h).map(|i| if i % 3 == 1 { 0 } else { 255 }).collect();
+        let roi = if masked { Roi::masked(bbox, &mask) } else { Roi::boxed(bbox) };
+        let metres: Vec<f64> = crop
+            .iter()
+            .enumerate()
+            .map(|(i, &r)| {
+                let inside = !masked || mask[i] != 0;
+                if inside && r != 0 { f64::from(r) * scale / 1000.0 } else { 0.0 }
+            })
+            .collect();
         let mut a = HdfFilter::new();
         let mut b = HdfFilter::new();
         let da = a.run(&depth, &roi, &p);
-        let db = b.run_values(&values, &p);
+        let db = b.run_values(&metres, &p);
         prop_assert_eq!(da, db);
         if da != HdfDecision::Empty {
             prop_assert_eq!(&a.hist, &b.hist);
+            prop_assert_eq!(&a.edges, &b.edges);
+        }
+        let kept = kept_mask(&depth, &roi, &da);
+        for y in 0..h {
+            for x in 0..w {
+                let want = db.keeps(metres[y * w + x]);
+                prop_assert_eq!(kept[(y + pad) * iw + x + pad] == 255, want);
+            }
         }
     }
 
@@ -501,7 +532,6 @@ fn matches_the_numpy_reference_mask_for_mask() {
     let cases = root["cases"].as_array().unwrap();
     assert!(cases.len() >= 200);
     let mut f = HdfFilter::new();
-    let mut mask = Vec::new();
     let mut failures = Vec::new();
     for case in cases {
         let id = case["id"].as_u64().unwrap();
@@ -510,21 +540,21 @@ fn matches_the_numpy_reference_mask_for_mask() {
             case["height"].as_u64().unwrap() as usize,
         );
         let scale = case["depth_scale"].as_f64().unwrap();
-        let depth_m: Vec<f64> = case["raw"]
-            .as_array()
-            .unwrap()
+        // As the sensor gives it (no reading, NaN in the reference's metres, is raw 0), and
+        // as the reference's metres: `raw * scale / 1000` in f64, NaN kept.
+        let cells = case["raw"].as_array().unwrap();
+        let raw: Vec<u16> = cells
             .iter()
-            .map(|r| match r.as_i64() {
-                // The same operations, in the same order, as DepthImage::fill_from_raw_u16.
-                Some(raw) => raw as f64 * scale / 1000.0,
-                None => f64::NAN,
+            .map(|r| r.as_u64().map_or(0, |v| v as u16))
+            .collect();
+        let metres: Vec<f64> = cells
+            .iter()
+            .map(|r| {
+                r.as_i64()
+                    .map_or(f64::NAN, |raw| raw as f64 * scale / 1000.0)
             })
             .collect();
-        let depth = DepthImage {
-            width: w,
-            height: h,
-            depth_m,
-        };
+        let depth = DepthImage::from_raw_u16(w, h, raw, scale).unwrap();
         let p = params(
             case["resolution"].as_f64().unwrap(),
             case["max_height_percentage"].as_f64().unwrap(),
@@ -536,11 +566,20 @@ fn matches_the_numpy_reference_mask_for_mask() {
             x2: w - 1,
             y2: h - 1,
         });
-        let d = f.run_mask(&depth, &roi, &p, &mut mask);
+        let d = f.run(&depth, &roi, &p);
+        let mask = kept_mask(&depth, &roi, &d);
         let got: String = mask
             .iter()
             .map(|&m| if m == 255 { '1' } else { '0' })
             .collect();
+        let from_metres = f.run_values(&metres, &p);
+        let got_metres: String = metres
+            .iter()
+            .map(|&m| if from_metres.keeps(m) { '1' } else { '0' })
+            .collect();
+        if from_metres != d || got_metres != got {
+            failures.push(format!("case {id}: raw {d:?} != metres {from_metres:?}"));
+        }
         let expected = &case["expected"];
         let kind_ok = match (expected["kind"].as_str().unwrap(), d) {
             ("empty", HdfDecision::Empty) => true,
@@ -581,7 +620,7 @@ fn matches_the_numpy_reference_mask_for_mask() {
 }
 
 #[test]
-fn kept_interval_is_keeps_with_validity_included() {
+fn kept_range_is_keeps_with_validity_included() {
     let region = |lower_m: f64, upper_m: f64| HdfDecision::Region {
         bins: 3,
         valid: 10,
@@ -634,8 +673,6 @@ fn kept_interval_is_keeps_with_validity_included() {
                 } => is_valid_depth(v) && lower_m <= v && v <= upper_m,
             };
             assert_eq!(d.keeps(v), want, "{d:?} {v}");
-            let via = d.kept_interval().is_some_and(|(lo, hi)| lo <= v && v <= hi);
-            assert_eq!(via, want, "{d:?} {v}");
         }
     }
 }

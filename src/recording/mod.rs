@@ -30,6 +30,7 @@ use image::{ColorType, ImageDecoder};
 use nalgebra::{Matrix3, Vector3};
 
 use crate::frame::{CameraFrame, GroundTruthBox};
+use crate::geometry::floor::FloorPlane;
 use crate::geometry::Intrinsics;
 use crate::image::PixelBox;
 
@@ -468,10 +469,22 @@ impl Scene {
                 expected_h: h,
             });
         }
+        // The decoded raw depth becomes the frame's; the frame's old buffer is decoded into next.
+        let mut raw = frame.depth.take_raw_buffer();
+        std::mem::swap(&mut raw, &mut self.raw_depth);
         frame
             .depth
-            .fill_from_raw_u16(dw, dh, &self.raw_depth, camera.depth_scale);
+            .set_raw_u16(dw, dh, raw, camera.depth_scale)
+            .map_err(|e| RecordingError::Field {
+                path: self.dir.join("scene_camera.json"),
+                field: format!("{im_id}.depth_scale"),
+                reason: e.to_string(),
+            })?;
         frame.intrinsics = Some(camera.intrinsics);
+        frame.floor_from_extrinsics = camera
+            .cam_r_w2c
+            .zip(camera.cam_t_w2c_mm)
+            .and_then(|(r, t)| FloorPlane::from_world_to_camera(&r, &t.map(|v| v / 1000.0)).ok());
         frame.seq = self.image_ids.binary_search(&im_id).unwrap_or(0) as u64;
         frame.capture_time_ns = 0;
         let boxes = match &self.ground_truth {

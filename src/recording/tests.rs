@@ -154,7 +154,7 @@ fn round_trip_write_then_read() {
     for (im_id, seed) in [(0u32, 1u8), (3, 2)] {
         scene.read_frame(im_id, &mut frame).unwrap();
         assert_eq!(frame.rgb, rgb(seed));
-        let expect = DepthImage::from_raw_u16(W, H, &depth_raw(u16::from(seed)), 0.5);
+        let expect = DepthImage::from_raw_u16(W, H, depth_raw(u16::from(seed)), 0.5).unwrap();
         assert_eq!(frame.depth, expect);
         assert_eq!(frame.intrinsics, Some(intrinsics()));
         let gt = frame.ground_truth.as_ref().unwrap();
@@ -243,11 +243,7 @@ fn recording_without_ground_truth() {
 
 #[test]
 fn depth_conversion_to_raw() {
-    let d = DepthImage {
-        width: 5,
-        height: 1,
-        depth_m: vec![1.2345, 0.0, f64::NAN, 100.0, -1.0],
-    };
+    let d = DepthImage::from_metres(5, 1, vec![1.2345, 0.0, f32::NAN, 100.0, -1.0]).unwrap();
     let mut raw = Vec::new();
     writer::depth_to_raw(&d, 0.1, &mut raw);
     assert_eq!(raw, vec![12345, 0, 0, 0, 0]);

@@ -60,7 +60,7 @@ pub struct FrameToWrite<'a> {
 pub fn depth_to_raw(depth: &DepthImage, depth_scale: f64, out: &mut Vec<u16>) {
     out.clear();
     let ok_scale = depth_scale.is_finite() && depth_scale > 0.0;
-    out.extend(depth.depth_m.iter().map(|&d| {
+    out.extend((0..depth.len()).map(|i| depth.metres_at_index(i)).map(|d| {
         if !ok_scale || !is_valid_depth(d) {
             return 0;
         }

@@ -50,10 +50,9 @@ pub fn copy_frame(dst: &mut CameraFrame, src: &CameraFrame) {
     dst.rgb.width = src.rgb.width;
     dst.rgb.height = src.rgb.height;
     dst.rgb.rgb.clone_from(&src.rgb.rgb);
-    dst.depth.width = src.depth.width;
-    dst.depth.height = src.depth.height;
-    dst.depth.depth_m.clone_from(&src.depth.depth_m);
+    dst.depth.clone_from_image(&src.depth);
     dst.intrinsics = src.intrinsics;
+    dst.floor_from_extrinsics = src.floor_from_extrinsics;
     dst.ground_truth.clone_from(&src.ground_truth);
 }
 

@@ -54,6 +54,54 @@ pub fn parse_target(target: &str) -> Result<(String, String), KeyError> {
     Ok((robot.to_string(), camera.to_string()))
 }
 
+/// One camera: a robot name and a camera name, each validated as one key chunk. Displayed as
+/// `ROBOT/CAMERA`, the form the clients take.
+#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct CameraId {
+    robot: String,
+    camera: String,
+}
+
+impl CameraId {
+    pub fn new(robot: &str, camera: &str) -> Result<Self, KeyError> {
+        check_name("robot", robot)?;
+        check_name("camera", camera)?;
+        Ok(Self {
+            robot: robot.to_string(),
+            camera: camera.to_string(),
+        })
+    }
+
+    /// From `ROBOT/CAMERA`.
+    pub fn parse(target: &str) -> Result<Self, KeyError> {
+        let (robot, camera) = parse_target(target)?;
+        Ok(Self { robot, camera })
+    }
+
+    pub fn robot(&self) -> &str {
+        &self.robot
+    }
+
+    pub fn camera(&self) -> &str {
+        &self.camera
+    }
+}
+
+impl std::fmt::Display for CameraId {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.robot, self.camera)
+    }
+}
+
+/// Every key of one camera.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CameraKeys {
+    pub detections: String,
+    pub config: String,
+    pub status: String,
+    pub liveliness: String,
+}
+
 /// The key space under one prefix.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Keys {
@@ -109,6 +157,17 @@ impl Keys {
         self.camera(robot, camera)
     }
 
+    /// Every key of `camera` (its names are validated, so this cannot fail).
+    pub fn camera_keys(&self, camera: &CameraId) -> CameraKeys {
+        let root = format!("{}/{camera}", self.prefix);
+        CameraKeys {
+            detections: format!("{root}/detections"),
+            config: format!("{root}/config"),
+            status: format!("{root}/status"),
+            liveliness: root,
+        }
+    }
+
     /// `<prefix>/*/*`: every camera's liveliness token.
     pub fn all_liveliness(&self) -> String {
         format!("{}/*/*", self.prefix)
@@ -158,5 +217,18 @@ mod tests {
         );
         assert!(parse_target("r1").is_err());
         assert!(parse_target("r1/front/x").is_err());
+        assert!(CameraId::new("r", "c d").is_err());
+    }
+
+    #[test]
+    fn a_cameras_keys_are_the_per_key_functions() {
+        let k = Keys::new("site/a").unwrap();
+        let id = CameraId::parse("r1/front").unwrap();
+        assert_eq!(id.to_string(), "r1/front");
+        let ck = k.camera_keys(&id);
+        assert_eq!(ck.detections, k.detections("r1", "front").unwrap());
+        assert_eq!(ck.config, k.config("r1", "front").unwrap());
+        assert_eq!(ck.status, k.status("r1", "front").unwrap());
+        assert_eq!(ck.liveliness, k.liveliness("r1", "front").unwrap());
     }
 }

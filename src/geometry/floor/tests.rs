@@ -2,8 +2,9 @@
 //! pitch over a floor (and a box / a wall), so the true plane and each pixel's label are known.
 
 use super::*;
-use crate::hdf::{HdfDecision, HdfFilter, HdfParams, Roi};
+use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
 use crate::image::PixelBox;
+use crate::image::Roi;
 
 const K: Intrinsics = Intrinsics {
     fx: 100.0,
@@ -83,11 +84,7 @@ enum Label {
 fn floor_and_box() -> (DepthImage, Vec<Label>, FloorPlane) {
     let (height, pitch) = (0.8, 15f64.to_radians());
     let (up, fwd) = up_forward(pitch);
-    let mut depth = DepthImage {
-        width: W,
-        height: H,
-        depth_m: vec![0.0; W * H],
-    };
+    let mut depth = vec![0.0f32; W * H];
     let mut labels = vec![Label::None; W * H];
     for v in 0..H {
         for u in 0..W {
@@ -96,19 +93,19 @@ fn floor_and_box() -> (DepthImage, Vec<Label>, FloorPlane) {
             let h_face = z_face * dot(up, ray) + height;
             let i = v * W + u;
             if z_face > 0.0 && (0.0..=0.4).contains(&h_face) {
-                depth.depth_m[i] = z_face;
+                depth[i] = z_face as f32;
                 labels[i] = Label::Box(h_face);
             } else if dot(up, ray) < 0.0 {
                 let z = -height / dot(up, ray);
                 if z < 1.45 {
-                    depth.depth_m[i] = z;
+                    depth[i] = z as f32;
                     labels[i] = Label::Floor;
                 }
             }
         }
     }
     let plane = FloorPlane::from_height_pitch(height, pitch).unwrap();
-    (depth, labels, plane)
+    (DepthImage::from_metres(W, H, depth).unwrap(), labels, plane)
 }
 
 #[test]
@@ -135,30 +132,32 @@ fn floor_removal_keeps_the_box_and_drops_the_floor() {
     };
     let params = HdfParams::default();
     let mut filter = HdfFilter::new();
-    let mut kept = Vec::new();
+    let kept = |roi: &Roi<'_>, d: &HdfDecision| -> Vec<bool> {
+        (0..W * H)
+            .map(|i| roi.mask.is_none_or(|m| m[i] != 0) && d.keeps(depth.metres_at_index(i)))
+            .collect()
+    };
     // Paper mode: everything nearer than 1.5 m is one bin, so every valid pixel is kept,
     // the floor included.
-    let d = filter.run_mask(&depth, &Roi::boxed(bbox), &params, &mut kept);
+    let roi = Roi::boxed(bbox);
+    let d = filter.run(&depth, &roi, &params);
     assert!(matches!(d, HdfDecision::KeepAll { .. }), "{d:?}");
-    for (i, l) in labels.iter().enumerate() {
-        assert_eq!(kept[i] != 0, *l != Label::None, "pixel {i}");
+    for (i, (l, k)) in labels.iter().zip(kept(&roi, &d)).enumerate() {
+        assert_eq!(k, *l != Label::None, "pixel {i}");
     }
-    // Floor removed: exactly the box pixels above the margin.
-    let roi = Roi::boxed(bbox).excluding(&floor_mask);
-    let d = filter.run_mask(&depth, &roi, &params, &mut kept);
+    // Floor left out of the region (the box is the whole image): exactly the box pixels above
+    // the margin.
+    let region: Vec<u8> = floor_mask
+        .iter()
+        .map(|&f| if f == 0 { 255 } else { 0 })
+        .collect();
+    let roi = Roi::masked(bbox, &region);
+    let d = filter.run(&depth, &roi, &params);
     assert_eq!(d.valid(), box_px - low_box);
-    for (i, l) in labels.iter().enumerate() {
+    for (i, (l, k)) in labels.iter().zip(kept(&roi, &d)).enumerate() {
         let want = matches!(l, Label::Box(h) if *h > margin);
-        assert_eq!(kept[i] != 0, want, "pixel {i} {l:?}");
+        assert_eq!(k, want, "pixel {i} {l:?}");
     }
-    // A wrong-sized exclusion mask is ignored.
-    let d = filter.run_mask(
-        &depth,
-        &Roi::boxed(bbox).excluding(&[0u8; 3]),
-        &params,
-        &mut kept,
-    );
-    assert_eq!(d.valid(), floor_px + box_px);
 }
 
 /// A camera `height` m high pitched `pitch` down over a floor with uniform noise of +-`noise`
@@ -166,11 +165,7 @@ fn floor_removal_keeps_the_box_and_drops_the_floor() {
 fn noisy_scene(height: f64, pitch: f64, noise: f64, wall_m: f64, seed: u64) -> DepthImage {
     let (up, fwd) = up_forward(pitch);
     let mut rng = SplitMix64(seed);
-    let mut depth = DepthImage {
-        width: W,
-        height: H,
-        depth_m: vec![0.0; W * H],
-    };
+    let mut depth = vec![0.0f32; W * H];
     for v in 0..H {
         for u in 0..W {
             let ray = K.back_project(u as f64, v as f64, 1.0);
@@ -185,10 +180,10 @@ fn noisy_scene(height: f64, pitch: f64, noise: f64, wall_m: f64, seed: u64) -> D
                 z = z.min(2.0); // a box
             }
             let jitter = (rng.next() as f64 / u64::MAX as f64 * 2.0 - 1.0) * noise;
-            depth.depth_m[v * W + u] = z * (1.0 + jitter / z);
+            depth[v * W + u] = (z * (1.0 + jitter / z)) as f32;
         }
     }
-    depth
+    DepthImage::from_metres(W, H, depth).unwrap()
 }
 
 #[test]
@@ -214,56 +209,20 @@ fn ransac_finds_a_noisy_floor() {
 #[test]
 fn ransac_refuses_frames_without_a_floor() {
     // A camera looking at a wall 2 m ahead, tilted up: no plane below the camera.
-    let mut depth = noisy_scene(1.0, 0.0, 0.0, 2.0, 3);
     let mut fitter = FloorFitter::new();
-    for v in 0..H {
-        for u in 0..W {
-            depth.depth_m[v * W + u] = 2.0;
-        }
-    }
+    let depth = DepthImage::metres_from_fn(W, H, |_, _| 2.0);
     assert_eq!(fitter.fit(&depth, &K, &RansacParams::default()), None);
     // A wall at 6 m and a box at 2 m in front of it: the planes through the depth edge do not
     // count as a floor.
-    for v in 0..H {
-        for u in 0..W {
-            let box_px = (40..120).contains(&u) && (30..90).contains(&v);
-            depth.depth_m[v * W + u] = if box_px { 2.0 } else { 6.0 };
+    let depth = DepthImage::metres_from_fn(W, H, |u, v| {
+        let box_px = (40..120).contains(&u) && (30..90).contains(&v);
+        if box_px {
+            2.0
+        } else {
+            6.0
         }
-    }
+    });
     assert_eq!(fitter.fit(&depth, &K, &RansacParams::default()), None);
-    let empty = DepthImage {
-        width: W,
-        height: H,
-        depth_m: vec![0.0; W * H],
-    };
+    let empty = DepthImage::from_raw_u16(W, H, vec![0; W * H], 1.0).unwrap();
     assert_eq!(fitter.fit(&empty, &K, &RansacParams::default()), None);
-}
-
-#[test]
-fn excluded_pixels_are_out_of_the_histogram() {
-    // One row: 60 pixels at 2 m, then 40 at 5 m; exclude the 2 m ones.
-    let mut depth_m = vec![2.0; 60];
-    depth_m.extend([5.0; 40]);
-    let depth = DepthImage {
-        width: 100,
-        height: 1,
-        depth_m,
-    };
-    let exclude: Vec<u8> = (0..100).map(|i| if i < 60 { 255 } else { 0 }).collect();
-    let bbox = PixelBox {
-        x1: 0,
-        y1: 0,
-        x2: 99,
-        y2: 0,
-    };
-    let params = HdfParams::default();
-    let mut filter = HdfFilter::new();
-    let paper = filter.run(&depth, &Roi::boxed(bbox), &params);
-    assert!(paper.keeps(2.0) && !paper.keeps(5.0), "{paper:?}");
-    let d = filter.run(&depth, &Roi::boxed(bbox).excluding(&exclude), &params);
-    match d {
-        HdfDecision::Region { valid, chosen, .. } => assert_eq!((valid, chosen.count), (40, 40)),
-        other => panic!("{other:?}"),
-    }
-    assert!(d.keeps(5.0));
 }

@@ -1,0 +1,443 @@
+//! The perception core: one camera frame, its 2D detections and a compiled per-camera
+//! configuration in, the frame's 3D detections out. The daemon's pipeline, `hdf3d eval`,
+//! `hdf3d sweep` and the benches all run this one chain per box:
+//!
+//! region (box, or the detection's mask) -> floor left out (listed classes) -> HDF ->
+//! height window (listed classes) -> pose -> minimum points.
+//!
+//! Owns: [`Settings`] (the one configuration type, [`settings`]), [`Compiled`] (those settings
+//! turned into tables indexed by class id whenever they change, so the per-box path does no
+//! string lookup and no allocation), [`Perception`] (the reusable per-camera state: filter, pose,
+//! floor mask, height window, region buffer) and [`PerceptionError`] (a frame that cannot be
+//! processed: every one names the frame and what was wrong). Pure: no I/O, no transport.
+
+use std::time::Instant;
+
+use crate::detections::{Detection2D, Detection3D};
+use crate::frame::CameraFrame;
+use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
+use crate::geometry::stack::HeightWindow;
+use crate::geometry::{Intrinsics, Pose3D, PoseEstimator};
+use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
+use crate::image::{with_depth_view, DepthImage, PixelBox, Roi};
+
+pub mod settings;
+
+pub use settings::{change_from_pairs, ChangeError, FloorMode, FloorSettings, Settings};
+
+/// Why a frame could not be processed. Each names the frame (its sequence number).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PerceptionError {
+    #[error("frame {seq} has no camera intrinsics: cannot place boxes in 3D")]
+    NoIntrinsics { seq: u64 },
+    #[error(
+        "frame {seq}: intrinsics fx={fx:e} fy={fy:e} cx={cx:e} cy={cy:e} are not a camera's \
+         (focal lengths must be finite and positive, the centre finite)"
+    )]
+    BadIntrinsics {
+        seq: u64,
+        fx: f64,
+        fy: f64,
+        cx: f64,
+        cy: f64,
+    },
+    #[error("frame {seq}: RGB is {rgb_w} x {rgb_h} but depth is {depth_w} x {depth_h}")]
+    SizeMismatch {
+        seq: u64,
+        rgb_w: usize,
+        rgb_h: usize,
+        depth_w: usize,
+        depth_h: usize,
+    },
+    #[error("frame {seq}: depth holds {got} pixels for {width} x {height}")]
+    DepthLength {
+        seq: u64,
+        width: usize,
+        height: usize,
+        got: usize,
+    },
+    #[error(
+        "frame {seq}, detection {index}: class id {class_id} is not in the class table of \
+         {classes} classes"
+    )]
+    UnknownClass {
+        seq: u64,
+        index: usize,
+        class_id: u32,
+        classes: usize,
+    },
+    #[error(
+        "frame {seq}, detection {index}: box {bbox:?} does not fit the {width} x {height} image"
+    )]
+    BoxOutside {
+        seq: u64,
+        index: usize,
+        bbox: PixelBox,
+        width: usize,
+        height: usize,
+    },
+    #[error("frame {seq}, detection {index}: mask of {got} bytes for a box of {expected} pixels")]
+    MaskLength {
+        seq: u64,
+        index: usize,
+        expected: usize,
+        got: usize,
+    },
+}
+
+/// What the per-box path needs of one class, looked up by class id.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ClassPlan {
+    params: HdfParams,
+    floor: bool,
+    window_m: Option<f64>,
+}
+
+/// [`Settings`] compiled for one class table: validated against it, and turned into one
+/// [`ClassPlan`] per class id. Build it whenever the settings change; the per-box path reads
+/// only these tables.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Compiled {
+    settings: Settings,
+    class_names: Vec<String>,
+    plans: Vec<ClassPlan>,
+    /// The mounting plane, when floor removal uses it.
+    mounting: Option<FloorPlane>,
+    ransac: RansacParams,
+}
+
+impl Compiled {
+    /// Validates `settings` against the class table `class_names` (class id = index) and
+    /// compiles them. The error names the field.
+    pub fn new(settings: Settings, class_names: &[String]) -> Result<Self, ChangeError> {
+        settings.validate(Some(class_names))?;
+        let floor = &settings.floor;
+        let plans = class_names
+            .iter()
+            .map(|name| ClassPlan {
+                params: *settings.params_for(name),
+                floor: floor.applies_to(name),
+                window_m: settings.height_windows.get(name).copied(),
+            })
+            .collect();
+        let mounting = match floor.mode {
+            FloorMode::Mounting => Some(
+                FloorPlane::from_height_pitch(floor.height_m, floor.pitch_deg.to_radians())
+                    .map_err(|e| ChangeError {
+                        field: "floor".into(),
+                        reason: e.to_string(),
+                    })?,
+            ),
+            _ => None,
+        };
+        Ok(Self {
+            settings,
+            class_names: class_names.to_vec(),
+            plans,
+            mounting,
+            ransac: RansacParams::default(),
+        })
+    }
+
+    /// With other RANSAC parameters for floor fitting (`eval` exposes them).
+    pub fn with_ransac(mut self, ransac: RansacParams) -> Self {
+        self.ransac = ransac;
+        self
+    }
+
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    pub fn class_names(&self) -> &[String] {
+        &self.class_names
+    }
+
+    /// The class id of `name` in this table.
+    pub fn class_id(&self, name: &str) -> Option<u32> {
+        self.class_names
+            .iter()
+            .position(|n| n == name)
+            .and_then(|i| u32::try_from(i).ok())
+    }
+}
+
+/// What the core did with one frame, besides its detections.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FrameReport {
+    /// Boxes filtered (detections at or above the minimum score).
+    pub boxes: usize,
+    /// Their pixels, in all.
+    pub box_pixels: usize,
+    /// Time in the filter (with floor removal and the height window), microseconds.
+    pub filter_us: f64,
+    /// Time in the pose, microseconds.
+    pub pose_us: f64,
+    /// Floor removal was asked for (a listed class was boxed) but no floor plane was found:
+    /// the frame was filtered without it.
+    pub no_floor: bool,
+}
+
+/// One filtered box, as the inspection hook of [`Perception::process_with`] sees it.
+#[derive(Debug)]
+pub struct BoxResult<'a> {
+    /// Index of the detection in the frame's input.
+    pub index: usize,
+    pub decision: HdfDecision,
+    /// The 3D box; `None` when nothing was kept.
+    pub pose: Option<Pose3D>,
+    /// Whether it was published (it has at least the minimum points).
+    pub published: bool,
+    depth: &'a DepthImage,
+    roi: Roi<'a>,
+}
+
+impl BoxResult<'_> {
+    /// Calls `f(u, v)` for every kept pixel (full-image coordinates, row-major): the pixels the
+    /// pose was estimated from.
+    pub fn for_each_kept(&self, mut f: impl FnMut(usize, usize)) {
+        let Some(range) = self.decision.kept_range() else {
+            return;
+        };
+        let roi = &self.roi;
+        with_depth_view!(self.depth, |view| {
+            if let Some(keys) = view.key_range(&range) {
+                roi.for_each_kept(&view, &keys, |u, v, _| f(u, v));
+            }
+        });
+    }
+}
+
+/// The frame's floor mask, computed on first use in a frame (only frames with a box of a
+/// listed class pay for it).
+#[derive(Debug, Default)]
+struct FloorCache {
+    fitter: FloorFitter,
+    mask: Vec<u8>,
+    /// `Some(found)` once computed for the current frame.
+    state: Option<bool>,
+}
+
+impl FloorCache {
+    fn get(&mut self, frame: &CameraFrame, k: &Intrinsics, c: &Compiled) -> Option<&[u8]> {
+        if self.state.is_none() {
+            let plane = match c.settings.floor.mode {
+                FloorMode::Off => None,
+                FloorMode::Mounting => c.mounting,
+                FloorMode::Extrinsics => frame.floor_from_extrinsics,
+                FloorMode::Ransac => self.fitter.fit(&frame.depth, k, &c.ransac),
+            };
+            let margin = c.settings.floor.margin_m;
+            let found =
+                plane.map(|p| write_floor_mask(&frame.depth, k, &p, margin, &mut self.mask));
+            tracing::trace!(seq = frame.seq, floor_px = ?found, "floor");
+            self.state = Some(found.is_some());
+        }
+        (self.state == Some(true)).then_some(&self.mask[..])
+    }
+}
+
+/// The reusable per-camera state of the core. One per inference thread (or evaluation); once
+/// warm it does not allocate.
+#[derive(Debug, Default)]
+pub struct Perception {
+    filter: HdfFilter,
+    pose: PoseEstimator,
+    window: HeightWindow,
+    floor: FloorCache,
+    /// A box's region when the floor is left out of it: box-local, non-zero = read.
+    region: Vec<u8>,
+}
+
+impl Perception {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The frame's 3D detections from its 2D detections, into `out` (cleared first).
+    pub fn process(
+        &mut self,
+        frame: &CameraFrame,
+        detections: &[Detection2D],
+        config: &Compiled,
+        out: &mut Vec<Detection3D>,
+    ) -> Result<FrameReport, PerceptionError> {
+        self.process_with(frame, detections, config, out, |_| {})
+    }
+
+    /// [`Perception::process`], calling `inspect` on every filtered box (evaluation scores the
+    /// kept pixels there). The frame is checked whole before any box is filtered: on error
+    /// `out` is empty.
+    pub fn process_with(
+        &mut self,
+        frame: &CameraFrame,
+        detections: &[Detection2D],
+        config: &Compiled,
+        out: &mut Vec<Detection3D>,
+        mut inspect: impl FnMut(&BoxResult<'_>),
+    ) -> Result<FrameReport, PerceptionError> {
+        out.clear();
+        let k = check_frame(frame, detections, config)?;
+        let s = &config.settings;
+        let depth = &frame.depth;
+        let min_points = s.min_points.max(1);
+        let mut report = FrameReport::default();
+        self.floor.state = None;
+        for (index, d) in detections.iter().enumerate() {
+            if d.score < s.min_score {
+                continue;
+            }
+            // Checked by `check_frame`.
+            let Some(plan) = config.plans.get(d.class_id as usize) else {
+                continue;
+            };
+            let t0 = Instant::now();
+            let mut roi = match &d.mask {
+                Some(m) => Roi::masked(d.bbox, &m.data),
+                None => Roi::boxed(d.bbox),
+            };
+            if plan.floor {
+                match self.floor.get(frame, &k, config) {
+                    Some(floor) => {
+                        exclude_into(&roi, floor, depth.width, &mut self.region);
+                        roi = Roi::masked(d.bbox, &self.region);
+                    }
+                    None => report.no_floor = true,
+                }
+            }
+            let decision = self.filter.run(depth, &roi, &plan.params);
+            let kept = decision.kept_range();
+            if let (Some(h), Some(range)) = (plan.window_m, kept) {
+                if self.window.narrow(depth, &roi, &range, &k, h).is_some() {
+                    roi = Roi::masked(d.bbox, self.window.mask());
+                }
+            }
+            let t1 = Instant::now();
+            let pose = kept.and_then(|r| self.pose.estimate(depth, &roi, &r, &k, s.pose));
+            let t2 = Instant::now();
+            report.boxes += 1;
+            report.box_pixels += d.bbox.area();
+            report.filter_us += (t1 - t0).as_secs_f64() * 1e6;
+            report.pose_us += (t2 - t1).as_secs_f64() * 1e6;
+            let published = pose.is_some_and(|p| p.points >= min_points);
+            if let (true, Some(pose)) = (published, pose) {
+                out.push(Detection3D {
+                    class_id: d.class_id,
+                    score: d.score,
+                    bbox: d.bbox,
+                    pose,
+                });
+            }
+            inspect(&BoxResult {
+                index,
+                decision,
+                pose,
+                published,
+                depth,
+                roi,
+            });
+        }
+        Ok(report)
+    }
+}
+
+/// Checks what every box relies on, so that a bad frame is refused whole: usable intrinsics,
+/// RGB and depth of one size, class ids in the table, boxes inside the image, masks of their
+/// box's size.
+fn check_frame(
+    frame: &CameraFrame,
+    detections: &[Detection2D],
+    config: &Compiled,
+) -> Result<Intrinsics, PerceptionError> {
+    let seq = frame.seq;
+    let k = frame
+        .intrinsics
+        .ok_or(PerceptionError::NoIntrinsics { seq })?;
+    if !k.is_valid() {
+        return Err(PerceptionError::BadIntrinsics {
+            seq,
+            fx: k.fx,
+            fy: k.fy,
+            cx: k.cx,
+            cy: k.cy,
+        });
+    }
+    let (w, h) = (frame.depth.width, frame.depth.height);
+    let rgb = &frame.rgb;
+    if !rgb.rgb.is_empty() && (rgb.width, rgb.height) != (w, h) {
+        return Err(PerceptionError::SizeMismatch {
+            seq,
+            rgb_w: rgb.width,
+            rgb_h: rgb.height,
+            depth_w: w,
+            depth_h: h,
+        });
+    }
+    if frame.depth.len() != w * h {
+        return Err(PerceptionError::DepthLength {
+            seq,
+            width: w,
+            height: h,
+            got: frame.depth.len(),
+        });
+    }
+    for (index, d) in detections.iter().enumerate() {
+        if d.class_id as usize >= config.plans.len() {
+            return Err(PerceptionError::UnknownClass {
+                seq,
+                index,
+                class_id: d.class_id,
+                classes: config.plans.len(),
+            });
+        }
+        if !d.bbox.fits(w, h) {
+            return Err(PerceptionError::BoxOutside {
+                seq,
+                index,
+                bbox: d.bbox,
+                width: w,
+                height: h,
+            });
+        }
+        if let Some(m) = &d.mask {
+            if m.data.len() != d.bbox.area() {
+                return Err(PerceptionError::MaskLength {
+                    seq,
+                    index,
+                    expected: d.bbox.area(),
+                    got: m.data.len(),
+                });
+            }
+        }
+    }
+    Ok(k)
+}
+
+/// Writes the box-local region of `roi` without the pixels an image-sized `exclude` mask marks
+/// (non-zero) into `out`: 255 = read, 0 = not.
+fn exclude_into(roi: &Roi<'_>, exclude: &[u8], width: usize, out: &mut Vec<u8>) {
+    let b = roi.bbox;
+    let bw = b.width();
+    out.clear();
+    out.resize(b.area(), 0);
+    for (j, v) in (b.y1..=b.y2).enumerate() {
+        let ex = &exclude[v * width + b.x1..=v * width + b.x2];
+        let dst = &mut out[j * bw..(j + 1) * bw];
+        match roi.mask {
+            None => {
+                for (o, &e) in dst.iter_mut().zip(ex) {
+                    *o = if e == 0 { 255 } else { 0 };
+                }
+            }
+            Some(m) => {
+                let src = &m[j * bw..(j + 1) * bw];
+                for ((o, &e), &mv) in dst.iter_mut().zip(ex).zip(src) {
+                    *o = if e == 0 && mv != 0 { 255 } else { 0 };
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests;

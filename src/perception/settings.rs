@@ -1,0 +1,358 @@
+//! The one configuration of the perception core, as users write it: per-class filter
+//! parameters (a default and per-class overrides), floor removal, height windows, pose mode and
+//! the minimum score and points of a published detection. The daemon's TOML (`settings` of a
+//! camera), its remote changes ([`Settings::apply_change`], all-or-nothing, naming the field of
+//! any invalid change) and `hdf3d eval` all fill this one type; [`super::Compiled`] turns it
+//! into tables by class id for the per-box path.
+
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use crate::geometry::PoseMode;
+use crate::hdf::{HdfParams, ParamsError};
+use crate::recording::json_kind;
+
+/// A camera's remotely changeable settings, applied from the next frame after a change.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// How the 3D box and yaw are estimated: `paper` or `oriented`.
+    #[serde(default)]
+    pub pose: PoseMode,
+    /// 2D detections scoring below this are dropped, in [0, 1].
+    #[serde(default = "default_min_score")]
+    pub min_score: f32,
+    /// 3D boxes estimated from fewer kept depth points are dropped.
+    #[serde(default = "default_min_points")]
+    pub min_points: usize,
+    /// HDF parameters for classes without their own entry.
+    #[serde(default)]
+    pub default: HdfParams,
+    /// HDF parameters by class name.
+    #[serde(default)]
+    pub classes: BTreeMap<String, HdfParams>,
+    /// Floor removal before the filter (ours; off by default, which is paper mode).
+    #[serde(default)]
+    pub floor: FloorSettings,
+    /// Height windows for stacked objects (ours; empty by default, which is paper mode): class
+    /// name -> metres; the class's kept pixels are narrowed to the band of camera-frame height
+    /// that holds the most of them ([`crate::geometry::stack`]).
+    #[serde(default)]
+    pub height_windows: BTreeMap<String, f64>,
+}
+
+/// Where the floor plane comes from, for [`FloorSettings`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FloorMode {
+    /// No floor removal: paper mode.
+    #[default]
+    Off,
+    /// The plane from the camera's mounting: `height_m` above the floor, tilted down by
+    /// `pitch_deg`, no roll.
+    Mounting,
+    /// The plane the frame's source knows from the camera's extrinsics (world `Z = 0` through
+    /// a recording's `cam_R_w2c` / `cam_t_w2c`); frames without one are filtered without it.
+    Extrinsics,
+    /// A RANSAC plane fit on each frame that needs it.
+    Ransac,
+}
+
+/// Floor removal: depth pixels within `margin_m` of the floor plane are left out of the filter
+/// and the pose of the listed classes' boxes (the paper's named limit: forklifts and pallet
+/// trucks whose boxes are mostly floor).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FloorSettings {
+    #[serde(default)]
+    pub mode: FloorMode,
+    /// Camera height above the floor, metres (`mounting`).
+    #[serde(default = "default_floor_height")]
+    pub height_m: f64,
+    /// Downward tilt of the camera, degrees (`mounting`).
+    #[serde(default)]
+    pub pitch_deg: f64,
+    /// Pixels within this distance of the plane are floor, metres.
+    #[serde(default = "default_floor_margin")]
+    pub margin_m: f64,
+    /// The classes it applies to.
+    #[serde(default = "default_floor_classes")]
+    pub classes: Vec<String>,
+}
+
+fn default_floor_height() -> f64 {
+    1.0
+}
+
+fn default_floor_margin() -> f64 {
+    0.03
+}
+
+/// The classes whose boxes hold the most floor; on the synthetic sets floor removal lowers
+/// pallets' and KLTs' IoU (their bottom boards sit in the margin) and raises these.
+pub fn default_floor_classes() -> Vec<String> {
+    ["forklift", "pallet_truck", "stillage"]
+        .map(String::from)
+        .to_vec()
+}
+
+impl Default for FloorSettings {
+    fn default() -> Self {
+        Self {
+            mode: FloorMode::Off,
+            height_m: default_floor_height(),
+            pitch_deg: 0.0,
+            margin_m: default_floor_margin(),
+            classes: default_floor_classes(),
+        }
+    }
+}
+
+impl FloorSettings {
+    /// Whether floor removal applies to `class`.
+    pub fn applies_to(&self, class: &str) -> bool {
+        self.mode != FloorMode::Off && self.classes.iter().any(|c| c == class)
+    }
+
+    fn validate(&self, class_names: Option<&[String]>) -> Result<(), ChangeError> {
+        if !(self.height_m.is_finite() && self.height_m > 0.0 && self.height_m <= 100.0) {
+            return Err(change_err(
+                "floor.height_m",
+                format!("must be in (0, 100] metres, got {}", self.height_m),
+            ));
+        }
+        if !(self.pitch_deg.is_finite() && self.pitch_deg.abs() < 90.0) {
+            return Err(change_err(
+                "floor.pitch_deg",
+                format!("must be in (-90, 90) degrees, got {}", self.pitch_deg),
+            ));
+        }
+        if !(self.margin_m.is_finite() && (0.0..=1.0).contains(&self.margin_m)) {
+            return Err(change_err(
+                "floor.margin_m",
+                format!("must be in [0, 1] metres, got {}", self.margin_m),
+            ));
+        }
+        // The classes are checked once floor removal is on (the defaults name LOCO classes that
+        // another detector may not have).
+        if self.mode != FloorMode::Off {
+            for class in &self.classes {
+                known_class(class, class_names).map_err(|reason| {
+                    change_err("floor.classes", format!("{class:?} is {reason}"))
+                })?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn default_min_score() -> f32 {
+    0.25
+}
+
+fn default_min_points() -> usize {
+    10
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Self {
+            pose: PoseMode::default(),
+            min_score: default_min_score(),
+            min_points: default_min_points(),
+            default: HdfParams::default(),
+            classes: BTreeMap::new(),
+            floor: FloorSettings::default(),
+            height_windows: BTreeMap::new(),
+        }
+    }
+}
+
+fn params_field(e: &ParamsError) -> &'static str {
+    match e {
+        ParamsError::Resolution(_) => "resolution",
+        ParamsError::HeightPercentage(_) => "max_height_percentage",
+    }
+}
+
+/// `Err(reason)` when the detector's classes are known and `class` is not one of them.
+fn known_class(class: &str, class_names: Option<&[String]>) -> Result<(), String> {
+    match class_names {
+        Some(names) if !names.iter().any(|n| n == class) => Err(format!(
+            "not a class of the detector (known: {})",
+            names.join(", ")
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// A refused remote change: the field (dotted path) and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("field {field}: {reason}")]
+pub struct ChangeError {
+    pub field: String,
+    pub reason: String,
+}
+
+fn change_err(field: impl Into<String>, reason: impl Into<String>) -> ChangeError {
+    ChangeError {
+        field: field.into(),
+        reason: reason.into(),
+    }
+}
+
+impl Settings {
+    /// The HDF parameters for `class`.
+    pub fn params_for(&self, class: &str) -> &HdfParams {
+        self.classes.get(class).unwrap_or(&self.default)
+    }
+
+    /// Checks every value; `class_names` (when known) are the classes `classes` may name.
+    /// The error's field is the dotted path under the settings.
+    pub fn validate(&self, class_names: Option<&[String]>) -> Result<(), ChangeError> {
+        self.floor.validate(class_names)?;
+        for (class, &m) in &self.height_windows {
+            let field = format!("height_windows.{class}");
+            known_class(class, class_names).map_err(|reason| change_err(&field, reason))?;
+            if !(m.is_finite() && m > 0.0 && m <= 100.0) {
+                return Err(change_err(
+                    field,
+                    format!("must be in (0, 100] metres, got {m}"),
+                ));
+            }
+        }
+        if !(self.min_score.is_finite() && (0.0..=1.0).contains(&self.min_score)) {
+            return Err(change_err(
+                "min_score",
+                format!("must be in [0, 1], got {}", self.min_score),
+            ));
+        }
+        self.default
+            .validate()
+            .map_err(|e| change_err(format!("default.{}", params_field(&e)), e.to_string()))?;
+        for (name, p) in &self.classes {
+            known_class(name, class_names)
+                .map_err(|reason| change_err(format!("classes.{name}"), reason))?;
+            p.validate().map_err(|e| {
+                change_err(
+                    format!("classes.{name}.{}", params_field(&e)),
+                    e.to_string(),
+                )
+            })?;
+        }
+        Ok(())
+    }
+
+    /// These settings with a JSON object of changes merged in (for example
+    /// `{"classes": {"pallet": {"resolution": 10}}}`; a class not yet listed starts from
+    /// `default`), validated. `self` is untouched; on error nothing is applied.
+    pub fn apply_change(
+        &self,
+        change: &Value,
+        class_names: Option<&[String]>,
+    ) -> Result<Settings, ChangeError> {
+        if !change.is_object() {
+            return Err(change_err("(root)", "a change must be a JSON object"));
+        }
+        let mut current =
+            serde_json::to_value(self).map_err(|e| change_err("(root)", e.to_string()))?;
+        let default_params = current.get("default").cloned().unwrap_or(Value::Null);
+        let mut changed = Vec::new();
+        merge(&mut current, change, "", &default_params, &mut changed)?;
+        let next: Settings = serde_json::from_value(current)
+            .map_err(|e| change_err(changed.join(", "), e.to_string()))?;
+        next.validate(class_names)?;
+        Ok(next)
+    }
+}
+
+fn join(path: &str, key: &str) -> String {
+    if path.is_empty() {
+        key.to_string()
+    } else {
+        format!("{path}.{key}")
+    }
+}
+
+/// Merges `change` into `target`, refusing keys `target` lacks (except new classes) and values
+/// of another type, naming the dotted path.
+fn merge(
+    target: &mut Value,
+    change: &Value,
+    path: &str,
+    default_params: &Value,
+    changed: &mut Vec<String>,
+) -> Result<(), ChangeError> {
+    match (target, change) {
+        (Value::Object(t), Value::Object(c)) => {
+            for (k, v) in c {
+                let p = join(path, k);
+                if !t.contains_key(k) {
+                    match path {
+                        "classes" => {
+                            t.insert(k.clone(), default_params.clone());
+                        }
+                        // A new class's window: taken as given (checked by `validate`).
+                        "height_windows" => {
+                            t.insert(k.clone(), v.clone());
+                        }
+                        _ => return Err(change_err(p, "unknown field")),
+                    }
+                }
+                // Present: inserted just above if it was not.
+                if let Some(slot) = t.get_mut(k) {
+                    merge(slot, v, &p, default_params, changed)?;
+                }
+            }
+            Ok(())
+        }
+        (t, c) if std::mem::discriminant(t) == std::mem::discriminant(c) && !c.is_object() => {
+            *t = c.clone();
+            changed.push(path.to_string());
+            Ok(())
+        }
+        (t, c) => Err(change_err(
+            path,
+            format!("expected {}, got {}", json_kind(t), json_kind(c)),
+        )),
+    }
+}
+
+/// Parses `key=value` pairs (as `hdf3d config set` takes them) into a JSON object of changes:
+/// `classes.pallet.resolution=10` becomes `{"classes": {"pallet": {"resolution": 10}}}`. A value
+/// that parses as JSON (number, boolean, array: `floor.classes=["forklift"]`) is taken as
+/// such, otherwise as a string.
+pub fn change_from_pairs<S: AsRef<str>>(pairs: &[S]) -> Result<Value, ChangeError> {
+    let mut root = serde_json::Map::new();
+    for pair in pairs {
+        let pair = pair.as_ref();
+        let (key, raw) = pair
+            .split_once('=')
+            .ok_or_else(|| change_err(pair, "expected key=value"))?;
+        let value = serde_json::from_str::<Value>(raw)
+            .ok()
+            .filter(|v| !v.is_object())
+            .unwrap_or_else(|| Value::String(raw.to_string()));
+        let parts: Vec<&str> = key.split('.').collect();
+        if parts.iter().any(|p| p.is_empty()) {
+            return Err(change_err(key, "empty key segment"));
+        }
+        let mut map = &mut root;
+        for (i, part) in parts.iter().enumerate() {
+            if i + 1 == parts.len() {
+                map.insert(part.to_string(), value.clone());
+            } else {
+                let entry = map
+                    .entry(part.to_string())
+                    .or_insert_with(|| Value::Object(serde_json::Map::new()));
+                map = match entry {
+                    Value::Object(m) => m,
+                    _ => return Err(change_err(key, "a value and a table at the same key")),
+                };
+            }
+        }
+    }
+    Ok(Value::Object(root))
+}

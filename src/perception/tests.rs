@@ -1,0 +1,488 @@
+//! Tests of the perception core: the per-box chain (filter, floor removal, height window, pose,
+//! thresholds), depth in either pixel type, the compiled settings, and every frame the core
+//! refuses. The daemon's pipeline and `eval` drive this same code (their identity is tested in
+//! `eval::tests`).
+
+use super::*;
+use crate::detections::BoxMask;
+use crate::detector::LOCO_CLASSES;
+use crate::frame::GroundTruthBox;
+use crate::geometry::PoseMode;
+use crate::image::RgbImage;
+
+pub(crate) fn loco() -> Vec<String> {
+    LOCO_CLASSES.iter().map(|s| s.to_string()).collect()
+}
+
+fn compiled(s: Settings) -> Compiled {
+    Compiled::new(s, &loco()).unwrap()
+}
+
+/// A 40x30 frame: background at 4 m, a 10x10 "pallet" at 2 m at columns 10..=19, rows
+/// 10..=19, its ground-truth box two pixels wider on each side. Raw 16-bit millimetres.
+pub(crate) fn tiny_frame() -> CameraFrame {
+    let (w, h) = (40, 30);
+    let raw = (0..w * h)
+        .map(|i| {
+            let (u, v) = (i % w, i / w);
+            let inside = (10..20).contains(&u) && (10..20).contains(&v);
+            if inside {
+                2000
+            } else {
+                4000
+            }
+        })
+        .collect();
+    CameraFrame {
+        seq: 0,
+        capture_time_ns: 1,
+        rgb: Default::default(),
+        depth: DepthImage::from_raw_u16(w, h, raw, 1.0).unwrap(),
+        intrinsics: Some(Intrinsics {
+            fx: 50.0,
+            fy: 50.0,
+            cx: 20.0,
+            cy: 15.0,
+        }),
+        floor_from_extrinsics: None,
+        ground_truth: Some(vec![GroundTruthBox {
+            gt_idx: 0,
+            class_name: "pallet".into(),
+            bbox: PixelBox {
+                x1: 8,
+                y1: 8,
+                x2: 21,
+                y2: 21,
+            },
+        }]),
+    }
+}
+
+/// One detection of `class_id` on `bbox`.
+fn det(class_id: u32, bbox: PixelBox) -> Detection2D {
+    Detection2D {
+        class_id,
+        score: 0.9,
+        box_xyxy: [
+            bbox.x1 as f32,
+            bbox.y1 as f32,
+            bbox.x2 as f32 + 1.0,
+            bbox.y2 as f32 + 1.0,
+        ],
+        bbox,
+        mask: None,
+    }
+}
+
+fn pallet_box() -> PixelBox {
+    PixelBox {
+        x1: 8,
+        y1: 8,
+        x2: 21,
+        y2: 21,
+    }
+}
+
+fn run(frame: &CameraFrame, dets: &[Detection2D], s: Settings) -> Vec<Detection3D> {
+    let mut out = Vec::new();
+    Perception::new()
+        .process(frame, dets, &compiled(s), &mut out)
+        .unwrap();
+    out
+}
+
+#[test]
+fn a_box_becomes_a_filtered_3d_detection() {
+    let s = Settings {
+        default: HdfParams {
+            resolution: 10.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let out = run(&tiny_frame(), &[det(1, pallet_box())], s);
+    assert_eq!(out.len(), 1);
+    // Only the 100 pallet pixels at 2 m survive the filter.
+    assert_eq!(out[0].pose.points, 100);
+    assert_eq!(out[0].pose.center_m[2], 2.0);
+    assert_eq!((out[0].class_id, out[0].score), (1, 0.9));
+}
+
+#[test]
+fn raw_and_metric_depth_of_one_scene_give_the_same_detections() {
+    let raw = tiny_frame();
+    let metres: Vec<f32> = raw
+        .depth
+        .to_metres()
+        .into_iter()
+        .map(|m| m as f32)
+        .collect();
+    let metric = CameraFrame {
+        depth: DepthImage::from_metres(40, 30, metres).unwrap(),
+        ..tiny_frame()
+    };
+    for pose in [PoseMode::Paper, PoseMode::Oriented] {
+        for resolution in [1.0, 10.0, 100.0] {
+            let s = Settings {
+                pose,
+                default: HdfParams {
+                    resolution,
+                    ..Default::default()
+                },
+                ..Default::default()
+            };
+            let d = [det(1, pallet_box())];
+            assert_eq!(run(&raw, &d, s.clone()), run(&metric, &d, s));
+        }
+    }
+}
+
+#[test]
+fn per_class_parameters_are_looked_up_by_class_id() {
+    // Resolution 0.1: one bin below 5 m, everything kept; the pallet class at 10 bins a metre
+    // keeps only the pallet.
+    let mut s = Settings {
+        default: HdfParams {
+            resolution: 0.1,
+            ..Default::default()
+        },
+        ..Settings::default()
+    };
+    s.classes.insert(
+        "pallet".into(),
+        HdfParams {
+            resolution: 10.0,
+            ..Default::default()
+        },
+    );
+    let out = run(
+        &tiny_frame(),
+        &[det(0, pallet_box()), det(1, pallet_box())],
+        s,
+    );
+    assert_eq!(out[0].pose.points, pallet_box().area());
+    assert_eq!(out[1].pose.points, 100);
+}
+
+#[test]
+fn min_score_and_min_points() {
+    let frame = tiny_frame();
+    let mut low = det(1, pallet_box());
+    low.score = 0.1;
+    assert!(run(&frame, &[low], Settings::default()).is_empty());
+    let s = Settings {
+        min_points: 1000,
+        ..Default::default()
+    };
+    assert!(run(&frame, &[det(1, pallet_box())], s).is_empty());
+    // min_points 0 still needs one point: no zero-size box is ever published.
+    let s = Settings {
+        min_points: 0,
+        ..Default::default()
+    };
+    let mut hole = tiny_frame();
+    hole.depth = DepthImage::from_raw_u16(40, 30, vec![0; 1200], 1.0).unwrap();
+    assert!(run(&hole, &[det(1, pallet_box())], s).is_empty());
+}
+
+#[test]
+fn a_mask_narrows_the_box() {
+    // The mask keeps the box's top-left 4x4 of the pallet only.
+    let b = pallet_box();
+    let mut mask = vec![0u8; b.area()];
+    for r in 2..6 {
+        for c in 2..6 {
+            mask[r * b.width() + c] = 255;
+        }
+    }
+    let mut d = det(1, b);
+    d.mask = Some(BoxMask { data: mask });
+    let out = run(&tiny_frame(), &[d], Settings::default());
+    assert_eq!(out[0].pose.points, 16);
+}
+
+/// A 40x30 frame from a level camera 1 m above the floor (f = 20 px): a wall at 8 m, a
+/// "forklift" face at 3 m on columns 10..=29 down to the floor (rows 0..=21), the floor in
+/// front of it.
+fn frame_with_floor() -> CameraFrame {
+    let (w, h) = (40, 30);
+    let k = Intrinsics {
+        fx: 20.0,
+        fy: 20.0,
+        cx: 20.0,
+        cy: 15.0,
+    };
+    let depth = DepthImage::metres_from_fn(w, h, |u, v| {
+        // The floor (Y = 1 m) seen at row v lies at Z = fy * 1 m / (v - cy).
+        let floor = (v as f64 > k.cy).then(|| k.fy / (v as f64 - k.cy));
+        let object = (10..30).contains(&u).then_some(3.0);
+        [floor, object, Some(8.0)]
+            .into_iter()
+            .flatten()
+            .fold(f64::INFINITY, f64::min) as f32
+    });
+    CameraFrame {
+        intrinsics: Some(k),
+        depth,
+        ..tiny_frame()
+    }
+}
+
+fn forklift_box() -> PixelBox {
+    PixelBox {
+        x1: 10,
+        y1: 5,
+        x2: 29,
+        y2: 29,
+    }
+}
+
+#[test]
+fn floor_removal_keeps_the_object_not_the_floor() {
+    let frame = frame_with_floor();
+    let d = [det(0, forklift_box())];
+    let mut core = Perception::new();
+    let mut out = Vec::new();
+    // Paper mode: the object is the farthest bin, so ignore_bg keeps the floor.
+    core.process(&frame, &d, &compiled(Settings::default()), &mut out)
+        .unwrap();
+    let paper = out[0].pose;
+    assert!(paper.center_m[2] < 2.9, "{paper:?}");
+    let on = |mode: FloorMode, classes: &[&str]| {
+        compiled(Settings {
+            floor: FloorSettings {
+                mode,
+                height_m: 1.0,
+                pitch_deg: 0.0,
+                margin_m: 0.03,
+                classes: classes.iter().map(|c| c.to_string()).collect(),
+            },
+            ..Settings::default()
+        })
+    };
+    let r = core
+        .process(
+            &frame,
+            &d,
+            &on(FloorMode::Mounting, &["forklift"]),
+            &mut out,
+        )
+        .unwrap();
+    let pose = out[0].pose;
+    // Rows 5..=21 of the face, 20 columns: the floor rows are left out.
+    assert_eq!(pose.points, 17 * 20, "{pose:?}");
+    assert!((pose.center_m[2] - 3.0).abs() < 1e-6);
+    assert!(!r.no_floor);
+    // The same plane from the frame's extrinsics.
+    let mut with_ext = frame_with_floor();
+    with_ext.floor_from_extrinsics = Some(FloorPlane::from_height_pitch(1.0, 0.0).unwrap());
+    core.process(
+        &with_ext,
+        &d,
+        &on(FloorMode::Extrinsics, &["forklift"]),
+        &mut out,
+    )
+    .unwrap();
+    assert_eq!(out[0].pose, pose);
+    // Without extrinsics: filtered without floor removal, and said so.
+    let r = core
+        .process(
+            &frame,
+            &d,
+            &on(FloorMode::Extrinsics, &["forklift"]),
+            &mut out,
+        )
+        .unwrap();
+    assert!(r.no_floor);
+    assert_eq!(out[0].pose, paper);
+    // Not for a class that is not listed.
+    let r = core
+        .process(
+            &frame,
+            &d,
+            &on(FloorMode::Mounting, &["pallet_truck"]),
+            &mut out,
+        )
+        .unwrap();
+    assert_eq!(out[0].pose, paper);
+    assert!(!r.no_floor);
+    // RANSAC finds no floor in a frame without one: filtered without it, and said so.
+    let flat = tiny_frame();
+    let r = core
+        .process(
+            &flat,
+            &[det(0, pallet_box())],
+            &on(FloorMode::Ransac, &["forklift"]),
+            &mut out,
+        )
+        .unwrap();
+    assert!(r.no_floor);
+    assert_eq!(out.len(), 1);
+}
+
+#[test]
+fn floor_removal_with_a_mask_reads_their_intersection() {
+    let frame = frame_with_floor();
+    let b = forklift_box();
+    // The mask: the box's left half.
+    let mask: Vec<u8> = (0..b.area())
+        .map(|i| if i % b.width() < 10 { 255 } else { 0 })
+        .collect();
+    let mut d = det(0, b);
+    d.mask = Some(BoxMask { data: mask });
+    let s = Settings {
+        floor: FloorSettings {
+            mode: FloorMode::Mounting,
+            height_m: 1.0,
+            classes: vec!["forklift".into()],
+            ..FloorSettings::default()
+        },
+        ..Settings::default()
+    };
+    let out = run(&frame, &[d], s);
+    assert_eq!(out[0].pose.points, 17 * 10);
+}
+
+#[test]
+fn a_height_window_keeps_one_pallet_of_a_stack() {
+    // Three pallets at 2 m; the box is drawn around the middle one (rows 48..=55).
+    let (depth, k, bbox) = crate::geometry::stack::tests::stacked_pallets();
+    let frame = CameraFrame {
+        depth,
+        intrinsics: Some(k),
+        ..tiny_frame()
+    };
+    let d = [det(1, bbox)];
+    assert_eq!(run(&frame, &d, Settings::default())[0].pose.points, 10 * 60);
+    let s = Settings {
+        height_windows: [("pallet".to_string(), 0.15)].into_iter().collect(),
+        ..Settings::default()
+    };
+    let pose = run(&frame, &d, s)[0].pose;
+    assert_eq!(pose.points, 8 * 60);
+    // The middle pallet's rows 48..=55: Y from -0.04 to 0.10 m.
+    assert!((pose.center_m[1] - 0.03).abs() < 1e-6, "{pose:?}");
+}
+
+#[test]
+fn the_inspection_hook_sees_every_filtered_box_and_its_kept_pixels() {
+    let frame = tiny_frame();
+    let s = compiled(Settings {
+        default: HdfParams {
+            resolution: 10.0,
+            ..Default::default()
+        },
+        min_points: 150,
+        ..Default::default()
+    });
+    let mut seen = Vec::new();
+    let mut out = Vec::new();
+    Perception::new()
+        .process_with(&frame, &[det(1, pallet_box())], &s, &mut out, |b| {
+            let mut n = 0;
+            b.for_each_kept(|u, v| {
+                assert!((10..20).contains(&u) && (10..20).contains(&v));
+                n += 1;
+            });
+            seen.push((b.index, n, b.published, b.pose.map(|p| p.points)));
+        })
+        .unwrap();
+    // 100 points: estimated, but under min_points, so not published.
+    assert_eq!(seen, vec![(0, 100, false, Some(100))]);
+    assert!(out.is_empty());
+}
+
+#[test]
+fn bad_frames_are_refused_whole_with_the_frame_named() {
+    let mut core = Perception::new();
+    let s = compiled(Settings::default());
+    let mut out = vec![];
+    let mut err = |frame: &CameraFrame, dets: &[Detection2D]| {
+        let e = core.process(frame, dets, &s, &mut out).unwrap_err();
+        assert!(out.is_empty());
+        assert!(e.to_string().contains("frame 5"), "{e}");
+        e
+    };
+    let mut f = tiny_frame();
+    f.seq = 5;
+    let good = det(1, pallet_box());
+    // A class id beyond the table, after a good detection: nothing is published.
+    let e = err(&f, &[good.clone(), det(9, pallet_box())]);
+    assert!(matches!(
+        e,
+        PerceptionError::UnknownClass {
+            index: 1,
+            class_id: 9,
+            ..
+        }
+    ));
+    // A mask of the wrong length.
+    let mut masked = good.clone();
+    masked.mask = Some(BoxMask { data: vec![255; 3] });
+    let e = err(&f, &[masked]);
+    assert!(matches!(
+        e,
+        PerceptionError::MaskLength {
+            expected: 196,
+            got: 3,
+            ..
+        }
+    ));
+    // A box outside the image.
+    let outside = det(
+        1,
+        PixelBox {
+            x1: 30,
+            y1: 20,
+            x2: 45,
+            y2: 25,
+        },
+    );
+    assert!(matches!(
+        err(&f, &[outside]),
+        PerceptionError::BoxOutside { .. }
+    ));
+    // RGB and depth of different sizes.
+    let mut sized = f.clone();
+    sized.rgb = RgbImage {
+        width: 20,
+        height: 15,
+        rgb: vec![0; 20 * 15 * 3],
+    };
+    assert!(matches!(
+        err(&sized, std::slice::from_ref(&good)),
+        PerceptionError::SizeMismatch {
+            rgb_w: 20,
+            depth_w: 40,
+            ..
+        }
+    ));
+    // Senseless intrinsics, printed compactly.
+    for bad in [-50.0, 0.0, f64::NAN, 1e-300 * 0.0] {
+        let mut k = f.clone();
+        k.intrinsics = Some(Intrinsics {
+            fx: bad,
+            ..f.intrinsics.unwrap()
+        });
+        let e = err(&k, std::slice::from_ref(&good));
+        assert!(matches!(e, PerceptionError::BadIntrinsics { .. }), "{e}");
+        assert!(e.to_string().len() < 250, "{e}");
+    }
+    let mut none = f.clone();
+    none.intrinsics = None;
+    assert!(matches!(
+        err(&none, &[good]),
+        PerceptionError::NoIntrinsics { seq: 5 }
+    ));
+}
+
+#[test]
+fn compiling_checks_the_settings_against_the_class_table() {
+    let mut s = Settings::default();
+    s.height_windows.insert("crate".into(), 0.2);
+    let e = Compiled::new(s, &loco()).unwrap_err();
+    assert_eq!(e.field, "height_windows.crate");
+    let c = compiled(Settings::default());
+    assert_eq!(c.class_id("stillage"), Some(4));
+    assert_eq!(c.class_id("crate"), None);
+}

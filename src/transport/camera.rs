@@ -1,0 +1,168 @@
+//! One camera's Zenoh declarations, all made here: the detections publisher (protobuf,
+//! congestion control `Drop`, express), the `config` and `status` queryables (JSON replies) and
+//! the liveliness token. The daemon sees them only through [`CameraEndpoints`], sends frames
+//! with [`DetectionPublisher::put`] and answers queries with [`JsonQueryable::serve`].
+
+use std::future::{Future, IntoFuture};
+
+use tokio::sync::watch;
+use zenoh::bytes::Encoding;
+use zenoh::handlers::FifoChannelHandler;
+use zenoh::liveliness::LivelinessToken;
+use zenoh::qos::CongestionControl;
+use zenoh::query::{Query, Queryable};
+use zenoh::Wait;
+
+use super::keys::{CameraId, Keys};
+
+/// A Zenoh declaration that failed, naming the camera and the key.
+#[derive(Debug, thiserror::Error)]
+#[error("camera {camera}: declaring {what} on {key}: {reason}")]
+pub struct DeclareError {
+    pub camera: String,
+    pub what: &'static str,
+    pub key: String,
+    pub reason: String,
+}
+
+/// A camera's detections publisher.
+pub struct DetectionPublisher(zenoh::pubsub::Publisher<'static>);
+
+impl DetectionPublisher {
+    /// Publishes one encoded `DetectionFrame` (blocking the calling thread only until the
+    /// sample is handed to Zenoh: congestion drops, it never waits for the network).
+    pub fn put(&self, frame: &[u8]) -> Result<(), String> {
+        self.0.put(frame.to_vec()).wait().map_err(|e| e.to_string())
+    }
+
+    pub async fn undeclare(self) -> Result<(), String> {
+        self.0.undeclare().await.map_err(|e| e.to_string())
+    }
+}
+
+/// A queryable whose replies are JSON.
+pub struct JsonQueryable(Queryable<FifoChannelHandler<Query>>);
+
+impl JsonQueryable {
+    /// Answers queries until `stop` changes or the queryable closes: `answer(payload)` gives
+    /// `Ok(json)` (a reply) or `Err(json)` (an error reply). Returns the queryable for
+    /// undeclaring.
+    pub async fn serve(
+        self,
+        mut stop: watch::Receiver<bool>,
+        mut answer: impl FnMut(Option<Vec<u8>>) -> Result<String, String>,
+    ) -> Self {
+        loop {
+            tokio::select! {
+                _ = stop.changed() => break,
+                q = self.0.recv_async() => {
+                    let Ok(query) = q else { break };
+                    let payload = query.payload().map(|p| p.to_bytes().into_owned());
+                    let result = match answer(payload) {
+                        Ok(json) => query
+                            .reply(query.key_expr().clone(), json)
+                            .encoding(Encoding::APPLICATION_JSON)
+                            .await,
+                        Err(json) => query
+                            .reply_err(json)
+                            .encoding(Encoding::APPLICATION_JSON)
+                            .await,
+                    };
+                    if let Err(e) = result {
+                        tracing::warn!(key = %query.key_expr(), "replying to a query: {e}");
+                    }
+                }
+            }
+        }
+        self
+    }
+
+    pub async fn undeclare(self) -> Result<(), String> {
+        self.0.undeclare().await.map_err(|e| e.to_string())
+    }
+}
+
+/// Everything one camera declares.
+pub struct CameraEndpoints {
+    pub publisher: DetectionPublisher,
+    pub config: JsonQueryable,
+    pub status: JsonQueryable,
+    pub token: Liveliness,
+}
+
+/// A camera's liveliness token, held while the camera runs.
+pub struct Liveliness(LivelinessToken);
+
+impl Liveliness {
+    pub async fn undeclare(self) -> Result<(), String> {
+        self.0.undeclare().await.map_err(|e| e.to_string())
+    }
+}
+
+async fn declared<T, E: std::fmt::Display>(
+    camera: &CameraId,
+    what: &'static str,
+    key: &str,
+    fut: impl Future<Output = Result<T, E>>,
+) -> Result<T, DeclareError> {
+    fut.await.map_err(|e| DeclareError {
+        camera: camera.to_string(),
+        what,
+        key: key.to_string(),
+        reason: e.to_string(),
+    })
+}
+
+impl CameraEndpoints {
+    /// Declares the camera's publisher, queryables and liveliness token, in that order (the
+    /// token last: once it is seen, the camera answers).
+    pub async fn declare(
+        session: &zenoh::Session,
+        keys: &Keys,
+        camera: &CameraId,
+    ) -> Result<Self, DeclareError> {
+        let k = keys.camera_keys(camera);
+        let publisher = declared(
+            camera,
+            "publisher",
+            &k.detections,
+            session
+                .declare_publisher(k.detections.clone())
+                .encoding(Encoding::APPLICATION_PROTOBUF)
+                .congestion_control(CongestionControl::Drop)
+                .express(true)
+                .into_future(),
+        )
+        .await?;
+        let config = declared(
+            camera,
+            "config queryable",
+            &k.config,
+            session.declare_queryable(k.config.clone()).into_future(),
+        )
+        .await?;
+        let status = declared(
+            camera,
+            "status queryable",
+            &k.status,
+            session.declare_queryable(k.status.clone()).into_future(),
+        )
+        .await?;
+        let token = declared(
+            camera,
+            "liveliness token",
+            &k.liveliness,
+            session
+                .liveliness()
+                .declare_token(k.liveliness.clone())
+                .into_future(),
+        )
+        .await?;
+        Ok(Self {
+            publisher: DetectionPublisher(publisher),
+            config: JsonQueryable(config),
+            status: JsonQueryable(status),
+            token: Liveliness(token),
+        })
+    }
+}

@@ -6,7 +6,7 @@ use anyhow::Context;
 
 use crate::detector::yolo::{YoloConfig, YoloDetector};
 use crate::detector::Detector;
-use crate::image::RgbImage;
+use crate::recording::read_rgb_image;
 
 /// Arguments of `hdf3d detect`.
 #[derive(Debug, clap::Args)]
@@ -71,14 +71,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     config.runtime.intra_threads = args.threads;
     let mut detector = YoloDetector::new(&config)?;
 
-    let img = image::open(&args.image)
-        .with_context(|| format!("reading image {}", args.image.display()))?
-        .into_rgb8();
-    let rgb = RgbImage {
-        width: img.width() as usize,
-        height: img.height() as usize,
-        rgb: img.into_raw(),
-    };
+    // Bounded: the header's size is checked against a memory cap before anything is decoded.
+    let rgb = read_rgb_image(&args.image)
+        .with_context(|| format!("reading image {}", args.image.display()))?;
     let mut detections = Vec::new();
     detector.detect_rgb(&rgb, &mut detections)?;
 

@@ -26,18 +26,20 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use image::{ColorType, ImageDecoder};
 use nalgebra::{Matrix3, Vector3};
 
 use crate::frame::{CameraFrame, GroundTruthBox};
 use crate::geometry::Intrinsics;
 use crate::image::PixelBox;
 
+mod decode;
 mod json;
+pub use decode::{read_rgb_image, MAX_DECODED_BYTES, MAX_IMAGE_PIXELS};
 pub use json::kind as json_kind;
 pub mod model_box;
 pub mod writer;
 
+use decode::{read_depth_raw, read_gray8, read_rgb, Expected, ExpectedFrom};
 use json::{io_error, read_json, root, Field};
 
 /// What was wrong with a recording. Every variant names the file; field errors name the field.
@@ -88,6 +90,16 @@ pub enum RecordingError {
         expected_from: String,
         expected_w: usize,
         expected_h: usize,
+    },
+    #[error(
+        "{}: image header declares {width}x{height}, more than the {max_pixels}-pixel limit",
+        path.display()
+    )]
+    ImageTooLarge {
+        path: PathBuf,
+        width: usize,
+        height: usize,
+        max_pixels: u64,
     },
     #[error("{}: no image {im_id} in this scene", path.display())]
     UnknownImage { path: PathBuf, im_id: u32 },
@@ -441,33 +453,27 @@ impl Scene {
                 im_id,
             })?;
         let rgb_path = self.rgb_path(im_id);
-        let (w, h) = read_rgb(&rgb_path, &mut self.scratch, &mut frame.rgb.rgb)?;
+        // Every image's header is checked against the size it must have before it is decoded.
+        let expected = self.dataset_camera.map(|cam| Expected {
+            width: cam.width,
+            height: cam.height,
+            from: ExpectedFrom::CameraJson,
+        });
+        let (w, h) = read_rgb(&rgb_path, expected, &mut self.scratch, &mut frame.rgb.rgb)?;
         frame.rgb.width = w;
         frame.rgb.height = h;
-        if let Some(cam) = &self.dataset_camera {
-            if (cam.width, cam.height) != (w, h) {
-                return Err(RecordingError::SizeMismatch {
-                    path: rgb_path,
-                    found_w: w,
-                    found_h: h,
-                    expected_from: "camera.json".into(),
-                    expected_w: cam.width,
-                    expected_h: cam.height,
-                });
-            }
-        }
         let depth_path = self.depth_path(im_id);
-        let (dw, dh) = read_depth_raw(&depth_path, &mut self.scratch, &mut self.raw_depth)?;
-        if (dw, dh) != (w, h) {
-            return Err(RecordingError::SizeMismatch {
-                path: depth_path,
-                found_w: dw,
-                found_h: dh,
-                expected_from: format!("the RGB image {}", rgb_path.display()),
-                expected_w: w,
-                expected_h: h,
-            });
-        }
+        let expected = Expected {
+            width: w,
+            height: h,
+            from: ExpectedFrom::RgbImage(&rgb_path),
+        };
+        let (dw, dh) = read_depth_raw(
+            &depth_path,
+            Some(expected),
+            &mut self.scratch,
+            &mut self.raw_depth,
+        )?;
         frame
             .depth
             .fill_from_raw_u16(dw, dh, &self.raw_depth, camera.depth_scale);
@@ -507,17 +513,12 @@ impl Scene {
         mask_out: &mut Vec<u8>,
     ) -> Result<(), RecordingError> {
         let path = self.mask_visib_path(im_id, gt_idx);
-        let (w, h) = read_gray8(&path, "mask_visib PNG", mask_out)?;
-        if (w, h) != (width, height) {
-            return Err(RecordingError::SizeMismatch {
-                path,
-                found_w: w,
-                found_h: h,
-                expected_from: "the frame".into(),
-                expected_w: width,
-                expected_h: height,
-            });
-        }
+        let expected = Expected {
+            width,
+            height,
+            from: ExpectedFrom::Frame,
+        };
+        read_gray8(&path, "mask_visib PNG", Some(expected), mask_out)?;
         for m in mask_out.iter_mut() {
             if *m != 0 {
                 *m = 255;
@@ -817,118 +818,6 @@ fn join_ground_truth(
         out.insert(im_id, instances);
     }
     Ok(out)
-}
-
-fn image_error(path: &Path, e: image::ImageError) -> RecordingError {
-    match e {
-        image::ImageError::IoError(io) => io_error(path, io),
-        other => RecordingError::Image {
-            path: path.to_path_buf(),
-            reason: other.to_string(),
-        },
-    }
-}
-
-/// Opens an image file and returns its decoder.
-fn open_decoder(path: &Path) -> Result<impl ImageDecoder, RecordingError> {
-    image::ImageReader::open(path)
-        .map_err(|e| io_error(path, e))?
-        .with_guessed_format()
-        .map_err(|e| io_error(path, e))?
-        .into_decoder()
-        .map_err(|e| image_error(path, e))
-}
-
-/// Decodes the whole image into `buf` (resized to fit). Returns size and colour type.
-fn decode_into(
-    path: &Path,
-    decoder: impl ImageDecoder,
-    buf: &mut Vec<u8>,
-) -> Result<(usize, usize), RecordingError> {
-    let (w, h) = decoder.dimensions();
-    let total = usize::try_from(decoder.total_bytes()).map_err(|_| RecordingError::Image {
-        path: path.to_path_buf(),
-        reason: "image too large".into(),
-    })?;
-    buf.clear();
-    buf.resize(total, 0);
-    decoder.read_image(buf).map_err(|e| image_error(path, e))?;
-    Ok((w as usize, h as usize))
-}
-
-/// Reads an 8-bit RGB (or RGBA / gray, converted) image into `rgb_out`, 3 bytes a pixel.
-fn read_rgb(
-    path: &Path,
-    scratch: &mut Vec<u8>,
-    rgb_out: &mut Vec<u8>,
-) -> Result<(usize, usize), RecordingError> {
-    let decoder = open_decoder(path)?;
-    let color = decoder.color_type();
-    match color {
-        ColorType::Rgb8 => decode_into(path, decoder, rgb_out),
-        ColorType::Rgba8 | ColorType::L8 | ColorType::La8 => {
-            let (w, h) = decode_into(path, decoder, scratch)?;
-            let channels = usize::from(color.channel_count());
-            rgb_out.clear();
-            rgb_out.reserve(w * h * 3);
-            for px in scratch.chunks_exact(channels) {
-                if channels >= 3 {
-                    rgb_out.extend_from_slice(&px[..3]);
-                } else {
-                    rgb_out.extend_from_slice(&[px[0], px[0], px[0]]);
-                }
-            }
-            Ok((w, h))
-        }
-        other => Err(RecordingError::Not8Bit {
-            path: path.to_path_buf(),
-            what: "RGB image",
-            found: format!("{other:?}"),
-        }),
-    }
-}
-
-/// Reads a 16-bit grayscale PNG into `raw_out`.
-fn read_depth_raw(
-    path: &Path,
-    scratch: &mut Vec<u8>,
-    raw_out: &mut Vec<u16>,
-) -> Result<(usize, usize), RecordingError> {
-    let decoder = open_decoder(path)?;
-    let color = decoder.color_type();
-    if color != ColorType::L16 {
-        return Err(RecordingError::DepthNot16Bit {
-            path: path.to_path_buf(),
-            found: format!("{color:?}"),
-        });
-    }
-    let (w, h) = decode_into(path, decoder, scratch)?;
-    raw_out.clear();
-    // The decoder writes 16-bit samples in native byte order.
-    raw_out.extend(
-        scratch
-            .chunks_exact(2)
-            .map(|b| u16::from_ne_bytes([b[0], b[1]])),
-    );
-    Ok((w, h))
-}
-
-/// Reads an 8-bit single-channel PNG into `out`.
-fn read_gray8(
-    path: &Path,
-    what: &'static str,
-    out: &mut Vec<u8>,
-) -> Result<(usize, usize), RecordingError> {
-    let decoder = open_decoder(path)?;
-    let color = decoder.color_type();
-    if color != ColorType::L8 {
-        return Err(RecordingError::Not8Bit {
-            path: path.to_path_buf(),
-            what,
-            found: format!("{color:?}"),
-        });
-    }
-    decode_into(path, decoder, out)
 }
 
 #[cfg(test)]

@@ -504,3 +504,119 @@ fn negative_depth_scale() {
     let msg = open_err(dir.path()).to_string();
     assert!(msg.contains("\"3\".\"depth_scale\""), "{msg}");
 }
+
+// ---- bounded decoding: sizes checked from the header, before any allocation ----
+
+/// CRC-32 (ISO-HDLC, as PNG uses), bit by bit.
+fn crc32(bytes: &[u8]) -> u32 {
+    let mut crc = 0xffff_ffffu32;
+    for &b in bytes {
+        crc ^= u32::from(b);
+        for _ in 0..8 {
+            crc = if crc & 1 != 0 {
+                (crc >> 1) ^ 0xedb8_8320
+            } else {
+                crc >> 1
+            };
+        }
+    }
+    !crc
+}
+
+/// A PNG of only a header: signature, IHDR declaring `width` x `height` (`bit_depth`,
+/// `color_type`: 0 gray, 2 RGB), an empty IDAT and IEND. 57 bytes, whatever size it declares.
+fn header_only_png(width: u32, height: u32, bit_depth: u8, color_type: u8) -> Vec<u8> {
+    let mut out = b"\x89PNG\r\n\x1a\n".to_vec();
+    let mut chunk = |kind: &[u8; 4], data: &[u8]| {
+        out.extend_from_slice(&(data.len() as u32).to_be_bytes());
+        let mut body = kind.to_vec();
+        body.extend_from_slice(data);
+        out.extend_from_slice(&body);
+        out.extend_from_slice(&crc32(&body).to_be_bytes());
+    };
+    let mut ihdr = Vec::new();
+    ihdr.extend_from_slice(&width.to_be_bytes());
+    ihdr.extend_from_slice(&height.to_be_bytes());
+    ihdr.extend_from_slice(&[bit_depth, color_type, 0, 0, 0]);
+    chunk(b"IHDR", &ihdr);
+    chunk(b"IDAT", &[]);
+    chunk(b"IEND", &[]);
+    out
+}
+
+#[test]
+fn a_huge_declared_depth_png_is_refused_from_its_header() {
+    let png = header_only_png(60000, 60000, 16, 0);
+    assert_eq!(png.len(), 57);
+    let dir = fixture();
+    let depth = dir.path().join("test/000002/depth/000000.png");
+    std::fs::write(&depth, &png).unwrap();
+    let e = read_err(dir.path(), 0);
+    assert!(
+        matches!(&e, RecordingError::SizeMismatch { path, found_w: 60000, found_h: 60000,
+            expected_w: W, expected_h: H, .. } if path.ends_with("depth/000000.png")),
+        "{e:?}"
+    );
+    let msg = e.to_string();
+    assert!(
+        msg.contains("depth/000000.png") && msg.contains("60000x60000"),
+        "{msg}"
+    );
+    // The same header on the RGB image: refused against camera.json.
+    std::fs::write(
+        dir.path().join("test/000002/rgb/000000.png"),
+        header_only_png(60000, 60000, 8, 2),
+    )
+    .unwrap();
+    let e = read_err(dir.path(), 0);
+    assert!(
+        matches!(&e, RecordingError::SizeMismatch { path, expected_from, found_w: 60000, .. }
+            if path.ends_with("rgb/000000.png") && expected_from == "camera.json"),
+        "{e:?}"
+    );
+    // A mask too.
+    std::fs::write(
+        dir.path().join("test/000002/mask_visib/000000_000000.png"),
+        header_only_png(60000, 60000, 8, 0),
+    )
+    .unwrap();
+    let mut scene = Dataset::open(dir.path())
+        .unwrap()
+        .open_scene("test", 2)
+        .unwrap();
+    let mut m = Vec::new();
+    assert!(matches!(
+        scene.read_mask_visib(0, 0, W, H, &mut m),
+        Err(RecordingError::SizeMismatch { found_w: 60000, .. })
+    ));
+}
+
+#[test]
+fn without_camera_json_the_cap_and_the_rgb_size_bound_decoding() {
+    let dir = fixture();
+    std::fs::remove_file(dir.path().join("camera.json")).unwrap();
+    // Within the cap but not the RGB image's size: refused from the depth PNG's header.
+    std::fs::write(
+        dir.path().join("test/000002/depth/000003.png"),
+        header_only_png(6000, 6000, 16, 0),
+    )
+    .unwrap();
+    let e = read_err(dir.path(), 3);
+    assert!(
+        matches!(&e, RecordingError::SizeMismatch { path, found_w: 6000, expected_w: W, .. }
+            if path.ends_with("depth/000003.png")),
+        "{e:?}"
+    );
+    // Nothing to compare the RGB image with: the memory cap refuses it.
+    let rgb = dir.path().join("test/000002/rgb/000000.png");
+    std::fs::write(&rgb, header_only_png(60000, 60000, 8, 2)).unwrap();
+    let e = read_err(dir.path(), 0);
+    assert!(
+        matches!(&e, RecordingError::ImageTooLarge { path, width: 60000, height: 60000, .. }
+            if path.ends_with("rgb/000000.png")),
+        "{e:?}"
+    );
+    let e = read_rgb_image(&rgb).unwrap_err();
+    assert!(matches!(&e, RecordingError::ImageTooLarge { .. }), "{e:?}");
+    assert!(e.to_string().contains("60000x60000"), "{e}");
+}

@@ -265,6 +265,15 @@ fn yolo11n_runs_at_640_and_320() {
         YoloDetector::new(&c),
         Err(DetectorError::Config(_))
     ));
+    // A size whose buffers cannot be allocated is refused, not attempted.
+    for side in [100_000, 4128, 0] {
+        c.input_size = Some([side, side]);
+        let e = YoloDetector::new(&c).unwrap_err();
+        assert!(
+            matches!(&e, DetectorError::Config(m) if m.contains("4096")),
+            "{side}: {e}"
+        );
+    }
     // A textured 640x480 image.
     let (w, h) = (640, 480);
     let rgb: Vec<u8> = (0..w * h * 3).map(|i| ((i * 7919) % 251) as u8).collect();

@@ -49,3 +49,31 @@ fn detect_prints_json_boxes_in_original_pixels_highest_score_first() {
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent.png"));
 }
+
+#[test]
+fn detect_refuses_an_input_size_too_large_to_allocate() {
+    assert!(
+        std::env::var_os("ORT_DYLIB_PATH").is_some_and(|p| !p.is_empty()),
+        "ORT_DYLIB_PATH is not set: run `make test` or export ORT_DYLIB_PATH=$(scripts/fetch-ort.sh)"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("grey.png");
+    image::RgbImage::from_pixel(64, 48, image::Rgb([200, 200, 200]))
+        .save(&png)
+        .unwrap();
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/yolo11n-random-dyn.onnx");
+    let out = Command::new(env!("CARGO_BIN_EXE_hdf3d"))
+        .args(["detect", "--imgsz", "100000", "--model"])
+        .arg(&model)
+        .arg("--image")
+        .arg(&png)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    // A clear error and exit status 1, not an allocation failure's abort (134).
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("100000x100000") && stderr.contains("4096"),
+        "{stderr}"
+    );
+}

@@ -36,6 +36,11 @@ fn default_true() -> bool {
     true
 }
 
+/// The largest model input side, fixed or asked for (`--imgsz`): a 4096 x 4096 input is 192 MiB
+/// of `f32`, and ONNX Runtime's activations grow with the input's area (YOLO11n took 16.7 GB at
+/// 16000 a side, about 1 GB at 4096). A larger size is refused before any buffer is allocated.
+pub const MAX_INPUT_SIDE: usize = 4096;
+
 /// Configuration of a [`YoloDetector`].
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
@@ -187,12 +192,25 @@ impl YoloDetector {
                 model_err(format!("input {} is not a [1,3,H,W] tensor", input.name()))
             })?;
         let (input_width, input_height) = match (dim(shape[3]), dim(shape[2]), config.input_size) {
-            (Some(w), Some(h), _) => (w, h),
-            (_, _, Some([w, h])) if w > 0 && h > 0 && w % 32 == 0 && h % 32 == 0 => (w, h),
-            (_, _, Some([w, h])) => {
-                return Err(config_err(format!(
-                    "input_size [{w}, {h}] must be positive multiples of 32"
+            (Some(w), Some(h), _) if w <= MAX_INPUT_SIDE && h <= MAX_INPUT_SIDE => (w, h),
+            (Some(w), Some(h), _) => {
+                return Err(model_err(format!(
+                    "the model's input is {w}x{h}; at most {MAX_INPUT_SIDE} a side is supported"
                 )))
+            }
+            (_, _, Some([w, h]))
+                if (32..=MAX_INPUT_SIDE).contains(&w)
+                    && (32..=MAX_INPUT_SIDE).contains(&h)
+                    && w % 32 == 0
+                    && h % 32 == 0 =>
+            {
+                (w, h)
+            }
+            (_, _, Some([w, h])) => {
+                let bound = format!("a multiple of 32 in 32..={MAX_INPUT_SIDE}");
+                return Err(config_err(format!(
+                    "input size {w}x{h}: each side must be {bound}"
+                )));
             }
             _ => {
                 return Err(model_err(

@@ -6,6 +6,7 @@
 //! - [`image`]: depth (metres) and RGB images, inclusive pixel boxes.
 //! - [`hdf`]: the depth filter, paper mode, and its per-class parameters.
 //! - [`geometry`]: intrinsics, back-projection, the paper and oriented 3D pose.
+//! - [`num`]: numbers in messages (extreme magnitudes in scientific notation).
 //!
 //! Data:
 //! - [`frame`]: one RGB-D frame as it moves through the pipeline.
@@ -33,6 +34,7 @@ pub mod frame;
 pub mod geometry;
 pub mod hdf;
 pub mod image;
+pub mod num;
 pub mod recording;
 pub mod source;
 pub mod synth;

@@ -15,6 +15,7 @@ use serde_json::Value;
 
 use crate::geometry::PoseMode;
 use crate::hdf::{HdfParams, ParamsError};
+use crate::num::Shown;
 use crate::transport::keys::{check_name, Keys, DEFAULT_PREFIX};
 use crate::transport::SessionOptions;
 
@@ -217,19 +218,22 @@ impl FloorSettings {
         if !(self.height_m.is_finite() && self.height_m > 0.0 && self.height_m <= 100.0) {
             return Err(change_err(
                 "floor.height_m",
-                format!("must be in (0, 100] metres, got {}", self.height_m),
+                format!("must be in (0, 100] metres, got {}", Shown(self.height_m)),
             ));
         }
         if !(self.pitch_deg.is_finite() && self.pitch_deg.abs() < 90.0) {
             return Err(change_err(
                 "floor.pitch_deg",
-                format!("must be in (-90, 90) degrees, got {}", self.pitch_deg),
+                format!(
+                    "must be in (-90, 90) degrees, got {}",
+                    Shown(self.pitch_deg)
+                ),
             ));
         }
         if !(self.margin_m.is_finite() && (0.0..=1.0).contains(&self.margin_m)) {
             return Err(change_err(
                 "floor.margin_m",
-                format!("must be in [0, 1] metres, got {}", self.margin_m),
+                format!("must be in [0, 1] metres, got {}", Shown(self.margin_m)),
             ));
         }
         // The classes are checked once floor removal is on (the defaults name LOCO classes that
@@ -316,14 +320,17 @@ impl Settings {
             if !(m.is_finite() && m > 0.0 && m <= 100.0) {
                 return Err(change_err(
                     field,
-                    format!("must be in (0, 100] metres, got {m}"),
+                    format!("must be in (0, 100] metres, got {}", Shown(m)),
                 ));
             }
         }
         if !(self.min_score.is_finite() && (0.0..=1.0).contains(&self.min_score)) {
             return Err(change_err(
                 "min_score",
-                format!("must be in [0, 1], got {}", self.min_score),
+                format!(
+                    "must be in [0, 1], got {}",
+                    Shown(f64::from(self.min_score))
+                ),
             ));
         }
         self.default
@@ -514,7 +521,7 @@ impl DaemonConfig {
                     if !(rate_hz.is_finite() && *rate_hz > 0.0 && *rate_hz <= 1000.0) {
                         return Err(invalid(
                             key("source.rate_hz"),
-                            format!("must be in (0, 1000], got {rate_hz}"),
+                            format!("must be in (0, 1000], got {}", Shown(*rate_hz)),
                         ));
                     }
                 }

@@ -22,6 +22,20 @@ pub mod floor;
 pub mod oriented;
 pub mod stack;
 
+/// The smallest focal length [`Intrinsics::validate`] accepts, pixels.
+pub const MIN_FOCAL_PX: f64 = 1.0;
+/// The largest focal length [`Intrinsics::validate`] accepts, pixels.
+pub const MAX_FOCAL_PX: f64 = 1e6;
+
+/// Physically senseless intrinsics: the field (`fx`, `fy`, `cx`, `cy`), its value and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field} = {}: {reason}", crate::num::Shown(*value))]
+pub struct IntrinsicsError {
+    pub field: &'static str,
+    pub value: f64,
+    pub reason: String,
+}
+
 /// Pinhole camera intrinsics in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
@@ -41,6 +55,48 @@ impl Intrinsics {
             && self.cy.is_finite()
             && self.fx != 0.0
             && self.fy != 0.0
+    }
+
+    /// Checks that the intrinsics describe a physical pinhole camera: focal lengths finite and
+    /// in [[`MIN_FOCAL_PX`], [`MAX_FOCAL_PX`]] (below 1 px a 640-pixel-wide image would see more
+    /// than 179.6 degrees; 10^6 px is a 0.04-degree telephoto at 640 px); principal point finite
+    /// and within `[-size, 2 size]` of the `(width, height)` image when its size is known, within
+    /// `[-65536, 131072]` (the largest image a recording may declare) otherwise.
+    pub fn validate(&self, size: Option<(usize, usize)>) -> Result<(), IntrinsicsError> {
+        let err = |field: &'static str, value: f64, reason: String| IntrinsicsError {
+            field,
+            value,
+            reason,
+        };
+        for (field, v) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(v.is_finite() && (MIN_FOCAL_PX..=MAX_FOCAL_PX).contains(&v)) {
+                return Err(err(
+                    field,
+                    v,
+                    format!("a focal length must be in [{MIN_FOCAL_PX}, {MAX_FOCAL_PX:e}] pixels"),
+                ));
+            }
+        }
+        let (w, h) = size.unwrap_or((1 << 16, 1 << 16));
+        for (field, v, side) in [("cx", self.cx, w), ("cy", self.cy, h)] {
+            let side = side as f64;
+            if !(v.is_finite() && (-side..=2.0 * side).contains(&v)) {
+                return Err(err(
+                    field,
+                    v,
+                    format!(
+                        "the principal point must lie within [-{side}, {}] pixels{}",
+                        2.0 * side,
+                        if size.is_some() {
+                            " (the image's size either side of it)"
+                        } else {
+                            ""
+                        }
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The camera-frame point of pixel `(u, v)` at planar depth `z_m`:

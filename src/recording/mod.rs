@@ -29,8 +29,9 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, Vector3};
 
 use crate::frame::{CameraFrame, GroundTruthBox};
-use crate::geometry::Intrinsics;
+use crate::geometry::{Intrinsics, IntrinsicsError};
 use crate::image::PixelBox;
+use crate::num::Shown;
 
 mod decode;
 mod json;
@@ -462,6 +463,17 @@ impl Scene {
         let (w, h) = read_rgb(&rgb_path, expected, &mut self.scratch, &mut frame.rgb.rgb)?;
         frame.rgb.width = w;
         frame.rgb.height = h;
+        if self.dataset_camera.is_none() {
+            // Without camera.json the principal point is checked against each image's size.
+            camera.intrinsics.validate(Some((w, h))).map_err(|e| {
+                intrinsics_error(
+                    &self.dir.join("scene_camera.json"),
+                    &format!("\"{im_id}\""),
+                    &e,
+                    |f| format!(".\"cam_K\"[{}] ({f})", cam_k_index(f)),
+                )
+            })?;
+        }
         let depth_path = self.depth_path(im_id);
         let expected = Expected {
             width: w,
@@ -574,20 +586,45 @@ fn read_classes(path: &Path) -> Result<BTreeMap<u32, String>, RecordingError> {
     })
 }
 
-fn check_focal(field: &Field<'_>, v: f64) -> Result<f64, RecordingError> {
-    if v.is_finite() && v != 0.0 {
-        Ok(v)
-    } else {
-        Err(field.error(format!("focal length must be finite and non-zero, got {v}")))
-    }
-}
+/// The `depth_scale` range accepted, millimetres per raw unit: from a raw unit of a nanometre
+/// (below it a 16-bit image spans under 0.07 mm) to one of a metre (65 km at full scale).
+pub const DEPTH_SCALE_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=1000.0;
 
 fn check_depth_scale(field: Field<'_>) -> Result<f64, RecordingError> {
     let s = field.f64()?;
-    if s > 0.0 {
+    if DEPTH_SCALE_RANGE.contains(&s) {
         Ok(s)
     } else {
-        Err(field.error(format!("depth_scale must be positive, got {s}")))
+        Err(field.error(format!(
+            "depth_scale must be in [{:e}, {}] mm per raw unit, got {}",
+            DEPTH_SCALE_RANGE.start(),
+            DEPTH_SCALE_RANGE.end(),
+            Shown(s)
+        )))
+    }
+}
+
+/// A [`RecordingError::Field`] for senseless intrinsics, the field named by `name_of`.
+fn intrinsics_error(
+    path: &Path,
+    prefix: &str,
+    e: &IntrinsicsError,
+    name_of: impl Fn(&str) -> String,
+) -> RecordingError {
+    RecordingError::Field {
+        path: path.to_path_buf(),
+        field: format!("{prefix}{}", name_of(e.field)),
+        reason: format!("{}, got {}", e.reason, Shown(e.value)),
+    }
+}
+
+/// `cam_K`'s index of an intrinsics field.
+fn cam_k_index(field: &str) -> usize {
+    match field {
+        "fx" => 0,
+        "cx" => 2,
+        "fy" => 4,
+        _ => 5,
     }
 }
 
@@ -602,15 +639,19 @@ fn check_size(field: Field<'_>) -> Result<usize, RecordingError> {
 fn read_dataset_camera(path: &Path) -> Result<DatasetCamera, RecordingError> {
     let value = read_json(path)?;
     root(path, &value, |f| {
-        let fx = f.key("fx", |g| g.f64().and_then(|v| check_focal(&g, v)))?;
-        let fy = f.key("fy", |g| g.f64().and_then(|v| check_focal(&g, v)))?;
+        let fx = f.key("fx", |g| g.f64())?;
+        let fy = f.key("fy", |g| g.f64())?;
         let cx = f.key("cx", |g| g.f64())?;
         let cy = f.key("cy", |g| g.f64())?;
         let width = f.key("width", check_size)?;
         let height = f.key("height", check_size)?;
         let depth_scale = f.key_opt("depth_scale", check_depth_scale)?.unwrap_or(1.0);
+        let intrinsics = Intrinsics { fx, fy, cx, cy };
+        intrinsics
+            .validate(Some((width, height)))
+            .map_err(|e| intrinsics_error(path, "", &e, |k| format!("\"{k}\"")))?;
         Ok(DatasetCamera {
-            intrinsics: Intrinsics { fx, fy, cx, cy },
+            intrinsics,
             width,
             height,
             depth_scale,
@@ -631,7 +672,7 @@ fn read_models_info(path: &Path) -> Result<BTreeMap<u32, ModelInfo>, RecordingEr
                 size_mm[a] = m.key(&format!("size_{axis}"), |g| {
                     let v = g.f64()?;
                     if v < 0.0 {
-                        Err(g.error(format!("size must not be negative, got {v}")))
+                        Err(g.error(format!("size must not be negative, got {}", Shown(v))))
                     } else {
                         Ok(v)
                     }
@@ -661,18 +702,20 @@ fn read_scene_camera(
         let mut out = BTreeMap::new();
         f.each_member(|key, m| {
             let im_id = parse_id_key(&m, key)?;
-            let k = m.key("cam_K", |g| {
-                let k = g.f64_array::<9>()?;
-                for i in [0, 4] {
-                    check_focal(&g, k[i]).map_err(|_| {
-                        g.error(format!(
-                            "focal length cam_K[{i}] must be finite and non-zero, got {}",
-                            k[i]
-                        ))
-                    })?;
-                }
-                Ok(k)
-            })?;
+            let k = m.key("cam_K", |g| g.f64_array::<9>())?;
+            let intrinsics = Intrinsics {
+                fx: k[0],
+                fy: k[4],
+                cx: k[2],
+                cy: k[5],
+            };
+            intrinsics
+                .validate(defaults.map(|d| (d.width, d.height)))
+                .map_err(|e| {
+                    intrinsics_error(path, &m.name(), &e, |f| {
+                        format!(".\"cam_K\"[{}] ({f})", cam_k_index(f))
+                    })
+                })?;
             // BOP always writes depth_scale here; camera.json's is the fallback.
             let depth_scale = match defaults {
                 Some(d) => m
@@ -685,12 +728,7 @@ fn read_scene_camera(
             out.insert(
                 im_id,
                 SceneCamera {
-                    intrinsics: Intrinsics {
-                        fx: k[0],
-                        fy: k[4],
-                        cx: k[2],
-                        cy: k[5],
-                    },
+                    intrinsics,
                     depth_scale,
                     cam_r_w2c,
                     cam_t_w2c_mm,

@@ -620,3 +620,115 @@ fn without_camera_json_the_cap_and_the_rgb_size_bound_decoding() {
     assert!(matches!(&e, RecordingError::ImageTooLarge { .. }), "{e:?}");
     assert!(e.to_string().contains("60000x60000"), "{e}");
 }
+
+// ---- physically senseless camera values ----
+
+#[test]
+fn senseless_camera_values_are_refused_naming_file_and_field() {
+    let scene_cases: [(&str, usize, serde_json::Value, &str); 6] = [
+        (
+            "cam_K",
+            0,
+            serde_json::json!(-50.0),
+            "\"3\".\"cam_K\"[0] (fx)",
+        ),
+        (
+            "cam_K",
+            4,
+            serde_json::json!(1e-300),
+            "\"3\".\"cam_K\"[4] (fy)",
+        ),
+        (
+            "cam_K",
+            2,
+            serde_json::json!(-1e6),
+            "\"3\".\"cam_K\"[2] (cx)",
+        ),
+        (
+            "cam_K",
+            5,
+            serde_json::json!(1e300),
+            "\"3\".\"cam_K\"[5] (cy)",
+        ),
+        (
+            "cam_K",
+            0,
+            serde_json::json!(5e6),
+            "\"3\".\"cam_K\"[0] (fx)",
+        ),
+        (
+            "depth_scale",
+            0,
+            serde_json::json!(1e305),
+            "\"3\".\"depth_scale\"",
+        ),
+    ];
+    for (key, i, value, field) in scene_cases {
+        let dir = fixture();
+        edit_json(&scene_file(dir.path(), "scene_camera.json"), |v| {
+            if key == "cam_K" {
+                v["3"]["cam_K"][i] = value.clone();
+            } else {
+                v["3"][key] = value.clone();
+            }
+        });
+        let e = open_err(dir.path());
+        assert!(
+            matches!(&e, RecordingError::Field { path, field: f, .. }
+                if path.ends_with("scene_camera.json") && f == field),
+            "{value}: {e:?}"
+        );
+        // Extreme values print in scientific notation, not as hundreds of digits.
+        assert!(e.to_string().len() < 300, "{e}");
+    }
+    // The principal point is checked against camera.json's size: 8 wide, so cx in [-8, 16].
+    let dir = fixture();
+    edit_json(&scene_file(dir.path(), "scene_camera.json"), |v| {
+        v["0"]["cam_K"][2] = serde_json::json!(17.0);
+    });
+    let msg = open_err(dir.path()).to_string();
+    assert!(
+        msg.contains("\"0\".\"cam_K\"[2] (cx)") && msg.contains("17"),
+        "{msg}"
+    );
+    // camera.json itself.
+    for (key, value) in [
+        ("fx", serde_json::json!(-500.0)),
+        ("fy", serde_json::json!(1e-300)),
+        ("cx", serde_json::json!(1e300)),
+        ("cy", serde_json::json!(-100.0)),
+        ("depth_scale", serde_json::json!(0.0)),
+    ] {
+        let dir = fixture();
+        edit_json(&dir.path().join("camera.json"), |v| v[key] = value.clone());
+        let e = open_err(dir.path());
+        assert!(
+            matches!(&e, RecordingError::Field { path, field, .. }
+                if path.ends_with("camera.json") && *field == format!("\"{key}\"")),
+            "{key}: {e:?}"
+        );
+        assert!(e.to_string().len() < 300, "{e}");
+    }
+}
+
+#[test]
+fn without_camera_json_the_principal_point_is_checked_per_image() {
+    let dir = fixture();
+    std::fs::remove_file(dir.path().join("camera.json")).unwrap();
+    // Within the absolute bound (no size known when the scene opens), outside this 8x6 image.
+    edit_json(&scene_file(dir.path(), "scene_camera.json"), |v| {
+        v["3"]["cam_K"][5] = serde_json::json!(-1000.0);
+    });
+    let e = read_err(dir.path(), 3);
+    assert!(
+        matches!(&e, RecordingError::Field { path, field, .. }
+            if path.ends_with("scene_camera.json") && field == "\"3\".\"cam_K\"[5] (cy)"),
+        "{e:?}"
+    );
+    // The other image is fine.
+    let mut scene = Dataset::open(dir.path())
+        .unwrap()
+        .open_scene("test", 2)
+        .unwrap();
+    scene.read_frame(0, &mut CameraFrame::default()).unwrap();
+}

@@ -385,3 +385,34 @@ async fn a_slow_pipeline_drops_old_frames_and_counts_them() {
     within("close", session.close()).await.unwrap();
     daemon.stop().await;
 }
+
+/// The state file is owned by one daemon: a second one given the same file refuses to start
+/// instead of rewriting the first's acknowledged changes from its own memory.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_second_daemon_on_the_same_state_file_refuses_to_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let (port_a, port_b) = (free_port(), free_port());
+    let first = spawn_daemon(
+        config(dir.path(), vec![ep(port_a)], vec![]),
+        vec![memory_source(20.0, true)],
+    );
+    let session = client(vec![ep(port_a)]).await;
+    ready(&session).await;
+    let mut cfg = config(dir.path(), vec![ep(port_b)], vec![]);
+    cfg.cameras[0].camera = "rear".into();
+    let second = spawn_daemon(cfg, vec![memory_source(20.0, true)]);
+    let e = within("the second daemon refuses", second.task)
+        .await
+        .unwrap()
+        .unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            hdf3d::daemon::DaemonError::State(hdf3d::daemon::state::StateError::Locked { .. })
+        ),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("state.json"), "{e}");
+    within("close", session.close()).await.unwrap();
+    first.stop().await;
+}

@@ -1,9 +1,19 @@
 //! Persistence of remote config changes: a JSON state file mapping `ROBOT/CAMERA` to the
-//! camera's current [`Settings`], written atomically (temporary file, then rename) on every
-//! accepted change and read at start, where it takes precedence over the TOML config.
+//! camera's current [`Settings`], written on every accepted change and read at start, where it
+//! takes precedence over the TOML config.
+//!
+//! One daemon owns a state file: [`StateFile::load`] takes an exclusive lock (`flock`) on
+//! `<state file>.lock` beside it and holds it for the daemon's lifetime, so a second daemon given
+//! the same file refuses to start ([`StateError::Locked`]) instead of overwriting the first's
+//! accepted changes. Writes are durable: a temporary file with a unique name in the same
+//! directory, written and fsynced, renamed over the state file, then the directory fsynced; an
+//! acknowledged change survives a crash or a power loss.
 
 use std::collections::BTreeMap;
+use std::fs::{File, OpenOptions};
+use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Mutex;
 
 use serde::{Deserialize, Serialize};
@@ -17,6 +27,11 @@ pub enum StateError {
     Io { path: String, reason: String },
     #[error("state file {path}: {reason}")]
     Parse { path: String, reason: String },
+    #[error(
+        "state file {path} is in use by another hdf3d daemon (it holds the lock {lock}); \
+         give each daemon its own state_file"
+    )]
+    Locked { path: String, lock: String },
 }
 
 #[derive(Debug, Default, Serialize, Deserialize)]
@@ -27,20 +42,71 @@ struct StateDoc {
     cameras: BTreeMap<String, Settings>,
 }
 
-/// The state file and what it holds.
+/// The state file and what it holds; owns the file's lock while it lives.
 #[derive(Debug)]
 pub struct StateFile {
     path: PathBuf,
     doc: Mutex<StateDoc>,
+    /// `<state file>.lock`, locked exclusively; the lock goes with the file handle (and with
+    /// the process, however it ends).
+    _lock: File,
 }
 
 fn entry_key(robot: &str, camera: &str) -> String {
     format!("{robot}/{camera}")
 }
 
+/// The directory holding `path` (`.` for a bare file name).
+fn parent_dir(path: &Path) -> &Path {
+    path.parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."))
+}
+
+/// Temporary files of this process get distinct names.
+static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
+
 impl StateFile {
-    /// Reads the state file; a missing file is an empty state.
+    /// Locks the state file (creating its directory and `<file>.lock` when missing), then reads
+    /// it; a missing file is an empty state. Another daemon holding the lock is
+    /// [`StateError::Locked`].
     pub fn load(path: &Path) -> Result<Self, StateError> {
+        let io = |e: std::io::Error| StateError::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        };
+        let name = path.file_name().ok_or_else(|| StateError::Io {
+            path: path.display().to_string(),
+            reason: "not a file name".into(),
+        })?;
+        std::fs::create_dir_all(parent_dir(path)).map_err(io)?;
+        let mut lock_name = name.to_os_string();
+        lock_name.push(".lock");
+        let lock_path = path.with_file_name(lock_name);
+        let lock = OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&lock_path)
+            .map_err(|e| StateError::Io {
+                path: path.display().to_string(),
+                reason: format!("lock {}: {e}", lock_path.display()),
+            })?;
+        match lock.try_lock() {
+            Ok(()) => {}
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(StateError::Locked {
+                    path: path.display().to_string(),
+                    lock: lock_path.display().to_string(),
+                })
+            }
+            Err(std::fs::TryLockError::Error(e)) => {
+                return Err(StateError::Io {
+                    path: path.display().to_string(),
+                    reason: format!("locking {}: {e}", lock_path.display()),
+                })
+            }
+        }
         let doc = match std::fs::read_to_string(path) {
             Ok(text) => serde_json::from_str(&text).map_err(|e| StateError::Parse {
                 path: path.display().to_string(),
@@ -50,16 +116,12 @@ impl StateFile {
                 version: 1,
                 ..Default::default()
             },
-            Err(e) => {
-                return Err(StateError::Io {
-                    path: path.display().to_string(),
-                    reason: e.to_string(),
-                })
-            }
+            Err(e) => return Err(io(e)),
         };
         Ok(Self {
             path: path.to_path_buf(),
             doc: Mutex::new(doc),
+            _lock: lock,
         })
     }
 
@@ -76,29 +138,19 @@ impl StateFile {
         self.doc.lock().unwrap_or_else(|p| p.into_inner())
     }
 
-    /// Records a camera's settings and writes the file. On error the file and the in-memory
-    /// state are as before.
+    /// Records a camera's settings and writes the file durably. On error the file and the
+    /// in-memory state are as before.
     pub fn store(&self, robot: &str, camera: &str, settings: &Settings) -> Result<(), StateError> {
-        let io = |e: std::io::Error| StateError::Io {
-            path: self.path.display().to_string(),
-            reason: e.to_string(),
-        };
         let mut doc = self.lock();
         let key = entry_key(robot, camera);
         let previous = doc.cameras.insert(key.clone(), settings.clone());
         doc.version = 1;
-        let result = (|| {
-            let text = serde_json::to_string_pretty(&*doc).map_err(|e| StateError::Parse {
+        let result = serde_json::to_string_pretty(&*doc)
+            .map_err(|e| StateError::Parse {
                 path: self.path.display().to_string(),
                 reason: e.to_string(),
-            })?;
-            if let Some(dir) = self.path.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(io)?;
-            }
-            let tmp = self.path.with_extension("json.tmp");
-            std::fs::write(&tmp, text).map_err(io)?;
-            std::fs::rename(&tmp, &self.path).map_err(io)
-        })();
+            })
+            .and_then(|text| self.write_durably(text.as_bytes()));
         if result.is_err() {
             match previous {
                 Some(p) => doc.cameras.insert(key, p),
@@ -106,6 +158,43 @@ impl StateFile {
             };
         }
         result
+    }
+
+    /// Write a uniquely named temporary file, fsync it, rename it over the state file, fsync
+    /// the directory (so the rename itself is on disk).
+    fn write_durably(&self, bytes: &[u8]) -> Result<(), StateError> {
+        let io = |what: &str, e: std::io::Error| StateError::Io {
+            path: self.path.display().to_string(),
+            reason: format!("{what}: {e}"),
+        };
+        let dir = parent_dir(&self.path);
+        let name = self
+            .path
+            .file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let tmp = dir.join(format!(
+            ".{name}.{}.{}.tmp",
+            std::process::id(),
+            TMP_COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        let written = (|| {
+            let mut f = OpenOptions::new()
+                .write(true)
+                .create_new(true)
+                .open(&tmp)
+                .map_err(|e| io("creating a temporary file", e))?;
+            f.write_all(bytes).map_err(|e| io("writing", e))?;
+            f.sync_all().map_err(|e| io("fsync", e))?;
+            std::fs::rename(&tmp, &self.path).map_err(|e| io("renaming", e))
+        })();
+        if written.is_err() {
+            let _ = std::fs::remove_file(&tmp);
+            return written;
+        }
+        File::open(dir)
+            .and_then(|d| d.sync_all())
+            .map_err(|e| io("fsync of the directory", e))
     }
 }
 
@@ -124,8 +213,10 @@ mod tests {
             ..Default::default()
         };
         s.store("r", "c", &settings).unwrap();
+        drop(s);
         let again = StateFile::load(&path).unwrap();
         assert_eq!(again.get("r", "c"), Some(settings));
+        drop(again);
         std::fs::write(
             &path,
             "{\"version\": 1, \"cameras\": {\"r/c\": {\"colour\": 1}}}",
@@ -136,5 +227,60 @@ mod tests {
             e.to_string().contains("state.json") && e.to_string().contains("colour"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn a_second_owner_of_the_state_file_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("state.json");
+        let first = StateFile::load(&path).unwrap();
+        let settings = Settings {
+            min_score: 0.5,
+            ..Default::default()
+        };
+        first.store("r", "a", &settings).unwrap();
+        // A second daemon on the same file would rewrite it from its own memory, dropping r/a.
+        let e = StateFile::load(&path).unwrap_err();
+        assert!(matches!(&e, StateError::Locked { .. }), "{e:?}");
+        assert!(
+            e.to_string().contains("state.json") && e.to_string().contains("another"),
+            "{e}"
+        );
+        // Once the first is gone, the file opens with what it acknowledged.
+        drop(first);
+        let second = StateFile::load(&path).unwrap();
+        assert_eq!(second.get("r", "a"), Some(settings));
+    }
+
+    #[test]
+    fn writes_go_through_a_unique_temporary_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("state.json");
+        // Something squatting on a fixed temporary name does not block the writes.
+        std::fs::create_dir(dir.path().join("state.json.tmp")).unwrap();
+        let s = StateFile::load(&path).unwrap();
+        for i in 0..3 {
+            let settings = Settings {
+                min_points: 10 + i,
+                ..Default::default()
+            };
+            s.store("r", "c", &settings).unwrap();
+        }
+        drop(s);
+        assert_eq!(
+            StateFile::load(&path)
+                .unwrap()
+                .get("r", "c")
+                .unwrap()
+                .min_points,
+            12
+        );
+        // No temporary file is left behind.
+        let mut names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        names.sort();
+        assert_eq!(names, ["state.json", "state.json.lock", "state.json.tmp"]);
     }
 }

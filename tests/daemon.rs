@@ -416,3 +416,43 @@ async fn a_second_daemon_on_the_same_state_file_refuses_to_start() {
     within("close", session.close()).await.unwrap();
     first.stop().await;
 }
+
+/// One owner per camera: a second daemon on the same network given the same robot/camera
+/// refuses to start (it would publish a second stream on the same key and answer half of the
+/// config queries); the same daemon with another camera name starts.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_second_daemon_for_the_same_camera_refuses_to_start() {
+    let (dir_a, dir_b) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    let (port_a, port_b) = (free_port(), free_port());
+    let first = spawn_daemon(
+        config(dir_a.path(), vec![ep(port_a)], vec![]),
+        vec![memory_source(20.0, true)],
+    );
+    let session = client(vec![ep(port_a)]).await;
+    ready(&session).await;
+
+    // Its own state file and port, connected to the first: only the camera is the same.
+    let second = spawn_daemon(
+        config(dir_b.path(), vec![ep(port_b)], vec![ep(port_a)]),
+        vec![memory_source(20.0, true)],
+    );
+    let result = within("the second daemon refuses", second.task)
+        .await
+        .unwrap();
+    let e = result.unwrap_err();
+    assert!(
+        matches!(&e, hdf3d::daemon::DaemonError::Owner(hdf3d::transport::owner::OwnerError::Taken { key }) if key == "hdf3d/r1/front"),
+        "{e:?}"
+    );
+    assert!(e.to_string().contains("hdf3d/r1/front"), "{e}");
+
+    // The first still answers and publishes alone.
+    ready(&session).await;
+    let mut other = config(dir_b.path(), vec![ep(port_b)], vec![ep(port_a)]);
+    other.cameras[0].camera = "rear".into();
+    let third = spawn_daemon(other, vec![memory_source(20.0, true)]);
+    ready_camera(&session, "hdf3d/r1/rear/status").await;
+    third.stop().await;
+    within("close", session.close()).await.unwrap();
+    first.stop().await;
+}

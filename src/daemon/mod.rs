@@ -4,7 +4,8 @@
 //!
 //! Per camera it publishes `DetectionFrame`s on `<prefix>/<robot>/<camera>/detections`, answers
 //! `.../config` and `.../status` queries, and holds the liveliness token `<prefix>/<robot>/<camera>`
-//! while the camera runs. On shutdown it finishes the frame in flight, undeclares everything and
+//! while the camera runs; a camera whose token already exists on the network is not started
+//! ([`crate::transport::owner`]). On shutdown it finishes the frame in flight, undeclares everything and
 //! closes the session.
 
 pub mod config;
@@ -48,6 +49,8 @@ pub enum DaemonError {
     Camera { camera: String, reason: String },
     #[error(transparent)]
     Session(#[from] transport::SessionError),
+    #[error(transparent)]
+    Owner(#[from] transport::owner::OwnerError),
     #[error("zenoh: {0}")]
     Zenoh(String),
     #[error("thread: {0}")]
@@ -266,6 +269,14 @@ async fn start_cameras(
             })
         };
         let (robot, camera) = (shared.robot.as_str(), shared.camera.as_str());
+        // One owner per camera: refused if another daemon's token for it is on the network.
+        let token_key = key(keys.liveliness(robot, camera))?;
+        transport::owner::ensure_unowned(
+            session,
+            &token_key,
+            transport::owner::OWNER_QUERY_TIMEOUT,
+        )
+        .await?;
         let publisher = session
             .declare_publisher(key(keys.detections(robot, camera))?)
             .encoding(Encoding::APPLICATION_PROTOBUF)
@@ -283,7 +294,7 @@ async fn start_cameras(
             .map_err(zerr)?;
         let token = session
             .liveliness()
-            .declare_token(key(keys.liveliness(robot, camera))?)
+            .declare_token(token_key)
             .await
             .map_err(zerr)?;
         let (settings_tx, settings_rx) = watch::channel(Arc::new(settings));

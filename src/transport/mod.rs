@@ -1,8 +1,10 @@
 //! Zenoh at the edge of the daemon: the key space (every key expression is built in
 //! [`keys`], nowhere else) and session configuration ([`session`]: the embedded default peer,
-//! a json5 config file for client / router mode, TLS and user-password authentication).
+//! a json5 config file for client / router mode, TLS and user-password authentication), and one
+//! owner per camera ([`owner`]: a camera whose liveliness token exists is not started twice).
 
 pub mod keys;
+pub mod owner;
 pub mod session;
 
 pub use keys::{KeyError, Keys};

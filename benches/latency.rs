@@ -100,6 +100,7 @@ fn latency(c: &mut Criterion) {
             robot: "bench".into(),
             camera: "cam".into(),
             detector: "ground_truth".into(),
+            detector_input_size: None,
             source: SourceConfig::Recorded {
                 dataset: "(in memory)".into(),
                 split: "test".into(),

@@ -105,6 +105,7 @@ pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> Da
             robot: "r1".into(),
             camera: "front".into(),
             detector: "ground_truth".into(),
+            detector_input_size: None,
             source: SourceConfig::Recorded {
                 dataset: "(in memory)".into(),
                 split: "test".into(),

@@ -171,3 +171,54 @@ async fn the_onnx_detector_runs_on_its_named_thread() {
     within("close", session.close()).await.unwrap();
     daemon.abort();
 }
+
+/// The daemon runs the standard Ultralytics dynamic-input export (YOLO11n with random weights,
+/// scripts/models/export_yolo11n.py) without any size in its config: at 640, the default.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn the_daemon_runs_a_dynamic_input_export() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let mut cfg = config(dir.path(), vec![ep(port)], vec![]);
+    cfg.cameras[0].detector = root
+        .join("models/yolo11n-random-dyn.onnx")
+        .display()
+        .to_string();
+    cfg.cameras[0].settings = Default::default();
+    cfg.cameras[0].source = SourceConfig::Recorded {
+        dataset: root.join("tests/data/bop_small"),
+        split: "test".into(),
+        scene: None,
+        rate_hz: 10.0,
+        looping: true,
+    };
+    let mut daemon = tokio::spawn(hdf3d::daemon::run(cfg, std::future::pending()));
+    let session = client(vec![ep(port)]).await;
+    let status = within("frames from the dynamic model", async {
+        loop {
+            if daemon.is_finished() {
+                panic!("daemon stopped: {:?}", (&mut daemon).await);
+            }
+            if let Ok(s) =
+                hdf3d::cli::status::query(&session, "hdf3d/r1/front/status", None, 0.5).await
+            {
+                let v: serde_json::Value = serde_json::from_str(&s).unwrap();
+                if v["frames_out"].as_u64().unwrap_or(0) >= 2 {
+                    break v;
+                }
+            }
+            tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+        }
+    })
+    .await;
+    assert!(
+        status["model"]
+            .as_str()
+            .unwrap()
+            .contains("yolo11n-random-dyn"),
+        "{status}"
+    );
+    assert!(status["last_error"].is_null(), "{status}");
+    within("close", session.close()).await.unwrap();
+    daemon.abort();
+}

@@ -258,8 +258,10 @@ fn bad_images_and_models_are_errors() {
 fn yolo11n_runs_at_640_and_320() {
     let mut c = config("yolo11n-random-dyn.onnx");
     c.runtime.intra_threads = 2;
-    let e = YoloDetector::new(&c).unwrap_err();
-    assert!(e.to_string().contains("input_size"), "{e}");
+    // The standard Ultralytics dynamic export runs without a size: at 640, its default.
+    let det = YoloDetector::new(&c).unwrap();
+    assert_eq!(det.input_size(), (640, 640));
+    drop(det);
     c.input_size = Some([100, 100]);
     assert!(matches!(
         YoloDetector::new(&c),

@@ -78,6 +78,7 @@ impl Args {
                 robot: self.robot.clone(),
                 camera: self.camera.clone(),
                 detector: self.detector.clone(),
+                detector_input_size: None,
                 source: SourceConfig::Recorded {
                     dataset,
                     split: self.split.clone(),

@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
+use crate::detector::yolo::MAX_INPUT_SIDE;
 use crate::geometry::PoseMode;
 use crate::hdf::{HdfParams, ParamsError};
 use crate::num::Shown;
@@ -75,9 +76,32 @@ pub struct CameraConfig {
     #[serde(default = "default_detector")]
     pub detector: String,
     pub source: SourceConfig,
+    /// The input size of a YOLO model whose input is dynamic (the standard Ultralytics export):
+    /// one side (`640`, square) or `[width, height]`, multiples of 32 up to 4096. `None`: 640.
+    /// A model with a fixed input runs at its own size.
+    #[serde(default)]
+    pub detector_input_size: Option<InputSize>,
     /// The remotely changeable part: filter parameters, pose mode, thresholds.
     #[serde(default)]
     pub settings: Settings,
+}
+
+/// A detector input size: `640` (square) or `[width, height]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum InputSize {
+    Square(usize),
+    WidthHeight([usize; 2]),
+}
+
+impl InputSize {
+    /// `[width, height]`.
+    pub fn width_height(self) -> [usize; 2] {
+        match self {
+            InputSize::Square(s) => [s, s],
+            InputSize::WidthHeight(wh) => wh,
+        }
+    }
 }
 
 fn default_detector() -> String {
@@ -516,6 +540,24 @@ impl DaemonConfig {
                     ),
                 ));
             }
+            if let Some(size) = cam.detector_input_size {
+                let side_ok = |s: usize| s.is_multiple_of(32) && (32..=MAX_INPUT_SIDE).contains(&s);
+                if cam.detector == "ground_truth" {
+                    return Err(invalid(
+                        key("detector_input_size"),
+                        "only for a YOLO .onnx detector",
+                    ));
+                }
+                if !size.width_height().into_iter().all(side_ok) {
+                    return Err(invalid(
+                        key("detector_input_size"),
+                        format!(
+                            "each side must be a multiple of 32 in 32..={MAX_INPUT_SIDE}, got {:?}",
+                            size.width_height()
+                        ),
+                    ));
+                }
+            }
             match &cam.source {
                 SourceConfig::Recorded { rate_hz, .. } => {
                     if !(rate_hz.is_finite() && *rate_hz > 0.0 && *rate_hz <= 1000.0) {
@@ -562,10 +604,55 @@ source = { type = "recorded", dataset = "data" }
         );
         // The model exists; the library does not: the error names the library, not the model.
         let model = concat!(env!("CARGO_MANIFEST_DIR"), "/models/tiny-detect.onnx");
-        let err = crate::daemon::make_detector(model, None, lib)
+        let err = crate::daemon::make_detector(model, None, None, lib)
             .err()
             .unwrap();
         assert!(err.contains("/nonexistent/libonnxruntime.so"), "{err}");
+    }
+
+    #[test]
+    fn the_detector_input_size_is_a_key_of_its_own() {
+        let onnx = MINIMAL.replace(
+            "camera = \"front\"",
+            "camera = \"front\"\ndetector = \"m.onnx\"",
+        );
+        assert_eq!(
+            DaemonConfig::from_toml(&onnx).unwrap().cameras[0].detector_input_size,
+            None
+        );
+        let with = |v: &str| {
+            onnx.replace(
+                "detector = ",
+                &format!("detector_input_size = {v}\ndetector = "),
+            )
+        };
+        let c = DaemonConfig::from_toml(&with("320")).unwrap();
+        assert_eq!(
+            c.cameras[0]
+                .detector_input_size
+                .map(InputSize::width_height),
+            Some([320, 320])
+        );
+        let c = DaemonConfig::from_toml(&with("[640, 480]")).unwrap();
+        assert_eq!(
+            c.cameras[0]
+                .detector_input_size
+                .map(InputSize::width_height),
+            Some([640, 480])
+        );
+        for bad in ["100", "8192", "[640, 0]", "\"big\""] {
+            let e = DaemonConfig::from_toml(&with(bad)).unwrap_err();
+            assert!(e.to_string().contains("detector_input_size"), "{bad}: {e}");
+        }
+        let gt = MINIMAL.replace(
+            "camera = \"front\"",
+            "camera = \"front\"\ndetector_input_size = 320",
+        );
+        let e = DaemonConfig::from_toml(&gt).unwrap_err();
+        assert!(
+            e.to_string().contains("cameras[0].detector_input_size"),
+            "{e}"
+        );
     }
 
     #[test]

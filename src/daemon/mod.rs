@@ -62,11 +62,13 @@ fn zerr(e: impl std::fmt::Display) -> DaemonError {
 }
 
 /// Creates a camera's detector: `ground_truth` (class table: LOCO, then the source's other
-/// classes) or a YOLO `.onnx` model with Ultralytics' default thresholds (its ONNX Runtime
-/// session is created here and then owned by the camera's inference thread).
+/// classes) or a YOLO `.onnx` model with Ultralytics' default thresholds, at `input_size` when
+/// its input is dynamic (640 without one); its ONNX Runtime session is created here and then
+/// owned by the camera's inference thread.
 pub fn make_detector(
     spec: &str,
     source_classes: Option<Vec<String>>,
+    input_size: Option<config::InputSize>,
     onnxruntime_library: Option<&std::path::Path>,
 ) -> Result<Box<dyn Detector>, String> {
     if spec == "ground_truth" {
@@ -81,6 +83,7 @@ pub fn make_detector(
         return Ok(Box::new(GroundTruthDetector::new(names)));
     }
     let mut config = YoloConfig::new(spec);
+    config.input_size = input_size.map(config::InputSize::width_height);
     config.runtime.library = onnxruntime_library.map(std::path::Path::to_path_buf);
     let detector = YoloDetector::new(&config).map_err(|e| e.to_string())?;
     Ok(Box::new(detector))
@@ -169,6 +172,7 @@ pub async fn run_with_sources(
         let detector = make_detector(
             &cam.detector,
             source.class_names(),
+            cam.detector_input_size,
             config.onnxruntime_library.as_deref(),
         )
         .map_err(camera_err)?;

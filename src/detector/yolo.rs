@@ -3,8 +3,8 @@
 //! A model has one input `images [1, 3, H, W]` (float RGB in `[0, 1]`) and either one output
 //! (`output0 [1, 4 + nc, N]`, detect) or two (also `output1 [1, nm, H/4, W/4]` mask prototypes,
 //! segment, with `nm` coefficients per anchor at the end of `output0`). The input size comes from
-//! the model; a dynamic input takes [`YoloConfig::input_size`]. Class names come from the model's
-//! `names` metadata unless the config gives them.
+//! the model; a dynamic input takes [`YoloConfig::input_size`], 640 x 640 by default. Class
+//! names come from the model's `names` metadata unless the config gives them.
 //!
 //! One detector owns one session and all per-frame buffers: run it on one thread (`&mut self`).
 
@@ -41,6 +41,10 @@ fn default_true() -> bool {
 /// 16000 a side, about 1 GB at 4096). A larger size is refused before any buffer is allocated.
 pub const MAX_INPUT_SIDE: usize = 4096;
 
+/// The input side a model with a dynamic input runs at when no size is given: 640, the size
+/// Ultralytics exports and predicts at by default.
+pub const DEFAULT_INPUT_SIDE: usize = 640;
+
 /// Configuration of a [`YoloDetector`].
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
@@ -49,7 +53,8 @@ pub struct YoloConfig {
     pub model: PathBuf,
     #[serde(default)]
     pub runtime: RuntimeConfig,
-    /// `[width, height]` of the input for models with a dynamic input size (ignored otherwise).
+    /// `[width, height]` of the input for models with a dynamic input size (ignored otherwise);
+    /// `None` is [`DEFAULT_INPUT_SIDE`] square.
     #[serde(default)]
     pub input_size: Option<[usize; 2]>,
     /// Class names by id, overriding the model's `names` metadata.
@@ -212,11 +217,10 @@ impl YoloDetector {
                     "input size {w}x{h}: each side must be {bound}"
                 )));
             }
+            // A dynamic input without a size: Ultralytics' default export and predict size.
             _ => {
-                return Err(model_err(
-                    "the input size is dynamic: set input_size [width, height] in the config"
-                        .into(),
-                ))
+                tracing::info!(model = %path.display(), side = DEFAULT_INPUT_SIDE, "dynamic input size; using the default");
+                (DEFAULT_INPUT_SIDE, DEFAULT_INPUT_SIDE)
             }
         };
 

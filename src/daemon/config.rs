@@ -149,7 +149,7 @@ pub struct Settings {
     /// 2D detections scoring below this are dropped, in [0, 1].
     #[serde(default = "default_min_score")]
     pub min_score: f32,
-    /// 3D boxes estimated from fewer kept depth points are dropped.
+    /// 3D boxes estimated from fewer kept depth points are dropped; at least [`MIN_POINTS`].
     #[serde(default = "default_min_points")]
     pub min_points: usize,
     /// HDF parameters for classes without their own entry.
@@ -277,6 +277,9 @@ fn default_min_score() -> f32 {
     0.25
 }
 
+/// The smallest `min_points`: one point makes a box of size zero on every axis.
+pub const MIN_POINTS: usize = 2;
+
 fn default_min_points() -> usize {
     10
 }
@@ -347,6 +350,15 @@ impl Settings {
                     format!("must be in (0, 100] metres, got {}", Shown(m)),
                 ));
             }
+        }
+        if self.min_points < MIN_POINTS {
+            return Err(change_err(
+                "min_points",
+                format!(
+                    "must be at least {MIN_POINTS}: a box from fewer points has no size, got {}",
+                    self.min_points
+                ),
+            ));
         }
         if !(self.min_score.is_finite() && (0.0..=1.0).contains(&self.min_score)) {
             return Err(change_err(
@@ -692,6 +704,12 @@ source = { type = "recorded", dataset = "data" }
                 .contains("cameras[0].settings.classes.pallet.resolution"),
             "{e}"
         );
+        let bad = format!("{MINIMAL}[cameras.settings]\nmin_points = 0\n");
+        let e = DaemonConfig::from_toml(&bad).unwrap_err();
+        assert!(
+            e.to_string().contains("cameras[0].settings.min_points"),
+            "{e}"
+        );
         let e = DaemonConfig::from_toml(&MINIMAL.replace("\"r1\"", "\"r/1\"")).unwrap_err();
         assert!(e.to_string().contains("cameras[0].robot"), "{e}");
     }
@@ -734,6 +752,8 @@ source = { type = "recorded", dataset = "data" }
             ),
             (serde_json::json!({"min_score": "high"}), "min_score"),
             (serde_json::json!({"min_score": 2.0}), "min_score"),
+            (serde_json::json!({"min_points": 0}), "min_points"),
+            (serde_json::json!({"min_points": 1}), "min_points"),
             (serde_json::json!({"pose": "sideways"}), "pose"),
             (serde_json::json!({"nope": 1}), "nope"),
             (serde_json::json!([1]), "(root)"),

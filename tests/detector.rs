@@ -303,3 +303,18 @@ fn yolo11n_runs_at_640_and_320() {
         }
     }
 }
+
+/// tests/fixtures/boxes-only.onnx (scripts/models/make_boxes_only_model.py): `output0 [1,4,8]`,
+/// the box channels and no class channel, no `names` metadata.
+#[test]
+fn a_model_with_too_few_output_channels_says_so() {
+    let mut c = config("tiny-detect.onnx");
+    c.model = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/boxes-only.onnx");
+    let e = YoloDetector::new(&c).unwrap_err();
+    assert!(matches!(&e, DetectorError::Model { .. }), "{e:?}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("output0 has 4 channels") && !msg.contains("names"),
+        "{msg}"
+    );
+}

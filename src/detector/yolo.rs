@@ -243,6 +243,18 @@ impl YoloDetector {
             None => 0,
         };
         let rows = tensor_shape(outputs[pred_output].dtype()).and_then(|s| dim(s[1]));
+        if let Some(rows) = rows.filter(|&r| r <= 4 + num_masks) {
+            return Err(model_err(format!(
+                "output {} has {rows} channels: a YOLO output needs 4 box channels{}, then one per \
+                 class (at least one)",
+                outputs[pred_output].name(),
+                if num_masks > 0 {
+                    format!(" and {num_masks} mask coefficients")
+                } else {
+                    String::new()
+                }
+            )));
+        }
 
         // Class names: config, else metadata, else from the output size.
         let metadata_names = session

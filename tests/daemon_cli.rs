@@ -25,6 +25,7 @@ impl Drop for KillOnDrop {
 fn client_cmd(args: &[&str]) -> (bool, String, String) {
     let mut child = Command::new(BIN)
         .args(args)
+        .env_remove("RUST_LOG")
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -56,6 +57,7 @@ fn run_watch_config_status_and_sigterm() {
     let port = free_port();
     let endpoint = ep(port);
     let state = dir.path().join("state.json");
+    let log = dir.path().join("daemon.log");
     let mut daemon = KillOnDrop(
         Command::new(BIN)
             .args(["run", "--dataset"])
@@ -63,8 +65,9 @@ fn run_watch_config_status_and_sigterm() {
             .args(["--robot", "r9", "--camera", "top", "--rate", "20", "--loop"])
             .args(["--listen", &endpoint, "--state-file"])
             .arg(&state)
+            .env_remove("RUST_LOG")
             .stdout(Stdio::null())
-            .stderr(Stdio::null())
+            .stderr(std::fs::File::create(&log).unwrap())
             .spawn()
             .unwrap(),
     );
@@ -133,6 +136,8 @@ fn run_watch_config_status_and_sigterm() {
 
     let (ok, out, err) = client_cmd(&["status", "r9/top", "--connect", &endpoint]);
     assert!(ok, "{err}");
+    // A client prints its answer, not Zenoh's INFO/WARN lines.
+    assert!(!err.contains("INFO") && !err.contains("WARN"), "{err}");
     let s: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert!(s["frames_out"].as_u64().unwrap() >= 4);
     assert_eq!(s["model"], "ground_truth");
@@ -165,6 +170,10 @@ fn run_watch_config_status_and_sigterm() {
         std::thread::sleep(Duration::from_millis(20));
     };
     assert!(status.success(), "{status}");
+    // Logs to a file carry no colour codes.
+    let log = std::fs::read_to_string(&log).unwrap();
+    assert!(log.contains("camera started"), "{log}");
+    assert!(!log.contains('\x1b'), "{log}");
 }
 
 #[test]

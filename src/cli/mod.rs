@@ -41,6 +41,16 @@ pub enum Command {
 }
 
 impl Command {
+    /// The log filter when `RUST_LOG` is not set: `info`; for the clients (`watch`, `config`,
+    /// `status`) Zenoh's own crates log only errors, so that their output is the answer, not
+    /// the session's INFO/WARN lines. `RUST_LOG` overrides it for every command.
+    pub fn default_log_filter(&self) -> &'static str {
+        match self {
+            Command::Watch(_) | Command::Config(_) | Command::Status(_) => "info,zenoh=error",
+            _ => "info",
+        }
+    }
+
     /// Runs the chosen subcommand.
     pub fn run(self) -> anyhow::Result<()> {
         match self {

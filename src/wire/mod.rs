@@ -16,8 +16,10 @@ pub mod v1 {
     include!(concat!(env!("OUT_DIR"), "/hdf3d.v1.rs"));
 }
 
-/// Most bytes one detection takes inside a `DetectionFrame` (its tag, length and body).
-pub const MAX_DETECTION_BYTES: usize = 48;
+/// Most bytes one detection takes inside a `DetectionFrame` (its tag, length and body), reached
+/// by the largest values in range: tag 1 + length 1 + class 2+1 + score 2+1 + box 8+2 +
+/// centre 9+2 + size 9+2 + yaw 2+1 + points 3+1.
+pub const MAX_DETECTION_BYTES: usize = 47;
 /// Largest class id, pixel coordinate: two-byte varints.
 pub const MAX_CLASS_ID: u32 = (1 << 14) - 1;
 pub const MAX_PIXEL: usize = (1 << 14) - 1;

@@ -22,7 +22,7 @@ fn detection(center_m: [f64; 3], size_m: [f64; 3], yaw_rad: f64) -> Detection3D 
 }
 
 #[test]
-fn largest_detection_fits_48_bytes() {
+fn the_largest_detection_takes_exactly_the_bound() {
     let d = Detection3D {
         class_id: MAX_CLASS_ID,
         score: 1.0,
@@ -44,7 +44,8 @@ fn largest_detection_fits_48_bytes() {
     assert_eq!(w.point_count, MAX_POINT_COUNT);
     assert_eq!(w.yaw_mrad, -MAX_YAW_MRAD);
     let len = detection_wire_len(&w);
-    assert!(len <= MAX_DETECTION_BYTES, "{len} bytes");
+    // The bound is tight: the largest values in range reach it.
+    assert_eq!(len, MAX_DETECTION_BYTES, "{len} bytes");
     // And the bound is what a frame really grows by.
     let empty = frame_to_wire(&DetectionFrame::default())
         .unwrap()
@@ -258,4 +259,17 @@ proptest! {
         let w2 = v1::DetectionFrame::decode(w.encode_to_vec().as_slice()).unwrap();
         prop_assert_eq!(w, w2);
     }
+}
+
+/// README, the proto and this module state one figure for the largest detection.
+#[test]
+fn readme_and_proto_state_the_wire_bound() {
+    let bound = format!("at most {MAX_DETECTION_BYTES} bytes");
+    let readme = include_str!("../../README.md");
+    assert!(
+        readme.contains(&format!("{bound} per detection")),
+        "README must say {bound:?}"
+    );
+    let proto = include_str!("../../proto/hdf3d/v1/detections.proto");
+    assert!(proto.contains(&bound), "the proto must say {bound:?}");
 }

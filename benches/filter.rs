@@ -239,7 +239,7 @@ fn bench(c: &mut Criterion) {
             let settings = Settings {
                 pose: mode,
                 default: params,
-                min_points: 1,
+                min_points: 2,
                 ..Settings::default()
             };
             let config = Compiled::new(settings, &names).expect("valid settings");

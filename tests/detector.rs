@@ -258,13 +258,24 @@ fn bad_images_and_models_are_errors() {
 fn yolo11n_runs_at_640_and_320() {
     let mut c = config("yolo11n-random-dyn.onnx");
     c.runtime.intra_threads = 2;
-    let e = YoloDetector::new(&c).unwrap_err();
-    assert!(e.to_string().contains("input_size"), "{e}");
+    // The standard Ultralytics dynamic export runs without a size: at 640, its default.
+    let det = YoloDetector::new(&c).unwrap();
+    assert_eq!(det.input_size(), (640, 640));
+    drop(det);
     c.input_size = Some([100, 100]);
     assert!(matches!(
         YoloDetector::new(&c),
         Err(DetectorError::Config(_))
     ));
+    // A size whose buffers cannot be allocated is refused, not attempted.
+    for side in [100_000, 4128, 0] {
+        c.input_size = Some([side, side]);
+        let e = YoloDetector::new(&c).unwrap_err();
+        assert!(
+            matches!(&e, DetectorError::Config(m) if m.contains("4096")),
+            "{side}: {e}"
+        );
+    }
     // A textured 640x480 image.
     let (w, h) = (640, 480);
     let rgb: Vec<u8> = (0..w * h * 3).map(|i| ((i * 7919) % 251) as u8).collect();
@@ -291,4 +302,19 @@ fn yolo11n_runs_at_640_and_320() {
             );
         }
     }
+}
+
+/// tests/fixtures/boxes-only.onnx (scripts/models/make_boxes_only_model.py): `output0 [1,4,8]`,
+/// the box channels and no class channel, no `names` metadata.
+#[test]
+fn a_model_with_too_few_output_channels_says_so() {
+    let mut c = config("tiny-detect.onnx");
+    c.model = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/boxes-only.onnx");
+    let e = YoloDetector::new(&c).unwrap_err();
+    assert!(matches!(&e, DetectorError::Model { .. }), "{e:?}");
+    let msg = e.to_string();
+    assert!(
+        msg.contains("output0 has 4 channels") && !msg.contains("names"),
+        "{msg}"
+    );
 }

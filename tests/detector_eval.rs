@@ -129,7 +129,7 @@ fn config() -> EvalConfig {
         // What `hdf3d eval` runs: the daemon's settings, every detection and estimate scored.
         settings: Settings {
             min_score: 0.0,
-            min_points: 1,
+            min_points: 2,
             ..Settings::default()
         },
         ransac: RansacParams::default(),

@@ -15,7 +15,7 @@
 //! Every option fills the daemon's own `Settings` (`perception::Settings`), and the
 //! evaluation runs the daemon's perception core on them: `eval` measures what the daemon runs.
 //! Two defaults differ, so that every estimate is scored as the paper scores it: `--min-score
-//! 0` and `--min-points 1` (the daemon: 0.25 and 10).
+//! 0` and `--min-points 2` (the fewest a box with a size needs; the daemon: 0.25 and 10).
 //!
 //! `--timing` adds a `timing` object to the JSON (and a line to the output), measured around
 //! the perception core only (no file reads, decoding or scoring): `{"boxes", "pixels_per_box",
@@ -171,8 +171,9 @@ pub struct Args {
     /// Detections scoring below this are not filtered (the daemon's `min_score`; 0 here).
     #[arg(long = "min-score", default_value_t = 0.0)]
     pub min_score: f32,
-    /// Estimates from fewer kept points are no estimate (the daemon's `min_points`; 1 here).
-    #[arg(long = "min-points", default_value_t = 1)]
+    /// Estimates from fewer kept points are no estimate (the daemon's `min_points`, at least
+    /// 2; 2 here).
+    #[arg(long = "min-points", default_value_t = 2)]
     pub min_points: usize,
     /// Add the perception core's timing to the output and the JSON (`timing`).
     #[arg(long)]
@@ -233,12 +234,12 @@ pub fn class_params(
 }
 
 /// The evaluation's settings: the daemon's defaults, but every estimate scored (minimum score
-/// 0, minimum points 1), with `pose`.
+/// 0, minimum points 2), with `pose`.
 pub fn eval_settings(pose: PoseArg) -> Settings {
     Settings {
         pose: pose.into(),
         min_score: 0.0,
-        min_points: 1,
+        min_points: 2,
         ..Settings::default()
     }
 }

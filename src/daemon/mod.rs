@@ -4,7 +4,8 @@
 //!
 //! Per camera it publishes `DetectionFrame`s on `<prefix>/<robot>/<camera>/detections`, answers
 //! `.../config` and `.../status` queries, and holds the liveliness token `<prefix>/<robot>/<camera>`
-//! while the camera runs. On shutdown it finishes the frame in flight, undeclares everything and
+//! while the camera runs; a camera whose token already exists on the network is not started
+//! ([`crate::transport::owner`]). On shutdown it finishes the frame in flight, undeclares everything and
 //! closes the session.
 
 pub mod config;
@@ -50,16 +51,20 @@ pub enum DaemonError {
     Session(#[from] transport::SessionError),
     #[error(transparent)]
     Declare(#[from] DeclareError),
+    #[error(transparent)]
+    Owner(#[from] transport::owner::OwnerError),
     #[error("thread: {0}")]
     Thread(String),
 }
 
 /// Creates a camera's detector: `ground_truth` (class table: LOCO, then the source's other
-/// classes) or a YOLO `.onnx` model with Ultralytics' default thresholds (its ONNX Runtime
-/// session is created here and then owned by the camera's inference thread).
+/// classes) or a YOLO `.onnx` model with Ultralytics' default thresholds, at `input_size` when
+/// its input is dynamic (640 without one); its ONNX Runtime session is created here and then
+/// owned by the camera's inference thread.
 pub fn make_detector(
     spec: &str,
     source_classes: Option<Vec<String>>,
+    input_size: Option<config::InputSize>,
     onnxruntime_library: Option<&std::path::Path>,
 ) -> Result<Box<dyn Detector>, String> {
     if spec == "ground_truth" {
@@ -67,6 +72,7 @@ pub fn make_detector(
         return Ok(Box::new(GroundTruthDetector::new(names)));
     }
     let mut config = YoloConfig::new(spec);
+    config.input_size = input_size.map(config::InputSize::width_height);
     config.runtime.library = onnxruntime_library.map(std::path::Path::to_path_buf);
     let detector = YoloDetector::new(&config).map_err(|e| e.to_string())?;
     Ok(Box::new(detector))
@@ -165,6 +171,7 @@ pub async fn run_with_sources(
         let detector = make_detector(
             &cam.detector,
             source.class_names(),
+            cam.detector_input_size,
             config.onnxruntime_library.as_deref(),
         )
         .map_err(camera_err)?;
@@ -249,6 +256,14 @@ async fn start_cameras(
     cameras: &mut Vec<Camera>,
 ) -> Result<(), DaemonError> {
     for (index, (shared, source, detector, compiled)) in prepared.into_iter().enumerate() {
+        // One owner per camera: refused if another daemon's token for it is on the network.
+        let token_key = keys.camera_keys(&shared.id).liveliness;
+        transport::owner::ensure_unowned(
+            session,
+            &token_key,
+            transport::owner::OWNER_QUERY_TIMEOUT,
+        )
+        .await?;
         let endpoints = CameraEndpoints::declare(session, keys, &shared.id).await?;
         let (settings_tx, settings_rx) = watch::channel(Arc::new(compiled));
         let config_server = ConfigServer {

@@ -3,8 +3,8 @@
 //! A model has one input `images [1, 3, H, W]` (float RGB in `[0, 1]`) and either one output
 //! (`output0 [1, 4 + nc, N]`, detect) or two (also `output1 [1, nm, H/4, W/4]` mask prototypes,
 //! segment, with `nm` coefficients per anchor at the end of `output0`). The input size comes from
-//! the model; a dynamic input takes [`YoloConfig::input_size`]. Class names come from the model's
-//! `names` metadata unless the config gives them.
+//! the model; a dynamic input takes [`YoloConfig::input_size`], 640 x 640 by default. Class
+//! names come from the model's `names` metadata unless the config gives them.
 //!
 //! One detector owns one session and all per-frame buffers: run it on one thread (`&mut self`).
 
@@ -36,6 +36,15 @@ fn default_true() -> bool {
     true
 }
 
+/// The largest model input side, fixed or asked for (`--imgsz`): a 4096 x 4096 input is 192 MiB
+/// of `f32`, and ONNX Runtime's activations grow with the input's area (YOLO11n took 16.7 GB at
+/// 16000 a side, about 1 GB at 4096). A larger size is refused before any buffer is allocated.
+pub const MAX_INPUT_SIDE: usize = 4096;
+
+/// The input side a model with a dynamic input runs at when no size is given: 640, the size
+/// Ultralytics exports and predicts at by default.
+pub const DEFAULT_INPUT_SIDE: usize = 640;
+
 /// Configuration of a [`YoloDetector`].
 #[derive(Debug, Clone, PartialEq, serde::Deserialize, serde::Serialize)]
 #[serde(deny_unknown_fields)]
@@ -44,7 +53,8 @@ pub struct YoloConfig {
     pub model: PathBuf,
     #[serde(default)]
     pub runtime: RuntimeConfig,
-    /// `[width, height]` of the input for models with a dynamic input size (ignored otherwise).
+    /// `[width, height]` of the input for models with a dynamic input size (ignored otherwise);
+    /// `None` is [`DEFAULT_INPUT_SIDE`] square.
     #[serde(default)]
     pub input_size: Option<[usize; 2]>,
     /// Class names by id, overriding the model's `names` metadata.
@@ -187,18 +197,30 @@ impl YoloDetector {
                 model_err(format!("input {} is not a [1,3,H,W] tensor", input.name()))
             })?;
         let (input_width, input_height) = match (dim(shape[3]), dim(shape[2]), config.input_size) {
-            (Some(w), Some(h), _) => (w, h),
-            (_, _, Some([w, h])) if w > 0 && h > 0 && w % 32 == 0 && h % 32 == 0 => (w, h),
-            (_, _, Some([w, h])) => {
-                return Err(config_err(format!(
-                    "input_size [{w}, {h}] must be positive multiples of 32"
+            (Some(w), Some(h), _) if w <= MAX_INPUT_SIDE && h <= MAX_INPUT_SIDE => (w, h),
+            (Some(w), Some(h), _) => {
+                return Err(model_err(format!(
+                    "the model's input is {w}x{h}; at most {MAX_INPUT_SIDE} a side is supported"
                 )))
             }
+            (_, _, Some([w, h]))
+                if (32..=MAX_INPUT_SIDE).contains(&w)
+                    && (32..=MAX_INPUT_SIDE).contains(&h)
+                    && w % 32 == 0
+                    && h % 32 == 0 =>
+            {
+                (w, h)
+            }
+            (_, _, Some([w, h])) => {
+                let bound = format!("a multiple of 32 in 32..={MAX_INPUT_SIDE}");
+                return Err(config_err(format!(
+                    "input size {w}x{h}: each side must be {bound}"
+                )));
+            }
+            // A dynamic input without a size: Ultralytics' default export and predict size.
             _ => {
-                return Err(model_err(
-                    "the input size is dynamic: set input_size [width, height] in the config"
-                        .into(),
-                ))
+                tracing::info!(model = %path.display(), side = DEFAULT_INPUT_SIDE, "dynamic input size; using the default");
+                (DEFAULT_INPUT_SIDE, DEFAULT_INPUT_SIDE)
             }
         };
 
@@ -221,6 +243,18 @@ impl YoloDetector {
             None => 0,
         };
         let rows = tensor_shape(outputs[pred_output].dtype()).and_then(|s| dim(s[1]));
+        if let Some(rows) = rows.filter(|&r| r <= 4 + num_masks) {
+            return Err(model_err(format!(
+                "output {} has {rows} channels: a YOLO output needs 4 box channels{}, then one per \
+                 class (at least one)",
+                outputs[pred_output].name(),
+                if num_masks > 0 {
+                    format!(" and {num_masks} mask coefficients")
+                } else {
+                    String::new()
+                }
+            )));
+        }
 
         // Class names: config, else metadata, else from the output size.
         let metadata_names = session

@@ -16,8 +16,8 @@
 //!   (as the `ground_truth` detector gives it to the daemon: score 1, class ids from the same
 //!   table);
 //! - an estimate the daemon would not publish (fewer kept points than `min_points`) is no
-//!   estimate; `hdf3d eval` sets `min_points` 1 unless told otherwise, so every kept pixel
-//!   counts, as in the paper;
+//!   estimate; `hdf3d eval` sets `min_points` 2 (the fewest a box with a size needs) unless
+//!   told otherwise;
 //! - mask IoU over the full image against `mask_visib`; an empty kept mask has IoU 0, counts as
 //!   FP, has no 3D estimate and is left out of the distance, yaw and 3D IoU means;
 //! - the ground-truth centre is the centre of the model box of `models_info.json` placed by

@@ -280,7 +280,7 @@ impl Perception {
         let k = check_frame(frame, detections, config)?;
         let s = &config.settings;
         let depth = &frame.depth;
-        let min_points = s.min_points.max(1);
+        let min_points = s.min_points.max(settings::MIN_POINTS);
         let mut report = FrameReport::default();
         self.floor.state = None;
         for (index, d) in detections.iter().enumerate() {

@@ -12,6 +12,7 @@ use serde_json::Value;
 
 use crate::geometry::PoseMode;
 use crate::hdf::{HdfParams, ParamsError};
+use crate::num::Shown;
 use crate::recording::json_kind;
 
 /// A camera's remotely changeable settings, applied from the next frame after a change.
@@ -24,7 +25,7 @@ pub struct Settings {
     /// 2D detections scoring below this are dropped, in [0, 1].
     #[serde(default = "default_min_score")]
     pub min_score: f32,
-    /// 3D boxes estimated from fewer kept depth points are dropped.
+    /// 3D boxes estimated from fewer kept depth points are dropped; at least [`MIN_POINTS`].
     #[serde(default = "default_min_points")]
     pub min_points: usize,
     /// HDF parameters for classes without their own entry.
@@ -120,19 +121,22 @@ impl FloorSettings {
         if !(self.height_m.is_finite() && self.height_m > 0.0 && self.height_m <= 100.0) {
             return Err(change_err(
                 "floor.height_m",
-                format!("must be in (0, 100] metres, got {}", self.height_m),
+                format!("must be in (0, 100] metres, got {}", Shown(self.height_m)),
             ));
         }
         if !(self.pitch_deg.is_finite() && self.pitch_deg.abs() < 90.0) {
             return Err(change_err(
                 "floor.pitch_deg",
-                format!("must be in (-90, 90) degrees, got {}", self.pitch_deg),
+                format!(
+                    "must be in (-90, 90) degrees, got {}",
+                    Shown(self.pitch_deg)
+                ),
             ));
         }
         if !(self.margin_m.is_finite() && (0.0..=1.0).contains(&self.margin_m)) {
             return Err(change_err(
                 "floor.margin_m",
-                format!("must be in [0, 1] metres, got {}", self.margin_m),
+                format!("must be in [0, 1] metres, got {}", Shown(self.margin_m)),
             ));
         }
         // The classes are checked once floor removal is on (the defaults name LOCO classes that
@@ -151,6 +155,9 @@ impl FloorSettings {
 fn default_min_score() -> f32 {
     0.25
 }
+
+/// The smallest `min_points`: one point makes a box of size zero on every axis.
+pub const MIN_POINTS: usize = 2;
 
 fn default_min_points() -> usize {
     10
@@ -219,14 +226,26 @@ impl Settings {
             if !(m.is_finite() && m > 0.0 && m <= 100.0) {
                 return Err(change_err(
                     field,
-                    format!("must be in (0, 100] metres, got {m}"),
+                    format!("must be in (0, 100] metres, got {}", Shown(m)),
                 ));
             }
+        }
+        if self.min_points < MIN_POINTS {
+            return Err(change_err(
+                "min_points",
+                format!(
+                    "must be at least {MIN_POINTS}: a box from fewer points has no size, got {}",
+                    self.min_points
+                ),
+            ));
         }
         if !(self.min_score.is_finite() && (0.0..=1.0).contains(&self.min_score)) {
             return Err(change_err(
                 "min_score",
-                format!("must be in [0, 1], got {}", self.min_score),
+                format!(
+                    "must be in [0, 1], got {}",
+                    Shown(f64::from(self.min_score))
+                ),
             ));
         }
         self.default

@@ -175,14 +175,18 @@ fn min_score_and_min_points() {
         ..Default::default()
     };
     assert!(run(&frame, &[det(1, pallet_box())], s).is_empty());
-    // min_points 0 still needs one point: no zero-size box is ever published.
-    let s = Settings {
-        min_points: 0,
-        ..Default::default()
-    };
+    // Fewer than two points make no box with a size: refused.
+    for min_points in [0, 1] {
+        let s = Settings {
+            min_points,
+            ..Default::default()
+        };
+        assert_eq!(Compiled::new(s, &loco()).unwrap_err().field, "min_points");
+    }
+    // No reading in the box: nothing to publish.
     let mut hole = tiny_frame();
     hole.depth = DepthImage::from_raw_u16(40, 30, vec![0; 1200], 1.0).unwrap();
-    assert!(run(&hole, &[det(1, pallet_box())], s).is_empty());
+    assert!(run(&hole, &[det(1, pallet_box())], Settings::default()).is_empty());
 }
 
 #[test]

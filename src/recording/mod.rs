@@ -26,19 +26,22 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use image::{ColorType, ImageDecoder};
 use nalgebra::{Matrix3, Vector3};
 
 use crate::frame::{CameraFrame, GroundTruthBox};
 use crate::geometry::floor::FloorPlane;
-use crate::geometry::Intrinsics;
+use crate::geometry::{Intrinsics, IntrinsicsError};
 use crate::image::PixelBox;
+use crate::num::Shown;
 
+mod decode;
 mod json;
+pub use decode::{read_rgb_image, MAX_DECODED_BYTES, MAX_IMAGE_PIXELS};
 pub use json::kind as json_kind;
 pub mod model_box;
 pub mod writer;
 
+use decode::{read_depth_raw, read_gray8, read_rgb, Expected, ExpectedFrom};
 use json::{io_error, read_json, root, Field};
 
 /// What was wrong with a recording. Every variant names the file; field errors name the field.
@@ -89,6 +92,16 @@ pub enum RecordingError {
         expected_from: String,
         expected_w: usize,
         expected_h: usize,
+    },
+    #[error(
+        "{}: image header declares {width}x{height}, more than the {max_pixels}-pixel limit",
+        path.display()
+    )]
+    ImageTooLarge {
+        path: PathBuf,
+        width: usize,
+        height: usize,
+        max_pixels: u64,
     },
     #[error("{}: no image {im_id} in this scene", path.display())]
     UnknownImage { path: PathBuf, im_id: u32 },
@@ -442,33 +455,38 @@ impl Scene {
                 im_id,
             })?;
         let rgb_path = self.rgb_path(im_id);
-        let (w, h) = read_rgb(&rgb_path, &mut self.scratch, &mut frame.rgb.rgb)?;
+        // Every image's header is checked against the size it must have before it is decoded.
+        let expected = self.dataset_camera.map(|cam| Expected {
+            width: cam.width,
+            height: cam.height,
+            from: ExpectedFrom::CameraJson,
+        });
+        let (w, h) = read_rgb(&rgb_path, expected, &mut self.scratch, &mut frame.rgb.rgb)?;
         frame.rgb.width = w;
         frame.rgb.height = h;
-        if let Some(cam) = &self.dataset_camera {
-            if (cam.width, cam.height) != (w, h) {
-                return Err(RecordingError::SizeMismatch {
-                    path: rgb_path,
-                    found_w: w,
-                    found_h: h,
-                    expected_from: "camera.json".into(),
-                    expected_w: cam.width,
-                    expected_h: cam.height,
-                });
-            }
+        if self.dataset_camera.is_none() {
+            // Without camera.json the principal point is checked against each image's size.
+            camera.intrinsics.validate(Some((w, h))).map_err(|e| {
+                intrinsics_error(
+                    &self.dir.join("scene_camera.json"),
+                    &format!("\"{im_id}\""),
+                    &e,
+                    |f| format!(".\"cam_K\"[{}] ({f})", cam_k_index(f)),
+                )
+            })?;
         }
         let depth_path = self.depth_path(im_id);
-        let (dw, dh) = read_depth_raw(&depth_path, &mut self.scratch, &mut self.raw_depth)?;
-        if (dw, dh) != (w, h) {
-            return Err(RecordingError::SizeMismatch {
-                path: depth_path,
-                found_w: dw,
-                found_h: dh,
-                expected_from: format!("the RGB image {}", rgb_path.display()),
-                expected_w: w,
-                expected_h: h,
-            });
-        }
+        let expected = Expected {
+            width: w,
+            height: h,
+            from: ExpectedFrom::RgbImage(&rgb_path),
+        };
+        let (dw, dh) = read_depth_raw(
+            &depth_path,
+            Some(expected),
+            &mut self.scratch,
+            &mut self.raw_depth,
+        )?;
         // The decoded raw depth becomes the frame's; the frame's old buffer is decoded into next.
         let mut raw = frame.depth.take_raw_buffer();
         std::mem::swap(&mut raw, &mut self.raw_depth);
@@ -520,17 +538,12 @@ impl Scene {
         mask_out: &mut Vec<u8>,
     ) -> Result<(), RecordingError> {
         let path = self.mask_visib_path(im_id, gt_idx);
-        let (w, h) = read_gray8(&path, "mask_visib PNG", mask_out)?;
-        if (w, h) != (width, height) {
-            return Err(RecordingError::SizeMismatch {
-                path,
-                found_w: w,
-                found_h: h,
-                expected_from: "the frame".into(),
-                expected_w: width,
-                expected_h: height,
-            });
-        }
+        let expected = Expected {
+            width,
+            height,
+            from: ExpectedFrom::Frame,
+        };
+        read_gray8(&path, "mask_visib PNG", Some(expected), mask_out)?;
         for m in mask_out.iter_mut() {
             if *m != 0 {
                 *m = 255;
@@ -586,20 +599,45 @@ fn read_classes(path: &Path) -> Result<BTreeMap<u32, String>, RecordingError> {
     })
 }
 
-fn check_focal(field: &Field<'_>, v: f64) -> Result<f64, RecordingError> {
-    if v.is_finite() && v != 0.0 {
-        Ok(v)
-    } else {
-        Err(field.error(format!("focal length must be finite and non-zero, got {v}")))
-    }
-}
+/// The `depth_scale` range accepted, millimetres per raw unit: from a raw unit of a nanometre
+/// (below it a 16-bit image spans under 0.07 mm) to one of a metre (65 km at full scale).
+pub const DEPTH_SCALE_RANGE: std::ops::RangeInclusive<f64> = 1e-6..=1000.0;
 
 fn check_depth_scale(field: Field<'_>) -> Result<f64, RecordingError> {
     let s = field.f64()?;
-    if s > 0.0 {
+    if DEPTH_SCALE_RANGE.contains(&s) {
         Ok(s)
     } else {
-        Err(field.error(format!("depth_scale must be positive, got {s}")))
+        Err(field.error(format!(
+            "depth_scale must be in [{:e}, {}] mm per raw unit, got {}",
+            DEPTH_SCALE_RANGE.start(),
+            DEPTH_SCALE_RANGE.end(),
+            Shown(s)
+        )))
+    }
+}
+
+/// A [`RecordingError::Field`] for senseless intrinsics, the field named by `name_of`.
+fn intrinsics_error(
+    path: &Path,
+    prefix: &str,
+    e: &IntrinsicsError,
+    name_of: impl Fn(&str) -> String,
+) -> RecordingError {
+    RecordingError::Field {
+        path: path.to_path_buf(),
+        field: format!("{prefix}{}", name_of(e.field)),
+        reason: format!("{}, got {}", e.reason, Shown(e.value)),
+    }
+}
+
+/// `cam_K`'s index of an intrinsics field.
+fn cam_k_index(field: &str) -> usize {
+    match field {
+        "fx" => 0,
+        "cx" => 2,
+        "fy" => 4,
+        _ => 5,
     }
 }
 
@@ -614,15 +652,19 @@ fn check_size(field: Field<'_>) -> Result<usize, RecordingError> {
 fn read_dataset_camera(path: &Path) -> Result<DatasetCamera, RecordingError> {
     let value = read_json(path)?;
     root(path, &value, |f| {
-        let fx = f.key("fx", |g| g.f64().and_then(|v| check_focal(&g, v)))?;
-        let fy = f.key("fy", |g| g.f64().and_then(|v| check_focal(&g, v)))?;
+        let fx = f.key("fx", |g| g.f64())?;
+        let fy = f.key("fy", |g| g.f64())?;
         let cx = f.key("cx", |g| g.f64())?;
         let cy = f.key("cy", |g| g.f64())?;
         let width = f.key("width", check_size)?;
         let height = f.key("height", check_size)?;
         let depth_scale = f.key_opt("depth_scale", check_depth_scale)?.unwrap_or(1.0);
+        let intrinsics = Intrinsics { fx, fy, cx, cy };
+        intrinsics
+            .validate(Some((width, height)))
+            .map_err(|e| intrinsics_error(path, "", &e, |k| format!("\"{k}\"")))?;
         Ok(DatasetCamera {
-            intrinsics: Intrinsics { fx, fy, cx, cy },
+            intrinsics,
             width,
             height,
             depth_scale,
@@ -643,7 +685,7 @@ fn read_models_info(path: &Path) -> Result<BTreeMap<u32, ModelInfo>, RecordingEr
                 size_mm[a] = m.key(&format!("size_{axis}"), |g| {
                     let v = g.f64()?;
                     if v < 0.0 {
-                        Err(g.error(format!("size must not be negative, got {v}")))
+                        Err(g.error(format!("size must not be negative, got {}", Shown(v))))
                     } else {
                         Ok(v)
                     }
@@ -673,18 +715,20 @@ fn read_scene_camera(
         let mut out = BTreeMap::new();
         f.each_member(|key, m| {
             let im_id = parse_id_key(&m, key)?;
-            let k = m.key("cam_K", |g| {
-                let k = g.f64_array::<9>()?;
-                for i in [0, 4] {
-                    check_focal(&g, k[i]).map_err(|_| {
-                        g.error(format!(
-                            "focal length cam_K[{i}] must be finite and non-zero, got {}",
-                            k[i]
-                        ))
-                    })?;
-                }
-                Ok(k)
-            })?;
+            let k = m.key("cam_K", |g| g.f64_array::<9>())?;
+            let intrinsics = Intrinsics {
+                fx: k[0],
+                fy: k[4],
+                cx: k[2],
+                cy: k[5],
+            };
+            intrinsics
+                .validate(defaults.map(|d| (d.width, d.height)))
+                .map_err(|e| {
+                    intrinsics_error(path, &m.name(), &e, |f| {
+                        format!(".\"cam_K\"[{}] ({f})", cam_k_index(f))
+                    })
+                })?;
             // BOP always writes depth_scale here; camera.json's is the fallback.
             let depth_scale = match defaults {
                 Some(d) => m
@@ -697,12 +741,7 @@ fn read_scene_camera(
             out.insert(
                 im_id,
                 SceneCamera {
-                    intrinsics: Intrinsics {
-                        fx: k[0],
-                        fy: k[4],
-                        cx: k[2],
-                        cy: k[5],
-                    },
+                    intrinsics,
                     depth_scale,
                     cam_r_w2c,
                     cam_t_w2c_mm,
@@ -830,118 +869,6 @@ fn join_ground_truth(
         out.insert(im_id, instances);
     }
     Ok(out)
-}
-
-fn image_error(path: &Path, e: image::ImageError) -> RecordingError {
-    match e {
-        image::ImageError::IoError(io) => io_error(path, io),
-        other => RecordingError::Image {
-            path: path.to_path_buf(),
-            reason: other.to_string(),
-        },
-    }
-}
-
-/// Opens an image file and returns its decoder.
-fn open_decoder(path: &Path) -> Result<impl ImageDecoder, RecordingError> {
-    image::ImageReader::open(path)
-        .map_err(|e| io_error(path, e))?
-        .with_guessed_format()
-        .map_err(|e| io_error(path, e))?
-        .into_decoder()
-        .map_err(|e| image_error(path, e))
-}
-
-/// Decodes the whole image into `buf` (resized to fit). Returns size and colour type.
-fn decode_into(
-    path: &Path,
-    decoder: impl ImageDecoder,
-    buf: &mut Vec<u8>,
-) -> Result<(usize, usize), RecordingError> {
-    let (w, h) = decoder.dimensions();
-    let total = usize::try_from(decoder.total_bytes()).map_err(|_| RecordingError::Image {
-        path: path.to_path_buf(),
-        reason: "image too large".into(),
-    })?;
-    buf.clear();
-    buf.resize(total, 0);
-    decoder.read_image(buf).map_err(|e| image_error(path, e))?;
-    Ok((w as usize, h as usize))
-}
-
-/// Reads an 8-bit RGB (or RGBA / gray, converted) image into `rgb_out`, 3 bytes a pixel.
-fn read_rgb(
-    path: &Path,
-    scratch: &mut Vec<u8>,
-    rgb_out: &mut Vec<u8>,
-) -> Result<(usize, usize), RecordingError> {
-    let decoder = open_decoder(path)?;
-    let color = decoder.color_type();
-    match color {
-        ColorType::Rgb8 => decode_into(path, decoder, rgb_out),
-        ColorType::Rgba8 | ColorType::L8 | ColorType::La8 => {
-            let (w, h) = decode_into(path, decoder, scratch)?;
-            let channels = usize::from(color.channel_count());
-            rgb_out.clear();
-            rgb_out.reserve(w * h * 3);
-            for px in scratch.chunks_exact(channels) {
-                if channels >= 3 {
-                    rgb_out.extend_from_slice(&px[..3]);
-                } else {
-                    rgb_out.extend_from_slice(&[px[0], px[0], px[0]]);
-                }
-            }
-            Ok((w, h))
-        }
-        other => Err(RecordingError::Not8Bit {
-            path: path.to_path_buf(),
-            what: "RGB image",
-            found: format!("{other:?}"),
-        }),
-    }
-}
-
-/// Reads a 16-bit grayscale PNG into `raw_out`.
-fn read_depth_raw(
-    path: &Path,
-    scratch: &mut Vec<u8>,
-    raw_out: &mut Vec<u16>,
-) -> Result<(usize, usize), RecordingError> {
-    let decoder = open_decoder(path)?;
-    let color = decoder.color_type();
-    if color != ColorType::L16 {
-        return Err(RecordingError::DepthNot16Bit {
-            path: path.to_path_buf(),
-            found: format!("{color:?}"),
-        });
-    }
-    let (w, h) = decode_into(path, decoder, scratch)?;
-    raw_out.clear();
-    // The decoder writes 16-bit samples in native byte order.
-    raw_out.extend(
-        scratch
-            .chunks_exact(2)
-            .map(|b| u16::from_ne_bytes([b[0], b[1]])),
-    );
-    Ok((w, h))
-}
-
-/// Reads an 8-bit single-channel PNG into `out`.
-fn read_gray8(
-    path: &Path,
-    what: &'static str,
-    out: &mut Vec<u8>,
-) -> Result<(usize, usize), RecordingError> {
-    let decoder = open_decoder(path)?;
-    let color = decoder.color_type();
-    if color != ColorType::L8 {
-        return Err(RecordingError::Not8Bit {
-            path: path.to_path_buf(),
-            what,
-            found: format!("{color:?}"),
-        });
-    }
-    decode_into(path, decoder, out)
 }
 
 #[cfg(test)]

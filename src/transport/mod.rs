@@ -1,10 +1,12 @@
 //! Zenoh at the edge of the daemon: the key space (every key expression is built in
 //! [`keys`], nowhere else), session configuration ([`session`]: the embedded default peer,
-//! a json5 config file for client / router mode, TLS and user-password authentication) and
-//! every declaration a camera makes ([`camera`]: publisher, queryables, liveliness token).
+//! a json5 config file for client / router mode, TLS and user-password authentication), every
+//! declaration a camera makes ([`camera`]: publisher, queryables, liveliness token) and one
+//! owner per camera ([`owner`]: a camera whose liveliness token exists is not started twice).
 
 pub mod camera;
 pub mod keys;
+pub mod owner;
 pub mod session;
 
 pub use camera::{CameraEndpoints, DeclareError, DetectionPublisher, JsonQueryable, Liveliness};

@@ -28,22 +28,23 @@ eval_one() {
     --ignore-bg true --json "$out/$name.json" "$@" > "$out/$name.txt"
 }
 eval_one ideal ideal 1 --per-instance "$out/ideal.csv"
-eval_one ideal-floor ideal 1 --floor extrinsics
+big="forklift,pallet_truck,stillage"
+all="forklift,pallet,pallet_truck,small_load_carrier,stillage"
+eval_one ideal-floor ideal 1 --floor extrinsics --floor-classes "$all"
 eval_one ideal-oriented ideal 1 --pose oriented
 eval_one ideal-mask ideal 1 --roi mask
-big="forklift,pallet_truck,stillage"
 eval_one ideal-floor-big ideal 1 --floor ransac --floor-classes "$big"
 eval_one ideal-window ideal 1 --height-window pallet=0.2
 eval_one ideal-both ideal 1 --floor ransac --floor-classes "$big" --height-window pallet=0.2
 eval_one kinect kinect 10 --per-instance "$out/kinect.csv"
 eval_one kinect-range kinect 10 --max-depth 5.5
-eval_one kinect-range-floor kinect 10 --max-depth 5.5 --floor extrinsics
+eval_one kinect-range-floor kinect 10 --max-depth 5.5 --floor extrinsics --floor-classes "$all"
 eval_one kinect-range-floor-big kinect 10 --max-depth 5.5 --floor ransac --floor-classes "$big"
 eval_one kinect-range-window kinect 10 --max-depth 5.5 --height-window pallet=0.2
 eval_one kinect-range-both kinect 10 --max-depth 5.5 --floor ransac --floor-classes "$big" \
   --height-window pallet=0.2
 eval_one stereo stereo 10 --per-instance "$out/stereo.csv"
-eval_one stereo-floor stereo 10 --floor extrinsics
+eval_one stereo-floor stereo 10 --floor extrinsics --floor-classes "$all"
 eval_one stereo-floor-big stereo 10 --floor ransac --floor-classes "$big"
 eval_one stereo-window stereo 10 --height-window pallet=0.2
 eval_one stereo-both stereo 10 --floor ransac --floor-classes "$big" --height-window pallet=0.2
@@ -103,18 +104,18 @@ table("Kinect-like ToF, resolution 10, labels within the 5.5 m range", "kinect-r
 overall("Our options against paper mode (overall rows)", [
     ("ideal, paper mode", "ideal"),
     ("ideal, --pose oriented", "ideal-oriented"),
-    ("ideal, --floor extrinsics", "ideal-floor"),
+    ("ideal, --floor extrinsics for every class", "ideal-floor"),
     ("ideal, --floor ransac for forklift, pallet_truck, stillage", "ideal-floor-big"),
     ("ideal, --height-window pallet=0.2", "ideal-window"),
     ("ideal, both (floor for the three, window for pallets)", "ideal-both"),
     ("ideal, --roi mask (ground-truth mask: an ideal segmenter)", "ideal-mask"),
     ("stereo, paper mode", "stereo"),
-    ("stereo, --floor extrinsics", "stereo-floor"),
+    ("stereo, --floor extrinsics for every class", "stereo-floor"),
     ("stereo, --floor ransac for forklift, pallet_truck, stillage", "stereo-floor-big"),
     ("stereo, --height-window pallet=0.2", "stereo-window"),
     ("stereo, both", "stereo-both"),
     ("kinect <= 5.5 m, paper mode", "kinect-range"),
-    ("kinect <= 5.5 m, --floor extrinsics", "kinect-range-floor"),
+    ("kinect <= 5.5 m, --floor extrinsics for every class", "kinect-range-floor"),
     ("kinect <= 5.5 m, --floor ransac for forklift, pallet_truck, stillage", "kinect-range-floor-big"),
     ("kinect <= 5.5 m, --height-window pallet=0.2", "kinect-range-window"),
     ("kinect <= 5.5 m, both", "kinect-range-both"),

@@ -1,9 +1,19 @@
 //! Detections in domain units, plain data: the 2D detections a detector gives the perception
 //! core ([`Detection2D`]), the 3D detections the core makes of them ([`Detection3D`]) and one
-//! processed frame of them. The wire format and its quantisation live in [`crate::wire`].
+//! processed frame of them, and the class table of the LOCO classes. The wire format and its
+//! quantisation live in the `wire` module.
 
 use crate::geometry::Pose3D;
 use crate::image::PixelBox;
+
+/// The LOCO classes in the order the paper's models use (class id = index).
+pub const LOCO_CLASSES: [&str; 5] = [
+    "forklift",
+    "pallet",
+    "pallet_truck",
+    "small_load_carrier",
+    "stillage",
+];
 
 /// A mask of one detection's box: `bbox.area()` bytes, row-major within the box, non-zero =
 /// object.

@@ -35,10 +35,13 @@ pub enum DepthError {
 
 /// A depth pixel type: how it orders and how it becomes metres.
 pub trait Pixel: Copy + Send + Sync + 'static {
-    /// The pixel's ordering key: `0` for no reading, and a positive key whose order is the
-    /// order of the metres it stands for.
+    /// The pixel's ordering key: [`Pixel::NO_READING`] for no reading (the smallest key), and
+    /// above it a key whose order is the order of the metres it stands for. Signed 16-bit for
+    /// raw depth, so that the hot loops use the packed signed min / max every x86-64 CPU has.
     type Key: Copy + Ord + Default + std::fmt::Debug + Send + Sync + 'static;
-    /// The largest key (a sentinel above every reading).
+    /// The key of no reading, below every reading.
+    const NO_READING: Self::Key;
+    /// The largest key (a sentinel at or above every reading).
     const MAX_KEY: Self::Key;
     fn key(self) -> Self::Key;
     /// The metres of a key; `scale` is the image's depth scale (unused by metric types).
@@ -49,22 +52,42 @@ pub trait Pixel: Copy + Send + Sync + 'static {
     fn key_at_most(m: f64, scale: f64) -> Option<Self::Key>;
 }
 
+/// The key of a raw 16-bit value: the value with its top bit flipped, as `i16`, so that raw 0
+/// (no reading) is `i16::MIN` and the order is the raw order.
+#[inline(always)]
+pub fn raw_key(raw: u16) -> i16 {
+    (raw ^ 0x8000) as i16
+}
+
+/// The raw value of a [`raw_key`].
+#[inline(always)]
+pub fn key_raw(key: i16) -> u16 {
+    (key as u16) ^ 0x8000
+}
+
+/// The metres of a raw 16-bit value, exactly as the reference converts it.
+#[inline(always)]
+pub fn raw_metres(raw: u16, scale: f64) -> f64 {
+    f64::from(raw) * scale / 1000.0
+}
+
 impl Pixel for u16 {
-    type Key = u16;
-    const MAX_KEY: u16 = u16::MAX;
+    type Key = i16;
+    const NO_READING: i16 = i16::MIN;
+    const MAX_KEY: i16 = i16::MAX;
 
     #[inline(always)]
-    fn key(self) -> u16 {
-        self
+    fn key(self) -> i16 {
+        raw_key(self)
     }
 
     #[inline(always)]
-    fn metres(key: u16, scale: f64) -> f64 {
-        f64::from(key) * scale / 1000.0
+    fn metres(key: i16, scale: f64) -> f64 {
+        raw_metres(key_raw(key), scale)
     }
 
-    fn key_at_least(m: f64, scale: f64) -> Option<u16> {
-        let f = |k: u16| Self::metres(k, scale);
+    fn key_at_least(m: f64, scale: f64) -> Option<i16> {
+        let f = |k: u16| raw_metres(k, scale);
         if m.is_nan() || f(u16::MAX) < m {
             return None;
         }
@@ -76,11 +99,11 @@ impl Pixel for u16 {
         while f(k) < m {
             k += 1;
         }
-        Some(k.max(1))
+        Some(raw_key(k.max(1)))
     }
 
-    fn key_at_most(m: f64, scale: f64) -> Option<u16> {
-        let f = |k: u16| Self::metres(k, scale);
+    fn key_at_most(m: f64, scale: f64) -> Option<i16> {
+        let f = |k: u16| raw_metres(k, scale);
         if m.is_nan() || f(1) > m {
             return None;
         }
@@ -92,13 +115,14 @@ impl Pixel for u16 {
         while f(k) > m {
             k -= 1;
         }
-        Some(k)
+        Some(raw_key(k))
     }
 }
 
 impl Pixel for f32 {
     /// The bits of a positive finite `f32` (their order is the values' order); `0` otherwise.
     type Key = u32;
+    const NO_READING: u32 = 0;
     const MAX_KEY: u32 = u32::MAX;
 
     #[inline(always)]
@@ -379,9 +403,7 @@ impl DepthImage {
     #[inline]
     pub fn metres_at_index(&self, i: usize) -> f64 {
         match &self.pixels {
-            DepthPixels::Raw16 { raw, scale } => raw
-                .get(i)
-                .map_or(0.0, |&r| <u16 as Pixel>::metres(r, *scale)),
+            DepthPixels::Raw16 { raw, scale } => raw.get(i).map_or(0.0, |&r| raw_metres(r, *scale)),
             DepthPixels::Metres32(m) => m.get(i).map_or(0.0, |&d| f64::from(d)),
         }
     }
@@ -427,11 +449,11 @@ impl DepthRange {
 
 impl DepthImage {
     /// The keys of pixel type `P` whose metres lie in `range`, as a closed interval with a
-    /// smallest key of at least 1 (never "no reading"); `None` when no key does.
+    /// smallest key above [`Pixel::NO_READING`]; `None` when no key does.
     pub fn key_range<P: Pixel>(range: &DepthRange, scale: f64) -> Option<RangeInclusive<P::Key>> {
         let lo = P::key_at_least(range.lo_m.max(f64::from_bits(1)), scale)?;
         let hi = P::key_at_most(range.hi_m, scale)?;
-        (lo <= hi && lo > P::Key::default()).then_some(lo..=hi)
+        (lo <= hi && lo > P::NO_READING).then_some(lo..=hi)
     }
 }
 
@@ -695,11 +717,13 @@ mod tests {
             for (lo, hi) in [(0.5, 2.0), (1.0004, 1.0006), (0.0, 0.0001), (3.3, 3.3)] {
                 let r = DepthRange { lo_m: lo, hi_m: hi };
                 let want: Vec<u16> = (1..=u16::MAX)
-                    .filter(|&k| r.keeps(<u16 as Pixel>::metres(k, scale)))
+                    .filter(|&k| r.keeps(raw_metres(k, scale)))
                     .collect();
                 let got = DepthImage::key_range::<u16>(&r, scale);
                 match (want.first(), want.last(), got) {
-                    (Some(&a), Some(&b), Some(g)) => assert_eq!((a, b), (*g.start(), *g.end())),
+                    (Some(&a), Some(&b), Some(g)) => {
+                        assert_eq!((a, b), (key_raw(*g.start()), key_raw(*g.end())))
+                    }
                     (None, None, None) => {}
                     (a, b, g) => panic!("scale {scale} {r:?}: want {a:?}..{b:?}, got {g:?}"),
                 }

@@ -1,8 +1,22 @@
-//! Numbers in messages: [`Shown`] prints a value as `{}` does, except that extreme magnitudes
+//! Values in messages: [`Shown`] prints a number as `{}` does, except that extreme magnitudes
 //! come out in scientific notation, so that an error about `fx = 1e-300` reads `1e-300`, not a
-//! 300-digit decimal.
+//! 300-digit decimal; [`json_kind`] names the kind of a JSON value ("a number", "an object").
 
 use std::fmt;
+
+use serde_json::Value;
+
+/// What kind of JSON value `v` is, for error messages ("a number", "an object", ...).
+pub fn json_kind(v: &Value) -> &'static str {
+    match v {
+        Value::Null => "null",
+        Value::Bool(_) => "a boolean",
+        Value::Number(_) => "a number",
+        Value::String(_) => "a string",
+        Value::Array(_) => "an array",
+        Value::Object(_) => "an object",
+    }
+}
 
 /// Displays an `f64` for a message: plain for magnitudes in `[1e-4, 1e9)` (and for 0, NaN and
 /// the infinities), scientific (`1e305`, `-2.5e-12`) otherwise.

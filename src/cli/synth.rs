@@ -8,6 +8,27 @@ use anyhow::Context;
 use crate::synth::dataset::DEFAULT_MIN_VISIB_FRACT;
 use crate::synth::{write_dataset, LabelPolicy, SensorKind, SynthConfig};
 
+/// The depth sensor model, as the command line names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SensorArg {
+    /// Exact depth.
+    Ideal,
+    /// Azure Kinect-like time of flight: 5.5 m range, noise growing with distance, edge holes.
+    Kinect,
+    /// ZED2-like stereo: disparity noise, texture-less holes.
+    Stereo,
+}
+
+impl From<SensorArg> for SensorKind {
+    fn from(s: SensorArg) -> Self {
+        match s {
+            SensorArg::Ideal => SensorKind::Ideal,
+            SensorArg::Kinect => SensorKind::Kinect,
+            SensorArg::Stereo => SensorKind::Stereo,
+        }
+    }
+}
+
 /// Arguments of `hdf3d synth`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
@@ -24,8 +45,8 @@ pub struct Args {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Depth sensor model.
-    #[arg(long, value_enum, default_value_t = SensorKind::Ideal)]
-    pub sensor: SensorKind,
+    #[arg(long, value_enum, default_value_t = SensorArg::Ideal)]
+    pub sensor: SensorArg,
     /// Image width, pixels.
     #[arg(long, default_value_t = 640, value_parser = clap::value_parser!(u32).range(16..=8192))]
     pub width: u32,
@@ -49,7 +70,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         scenes: args.scenes,
         images_per_scene: args.images,
         seed: args.seed,
-        sensor: args.sensor,
+        sensor: args.sensor.into(),
         width: args.width as usize,
         height: args.height as usize,
         labels: LabelPolicy {

@@ -9,10 +9,10 @@
 //! closes the session.
 
 pub mod config;
-pub mod pipeline;
-pub mod slot;
+pub(crate) mod pipeline;
+pub(crate) mod slot;
 pub mod state;
-pub mod stats;
+pub(crate) mod stats;
 
 use std::future::Future;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};

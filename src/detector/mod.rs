@@ -1,5 +1,5 @@
-//! 2D object detection: the [`Detector`] trait the pipeline calls, the detections it returns, and
-//! the class table of the LOCO classes.
+//! 2D object detection: the [`Detector`] trait the pipeline calls and its implementations (the
+//! detections it returns and the LOCO class table are plain data in [`crate::detections`]).
 //!
 //! Implementations live in submodules. The trait takes a whole [`CameraFrame`] so that a
 //! `ground_truth` detector can read the boxes a recording carries.
@@ -20,16 +20,7 @@ pub mod ground_truth;
 
 use crate::frame::CameraFrame;
 
-/// The LOCO classes in the order the paper's models use (class id = index).
-pub const LOCO_CLASSES: [&str; 5] = [
-    "forklift",
-    "pallet",
-    "pallet_truck",
-    "small_load_carrier",
-    "stillage",
-];
-
-pub use crate::detections::{BoxMask, Detection2D};
+pub use crate::detections::{BoxMask, Detection2D, LOCO_CLASSES};
 
 /// Why a detector failed on a frame or could not be created.
 #[derive(Debug, thiserror::Error)]

@@ -154,7 +154,7 @@ pub struct Pose3D {
 /// oriented mode's point buffers.
 #[derive(Debug, Default, Clone)]
 pub struct PoseEstimator {
-    ext16: Extremes<u16>,
+    ext16: Extremes<i16>,
     ext32: Extremes<u32>,
     xz: Vec<[f64; 2]>,
     hull: Vec<[f64; 2]>,
@@ -175,7 +175,7 @@ trait PosePixel: Pixel {
 }
 
 impl PosePixel for u16 {
-    fn extremes(est: &mut PoseEstimator) -> &mut Extremes<u16> {
+    fn extremes(est: &mut PoseEstimator) -> &mut Extremes<i16> {
         &mut est.ext16
     }
 }
@@ -186,7 +186,7 @@ impl PosePixel for f32 {
     }
 }
 
-impl<K: Copy + Ord + Default> Extremes<K> {
+impl<K: Copy + Ord> Extremes<K> {
     /// One pass over the region: the extremes of the keys in `keys` (and inside the mask).
     /// Returns the number of kept pixels. Branch-free per pixel, so it vectorises.
     fn fill<P: Pixel<Key = K>>(
@@ -196,7 +196,7 @@ impl<K: Copy + Ord + Default> Extremes<K> {
         keys: &RangeInclusive<K>,
     ) -> usize {
         let b = roi.bbox;
-        let (none_lo, none_hi) = (P::MAX_KEY, K::default());
+        let (none_lo, none_hi) = (P::MAX_KEY, P::NO_READING);
         for (v, fill) in [(&mut self.row_lo, none_lo), (&mut self.row_hi, none_hi)] {
             v.clear();
             v.resize(b.height(), fill);
@@ -210,32 +210,42 @@ impl<K: Copy + Ord + Default> Extremes<K> {
         let (row_lo, row_hi) = (&mut self.row_lo, &mut self.row_hi);
         let (col_lo, col_hi) = (&mut self.col_lo[..], &mut self.col_hi[..]);
         roi.for_each_row(view, |v, row, mask| {
-            let (mut rl, mut rh, mut n) = (none_lo, none_hi, 0u32);
-            let mut step = |i: usize, k: K, inside: bool| {
-                let keep = inside & (lo <= k) & (k <= hi);
-                let kl = if keep { k } else { none_lo };
-                let kh = if keep { k } else { none_hi };
-                rl = rl.min(kl);
-                rh = rh.max(kh);
-                n += u32::from(keep);
-                col_lo[i] = col_lo[i].min(kl);
-                col_hi[i] = col_hi[i].max(kh);
-            };
-            match mask {
-                None => {
-                    for (i, &p) in row.iter().enumerate() {
-                        step(i, p.key(), true);
+            let (mut rl, mut rh) = (none_lo, none_hi);
+            // Counted in 16 bits per chunk, so that the count vectorises with the keys.
+            const CHUNK: usize = 1 << 15;
+            for (c, chunk) in row.chunks(CHUNK).enumerate() {
+                let at = c * CHUNK..c * CHUNK + chunk.len();
+                let (cl, ch) = (&mut col_lo[at.clone()], &mut col_hi[at.clone()]);
+                let mut n = 0u16;
+                let mut step = |k: K, inside: bool, l: &mut K, h: &mut K| {
+                    let keep = inside & (lo <= k) & (k <= hi);
+                    let kl = if keep { k } else { none_lo };
+                    let kh = if keep { k } else { none_hi };
+                    rl = rl.min(kl);
+                    rh = rh.max(kh);
+                    n += u16::from(keep);
+                    *l = (*l).min(kl);
+                    *h = (*h).max(kh);
+                };
+                match mask {
+                    None => {
+                        for ((&p, l), h) in chunk.iter().zip(cl.iter_mut()).zip(ch.iter_mut()) {
+                            step(p.key(), true, l, h);
+                        }
+                    }
+                    Some(m) => {
+                        let m = &m[at];
+                        for (((&p, &mv), l), h) in
+                            chunk.iter().zip(m).zip(cl.iter_mut()).zip(ch.iter_mut())
+                        {
+                            step(p.key(), mv != 0, l, h);
+                        }
                     }
                 }
-                Some(m) => {
-                    for (i, (&p, &mv)) in row.iter().zip(m).enumerate() {
-                        step(i, p.key(), mv != 0);
-                    }
-                }
+                points += usize::from(n);
             }
             row_lo[v - b.y1] = rl;
             row_hi[v - b.y1] = rh;
-            points += n as usize;
         });
         points
     }
@@ -372,7 +382,7 @@ fn paper_pose<P: Pixel>(
         }
     }
     let z_lo_key = ext.row_lo.iter().copied().min().unwrap_or(P::MAX_KEY);
-    let z_hi_key = ext.row_hi.iter().copied().max().unwrap_or_default();
+    let z_hi_key = ext.row_hi.iter().copied().max().unwrap_or(P::NO_READING);
     let (min_z, max_z) = (view.metres(z_lo_key), view.metres(z_hi_key));
 
     // Point I: the first kept pixel in row-major order whose X is the smallest. Only columns

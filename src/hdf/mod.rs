@@ -15,7 +15,9 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::image::{is_valid_depth, DepthImage, DepthPixels, DepthRange, DepthView, Pixel, Roi};
+use crate::image::{
+    is_valid_depth, raw_key, DepthImage, DepthPixels, DepthRange, DepthView, Pixel, Roi,
+};
 
 /// Most histogram bins a filter call may use (`max(depth) * resolution`). Larger requests are
 /// clamped by validation of the parameters rather than allocating without bound.
@@ -156,14 +158,21 @@ pub struct HdfFilter {
     /// Metric depth: the valid values of the region, compacted by the first pass, so the
     /// histogram pass reads a dense slice with no validity tests.
     values: Vec<f64>,
-    /// Raw 16-bit depth: the bin of every raw value from the region's smallest to its largest
-    /// (the conversion to metres is monotone, so each bin is a run of raw values).
+    /// Raw 16-bit depth: the key of each bin's first raw value (bins 1..), and with many bins
+    /// the bin of every key from the region's smallest to its largest.
+    starts: Vec<i32>,
     bin_of_raw: Vec<u32>,
+    /// One row's keys (masked out = no reading), for the packed counts.
+    keys: Vec<i16>,
 }
 
 /// Partial histograms used when the bin count is small enough for them to stay in cache.
 const LANES: usize = 4;
 const LANE_MAX_BINS: usize = 4096;
+/// Up to this many bins, raw depth is binned by packed counts against each bin's first value.
+const FEW_BINS: usize = 24;
+/// Pixels counted in 16 bits at a time (so that counts vectorise with the 16-bit keys).
+const CHUNK: usize = 1 << 15;
 
 impl HdfFilter {
     pub fn new() -> Self {
@@ -246,47 +255,38 @@ impl HdfFilter {
         })
     }
 
-    /// The filter on raw 16-bit depth, without converting a pixel: pass 1 finds the smallest and
-    /// largest raw value, the bin of every raw value in between is tabled from the edges
-    /// (exactly: the metres of a raw value are `raw * scale / 1000` as in the reference, and a
-    /// bin is the run of raw values whose metres lie between its edges), and pass 2 counts the
-    /// pixels into their bins through the table.
+    /// The filter on raw 16-bit depth, without converting a pixel. Pass 1 finds the smallest
+    /// and largest raw value. The metres of a raw value are `raw * scale / 1000`, as in the
+    /// reference, and monotone in it, so each bin is a run of raw values: from the first whose
+    /// metres reach its left edge to the one before the first reaching the next edge. Pass 2
+    /// counts the pixels of each bin: for a few bins, by counting the pixels at or above each
+    /// edge's first raw value (packed compares, no scatter); for many, through a table of the
+    /// bin of every raw value in the region's range.
     fn run_raw16(
         &mut self,
         view: &DepthView<'_, u16>,
         roi: &Roi<'_>,
         params: &HdfParams,
     ) -> HdfDecision {
-        // Pass 1: range and count of the readings (0 = none; masked-out pixels count as 0).
-        let (mut lo, mut hi, mut valid) = (u16::MAX, 0u16, 0usize);
+        // Pass 1: range and count of the readings, in keys (raw with the top bit flipped: no
+        // reading is i16::MIN); masked-out pixels count as no reading.
+        let (mut lo, mut hi, mut valid) = (i16::MAX, i16::MIN, 0usize);
+        let keys = &mut self.keys;
         roi.for_each_row(view, |_, row, mask| {
-            let (mut l, mut h, mut n) = ([u16::MAX; 8], [0u16; 8], [0u32; 8]);
-            let mut step = |i: usize, r: u16| {
-                l[i] = l[i].min(if r == 0 { u16::MAX } else { r });
-                h[i] = h[i].max(r);
-                n[i] += u32::from(r != 0);
+            // Three simple loops over the row's keys (each one packed min, max or count).
+            let mut range = |k: &[i16]| {
+                lo = lo.min(valid_min(k));
+                hi = hi.max(k.iter().copied().max().unwrap_or(i16::MIN));
+                valid += count_at_or_above(k, i16::MIN + 1);
             };
             match mask {
                 None => {
-                    let mut chunks = row.chunks_exact(8);
-                    for c in &mut chunks {
-                        for (i, &r) in c.iter().enumerate() {
-                            step(i, r);
-                        }
-                    }
-                    for &r in chunks.remainder() {
-                        step(0, r);
-                    }
+                    keys.clear();
+                    keys.extend(row.iter().map(|&r| raw_key(r)));
                 }
-                Some(m) => {
-                    for (&r, &mv) in row.iter().zip(m) {
-                        step(0, if mv != 0 { r } else { 0 });
-                    }
-                }
+                Some(m) => masked_keys(row, m, keys),
             }
-            lo = lo.min(l.into_iter().min().unwrap_or(u16::MAX));
-            hi = hi.max(h.into_iter().max().unwrap_or(0));
-            valid += n.iter().map(|&c| c as usize).sum::<usize>();
+            range(keys);
         });
         if valid == 0 {
             return HdfDecision::Empty;
@@ -295,65 +295,48 @@ impl HdfFilter {
         let (lo_m, hi_m) = (view.metres(lo), view.metres(hi));
         let bins = bin_count(hi_m, params.resolution);
         self.set_edges(lo_m, hi_m, bins);
-        // The table: raw values lo..=hi; bin i holds the raws from the first whose metres reach
-        // e[i] to the one before the first reaching e[i + 1] (the last bin also holds e[n]).
-        let len = usize::from(hi - lo) + 1;
-        self.bin_of_raw.clear();
-        self.bin_of_raw.resize(len, 0);
-        let mut start = 0usize;
+        // starts[i]: the key of the first raw value of bin i (i >= 1), clamped to the range
+        // (a bin past the largest value starts after it: `hi + 1`, which is empty).
+        self.starts.clear();
+        let end = i32::from(hi) + 1;
+        let mut prev = i32::from(lo);
         for i in 1..bins {
             let t = <u16 as Pixel>::key_at_least(self.edges[i], scale)
-                .map_or(len, |k| usize::from(k.max(lo) - lo).min(len));
-            let t = t.max(start);
-            self.bin_of_raw[start..t].fill((i - 1) as u32);
-            start = t;
-        }
-        self.bin_of_raw[start..].fill((bins - 1) as u32);
-        // Pass 2: every pixel into its bin; no reading (and masked out) into a spare counter.
-        let spare = bins;
-        let stride = bins + 1;
-        let lanes = if bins <= LANE_MAX_BINS { LANES } else { 1 };
-        self.lanes.clear();
-        self.lanes.resize(lanes * stride, 0);
-        {
-            let table = &self.bin_of_raw[..];
-            let counts = &mut self.lanes[..];
-            // `r - lo` wraps for r = 0 (< lo) to at least `len`: the spare counter.
-            let bin = |r: u16| -> usize {
-                table
-                    .get(usize::from(r.wrapping_sub(lo)))
-                    .map_or(spare, |&b| b as usize)
-            };
-            roi.for_each_row(view, |_, row, mask| match mask {
-                None if lanes == LANES => {
-                    let mut chunks = row.chunks_exact(LANES);
-                    for c in &mut chunks {
-                        for (lane, &r) in c.iter().enumerate() {
-                            counts[lane * stride + bin(r)] += 1;
-                        }
-                    }
-                    for &r in chunks.remainder() {
-                        counts[bin(r)] += 1;
-                    }
-                }
-                None => {
-                    for &r in row {
-                        counts[bin(r)] += 1;
-                    }
-                }
-                Some(m) => {
-                    for (&r, &mv) in row.iter().zip(m) {
-                        counts[bin(if mv != 0 { r } else { 0 })] += 1;
-                    }
-                }
-            });
+                .map_or(end, |k| i32::from(k).clamp(i32::from(lo), end))
+                .max(prev);
+            self.starts.push(t);
+            prev = t;
         }
         self.hist.clear();
         self.hist.resize(bins, 0);
-        for (i, h) in self.hist.iter_mut().enumerate() {
-            *h = (0..lanes)
-                .map(|l| u64::from(self.lanes[l * stride + i]))
-                .sum();
+        if bins <= FEW_BINS {
+            // at_or_above[i]: pixels with a key >= starts[i]; bin i holds the difference.
+            let mut at_or_above = [0u64; FEW_BINS];
+            let starts = &self.starts[..];
+            let keys = &mut self.keys;
+            roi.for_each_row(view, |_, row, mask| {
+                match mask {
+                    None => {
+                        keys.clear();
+                        keys.extend(row.iter().map(|&r| raw_key(r)));
+                    }
+                    Some(m) => masked_keys(row, m, keys),
+                }
+                for (count, &t) in at_or_above.iter_mut().zip(starts) {
+                    // `t` lies in lo..=hi + 1; above i16::MAX nothing counts.
+                    if let Ok(t) = i16::try_from(t) {
+                        *count += count_at_or_above(keys, t) as u64;
+                    }
+                }
+            });
+            let mut above = valid as u64;
+            for (i, h) in self.hist.iter_mut().enumerate() {
+                let next = if i + 1 < bins { at_or_above[i] } else { 0 };
+                *h = above - next;
+                above = next;
+            }
+        } else {
+            self.histogram_by_table(view, roi, lo, hi, bins);
         }
         self.decide(valid, params).unwrap_or(HdfDecision::KeepAll {
             bins,
@@ -361,6 +344,69 @@ impl HdfFilter {
             min_m: lo_m,
             max_m: hi_m,
         })
+    }
+
+    /// Pass 2 for many bins: the bin of every key in `lo..=hi` tabled from `self.starts`, and
+    /// every pixel counted into its bin (no reading, and masked out, into a spare counter).
+    fn histogram_by_table(
+        &mut self,
+        view: &DepthView<'_, u16>,
+        roi: &Roi<'_>,
+        lo: i16,
+        hi: i16,
+        bins: usize,
+    ) {
+        let len = (i32::from(hi) - i32::from(lo) + 1) as usize;
+        self.bin_of_raw.clear();
+        self.bin_of_raw.resize(len, 0);
+        let mut start = 0usize;
+        for (i, &t) in self.starts.iter().enumerate() {
+            let t = ((t - i32::from(lo)) as usize).clamp(start, len);
+            self.bin_of_raw[start..t].fill(i as u32);
+            start = t;
+        }
+        self.bin_of_raw[start..].fill((bins - 1) as u32);
+        let spare = bins;
+        let stride = bins + 1;
+        let lanes = if bins <= LANE_MAX_BINS { LANES } else { 1 };
+        self.lanes.clear();
+        self.lanes.resize(lanes * stride, 0);
+        let table = &self.bin_of_raw[..];
+        let counts = &mut self.lanes[..];
+        // Keys below `lo` (no reading) wrap to at least `len`: the spare counter.
+        let bin = |k: i16| -> usize {
+            table
+                .get(k.wrapping_sub(lo) as u16 as usize)
+                .map_or(spare, |&b| b as usize)
+        };
+        roi.for_each_row(view, |_, row, mask| match mask {
+            None if lanes == LANES => {
+                let mut chunks = row.chunks_exact(LANES);
+                for c in &mut chunks {
+                    for (lane, &r) in c.iter().enumerate() {
+                        counts[lane * stride + bin(raw_key(r))] += 1;
+                    }
+                }
+                for &r in chunks.remainder() {
+                    counts[bin(raw_key(r))] += 1;
+                }
+            }
+            None => {
+                for &r in row {
+                    counts[bin(raw_key(r))] += 1;
+                }
+            }
+            Some(m) => {
+                for (&r, &mv) in row.iter().zip(m) {
+                    counts[bin(if mv != 0 { raw_key(r) } else { i16::MIN })] += 1;
+                }
+            }
+        });
+        for (i, h) in self.hist.iter_mut().enumerate() {
+            *h = (0..lanes)
+                .map(|l| u64::from(self.lanes[l * stride + i]))
+                .sum();
+        }
     }
 
     /// NumPy's edges for `bins` bins over `[lo, hi]` (widened by half a metre each side when
@@ -514,6 +560,34 @@ impl HdfFilter {
             upper_m: self.edges[chosen.right],
         })
     }
+}
+
+/// The smallest key of a reading in `keys` (`i16::MAX` when there is none): packed min.
+#[inline]
+fn valid_min(keys: &[i16]) -> i16 {
+    keys.iter()
+        .map(|&k| if k == i16::MIN { i16::MAX } else { k })
+        .min()
+        .unwrap_or(i16::MAX)
+}
+
+/// How many of `keys` are `>= t`: packed compares, counted 16 bits at a time.
+#[inline]
+fn count_at_or_above(keys: &[i16], t: i16) -> usize {
+    keys.chunks(CHUNK)
+        .map(|c| usize::from(c.iter().map(|&k| u16::from(k >= t)).sum::<u16>()))
+        .sum()
+}
+
+/// A row's keys into `out`, masked-out pixels as no reading.
+#[inline]
+fn masked_keys(row: &[u16], mask: &[u8], out: &mut Vec<i16>) {
+    out.clear();
+    out.extend(
+        row.iter()
+            .zip(mask)
+            .map(|(&r, &m)| if m != 0 { raw_key(r) } else { i16::MIN }),
+    );
 }
 
 /// Pass 1's state: valid values compacted into `buf`, and their range.

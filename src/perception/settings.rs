@@ -12,8 +12,7 @@ use serde_json::Value;
 
 use crate::geometry::PoseMode;
 use crate::hdf::{HdfParams, ParamsError};
-use crate::num::Shown;
-use crate::recording::json_kind;
+use crate::num::{json_kind, Shown};
 
 /// A camera's remotely changeable settings, applied from the next frame after a change.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -252,14 +252,4 @@ fn push_key(s: &mut String, key: &str) {
     s.push('"');
 }
 
-/// What kind of JSON value `v` is, for error messages ("a number", "an object", ...).
-pub fn kind(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "an array",
-        Value::Object(_) => "an object",
-    }
-}
+pub use crate::num::json_kind as kind;

@@ -3,7 +3,7 @@
 //! its images, masks and ground-truth JSON.
 //!
 //! Ids: scenes `000001..`, images `000000..` within a scene. Object ids 1-5 are the LOCO classes
-//! in [`crate::detector::LOCO_CLASSES`] order; 6 and 7 are the two smaller KLT sizes, also named
+//! in [`crate::detections::LOCO_CLASSES`] order; 6 and 7 are the two smaller KLT sizes, also named
 //! `small_load_carrier` in `classes.json` (one BOP model per distinct box size).
 
 use std::collections::BTreeMap;

@@ -170,7 +170,7 @@ impl ModelKind {
         ModelKind::Klt3215,
     ];
 
-    /// The BOP object id: 1-5 are the LOCO classes in [`crate::detector::LOCO_CLASSES`] order
+    /// The BOP object id: 1-5 are the LOCO classes in [`crate::detections::LOCO_CLASSES`] order
     /// (the 600 x 400 KLT stands for `small_load_carrier`); 6 and 7 are the other KLT sizes.
     pub fn obj_id(self) -> u32 {
         match self {
@@ -186,7 +186,7 @@ impl ModelKind {
 
     /// The LOCO class name.
     pub fn class_name(self) -> &'static str {
-        use crate::detector::LOCO_CLASSES;
+        use crate::detections::LOCO_CLASSES;
         match self {
             ModelKind::Forklift => LOCO_CLASSES[0],
             ModelKind::Pallet => LOCO_CLASSES[1],
@@ -789,7 +789,7 @@ mod tests {
 
     #[test]
     fn obj_ids_map_to_loco_classes_in_order() {
-        for (i, name) in crate::detector::LOCO_CLASSES.iter().enumerate() {
+        for (i, name) in crate::detections::LOCO_CLASSES.iter().enumerate() {
             let kind = ModelKind::ALL[i];
             assert_eq!(kind.obj_id() as usize, i + 1);
             assert_eq!(kind.class_name(), *name);

@@ -15,7 +15,7 @@
 use super::rng::Rng;
 
 /// Which sensor to simulate.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SensorKind {
     Ideal,
     Kinect,

@@ -162,7 +162,7 @@ pub struct HdfFilter {
     /// the bin of every key from the region's smallest to its largest.
     starts: Vec<i32>,
     bin_of_raw: Vec<u32>,
-    /// One row's keys (masked out = no reading), for the packed counts.
+    /// Raw 16-bit depth: the region's keys, gathered (masked out = no reading).
     keys: Vec<i16>,
 }
 
@@ -268,26 +268,24 @@ impl HdfFilter {
         roi: &Roi<'_>,
         params: &HdfParams,
     ) -> HdfDecision {
-        // Pass 1: range and count of the readings, in keys (raw with the top bit flipped: no
-        // reading is i16::MIN); masked-out pixels count as no reading.
-        let (mut lo, mut hi, mut valid) = (i16::MAX, i16::MIN, 0usize);
+        // Pass 1: the region's keys (raw with the top bit flipped: no reading is i16::MIN;
+        // masked-out pixels count as no reading) gathered into one contiguous buffer, then
+        // their range and count in three packed loops over it.
         let keys = &mut self.keys;
-        roi.for_each_row(view, |_, row, mask| {
-            // Three simple loops over the row's keys (each one packed min, max or count).
-            let mut range = |k: &[i16]| {
-                lo = lo.min(valid_min(k));
-                hi = hi.max(k.iter().copied().max().unwrap_or(i16::MIN));
-                valid += count_at_or_above(k, i16::MIN + 1);
-            };
-            match mask {
-                None => {
-                    keys.clear();
-                    keys.extend(row.iter().map(|&r| raw_key(r)));
-                }
-                Some(m) => masked_keys(row, m, keys),
+        keys.clear();
+        roi.for_each_row(view, |_, row, mask| match mask {
+            None => keys.extend(row.iter().map(|&r| raw_key(r))),
+            Some(m) => {
+                keys.extend(
+                    row.iter()
+                        .zip(m)
+                        .map(|(&r, &mv)| if mv != 0 { raw_key(r) } else { i16::MIN }),
+                )
             }
-            range(keys);
         });
+        let lo = valid_min(keys);
+        let hi = keys.iter().copied().max().unwrap_or(i16::MIN);
+        let valid = count_at_or_above(keys, i16::MIN + 1);
         if valid == 0 {
             return HdfDecision::Empty;
         }
@@ -312,23 +310,12 @@ impl HdfFilter {
         if bins <= FEW_BINS {
             // at_or_above[i]: pixels with a key >= starts[i]; bin i holds the difference.
             let mut at_or_above = [0u64; FEW_BINS];
-            let starts = &self.starts[..];
-            let keys = &mut self.keys;
-            roi.for_each_row(view, |_, row, mask| {
-                match mask {
-                    None => {
-                        keys.clear();
-                        keys.extend(row.iter().map(|&r| raw_key(r)));
-                    }
-                    Some(m) => masked_keys(row, m, keys),
+            for (count, &t) in at_or_above.iter_mut().zip(&self.starts) {
+                // `t` lies in lo..=hi + 1; above i16::MAX nothing counts.
+                if let Ok(t) = i16::try_from(t) {
+                    *count = count_at_or_above(&self.keys, t) as u64;
                 }
-                for (count, &t) in at_or_above.iter_mut().zip(starts) {
-                    // `t` lies in lo..=hi + 1; above i16::MAX nothing counts.
-                    if let Ok(t) = i16::try_from(t) {
-                        *count += count_at_or_above(keys, t) as u64;
-                    }
-                }
-            });
+            }
             let mut above = valid as u64;
             for (i, h) in self.hist.iter_mut().enumerate() {
                 let next = if i + 1 < bins { at_or_above[i] } else { 0 };
@@ -336,7 +323,7 @@ impl HdfFilter {
                 above = next;
             }
         } else {
-            self.histogram_by_table(view, roi, lo, hi, bins);
+            self.histogram_by_table(lo, hi, bins);
         }
         self.decide(valid, params).unwrap_or(HdfDecision::KeepAll {
             bins,
@@ -347,15 +334,8 @@ impl HdfFilter {
     }
 
     /// Pass 2 for many bins: the bin of every key in `lo..=hi` tabled from `self.starts`, and
-    /// every pixel counted into its bin (no reading, and masked out, into a spare counter).
-    fn histogram_by_table(
-        &mut self,
-        view: &DepthView<'_, u16>,
-        roi: &Roi<'_>,
-        lo: i16,
-        hi: i16,
-        bins: usize,
-    ) {
+    /// every gathered key counted into its bin (no reading into a spare counter).
+    fn histogram_by_table(&mut self, lo: i16, hi: i16, bins: usize) {
         let len = (i32::from(hi) - i32::from(lo) + 1) as usize;
         self.bin_of_raw.clear();
         self.bin_of_raw.resize(len, 0);
@@ -379,29 +359,21 @@ impl HdfFilter {
                 .get(k.wrapping_sub(lo) as u16 as usize)
                 .map_or(spare, |&b| b as usize)
         };
-        roi.for_each_row(view, |_, row, mask| match mask {
-            None if lanes == LANES => {
-                let mut chunks = row.chunks_exact(LANES);
-                for c in &mut chunks {
-                    for (lane, &r) in c.iter().enumerate() {
-                        counts[lane * stride + bin(raw_key(r))] += 1;
-                    }
-                }
-                for &r in chunks.remainder() {
-                    counts[bin(raw_key(r))] += 1;
+        if lanes == LANES {
+            let mut chunks = self.keys.chunks_exact(LANES);
+            for c in &mut chunks {
+                for (lane, &k) in c.iter().enumerate() {
+                    counts[lane * stride + bin(k)] += 1;
                 }
             }
-            None => {
-                for &r in row {
-                    counts[bin(raw_key(r))] += 1;
-                }
+            for &k in chunks.remainder() {
+                counts[bin(k)] += 1;
             }
-            Some(m) => {
-                for (&r, &mv) in row.iter().zip(m) {
-                    counts[bin(if mv != 0 { raw_key(r) } else { i16::MIN })] += 1;
-                }
+        } else {
+            for &k in &self.keys {
+                counts[bin(k)] += 1;
             }
-        });
+        }
         for (i, h) in self.hist.iter_mut().enumerate() {
             *h = (0..lanes)
                 .map(|l| u64::from(self.lanes[l * stride + i]))
@@ -577,17 +549,6 @@ fn count_at_or_above(keys: &[i16], t: i16) -> usize {
     keys.chunks(CHUNK)
         .map(|c| usize::from(c.iter().map(|&k| u16::from(k >= t)).sum::<u16>()))
         .sum()
-}
-
-/// A row's keys into `out`, masked-out pixels as no reading.
-#[inline]
-fn masked_keys(row: &[u16], mask: &[u8], out: &mut Vec<i16>) {
-    out.clear();
-    out.extend(
-        row.iter()
-            .zip(mask)
-            .map(|(&r, &m)| if m != 0 { raw_key(r) } else { i16::MIN }),
-    );
 }
 
 /// Pass 1's state: valid values compacted into `buf`, and their range.

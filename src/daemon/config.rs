@@ -260,7 +260,8 @@ source = { type = "recorded", dataset = "data" }
         let model = concat!(env!("CARGO_MANIFEST_DIR"), "/models/tiny-detect.onnx");
         let err = crate::daemon::make_detector(model, None, None, lib)
             .err()
-            .unwrap();
+            .unwrap()
+            .to_string();
         assert!(err.contains("/nonexistent/libonnxruntime.so"), "{err}");
     }
 

@@ -25,16 +25,16 @@ pub use config::{CameraConfig, ConfigError, DaemonConfig, Settings, SourceConfig
 
 use crate::detector::ground_truth::GroundTruthDetector;
 use crate::detector::yolo::{YoloConfig, YoloDetector};
-use crate::detector::Detector;
+use crate::detector::{Detector, DetectorError};
 use crate::perception::Compiled;
 use crate::source::recorded::RecordedSource;
-use crate::source::FrameSource;
+use crate::source::{FrameSource, SourceError};
 use crate::transport::session::Role;
 use crate::transport::{
     self, CameraEndpoints, CameraId, DeclareError, DetectionPublisher, JsonQueryable, Keys,
     Liveliness,
 };
-use pipeline::{CameraShared, FrameSink, PipelineParts};
+use pipeline::{CameraShared, FrameSink, PipelineParts, SinkError};
 use state::StateFile;
 use stats::CameraStats;
 
@@ -66,7 +66,7 @@ pub fn make_detector(
     source_classes: Option<Vec<String>>,
     input_size: Option<config::InputSize>,
     onnxruntime_library: Option<&std::path::Path>,
-) -> Result<Box<dyn Detector>, String> {
+) -> Result<Box<dyn Detector>, DetectorError> {
     if spec == "ground_truth" {
         let names = GroundTruthDetector::class_table(source_classes.unwrap_or_default());
         return Ok(Box::new(GroundTruthDetector::new(names)));
@@ -74,12 +74,11 @@ pub fn make_detector(
     let mut config = YoloConfig::new(spec);
     config.input_size = input_size.map(config::InputSize::width_height);
     config.runtime.library = onnxruntime_library.map(std::path::Path::to_path_buf);
-    let detector = YoloDetector::new(&config).map_err(|e| e.to_string())?;
-    Ok(Box::new(detector))
+    Ok(Box::new(YoloDetector::new(&config)?))
 }
 
 /// Builds a camera's frame source from its config.
-pub fn make_source(config: &SourceConfig) -> Result<Box<dyn FrameSource>, String> {
+pub fn make_source(config: &SourceConfig) -> Result<Box<dyn FrameSource>, SourceError> {
     match config {
         SourceConfig::Recorded {
             dataset,
@@ -87,10 +86,9 @@ pub fn make_source(config: &SourceConfig) -> Result<Box<dyn FrameSource>, String
             scene,
             rate_hz,
             looping,
-        } => Ok(Box::new(
-            RecordedSource::open(dataset, split, *scene, *rate_hz, *looping)
-                .map_err(|e| e.to_string())?,
-        )),
+        } => Ok(Box::new(RecordedSource::open(
+            dataset, split, *scene, *rate_hz, *looping,
+        )?)),
     }
 }
 
@@ -103,12 +101,10 @@ pub async fn run(
     config.validate()?;
     let mut sources = Vec::with_capacity(config.cameras.len());
     for cam in &config.cameras {
-        sources.push(
-            make_source(&cam.source).map_err(|reason| DaemonError::Camera {
-                camera: format!("{}/{}", cam.robot, cam.camera),
-                reason,
-            })?,
-        );
+        sources.push(make_source(&cam.source).map_err(|e| DaemonError::Camera {
+            camera: format!("{}/{}", cam.robot, cam.camera),
+            reason: e.to_string(),
+        })?);
     }
     run_with_sources(config, sources, shutdown).await
 }
@@ -123,8 +119,8 @@ type Prepared = (
 
 /// The frame loop's sink in the daemon: the camera's Zenoh publisher.
 impl FrameSink for DetectionPublisher {
-    fn send(&mut self, frame: &[u8]) -> Result<(), String> {
-        self.put(frame)
+    fn send(&mut self, frame: &[u8]) -> Result<(), SinkError> {
+        self.put(frame).map_err(|e| SinkError(e.to_string()))
     }
 }
 
@@ -174,7 +170,7 @@ pub async fn run_with_sources(
             cam.detector_input_size,
             config.onnxruntime_library.as_deref(),
         )
-        .map_err(camera_err)?;
+        .map_err(|e| camera_err(e.to_string()))?;
         let classes = detector.class_names().to_vec();
         let compiled = match state.get(&cam.robot, &cam.camera) {
             Some(s) => Compiled::new(s, &classes)

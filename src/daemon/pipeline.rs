@@ -209,8 +209,13 @@ impl SetFrom for Vec<String> {
 /// daemon, anything else in tests (the frame loop needs no network).
 pub trait FrameSink: Send {
     /// Sends one encoded `DetectionFrame`.
-    fn send(&mut self, frame: &[u8]) -> Result<(), String>;
+    fn send(&mut self, frame: &[u8]) -> Result<(), SinkError>;
 }
+
+/// A frame the sink could not send, and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct SinkError(pub String);
 
 /// The running threads of one camera; the inference thread gives its sink back when it ends.
 pub struct CameraThreads<S> {
@@ -469,10 +474,10 @@ mod tests {
     struct Collect(Arc<Mutex<Vec<Vec<u8>>>>);
 
     impl FrameSink for Collect {
-        fn send(&mut self, frame: &[u8]) -> Result<(), String> {
+        fn send(&mut self, frame: &[u8]) -> Result<(), SinkError> {
             self.0
                 .lock()
-                .map_err(|e| e.to_string())?
+                .map_err(|e| SinkError(e.to_string()))?
                 .push(frame.to_vec());
             Ok(())
         }

@@ -247,11 +247,23 @@ impl HdfFilter {
         }
         let bins = bin_count(hi, params.resolution);
         self.histogram(lo, hi, bins);
+        self.decide_or_keep_all(valid, params, lo, hi)
+    }
+
+    /// The decision on the filled histogram; with no peak, every valid pixel (in `[lo_m,
+    /// hi_m]`) is kept.
+    fn decide_or_keep_all(
+        &mut self,
+        valid: usize,
+        params: &HdfParams,
+        lo_m: f64,
+        hi_m: f64,
+    ) -> HdfDecision {
         self.decide(valid, params).unwrap_or(HdfDecision::KeepAll {
-            bins,
+            bins: self.hist.len(),
             valid,
-            min_m: lo,
-            max_m: hi,
+            min_m: lo_m,
+            max_m: hi_m,
         })
     }
 
@@ -325,12 +337,7 @@ impl HdfFilter {
         } else {
             self.histogram_by_table(lo, hi, bins);
         }
-        self.decide(valid, params).unwrap_or(HdfDecision::KeepAll {
-            bins,
-            valid,
-            min_m: lo_m,
-            max_m: hi_m,
-        })
+        self.decide_or_keep_all(valid, params, lo_m, hi_m)
     }
 
     /// Pass 2 for many bins: the bin of every key in `lo..=hi` tabled from `self.starts`, and

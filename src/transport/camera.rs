@@ -25,18 +25,27 @@ pub struct DeclareError {
     pub reason: String,
 }
 
+/// A Zenoh operation that failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("zenoh: {0}")]
+pub struct ZenohError(pub String);
+
+fn zenoh_err(e: impl std::fmt::Display) -> ZenohError {
+    ZenohError(e.to_string())
+}
+
 /// A camera's detections publisher.
 pub struct DetectionPublisher(zenoh::pubsub::Publisher<'static>);
 
 impl DetectionPublisher {
     /// Publishes one encoded `DetectionFrame` (blocking the calling thread only until the
     /// sample is handed to Zenoh: congestion drops, it never waits for the network).
-    pub fn put(&self, frame: &[u8]) -> Result<(), String> {
-        self.0.put(frame.to_vec()).wait().map_err(|e| e.to_string())
+    pub fn put(&self, frame: &[u8]) -> Result<(), ZenohError> {
+        self.0.put(frame.to_vec()).wait().map_err(zenoh_err)
     }
 
-    pub async fn undeclare(self) -> Result<(), String> {
-        self.0.undeclare().await.map_err(|e| e.to_string())
+    pub async fn undeclare(self) -> Result<(), ZenohError> {
+        self.0.undeclare().await.map_err(zenoh_err)
     }
 }
 
@@ -45,7 +54,8 @@ pub struct JsonQueryable(Queryable<FifoChannelHandler<Query>>);
 
 impl JsonQueryable {
     /// Answers queries until `stop` changes or the queryable closes: `answer(payload)` gives
-    /// `Ok(json)` (a reply) or `Err(json)` (an error reply). Returns the queryable for
+    /// `Ok(json)` (a reply) or `Err(json)` (an error reply: both are JSON payloads for the
+    /// client, not errors of this process). Returns the queryable for
     /// undeclaring.
     pub async fn serve(
         self,
@@ -77,8 +87,8 @@ impl JsonQueryable {
         self
     }
 
-    pub async fn undeclare(self) -> Result<(), String> {
-        self.0.undeclare().await.map_err(|e| e.to_string())
+    pub async fn undeclare(self) -> Result<(), ZenohError> {
+        self.0.undeclare().await.map_err(zenoh_err)
     }
 }
 
@@ -94,8 +104,8 @@ pub struct CameraEndpoints {
 pub struct Liveliness(LivelinessToken);
 
 impl Liveliness {
-    pub async fn undeclare(self) -> Result<(), String> {
-        self.0.undeclare().await.map_err(|e| e.to_string())
+    pub async fn undeclare(self) -> Result<(), ZenohError> {
+        self.0.undeclare().await.map_err(zenoh_err)
     }
 }
 

@@ -9,6 +9,8 @@ pub mod keys;
 pub mod owner;
 pub mod session;
 
-pub use camera::{CameraEndpoints, DeclareError, DetectionPublisher, JsonQueryable, Liveliness};
+pub use camera::{
+    CameraEndpoints, DeclareError, DetectionPublisher, JsonQueryable, Liveliness, ZenohError,
+};
 pub use keys::{CameraId, KeyError, Keys};
 pub use session::{open, SessionError, SessionOptions};

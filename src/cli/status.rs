@@ -40,7 +40,8 @@ pub fn pretty(text: &str) -> String {
 }
 
 /// Sends one query (with an optional payload) and returns the first reply's payload as text;
-/// an error reply is an error carrying its payload.
+/// an error reply is an error carrying its message ([`crate::transport::client::query`], with
+/// the command line's timeout in seconds).
 pub async fn query(
     session: &zenoh::Session,
     key: &str,
@@ -49,32 +50,5 @@ pub async fn query(
 ) -> anyhow::Result<String> {
     let timeout = Duration::try_from_secs_f64(timeout_s.clamp(0.1, 3600.0))
         .map_err(|_| anyhow::anyhow!("--timeout {timeout_s}: not a number of seconds"))?;
-    let mut get = session.get(key).timeout(timeout);
-    if let Some(p) = payload {
-        get = get.payload(p);
-    }
-    let replies = get.await.map_err(|e| anyhow::anyhow!("query {key}: {e}"))?;
-    let reply = tokio::time::timeout(
-        timeout.saturating_add(Duration::from_secs(1)),
-        replies.recv_async(),
-    )
-    .await
-    .ok()
-    .and_then(Result::ok)
-    .ok_or_else(|| {
-        anyhow::anyhow!(
-            "no reply from {key} within {timeout_s} s: is the daemon running and reachable?"
-        )
-    })?;
-    match reply.result() {
-        Ok(sample) => Ok(String::from_utf8_lossy(&sample.payload().to_bytes()).into_owned()),
-        Err(err) => {
-            let text = String::from_utf8_lossy(&err.payload().to_bytes()).into_owned();
-            let message = serde_json::from_str::<serde_json::Value>(&text)
-                .ok()
-                .and_then(|v| v.get("error").and_then(|e| e.as_str()).map(str::to_string))
-                .unwrap_or(text);
-            anyhow::bail!("{key} refused: {message}")
-        }
-    }
+    Ok(crate::transport::client::query(session, key, payload, timeout).await?)
 }

@@ -10,6 +10,7 @@ use std::io::Write;
 use anyhow::Context;
 
 use crate::detections::DetectionFrame;
+use crate::transport::client::FrameSubscriber;
 use crate::transport::session::Role;
 use crate::transport::{Keys, SessionOptions};
 
@@ -201,10 +202,7 @@ async fn watch(args: Args) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| keys.all_detections());
     let session = args.client.open().await?;
-    let subscriber = session
-        .declare_subscriber(keyexpr.clone())
-        .await
-        .map_err(|e| anyhow::anyhow!("subscribing to {keyexpr}: {e}"))?;
+    let subscriber = FrameSubscriber::declare(&session, &keyexpr).await?;
     tracing::info!("watching {keyexpr}");
     let deadline = args
         .duration
@@ -222,9 +220,9 @@ async fn watch(args: Args) -> anyhow::Result<()> {
         tokio::select! {
             _ = &mut sleep => break,
             _ = tokio::signal::ctrl_c() => break,
-            s = subscriber.recv_async() => {
-                let Ok(sample) = s else { break };
-                match crate::wire::decode_frame(&sample.payload().to_bytes()) {
+            s = subscriber.recv() => {
+                let Some((key, payload)) = s else { break };
+                match crate::wire::decode_frame(&payload) {
                     Ok(frame) => {
                         if !tables.knows(&frame) && frame.class_names.is_empty() {
                             // Joined between two frames carrying the table: ask the camera.
@@ -243,7 +241,7 @@ async fn watch(args: Args) -> anyhow::Result<()> {
                             break;
                         }
                     }
-                    Err(e) => eprintln!("{}: undecodable frame: {e}", sample.key_expr()),
+                    Err(e) => eprintln!("{key}: undecodable frame: {e}"),
                 }
             }
         }

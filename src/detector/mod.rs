@@ -10,8 +10,8 @@
 //! - [`names`]: class names from model metadata.
 
 pub mod letterbox;
-pub mod mask;
-pub mod names;
+pub(crate) mod mask;
+pub(crate) mod names;
 pub mod postprocess;
 pub mod runtime;
 pub mod yolo;

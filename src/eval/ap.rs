@@ -161,11 +161,6 @@ impl ApAccumulator {
         let aps: Vec<f64> = self.per_class().into_iter().flatten().collect();
         (!aps.is_empty()).then(|| aps.iter().sum::<f64>() / aps.len() as f64)
     }
-
-    /// Ground truths seen per class.
-    pub fn num_gt(&self) -> &[usize] {
-        &self.num_gt
-    }
 }
 
 #[cfg(test)]
@@ -227,7 +222,7 @@ mod tests {
         acc.add_image(7, &[0.9], 1, |_, _| 1.0);
         assert_eq!(acc.per_class(), vec![Some(1.0), Some(0.0), None]);
         assert_eq!(acc.mean(), Some(0.5));
-        assert_eq!(acc.num_gt(), &[1, 1, 0]);
+        assert_eq!(acc.num_gt, [1, 1, 0]);
         assert_eq!(ApAccumulator::new(2, 0.5, 100).mean(), None);
     }
 

@@ -50,11 +50,11 @@ use crate::perception::{
 use crate::recording::model_box::{gt_box, gt_yaw_rad, GtBox3D};
 use crate::recording::{bop_id, Dataset, RecordingError};
 
-pub mod ap;
+pub(crate) mod ap;
 pub mod detected;
-pub mod iou3d;
-pub mod metrics;
-pub mod report;
+pub(crate) mod iou3d;
+pub(crate) mod metrics;
+pub(crate) mod report;
 pub mod sweep;
 
 use metrics::MetricsAccumulator;

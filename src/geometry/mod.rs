@@ -20,7 +20,7 @@ use std::ops::RangeInclusive;
 use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, Roi};
 
 pub mod floor;
-pub mod oriented;
+pub(crate) mod oriented;
 pub mod stack;
 
 /// The smallest focal length [`Intrinsics::validate`] accepts, pixels.

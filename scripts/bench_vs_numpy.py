@@ -4,9 +4,10 @@
 For every ground-truth box `hdf3d eval --boxes gt` scores in a BOP recording (the same
 selection: `px_count_visib > 0` and a non-empty `bbox_visib`, clipped to the image), this times
 the NumPy reference of `shared/docs/hdf-reference.md` (`scripts/hdf_reference.py`'s filter, and
-the paper pose written with NumPy) on the box's crop, already cut out and converted to metres as
-the reference does (`raw * depth_scale / 1000`, float64), and checks that it keeps the same
-number of pixels as ours (`eval --per-instance`). Our time is `eval --timing`'s
+the paper pose written with NumPy) from the raw frame: the box's crop cut out and converted to
+metres as the reference does (`raw * depth_scale / 1000`, float64; the reference works in
+metres), filtered and posed. It checks that it keeps the same number of pixels as ours
+(`eval --per-instance`). Our time is `eval --timing`'s
 `filter_pose_us_per_box`, measured around the perception core in the same run of this script.
 
     scripts/bench-vs-numpy.sh [DATASET ...]    (the wrapper builds hdf3d and makes datasets)
@@ -51,7 +52,7 @@ def paper_pose(mask, crop_m, x1, y1, k):
 
 
 def crops(dataset):
-    """(scene, im, gt_idx, crop in metres, x1, y1, intrinsics) for every scored box."""
+    """(scene, im, gt_idx, raw frame, box, depth scale, intrinsics) for every scored box."""
     split = os.path.join(dataset, "test")
     for scene in sorted(os.listdir(split)):
         sdir = os.path.join(split, scene)
@@ -62,9 +63,8 @@ def crops(dataset):
             kk = cam["cam_K"]
             k = {"fx": kk[0], "fy": kk[4], "cx": kk[2], "cy": kk[5]}
             path = os.path.join(sdir, "depth", f"{int(im):06d}.png")
-            raw = np.array(Image.open(path)).astype(np.float64)
-            depth_m = raw * cam["depth_scale"] / 1000.0
-            h, w = depth_m.shape
+            raw = np.array(Image.open(path))
+            h, w = raw.shape
             for gt_idx, e in enumerate(info[im]):
                 bx, by, bw, bh = e["bbox_visib"]
                 if e["px_count_visib"] <= 0 or bw <= 0 or bh <= 0:
@@ -73,8 +73,7 @@ def crops(dataset):
                 x2, y2 = min(bx + bw - 1, w - 1), min(by + bh - 1, h - 1)
                 if x2 < x1 or y2 < y1:
                     continue
-                crop = np.ascontiguousarray(depth_m[y1 : y2 + 1, x1 : x2 + 1])
-                yield int(scene), int(im), gt_idx, crop, x1, y1, k
+                yield int(scene), int(im), gt_idx, raw, (x1, y1, x2, y2), cam["depth_scale"], k
 
 
 def ours(binary, dataset, tmp):
@@ -101,8 +100,9 @@ def main():
         with tempfile.TemporaryDirectory() as tmp:
             timing, kept = ours(binary, dataset, tmp)
         total, boxes, pixels, mismatched = 0.0, 0, 0, 0
-        for scene, im, gt_idx, crop, x1, y1, k in crops(dataset):
+        for scene, im, gt_idx, raw, (x1, y1, x2, y2), scale, k in crops(dataset):
             t0 = time.perf_counter()
+            crop = raw[y1 : y2 + 1, x1 : x2 + 1].astype(np.float64) * scale / 1000.0
             d = hdf_reference(crop, PARAMS["r"], PARAMS["p"], PARAMS["ignore_bg"])
             pose = paper_pose(d["mask"], crop, x1, y1, k)
             total += time.perf_counter() - t0

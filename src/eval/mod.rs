@@ -74,6 +74,9 @@ pub enum EvalError {
     },
     #[error("split {split:?} of {} has no scenes to evaluate", root.display())]
     NoScenes { root: PathBuf, split: String },
+    /// A selected scene whose `scene_camera.json` lists no image (the daemon refuses it too).
+    #[error("{}: the scene has no images (scene_camera.json lists none)", dir.display())]
+    EmptyScene { dir: PathBuf },
     #[error("no ground-truth instance with visible pixels in the selected scenes of {}", root.display())]
     NoInstances { root: PathBuf },
     #[error(
@@ -190,8 +193,8 @@ pub struct WalkStats {
 }
 
 /// Reads every selected frame once, with its visible masks and ground-truth boxes, and calls `f`
-/// on it. A selected scene without `scene_gt.json` / `scene_gt_info.json` is an error, as is a
-/// selection with no scene.
+/// on it. A selected scene without images or without `scene_gt.json` / `scene_gt_info.json` is
+/// an error, as is a selection with no scene.
 pub fn for_each_gt_frame(
     dataset: &Dataset,
     selection: &Selection,
@@ -229,6 +232,11 @@ pub fn for_each_gt_frame(
     let mut masks: Vec<Vec<u8>> = Vec::new();
     for scene_id in scene_ids {
         let mut scene = dataset.open_scene(&selection.split, scene_id)?;
+        if scene.image_ids().is_empty() {
+            return Err(EvalError::EmptyScene {
+                dir: scene.dir().to_path_buf(),
+            });
+        }
         if !scene.has_ground_truth() {
             return Err(EvalError::NoGroundTruth {
                 path: scene.dir().join("scene_gt.json"),

@@ -207,6 +207,32 @@ fn selection_errors() {
 }
 
 #[test]
+fn a_selected_scene_without_images_is_an_error_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    write_dataset(dir.path(), true);
+    // Scene 2: every file present and valid, but scene_camera.json lists no image.
+    let empty = dir.path().join("test").join("000002");
+    std::fs::create_dir_all(&empty).unwrap();
+    for file in ["scene_camera.json", "scene_gt.json", "scene_gt_info.json"] {
+        std::fs::write(empty.join(file), "{}").unwrap();
+    }
+    let ds = Dataset::open(dir.path()).unwrap();
+    let e = evaluate(&ds, &config(HdfParams::default()), |_, _| Ok(())).unwrap_err();
+    assert!(
+        matches!(&e, EvalError::EmptyScene { dir } if *dir == empty),
+        "{e}"
+    );
+    assert!(e.to_string().contains("000002"), "{e}");
+    let base = eval_settings(HdfParams::default());
+    let e = sweep::sweep(&ds, &Selection::default(), &base, &sweep::paper_grid()).unwrap_err();
+    assert!(matches!(e, EvalError::EmptyScene { .. }), "{e}");
+    // Scene 1 alone still evaluates.
+    let mut cfg = config(HdfParams::default());
+    cfg.selection.scenes = Some(vec![1]);
+    evaluate(&ds, &cfg, |_, _| Ok(())).unwrap();
+}
+
+#[test]
 fn sweep_reads_each_frame_once_and_covers_the_grid() {
     let dir = tempfile::tempdir().unwrap();
     write_dataset(dir.path(), true);

@@ -439,6 +439,54 @@ fn clear_errors() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("000007"));
 }
 
+/// The fixture copied into a temp dir with scene 2's `file` replaced by `edit`.
+fn broken_fixture(file: &str, edit: impl FnOnce(&Path)) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    copy_dir(&fixture(), dir.path());
+    let path = dir.path().join("test/000002").join(file);
+    std::fs::remove_file(&path).unwrap();
+    edit(&path);
+    dir
+}
+
+/// stderr of a failing `hdf3d eval` / `sweep` on `dataset`.
+fn failure(cmd: &str, dataset: &Path) -> String {
+    let mut args = vec![cmd, "--dataset", dataset.to_str().unwrap()];
+    if cmd == "eval" {
+        args.extend(["--boxes", "gt"]);
+    }
+    let out = hdf3d(&args);
+    assert!(!out.status.success(), "hdf3d {args:?} succeeded");
+    String::from_utf8_lossy(&out.stderr).to_string()
+}
+
+#[test]
+fn an_errors_reason_is_printed_once() {
+    // Malformed JSON: serde_json's reason, once, after the file's name.
+    let text = "{\"0\": [\n";
+    let reason = serde_json::from_str::<Value>(text).unwrap_err().to_string();
+    let dir = broken_fixture("scene_gt.json", |p| std::fs::write(p, text).unwrap());
+    for cmd in ["eval", "sweep"] {
+        let err = failure(cmd, dir.path());
+        assert!(
+            err.contains("000002/scene_gt.json: malformed JSON"),
+            "{err}"
+        );
+        assert_eq!(err.matches(&reason).count(), 1, "{reason:?} in {err}");
+    }
+    // An I/O error (the file is a directory): the OS's reason, once.
+    let dir = broken_fixture("scene_gt.json", |p| std::fs::create_dir(p).unwrap());
+    let gt = dir.path().join("test/000002/scene_gt.json");
+    let reason = std::fs::read(&gt).unwrap_err().to_string();
+    let err = failure("eval", dir.path());
+    assert!(err.contains("000002/scene_gt.json"), "{err}");
+    assert_eq!(err.matches(&reason).count(), 1, "{reason:?} in {err}");
+    // A scene with no images is refused, naming it.
+    let dir = broken_fixture("scene_camera.json", |p| std::fs::write(p, "{}").unwrap());
+    let err = failure("eval", dir.path());
+    assert!(err.contains("000002") && err.contains("no images"), "{err}");
+}
+
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for entry in std::fs::read_dir(from).unwrap() {

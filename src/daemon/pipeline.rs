@@ -100,13 +100,20 @@ impl CameraShared {
     }
 }
 
-/// Why a frame produced no message.
+/// Why a frame produced no message. The detector's message is part of `Detector`'s, so it is
+/// not repeated as its source.
 #[derive(Debug, thiserror::Error)]
 pub enum FrameError {
     #[error("detector: {0}")]
-    Detector(#[from] DetectorError),
+    Detector(DetectorError),
     #[error(transparent)]
     Perception(#[from] PerceptionError),
+}
+
+impl From<DetectorError> for FrameError {
+    fn from(e: DetectorError) -> Self {
+        FrameError::Detector(e)
+    }
 }
 
 /// Stage timings of one processed frame, microseconds.
@@ -463,6 +470,14 @@ mod tests {
             FrameError::Perception(PerceptionError::NoIntrinsics { seq: 7 })
         ));
         assert!(p.out.detections.is_empty());
+    }
+
+    #[test]
+    fn a_detector_errors_reason_is_printed_once() {
+        let e = FrameError::from(DetectorError::UnknownClass("crate".into()));
+        let chain = format!("{:#}", anyhow::Error::new(e));
+        assert_eq!(chain.matches("unknown class").count(), 1, "{chain}");
+        assert!(chain.starts_with("detector: "), "{chain}");
     }
 
     /// A sink that keeps what it is sent: the frame loop runs without a network.

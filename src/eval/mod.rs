@@ -93,11 +93,12 @@ pub enum EvalError {
     NoIntrinsics { path: PathBuf },
     #[error("settings: {0}")]
     Settings(ChangeError),
-    #[error("scene {scene_id:06} image {im_id}: {source}")]
+    /// The perception error's message is part of this one's (not repeated as its source).
+    #[error("scene {scene_id:06} image {im_id}: {error}")]
     Frame {
         scene_id: u32,
         im_id: u32,
-        source: PerceptionError,
+        error: PerceptionError,
     },
     #[error("2D detector: {0}")]
     Detector(String),
@@ -547,7 +548,7 @@ impl Scorer {
             .map_err(|e| EvalError::Frame {
                 scene_id: gf.scene_id,
                 im_id: gf.im_id,
-                source: e,
+                error: e,
             })?;
         let core = t0.elapsed().saturating_sub(scoring);
         self.timing.add(&report, core.as_secs_f64() * 1e6);

@@ -233,6 +233,18 @@ fn a_selected_scene_without_images_is_an_error_naming_it() {
 }
 
 #[test]
+fn a_frame_errors_reason_is_printed_once() {
+    let e = EvalError::Frame {
+        scene_id: 1,
+        im_id: 2,
+        error: PerceptionError::NoIntrinsics { seq: 2 },
+    };
+    let chain = format!("{:#}", anyhow::Error::new(e));
+    assert_eq!(chain.matches("no camera intrinsics").count(), 1, "{chain}");
+    assert!(chain.starts_with("scene 000001 image 2: "), "{chain}");
+}
+
+#[test]
 fn sweep_reads_each_frame_once_and_covers_the_grid() {
     let dir = tempfile::tempdir().unwrap();
     write_dataset(dir.path(), true);

@@ -10,9 +10,9 @@ use super::RecordingError;
 /// Reads and parses a JSON file. A missing file is [`RecordingError::MissingFile`].
 pub(super) fn read_json(path: &Path) -> Result<Value, RecordingError> {
     let bytes = std::fs::read(path).map_err(|e| io_error(path, e))?;
-    serde_json::from_slice(&bytes).map_err(|source| RecordingError::Json {
+    serde_json::from_slice(&bytes).map_err(|error| RecordingError::Json {
         path: path.to_path_buf(),
-        source,
+        error,
     })
 }
 
@@ -25,7 +25,7 @@ pub(super) fn io_error(path: &Path, e: std::io::Error) -> RecordingError {
     } else {
         RecordingError::Io {
             path: path.to_path_buf(),
-            source: e,
+            error: e,
         }
     }
 }

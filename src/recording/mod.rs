@@ -45,19 +45,22 @@ use decode::{read_depth_raw, read_gray8, read_rgb, Expected, ExpectedFrom};
 use json::{io_error, read_json, root, Field};
 
 /// What was wrong with a recording. Every variant names the file; field errors name the field.
+///
+/// The message of a wrapped error (`Io`, `Json`) is part of this one's, so no variant exposes it
+/// again as its [`std::error::Error::source`]: a chain printed with `{:#}` says it once.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordingError {
     #[error("{}: missing file", path.display())]
     MissingFile { path: PathBuf },
-    #[error("{}: {source}", path.display())]
+    #[error("{}: {error}", path.display())]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
-    #[error("{}: malformed JSON: {source}", path.display())]
+    #[error("{}: malformed JSON: {error}", path.display())]
     Json {
         path: PathBuf,
-        source: serde_json::Error,
+        error: serde_json::Error,
     },
     #[error("{}: field {field}: {reason}", path.display())]
     Field {

@@ -319,6 +319,9 @@ fn malformed_json_names_the_file() {
     let e = open_err(dir.path());
     assert!(matches!(&e, RecordingError::Json { path, .. } if path.ends_with("scene_gt.json")));
     assert!(e.to_string().contains("scene_gt.json"));
+    // The parser's reason is in the message, and only there: a `{:#}` chain says it once.
+    let chain = format!("{:#}", anyhow::Error::new(e));
+    assert_eq!(chain.matches("EOF while parsing").count(), 1, "{chain}");
 }
 
 #[test]

@@ -490,4 +490,149 @@ source = { type = "recorded", dataset = "data" }
         assert!(change_from_pairs(&["resolution"]).is_err());
         assert!(change_from_pairs(&["a..b=1"]).is_err());
     }
+
+    /// Parsing untrusted config text: an error, or a config that written back as TOML parses
+    /// to itself (the fuzz target `daemon_config` runs the same check for longer).
+    fn check_config(text: &str) -> Result<(), proptest::test_runner::TestCaseError> {
+        if let Ok(config) = DaemonConfig::from_toml(text) {
+            let written = toml::to_string(&config).unwrap();
+            let again = DaemonConfig::from_toml(&written).unwrap();
+            proptest::prop_assert_eq!(again, config);
+        }
+        Ok(())
+    }
+
+    /// TOML values of every type, with the edge cases validation must catch.
+    fn arb_toml_value() -> impl proptest::strategy::Strategy<Value = String> {
+        use proptest::prelude::*;
+        prop_oneof![
+            Just("nan".to_string()),
+            Just("-inf".to_string()),
+            Just("-0.0".to_string()),
+            Just("1e308".to_string()),
+            Just("18446744073709551615".to_string()),
+            Just("\"\"".to_string()),
+            Just("\"a/b*\"".to_string()),
+            Just("\"model.onnx\"".to_string()),
+            Just("[]".to_string()),
+            Just("{}".to_string()),
+            Just("[640, 480, 1]".to_string()),
+            any::<bool>().prop_map(|b| b.to_string()),
+            any::<i64>().prop_map(|i| i.to_string()),
+            any::<f64>().prop_map(|f| format!("{f:?}")),
+            "[a-z_/*. ]{0,12}".prop_map(|s| format!("{s:?}")),
+        ]
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn arbitrary_text_is_parsed_or_refused(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..400)) {
+            check_config(&String::from_utf8_lossy(&bytes))?;
+        }
+
+        // The documented config with some values replaced by values of any type: the
+        // validation paths, which random text rarely reaches.
+        #[test]
+        fn the_documented_config_with_values_replaced_is_parsed_or_refused(
+            edits in proptest::collection::vec(
+                (proptest::prelude::any::<proptest::sample::Index>(), arb_toml_value()),
+                1..4,
+            ),
+        ) {
+            let text = include_str!("../../deploy/hdf3d.toml");
+            let mut lines: Vec<String> = text.lines().map(String::from).collect();
+            let assignments: Vec<usize> = (0..lines.len())
+                .filter(|&i| !lines[i].starts_with('#') && lines[i].contains(" = "))
+                .collect();
+            for (at, value) in &edits {
+                let i = assignments[at.index(assignments.len())];
+                let key = lines[i].split(" = ").next().unwrap_or_default().to_string();
+                lines[i] = format!("{key} = {value}");
+            }
+            check_config(&lines.join("\n"))?;
+        }
+
+        // A remote change as the config queryable receives it: payload bytes parsed as JSON and
+        // merged; refused with a field, or accepted as valid settings that round-trip.
+        #[test]
+        fn arbitrary_change_payloads_are_applied_or_refused(bytes in proptest::collection::vec(proptest::prelude::any::<u8>(), 0..300)) {
+            if let Ok(change) = serde_json::from_slice::<serde_json::Value>(&bytes) {
+                check_change(&change)?;
+            }
+        }
+
+        #[test]
+        fn structured_changes_are_applied_or_refused(change in arb_change()) {
+            check_change(&change)?;
+        }
+
+        #[test]
+        fn arbitrary_pairs_become_a_change_or_an_error(pairs in proptest::collection::vec("[a-z_.=\\[\\]\"{},0-9-]{0,24}", 0..5)) {
+            if let Ok(change) = change_from_pairs(&pairs) {
+                proptest::prop_assert!(change.is_object());
+                check_change(&change)?;
+            }
+        }
+    }
+
+    /// An accepted change gives settings that are valid, survive their JSON round trip and are
+    /// a no-op when applied to themselves.
+    fn check_change(
+        change: &serde_json::Value,
+    ) -> Result<(), proptest::test_runner::TestCaseError> {
+        let names: Vec<String> = ["forklift", "pallet", "pallet_truck"]
+            .map(String::from)
+            .to_vec();
+        let _ = Settings::default().apply_change(change, None);
+        if let Ok(next) = Settings::default().apply_change(change, Some(&names)) {
+            proptest::prop_assert!(next.validate(Some(&names)).is_ok());
+            let as_json = serde_json::to_value(&next).unwrap();
+            let back: Settings = serde_json::from_value(as_json.clone()).unwrap();
+            proptest::prop_assert_eq!(&back, &next);
+            proptest::prop_assert_eq!(next.apply_change(&as_json, Some(&names)).unwrap(), next);
+        }
+        Ok(())
+    }
+
+    /// JSON changes built from the settings' own keys (and a few others), with leaves of any
+    /// JSON type.
+    fn arb_change() -> impl proptest::strategy::Strategy<Value = serde_json::Value> {
+        use proptest::prelude::*;
+        let leaf = prop_oneof![
+            Just(serde_json::Value::Null),
+            any::<bool>().prop_map(serde_json::Value::from),
+            any::<i64>().prop_map(serde_json::Value::from),
+            any::<f64>().prop_map(serde_json::Value::from),
+            Just(serde_json::json!(1e300)),
+            Just(serde_json::json!(-0.0)),
+            Just(serde_json::json!("ransac")),
+            Just(serde_json::json!("oriented")),
+            Just(serde_json::json!(["forklift", "crate"])),
+            "[a-z]{0,6}".prop_map(serde_json::Value::from),
+        ];
+        let key = prop_oneof![
+            Just("pose"),
+            Just("min_score"),
+            Just("min_points"),
+            Just("default"),
+            Just("classes"),
+            Just("pallet"),
+            Just("crate"),
+            Just("floor"),
+            Just("mode"),
+            Just("height_m"),
+            Just("pitch_deg"),
+            Just("margin_m"),
+            Just("height_windows"),
+            Just("resolution"),
+            Just("max_height_percentage"),
+            Just("ignore_bg"),
+            Just("x"),
+        ];
+        leaf.prop_recursive(4, 32, 4, move |inner| {
+            proptest::collection::btree_map(key.clone(), inner, 0..4).prop_map(|m| {
+                serde_json::Value::Object(m.into_iter().map(|(k, v)| (k.to_string(), v)).collect())
+            })
+        })
+    }
 }

@@ -261,6 +261,57 @@ proptest! {
     }
 }
 
+/// A frame decoded from untrusted bytes: if the encoder can represent it, it encodes and
+/// decodes to itself.
+fn check_decoded(bytes: &[u8]) -> Result<(), TestCaseError> {
+    let Ok(frame) = decode_frame(bytes) else {
+        return Ok(());
+    };
+    if frame_to_wire(&frame).is_ok() {
+        let mut enc = FrameEncoder::new();
+        let again = decode_frame(enc.encode(&frame)).unwrap();
+        prop_assert!(enc.last_skipped.is_empty());
+        prop_assert_eq!(again, frame);
+    }
+    Ok(())
+}
+
+proptest! {
+    // Arbitrary bytes (the fuzz target `wire_decode` runs this for longer): a typed error or a
+    // frame, never a panic.
+    #[test]
+    fn arbitrary_bytes_decode_or_fail_cleanly(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
+        check_decoded(&bytes)?;
+    }
+
+    // A valid frame with bytes overwritten and the end cut off: mostly well-formed messages
+    // with bad fields, which random bytes rarely reach.
+    #[test]
+    fn corrupted_frames_decode_or_fail_cleanly(
+        dets in prop::collection::vec(arb_detection(), 1..4),
+        edits in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..6),
+        keep in any::<prop::sample::Index>(),
+    ) {
+        let frame = DetectionFrame {
+            robot: "r".into(),
+            camera: "c".into(),
+            seq: 3,
+            capture_time_ns: 4,
+            publish_time_ns: 5,
+            detections: dets,
+            class_names: vec!["pallet".into()],
+        };
+        let mut bytes = FrameEncoder::new().encode(&frame).to_vec();
+        for (at, byte) in &edits {
+            let i = at.index(bytes.len());
+            bytes[i] = *byte;
+        }
+        check_decoded(&bytes)?;
+        let cut = keep.index(bytes.len());
+        check_decoded(&bytes[..cut])?;
+    }
+}
+
 /// README, the proto and this module state one figure for the largest detection.
 #[test]
 fn readme_and_proto_state_the_wire_bound() {

@@ -144,8 +144,16 @@ pub fn detection_to_wire(d: &Detection3D, out: &mut v1::Detection3D) -> Result<(
         // Within 0..2^21 after the check.
         *s = mm("size", m, MAX_SIZE_MM, true)? as u32;
     }
-    let yaw = wrap_angle(finite("yaw", p.yaw_rad)?);
-    // |yaw| <= pi, so |round(yaw * 1000)| <= 3142.
+    // A yaw already within the wire's range is kept as it is, so that a decoded yaw of
+    // +-3142 mrad (just beyond pi) encodes to itself, not to the other end (-+3141); any
+    // other is wrapped into (-pi, pi] first.
+    let yaw = finite("yaw", p.yaw_rad)?;
+    let yaw = if yaw.abs() <= f64::from(MAX_YAW_MRAD) / 1000.0 {
+        yaw
+    } else {
+        wrap_angle(yaw)
+    };
+    // |yaw| <= 3.142, so |round(yaw * 1000)| <= 3142.
     let yaw_mrad = ((yaw * 1000.0).round() as i32).clamp(-MAX_YAW_MRAD, MAX_YAW_MRAD);
 
     out.class_id = d.class_id;

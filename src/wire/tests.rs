@@ -158,6 +158,32 @@ fn yaw_is_wrapped_into_a_half_turn_each_side() {
 }
 
 #[test]
+fn every_wire_yaw_decodes_and_encodes_to_itself() {
+    // +-3142 mrad is just beyond pi: it was wrapped to the other end (-+3141) when re-encoded.
+    for yaw_mrad in [
+        -MAX_YAW_MRAD,
+        -MAX_YAW_MRAD + 1,
+        -1,
+        0,
+        1,
+        MAX_YAW_MRAD - 1,
+        MAX_YAW_MRAD,
+    ] {
+        let w = v1::Detection3D {
+            box_px: vec![0, 0, 1, 1],
+            center_mm: vec![0, 0, 1000],
+            size_mm: vec![1, 1, 1],
+            yaw_mrad,
+            ..v1::Detection3D::default()
+        };
+        let d = detection_from_wire(&w).unwrap();
+        let mut again = v1::Detection3D::default();
+        detection_to_wire(&d, &mut again).unwrap();
+        assert_eq!(again, w, "yaw {yaw_mrad} mrad");
+    }
+}
+
+#[test]
 fn encoder_skips_unrepresentable_detections_and_reuses_its_buffers() {
     let mut enc = FrameEncoder::new();
     let frame = DetectionFrame {

@@ -205,7 +205,9 @@ pub fn detection_from_wire(w: &v1::Detection3D) -> Result<Detection3D, WireError
             max: f64::from(SCORE_SCALE),
         });
     }
-    if w.yaw_mrad.abs() > MAX_YAW_MRAD {
+    // A range check, not `abs()`: `i32::MIN.abs()` overflows (a panic with overflow checks,
+    // i32::MIN itself and so accepted without).
+    if !(-MAX_YAW_MRAD..=MAX_YAW_MRAD).contains(&w.yaw_mrad) {
         return Err(WireError::OutOfRange {
             field: "yaw_mrad",
             value: f64::from(w.yaw_mrad),

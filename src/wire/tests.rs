@@ -158,6 +158,42 @@ fn yaw_is_wrapped_into_a_half_turn_each_side() {
 }
 
 #[test]
+fn the_most_negative_yaw_is_refused_not_a_panic() {
+    // Found by the wire_decode fuzz target: `i32::MIN.abs()` overflowed.
+    for yaw_mrad in [
+        i32::MIN,
+        i32::MIN + 1,
+        -MAX_YAW_MRAD - 1,
+        MAX_YAW_MRAD + 1,
+        i32::MAX,
+    ] {
+        let w = v1::Detection3D {
+            box_px: vec![0, 0, 1, 1],
+            center_mm: vec![0, 0, 1000],
+            size_mm: vec![1, 1, 1],
+            yaw_mrad,
+            ..v1::Detection3D::default()
+        };
+        let e = detection_from_wire(&w).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                WireError::OutOfRange {
+                    field: "yaw_mrad",
+                    ..
+                }
+            ),
+            "{yaw_mrad}: {e}"
+        );
+        let frame = v1::DetectionFrame {
+            detections: vec![w],
+            ..v1::DetectionFrame::default()
+        };
+        assert!(decode_frame(&frame.encode_to_vec()).is_err());
+    }
+}
+
+#[test]
 fn every_wire_yaw_decodes_and_encodes_to_itself() {
     // +-3142 mrad is just beyond pi: it was wrapped to the other end (-+3141) when re-encoded.
     for yaw_mrad in [

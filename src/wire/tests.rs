@@ -324,7 +324,7 @@ proptest! {
 }
 
 /// A frame decoded from untrusted bytes: if the encoder can represent it, it encodes and
-/// decodes to itself.
+/// decodes to itself, point counts saturated at [`MAX_POINT_COUNT`].
 fn check_decoded(bytes: &[u8]) -> Result<(), TestCaseError> {
     let Ok(frame) = decode_frame(bytes) else {
         return Ok(());
@@ -333,7 +333,11 @@ fn check_decoded(bytes: &[u8]) -> Result<(), TestCaseError> {
         let mut enc = FrameEncoder::new();
         let again = decode_frame(enc.encode(&frame)).unwrap();
         prop_assert!(enc.last_skipped.is_empty());
-        prop_assert_eq!(again, frame);
+        let mut expected = frame;
+        for d in &mut expected.detections {
+            d.pose.points = d.pose.points.min(MAX_POINT_COUNT as usize);
+        }
+        prop_assert_eq!(again, expected);
     }
     Ok(())
 }
@@ -372,6 +376,29 @@ proptest! {
         let cut = keep.index(bytes.len());
         check_decoded(&bytes[..cut])?;
     }
+}
+
+/// The seeds of the `wire_decode` fuzz target (made by `fuzz/make_wire_seeds.py`) are what their
+/// names say: `bad_*` ones are refused, the others decode and re-encode to the same bytes.
+#[test]
+fn the_fuzz_seeds_decode_as_named() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/wire_decode");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let bytes = std::fs::read(&path).unwrap();
+        match decode_frame(&bytes) {
+            Err(e) => assert!(name.starts_with("bad_"), "{name}: {e}"),
+            Ok(frame) => {
+                assert!(!name.starts_with("bad_"), "{name} decoded");
+                let mut enc = FrameEncoder::new();
+                assert_eq!(enc.encode(&frame), bytes.as_slice(), "{name}");
+            }
+        }
+        seen += 1;
+    }
+    assert!(seen >= 5, "{seen} seeds in {}", dir.display());
 }
 
 /// README, the proto and this module state one figure for the largest detection.

@@ -158,6 +158,68 @@ fn yaw_is_wrapped_into_a_half_turn_each_side() {
 }
 
 #[test]
+fn the_most_negative_yaw_is_refused_not_a_panic() {
+    // Found by the wire_decode fuzz target: `i32::MIN.abs()` overflowed.
+    for yaw_mrad in [
+        i32::MIN,
+        i32::MIN + 1,
+        -MAX_YAW_MRAD - 1,
+        MAX_YAW_MRAD + 1,
+        i32::MAX,
+    ] {
+        let w = v1::Detection3D {
+            box_px: vec![0, 0, 1, 1],
+            center_mm: vec![0, 0, 1000],
+            size_mm: vec![1, 1, 1],
+            yaw_mrad,
+            ..v1::Detection3D::default()
+        };
+        let e = detection_from_wire(&w).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                WireError::OutOfRange {
+                    field: "yaw_mrad",
+                    ..
+                }
+            ),
+            "{yaw_mrad}: {e}"
+        );
+        let frame = v1::DetectionFrame {
+            detections: vec![w],
+            ..v1::DetectionFrame::default()
+        };
+        assert!(decode_frame(&frame.encode_to_vec()).is_err());
+    }
+}
+
+#[test]
+fn every_wire_yaw_decodes_and_encodes_to_itself() {
+    // +-3142 mrad is just beyond pi: it was wrapped to the other end (-+3141) when re-encoded.
+    for yaw_mrad in [
+        -MAX_YAW_MRAD,
+        -MAX_YAW_MRAD + 1,
+        -1,
+        0,
+        1,
+        MAX_YAW_MRAD - 1,
+        MAX_YAW_MRAD,
+    ] {
+        let w = v1::Detection3D {
+            box_px: vec![0, 0, 1, 1],
+            center_mm: vec![0, 0, 1000],
+            size_mm: vec![1, 1, 1],
+            yaw_mrad,
+            ..v1::Detection3D::default()
+        };
+        let d = detection_from_wire(&w).unwrap();
+        let mut again = v1::Detection3D::default();
+        detection_to_wire(&d, &mut again).unwrap();
+        assert_eq!(again, w, "yaw {yaw_mrad} mrad");
+    }
+}
+
+#[test]
 fn encoder_skips_unrepresentable_detections_and_reuses_its_buffers() {
     let mut enc = FrameEncoder::new();
     let frame = DetectionFrame {
@@ -259,6 +321,84 @@ proptest! {
         let w2 = v1::DetectionFrame::decode(w.encode_to_vec().as_slice()).unwrap();
         prop_assert_eq!(w, w2);
     }
+}
+
+/// A frame decoded from untrusted bytes: if the encoder can represent it, it encodes and
+/// decodes to itself, point counts saturated at [`MAX_POINT_COUNT`].
+fn check_decoded(bytes: &[u8]) -> Result<(), TestCaseError> {
+    let Ok(frame) = decode_frame(bytes) else {
+        return Ok(());
+    };
+    if frame_to_wire(&frame).is_ok() {
+        let mut enc = FrameEncoder::new();
+        let again = decode_frame(enc.encode(&frame)).unwrap();
+        prop_assert!(enc.last_skipped.is_empty());
+        let mut expected = frame;
+        for d in &mut expected.detections {
+            d.pose.points = d.pose.points.min(MAX_POINT_COUNT as usize);
+        }
+        prop_assert_eq!(again, expected);
+    }
+    Ok(())
+}
+
+proptest! {
+    // Arbitrary bytes (the fuzz target `wire_decode` runs this for longer): a typed error or a
+    // frame, never a panic.
+    #[test]
+    fn arbitrary_bytes_decode_or_fail_cleanly(bytes in prop::collection::vec(any::<u8>(), 0..512)) {
+        check_decoded(&bytes)?;
+    }
+
+    // A valid frame with bytes overwritten and the end cut off: mostly well-formed messages
+    // with bad fields, which random bytes rarely reach.
+    #[test]
+    fn corrupted_frames_decode_or_fail_cleanly(
+        dets in prop::collection::vec(arb_detection(), 1..4),
+        edits in prop::collection::vec((any::<prop::sample::Index>(), any::<u8>()), 1..6),
+        keep in any::<prop::sample::Index>(),
+    ) {
+        let frame = DetectionFrame {
+            robot: "r".into(),
+            camera: "c".into(),
+            seq: 3,
+            capture_time_ns: 4,
+            publish_time_ns: 5,
+            detections: dets,
+            class_names: vec!["pallet".into()],
+        };
+        let mut bytes = FrameEncoder::new().encode(&frame).to_vec();
+        for (at, byte) in &edits {
+            let i = at.index(bytes.len());
+            bytes[i] = *byte;
+        }
+        check_decoded(&bytes)?;
+        let cut = keep.index(bytes.len());
+        check_decoded(&bytes[..cut])?;
+    }
+}
+
+/// The seeds of the `wire_decode` fuzz target (made by `fuzz/make_wire_seeds.py`) are what their
+/// names say: `bad_*` ones are refused, the others decode and re-encode to the same bytes.
+#[test]
+fn the_fuzz_seeds_decode_as_named() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fuzz/corpus/wire_decode");
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().to_string();
+        let bytes = std::fs::read(&path).unwrap();
+        match decode_frame(&bytes) {
+            Err(e) => assert!(name.starts_with("bad_"), "{name}: {e}"),
+            Ok(frame) => {
+                assert!(!name.starts_with("bad_"), "{name} decoded");
+                let mut enc = FrameEncoder::new();
+                assert_eq!(enc.encode(&frame), bytes.as_slice(), "{name}");
+            }
+        }
+        seen += 1;
+    }
+    assert!(seen >= 5, "{seen} seeds in {}", dir.display());
 }
 
 /// README, the proto and this module state one figure for the largest detection.

@@ -164,6 +164,8 @@ pub struct HdfFilter {
     bin_of_raw: Vec<u32>,
     /// Raw 16-bit depth: the region's keys, gathered (masked out = no reading).
     keys: Vec<i16>,
+    /// `f32` metres: the region's keys (bits of the readings; 0 = no reading), gathered.
+    keys32: Vec<u32>,
 }
 
 /// Partial histograms used when the bin count is small enough for them to stay in cache.
@@ -203,18 +205,78 @@ impl HdfFilter {
                     data: &m[..],
                     scale: 1.0,
                 };
-                self.collect(roi.bbox.area(), params, |c| {
-                    roi.for_each_row(&view, |_, row, mask| match mask {
-                        None => c.push_row_f32(row),
-                        Some(m) => {
-                            for (&d, &mv) in row.iter().zip(m) {
-                                c.push(if mv != 0 { f64::from(d) } else { 0.0 });
-                            }
-                        }
-                    })
-                })
+                self.run_metres32(&view, roi, params)
             }
         }
+    }
+
+    /// The filter on `f32` metres. Their keys (the bits of a positive finite value) order as
+    /// the values do, so with few bins each bin is a run of keys and is counted with packed
+    /// compares against its first key, as for raw depth; with many, the values are compacted
+    /// into `f64` and binned with NumPy's rule.
+    fn run_metres32(
+        &mut self,
+        view: &DepthView<'_, f32>,
+        roi: &Roi<'_>,
+        params: &HdfParams,
+    ) -> HdfDecision {
+        let mut keys = std::mem::take(&mut self.keys32);
+        keys.clear();
+        roi.for_each_row(view, |_, row, mask| match mask {
+            None => keys.extend(row.iter().map(|&d| d.key())),
+            Some(m) => keys.extend(
+                row.iter()
+                    .zip(m)
+                    .map(|(&d, &mv)| if mv != 0 { d.key() } else { 0 }),
+            ),
+        });
+        let decision = self.decide_keys32(&keys, params);
+        self.keys32 = keys;
+        decision
+    }
+
+    fn decide_keys32(&mut self, keys: &[u32], params: &HdfParams) -> HdfDecision {
+        let lo = keys
+            .iter()
+            .map(|&k| if k == 0 { u32::MAX } else { k })
+            .min()
+            .unwrap_or(u32::MAX);
+        let hi = keys.iter().copied().max().unwrap_or(0);
+        let valid = keys.iter().filter(|&&k| k != 0).count();
+        if valid == 0 {
+            return HdfDecision::Empty;
+        }
+        let metres = |k: u32| <f32 as Pixel>::metres(k, 1.0);
+        let (lo_m, hi_m) = (metres(lo), metres(hi));
+        let bins = bin_count(hi_m, params.resolution);
+        if bins > FEW_BINS {
+            return self.collect(keys.len(), params, |c| {
+                for &k in keys {
+                    c.push(if k == 0 { 0.0 } else { metres(k) });
+                }
+            });
+        }
+        self.set_edges(lo_m, hi_m, bins);
+        let mut at_or_above = [0u64; FEW_BINS];
+        let mut prev = lo;
+        for (i, count) in (1..bins).zip(at_or_above.iter_mut()) {
+            // The first key of bin i; none: the bin lies past every value, and so do the rest.
+            let Some(t) = <f32 as Pixel>::key_at_least(self.edges[i], 1.0) else {
+                break;
+            };
+            let t = t.max(prev);
+            prev = t;
+            *count = keys.iter().filter(|&&k| k >= t).count() as u64;
+        }
+        self.hist.clear();
+        self.hist.resize(bins, 0);
+        let mut above = valid as u64;
+        for (i, h) in self.hist.iter_mut().enumerate() {
+            let next = if i + 1 < bins { at_or_above[i] } else { 0 };
+            *h = above - next;
+            above = next;
+        }
+        self.decide_or_keep_all(valid, params, lo_m, hi_m)
     }
 
     /// Runs the filter on a plain slice of depth values in metres (a crop, already cut out).
@@ -595,13 +657,6 @@ impl Compactor<'_> {
 
     /// [`Compactor::push`] for a whole row, with the range kept in four independent
     /// accumulators so that consecutive values do not wait on one min / max chain.
-    #[inline]
-    fn push_row_f32(&mut self, row: &[f32]) {
-        for &d in row {
-            self.push(f64::from(d));
-        }
-    }
-
     #[inline]
     fn push_row(&mut self, row: &[f64]) {
         let mut lo = [self.lo; 4];

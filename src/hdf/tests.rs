@@ -494,6 +494,49 @@ proptest! {
         }
     }
 
+    /// `f32` metres (binned by key runs with few bins, compacted into `f64` with many, plain or
+    /// masked) and the same values widened to `f64` give the same decision, histogram and kept
+    /// pixels.
+    #[test]
+    fn metric_depth_and_its_f64_values_agree(
+        raw in proptest::collection::vec(prop_oneof![
+            4 => (300u32..12_000).prop_map(|mm| mm as f32 / 1000.0),
+            1 => Just(0.0f32),
+            1 => Just(f32::NAN),
+            1 => Just(-1.0f32),
+            1 => 0.1f32..60.0,
+        ], 1..300),
+        p in params_strategy(),
+        w in 1usize..40,
+        masked in any::<bool>(),
+    ) {
+        let h = raw.len().div_ceil(w).max(1);
+        let mut m = raw.clone();
+        m.resize(w * h, 0.0);
+        let depth = DepthImage::from_metres(w, h, m.clone()).unwrap();
+        let bbox = PixelBox { x1: 0, y1: 0, x2: w - 1, y2: h - 1 };
+        let mask: Vec<u8> = (0..w * h).map(|i| if i % 3 == 1 { 0 } else { 255 }).collect();
+        let roi = if masked { Roi::masked(bbox, &mask) } else { Roi::boxed(bbox) };
+        let values: Vec<f64> = m
+            .iter()
+            .enumerate()
+            .map(|(i, &d)| if !masked || mask[i] != 0 { f64::from(d) } else { 0.0 })
+            .collect();
+        let mut a = HdfFilter::new();
+        let mut b = HdfFilter::new();
+        let da = a.run(&depth, &roi, &p);
+        let db = b.run_values(&values, &p);
+        prop_assert_eq!(da, db);
+        if da != HdfDecision::Empty {
+            prop_assert_eq!(&a.hist, &b.hist);
+            prop_assert_eq!(&a.edges, &b.edges);
+        }
+        let kept = kept_mask(&depth, &roi, &da);
+        for (i, &v) in values.iter().enumerate() {
+            prop_assert_eq!(kept[i] == 255, db.keeps(v));
+        }
+    }
+
     /// Values exactly on the edges and one ulp either side, where the histogram's fast path
     /// must hand over to the exact one.
     #[test]

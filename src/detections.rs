@@ -36,6 +36,24 @@ pub struct Detection2D {
     pub mask: Option<BoxMask>,
 }
 
+impl Detection2D {
+    /// A ground-truth box as a detection: score 1, corners the box's inclusive pixels.
+    pub fn ground_truth(class_id: u32, bbox: PixelBox, mask: Option<BoxMask>) -> Self {
+        Self {
+            class_id,
+            score: 1.0,
+            box_xyxy: [
+                bbox.x1 as f32,
+                bbox.y1 as f32,
+                bbox.x2 as f32,
+                bbox.y2 as f32,
+            ],
+            bbox,
+            mask,
+        }
+    }
+}
+
 /// One object found in a frame.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Detection3D {

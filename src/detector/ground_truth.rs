@@ -62,20 +62,9 @@ impl Detector for GroundTruthDetector {
                 .iter()
                 .position(|n| *n == b.class_name)
                 .ok_or_else(|| DetectorError::UnknownClass(b.class_name.clone()))?;
-            let bbox = b.bbox;
-            out.push(Detection2D {
-                // The table is a Vec of class names; its length fits u32 in any real model.
-                class_id: u32::try_from(class_id).unwrap_or(u32::MAX),
-                score: 1.0,
-                box_xyxy: [
-                    bbox.x1 as f32,
-                    bbox.y1 as f32,
-                    bbox.x2 as f32,
-                    bbox.y2 as f32,
-                ],
-                bbox,
-                mask: None,
-            });
+            // The table is a Vec of class names; its length fits u32 in any real model.
+            let class_id = u32::try_from(class_id).unwrap_or(u32::MAX);
+            out.push(Detection2D::ground_truth(class_id, b.bbox, None));
         }
         Ok(())
     }

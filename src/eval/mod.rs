@@ -487,20 +487,11 @@ impl Scorer {
                     e.class_name
                 ))
             })?;
-            self.dets.push(Detection2D {
-                class_id,
-                score: 1.0,
-                box_xyxy: [
-                    e.bbox.x1 as f32,
-                    e.bbox.y1 as f32,
-                    e.bbox.x2 as f32,
-                    e.bbox.y2 as f32,
-                ],
-                bbox: e.bbox,
-                mask: masks
-                    .and_then(|m| m.get(i))
-                    .map(|m| BoxMask { data: m.clone() }),
-            });
+            let mask = masks
+                .and_then(|m| m.get(i))
+                .map(|m| BoxMask { data: m.clone() });
+            self.dets
+                .push(Detection2D::ground_truth(class_id, e.bbox, mask));
         }
         Ok(())
     }

@@ -268,14 +268,7 @@ impl HdfFilter {
             prev = t;
             *count = keys.iter().filter(|&&k| k >= t).count() as u64;
         }
-        self.hist.clear();
-        self.hist.resize(bins, 0);
-        let mut above = valid as u64;
-        for (i, h) in self.hist.iter_mut().enumerate() {
-            let next = if i + 1 < bins { at_or_above[i] } else { 0 };
-            *h = above - next;
-            above = next;
-        }
+        self.hist_from_counts(&at_or_above, valid, bins);
         self.decide_or_keep_all(valid, params, lo_m, hi_m)
     }
 
@@ -310,6 +303,19 @@ impl HdfFilter {
         let bins = bin_count(hi, params.resolution);
         self.histogram(lo, hi, bins);
         self.decide_or_keep_all(valid, params, lo, hi)
+    }
+
+    /// Fills `self.hist` (`bins` bins) from `at_or_above[i]`, the readings at or above bin
+    /// `i + 1`'s first key, and `valid`, all the readings: bin `i` holds the difference.
+    fn hist_from_counts(&mut self, at_or_above: &[u64], valid: usize, bins: usize) {
+        self.hist.clear();
+        self.hist.resize(bins, 0);
+        let mut above = valid as u64;
+        for (i, h) in self.hist.iter_mut().enumerate() {
+            let next = if i + 1 < bins { at_or_above[i] } else { 0 };
+            *h = above - next;
+            above = next;
+        }
     }
 
     /// The decision on the filled histogram; with no peak, every valid pixel (in `[lo_m,
@@ -390,12 +396,7 @@ impl HdfFilter {
                     *count = count_at_or_above(&self.keys, t) as u64;
                 }
             }
-            let mut above = valid as u64;
-            for (i, h) in self.hist.iter_mut().enumerate() {
-                let next = if i + 1 < bins { at_or_above[i] } else { 0 };
-                *h = above - next;
-                above = next;
-            }
+            self.hist_from_counts(&at_or_above, valid, bins);
         } else {
             self.histogram_by_table(lo, hi, bins);
         }

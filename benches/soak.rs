@@ -15,6 +15,8 @@
 
 use std::collections::HashMap;
 use std::process::{Child, Command, Stdio};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use hdf3d::transport::client::{query, FrameSubscriber};
@@ -39,6 +41,15 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     }
     let i = ((sorted.len() - 1) as f64 * p).round() as usize;
     sorted[i.min(sorted.len() - 1)]
+}
+
+/// What the frame reader saw.
+#[derive(Default)]
+struct Seen {
+    received: u64,
+    latencies: Vec<f64>,
+    per_camera: HashMap<String, u64>,
+    after_restart: HashMap<String, u64>,
 }
 
 struct Opts {
@@ -199,9 +210,36 @@ fn main() {
         }
         let startup_s = launched.elapsed().as_secs_f64();
         assert_eq!(up.len(), o.cameras, "not every camera started within 120 s");
-        let mut per_camera: HashMap<String, u64> = HashMap::new();
-        let mut latencies: Vec<f64> = Vec::new();
-        let mut received = 0u64;
+        // Frames are read by a task of their own, so that the queries below never hold them up.
+        let sub = Arc::new(sub);
+        let restarted_flag = Arc::new(AtomicBool::new(false));
+        let reader_stop = Arc::new(AtomicBool::new(false));
+        let reader = {
+            let sub = Arc::clone(&sub);
+            let restarted = Arc::clone(&restarted_flag);
+            let stop = Arc::clone(&reader_stop);
+            tokio::spawn(async move {
+                let mut seen = Seen::default();
+                while let Some((key, payload)) = sub.recv().await {
+                    let now = std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map_or(0, |d| d.as_nanos() as u64);
+                    if let Ok(f) = hdf3d::wire::decode_frame(&payload) {
+                        seen.latencies
+                            .push(now.saturating_sub(f.publish_time_ns) as f64 / 1e6);
+                    }
+                    seen.received += 1;
+                    if restarted.load(Ordering::Relaxed) {
+                        *seen.after_restart.entry(key.clone()).or_default() += 1;
+                    }
+                    *seen.per_camera.entry(key).or_default() += 1;
+                    if stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                }
+                seen
+            })
+        };
         let started = Instant::now();
         let total = Duration::from_secs(o.seconds);
         let half = total / 2;
@@ -212,23 +250,11 @@ fn main() {
         let mut failed_queries: Vec<String> = Vec::new();
         let mut query_rounds = 0;
         let mut next_queries = Duration::from_secs(1);
-        let mut after_restart: HashMap<String, u64> = HashMap::new();
         let mut change_accepted = false;
+        // The most queries any camera reported dropped.
+        let mut queries_dropped = 0u64;
         while started.elapsed() < total {
-            let left = total.saturating_sub(started.elapsed()).min(Duration::from_millis(200));
-            if let Ok(Some((key, payload))) = tokio::time::timeout(left, sub.recv()).await {
-                let now = std::time::SystemTime::now()
-                    .duration_since(std::time::UNIX_EPOCH)
-                    .map_or(0, |d| d.as_nanos() as u64);
-                if let Ok(f) = hdf3d::wire::decode_frame(&payload) {
-                    latencies.push(now.saturating_sub(f.publish_time_ns) as f64 / 1e6);
-                }
-                received += 1;
-                *per_camera.entry(key.clone()).or_default() += 1;
-                if restarted {
-                    *after_restart.entry(key).or_default() += 1;
-                }
-            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
             let t = started.elapsed();
             if mem_start.is_none() {
                 mem_start = Some((rss_kib(daemon_pid), rss_kib(children.0[0].id())));
@@ -245,7 +271,15 @@ fn main() {
                         let q0 = Instant::now();
                         let key = format!("soak/{r}/{cam}/{what}");
                         match query(&session, &key, None, Duration::from_secs(2)).await {
-                            Ok(_) => {
+                            Ok(reply) => {
+                                if what == "status" {
+                                    queries_dropped = queries_dropped.max(
+                                        serde_json::from_str::<serde_json::Value>(&reply)
+                                            .ok()
+                                            .and_then(|v| v["queries_dropped"].as_u64())
+                                            .unwrap_or(0),
+                                    );
+                                }
                                 let ms = q0.elapsed().as_secs_f64() * 1e3;
                                 worst_query_ms = worst_query_ms.max(ms);
                                 slow_queries += usize::from(ms >= 100.0);
@@ -280,6 +314,7 @@ fn main() {
                 tokio::time::sleep(Duration::from_secs(2)).await;
                 children.0[0] = spawn_router(o.port);
                 restarted = true;
+                restarted_flag.store(true, Ordering::Relaxed);
             }
         }
         let mem_end = (rss_kib(daemon_pid), rss_kib(children.0[0].id()));
@@ -298,6 +333,18 @@ fn main() {
                 String::new()
             }
         };
+        let frames_dropped = sub.dropped();
+        // The next frame lets the reader see the stop.
+        reader_stop.store(true, Ordering::Relaxed);
+        let Seen {
+            mut latencies,
+            received,
+            per_camera,
+            after_restart,
+        } = tokio::time::timeout(Duration::from_secs(10), reader)
+            .await
+            .expect("the frame reader stops")
+            .expect("the frame reader");
         latencies.sort_by(f64::total_cmp);
         let expected = o.cameras as f64 * o.rate * o.seconds as f64;
         let resumed = ids
@@ -308,8 +355,9 @@ fn main() {
             "soak: {} cameras up in {startup_s:.1} s, at {} Hz for {} s through one router: {received} frames received \
              ({:.1} % of {expected:.0}; router down ~2 s of it), latency p50 {:.2} ms p99 {:.2} ms; \
              {query_rounds} rounds of status + config queries to every camera ({queries} queries: \
-             {slow_queries} of them 100 ms or slower, {} unanswered within 2 s), slowest answered \
-             {:.1} ms; \
+             {slow_queries} of them 100 ms or slower, {} unanswered within 2 s, at most \
+             {queries_dropped} dropped by a camera), slowest answered {:.1} ms; {frames_dropped} \
+             frames dropped by the subscriber's queue; \
              memory daemon {} -> {} KiB, router {} -> {} KiB (the router restarted half-way); \
              {resumed} of {} cameras published after the restart; change kept: {}",
             o.cameras,
@@ -336,7 +384,10 @@ fn main() {
         assert_eq!(resumed, o.cameras, "not every camera resumed after the restart");
         assert!(per_camera.len() == o.cameras, "{} cameras seen", per_camera.len());
         assert!(worst_query_ms < 100.0, "a query took {worst_query_ms:.1} ms");
-        let _ = sub.undeclare().await;
+        assert_eq!(queries_dropped, 0, "a camera dropped queries");
+        if let Ok(sub) = Arc::try_unwrap(sub) {
+            let _ = sub.undeclare().await;
+        }
         let _ = session.close().await;
     });
     let daemon = &mut children.0[1];

@@ -246,6 +246,13 @@ async fn watch(args: Args) -> anyhow::Result<()> {
             }
         }
     }
+    let dropped = subscriber.dropped();
+    if dropped > 0 {
+        eprintln!(
+            "watch: {dropped} frames dropped because this terminal fell more than {} frames behind",
+            crate::transport::client::FRAME_QUEUE
+        );
+    }
     let _ = subscriber.undeclare().await;
     let _ = session.close().await;
     Ok(())

@@ -185,6 +185,7 @@ pub async fn run_with_sources(
             classes,
             frames_in: AtomicU64::new(0),
             frames_dropped: AtomicU64::new(0),
+            queries_dropped: Arc::default(),
             finished: AtomicBool::new(false),
             stats: Mutex::new(CameraStats::default()),
         });
@@ -260,7 +261,8 @@ async fn start_cameras(
             transport::owner::OWNER_QUERY_TIMEOUT,
         )
         .await?;
-        let endpoints = CameraEndpoints::declare(session, keys, &shared.id).await?;
+        let endpoints =
+            CameraEndpoints::declare(session, keys, &shared.id, &shared.queries_dropped).await?;
         let (settings_tx, settings_rx) = watch::channel(Arc::new(compiled));
         let config_server = ConfigServer {
             shared: Arc::clone(&shared),

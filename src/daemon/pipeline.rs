@@ -38,6 +38,8 @@ pub struct CameraShared {
     pub classes: Vec<String>,
     pub frames_in: AtomicU64,
     pub frames_dropped: AtomicU64,
+    /// Queries to the camera's queryables dropped because too many were waiting.
+    pub queries_dropped: Arc<AtomicU64>,
     pub finished: AtomicBool,
     pub stats: Mutex<CameraStats>,
 }
@@ -89,6 +91,7 @@ impl CameraShared {
             frames_in: self.frames_in.load(Ordering::Relaxed),
             frames_out: s.frames_out,
             frames_dropped: self.frames_dropped.load(Ordering::Relaxed),
+            queries_dropped: self.queries_dropped.load(Ordering::Relaxed),
             frame_errors: s.frame_errors,
             frames_without_floor: s.frames_without_floor,
             detections_out: s.detections_out,
@@ -510,6 +513,7 @@ mod tests {
             classes: GroundTruthDetector::loco().class_names().to_vec(),
             frames_in: AtomicU64::new(0),
             frames_dropped: AtomicU64::new(0),
+            queries_dropped: Arc::default(),
             finished: AtomicBool::new(false),
             stats: Mutex::new(CameraStats::default()),
         });
@@ -549,6 +553,7 @@ mod tests {
             classes: Vec::new(),
             frames_in: AtomicU64::new(0),
             frames_dropped: AtomicU64::new(0),
+            queries_dropped: Arc::default(),
             finished: AtomicBool::new(false),
             stats: Mutex::new(CameraStats::default()),
         };

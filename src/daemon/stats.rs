@@ -158,6 +158,8 @@ pub struct Status {
     pub frames_in: u64,
     pub frames_out: u64,
     pub frames_dropped: u64,
+    /// Queries to this camera dropped because more were waiting than its queue holds.
+    pub queries_dropped: u64,
     pub frame_errors: u64,
     /// Frames filtered without floor removal because no floor plane was found.
     pub frames_without_floor: u64,

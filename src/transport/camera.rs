@@ -1,19 +1,22 @@
 //! One camera's Zenoh declarations, all made here: the detections publisher (protobuf,
 //! congestion control `Drop`, express), the `config` and `status` queryables (JSON replies) and
-//! the liveliness token. The daemon sees them only through [`CameraEndpoints`], sends frames
-//! with [`DetectionPublisher::put`] and answers queries with [`JsonQueryable::serve`].
+//! the liveliness token. Queries wait in a bounded queue that never blocks the session. The
+//! daemon sees them only through [`CameraEndpoints`], sends frames with
+//! [`DetectionPublisher::put`] and answers queries with [`JsonQueryable::serve`].
 
 use std::future::{Future, IntoFuture};
+use std::sync::atomic::AtomicU64;
+use std::sync::Arc;
 
 use tokio::sync::watch;
 use zenoh::bytes::Encoding;
-use zenoh::handlers::FifoChannelHandler;
 use zenoh::liveliness::LivelinessToken;
 use zenoh::qos::CongestionControl;
 use zenoh::query::{Query, Queryable};
 use zenoh::Wait;
 
 use super::keys::{CameraId, Keys};
+use super::queue;
 
 /// A Zenoh declaration that failed, naming the camera and the key.
 #[derive(Debug, thiserror::Error)]
@@ -49,8 +52,16 @@ impl DetectionPublisher {
     }
 }
 
-/// A queryable whose replies are JSON.
-pub struct JsonQueryable(Queryable<FifoChannelHandler<Query>>);
+/// How many queries one queryable holds while its answer is being made; past it the oldest is
+/// dropped (its requester gets an empty, final reply at once) and counted.
+pub const QUERY_QUEUE: usize = 64;
+
+/// A queryable whose replies are JSON. Queries reach it through a bounded queue that never
+/// blocks the session's receiving task (see [`super::queue`]).
+pub struct JsonQueryable {
+    queryable: Queryable<()>,
+    queries: queue::Reader<Query>,
+}
 
 impl JsonQueryable {
     /// Answers queries until `stop` changes or the queryable closes: `answer(payload)` gives
@@ -65,8 +76,8 @@ impl JsonQueryable {
         loop {
             tokio::select! {
                 _ = stop.changed() => break,
-                q = self.0.recv_async() => {
-                    let Ok(query) = q else { break };
+                q = self.queries.recv() => {
+                    let Some(query) = q else { break };
                     let payload = query.payload().map(|p| p.to_bytes().into_owned());
                     let result = match answer(payload) {
                         Ok(json) => query
@@ -88,7 +99,28 @@ impl JsonQueryable {
     }
 
     pub async fn undeclare(self) -> Result<(), ZenohError> {
-        self.0.undeclare().await.map_err(zenoh_err)
+        self.queryable.undeclare().await.map_err(zenoh_err)
+    }
+
+    async fn declare(
+        session: &zenoh::Session,
+        camera: &CameraId,
+        what: &'static str,
+        key: &str,
+        dropped: &Arc<AtomicU64>,
+    ) -> Result<Self, DeclareError> {
+        let (writer, queries) = queue::bounded(QUERY_QUEUE, Arc::clone(dropped));
+        let queryable = declared(
+            camera,
+            what,
+            key,
+            session
+                .declare_queryable(key.to_string())
+                .callback(move |q| writer.push(q))
+                .into_future(),
+        )
+        .await?;
+        Ok(Self { queryable, queries })
     }
 }
 
@@ -125,11 +157,13 @@ async fn declared<T, E: std::fmt::Display>(
 
 impl CameraEndpoints {
     /// Declares the camera's publisher, queryables and liveliness token, in that order (the
-    /// token last: once it is seen, the camera answers).
+    /// token last: once it is seen, the camera answers). Queries either queryable drops because
+    /// more than [`QUERY_QUEUE`] were waiting are added to `queries_dropped`.
     pub async fn declare(
         session: &zenoh::Session,
         keys: &Keys,
         camera: &CameraId,
+        queries_dropped: &Arc<AtomicU64>,
     ) -> Result<Self, DeclareError> {
         let k = keys.camera_keys(camera);
         let publisher = declared(
@@ -144,18 +178,20 @@ impl CameraEndpoints {
                 .into_future(),
         )
         .await?;
-        let config = declared(
+        let config = JsonQueryable::declare(
+            session,
             camera,
             "config queryable",
             &k.config,
-            session.declare_queryable(k.config.clone()).into_future(),
+            queries_dropped,
         )
         .await?;
-        let status = declared(
+        let status = JsonQueryable::declare(
+            session,
             camera,
             "status queryable",
             &k.status,
-            session.declare_queryable(k.status.clone()).into_future(),
+            queries_dropped,
         )
         .await?;
         let token = declared(
@@ -170,8 +206,8 @@ impl CameraEndpoints {
         .await?;
         Ok(Self {
             publisher: DetectionPublisher(publisher),
-            config: JsonQueryable(config),
-            status: JsonQueryable(status),
+            config,
+            status,
             token: Liveliness(token),
         })
     }

@@ -2,13 +2,15 @@
 //! the library): one query with its reply, and a subscriber to detection frames. Like every
 //! Zenoh declaration, they are made here.
 
+use std::sync::atomic::AtomicU64;
+use std::sync::Arc;
 use std::time::Duration;
 
-use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 
 use super::camera::ZenohError;
+use super::queue;
 
 /// Why a query got no usable reply.
 #[derive(Debug, thiserror::Error)]
@@ -65,33 +67,149 @@ pub async fn query(
     }
 }
 
-/// A subscriber to encoded detection frames.
-pub struct FrameSubscriber(Subscriber<FifoChannelHandler<Sample>>);
+/// How many received frames a [`FrameSubscriber`] holds for its reader (at 100 cameras x 10 Hz,
+/// about a quarter of a second); past it the oldest is dropped and counted.
+pub const FRAME_QUEUE: usize = 256;
+
+/// A subscriber to encoded detection frames. It never blocks the session's receiving task: a
+/// reader slower than the frames loses the oldest unread ones (latest wins, [`Self::dropped`]
+/// counts them; see [`super::queue`]).
+pub struct FrameSubscriber {
+    subscriber: Subscriber<()>,
+    queue: queue::Reader<(String, Vec<u8>)>,
+}
 
 impl FrameSubscriber {
     /// Subscribes to `keyexpr` (one camera's detections, or a wildcard such as
     /// `Keys::all_detections`).
     pub async fn declare(session: &zenoh::Session, keyexpr: &str) -> Result<Self, ZenohError> {
-        session
+        let (writer, queue) = queue::bounded(FRAME_QUEUE, Arc::new(AtomicU64::new(0)));
+        let subscriber = session
             .declare_subscriber(keyexpr.to_string())
+            .callback(move |s: Sample| {
+                writer.push((
+                    s.key_expr().to_string(),
+                    s.payload().to_bytes().into_owned(),
+                ));
+            })
             .await
-            .map(Self)
-            .map_err(|e| ZenohError(format!("subscribing to {keyexpr}: {e}")))
+            .map_err(|e| ZenohError(format!("subscribing to {keyexpr}: {e}")))?;
+        Ok(Self { subscriber, queue })
     }
 
-    /// The next sample's key and payload; `None` once the subscriber is closed.
+    /// The oldest unread sample's key and payload; `None` once the subscriber is closed and
+    /// everything received has been read.
     pub async fn recv(&self) -> Option<(String, Vec<u8>)> {
-        let s = self.0.recv_async().await.ok()?;
-        Some((
-            s.key_expr().to_string(),
-            s.payload().to_bytes().into_owned(),
-        ))
+        self.queue.recv().await
+    }
+
+    /// Frames dropped so far because the reader fell more than [`FRAME_QUEUE`] behind.
+    pub fn dropped(&self) -> u64 {
+        self.queue.dropped()
     }
 
     pub async fn undeclare(self) -> Result<(), ZenohError> {
-        self.0
+        self.subscriber
             .undeclare()
             .await
             .map_err(|e| ZenohError(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::transport::session::{open, Role, SessionOptions};
+    use zenoh::qos::CongestionControl;
+    use zenoh::Wait;
+
+    async fn within<T>(what: &str, f: impl std::future::Future<Output = T>) -> T {
+        tokio::time::timeout(Duration::from_secs(15), f)
+            .await
+            .unwrap_or_else(|_| panic!("timed out: {what}"))
+    }
+
+    /// A reader that does not keep up loses the oldest frames, counted, and never stalls the
+    /// session: a query from the same session is answered while thousands of frames wait.
+    #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+    async fn a_slow_reader_drops_the_oldest_frames_and_queries_still_answer() {
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let endpoint = format!("tcp/127.0.0.1:{port}");
+        let daemon = open(
+            &SessionOptions {
+                config_file: None,
+                listen: Some(vec![endpoint.clone()]),
+                connect: Some(vec![]),
+            },
+            Role::Daemon,
+        )
+        .await
+        .unwrap();
+        let client = open(
+            &SessionOptions {
+                config_file: None,
+                listen: None,
+                connect: Some(vec![endpoint]),
+            },
+            Role::Client,
+        )
+        .await
+        .unwrap();
+        let _queryable = daemon
+            .declare_queryable("t/status")
+            .callback(|q| {
+                let _ = q.reply(q.key_expr().clone(), "pong").wait();
+            })
+            .await
+            .unwrap();
+        let publisher = daemon
+            .declare_publisher("t/frames")
+            .congestion_control(CongestionControl::Block)
+            .await
+            .unwrap();
+        let sub = FrameSubscriber::declare(&client, "t/frames").await.unwrap();
+        // Until the subscription has reached the publisher's side.
+        within("the first frame", async {
+            loop {
+                publisher.put("warm-up").await.unwrap();
+                let got = tokio::time::timeout(Duration::from_millis(100), sub.recv()).await;
+                if let Ok(Some((_, p))) = got {
+                    assert_eq!(p, b"warm-up");
+                    break;
+                }
+            }
+        })
+        .await;
+        while tokio::time::timeout(Duration::from_millis(200), sub.recv())
+            .await
+            .is_ok()
+        {}
+        let dropped_before = sub.dropped();
+        let total = 4 * FRAME_QUEUE;
+        for i in 0..total {
+            publisher.put(i.to_string()).await.unwrap();
+        }
+        let reply = query(&client, "t/status", None, Duration::from_secs(5)).await;
+        assert_eq!(reply.unwrap(), "pong");
+        within("every frame received or dropped", async {
+            while sub.dropped() - dropped_before < (total - FRAME_QUEUE) as u64 {
+                tokio::time::sleep(Duration::from_millis(10)).await;
+            }
+        })
+        .await;
+        // The newest FRAME_QUEUE frames, in order.
+        for i in total - FRAME_QUEUE..total {
+            let (key, payload) = within("a queued frame", sub.recv()).await.unwrap();
+            assert_eq!(key, "t/frames");
+            assert_eq!(String::from_utf8(payload).unwrap(), i.to_string());
+        }
+        assert_eq!(sub.dropped() - dropped_before, (total - FRAME_QUEUE) as u64);
+        sub.undeclare().await.unwrap();
+        client.close().await.unwrap();
+        daemon.close().await.unwrap();
     }
 }

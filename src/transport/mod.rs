@@ -2,13 +2,15 @@
 //! [`keys`], nowhere else), session configuration ([`session`]: the embedded default peer,
 //! a json5 config file for client / router mode, TLS and user-password authentication), every
 //! declaration a camera makes ([`camera`]: publisher, queryables, liveliness token) and one
-//! owner per camera ([`owner`]: a camera whose liveliness token exists is not started twice), and
-//! the clients' query and subscriber ([`client`]).
+//! owner per camera ([`owner`]: a camera whose liveliness token exists is not started twice),
+//! the clients' query and subscriber ([`client`]), and the bounded, never-blocking queue between
+//! Zenoh's receiving task and our readers ([`queue`]).
 
 pub mod camera;
 pub mod client;
 pub mod keys;
 pub mod owner;
+pub mod queue;
 pub mod session;
 
 pub use camera::{

@@ -6,7 +6,7 @@
 //!            [--model M.onnx [--conf 0.001] [--iou 0.7] [--imgsz N] [--ort-library LIB]]
 //!            [--roi box|mask]
 //!            [--params FILE.toml | --resolution R --height-pct P --ignore-bg true|false]
-//!            [--pose paper|oriented] [--json OUT.json] [--dump-masks DIR]
+//!            [--pose paper|oriented|amodal] [--json OUT.json] [--dump-masks DIR]
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
 //!            [--per-instance OUT.csv] [--max-depth M] [--height-window CLASS=METRES,...]
 //!            [--min-score S] [--min-points N] [--timing]
@@ -31,7 +31,8 @@
 //! `--floor` (ours, default none = paper mode) leaves the pixels within `--floor-margin` metres
 //! of the floor plane out of the filter and the pose of the `--floor-classes` (default, as in
 //! the daemon: forklift, pallet_truck, stillage): the plane from the recording's `cam_R_w2c` /
-//! `cam_t_w2c` (world Z = 0), or a RANSAC fit per frame. With `--boxes gt --roi box` only.
+//! `cam_t_w2c` (world Z = 0), or a RANSAC fit per frame. With `--pose amodal` the same plane gives
+//! up.
 //!
 //! `--boxes model` runs the detector and adds box and mask AP@50 (`eval::detected`); `--roi mask`
 //! runs the filter on the segment model's mask inside the box, and with `--boxes gt` on the
@@ -57,6 +58,9 @@ pub enum PoseArg {
     Paper,
     /// Minimum-area rectangle of the kept points in the X-Z plane.
     Oriented,
+    /// The whole object's box, gravity-aligned (up from the floor: --floor), yaw from its
+    /// visible faces, hidden extents from the class's size prior.
+    Amodal,
 }
 
 impl From<PoseArg> for PoseMode {
@@ -64,6 +68,7 @@ impl From<PoseArg> for PoseMode {
         match p {
             PoseArg::Paper => PoseMode::Paper,
             PoseArg::Oriented => PoseMode::Oriented,
+            PoseArg::Amodal => PoseMode::Amodal,
         }
     }
 }
@@ -483,9 +488,6 @@ fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::
     use crate::eval::detected::{evaluate_detected, RoiSource};
     if config.dump_masks.is_some() || args.per_instance.is_some() {
         anyhow::bail!("--dump-masks and --per-instance work with --boxes gt --roi box only");
-    }
-    if config.settings.floor.mode != FloorMode::Off {
-        anyhow::bail!("--floor works with --boxes gt --roi box only");
     }
     let mut detector = match args.boxes {
         BoxSource::Model => {

@@ -1,16 +1,21 @@
-//! 3D IoU between an estimated box and a ground-truth box, on upright boxes: prisms along the
-//! camera Y axis over a convex footprint in the camera's X-Z plane.
+//! 3D IoU between an estimated box and a ground-truth box, gravity-aligned: both boxes are put
+//! in the evaluation's floor frame (the recording's floor from its extrinsics, else the
+//! camera's -Y as up, [`Gravity::axes`]) and compared as upright prisms over their footprints on
+//! the floor.
 //!
-//! The estimate is upright by construction (paper mode: axis-aligned; oriented mode: yawed about
-//! Y). The ground-truth box is exact when one of its axes is parallel to the camera Y axis (a
-//! level camera and an upright object); otherwise it is replaced by the prism over the convex
-//! hull of its corners' X-Z projection and their Y range, which contains it.
+//! A box that is upright in that frame (a ground-truth object standing on the floor, an amodal
+//! estimate with the same up, any box of a level camera's paper or oriented pose) is exact; a
+//! tilted one (a pitched camera's paper or oriented box, whose axes are the camera's) is replaced
+//! by the prism over the convex hull of its corners' footprint and their height range, which
+//! contains it.
 
+use crate::geometry::amodal::dot;
 use crate::geometry::oriented::convex_hull;
-use crate::geometry::{Pose3D, PoseMode};
+use crate::geometry::{Gravity, Pose3D};
 use crate::recording::model_box::GtBox3D;
 
-/// A prism along camera Y: a convex, counter-clockwise footprint `(x, z)` and a Y range, metres.
+/// A prism along the frame's up: a convex, counter-clockwise footprint `(along e1, along e2)` and
+/// a height range, metres.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UprightBox {
     pub footprint: Vec<[f64; 2]>,
@@ -19,39 +24,36 @@ pub struct UprightBox {
 }
 
 impl UprightBox {
-    /// The box of a pose estimate: paper mode is axis-aligned in the camera frame (its yaw is
-    /// reported, not applied to the box); oriented mode is the rectangle rotated by its yaw.
-    pub fn from_pose(pose: &Pose3D, mode: PoseMode) -> Self {
-        let yaw = match mode {
-            PoseMode::Paper => 0.0,
-            PoseMode::Oriented => pose.yaw_rad,
-        };
-        let (c, s) = (yaw.cos(), yaw.sin());
-        let (hl, hw) = (pose.size_m[0] / 2.0, pose.size_m[2] / 2.0);
-        let [cx, _, cz] = pose.center_m;
-        let mut corners: Vec<[f64; 2]> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
-            .iter()
-            .map(|&(a, b)| [cx + a * hl * c - b * hw * s, cz + a * hl * s + b * hw * c])
-            .collect();
-        let mut footprint = Vec::with_capacity(4);
-        convex_hull(&mut corners, &mut footprint);
+    /// The prism of camera-frame `corners` in the floor frame of `frame` (camera X and Z as
+    /// the footprint's axes when it has no heading).
+    pub fn from_corners(corners: &[[f64; 3]], frame: &Gravity) -> Self {
+        let (e1, e2) = frame.axes().unwrap_or(([1.0, 0.0, 0.0], [0.0, 0.0, 1.0]));
+        let mut flat: Vec<[f64; 2]> = corners.iter().map(|&p| [dot(p, e1), dot(p, e2)]).collect();
+        let mut footprint = Vec::with_capacity(8);
+        convex_hull(&mut flat, &mut footprint);
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &p in corners {
+            let h = dot(p, frame.up);
+            lo = lo.min(h);
+            hi = hi.max(h);
+        }
         Self {
             footprint,
-            y_min: pose.center_m[1] - pose.size_m[1] / 2.0,
-            y_max: pose.center_m[1] + pose.size_m[1] / 2.0,
+            y_min: lo,
+            y_max: hi,
         }
     }
 
-    /// The ground-truth box as an upright prism (exact for an upright box, see the module doc).
-    pub fn from_gt(gt: &GtBox3D) -> Self {
-        let mut xz: Vec<[f64; 2]> = gt.corners_m.iter().map(|p| [p[0], p[2]]).collect();
-        let mut footprint = Vec::with_capacity(8);
-        convex_hull(&mut xz, &mut footprint);
-        Self {
-            footprint,
-            y_min: gt.aabb_min_m[1],
-            y_max: gt.aabb_max_m[1],
-        }
+    /// The box of a pose estimate ([`Pose3D::corners`]: paper mode axis-aligned in the camera
+    /// frame, its yaw reported and not applied; oriented mode yawed about the camera's -Y;
+    /// amodal mode yawed about its own up).
+    pub fn from_pose(pose: &Pose3D, frame: &Gravity) -> Self {
+        Self::from_corners(&pose.corners(), frame)
+    }
+
+    /// The ground-truth box.
+    pub fn from_gt(gt: &GtBox3D, frame: &Gravity) -> Self {
+        Self::from_corners(&gt.corners_m, frame)
     }
 
     pub fn volume(&self) -> f64 {
@@ -123,20 +125,27 @@ pub fn iou(a: &UprightBox, b: &UprightBox) -> f64 {
 mod tests {
     use super::*;
 
-    fn pose(center: [f64; 3], size: [f64; 3], yaw: f64) -> Pose3D {
+    use crate::geometry::{Assumed, PoseMode, CAMERA_UP};
+
+    const CAM: Gravity = Gravity::CAMERA;
+
+    fn pose(center: [f64; 3], size: [f64; 3], yaw: f64, mode: PoseMode) -> Pose3D {
         Pose3D {
             center_m: center,
             size_m: size,
             yaw_rad: yaw,
             points: 1,
+            up: CAMERA_UP,
+            assumed: Assumed::default(),
+            mode,
         }
     }
 
     #[test]
     fn identical_boxes_have_iou_one() {
         let a = UprightBox::from_pose(
-            &pose([0.0, 0.0, 3.0], [1.0, 0.5, 2.0], 0.4),
-            PoseMode::Oriented,
+            &pose([0.0, 0.0, 3.0], [1.0, 0.5, 2.0], 0.4, PoseMode::Oriented),
+            &CAM,
         );
         assert!((iou(&a, &a) - 1.0).abs() < 1e-12);
         assert!((a.volume() - 1.0).abs() < 1e-12);
@@ -145,18 +154,18 @@ mod tests {
     #[test]
     fn half_overlap_along_x() {
         let a = UprightBox::from_pose(
-            &pose([0.0, 0.0, 3.0], [2.0, 1.0, 1.0], 0.0),
-            PoseMode::Paper,
+            &pose([0.0, 0.0, 3.0], [2.0, 1.0, 1.0], 0.0, PoseMode::Paper),
+            &CAM,
         );
         let b = UprightBox::from_pose(
-            &pose([1.0, 0.0, 3.0], [2.0, 1.0, 1.0], 0.0),
-            PoseMode::Paper,
+            &pose([1.0, 0.0, 3.0], [2.0, 1.0, 1.0], 0.0, PoseMode::Paper),
+            &CAM,
         );
         // Intersection 1, union 3.
         assert!((iou(&a, &b) - 1.0 / 3.0).abs() < 1e-12);
         let c = UprightBox::from_pose(
-            &pose([0.0, 5.0, 3.0], [2.0, 1.0, 1.0], 0.0),
-            PoseMode::Paper,
+            &pose([0.0, 5.0, 3.0], [2.0, 1.0, 1.0], 0.0, PoseMode::Paper),
+            &CAM,
         );
         assert_eq!(iou(&a, &c), 0.0);
     }
@@ -169,11 +178,15 @@ mod tests {
                 [0.0, 0.0, 0.0],
                 [1.0, 1.0, 1.0],
                 std::f64::consts::FRAC_PI_4,
+                PoseMode::Oriented,
             ),
-            PoseMode::Oriented,
+            &CAM,
         );
         let s = 2f64.sqrt();
-        let b = UprightBox::from_pose(&pose([0.0, 0.0, 0.0], [s, 1.0, s], 0.0), PoseMode::Paper);
+        let b = UprightBox::from_pose(
+            &pose([0.0, 0.0, 0.0], [s, 1.0, s], 0.0, PoseMode::Paper),
+            &CAM,
+        );
         assert!((iou(&a, &b) - 0.5).abs() < 1e-12, "{}", iou(&a, &b));
     }
 
@@ -196,11 +209,11 @@ mod tests {
                 cam_t_m2c_mm: [0.0, 0.0, 3000.0],
             },
         );
-        let g = UprightBox::from_gt(&gt);
+        let g = UprightBox::from_gt(&gt, &CAM);
         assert!((g.volume() - 0.08).abs() < 1e-12);
         let est = UprightBox::from_pose(
-            &pose([0.0, 0.0, 3.0], [1.0, 0.2, 0.4], yaw),
-            PoseMode::Oriented,
+            &pose([0.0, 0.0, 3.0], [1.0, 0.2, 0.4], yaw, PoseMode::Oriented),
+            &CAM,
         );
         assert!((iou(&g, &est) - 1.0).abs() < 1e-9);
     }

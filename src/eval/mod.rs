@@ -23,9 +23,14 @@
 //! - the ground-truth centre is the centre of the model box of `models_info.json` placed by
 //!   `cam_R_m2c` / `cam_t_m2c`; without `models_info.json` the model origin (`cam_t_m2c`) stands
 //!   in for it ([`GtCentre::ModelOrigin`], reported) and there is no 3D IoU;
-//! - yaw: ground truth is the direction of the model's X axis in the camera's X-Z plane,
-//!   `atan2(R[2][0], R[0][0])` ([`crate::recording::model_box::gt_yaw_rad`]); the error is the
-//!   absolute difference folded modulo 180 degrees, so it lies in `[0, 90]`;
+//! - the evaluation's floor frame is the recording's floor (from its extrinsics), else the
+//!   camera's -Y as up ([`crate::geometry::Gravity`]); for a level camera it is the camera's
+//!   X-Z plane;
+//! - yaw: ground truth is the direction of the model's X axis (`R`'s first column) on that
+//!   floor, the estimate's that of [`Pose3D::yaw_direction`]; the error is the absolute
+//!   difference folded modulo 180 degrees, so it lies in `[0, 90]`;
+//! - 3D IoU: gravity-aligned, both boxes as prisms over their footprints on that floor
+//!   ([`iou3d`]);
 //! - overall numbers pool every instance (not a mean of class means).
 //!
 //! With a real detector instead of ground-truth boxes, a per-frame hook ([`for_each_gt_frame`]'s
@@ -39,15 +44,16 @@ use serde::Serialize;
 use crate::detections::{BoxMask, Detection2D, Detection3D};
 use crate::detector::ground_truth::GroundTruthDetector;
 use crate::frame::CameraFrame;
+use crate::geometry::amodal::dot;
 use crate::geometry::floor::RansacParams;
 use crate::geometry::oriented::normalize_half_turn;
-use crate::geometry::{Intrinsics, Pose3D, PoseMode};
+use crate::geometry::{Gravity, Intrinsics, Pose3D};
 use crate::hdf::HdfDecision;
 use crate::image::PixelBox;
 use crate::perception::{
     BoxResult, ChangeError, Compiled, FloorMode, FrameReport, Perception, PerceptionError, Settings,
 };
-use crate::recording::model_box::{gt_box, gt_yaw_rad, GtBox3D};
+use crate::recording::model_box::{gt_box, GtBox3D};
 use crate::recording::{bop_id, Dataset, RecordingError};
 
 pub(crate) mod ap;
@@ -162,8 +168,8 @@ pub struct GtEntry<'a> {
     pub centre_m: [f64; 3],
     /// The ground-truth 3D box, when `models_info.json` has the model.
     pub box3d: Option<GtBox3D>,
-    /// Ground-truth yaw about camera Y, radians, when defined.
-    pub yaw_rad: Option<f64>,
+    /// The model's X axis in the camera frame (the ground-truth yaw's direction).
+    pub x_axis: [f64; 3],
 }
 
 /// One frame with its evaluable ground truth.
@@ -305,7 +311,10 @@ pub fn for_each_gt_frame(
                     mask_pixels: mask.iter().filter(|&&m| m != 0).count() as u64,
                     centre_m,
                     box3d,
-                    yaw_rad: gt_yaw_rad(&inst.pose),
+                    x_axis: {
+                        let r = &inst.pose.cam_r_m2c;
+                        [r[0], r[3], r[6]]
+                    },
                 });
             }
             stats.frames += 1;
@@ -365,7 +374,8 @@ impl InstanceResult {
     }
 
     /// Scores one box the perception core filtered against its ground-truth instance.
-    fn score(entry: &GtEntry<'_>, b: &BoxResult<'_>, width: usize, mode: PoseMode) -> Self {
+    /// `frame` is the evaluation's floor frame.
+    fn score(entry: &GtEntry<'_>, b: &BoxResult<'_>, width: usize, frame: &Gravity) -> Self {
         let (mut kept, mut overlap) = (0u64, 0u64);
         let gt = entry.mask;
         b.for_each_kept(|u, v| {
@@ -385,14 +395,15 @@ impl InstanceResult {
                 .sum();
             d.sqrt()
         });
-        let yaw_error_deg = match (pose, entry.yaw_rad) {
-            (Some(p), Some(g)) => Some(normalize_half_turn(p.yaw_rad - g).abs().to_degrees()),
+        let yaw_error_deg = match (pose, yaw_on_floor(entry.x_axis, frame)) {
+            (Some(p), Some(g)) => yaw_on_floor(p.yaw_direction(), frame)
+                .map(|e| normalize_half_turn(e - g).abs().to_degrees()),
             _ => None,
         };
         let iou_3d = match (pose, &entry.box3d) {
             (Some(p), Some(g)) => Some(iou3d::iou(
-                &iou3d::UprightBox::from_pose(&p, mode),
-                &iou3d::UprightBox::from_gt(g),
+                &iou3d::UprightBox::from_pose(&p, frame),
+                &iou3d::UprightBox::from_gt(g, frame),
             )),
             _ => None,
         };
@@ -408,6 +419,14 @@ impl InstanceResult {
             iou_3d,
         }
     }
+}
+
+/// The angle of camera-frame direction `d` on the floor of `frame`, from `e1` towards `e2`;
+/// `None` when it points along up (or the frame has no heading).
+fn yaw_on_floor(d: [f64; 3], frame: &Gravity) -> Option<f64> {
+    let (e1, e2) = frame.axes()?;
+    let (x, y) = (dot(d, e1), dot(d, e2));
+    (x.hypot(y) > 1e-6).then(|| y.atan2(x))
 }
 
 /// Time spent in the perception core (`hdf3d eval --timing`): no file reads, no decoding, no
@@ -514,7 +533,11 @@ impl Scorer {
         mut on_box: impl FnMut(usize, InstanceResult),
     ) -> Result<&[Detection3D], EvalError> {
         let width = gf.frame.depth.width;
-        let mode = config.settings().pose;
+        let floor_frame = gf
+            .frame
+            .floor_from_extrinsics
+            .as_ref()
+            .map_or(Gravity::CAMERA, Gravity::from_floor);
         let mut scoring = std::time::Duration::ZERO;
         let mut dump_err = None;
         let mask = &mut self.mask;
@@ -526,7 +549,7 @@ impl Scorer {
                     return;
                 };
                 let t = std::time::Instant::now();
-                let r = InstanceResult::score(entry, b, width, mode);
+                let r = InstanceResult::score(entry, b, width, &floor_frame);
                 if let (Some(dir), None) = (dump, &dump_err) {
                     mask.clear();
                     mask.resize(gf.frame.depth.len(), 0);

@@ -2,6 +2,7 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use super::*;
+use crate::geometry::PoseMode;
 use crate::hdf::HdfParams;
 use crate::image::RgbImage;
 use crate::recording::writer::{mask_box_and_count, DatasetWriter, FrameToWrite, InstanceToWrite};

@@ -7,6 +7,8 @@
 //!   Point I (leftmost) and Point II (closest);
 //! - [`PoseMode::Oriented`]: ours, yaw and extents from the minimum-area rectangle of the kept
 //!   points in the camera's X-Z plane;
+//! - [`PoseMode::Amodal`]: ours, the whole object's gravity-aligned box, yaw from its visible
+//!   faces and the extents it hides from the class's size prior ([`amodal`]);
 //!
 //! and the floor plane and floor mask of the floor-removal option ([`floor`], ours, off by
 //! default), and the height window for stacked objects ([`stack`], ours, off by default).
@@ -19,6 +21,9 @@ use std::ops::RangeInclusive;
 
 use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, Roi};
 
+pub use amodal::{Assumed, Gravity, SizePrior, CAMERA_UP};
+
+pub mod amodal;
 pub mod floor;
 pub(crate) mod oriented;
 pub mod stack;
@@ -134,6 +139,9 @@ pub enum PoseMode {
     Paper,
     /// Minimum-area rectangle of the kept points in the X-Z plane.
     Oriented,
+    /// The whole object's box, gravity-aligned, from its visible faces and the class's size
+    /// prior ([`amodal`]).
+    Amodal,
 }
 
 /// A 3D box estimate in the camera frame.
@@ -142,12 +150,85 @@ pub struct Pose3D {
     /// Box centre, metres, camera frame.
     pub center_m: [f64; 3],
     /// Box extent along its own axes, metres. In paper mode the axes are the camera's; in
-    /// oriented mode X and Z are the rectangle's axes (X along the yaw direction).
+    /// oriented and amodal mode `[length, height, width]`: along the yaw direction, along
+    /// `up`, and across.
     pub size_m: [f64; 3],
-    /// Rotation about the camera Y axis, radians.
+    /// Rotation about `up`, radians: in paper and oriented mode about the camera's -Y axis
+    /// (`atan2(dz, dx)` of the box's X axis), in amodal mode from the floor frame's `e1` towards
+    /// `e2` ([`Gravity::axes`]; the same angle for a level camera).
     pub yaw_rad: f64,
     /// Number of kept points the estimate used.
     pub points: usize,
+    /// The box's vertical axis, camera frame: [`CAMERA_UP`] in paper and oriented mode, the
+    /// floor's normal in amodal mode when a floor is known.
+    pub up: [f64; 3],
+    /// The extents taken from the class's prior rather than measured (amodal mode only).
+    pub assumed: Assumed,
+    /// The mode that made it.
+    pub mode: PoseMode,
+}
+
+impl Pose3D {
+    /// The direction of the box's length axis (size X), camera frame, for the mode that made
+    /// it ([`Self::mode`]; paper mode's box is axis-aligned: its yaw is reported, not applied to the box).
+    pub fn length_axis(&self) -> [f64; 3] {
+        match self.mode {
+            PoseMode::Paper => [1.0, 0.0, 0.0],
+            PoseMode::Oriented => [self.yaw_rad.cos(), 0.0, self.yaw_rad.sin()],
+            PoseMode::Amodal => {
+                let g = Gravity {
+                    up: self.up,
+                    offset_m: None,
+                };
+                amodal::yaw_direction(&g, self.yaw_rad).unwrap_or([1.0, 0.0, 0.0])
+            }
+        }
+    }
+
+    /// The direction the yaw points, camera frame: `(cos, 0, sin)` of the yaw about the
+    /// camera's -Y in paper and oriented mode (in paper mode Point I to Point II), the length
+    /// axis in amodal mode.
+    pub fn yaw_direction(&self) -> [f64; 3] {
+        match self.mode {
+            PoseMode::Paper | PoseMode::Oriented => [self.yaw_rad.cos(), 0.0, self.yaw_rad.sin()],
+            PoseMode::Amodal => self.length_axis(),
+        }
+    }
+
+    /// The box's 8 corners, camera frame (corner `i` takes the far side of axis `a`, in
+    /// length / height / width order, when bit `a` of `i` is set).
+    pub fn corners(&self) -> [[f64; 3]; 8] {
+        let mode = self.mode;
+        let ax = self.length_axis();
+        let up = match mode {
+            PoseMode::Paper | PoseMode::Oriented => CAMERA_UP,
+            PoseMode::Amodal => self.up,
+        };
+        // Paper mode's second axis is camera Y (down) and third camera Z; the others are up
+        // and `length x up`, so the box is the same one either way round.
+        let (a1, a2) = match mode {
+            PoseMode::Paper => ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]),
+            _ => (
+                up,
+                [
+                    ax[1] * up[2] - ax[2] * up[1],
+                    ax[2] * up[0] - ax[0] * up[2],
+                    ax[0] * up[1] - ax[1] * up[0],
+                ],
+            ),
+        };
+        let mut out = [[0.0; 3]; 8];
+        for (i, c) in out.iter_mut().enumerate() {
+            let s = |bit: usize, k: usize| {
+                (if i >> bit & 1 == 1 { 0.5 } else { -0.5 }) * self.size_m[k]
+            };
+            let (s0, s1, s2) = (s(0, 0), s(1, 1), s(2, 2));
+            for d in 0..3 {
+                c[d] = self.center_m[d] + s0 * ax[d] + s1 * a1[d] + s2 * a2[d];
+            }
+        }
+        out
+    }
 }
 
 /// Reusable pose state: the per-row and per-column extremes of the kept depth keys, and the
@@ -158,6 +239,26 @@ pub struct PoseEstimator {
     ext32: Extremes<u32>,
     xz: Vec<[f64; 2]>,
     hull: Vec<[f64; 2]>,
+    points: Vec<[f64; 3]>,
+    open: Vec<i8>,
+    amodal: amodal::Scratch,
+}
+
+/// What the amodal pose needs beyond the kept pixels: the up direction (and floor) and the
+/// class's size prior (`None`: every extent measured).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AmodalContext<'a> {
+    pub gravity: Gravity,
+    pub prior: Option<&'a SizePrior>,
+}
+
+impl Default for AmodalContext<'_> {
+    fn default() -> Self {
+        Self {
+            gravity: Gravity::CAMERA,
+            prior: None,
+        }
+    }
 }
 
 /// Per box row and column: the smallest and largest kept key (`MAX` / `0` where none is kept).
@@ -269,7 +370,8 @@ impl PoseEstimator {
     }
 
     /// Estimates the pose of the pixels of `roi` whose depth lies in `kept` (the filter's
-    /// decision). `None` when no pixel is kept, or the intrinsics cannot back-project.
+    /// decision). `None` when no pixel is kept, or the intrinsics cannot back-project. Amodal
+    /// mode uses the camera's -Y as up and no size prior ([`Self::estimate_with`] gives them).
     pub fn estimate(
         &mut self,
         depth: &DepthImage,
@@ -278,11 +380,31 @@ impl PoseEstimator {
         intrinsics: &Intrinsics,
         mode: PoseMode,
     ) -> Option<Pose3D> {
+        self.estimate_with(
+            depth,
+            roi,
+            kept,
+            intrinsics,
+            mode,
+            &AmodalContext::default(),
+        )
+    }
+
+    /// [`Self::estimate`], with the amodal mode's gravity and size prior.
+    pub fn estimate_with(
+        &mut self,
+        depth: &DepthImage,
+        roi: &Roi<'_>,
+        kept: &DepthRange,
+        intrinsics: &Intrinsics,
+        mode: PoseMode,
+        amodal: &AmodalContext<'_>,
+    ) -> Option<Pose3D> {
         if !intrinsics.is_valid() || roi.check(depth.width, depth.height).is_err() {
             return None;
         }
         with_depth_view!(depth, |view| self
-            .estimate_view(&view, roi, kept, intrinsics, mode))
+            .estimate_view(&view, roi, kept, intrinsics, mode, amodal))
     }
 
     fn estimate_view<P: PosePixel>(
@@ -292,16 +414,97 @@ impl PoseEstimator {
         kept: &DepthRange,
         k: &Intrinsics,
         mode: PoseMode,
+        amodal: &AmodalContext<'_>,
     ) -> Option<Pose3D> {
         let keys = view.key_range(kept)?;
         let mut ext = std::mem::take(P::extremes(self));
         let points = ext.fill(view, roi, &keys);
-        let pose = (points > 0).then(|| match mode {
-            PoseMode::Paper => paper_pose(view, roi, &keys, &ext, k, points),
-            PoseMode::Oriented => self.oriented_pose(view, roi, &ext, k, points),
-        });
+        let pose = if points == 0 {
+            None
+        } else {
+            match mode {
+                PoseMode::Paper => Some(paper_pose(view, roi, &keys, &ext, k, points)),
+                PoseMode::Oriented => Some(self.oriented_pose(view, roi, &ext, k, points)),
+                PoseMode::Amodal => self.amodal_pose(view, roi, &keys, k, points, amodal),
+            }
+        };
         *P::extremes(self) = ext;
         pose
+    }
+
+    /// Ours: the amodal box ([`amodal::fit`]) of the kept points, read on a pixel grid coarse
+    /// enough for at most [`amodal::MAX_POINTS`] of them.
+    fn amodal_pose<P: Pixel>(
+        &mut self,
+        view: &DepthView<'_, P>,
+        roi: &Roi<'_>,
+        keys: &RangeInclusive<P::Key>,
+        k: &Intrinsics,
+        points: usize,
+        ctx: &AmodalContext<'_>,
+    ) -> Option<Pose3D> {
+        let stride = ((points as f64 / amodal::MAX_POINTS as f64).sqrt().ceil() as usize).max(1);
+        let (lo, hi) = (*keys.start(), *keys.end());
+        let b = roi.bbox;
+        let w = view.width;
+        let kept_at = |u: usize, v: usize| -> bool {
+            let key = view.data[v * w + u].key();
+            let inside = b.x1 <= u && u <= b.x2 && b.y1 <= v && v <= b.y2;
+            let m = inside
+                && roi
+                    .mask
+                    .is_none_or(|m| m[(v - b.y1) * b.width() + (u - b.x1)] != 0);
+            m && lo <= key && key <= hi
+        };
+        // A neighbour this far away decides whether a point is where the object is cut off.
+        let reach = stride.max(2);
+        self.points.clear();
+        self.open.clear();
+        let (pts, open) = (&mut self.points, &mut self.open);
+        roi.for_each_row(view, |v, row, mask| {
+            if !(v - b.y1).is_multiple_of(stride) {
+                return;
+            }
+            let y = (v as f64 - k.cy) / k.fy;
+            for i in (0..row.len()).step_by(stride) {
+                let key = row[i].key();
+                if !(mask.is_none_or(|m| m[i] != 0) && lo <= key && key <= hi) {
+                    continue;
+                }
+                let u = b.x1 + i;
+                let z = view.metres(key);
+                let x = (u as f64 - k.cx) / k.fx;
+                pts.push([x * z, y * z, z]);
+                // Cut off sideways (what makes a horizontal extent unknown): a left or right
+                // neighbour beyond the image, or not kept and nearer (an occluder in front of
+                // the object). Cut off above or below says nothing of the footprint.
+                let nearer = |nu: usize, nv: usize| {
+                    !kept_at(nu, nv) && {
+                        let nk = view.data[nv * w + nu].key();
+                        nk != P::NO_READING && view.metres(nk) < z - amodal::OCCLUDER_GAP_M
+                    }
+                };
+                let left = u < reach || nearer(u - reach, v);
+                let right = u + reach >= w || nearer(u + reach, v);
+                open.push(i8::from(right) - i8::from(left));
+            }
+        });
+        let fitted = amodal::fit(
+            &self.points,
+            &self.open,
+            &ctx.gravity,
+            ctx.prior,
+            &mut self.amodal,
+        )?;
+        Some(Pose3D {
+            center_m: amodal::to_camera(&ctx.gravity, fitted.center)?,
+            size_m: fitted.size,
+            yaw_rad: fitted.yaw_rad,
+            points,
+            up: ctx.gravity.up,
+            assumed: fitted.assumed,
+            mode: PoseMode::Amodal,
+        })
     }
 
     /// Ours: yaw and the X-Z extents from the minimum-area rectangle of the kept points seen
@@ -331,6 +534,9 @@ impl PoseEstimator {
             size_m: [rect.length, max_y - min_y, rect.width],
             yaw_rad: rect.yaw_rad,
             points,
+            up: CAMERA_UP,
+            assumed: Assumed::default(),
+            mode: PoseMode::Oriented,
         }
     }
 }
@@ -438,6 +644,9 @@ fn paper_pose<P: Pixel>(
         size_m: [max_xn / k.fx - min_xn / k.fx, max_y - min_y, max_z - min_z],
         yaw_rad: (min_z - z1).atan2(x2 - x1),
         points,
+        up: CAMERA_UP,
+        assumed: Assumed::default(),
+        mode: PoseMode::Paper,
     }
 }
 

@@ -306,6 +306,9 @@ fn naive_paper_pose(
         size_m: [0, 1, 2].map(|a| max[a] - min[a]),
         yaw_rad: (close[1] - left[1]).atan2(close[0] - left[0]),
         points,
+        up: crate::geometry::CAMERA_UP,
+        assumed: crate::geometry::Assumed::default(),
+        mode: crate::geometry::PoseMode::Paper,
     })
 }
 

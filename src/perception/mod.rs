@@ -17,7 +17,7 @@ use crate::detections::{Detection2D, Detection3D};
 use crate::frame::CameraFrame;
 use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
 use crate::geometry::stack::HeightWindow;
-use crate::geometry::{Intrinsics, Pose3D, PoseEstimator};
+use crate::geometry::{AmodalContext, Gravity, Intrinsics, Pose3D, PoseEstimator, SizePrior};
 use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
 use crate::image::{with_depth_view, DepthImage, PixelBox, Roi};
 
@@ -91,6 +91,8 @@ struct ClassPlan {
     params: HdfParams,
     floor: bool,
     window_m: Option<f64>,
+    /// The class's size prior for the amodal pose.
+    prior: Option<SizePrior>,
 }
 
 /// [`Settings`] compiled for one class table: validated against it, and turned into one
@@ -118,6 +120,7 @@ impl Compiled {
                 params: *settings.params_for(name),
                 floor: floor.applies_to(name),
                 window_m: settings.height_windows.get(name).copied(),
+                prior: settings.sizes.get(name).copied(),
             })
             .collect();
         let mounting = match floor.mode {
@@ -214,26 +217,41 @@ impl BoxResult<'_> {
 struct FloorCache {
     fitter: FloorFitter,
     mask: Vec<u8>,
-    /// `Some(found)` once computed for the current frame.
-    state: Option<bool>,
+    /// `Some(plane)` once the plane is looked for in the current frame.
+    plane: Option<Option<FloorPlane>>,
+    /// Whether `mask` is the current frame's.
+    masked: bool,
 }
 
 impl FloorCache {
-    fn get(&mut self, frame: &CameraFrame, k: &Intrinsics, c: &Compiled) -> Option<&[u8]> {
-        if self.state.is_none() {
-            let plane = match c.settings.floor.mode {
+    /// Forgets the last frame's plane and mask.
+    fn reset(&mut self) {
+        self.plane = None;
+        self.masked = false;
+    }
+
+    /// The current frame's floor plane from the settings' source, looked for once a frame.
+    fn plane(&mut self, frame: &CameraFrame, k: &Intrinsics, c: &Compiled) -> Option<FloorPlane> {
+        *self
+            .plane
+            .get_or_insert_with(|| match c.settings.floor.mode {
                 FloorMode::Off => None,
                 FloorMode::Mounting => c.mounting,
                 FloorMode::Extrinsics => frame.floor_from_extrinsics,
                 FloorMode::Ransac => self.fitter.fit(&frame.depth, k, &c.ransac),
-            };
+            })
+    }
+
+    /// The current frame's floor mask, computed once a frame.
+    fn get(&mut self, frame: &CameraFrame, k: &Intrinsics, c: &Compiled) -> Option<&[u8]> {
+        let plane = self.plane(frame, k, c)?;
+        if !self.masked {
             let margin = c.settings.floor.margin_m;
-            let found =
-                plane.map(|p| write_floor_mask(&frame.depth, k, &p, margin, &mut self.mask));
-            tracing::trace!(seq = frame.seq, floor_px = ?found, "floor");
-            self.state = Some(found.is_some());
+            let px = write_floor_mask(&frame.depth, k, &plane, margin, &mut self.mask);
+            tracing::trace!(seq = frame.seq, floor_px = px, "floor");
+            self.masked = true;
         }
-        (self.state == Some(true)).then_some(&self.mask[..])
+        Some(&self.mask[..])
     }
 }
 
@@ -282,7 +300,8 @@ impl Perception {
         let depth = &frame.depth;
         let min_points = s.min_points.max(settings::MIN_POINTS);
         let mut report = FrameReport::default();
-        self.floor.state = None;
+        self.floor.reset();
+        let amodal = s.pose == crate::geometry::PoseMode::Amodal;
         for (index, d) in detections.iter().enumerate() {
             if d.score < s.min_score {
                 continue;
@@ -313,7 +332,19 @@ impl Perception {
                 }
             }
             let t1 = Instant::now();
-            let pose = kept.and_then(|r| self.pose.estimate(depth, &roi, &r, &k, s.pose));
+            let ctx = if amodal {
+                AmodalContext {
+                    gravity: self
+                        .floor
+                        .plane(frame, &k, config)
+                        .map_or(Gravity::CAMERA, |p| Gravity::from_floor(&p)),
+                    prior: plan.prior.as_ref(),
+                }
+            } else {
+                AmodalContext::default()
+            };
+            let pose =
+                kept.and_then(|r| self.pose.estimate_with(depth, &roi, &r, &k, s.pose, &ctx));
             let t2 = Instant::now();
             report.boxes += 1;
             report.box_pixels += d.bbox.area();

@@ -10,7 +10,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::geometry::PoseMode;
+use crate::geometry::{PoseMode, SizePrior};
 use crate::hdf::{HdfParams, ParamsError};
 use crate::num::{json_kind, Shown};
 
@@ -18,7 +18,7 @@ use crate::num::{json_kind, Shown};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Settings {
-    /// How the 3D box and yaw are estimated: `paper` or `oriented`.
+    /// How the 3D box and yaw are estimated: `paper`, `oriented` or `amodal`.
     #[serde(default)]
     pub pose: PoseMode,
     /// 2D detections scoring below this are dropped, in [0, 1].
@@ -41,6 +41,20 @@ pub struct Settings {
     /// that holds the most of them ([`crate::geometry::stack`]).
     #[serde(default)]
     pub height_windows: BTreeMap<String, f64>,
+    /// Size priors by class name for the amodal pose: `[smallest, typical, largest]` metres for
+    /// `length_m`, `width_m`, `height_m`, and `on_floor` ([`SizePrior`]). Defaults: the LOCO
+    /// classes' standard objects ([`crate::geometry::amodal::default_priors`]); an entry given
+    /// replaces the class's default.
+    #[serde(default = "default_sizes")]
+    pub sizes: BTreeMap<String, SizePrior>,
+}
+
+/// The default size priors, by class name.
+pub fn default_sizes() -> BTreeMap<String, SizePrior> {
+    crate::geometry::amodal::default_priors()
+        .into_iter()
+        .map(|(name, p)| (name.to_string(), p))
+        .collect()
 }
 
 /// Where the floor plane comes from, for [`FloorSettings`].
@@ -172,6 +186,7 @@ impl Default for Settings {
             classes: BTreeMap::new(),
             floor: FloorSettings::default(),
             height_windows: BTreeMap::new(),
+            sizes: default_sizes(),
         }
     }
 }
@@ -228,6 +243,17 @@ impl Settings {
                     format!("must be in (0, 100] metres, got {}", Shown(m)),
                 ));
             }
+        }
+        let defaults = default_sizes();
+        for (class, prior) in &self.sizes {
+            // The default table names LOCO classes another detector may not have.
+            if defaults.get(class) != Some(prior) {
+                known_class(class, class_names)
+                    .map_err(|reason| change_err(format!("sizes.{class}"), reason))?;
+            }
+            prior
+                .validate()
+                .map_err(|(axis, reason)| change_err(format!("sizes.{class}.{axis}"), reason))?;
         }
         if self.min_points < MIN_POINTS {
             return Err(change_err(
@@ -312,8 +338,9 @@ fn merge(
                         "classes" => {
                             t.insert(k.clone(), default_params.clone());
                         }
-                        // A new class's window: taken as given (checked by `validate`).
-                        "height_windows" => {
+                        // A new class's window or size prior: taken as given (checked by
+                        // `validate`).
+                        "height_windows" | "sizes" => {
                             t.insert(k.clone(), v.clone());
                         }
                         _ => return Err(change_err(p, "unknown field")),

@@ -8,7 +8,7 @@
 use prost::Message;
 
 use crate::detections::{Detection3D, DetectionFrame};
-use crate::geometry::Pose3D;
+use crate::geometry::{Assumed, Pose3D, PoseMode, CAMERA_UP};
 use crate::image::PixelBox;
 
 /// Generated `hdf3d.v1` messages.
@@ -18,16 +18,29 @@ pub mod v1 {
 
 /// Most bytes one detection takes inside a `DetectionFrame` (its tag, length and body), reached
 /// by the largest values in range: tag 1 + length 1 + class 2+1 + score 2+1 + box 8+2 +
-/// centre 9+2 + size 9+2 + yaw 2+1 + points 3+1.
-pub const MAX_DETECTION_BYTES: usize = 47;
+/// centre 9+2 + size 9+2 + yaw 2+1 + points 2+1 + flags 1+1.
+pub const MAX_DETECTION_BYTES: usize = 48;
 /// Largest class id, pixel coordinate: two-byte varints.
 pub const MAX_CLASS_ID: u32 = (1 << 14) - 1;
 pub const MAX_PIXEL: usize = (1 << 14) - 1;
 /// Largest |centre| coordinate in millimetres: a three-byte zig-zag varint.
 pub const MAX_CENTER_MM: i64 = (1 << 20) - 1;
-/// Largest size in millimetres, and the saturation point of the point count: three-byte varints.
+/// Largest size in millimetres: a three-byte varint.
 pub const MAX_SIZE_MM: i64 = (1 << 21) - 1;
-pub const MAX_POINT_COUNT: u32 = (1 << 21) - 1;
+/// The saturation point of the point count: a two-byte varint.
+pub const MAX_POINT_COUNT: u32 = (1 << 14) - 1;
+/// Units of the frame's up vector per 1.0.
+pub const UP_SCALE: f64 = 10_000.0;
+/// `flags` bits 3-4: the pose mode.
+const MODE_SHIFT: u32 = 3;
+
+fn mode_bits(mode: PoseMode) -> u32 {
+    match mode {
+        PoseMode::Paper => 0,
+        PoseMode::Oriented => 1,
+        PoseMode::Amodal => 2,
+    }
+}
 /// The yaw range in milliradians: `round(pi * 1000)`.
 pub const MAX_YAW_MRAD: i32 = 3142;
 /// Score units per 1.0.
@@ -170,7 +183,55 @@ pub fn detection_to_wire(d: &Detection3D, out: &mut v1::Detection3D) -> Result<(
     out.point_count = u32::try_from(p.points)
         .unwrap_or(u32::MAX)
         .min(MAX_POINT_COUNT);
+    let assumed = if p.mode == PoseMode::Amodal {
+        p.assumed.bits()
+    } else {
+        0
+    };
+    out.flags = assumed | mode_bits(p.mode) << MODE_SHIFT;
     Ok(())
+}
+
+/// The frame's up vector on the wire: that of its first amodal box (all of a frame's amodal
+/// boxes share the frame's floor), empty when it has none.
+fn up_to_wire(frame: &DetectionFrame, out: &mut Vec<i32>) -> Result<(), WireError> {
+    out.clear();
+    if let Some(d) = frame
+        .detections
+        .iter()
+        .find(|d| d.pose.mode == PoseMode::Amodal)
+    {
+        for &c in &d.pose.up {
+            let v = in_range(
+                "up",
+                (finite("up", c)? * UP_SCALE).round(),
+                -UP_SCALE,
+                UP_SCALE,
+            )?;
+            // Within +-10000 after the check.
+            out.push(v as i32);
+        }
+    }
+    Ok(())
+}
+
+/// The up vector of a wire frame's amodal boxes.
+fn up_from_wire(up_e4: &[i32]) -> Result<[f64; 3], WireError> {
+    if up_e4.is_empty() {
+        return Ok(CAMERA_UP);
+    }
+    let up = exactly::<3, i32>("up_e4", up_e4)?;
+    let up = up.map(|v| f64::from(v) / UP_SCALE);
+    let n = (up[0] * up[0] + up[1] * up[1] + up[2] * up[2]).sqrt();
+    if !(0.99..=1.01).contains(&n) {
+        return Err(WireError::OutOfRange {
+            field: "up_e4",
+            value: n,
+            min: 0.99,
+            max: 1.01,
+        });
+    }
+    Ok(up.map(|c| c / n))
 }
 
 fn exactly<const N: usize, T: Copy + Default>(
@@ -189,8 +250,9 @@ fn exactly<const N: usize, T: Copy + Default>(
     Ok(out)
 }
 
-/// Converts a wire detection back into domain units (metres, radians, score in `[0, 1]`).
-pub fn detection_from_wire(w: &v1::Detection3D) -> Result<Detection3D, WireError> {
+/// Converts a wire detection back into domain units (metres, radians, score in `[0, 1]`); an
+/// amodal box's up is `up` (its frame's).
+pub fn detection_from_wire(w: &v1::Detection3D, up: [f64; 3]) -> Result<Detection3D, WireError> {
     let [x1, y1, x2, y2] = exactly::<4, u32>("box_px", &w.box_px)?;
     if x1 > x2 || y1 > y2 {
         return Err(WireError::InvalidBox { x1, y1, x2, y2 });
@@ -215,6 +277,28 @@ pub fn detection_from_wire(w: &v1::Detection3D) -> Result<Detection3D, WireError
             max: f64::from(MAX_YAW_MRAD),
         });
     }
+    if w.flags >= 1 << (MODE_SHIFT + 2) {
+        return Err(WireError::OutOfRange {
+            field: "flags",
+            value: f64::from(w.flags),
+            min: 0.0,
+            max: f64::from((1u32 << (MODE_SHIFT + 2)) - 1),
+        });
+    }
+    let mode = match w.flags >> MODE_SHIFT {
+        0 => PoseMode::Paper,
+        1 => PoseMode::Oriented,
+        2 => PoseMode::Amodal,
+        _ => {
+            return Err(WireError::OutOfRange {
+                field: "flags (pose mode)",
+                value: f64::from(w.flags >> MODE_SHIFT),
+                min: 0.0,
+                max: 2.0,
+            })
+        }
+    };
+    let amodal = mode == PoseMode::Amodal;
     Ok(Detection3D {
         class_id: w.class_id,
         score: w.score_e4 as f32 / SCORE_SCALE,
@@ -229,6 +313,13 @@ pub fn detection_from_wire(w: &v1::Detection3D) -> Result<Detection3D, WireError
             size_m: size.map(|v| f64::from(v) / 1000.0),
             yaw_rad: f64::from(w.yaw_mrad) / 1000.0,
             points: w.point_count as usize,
+            up: if amodal { up } else { CAMERA_UP },
+            assumed: if amodal {
+                Assumed::from_bits(w.flags)
+            } else {
+                Assumed::default()
+            },
+            mode,
         },
     })
 }
@@ -259,9 +350,18 @@ impl FrameEncoder {
         m.capture_time_ns = frame.capture_time_ns;
         m.publish_time_ns = frame.publish_time_ns;
         m.class_names.clone_from(&frame.class_names);
+        if let Err(e) = up_to_wire(frame, &mut m.up_e4) {
+            // The amodal boxes cannot say which way is up: they are left out.
+            m.up_e4.clear();
+            self.last_skipped.push(e);
+        }
+        let amodal_ok = !m.up_e4.is_empty();
         // Keep the detection structs (and their Vecs) around for the next frame.
         let mut used = 0;
         for d in &frame.detections {
+            if d.pose.mode == PoseMode::Amodal && !amodal_ok {
+                continue;
+            }
             if m.detections.len() <= used {
                 m.detections.push(v1::Detection3D::default());
             }
@@ -296,11 +396,17 @@ pub fn frame_to_wire(frame: &DetectionFrame) -> Result<v1::DetectionFrame, WireE
         publish_time_ns: frame.publish_time_ns,
         detections,
         class_names: frame.class_names.clone(),
+        up_e4: {
+            let mut up = Vec::new();
+            up_to_wire(frame, &mut up)?;
+            up
+        },
     })
 }
 
 /// Converts a wire frame to domain units; the error names the first bad field.
 pub fn frame_from_wire(w: &v1::DetectionFrame) -> Result<DetectionFrame, WireError> {
+    let up = up_from_wire(&w.up_e4)?;
     Ok(DetectionFrame {
         robot: w.robot.clone(),
         camera: w.camera.clone(),
@@ -310,7 +416,7 @@ pub fn frame_from_wire(w: &v1::DetectionFrame) -> Result<DetectionFrame, WireErr
         detections: w
             .detections
             .iter()
-            .map(detection_from_wire)
+            .map(|d| detection_from_wire(d, up))
             .collect::<Result<_, _>>()?,
         class_names: w.class_names.clone(),
     })

@@ -17,6 +17,9 @@ fn detection(center_m: [f64; 3], size_m: [f64; 3], yaw_rad: f64) -> Detection3D 
             size_m,
             yaw_rad,
             points: 1234,
+            up: crate::geometry::CAMERA_UP,
+            assumed: crate::geometry::Assumed::default(),
+            mode: crate::geometry::PoseMode::Oriented,
         },
     }
 }
@@ -37,6 +40,9 @@ fn the_largest_detection_takes_exactly_the_bound() {
             size_m: [2097.151; 3],
             yaw_rad: -std::f64::consts::PI,
             points: usize::MAX,
+            up: crate::geometry::CAMERA_UP,
+            assumed: crate::geometry::Assumed::from_bits(7),
+            mode: crate::geometry::PoseMode::Amodal,
         },
     };
     let mut w = v1::Detection3D::default();
@@ -56,7 +62,8 @@ fn the_largest_detection_takes_exactly_the_bound() {
     })
     .unwrap()
     .encoded_len();
-    assert_eq!(one - empty, len);
+    // An amodal box brings its frame's up: 7 bytes once a frame (tag, length, 0 / -10000 / 0).
+    assert_eq!(one - empty, len + 7);
 }
 
 #[test]
@@ -107,7 +114,7 @@ fn malformed_wire_detections_are_refused_naming_the_field() {
     let mut bad = w.clone();
     bad.box_px.pop();
     assert_eq!(
-        detection_from_wire(&bad),
+        detection_from_wire(&bad, CAMERA_UP),
         Err(WireError::WrongLength {
             field: "box_px",
             expected: 4,
@@ -117,7 +124,7 @@ fn malformed_wire_detections_are_refused_naming_the_field() {
     let mut bad = w.clone();
     bad.center_mm.clear();
     assert!(matches!(
-        detection_from_wire(&bad),
+        detection_from_wire(&bad, CAMERA_UP),
         Err(WireError::WrongLength {
             field: "center_mm",
             ..
@@ -126,13 +133,13 @@ fn malformed_wire_detections_are_refused_naming_the_field() {
     let mut bad = w.clone();
     bad.box_px = vec![5, 5, 4, 9];
     assert!(matches!(
-        detection_from_wire(&bad),
+        detection_from_wire(&bad, CAMERA_UP),
         Err(WireError::InvalidBox { .. })
     ));
     let mut bad = w.clone();
     bad.yaw_mrad = 4000;
     assert!(matches!(
-        detection_from_wire(&bad),
+        detection_from_wire(&bad, CAMERA_UP),
         Err(WireError::OutOfRange {
             field: "yaw_mrad",
             ..
@@ -174,7 +181,7 @@ fn the_most_negative_yaw_is_refused_not_a_panic() {
             yaw_mrad,
             ..v1::Detection3D::default()
         };
-        let e = detection_from_wire(&w).unwrap_err();
+        let e = detection_from_wire(&w, CAMERA_UP).unwrap_err();
         assert!(
             matches!(
                 e,
@@ -212,7 +219,7 @@ fn every_wire_yaw_decodes_and_encodes_to_itself() {
             yaw_mrad,
             ..v1::Detection3D::default()
         };
-        let d = detection_from_wire(&w).unwrap();
+        let d = detection_from_wire(&w, CAMERA_UP).unwrap();
         let mut again = v1::Detection3D::default();
         detection_to_wire(&d, &mut again).unwrap();
         assert_eq!(again, w, "yaw {yaw_mrad} mrad");
@@ -269,6 +276,9 @@ fn arb_detection() -> impl Strategy<Value = Detection3D> {
                     size_m,
                     yaw_rad,
                     points,
+                    up: crate::geometry::CAMERA_UP,
+                    assumed: crate::geometry::Assumed::default(),
+                    mode: crate::geometry::PoseMode::Oriented,
                 },
             },
         )

@@ -1,0 +1,572 @@
+//! The amodal pose (ours, `pose = "amodal"`): the whole object's box, gravity-aligned, from the
+//! visible part of it.
+//!
+//! 1. **Gravity.** Points are expressed in a floor frame: `up` from the floor plane (mounting,
+//!    extrinsics or RANSAC, see [`super::floor`]), else the camera's -Y; `e2` is the camera's
+//!    optical axis laid flat on the floor, `e1 = e2 x up` (for a level camera, camera X and Z).
+//!    Yaw is a rotation about `up`, from `e1` towards `e2`.
+//! 2. **Yaw from the visible faces.** The kept points seen from above are fitted with the
+//!    rectangle orientation whose edges the points hug closest (the closeness criterion of
+//!    L-shape fitting: one face, or two faces meeting at a corner, or a top surface), searched
+//!    coarse to fine over a quarter turn. Which of the two axes is the object's length is decided
+//!    by the visible extents and the class's size prior (a lone face is as long as one of the
+//!    class's sides).
+//! 3. **The whole object.** Each horizontal extent is the measured one where it is at least the
+//!    class's smallest, else the class's typical extent (cut off: occluded, out of the image, or
+//!    unseen because it points away from the camera), grown away from the camera from the
+//!    visible faces. The bottom sits on the floor for classes that stand on it (and for any
+//!    object whose lowest point is near the floor), the top is the highest point seen (or the
+//!    typical height above the bottom when less is seen).
+//! 4. **Honest output.** [`Assumed`] says which extents came from the prior.
+//!
+//! Points are sampled on a pixel grid (at most [`MAX_POINTS`] a box), so the cost is bounded
+//! whatever the box size. Pure: no I/O.
+
+use serde::{Deserialize, Serialize};
+
+use super::floor::FloorPlane;
+
+/// Kept points a box's fit reads at most (a grid stride is chosen to stay below it).
+pub const MAX_POINTS: usize = 1024;
+/// Points the yaw search reads at most (every n-th of the sampled points).
+const YAW_POINTS: usize = 256;
+/// An object whose lowest point is within this of the floor stands on it, metres.
+const ON_FLOOR_M: f64 = 0.20;
+/// A nearer pixel next to a kept one is an occluder when it is nearer by this much, metres.
+pub const OCCLUDER_GAP_M: f64 = 0.05;
+/// A cut-off point this close to an end of a measured span makes that end cut off, metres (or
+/// 5 % of the span when longer).
+const OPEN_TOLERANCE_M: f64 = 0.05;
+/// The closeness criterion's floor on a point's distance to an edge, metres: points nearer
+/// than the sensor's noise count alike.
+const CLOSENESS_FLOOR_M: f64 = 0.03;
+
+/// The up direction and, when known, the floor: a camera-frame point `p` is
+/// `up . p + offset_m` above the floor.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gravity {
+    /// Unit vector, camera frame.
+    pub up: [f64; 3],
+    /// The camera's height above the floor, when a floor plane is known.
+    pub offset_m: Option<f64>,
+}
+
+/// The camera's own up: -Y (OpenCV frame, Y down), no floor known.
+pub const CAMERA_UP: [f64; 3] = [0.0, -1.0, 0.0];
+
+impl Gravity {
+    /// The camera's -Y as up, no floor.
+    pub const CAMERA: Gravity = Gravity {
+        up: CAMERA_UP,
+        offset_m: None,
+    };
+
+    /// Up and the floor from a floor plane (its normal points up).
+    pub fn from_floor(plane: &FloorPlane) -> Self {
+        Self {
+            up: plane.normal,
+            offset_m: Some(plane.offset_m),
+        }
+    }
+
+    /// The floor frame's horizontal axes `(e1, e2)`: `e2` the optical axis laid flat, `e1 = e2 x
+    /// up`. `None` when the camera looks straight up or down (no heading to lay flat).
+    pub fn axes(&self) -> Option<([f64; 3], [f64; 3])> {
+        let u = self.up;
+        let z = [0.0, 0.0, 1.0];
+        let d = dot(z, u);
+        let e2 = normalized([z[0] - d * u[0], z[1] - d * u[1], z[2] - d * u[2]])?;
+        let e1 = normalized(cross(e2, u))?;
+        Some((e1, e2))
+    }
+}
+
+/// A class's sizes, metres, each `[smallest, typical, largest]`: `length` along the object's
+/// longer horizontal side, `width` across it, `height` up.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SizePrior {
+    pub length_m: [f64; 3],
+    pub width_m: [f64; 3],
+    pub height_m: [f64; 3],
+    /// Whether the object always stands on the floor (forklifts, pallet trucks); others stand
+    /// on it when their lowest point is near it, and may be stacked or racked.
+    #[serde(default)]
+    pub on_floor: bool,
+}
+
+impl SizePrior {
+    /// Checks each range: finite, `0 < smallest <= typical <= largest <= 50` metres. The error
+    /// names the axis.
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        for (axis, r) in [
+            ("length_m", self.length_m),
+            ("width_m", self.width_m),
+            ("height_m", self.height_m),
+        ] {
+            let ok = r.iter().all(|v| v.is_finite())
+                && 0.0 < r[0]
+                && r[0] <= r[1]
+                && r[1] <= r[2]
+                && r[2] <= 50.0;
+            if !ok {
+                return Err((
+                    axis,
+                    format!(
+                        "must be [smallest, typical, largest] with 0 < smallest <= typical <= \
+                         largest <= 50 metres, got [{}, {}, {}]",
+                        crate::num::Shown(r[0]),
+                        crate::num::Shown(r[1]),
+                        crate::num::Shown(r[2])
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The default size priors of the LOCO classes, from the standard objects: EUR / EUR2 / half
+/// pallets (1200 x 800, 1200 x 1000, 800 x 600, 144 mm high); VDA KLTs from 300 x 200 x 147 to
+/// 600 x 400 x 280; hand pallet trucks (forks 800-1150 mm, 1.2-2.0 m long with the handle
+/// upright, 520-720 mm wide, 1.2-1.35 m high); mesh and steel stillages (1000-1300 x
+/// 800-1000 x 800-1200); counterbalance forklifts with their forks (2.2-3.8 m long, 0.9-1.4 m
+/// wide, 2.0-2.5 m to the overhead guard).
+pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
+    let p = |length_m, width_m, height_m, on_floor| SizePrior {
+        length_m,
+        width_m,
+        height_m,
+        on_floor,
+    };
+    vec![
+        (
+            "forklift",
+            p([2.2, 3.2, 3.8], [0.9, 1.15, 1.4], [1.9, 2.2, 2.5], true),
+        ),
+        (
+            "pallet",
+            p([0.8, 1.2, 1.25], [0.6, 0.8, 1.05], [0.1, 0.144, 0.2], false),
+        ),
+        (
+            "pallet_truck",
+            p([1.15, 1.6, 2.0], [0.5, 0.56, 0.75], [1.15, 1.3, 1.4], true),
+        ),
+        (
+            "small_load_carrier",
+            p(
+                [0.3, 0.6, 0.65],
+                [0.2, 0.4, 0.45],
+                [0.12, 0.28, 0.43],
+                false,
+            ),
+        ),
+        (
+            "stillage",
+            p([1.0, 1.2, 1.3], [0.75, 0.8, 1.05], [0.5, 0.97, 1.25], false),
+        ),
+    ]
+}
+
+/// Which extents of an amodal box were assumed from the class's prior instead of measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Assumed {
+    pub length: bool,
+    pub height: bool,
+    pub width: bool,
+}
+
+impl Assumed {
+    /// Bits 0, 1, 2: length, height, width (as on the wire).
+    pub fn bits(self) -> u32 {
+        u32::from(self.length) | u32::from(self.height) << 1 | u32::from(self.width) << 2
+    }
+
+    pub fn from_bits(bits: u32) -> Self {
+        Self {
+            length: bits & 1 != 0,
+            height: bits & 2 != 0,
+            width: bits & 4 != 0,
+        }
+    }
+}
+
+/// The result of one amodal fit, in the floor frame of its [`Gravity`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FloorBox {
+    /// Centre `(along e1, along e2, height)`; the height above the floor when it is known,
+    /// else along `up` from the camera.
+    pub center: [f64; 3],
+    /// `[length, height, width]`.
+    pub size: [f64; 3],
+    /// The length axis's direction from `e1` towards `e2`, in `(-pi/2, pi/2]`.
+    pub yaw_rad: f64,
+    pub assumed: Assumed,
+}
+
+pub(crate) fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn normalized(v: [f64; 3]) -> Option<[f64; 3]> {
+    let n = dot(v, v).sqrt();
+    (n.is_finite() && n > 1e-9).then(|| v.map(|c| c / n))
+}
+
+/// The `q`-quantile (0..=1) of `values` (reordered in place); `NaN` when empty.
+fn quantile(values: &mut [f64], q: f64) -> f64 {
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    let i = ((values.len() - 1) as f64 * q).round() as usize;
+    let (_, v, _) = values.select_nth_unstable_by(i, f64::total_cmp);
+    *v
+}
+
+/// The closeness score of orientation `theta` for bird's-eye points `pts`: each point scores
+/// the inverse of its distance to the nearer of the rectangle edges it is between (higher is a
+/// better fit).
+fn closeness(pts: &[[f64; 2]], theta: f64) -> f64 {
+    let (s, c) = theta.sin_cos();
+    let (mut lo1, mut hi1, mut lo2, mut hi2) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for p in pts {
+        let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
+        lo1 = lo1.min(c1);
+        hi1 = hi1.max(c1);
+        lo2 = lo2.min(c2);
+        hi2 = hi2.max(c2);
+    }
+    let mut score = 0.0;
+    for p in pts {
+        let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
+        let d1 = (hi1 - c1).min(c1 - lo1);
+        let d2 = (hi2 - c2).min(c2 - lo2);
+        score += 1.0 / d1.min(d2).max(CLOSENESS_FLOOR_M);
+    }
+    score
+}
+
+/// The orientation in `[0, pi/2)` whose rectangle the points hug closest: 3-degree steps, then
+/// half-degree steps around the best.
+fn fit_orientation(pts: &[[f64; 2]]) -> f64 {
+    let quarter = std::f64::consts::FRAC_PI_2;
+    let step = 3f64.to_radians();
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    for i in 0..30 {
+        let t = f64::from(i) * step;
+        let s = closeness(pts, t);
+        if s > best.0 {
+            best = (s, t);
+        }
+    }
+    let centre = best.1;
+    let fine = 0.5f64.to_radians();
+    for i in -5..=5 {
+        if i == 0 {
+            continue;
+        }
+        let t = centre + f64::from(i) * fine;
+        let s = closeness(pts, t);
+        if s > best.0 {
+            best = (s, t);
+        }
+    }
+    best.1.rem_euclid(quarter)
+}
+
+/// Whether a lone visible face of extent `m` is the object's length side rather than its width
+/// side: when it is longer than any width, or as long as a length and no width; else the side
+/// whose typical extent it is nearer (in ratio). A face cut off (`open`) that could be either
+/// is taken for the length (what is cut off is the larger side more often).
+fn face_is_length(m: f64, open: bool, prior: &SizePrior) -> bool {
+    let [l_lo, l_typ, _] = prior.length_m;
+    let [_, w_typ, w_hi] = prior.width_m;
+    if m > w_hi * 1.1 {
+        return true;
+    }
+    if open {
+        return true;
+    }
+    if m < l_lo * 0.9 {
+        return false;
+    }
+    (m / l_typ).ln().abs() < (m / w_typ).ln().abs()
+}
+
+/// How badly measured extent `m` fits `range` as the object's extent: a visible extent cannot
+/// be longer than the largest, and one seen whole (both ends closed) should not be shorter than
+/// the smallest.
+fn misfit(m: f64, whole: bool, range: [f64; 3]) -> f64 {
+    let [lo, _, hi] = range;
+    if m > hi * 1.1 {
+        2.0 + (m - hi) / hi
+    } else if whole && m < lo * 0.9 {
+        (lo - m) / lo
+    } else {
+        0.0
+    }
+}
+
+/// A measured interval along one axis, and whether each end is where the object is cut off.
+#[derive(Debug, Clone, Copy)]
+struct Span {
+    lo: f64,
+    hi: f64,
+    open_lo: bool,
+    open_hi: bool,
+}
+
+impl Span {
+    fn len(&self) -> f64 {
+        self.hi - self.lo
+    }
+
+    fn whole(&self) -> bool {
+        !(self.open_lo || self.open_hi)
+    }
+
+    /// The same span measured along the opposite direction.
+    fn flipped(self) -> Self {
+        Self {
+            lo: -self.hi,
+            hi: -self.lo,
+            open_lo: self.open_hi,
+            open_hi: self.open_lo,
+        }
+    }
+
+    /// Grown to `target` when shorter: towards the cut-off end when one end is cut off, else away
+    /// from the camera (at coordinate 0).
+    fn grown(self, target: f64) -> (f64, f64) {
+        if self.len() >= target {
+            return (self.lo, self.hi);
+        }
+        let towards_hi = match (self.open_lo, self.open_hi) {
+            (false, true) => true,
+            (true, false) => false,
+            _ => 0.0 <= (self.lo + self.hi) / 2.0,
+        };
+        if towards_hi {
+            (self.lo, self.lo + target)
+        } else {
+            (self.hi - target, self.hi)
+        }
+    }
+}
+
+/// The span of `coords` (reordered) between its 2 % and 98 % quantiles.
+fn span(coords: &mut [f64]) -> Span {
+    Span {
+        lo: quantile(coords, 0.02),
+        hi: quantile(coords, 0.98),
+        open_lo: false,
+        open_hi: false,
+    }
+}
+
+/// Marks the ends of spans `sa` (along `a = (cos t, sin t)`) and `sb` (along `b`, 90 degrees
+/// on) where the object is cut off. A point cut off on its image-right (`cut > 0`) or image-left
+/// side truncates the object along the image's horizontal, which on the floor is `right`
+/// (camera X laid flat): of the two axes, the one nearer that direction, at the end it points
+/// to, when the point lies within tolerance of that end.
+fn mark_cut_ends(
+    sa: &mut Span,
+    sb: &mut Span,
+    (a, b): (&[f64], &[f64]),
+    cut: &[i8],
+    right: [f64; 2],
+    (s, c): (f64, f64),
+) {
+    let (ra, rb) = (right[0] * c + right[1] * s, -right[0] * s + right[1] * c);
+    let along_a = ra.abs() >= rb.abs();
+    let (sp, coords, r) = if along_a { (sa, a, ra) } else { (sb, b, rb) };
+    let tol = (0.05 * sp.len()).max(OPEN_TOLERANCE_M);
+    for (&x, &k) in coords.iter().zip(cut) {
+        if k == 0 {
+            continue;
+        }
+        if f64::from(k) * r > 0.0 {
+            sp.open_hi |= x >= sp.hi - tol;
+        } else {
+            sp.open_lo |= x <= sp.lo + tol;
+        }
+    }
+}
+
+/// Fits the amodal box to camera-frame points `points` (`[x, y, z]`) under `gravity`, with the
+/// class's `prior` when there is one (else every extent is measured). `cut[i]` says that point
+/// `i` lies where the object is cut off on its image-right (`1`) or image-left (`-1`) side (the
+/// image border, or a nearer occluder next to it), `0` not.
+/// `scratch` holds the floor-frame points between calls. `None` without points, or when the
+/// gravity has no heading (camera looking straight along `up`).
+pub fn fit(
+    points: &[[f64; 3]],
+    cut: &[i8],
+    gravity: &Gravity,
+    prior: Option<&SizePrior>,
+    scratch: &mut Scratch,
+) -> Option<FloorBox> {
+    let (e1, e2) = gravity.axes()?;
+    let up = gravity.up;
+    let offset = gravity.offset_m.unwrap_or(0.0);
+    scratch.bev.clear();
+    scratch.h.clear();
+    for &p in points {
+        scratch.bev.push([dot(p, e1), dot(p, e2)]);
+        scratch.h.push(dot(p, up) + offset);
+    }
+    if scratch.bev.is_empty() || cut.len() != points.len() {
+        return None;
+    }
+    // Yaw: the orientation search on a thinned copy.
+    let every = scratch.bev.len().div_ceil(YAW_POINTS).max(1);
+    scratch.thin.clear();
+    scratch
+        .thin
+        .extend(scratch.bev.iter().step_by(every).copied());
+    let theta = fit_orientation(&scratch.thin);
+    // Robust extents along both axes, with their cut-off ends.
+    let (s, c) = theta.sin_cos();
+    scratch.a.clear();
+    scratch.b.clear();
+    for p in &scratch.bev {
+        scratch.a.push(p[0] * c + p[1] * s);
+        scratch.b.push(-p[0] * s + p[1] * c);
+    }
+    scratch.sorted.clone_from(&scratch.a);
+    let mut sa = span(&mut scratch.sorted);
+    scratch.sorted.clone_from(&scratch.b);
+    let mut sb = span(&mut scratch.sorted);
+    // Camera X on the floor: the image's horizontal.
+    let right = [e1[0], e2[0]];
+    mark_cut_ends(
+        &mut sa,
+        &mut sb,
+        (&scratch.a, &scratch.b),
+        cut,
+        right,
+        (s, c),
+    );
+    let (ma, mb) = (sa.len(), sb.len());
+    // Which axis is the length.
+    let a_is_length = match prior {
+        None => ma >= mb,
+        Some(pr) => {
+            let thin = 0.5 * pr.width_m[1];
+            if ma < thin && mb >= thin {
+                !face_is_length(mb, !sb.whole(), pr)
+            } else if mb < thin && ma >= thin {
+                face_is_length(ma, !sa.whole(), pr)
+            } else {
+                let cost_a =
+                    misfit(ma, sa.whole(), pr.length_m) + misfit(mb, sb.whole(), pr.width_m);
+                let cost_b =
+                    misfit(mb, sb.whole(), pr.length_m) + misfit(ma, sa.whole(), pr.width_m);
+                if (cost_a - cost_b).abs() > 1e-9 {
+                    cost_a < cost_b
+                } else {
+                    ma >= mb
+                }
+            }
+        }
+    };
+    // The length axis at `yaw`, the width axis 90 degrees on from it (so that `(length, width)`
+    // turn like `(e1, e2)`): when `b` is the length, the width runs along -a.
+    let (len_span, wid_span, yaw) = if a_is_length {
+        (sa, sb, theta)
+    } else {
+        (sb, sa.flipped(), theta + std::f64::consts::FRAC_PI_2)
+    };
+    let mut assumed = Assumed::default();
+    let extent = |sp: Span, range: Option<[f64; 3]>, flag: &mut bool| match range {
+        Some([lo, typ, _]) if sp.len() < lo || (!sp.whole() && sp.len() < typ) => {
+            *flag = true;
+            sp.grown(typ.max(sp.len()))
+        }
+        _ => (sp.lo, sp.hi),
+    };
+    let (l0, l1) = extent(len_span, prior.map(|p| p.length_m), &mut assumed.length);
+    let (w0, w1) = extent(wid_span, prior.map(|p| p.width_m), &mut assumed.width);
+    // Height.
+    let (h_lo, h_hi) = (
+        quantile(&mut scratch.h, 0.01),
+        quantile(&mut scratch.h, 0.99),
+    );
+    let floor_known = gravity.offset_m.is_some();
+    // Near the floor: within ON_FLOOR_M, and less than half the class's typical height (a
+    // pallet on another pallet is not on the floor).
+    let near_floor = ON_FLOOR_M.min(prior.map_or(f64::INFINITY, |p| 0.5 * p.height_m[1]));
+    let bottom = if floor_known && (prior.is_some_and(|p| p.on_floor) || h_lo < near_floor) {
+        0.0
+    } else {
+        h_lo
+    };
+    let mut top = h_hi.max(bottom);
+    if let Some(pr) = prior {
+        if top - bottom < pr.height_m[0] {
+            assumed.height = true;
+            top = bottom + pr.height_m[1];
+        }
+    }
+    // Back from the length / width axes to (e1, e2).
+    let (lc, wc) = ((l0 + l1) / 2.0, (w0 + w1) / 2.0);
+    let (sy, cy) = yaw.sin_cos();
+    let center = [lc * cy - wc * sy, lc * sy + wc * cy, (bottom + top) / 2.0];
+    Some(FloorBox {
+        center,
+        size: [l1 - l0, top - bottom, w1 - w0],
+        yaw_rad: super::oriented::normalize_half_turn(yaw),
+        assumed,
+    })
+}
+
+/// The buffers of [`fit`], reused between boxes.
+#[derive(Debug, Default, Clone)]
+pub struct Scratch {
+    bev: Vec<[f64; 2]>,
+    thin: Vec<[f64; 2]>,
+    h: Vec<f64>,
+    a: Vec<f64>,
+    b: Vec<f64>,
+    sorted: Vec<f64>,
+}
+
+/// The camera-frame point of floor-frame coordinates `(along e1, along e2, height)`.
+pub fn to_camera(gravity: &Gravity, f: [f64; 3]) -> Option<[f64; 3]> {
+    let (e1, e2) = gravity.axes()?;
+    let h = f[2] - gravity.offset_m.unwrap_or(0.0);
+    let u = gravity.up;
+    Some([
+        f[0] * e1[0] + f[1] * e2[0] + h * u[0],
+        f[0] * e1[1] + f[1] * e2[1] + h * u[1],
+        f[0] * e1[2] + f[1] * e2[2] + h * u[2],
+    ])
+}
+
+/// The camera-frame direction of yaw `yaw` (from `e1` towards `e2`) in `gravity`'s floor frame.
+pub fn yaw_direction(gravity: &Gravity, yaw: f64) -> Option<[f64; 3]> {
+    let (e1, e2) = gravity.axes()?;
+    let (s, c) = yaw.sin_cos();
+    Some([
+        c * e1[0] + s * e2[0],
+        c * e1[1] + s * e2[1],
+        c * e1[2] + s * e2[2],
+    ])
+}
+
+#[cfg(test)]
+#[path = "amodal_tests.rs"]
+mod tests;

@@ -1,0 +1,355 @@
+//! Known answers for the amodal pose: boxes standing on a floor, ray-cast into a depth image
+//! (one face, two faces, occluded, cut off at the image border, a pitched camera), estimated
+//! through [`PoseEstimator::estimate_with`] as the perception core calls it.
+
+use super::*;
+use crate::geometry::floor::FloorPlane;
+use crate::geometry::{AmodalContext, Intrinsics, Pose3D, PoseEstimator, PoseMode};
+use crate::image::{DepthImage, DepthRange, PixelBox, Roi};
+
+const K: Intrinsics = Intrinsics {
+    fx: 400.0,
+    fy: 400.0,
+    cx: 320.0,
+    cy: 240.0,
+};
+
+/// A box standing on the floor, world frame (Z up, floor Z = 0): centre on the floor, yaw
+/// about Z from +X, size [length, width, height].
+#[derive(Clone, Copy)]
+struct Solid {
+    x: f64,
+    y: f64,
+    yaw: f64,
+    size: [f64; 3],
+}
+
+/// A camera at height `h` looking along world +Y, pitched down by `pitch`: world-to-camera.
+struct Cam {
+    h: f64,
+    pitch: f64,
+}
+
+impl Cam {
+    /// Camera-frame direction of world vector `v`.
+    fn rot(&self, v: [f64; 3]) -> [f64; 3] {
+        // Level camera: X_cam = X_w, Y_cam = -Z_w, Z_cam = Y_w; then pitch about X_cam.
+        let (x, y, z) = (v[0], -v[2], v[1]);
+        let (s, c) = self.pitch.sin_cos();
+        [x, c * y - s * z, s * y + c * z]
+    }
+
+    fn unrot(&self, v: [f64; 3]) -> [f64; 3] {
+        let (s, c) = self.pitch.sin_cos();
+        let (x, y, z) = (v[0], c * v[1] + s * v[2], -s * v[1] + c * v[2]);
+        [x, z, -y]
+    }
+
+    fn to_cam(&self, p: [f64; 3]) -> [f64; 3] {
+        self.rot([p[0], p[1], p[2] - self.h])
+    }
+
+    fn floor(&self) -> FloorPlane {
+        FloorPlane::from_height_pitch(self.h, self.pitch).unwrap()
+    }
+}
+
+/// Ray-box intersection in the box's frame (slabs): the ray parameter of the first hit.
+fn hit(o: [f64; 3], d: [f64; 3], s: &Solid) -> Option<f64> {
+    let (sn, cs) = s.yaw.sin_cos();
+    let local = |v: [f64; 3], p: bool| {
+        let (x, y) = if p {
+            (v[0] - s.x, v[1] - s.y)
+        } else {
+            (v[0], v[1])
+        };
+        [cs * x + sn * y, -sn * x + cs * y, v[2]]
+    };
+    let (o, d) = (local(o, true), local(d, false));
+    let half = [s.size[0] / 2.0, s.size[1] / 2.0];
+    let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+    for a in 0..3 {
+        let (lo, hi) = if a == 2 {
+            (0.0, s.size[2])
+        } else {
+            (-half[a], half[a])
+        };
+        if d[a].abs() < 1e-12 {
+            if o[a] < lo || o[a] > hi {
+                return None;
+            }
+            continue;
+        }
+        let (mut ta, mut tb) = ((lo - o[a]) / d[a], (hi - o[a]) / d[a]);
+        if ta > tb {
+            std::mem::swap(&mut ta, &mut tb);
+        }
+        t0 = t0.max(ta);
+        t1 = t1.min(tb);
+    }
+    (t0 <= t1 && t0 > 0.0).then_some(t0)
+}
+
+/// Renders `solids` (the first is the target); returns the depth and the target's pixel box.
+fn render(cam: &Cam, solids: &[Solid]) -> (DepthImage, Option<PixelBox>) {
+    let (w, h) = (640, 480);
+    let mut target: Option<PixelBox> = None;
+    let mut z = vec![0f32; w * h];
+    for v in 0..h {
+        for u in 0..w {
+            let dc = [(u as f64 - K.cx) / K.fx, (v as f64 - K.cy) / K.fy, 1.0];
+            let dw = cam.unrot(dc);
+            let o = [0.0, 0.0, cam.h];
+            let best = solids
+                .iter()
+                .enumerate()
+                .filter_map(|(i, s)| hit(o, dw, s).map(|t| (t, i)))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            if let Some((t, i)) = best {
+                // Planar depth: the camera-frame Z of the hit.
+                z[v * w + u] = (t * dc[2]) as f32;
+                if i == 0 {
+                    let b = target.get_or_insert(PixelBox {
+                        x1: u,
+                        y1: v,
+                        x2: u,
+                        y2: v,
+                    });
+                    b.x1 = b.x1.min(u);
+                    b.y1 = b.y1.min(v);
+                    b.x2 = b.x2.max(u);
+                    b.y2 = b.y2.max(v);
+                }
+            }
+        }
+    }
+    (
+        DepthImage::metres_from_fn(w, h, |u, v| z[v * w + u]),
+        target,
+    )
+}
+
+/// Estimates the target's amodal pose with the target's own pixels as the mask (a perfect
+/// segmenter), with the floor known.
+fn estimate(cam: &Cam, solids: &[Solid], prior: &SizePrior) -> Pose3D {
+    let (depth, bbox) = render(cam, solids);
+    let b = bbox.expect("the target is in view");
+    // The target's own pixels: those whose depth is the target's ray hit.
+    let o = [0.0, 0.0, cam.h];
+    let mut mask = Vec::with_capacity(b.area());
+    for v in b.y1..=b.y2 {
+        for u in b.x1..=b.x2 {
+            let dc = [(u as f64 - K.cx) / K.fx, (v as f64 - K.cy) / K.fy, 1.0];
+            let t = hit(o, cam.unrot(dc), &solids[0]);
+            let zt = depth.metres_at_index(v * 640 + u);
+            let own = t.is_some_and(|t| ((t * dc[2]) as f32 as f64 - zt).abs() < 1e-6);
+            mask.push(if own { 255 } else { 0 });
+        }
+    }
+    let ctx = AmodalContext {
+        gravity: Gravity::from_floor(&cam.floor()),
+        prior: Some(prior),
+    };
+    PoseEstimator::new()
+        .estimate_with(
+            &depth,
+            &Roi::masked(b, &mask),
+            &DepthRange::ALL,
+            &K,
+            PoseMode::Amodal,
+            &ctx,
+        )
+        .expect("a pose")
+}
+
+/// The true box's centre (camera frame) and its length axis direction.
+fn truth(cam: &Cam, s: &Solid) -> ([f64; 3], [f64; 3]) {
+    let c = cam.to_cam([s.x, s.y, s.size[2] / 2.0]);
+    let (sn, cs) = s.yaw.sin_cos();
+    (c, cam.rot([cs, sn, 0.0]))
+}
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+/// The angle between two directions, folded to [0, 90] degrees.
+fn axis_error_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
+    let c = dot(a, b).abs() / (dot(a, a) * dot(b, b)).sqrt();
+    c.min(1.0).acos().to_degrees()
+}
+
+fn prior(name: &str) -> SizePrior {
+    default_priors()
+        .into_iter()
+        .find(|(n, _)| *n == name)
+        .unwrap()
+        .1
+}
+
+#[test]
+fn two_faces_at_a_corner_give_the_whole_box() {
+    let cam = Cam {
+        h: 1.2,
+        pitch: 0.15,
+    };
+    let pallet = Solid {
+        x: 0.4,
+        y: 4.0,
+        yaw: 0.5,
+        size: [1.2, 0.8, 0.144],
+    };
+    let p = estimate(&cam, &[pallet], &prior("pallet"));
+    let (c, axis) = truth(&cam, &pallet);
+    assert!(dist(p.center_m, c) < 0.05, "{p:?} vs {c:?}");
+    assert!(axis_error_deg(p.length_axis(), axis) < 2.0, "{p:?}");
+    assert!(
+        (p.size_m[0] - 1.2).abs() < 0.05 && (p.size_m[2] - 0.8).abs() < 0.05,
+        "{p:?}"
+    );
+    assert!((p.size_m[1] - 0.144).abs() < 0.02, "{p:?}");
+    assert_eq!(p.assumed, Assumed::default());
+    assert_eq!(p.mode, PoseMode::Amodal);
+}
+
+#[test]
+fn one_face_is_extended_away_from_the_camera_by_the_prior() {
+    // A stillage face-on, the camera below its top: only its 1.2 m front face is seen.
+    let cam = Cam { h: 0.5, pitch: 0.0 };
+    let stillage = Solid {
+        x: -0.2,
+        y: 5.0,
+        yaw: 0.0,
+        size: [1.2, 0.8, 0.97],
+    };
+    let p = estimate(&cam, &[stillage], &prior("stillage"));
+    let (c, axis) = truth(&cam, &stillage);
+    assert!(axis_error_deg(p.length_axis(), axis) < 2.0, "{p:?}");
+    assert!((p.size_m[0] - 1.2).abs() < 0.05, "{p:?}");
+    assert!(p.assumed.width && !p.assumed.length, "{:?}", p.assumed);
+    assert!(
+        (p.size_m[2] - 0.8).abs() < 1e-9,
+        "typical width assumed: {p:?}"
+    );
+    // The face is at y = 4.6; the box grows 0.8 m behind it.
+    assert!(dist(p.center_m, c) < 0.05, "{p:?} vs {c:?}");
+}
+
+#[test]
+fn a_short_face_is_the_width_side() {
+    // The same stillage turned 90 degrees: the visible face is its 0.8 m side.
+    let cam = Cam { h: 0.5, pitch: 0.0 };
+    let stillage = Solid {
+        x: 0.1,
+        y: 5.0,
+        yaw: std::f64::consts::FRAC_PI_2,
+        size: [1.2, 0.8, 0.97],
+    };
+    let p = estimate(&cam, &[stillage], &prior("stillage"));
+    let (c, axis) = truth(&cam, &stillage);
+    assert!(axis_error_deg(p.length_axis(), axis) < 2.0, "{p:?}");
+    assert!(p.assumed.length && !p.assumed.width, "{:?}", p.assumed);
+    assert!(dist(p.center_m, c) < 0.05, "{p:?} vs {c:?}");
+}
+
+#[test]
+fn an_occluded_object_keeps_its_visible_faces_and_the_prior_fills_the_rest() {
+    // A pallet truck behind a KLT tower that hides its near end.
+    let cam = Cam { h: 1.4, pitch: 0.2 };
+    let truck = Solid {
+        x: 0.0,
+        y: 4.5,
+        yaw: 0.25,
+        size: [1.6, 0.56, 1.3],
+    };
+    let tower = Solid {
+        x: -0.35,
+        y: 3.3,
+        yaw: 0.0,
+        size: [0.6, 0.4, 1.6],
+    };
+    let p = estimate(&cam, &[truck, tower], &prior("pallet_truck"));
+    let (c, axis) = truth(&cam, &truck);
+    assert!(axis_error_deg(p.length_axis(), axis) < 5.0, "{p:?}");
+    // On the floor whatever is hidden: its bottom is the floor, its height the true one.
+    assert!((p.size_m[1] - 1.3).abs() < 0.05, "{p:?}");
+    assert!(dist(p.center_m, c) < 0.25, "{p:?} vs {c:?}");
+}
+
+#[test]
+fn an_object_cut_off_by_the_image_border_gets_its_prior_length() {
+    // A forklift whose front half is out of the image on the right.
+    let cam = Cam { h: 1.0, pitch: 0.1 };
+    let forklift = Solid {
+        x: 3.4,
+        y: 4.0,
+        yaw: 0.0,
+        size: [3.2, 1.15, 2.2],
+    };
+    let p = estimate(&cam, &[forklift], &prior("forklift"));
+    let (_, axis) = truth(&cam, &forklift);
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    assert!(p.assumed.length, "{:?}", p.assumed);
+    assert!((p.size_m[0] - 3.2).abs() < 1e-9, "{p:?}");
+    // Grown away from the camera: towards +X, where the cut-off part is.
+    let visible_x_max = 0.0; // the box's visible part lies left of where it is cut
+    assert!(p.center_m[0] > visible_x_max, "{p:?}");
+}
+
+#[test]
+fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_oriented_yaw() {
+    let cam = Cam { h: 1.0, pitch: 0.0 };
+    let klt = Solid {
+        x: 0.2,
+        y: 3.0,
+        yaw: 0.3,
+        size: [0.6, 0.4, 0.28],
+    };
+    let (depth, bbox) = render(&cam, &[klt]);
+    let roi = Roi::boxed(bbox.unwrap());
+    let mut est = PoseEstimator::new();
+    let ctx = AmodalContext {
+        gravity: Gravity::from_floor(&cam.floor()),
+        prior: None,
+    };
+    let p = est
+        .estimate_with(
+            &depth,
+            &roi,
+            &DepthRange {
+                lo_m: 0.1,
+                hi_m: 10.0,
+            },
+            &K,
+            PoseMode::Amodal,
+            &ctx,
+        )
+        .unwrap();
+    assert_eq!(p.assumed, Assumed::default());
+    let (_, axis) = truth(&cam, &klt);
+    assert!(axis_error_deg(p.length_axis(), axis) < 2.0, "{p:?}");
+    // Level camera, up = -Y: the amodal yaw is the oriented convention's angle.
+    assert!(
+        (p.yaw_rad - (-0.3)).abs() < 0.04 || (p.yaw_rad - 0.3).abs() < 0.04,
+        "{p:?}"
+    );
+}
+
+#[test]
+fn priors_are_validated() {
+    for (_, p) in default_priors() {
+        p.validate().unwrap();
+    }
+    let mut p = prior("pallet");
+    p.length_m = [1.2, 0.8, 1.0];
+    assert_eq!(p.validate().unwrap_err().0, "length_m");
+    p.length_m = [0.8, 1.2, f64::NAN];
+    assert!(p.validate().is_err());
+}
+
+#[test]
+fn assumed_bits_round_trip() {
+    for bits in 0..8 {
+        assert_eq!(Assumed::from_bits(bits).bits(), bits);
+    }
+}

@@ -1,7 +1,10 @@
 //! Compiles `proto/hdf3d/v1/*.proto` with the pure-Rust `protox` compiler (no `protoc` needed).
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let protos = ["proto/hdf3d/v1/detections.proto"];
+    let protos = [
+        "proto/hdf3d/v1/detections.proto",
+        "proto/hdf3d/v1/image.proto",
+    ];
     for p in &protos {
         println!("cargo:rerun-if-changed={p}");
     }

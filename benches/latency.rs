@@ -93,6 +93,8 @@ fn latency(c: &mut Criterion) {
             listen: Some(vec![ep.clone()]),
             connect: Some(vec![]),
         },
+        foxglove: None,
+        images: Default::default(),
         cameras: vec![CameraConfig {
             robot: "bench".into(),
             camera: "cam".into(),

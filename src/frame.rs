@@ -1,5 +1,6 @@
 //! One RGB-D camera frame as it moves through the pipeline, whatever its source (a recording, a
-//! live camera): images, intrinsics, timing, and ground-truth boxes when the source has them.
+//! live camera): images, intrinsics, timing, and ground-truth boxes when the source has them;
+//! and a camera's colour image as JPEG, as published for viewers ([`CameraImage`]).
 
 use crate::geometry::floor::FloorPlane;
 use crate::geometry::Intrinsics;
@@ -33,4 +34,20 @@ pub struct CameraFrame {
     pub floor_from_extrinsics: Option<FloorPlane>,
     /// Ground-truth boxes when the source has them.
     pub ground_truth: Option<Vec<GroundTruthBox>>,
+}
+
+/// A camera's colour image compressed as JPEG, as the daemon publishes it for viewers.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CameraImage {
+    pub robot: String,
+    pub camera: String,
+    /// The frame's sequence number (its detections carry the same).
+    pub seq: u64,
+    /// Capture time, Unix nanoseconds.
+    pub capture_time_ns: u64,
+    pub width: usize,
+    pub height: usize,
+    /// Baseline JPEG, 8-bit RGB.
+    pub jpeg: Vec<u8>,
+    pub intrinsics: Option<Intrinsics>,
 }

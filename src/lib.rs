@@ -17,16 +17,19 @@
 //! - [`source`]: the frame source trait and the recorded-frame source.
 //! - [`detections`]: the pipeline output (3D detections) in domain units.
 //!
-//! Edge (the only modules that know tokio, Zenoh or protobuf):
+//! Edge (the only modules that know tokio, Zenoh, protobuf or the network):
 //! - [`wire`]: protobuf messages and their conversion from domain types.
 //! - [`transport`]: Zenoh key expressions, sessions, publishers and queryables.
 //! - [`daemon`]: config, per-camera pipelines, the service's `run`.
+//! - [`viz`]: the Foxglove view (schemas, live WebSocket server, the channels MCAP files share).
+//! - [`dashboard`]: the fleet dashboard served to a browser.
 //! - [`cli`]: the `hdf3d` subcommands.
 //!
 //! Dependencies point inward: edge -> data -> algorithms, never the other way.
 
 pub mod cli;
 pub mod daemon;
+pub mod dashboard;
 pub mod detections;
 pub mod detector;
 pub mod eval;
@@ -40,4 +43,5 @@ pub mod recording;
 pub mod source;
 pub mod synth;
 pub mod transport;
+pub mod viz;
 pub mod wire;

@@ -136,6 +136,15 @@ fn the_dependency_rule_holds() {
     ];
     let no_network = ["recording", "eval", "synth", "detector", "source"];
     let mut broken = Vec::new();
+    // Zenoh is declared in `transport` only: its clients hold its types, never declare.
+    for m in ["viz", "dashboard", "daemon", "cli"] {
+        for f in files(m) {
+            let c = code(&f);
+            if c.contains(".declare_") {
+                broken.push(format!("{}: declares on Zenoh outside transport", f.display()));
+            }
+        }
+    }
     let mut check = |m: &str, banned: &[&str]| {
         for f in files(m) {
             let c = code(&f);
@@ -163,7 +172,7 @@ fn the_dependency_rule_holds() {
     for m in no_network {
         check(m, &["tokio", "zenoh", "prost", "clap::", "anyhow"]);
     }
-    for m in ["wire", "transport", "daemon"] {
+    for m in ["wire", "transport", "daemon", "viz", "dashboard"] {
         check(m, &["clap::", "anyhow"]);
     }
     assert!(broken.is_empty(), "{}", broken.join("\n"));

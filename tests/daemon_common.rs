@@ -97,6 +97,8 @@ pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> Da
             listen: Some(listen),
             connect: Some(connect),
         },
+        foxglove: None,
+        images: Default::default(),
         cameras: vec![CameraConfig {
             robot: "r1".into(),
             camera: "front".into(),

@@ -4,8 +4,10 @@
 use clap::{Parser, Subcommand};
 
 pub mod config;
+pub mod dashboard;
 pub mod detect;
 pub mod eval;
+pub mod record;
 pub mod run;
 pub mod status;
 pub mod sweep;
@@ -38,6 +40,10 @@ pub enum Command {
     Config(config::Args),
     /// Print a camera's status.
     Status(status::Args),
+    /// Record detections (and images) from Zenoh into an MCAP file for Foxglove.
+    Record(record::Args),
+    /// Serve the fleet dashboard to a browser.
+    Dashboard(dashboard::Args),
 }
 
 impl Command {
@@ -46,7 +52,11 @@ impl Command {
     /// the session's INFO/WARN lines. `RUST_LOG` overrides it for every command.
     pub fn default_log_filter(&self) -> &'static str {
         match self {
-            Command::Watch(_) | Command::Config(_) | Command::Status(_) => "info,zenoh=error",
+            Command::Watch(_)
+            | Command::Config(_)
+            | Command::Status(_)
+            | Command::Record(_)
+            | Command::Dashboard(_) => "info,zenoh=error",
             _ => "info",
         }
     }
@@ -62,6 +72,8 @@ impl Command {
             Command::Watch(a) => watch::run(a),
             Command::Config(a) => config::run(a),
             Command::Status(a) => status::run(a),
+            Command::Record(a) => record::run(a),
+            Command::Dashboard(a) => dashboard::run(a),
         }
     }
 }

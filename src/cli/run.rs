@@ -1,13 +1,14 @@
 //! `hdf3d run --config FILE.toml`, or the one-camera quick start
 //! `hdf3d run --dataset DIR [--scene N] [--detector ground_truth|MODEL.onnx] [--robot R]
-//! [--camera C] [--rate HZ] [--loop]`. Runs the daemon until SIGINT / SIGTERM (or until every
+//! [--camera C] [--rate HZ] [--loop]`; either with `--foxglove ADDR` (the live Foxglove view)
+//! and `--publish-images` (JPEGs over Zenoh for `hdf3d record --images`). Runs the daemon until SIGINT / SIGTERM (or until every
 //! non-looping source has ended).
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::daemon::config::{CameraConfig, DaemonConfig, Settings, SourceConfig};
+use crate::daemon::config::{CameraConfig, DaemonConfig, FoxgloveConfig, Settings, SourceConfig};
 use crate::transport::SessionOptions;
 
 /// Arguments of `hdf3d run`.
@@ -53,11 +54,31 @@ pub struct Args {
     /// A zenoh json5 config file (client / router mode, TLS, user-password authentication).
     #[arg(long)]
     pub zenoh_config: Option<PathBuf>,
+    /// Serve the live Foxglove view on HOST:PORT, e.g. 127.0.0.1:8765 (overrides the config
+    /// file's `foxglove.listen`).
+    #[arg(long, value_name = "ADDR")]
+    pub foxglove: Option<String>,
+    /// Publish JPEGs of the colour images over Zenoh (`images.publish`), for `hdf3d record
+    /// --images`.
+    #[arg(long)]
+    pub publish_images: bool,
 }
 
 impl Args {
     /// The daemon config these arguments describe.
     pub fn to_config(&self) -> anyhow::Result<DaemonConfig> {
+        let mut config = self.base_config()?;
+        if let Some(listen) = &self.foxglove {
+            config.foxglove = Some(FoxgloveConfig {
+                listen: listen.clone(),
+            });
+        }
+        config.images.publish |= self.publish_images;
+        config.validate()?;
+        Ok(config)
+    }
+
+    fn base_config(&self) -> anyhow::Result<DaemonConfig> {
         if let Some(path) = &self.config {
             return Ok(DaemonConfig::from_file(path)?);
         }
@@ -74,6 +95,8 @@ impl Args {
                 listen: (!self.listen.is_empty()).then(|| self.listen.clone()),
                 connect: (!self.connect.is_empty()).then(|| self.connect.clone()),
             },
+            foxglove: None,
+            images: Default::default(),
             cameras: vec![CameraConfig {
                 robot: self.robot.clone(),
                 camera: self.camera.clone(),
@@ -89,7 +112,6 @@ impl Args {
                 settings: Settings::default(),
             }],
         };
-        config.validate()?;
         Ok(config)
     }
 }

@@ -184,7 +184,7 @@ pub fn format_json(f: &DetectionFrame, classes: &[String]) -> String {
 }
 
 /// The class table in a camera's status, if it answers within a second.
-async fn classes_from_status(
+pub(crate) async fn classes_from_status(
     session: &zenoh::Session,
     keys: &Keys,
     f: &DetectionFrame,

@@ -53,8 +53,77 @@ pub struct DaemonConfig {
     /// The Zenoh session.
     #[serde(default)]
     pub zenoh: SessionOptions,
+    /// The live Foxglove view of every camera; absent: no server.
+    #[serde(default)]
+    pub foxglove: Option<FoxgloveConfig>,
+    /// Colour images for viewers: to the Foxglove view, and over Zenoh when `publish`.
+    #[serde(default)]
+    pub images: ImagesConfig,
     /// One entry per camera.
     pub cameras: Vec<CameraConfig>,
+}
+
+/// The live Foxglove WebSocket server.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FoxgloveConfig {
+    /// `HOST:PORT` to listen on, e.g. `127.0.0.1:8765` (port 0: any free port).
+    pub listen: String,
+}
+
+impl FoxgloveConfig {
+    /// The listening address (validated with the config).
+    pub fn addr(&self) -> Result<std::net::SocketAddr, ConfigError> {
+        self.listen.parse().map_err(|e| {
+            invalid(
+                "foxglove.listen",
+                format!("expected HOST:PORT such as 127.0.0.1:8765, got {:?}: {e}", self.listen),
+            )
+        })
+    }
+}
+
+/// Colour images for viewers, JPEG-encoded off the inference thread.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImagesConfig {
+    /// At most this many images a second per camera, in [0, 30]; 0: none.
+    #[serde(default = "default_image_rate")]
+    pub rate_hz: f64,
+    /// JPEG quality, 1-100.
+    #[serde(default = "default_jpeg_quality")]
+    pub jpeg_quality: u8,
+    /// Largest JPEG sent, bytes, in [4096, 8388608]: a larger one is re-encoded at lower
+    /// quality, or skipped.
+    #[serde(default = "default_image_bytes")]
+    pub max_bytes: usize,
+    /// Also publish them over Zenoh on `<prefix>/<robot>/<camera>/image` (for `hdf3d record
+    /// --images`).
+    #[serde(default)]
+    pub publish: bool,
+}
+
+impl Default for ImagesConfig {
+    fn default() -> Self {
+        Self {
+            rate_hz: default_image_rate(),
+            jpeg_quality: default_jpeg_quality(),
+            max_bytes: default_image_bytes(),
+            publish: false,
+        }
+    }
+}
+
+fn default_image_rate() -> f64 {
+    5.0
+}
+
+fn default_jpeg_quality() -> u8 {
+    75
+}
+
+fn default_image_bytes() -> usize {
+    256 * 1024
 }
 
 fn default_prefix() -> String {
@@ -168,6 +237,28 @@ impl DaemonConfig {
     /// Checks what types alone cannot: names, ranges, duplicates.
     pub fn validate(&self) -> Result<(), ConfigError> {
         Keys::new(&self.prefix).map_err(|e| invalid("prefix", e.to_string()))?;
+        if let Some(f) = &self.foxglove {
+            f.addr()?;
+        }
+        let im = &self.images;
+        if !(im.rate_hz.is_finite() && (0.0..=30.0).contains(&im.rate_hz)) {
+            return Err(invalid(
+                "images.rate_hz",
+                format!("must be in [0, 30], got {}", Shown(im.rate_hz)),
+            ));
+        }
+        if !(1..=100).contains(&im.jpeg_quality) {
+            return Err(invalid(
+                "images.jpeg_quality",
+                format!("must be in 1..=100, got {}", im.jpeg_quality),
+            ));
+        }
+        if !(4096..=8 << 20).contains(&im.max_bytes) {
+            return Err(invalid(
+                "images.max_bytes",
+                format!("must be in 4096..=8388608, got {}", im.max_bytes),
+            ));
+        }
         if self.cameras.is_empty() {
             return Err(invalid("cameras", "at least one camera is needed"));
         }
@@ -240,6 +331,29 @@ robot = "r1"
 camera = "front"
 source = { type = "recorded", dataset = "data" }
 "#;
+
+    #[test]
+    fn foxglove_and_images_are_checked() {
+        let c = DaemonConfig::from_toml(MINIMAL).unwrap();
+        assert_eq!(c.foxglove, None);
+        assert_eq!(c.images, ImagesConfig::default());
+        let text = format!(
+            "[foxglove]\nlisten = \"127.0.0.1:8765\"\n[images]\nrate_hz = 2\npublish = true\n{MINIMAL}"
+        );
+        let c = DaemonConfig::from_toml(&text).unwrap();
+        assert_eq!(c.foxglove.unwrap().addr().unwrap().port(), 8765);
+        assert!(c.images.publish);
+        for (bad, key) in [
+            ("[foxglove]\nlisten = \"localhost\"", "foxglove.listen"),
+            ("[images]\nrate_hz = 31", "images.rate_hz"),
+            ("[images]\njpeg_quality = 0", "images.jpeg_quality"),
+            ("[images]\nmax_bytes = 10", "images.max_bytes"),
+            ("[images]\nsize = 10", "size"),
+        ] {
+            let e = DaemonConfig::from_toml(&format!("{bad}\n{MINIMAL}")).unwrap_err();
+            assert!(e.to_string().contains(key), "{bad}: {e}");
+        }
+    }
 
     #[test]
     fn the_onnxruntime_library_reaches_the_detector() {

@@ -5,7 +5,9 @@
 //! Per camera it publishes `DetectionFrame`s on `<prefix>/<robot>/<camera>/detections`, answers
 //! `.../config` and `.../status` queries, and holds the liveliness token `<prefix>/<robot>/<camera>`
 //! while the camera runs; a camera whose token already exists on the network is not started
-//! ([`crate::transport::owner`]). On shutdown it finishes the frame in flight, undeclares everything and
+//! ([`crate::transport::owner`]). With `foxglove.listen` configured it serves the live Foxglove
+//! view of every camera, and with `images.publish` it publishes JPEGs of the colour images on
+//! `.../image`, both from a `view` thread per camera ([`view`]). On shutdown it finishes the frame in flight, undeclares everything and
 //! closes the session.
 
 pub mod config;
@@ -13,6 +15,7 @@ pub(crate) mod pipeline;
 pub(crate) mod slot;
 pub mod state;
 pub(crate) mod stats;
+pub(crate) mod view;
 
 use std::future::Future;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -21,7 +24,9 @@ use std::sync::{Arc, Mutex};
 use serde_json::json;
 use tokio::sync::watch;
 
-pub use config::{CameraConfig, ConfigError, DaemonConfig, Settings, SourceConfig};
+pub use config::{
+    CameraConfig, ConfigError, DaemonConfig, FoxgloveConfig, ImagesConfig, Settings, SourceConfig,
+};
 
 use crate::detector::ground_truth::GroundTruthDetector;
 use crate::detector::yolo::{YoloConfig, YoloDetector};
@@ -31,7 +36,8 @@ use crate::source::recorded::RecordedSource;
 use crate::source::{FrameSource, SourceError};
 use crate::transport::session::Role;
 use crate::transport::{
-    self, CameraEndpoints, CameraId, DeclareError, DetectionPublisher, JsonQueryable, Keys,
+    self, CameraEndpoints, CameraId, DeclareError, DetectionPublisher, ImagePublisher, JsonQueryable,
+    Keys,
     Liveliness,
 };
 use pipeline::{CameraShared, FrameSink, PipelineParts, SinkError};
@@ -55,6 +61,8 @@ pub enum DaemonError {
     Owner(#[from] transport::owner::OwnerError),
     #[error("thread: {0}")]
     Thread(String),
+    #[error(transparent)]
+    Foxglove(#[from] crate::viz::ServerError),
 }
 
 /// Creates a camera's detector: `ground_truth` (class table: LOCO, then the source's other
@@ -129,6 +137,13 @@ struct Camera {
     threads: pipeline::CameraThreads<DetectionPublisher>,
     token: Option<Liveliness>,
     servers: Vec<tokio::task::JoinHandle<JsonQueryable>>,
+    view: Option<std::thread::JoinHandle<Option<ImagePublisher>>>,
+}
+
+/// What the cameras' view threads feed: the live Foxglove server, Zenoh images.
+struct Viewers<'a> {
+    foxglove: Option<&'a crate::viz::LiveServer>,
+    images: &'a ImagesConfig,
 }
 
 /// Runs the daemon with the given frame sources, one per configured camera in order (the way
@@ -193,6 +208,26 @@ pub async fn run_with_sources(
 
     let session = transport::open(&config.zenoh, Role::Daemon).await?;
     tracing::info!(zid = %session.zid(), cameras = prepared.len(), "daemon session open");
+    let foxglove = match &config.foxglove {
+        Some(f) => match crate::viz::LiveServer::start(f.addr()?, "hdf3d").await {
+            Ok(server) => {
+                tracing::info!(
+                    "foxglove live view on ws://{} (open it in the Foxglove app)",
+                    server.addr()
+                );
+                Some(server)
+            }
+            Err(e) => {
+                let _ = session.close().await;
+                return Err(e.into());
+            }
+        },
+        None => None,
+    };
+    let viewers = Viewers {
+        foxglove: foxglove.as_ref(),
+        images: &config.images,
+    };
     let stop = Arc::new(AtomicBool::new(false));
     let (stop_tx, stop_rx) = watch::channel(false);
     let (done_tx, mut done_rx) = tokio::sync::mpsc::unbounded_channel();
@@ -206,11 +241,15 @@ pub async fn run_with_sources(
         &stop,
         &stop_rx,
         &done_tx,
+        &viewers,
         &mut cameras,
     )
     .await;
     if let Err(e) = started {
         stop_all(&session, cameras, &stop, &stop_tx).await;
+        if let Some(f) = foxglove {
+            f.stop().await;
+        }
         return Err(e);
     }
     drop(done_tx);
@@ -237,6 +276,9 @@ pub async fn run_with_sources(
         }
     }
     stop_all(&session, cameras, &stop, &stop_tx).await;
+    if let Some(f) = foxglove {
+        f.stop().await;
+    }
     Ok(())
 }
 
@@ -249,6 +291,7 @@ async fn start_cameras(
     stop: &Arc<AtomicBool>,
     stop_rx: &watch::Receiver<bool>,
     done_tx: &tokio::sync::mpsc::UnboundedSender<usize>,
+    viewers: &Viewers<'_>,
     cameras: &mut Vec<Camera>,
 ) -> Result<(), DaemonError> {
     for (index, (shared, source, detector, compiled)) in prepared.into_iter().enumerate() {
@@ -276,12 +319,36 @@ async fn start_cameras(
                 Ok(to_json(&status_shared.status()))
             })),
         ];
+        let images = if viewers.images.publish && viewers.images.rate_hz > 0.0 {
+            Some(ImagePublisher::declare(session, keys, &shared.id).await?)
+        } else {
+            None
+        };
+        let fox = viewers
+            .foxglove
+            .map(|f| f.camera(shared.id.robot(), shared.id.camera()));
+        let (view_feed, view) = if fox.is_some() || images.is_some() {
+            let v = view::start(
+                Arc::clone(&shared),
+                viewers.images,
+                view::ViewOutputs {
+                    foxglove: fox,
+                    images,
+                },
+                Arc::clone(stop),
+            )
+            .map_err(|e| DaemonError::Thread(e.to_string()))?;
+            (Some(v.feed), Some(v.thread))
+        } else {
+            (None, None)
+        };
         let threads = pipeline::start(PipelineParts {
             shared: Arc::clone(&shared),
             source,
             detector,
             settings: settings_rx,
             sink: endpoints.publisher,
+            view: view_feed,
             stop: Arc::clone(stop),
             done: done_tx.clone(),
             index,
@@ -293,6 +360,7 @@ async fn start_cameras(
             threads,
             token: Some(endpoints.token),
             servers,
+            view,
         });
     }
     Ok(())
@@ -323,6 +391,17 @@ async fn stop_all(
                 }
             }
             _ => tracing::error!(camera = %name, "inference thread panicked"),
+        }
+        if let Some(view) = cam.view {
+            match tokio::task::spawn_blocking(move || view.join()).await {
+                Ok(Ok(Some(images))) => {
+                    if let Err(e) = images.undeclare().await {
+                        tracing::warn!(camera = %name, "undeclaring the image publisher: {e}");
+                    }
+                }
+                Ok(Ok(None)) => {}
+                _ => tracing::error!(camera = %name, "view thread panicked"),
+            }
         }
         for server in cam.servers {
             if let Ok(q) = server.await {

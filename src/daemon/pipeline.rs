@@ -238,6 +238,8 @@ pub struct PipelineParts<S> {
     /// The compiled settings; a remote change sends new ones.
     pub settings: watch::Receiver<Arc<Compiled>>,
     pub sink: S,
+    /// The viewers' feed (Foxglove, images), when the daemon has viewers.
+    pub view: Option<super::view::ViewFeed>,
     pub stop: Arc<AtomicBool>,
     /// Told the camera's index when its inference thread ends.
     pub done: tokio::sync::mpsc::UnboundedSender<usize>,
@@ -252,6 +254,7 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
         detector,
         settings,
         mut sink,
+        view,
         stop,
         done,
         index,
@@ -266,7 +269,9 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
         std::thread::Builder::new()
             .name(format!("infer {name}"))
             .spawn(move || {
-                let p = inference_loop(shared, detector, settings, &mut sink, &slot, &recycle);
+                let p = inference_loop(
+                    shared, detector, settings, &mut sink, view, &slot, &recycle,
+                );
                 let _ = done.send(index);
                 drop(p);
                 sink
@@ -356,6 +361,7 @@ fn inference_loop(
     mut detector: Box<dyn Detector>,
     mut settings_rx: watch::Receiver<Arc<Compiled>>,
     sink: &mut dyn FrameSink,
+    mut view: Option<super::view::ViewFeed>,
     slot: &LatestSlot<CameraFrame>,
     recycle: &LatestSlot<CameraFrame>,
 ) -> FrameProcessor {
@@ -413,12 +419,19 @@ fn inference_loop(
                 if let Some(e) = skipped {
                     s.last_error = Some(format!("detection left out of frame {}: {e}", frame.seq));
                 }
+                drop(s);
+                if let Some(v) = view.as_mut() {
+                    v.offer(&frame, &processor.out);
+                }
             }
             Err(e) => shared.error(format!("frame {}: {e}", frame.seq)),
         }
         recycle.put(frame);
     }
     shared.finished.store(true, Ordering::Relaxed);
+    if let Some(v) = &view {
+        v.close();
+    }
     processor
 }
 
@@ -521,6 +534,7 @@ mod tests {
             detector: Box::new(GroundTruthDetector::loco()),
             settings: rx,
             sink: Collect(Arc::clone(&sent)),
+            view: None,
             stop: Arc::new(AtomicBool::new(false)),
             done,
             index: 0,

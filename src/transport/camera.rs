@@ -49,6 +49,43 @@ impl DetectionPublisher {
     }
 }
 
+/// A camera's image publisher (`<prefix>/<robot>/<camera>/image`): protobuf `CameraImage`s,
+/// congestion control `Drop` at low priority, so images give way to detections.
+pub struct ImagePublisher(zenoh::pubsub::Publisher<'static>);
+
+impl ImagePublisher {
+    /// Declares the image publisher of `camera`.
+    pub async fn declare(
+        session: &zenoh::Session,
+        keys: &Keys,
+        camera: &CameraId,
+    ) -> Result<Self, DeclareError> {
+        let key = keys.camera_keys(camera).image;
+        declared(
+            camera,
+            "image publisher",
+            &key,
+            session
+                .declare_publisher(key.clone())
+                .encoding(Encoding::APPLICATION_PROTOBUF)
+                .congestion_control(CongestionControl::Drop)
+                .priority(zenoh::qos::Priority::DataLow)
+                .into_future(),
+        )
+        .await
+        .map(Self)
+    }
+
+    /// Publishes one encoded `CameraImage` (never waits for the network: congestion drops).
+    pub fn put(&self, image: Vec<u8>) -> Result<(), ZenohError> {
+        self.0.put(image).wait().map_err(zenoh_err)
+    }
+
+    pub async fn undeclare(self) -> Result<(), ZenohError> {
+        self.0.undeclare().await.map_err(zenoh_err)
+    }
+}
+
 /// A queryable whose replies are JSON.
 pub struct JsonQueryable(Queryable<FifoChannelHandler<Query>>);
 

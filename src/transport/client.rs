@@ -1,12 +1,13 @@
-//! The clients' side of the key space (`hdf3d watch`, `config`, `status`, dashboards embedding
-//! the library): one query with its reply, and a subscriber to detection frames. Like every
-//! Zenoh declaration, they are made here.
+//! The clients' side of the key space (`hdf3d watch`, `config`, `status`, `record`,
+//! `dashboard`, dashboards embedding the library): one query with its reply, a subscriber to
+//! detection frames (or images), and a watch on cameras' liveliness tokens. Like every Zenoh
+//! declaration, they are made here.
 
 use std::time::Duration;
 
 use zenoh::handlers::FifoChannelHandler;
 use zenoh::pubsub::Subscriber;
-use zenoh::sample::Sample;
+use zenoh::sample::{Sample, SampleKind};
 
 use super::camera::ZenohError;
 
@@ -86,6 +87,36 @@ impl FrameSubscriber {
             s.key_expr().to_string(),
             s.payload().to_bytes().into_owned(),
         ))
+    }
+
+    pub async fn undeclare(self) -> Result<(), ZenohError> {
+        self.0
+            .undeclare()
+            .await
+            .map_err(|e| ZenohError(e.to_string()))
+    }
+}
+
+/// A watch on liveliness tokens: every token that exists when it is declared, then each one that
+/// appears or goes.
+pub struct LivelinessWatch(Subscriber<FifoChannelHandler<Sample>>);
+
+impl LivelinessWatch {
+    /// Watches the tokens matching `keyexpr` (e.g. `Keys::all_liveliness`), existing ones first.
+    pub async fn declare(session: &zenoh::Session, keyexpr: &str) -> Result<Self, ZenohError> {
+        session
+            .liveliness()
+            .declare_subscriber(keyexpr.to_string())
+            .history(true)
+            .await
+            .map(Self)
+            .map_err(|e| ZenohError(format!("watching liveliness on {keyexpr}: {e}")))
+    }
+
+    /// The next change: the token's key and whether it is alive; `None` once closed.
+    pub async fn recv(&self) -> Option<(String, bool)> {
+        let s = self.0.recv_async().await.ok()?;
+        Some((s.key_expr().to_string(), s.kind() == SampleKind::Put))
     }
 
     pub async fn undeclare(self) -> Result<(), ZenohError> {

@@ -7,6 +7,7 @@
 //! | `<prefix>/<robot>/<camera>/detections` | one protobuf `DetectionFrame` per processed frame |
 //! | `<prefix>/<robot>/<camera>/config` | queryable: the camera's config as JSON; a JSON payload changes it |
 //! | `<prefix>/<robot>/<camera>/status` | queryable: the camera's status as JSON |
+//! | `<prefix>/<robot>/<camera>/image` | a protobuf `CameraImage` (JPEG), rate-limited, when the daemon publishes images |
 //! | `<prefix>/<robot>/<camera>` | liveliness token while the camera runs |
 
 /// The default key prefix.
@@ -99,6 +100,7 @@ pub struct CameraKeys {
     pub detections: String,
     pub config: String,
     pub status: String,
+    pub image: String,
     pub liveliness: String,
 }
 
@@ -152,6 +154,16 @@ impl Keys {
         Ok(format!("{}/status", self.camera(robot, camera)?))
     }
 
+    /// `<prefix>/<robot>/<camera>/image`: where a camera publishes its `CameraImage`s.
+    pub fn image(&self, robot: &str, camera: &str) -> Result<String, KeyError> {
+        Ok(format!("{}/image", self.camera(robot, camera)?))
+    }
+
+    /// `<prefix>/*/*/image`: every camera's images.
+    pub fn all_images(&self) -> String {
+        format!("{}/*/*/image", self.prefix)
+    }
+
     /// `<prefix>/<robot>/<camera>`: the camera's liveliness token.
     pub fn liveliness(&self, robot: &str, camera: &str) -> Result<String, KeyError> {
         self.camera(robot, camera)
@@ -164,6 +176,7 @@ impl Keys {
             detections: format!("{root}/detections"),
             config: format!("{root}/config"),
             status: format!("{root}/status"),
+            image: format!("{root}/image"),
             liveliness: root,
         }
     }
@@ -171,6 +184,18 @@ impl Keys {
     /// `<prefix>/*/*`: every camera's liveliness token.
     pub fn all_liveliness(&self) -> String {
         format!("{}/*/*", self.prefix)
+    }
+
+    /// The camera a key of this key space belongs to: `<prefix>/<robot>/<camera>` followed by
+    /// nothing or one more chunk (`detections`, `status`, ...); `None` for any other key.
+    pub fn camera_of(&self, key: &str) -> Option<CameraId> {
+        let rest = key.strip_prefix(&self.prefix)?.strip_prefix('/')?;
+        let mut parts = rest.split('/');
+        let (robot, camera) = (parts.next()?, parts.next()?);
+        if parts.count() > 1 {
+            return None;
+        }
+        CameraId::new(robot, camera).ok()
     }
 
     /// The camera's own key, the root of its other keys.
@@ -229,6 +254,13 @@ mod tests {
         assert_eq!(ck.detections, k.detections("r1", "front").unwrap());
         assert_eq!(ck.config, k.config("r1", "front").unwrap());
         assert_eq!(ck.status, k.status("r1", "front").unwrap());
+        assert_eq!(ck.image, k.image("r1", "front").unwrap());
+        assert_eq!(k.camera_of(&ck.liveliness), Some(id.clone()));
+        assert_eq!(k.camera_of(&ck.detections), Some(id.clone()));
+        assert_eq!(k.camera_of("site/a/r1"), None);
+        assert_eq!(k.camera_of("site/b/r1/front"), None);
+        assert_eq!(k.camera_of("site/a/r1/front/x/y"), None);
+        assert_eq!(k.all_images(), "site/a/*/*/image");
         assert_eq!(ck.liveliness, k.liveliness("r1", "front").unwrap());
     }
 }

@@ -12,7 +12,8 @@ pub mod owner;
 pub mod session;
 
 pub use camera::{
-    CameraEndpoints, DeclareError, DetectionPublisher, JsonQueryable, Liveliness, ZenohError,
+    CameraEndpoints, DeclareError, DetectionPublisher, ImagePublisher, JsonQueryable, Liveliness,
+    ZenohError,
 };
 pub use keys::{CameraId, KeyError, Keys};
 pub use session::{open, SessionError, SessionOptions};

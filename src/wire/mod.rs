@@ -8,7 +8,8 @@
 use prost::Message;
 
 use crate::detections::{Detection3D, DetectionFrame};
-use crate::geometry::Pose3D;
+use crate::frame::CameraImage;
+use crate::geometry::{Intrinsics, Pose3D};
 use crate::image::PixelBox;
 
 /// Generated `hdf3d.v1` messages.
@@ -320,6 +321,65 @@ pub fn frame_from_wire(w: &v1::DetectionFrame) -> Result<DetectionFrame, WireErr
 pub fn decode_frame(bytes: &[u8]) -> Result<DetectionFrame, WireError> {
     let w = v1::DetectionFrame::decode(bytes).map_err(|e| WireError::Decode(e.to_string()))?;
     frame_from_wire(&w)
+}
+
+/// Encodes a camera image into `out` (cleared first).
+pub fn encode_image(img: &CameraImage, out: &mut Vec<u8>) {
+    let k = img.intrinsics;
+    let w = v1::CameraImage {
+        robot: img.robot.clone(),
+        camera: img.camera.clone(),
+        seq: img.seq,
+        capture_time_ns: img.capture_time_ns,
+        width: u32::try_from(img.width).unwrap_or(u32::MAX),
+        height: u32::try_from(img.height).unwrap_or(u32::MAX),
+        jpeg: img.jpeg.clone(),
+        fx: k.map_or(0.0, |k| k.fx as f32),
+        fy: k.map_or(0.0, |k| k.fy as f32),
+        cx: k.map_or(0.0, |k| k.cx as f32),
+        cy: k.map_or(0.0, |k| k.cy as f32),
+    };
+    out.clear();
+    // Encoding into a Vec grows it as needed and cannot fail.
+    let _ = w.encode(out);
+}
+
+/// Decodes a `CameraImage`: sizes within `1..=MAX_PIXEL + 1`, a JPEG that starts like one,
+/// intrinsics valid or all zero (none).
+pub fn decode_image(bytes: &[u8]) -> Result<CameraImage, WireError> {
+    let w = v1::CameraImage::decode(bytes).map_err(|e| WireError::Decode(e.to_string()))?;
+    let side = |field: &'static str, v: u32| -> Result<usize, WireError> {
+        in_range(field, f64::from(v), 1.0, (MAX_PIXEL + 1) as f64)?;
+        Ok(v as usize)
+    };
+    let width = side("width", w.width)?;
+    let height = side("height", w.height)?;
+    if !w.jpeg.starts_with(&[0xFF, 0xD8]) {
+        return Err(WireError::Decode("field jpeg: not a JPEG".into()));
+    }
+    let intrinsics = if [w.fx, w.fy, w.cx, w.cy] == [0.0; 4] {
+        None
+    } else {
+        let k = Intrinsics {
+            fx: f64::from(w.fx),
+            fy: f64::from(w.fy),
+            cx: f64::from(w.cx),
+            cy: f64::from(w.cy),
+        };
+        k.validate(Some((width, height)))
+            .map_err(|e| WireError::Decode(format!("field {}: {}: {}", e.field, e.value, e.reason)))?;
+        Some(k)
+    };
+    Ok(CameraImage {
+        robot: w.robot,
+        camera: w.camera,
+        seq: w.seq,
+        capture_time_ns: w.capture_time_ns,
+        width,
+        height,
+        jpeg: w.jpeg,
+        intrinsics,
+    })
 }
 
 /// Bytes one wire detection takes inside a `DetectionFrame` (field tag, length and body).

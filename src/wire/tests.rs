@@ -413,3 +413,54 @@ fn readme_and_proto_state_the_wire_bound() {
     let proto = include_str!("../../proto/hdf3d/v1/detections.proto");
     assert!(proto.contains(&bound), "the proto must say {bound:?}");
 }
+
+#[test]
+fn a_camera_image_round_trips_and_bad_ones_are_refused() {
+    use crate::frame::CameraImage;
+    use crate::geometry::Intrinsics;
+    let img = CameraImage {
+        robot: "r".into(),
+        camera: "c".into(),
+        seq: 9,
+        capture_time_ns: 123,
+        width: 640,
+        height: 480,
+        jpeg: vec![0xFF, 0xD8, 0xFF, 0xD9],
+        intrinsics: Some(Intrinsics {
+            fx: 500.0,
+            fy: 500.0,
+            cx: 320.0,
+            cy: 240.0,
+        }),
+    };
+    let mut bytes = Vec::new();
+    encode_image(&img, &mut bytes);
+    assert_eq!(decode_image(&bytes).unwrap(), img);
+    let none = CameraImage {
+        intrinsics: None,
+        ..img.clone()
+    };
+    encode_image(&none, &mut bytes);
+    assert_eq!(decode_image(&bytes).unwrap().intrinsics, None);
+    for bad in [
+        CameraImage {
+            width: 0,
+            ..img.clone()
+        },
+        CameraImage {
+            jpeg: b"GIF89a".to_vec(),
+            ..img.clone()
+        },
+        CameraImage {
+            intrinsics: Some(Intrinsics {
+                fx: f64::NAN,
+                ..img.intrinsics.unwrap()
+            }),
+            ..img.clone()
+        },
+    ] {
+        encode_image(&bad, &mut bytes);
+        assert!(decode_image(&bytes).is_err(), "{bad:?}");
+    }
+    assert!(decode_image(&[0xFF; 7]).is_err());
+}

@@ -1,0 +1,362 @@
+//! Detections and camera model as Foxglove messages: a `SceneUpdate` with one entity per
+//! detection (a cube coloured by class and a text label with class, score and distance), the
+//! 2D boxes as `ImageAnnotations`, the intrinsics as `CameraCalibration` and the camera's
+//! optical frame in the robot's frame as a `FrameTransform`. Pure conversions, no I/O.
+
+use foxglove::messages::{
+    CameraCalibration, Color, CubePrimitive, FrameTransform, ImageAnnotations, Point2,
+    PointsAnnotation, Pose, Quaternion, SceneEntity, SceneUpdate, TextAnnotation, TextPrimitive,
+    Timestamp, Vector3,
+};
+
+use crate::detections::{Detection3D, DetectionFrame};
+use crate::geometry::Intrinsics;
+
+/// Class colours by class id (sRGB), repeated past the end; the dashboard uses the same.
+pub const CLASS_PALETTE: [[u8; 3]; 8] = [
+    [230, 159, 0],   // forklift: orange
+    [86, 180, 233],  // pallet: sky blue
+    [0, 158, 115],   // pallet_truck: green
+    [240, 228, 66],  // small_load_carrier: yellow
+    [204, 121, 167], // stillage: purple
+    [213, 94, 0],
+    [0, 114, 178],
+    [150, 150, 150],
+];
+
+/// The colour of class `id`.
+pub fn class_color(id: u32) -> [u8; 3] {
+    CLASS_PALETTE[id as usize % CLASS_PALETTE.len()]
+}
+
+fn color(id: u32, alpha: f64) -> Color {
+    let [r, g, b] = class_color(id);
+    Color {
+        r: f64::from(r) / 255.0,
+        g: f64::from(g) / 255.0,
+        b: f64::from(b) / 255.0,
+        a: alpha,
+    }
+}
+
+/// A Unix-nanosecond time as a Foxglove timestamp (saturating past 2106).
+pub fn timestamp(unix_ns: u64) -> Timestamp {
+    let sec = u32::try_from(unix_ns / 1_000_000_000).unwrap_or(u32::MAX);
+    // Below 1e9, so it fits.
+    let nsec = (unix_ns % 1_000_000_000) as u32;
+    Timestamp::new(sec, nsec)
+}
+
+/// The camera's optical frame id: `ROBOT/CAMERA` (X right, Y down, Z forward).
+pub fn camera_frame_id(robot: &str, camera: &str) -> String {
+    format!("{robot}/{camera}")
+}
+
+/// The name of class `id` in `classes`, or `class#ID`.
+pub fn class_name(classes: &[String], id: u32) -> String {
+    classes
+        .get(id as usize)
+        .cloned()
+        .unwrap_or_else(|| format!("class#{id}"))
+}
+
+/// The label of one detection: `pallet 0.93 2.41 m` (class, score, distance to the box centre).
+pub fn label(classes: &[String], d: &Detection3D) -> String {
+    let [x, y, z] = d.pose.center_m;
+    let distance = (x * x + y * y + z * z).sqrt();
+    format!(
+        "{} {:.2} {:.2} m",
+        class_name(classes, d.class_id),
+        d.score,
+        distance
+    )
+}
+
+/// A rotation by `yaw` radians about the camera's Y axis.
+fn yaw_quaternion(yaw: f64) -> Quaternion {
+    let half = if yaw.is_finite() { yaw / 2.0 } else { 0.0 };
+    Quaternion {
+        x: 0.0,
+        y: half.sin(),
+        z: 0.0,
+        w: half.cos(),
+    }
+}
+
+fn finite(v: f64) -> f64 {
+    if v.is_finite() {
+        v
+    } else {
+        0.0
+    }
+}
+
+/// The frame's detections as one `SceneUpdate`: entity `ROBOT/CAMERA/INDEX` per detection in the
+/// camera's optical frame, each with one cube and one text label, living 1 s (a stalled camera's
+/// boxes fade), and the entities of the previous frame beyond this one's count deleted.
+pub fn scene_update(
+    frame: &DetectionFrame,
+    classes: &[String],
+    previous_count: usize,
+) -> SceneUpdate {
+    let frame_id = camera_frame_id(&frame.robot, &frame.camera);
+    let ts = timestamp(frame.capture_time_ns);
+    let entity_id = |i: usize| format!("{frame_id}/{i}");
+    let entities = frame
+        .detections
+        .iter()
+        .enumerate()
+        .map(|(i, d)| {
+            let [x, y, z] = d.pose.center_m.map(finite);
+            let [sx, sy, sz] = d.pose.size_m.map(finite);
+            let pose = Pose {
+                position: Some(Vector3 { x, y, z }),
+                orientation: Some(yaw_quaternion(d.pose.yaw_rad)),
+            };
+            // The label floats just above the box (camera Y points down).
+            let above = Pose {
+                position: Some(Vector3 {
+                    x,
+                    y: y - sy / 2.0 - 0.1,
+                    z,
+                }),
+                orientation: Some(yaw_quaternion(0.0)),
+            };
+            SceneEntity {
+                timestamp: Some(ts),
+                frame_id: frame_id.clone(),
+                id: entity_id(i),
+                lifetime: Some(foxglove::messages::Duration::new(1, 0)),
+                frame_locked: false,
+                cubes: vec![CubePrimitive {
+                    pose: Some(pose),
+                    size: Some(Vector3 {
+                        x: sx,
+                        y: sy,
+                        z: sz,
+                    }),
+                    color: Some(color(d.class_id, 0.5)),
+                }],
+                texts: vec![TextPrimitive {
+                    pose: Some(above),
+                    billboard: true,
+                    font_size: 14.0,
+                    scale_invariant: true,
+                    color: Some(color(d.class_id, 1.0)),
+                    text: label(classes, d),
+                }],
+                ..Default::default()
+            }
+        })
+        .collect();
+    let deletions = (frame.detections.len()..previous_count)
+        .map(|i| foxglove::messages::SceneEntityDeletion {
+            timestamp: Some(ts),
+            r#type: foxglove::messages::scene_entity_deletion::Type::MatchingId as i32,
+            id: entity_id(i),
+        })
+        .collect();
+    SceneUpdate {
+        deletions,
+        entities,
+    }
+}
+
+/// The frame's 2D boxes (inclusive pixels, drawn on pixel edges) and their labels, as
+/// `ImageAnnotations` over the camera's image.
+pub fn image_annotations(frame: &DetectionFrame, classes: &[String]) -> ImageAnnotations {
+    let ts = timestamp(frame.capture_time_ns);
+    let mut points = Vec::with_capacity(frame.detections.len());
+    let mut texts = Vec::with_capacity(frame.detections.len());
+    for d in &frame.detections {
+        let b = d.bbox;
+        let (x1, y1) = (b.x1 as f64, b.y1 as f64);
+        let (x2, y2) = (b.x2 as f64 + 1.0, b.y2 as f64 + 1.0);
+        points.push(PointsAnnotation {
+            timestamp: Some(ts),
+            r#type: foxglove::messages::points_annotation::Type::LineLoop as i32,
+            points: [(x1, y1), (x2, y1), (x2, y2), (x1, y2)]
+                .into_iter()
+                .map(|(x, y)| Point2 { x, y })
+                .collect(),
+            outline_color: Some(color(d.class_id, 1.0)),
+            thickness: 2.0,
+            ..Default::default()
+        });
+        texts.push(TextAnnotation {
+            timestamp: Some(ts),
+            position: Some(Point2 {
+                x: x1,
+                y: (y1 - 4.0).max(12.0),
+            }),
+            text: label(classes, d),
+            font_size: 12.0,
+            text_color: Some(Color {
+                r: 0.0,
+                g: 0.0,
+                b: 0.0,
+                a: 1.0,
+            }),
+            background_color: Some(color(d.class_id, 0.8)),
+            ..Default::default()
+        });
+    }
+    ImageAnnotations {
+        timestamp: Some(ts),
+        points,
+        texts,
+        ..Default::default()
+    }
+}
+
+/// A pinhole camera without distortion, as `CameraCalibration` (K, R = I, P = [K | 0]).
+pub fn camera_calibration(
+    frame_id: &str,
+    unix_ns: u64,
+    width: usize,
+    height: usize,
+    k: &Intrinsics,
+) -> CameraCalibration {
+    CameraCalibration {
+        timestamp: Some(timestamp(unix_ns)),
+        frame_id: frame_id.to_string(),
+        width: u32::try_from(width).unwrap_or(u32::MAX),
+        height: u32::try_from(height).unwrap_or(u32::MAX),
+        distortion_model: "plumb_bob".to_string(),
+        d: vec![0.0; 5],
+        k: vec![k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0],
+        r: vec![1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        p: vec![
+            k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0,
+        ],
+    }
+}
+
+/// The camera's optical frame `ROBOT/CAMERA` (X right, Y down, Z forward) in the robot's frame
+/// `ROBOT` (X forward, Y left, Z up), at the robot's origin: the camera's mounting offset is
+/// not known to the daemon, so the translation is zero.
+pub fn camera_transform(robot: &str, camera: &str, unix_ns: u64) -> FrameTransform {
+    FrameTransform {
+        timestamp: Some(timestamp(unix_ns)),
+        parent_frame_id: robot.to_string(),
+        child_frame_id: camera_frame_id(robot, camera),
+        translation: Some(Vector3 {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+        }),
+        // robot_from_optical: optical Z -> robot X, optical X -> robot -Y, optical Y -> robot -Z.
+        rotation: Some(Quaternion {
+            x: -0.5,
+            y: 0.5,
+            z: -0.5,
+            w: 0.5,
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Pose3D;
+    use crate::image::PixelBox;
+
+    fn frame(n: usize) -> DetectionFrame {
+        DetectionFrame {
+            robot: "r".into(),
+            camera: "c".into(),
+            seq: 3,
+            capture_time_ns: 1_700_000_000_250_000_000,
+            detections: (0..n)
+                .map(|i| Detection3D {
+                    class_id: i as u32,
+                    score: 0.9,
+                    bbox: PixelBox {
+                        x1: 10,
+                        y1: 20,
+                        x2: 29,
+                        y2: 49,
+                    },
+                    pose: Pose3D {
+                        center_m: [0.5, -0.2, 3.0 + i as f64],
+                        size_m: [1.2, 0.15, 0.8],
+                        yaw_rad: std::f64::consts::FRAC_PI_2,
+                        points: 100,
+                    },
+                })
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn one_entity_with_a_cube_and_a_label_per_detection() {
+        let classes: Vec<String> = crate::detections::LOCO_CLASSES
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        let u = scene_update(&frame(2), &classes, 4);
+        assert_eq!(u.entities.len(), 2);
+        let e = &u.entities[1];
+        assert_eq!(e.id, "r/c/1");
+        assert_eq!(e.frame_id, "r/c");
+        let ts = e.timestamp.unwrap();
+        assert_eq!((ts.sec(), ts.nsec()), (1_700_000_000, 250_000_000));
+        let cube = &e.cubes[0];
+        let p = cube.pose.as_ref().unwrap().position.as_ref().unwrap();
+        assert_eq!((p.x, p.y, p.z), (0.5, -0.2, 4.0));
+        let s = cube.size.as_ref().unwrap();
+        assert_eq!((s.x, s.y, s.z), (1.2, 0.15, 0.8));
+        let q = cube.pose.as_ref().unwrap().orientation.as_ref().unwrap();
+        assert!((q.y - (0.25f64 * std::f64::consts::PI).sin()).abs() < 1e-12);
+        let [r, g, b] = class_color(1);
+        let c = cube.color.as_ref().unwrap();
+        assert_eq!(
+            ((c.r * 255.0).round(), (c.g * 255.0).round(), (c.b * 255.0).round()),
+            (f64::from(r), f64::from(g), f64::from(b))
+        );
+        assert_eq!(e.texts[0].text, "pallet 0.90 4.04 m");
+        // The previous frame's entities 2 and 3 are deleted.
+        let gone: Vec<&str> = u.deletions.iter().map(|d| d.id.as_str()).collect();
+        assert_eq!(gone, ["r/c/2", "r/c/3"]);
+    }
+
+    #[test]
+    fn boxes_are_outlined_on_pixel_edges() {
+        let a = image_annotations(&frame(1), &[]);
+        let pts: Vec<(f64, f64)> = a.points[0].points.iter().map(|p| (p.x, p.y)).collect();
+        assert_eq!(pts, [(10.0, 20.0), (30.0, 20.0), (30.0, 50.0), (10.0, 50.0)]);
+        assert_eq!(a.texts[0].text, "class#0 0.90 3.05 m");
+    }
+
+    #[test]
+    fn calibration_and_transform() {
+        let k = Intrinsics {
+            fx: 500.0,
+            fy: 510.0,
+            cx: 320.0,
+            cy: 240.0,
+        };
+        let c = camera_calibration("r/c", 0, 640, 480, &k);
+        assert_eq!(c.k, [500.0, 0.0, 320.0, 0.0, 510.0, 240.0, 0.0, 0.0, 1.0]);
+        assert_eq!(c.p.len(), 12);
+        let t = camera_transform("r", "c", 0);
+        assert_eq!((t.parent_frame_id.as_str(), t.child_frame_id.as_str()), ("r", "r/c"));
+        // The optical Z axis (forward) is the robot's X axis.
+        let q = t.rotation.unwrap();
+        let v = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q.w, q.x, q.y, q.z,
+        )) * nalgebra::Vector3::z();
+        assert!((v - nalgebra::Vector3::x()).norm() < 1e-12);
+        let v = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q.w, q.x, q.y, q.z,
+        )) * nalgebra::Vector3::y();
+        assert!((v + nalgebra::Vector3::z()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn times_beyond_u32_seconds_saturate() {
+        let t = timestamp(u64::MAX);
+        assert_eq!(t.sec(), u32::MAX);
+    }
+}

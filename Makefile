@@ -6,8 +6,10 @@
 demo:
 	scripts/demo.sh
 
-# The whole test suite, against the real ONNX Runtime library.
+# The whole test suite, against the real ONNX Runtime library; the independent clients of the
+# Foxglove, MCAP and dashboard tests (Chromium, npm and pip packages) installed first, once.
 test:
+	scripts/test-deps.sh
 	ORT_DYLIB_PATH="$$(scripts/fetch-ort.sh)" cargo test --all-targets
 
 bench:

@@ -141,7 +141,10 @@ fn the_dependency_rule_holds() {
         for f in files(m) {
             let c = code(&f);
             if c.contains(".declare_") {
-                broken.push(format!("{}: declares on Zenoh outside transport", f.display()));
+                broken.push(format!(
+                    "{}: declares on Zenoh outside transport",
+                    f.display()
+                ));
             }
         }
     }

@@ -77,7 +77,10 @@ impl FoxgloveConfig {
         self.listen.parse().map_err(|e| {
             invalid(
                 "foxglove.listen",
-                format!("expected HOST:PORT such as 127.0.0.1:8765, got {:?}: {e}", self.listen),
+                format!(
+                    "expected HOST:PORT such as 127.0.0.1:8765, got {:?}: {e}",
+                    self.listen
+                ),
             )
         })
     }

@@ -36,9 +36,8 @@ use crate::source::recorded::RecordedSource;
 use crate::source::{FrameSource, SourceError};
 use crate::transport::session::Role;
 use crate::transport::{
-    self, CameraEndpoints, CameraId, DeclareError, DetectionPublisher, ImagePublisher, JsonQueryable,
-    Keys,
-    Liveliness,
+    self, CameraEndpoints, CameraId, DeclareError, DetectionPublisher, ImagePublisher,
+    JsonQueryable, Keys, Liveliness,
 };
 use pipeline::{CameraShared, FrameSink, PipelineParts, SinkError};
 use state::StateFile;

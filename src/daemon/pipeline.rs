@@ -269,9 +269,8 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
         std::thread::Builder::new()
             .name(format!("infer {name}"))
             .spawn(move || {
-                let p = inference_loop(
-                    shared, detector, settings, &mut sink, view, &slot, &recycle,
-                );
+                let p =
+                    inference_loop(shared, detector, settings, &mut sink, view, &slot, &recycle);
                 let _ = done.send(index);
                 drop(p);
                 sink

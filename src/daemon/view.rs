@@ -109,9 +109,7 @@ pub fn start(
     let (quality, max_bytes) = (config.jpeg_quality, config.max_bytes);
     let thread = std::thread::Builder::new()
         .name(format!("view {}", shared.id))
-        .spawn(move || {
-            view_loop(&shared, outputs, &slot, &recycle, quality, max_bytes, &stop)
-        })?;
+        .spawn(move || view_loop(&shared, outputs, &slot, &recycle, quality, max_bytes, &stop))?;
     Ok(ViewThread { feed, thread })
 }
 

@@ -128,11 +128,13 @@ fn finite(v: f64) -> f64 {
 impl Fleet {
     fn entry(&mut self, id: &CameraId) -> &mut CameraView {
         self.version += 1;
-        self.cameras.entry(id.clone()).or_insert_with(|| CameraView {
-            robot: id.robot().to_string(),
-            camera: id.camera().to_string(),
-            ..Default::default()
-        })
+        self.cameras
+            .entry(id.clone())
+            .or_insert_with(|| CameraView {
+                robot: id.robot().to_string(),
+                camera: id.camera().to_string(),
+                ..Default::default()
+            })
     }
 
     /// A liveliness token appeared or went.

@@ -107,30 +107,31 @@ impl Bound {
         let (stop_tx, stop_rx) = watch::channel(false);
         let (snap_tx, snap_rx) = watch::channel::<Arc<str>>(Arc::from(lock(&fleet).snapshot()));
 
-        let mut tasks = Vec::new();
-        tasks.push(tokio::spawn(watch_tokens(
-            tokens,
-            keys.clone(),
-            Arc::clone(&fleet),
-            stop_rx.clone(),
-        )));
-        tasks.push(tokio::spawn(watch_frames(
-            frames,
-            keys.clone(),
-            Arc::clone(&fleet),
-            stop_rx.clone(),
-        )));
-        tasks.push(tokio::spawn(poll_status(
-            session.clone(),
-            keys.clone(),
-            Arc::clone(&fleet),
-            stop_rx.clone(),
-        )));
-        tasks.push(tokio::spawn(publish_snapshots(
-            Arc::clone(&fleet),
-            snap_tx,
-            stop_rx.clone(),
-        )));
+        let tasks = vec![
+            tokio::spawn(watch_tokens(
+                tokens,
+                keys.clone(),
+                Arc::clone(&fleet),
+                stop_rx.clone(),
+            )),
+            tokio::spawn(watch_frames(
+                frames,
+                keys.clone(),
+                Arc::clone(&fleet),
+                stop_rx.clone(),
+            )),
+            tokio::spawn(poll_status(
+                session.clone(),
+                keys.clone(),
+                Arc::clone(&fleet),
+                stop_rx.clone(),
+            )),
+            tokio::spawn(publish_snapshots(
+                Arc::clone(&fleet),
+                snap_tx,
+                stop_rx.clone(),
+            )),
+        ];
 
         let state = AppState {
             session,
@@ -139,7 +140,10 @@ impl Bound {
             stop: stop_rx,
         };
         let app = Router::new()
-            .route("/", get(|| async { asset("text/html; charset=utf-8", INDEX_HTML) }))
+            .route(
+                "/",
+                get(|| async { asset("text/html; charset=utf-8", INDEX_HTML) }),
+            )
             .route(
                 "/app.js",
                 get(|| async { asset("text/javascript; charset=utf-8", APP_JS) }),
@@ -149,7 +153,10 @@ impl Bound {
                 get(|| async { asset("text/css; charset=utf-8", STYLE_CSS) }),
             )
             .route("/events", get(events))
-            .route("/api/config/{robot}/{camera}", get(get_config).post(set_config))
+            .route(
+                "/api/config/{robot}/{camera}",
+                get(get_config).post(set_config),
+            )
             .layer(axum::extract::DefaultBodyLimit::max(MAX_CHANGE_BYTES))
             .with_state(state);
         tracing::info!("dashboard on http://{}", self.addr);
@@ -249,19 +256,18 @@ async fn poll_status(
         let alive = lock(&fleet).alive();
         let session = &session;
         let keys = &keys;
-        let replies: Vec<(CameraId, Option<serde_json::Value>)> =
-            futures_util::stream::iter(alive)
-                .map(|id| async move {
-                    let key = keys.camera_keys(&id).status;
-                    let v = query(session, &key, None, QUERY_TIMEOUT)
-                        .await
-                        .ok()
-                        .and_then(|t| serde_json::from_str(&t).ok());
-                    (id, v)
-                })
-                .buffer_unordered(STATUS_CONCURRENCY)
-                .collect()
-                .await;
+        let replies: Vec<(CameraId, Option<serde_json::Value>)> = futures_util::stream::iter(alive)
+            .map(|id| async move {
+                let key = keys.camera_keys(&id).status;
+                let v = query(session, &key, None, QUERY_TIMEOUT)
+                    .await
+                    .ok()
+                    .and_then(|t| serde_json::from_str(&t).ok());
+                (id, v)
+            })
+            .buffer_unordered(STATUS_CONCURRENCY)
+            .collect()
+            .await;
         let mut f = lock(&fleet);
         for (id, v) in replies {
             if let Some(v) = v {

@@ -86,10 +86,8 @@ impl CameraChannels {
         self.boxes.log_with_time(&update, t);
         self.annotations
             .log_with_time(&scene::image_annotations(frame, classes), t);
-        self.tf.log_with_time(
-            &scene::camera_transform(&self.robot, &self.camera, t),
-            t,
-        );
+        self.tf
+            .log_with_time(&scene::camera_transform(&self.robot, &self.camera, t), t);
     }
 
     /// Logs a JPEG of the colour image and, with intrinsics, the camera's calibration.

@@ -99,7 +99,16 @@ mod tests {
         let q = encode_capped(&img, 95, full - 1, &mut out).unwrap();
         assert!(q < 95 && out.len() < full, "{q} {}", out.len());
         let e = encode_capped(&img, 95, 100, &mut out).unwrap_err();
-        assert!(matches!(e, JpegError::TooLarge { quality: MIN_QUALITY, .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                JpegError::TooLarge {
+                    quality: MIN_QUALITY,
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 
     #[test]

@@ -312,7 +312,11 @@ mod tests {
         let [r, g, b] = class_color(1);
         let c = cube.color.as_ref().unwrap();
         assert_eq!(
-            ((c.r * 255.0).round(), (c.g * 255.0).round(), (c.b * 255.0).round()),
+            (
+                (c.r * 255.0).round(),
+                (c.g * 255.0).round(),
+                (c.b * 255.0).round()
+            ),
             (f64::from(r), f64::from(g), f64::from(b))
         );
         assert_eq!(e.texts[0].text, "pallet 0.90 4.04 m");
@@ -325,7 +329,10 @@ mod tests {
     fn boxes_are_outlined_on_pixel_edges() {
         let a = image_annotations(&frame(1), &[]);
         let pts: Vec<(f64, f64)> = a.points[0].points.iter().map(|p| (p.x, p.y)).collect();
-        assert_eq!(pts, [(10.0, 20.0), (30.0, 20.0), (30.0, 50.0), (10.0, 50.0)]);
+        assert_eq!(
+            pts,
+            [(10.0, 20.0), (30.0, 20.0), (30.0, 50.0), (10.0, 50.0)]
+        );
         assert_eq!(a.texts[0].text, "class#0 0.90 3.05 m");
     }
 
@@ -341,7 +348,10 @@ mod tests {
         assert_eq!(c.k, [500.0, 0.0, 320.0, 0.0, 510.0, 240.0, 0.0, 0.0, 1.0]);
         assert_eq!(c.p.len(), 12);
         let t = camera_transform("r", "c", 0);
-        assert_eq!((t.parent_frame_id.as_str(), t.child_frame_id.as_str()), ("r", "r/c"));
+        assert_eq!(
+            (t.parent_frame_id.as_str(), t.child_frame_id.as_str()),
+            ("r", "r/c")
+        );
         // The optical Z axis (forward) is the robot's X axis.
         let q = t.rotation.unwrap();
         let v = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(

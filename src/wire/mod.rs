@@ -366,8 +366,9 @@ pub fn decode_image(bytes: &[u8]) -> Result<CameraImage, WireError> {
             cx: f64::from(w.cx),
             cy: f64::from(w.cy),
         };
-        k.validate(Some((width, height)))
-            .map_err(|e| WireError::Decode(format!("field {}: {}: {}", e.field, e.value, e.reason)))?;
+        k.validate(Some((width, height))).map_err(|e| {
+            WireError::Decode(format!("field {}: {}: {}", e.field, e.value, e.reason))
+        })?;
         Some(k)
     };
     Ok(CameraImage {

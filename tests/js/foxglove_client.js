@@ -38,10 +38,14 @@ const seen = {};
 let scenes = 0;
 
 // Every field of a decoded message is one its JSON schema (from @foxglove/schemas) defines.
+// Times and durations are exempt: on protobuf they are google.protobuf.Timestamp / Duration
+// (seconds, nanos), in the JSON schemas {sec, nsec}.
 function checkAgainstSchema(obj, schema, path) {
+  if (schema.title === "time" || schema.title === "duration") return;
   if (schema.type !== "object" || obj === null || typeof obj !== "object") return;
   for (const [k, v] of Object.entries(obj)) {
-    const prop = schema.properties[k];
+    // protobufjs names fields in camelCase, the schemas in snake_case.
+    const prop = schema.properties[k] || schema.properties[k.replace(/[A-Z]/g, (c) => "_" + c.toLowerCase())];
     if (!prop) fail(`${path}.${k}: not a field of ${schema.title}`);
     if (prop.type === "array" && Array.isArray(v) && prop.items) {
       v.forEach((item, i) => checkAgainstSchema(item, prop.items, `${path}.${k}[${i}]`));

@@ -16,34 +16,46 @@ function cell(text, cls) {
   return td;
 }
 
+// Rows are kept and updated in place (a row's settings button stays the same element while
+// snapshots arrive), added and removed as cameras come and go.
 function renderTable(cameras) {
   document.getElementById("empty").hidden = cameras.length > 0;
-  const rows = [];
-  for (const c of cameras) {
+  const keep = new Set();
+  cameras.forEach((c, i) => {
+    const id = c.robot + "/" + c.camera;
+    keep.add(id);
+    let tr = tbody.querySelector(`tr[data-camera="${CSS.escape(id)}"]`);
+    if (!tr) {
+      tr = document.createElement("tr");
+      tr.dataset.camera = id;
+      for (let k = 0; k < 9; k++) tr.append(cell(""));
+      const td = document.createElement("td");
+      const b = document.createElement("button");
+      b.textContent = "settings";
+      b.className = "open-settings";
+      b.addEventListener("click", () => openSettings(c.robot, c.camera));
+      td.append(b);
+      tr.append(td);
+    }
+    if (tbody.children[i] !== tr) tbody.insertBefore(tr, tbody.children[i] || null);
     const s = c.status || {};
-    const tr = document.createElement("tr");
-    tr.dataset.camera = c.robot + "/" + c.camera;
-    tr.append(
-      cell(c.robot),
-      cell(c.camera),
-      cell(c.alive ? "yes" : "no", c.alive ? "alive" : "dead"),
-      cell(fmt(s.fps, 1), "num"),
-      cell(fmt(s.latency_p50_ms, 1, " ms"), "num"),
-      cell(fmt(s.latency_p99_ms, 1, " ms"), "num"),
-      cell(s.frames_dropped === undefined ? "–" : String(s.frames_dropped), "num"),
-      cell(s.last_error || "", "err"),
-      cell(s.model || ""),
-    );
-    const td = document.createElement("td");
-    const b = document.createElement("button");
-    b.textContent = "settings";
-    b.className = "open-settings";
-    b.addEventListener("click", () => openSettings(c.robot, c.camera));
-    td.append(b);
-    tr.append(td);
-    rows.push(tr);
-  }
-  tbody.replaceChildren(...rows);
+    const values = [
+      [c.robot], [c.camera],
+      [c.alive ? "yes" : "no", c.alive ? "alive" : "dead"],
+      [fmt(s.fps, 1), "num"],
+      [fmt(s.latency_p50_ms, 1, " ms"), "num"],
+      [fmt(s.latency_p99_ms, 1, " ms"), "num"],
+      [s.frames_dropped === undefined ? "–" : String(s.frames_dropped), "num"],
+      [s.last_error || "", "err"],
+      [s.model || ""],
+    ];
+    values.forEach(([text, cls], k) => {
+      const td = tr.children[k];
+      if (td.textContent !== text) td.textContent = text;
+      td.className = cls || "";
+    });
+  });
+  for (const tr of [...tbody.children]) if (!keep.has(tr.dataset.camera)) tr.remove();
 }
 
 function viewFor(id) {

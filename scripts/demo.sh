@@ -8,7 +8,11 @@
 # models, so the recording's own boxes stand in for a trained detector; set HDF3D_DEMO_DETECTOR
 # to a trained .onnx model to use it, and the ONNX Runtime library is fetched), watches the
 # detections for ~12 s, changes a filter parameter remotely half-way, prints the camera's status,
-# and stops both cleanly. It ends by itself.
+# and stops both cleanly. It ends by itself. The daemon runs two cameras (robot-1/front and
+# robot-2/front) on the recording, serves the live Foxglove view (HDF3D_DEMO_FOXGLOVE, default
+# 127.0.0.1:8765) and publishes images; `hdf3d dashboard` serves the fleet dashboard
+# (HDF3D_DEMO_DASHBOARD, default 127.0.0.1:8080). Both addresses are printed; set
+# HDF3D_DEMO_SECONDS=300 to have time to open them.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -16,6 +20,8 @@ cd "$root"
 seconds="${HDF3D_DEMO_SECONDS:-12}"
 export RUST_LOG="${RUST_LOG:-warn,hdf3d=info}"
 detector="${HDF3D_DEMO_DETECTOR:-ground_truth}"
+foxglove="${HDF3D_DEMO_FOXGLOVE:-127.0.0.1:8765}"
+dashboard_addr="${HDF3D_DEMO_DASHBOARD:-127.0.0.1:8080}"
 
 echo "== building hdf3d (release)" >&2
 cargo build --release --quiet
@@ -46,21 +52,37 @@ endpoint="tcp/127.0.0.1:$port"
 work="$(mktemp -d)"
 daemon=""
 watcher=""
+dashboard=""
 cleanup() {
-  for pid in $watcher $daemon; do
+  for pid in $watcher $dashboard $daemon; do
     kill -TERM "$pid" 2>/dev/null || true
   done
-  for pid in $watcher $daemon; do
+  for pid in $watcher $dashboard $daemon; do
     wait "$pid" 2>/dev/null || true
   done
   rm -rf "$work"
 }
 trap cleanup EXIT INT TERM
 
-echo "== hdf3d run --dataset ${demo#"$root"/} --loop --detector $detector --listen $endpoint" >&2
-"$bin" run --dataset "$demo" --loop --rate 10 \
-  --detector "$detector" --robot robot-1 --camera front \
-  --listen "$endpoint" --state-file "$work/state.json" &
+cat >"$work/hdf3d.toml" <<TOML
+state_file = "$work/state.json"
+[zenoh]
+listen = ["$endpoint"]
+[images]
+publish = true
+[[cameras]]
+robot = "robot-1"
+camera = "front"
+detector = "$detector"
+source = { type = "recorded", dataset = "$demo", loop = true, rate_hz = 10 }
+[[cameras]]
+robot = "robot-2"
+camera = "front"
+detector = "$detector"
+source = { type = "recorded", dataset = "$demo", loop = true, rate_hz = 10 }
+TOML
+echo "== hdf3d run --config (robot-1/front, robot-2/front on ${demo#"$root"/}, --detector $detector) --foxglove $foxglove" >&2
+"$bin" run --config "$work/hdf3d.toml" --foxglove "$foxglove" &
 daemon=$!
 
 # Wait for the daemon to answer (at most ~10 s).
@@ -74,6 +96,12 @@ for _ in $(seq 1 20); do
   fi
 done
 
+echo "== hdf3d dashboard --listen $dashboard_addr --connect $endpoint" >&2
+"$bin" dashboard --listen "$dashboard_addr" --connect "$endpoint" >/dev/null &
+dashboard=$!
+echo "== Foxglove live view: ws://$foxglove (Foxglove app: Open connection > Foxglove WebSocket; layout deploy/foxglove-layout.json)"
+echo "== fleet dashboard:    http://$dashboard_addr/"
+
 echo "== hdf3d watch --connect $endpoint (for ${seconds} s)" >&2
 "$bin" watch --connect "$endpoint" --duration "$seconds" &
 watcher=$!
@@ -84,6 +112,9 @@ echo "== hdf3d config set robot-1/front classes.pallet.resolution=10" >&2
 
 wait "$watcher"
 watcher=""
+kill -TERM "$dashboard"
+wait "$dashboard" || true
+dashboard=""
 echo "== hdf3d status robot-1/front" >&2
 "$bin" status robot-1/front --connect "$endpoint"
 

@@ -175,3 +175,22 @@ fn a_foxglove_client_decodes_scene_updates_whose_cubes_are_the_detections() {
 
     assert!(daemon.terminate().success());
 }
+
+/// The shipped layout shows the demo camera's topics, as the daemon names them, in the robot's
+/// frame that the daemon's transform defines.
+#[test]
+fn the_shipped_layout_names_the_daemons_topics() {
+    let text = std::fs::read_to_string(format!("{ROOT}/deploy/foxglove-layout.json")).unwrap();
+    let v: Value = serde_json::from_str(&text).unwrap();
+    let t = hdf3d::viz::Topics::new("robot-1", "front");
+    let three_d = &v["configById"]["3D!hdf3d"];
+    assert_eq!(three_d["topics"][&t.boxes]["visible"], true);
+    assert_eq!(three_d["followTf"], "robot-1");
+    let image = &v["configById"]["Image!hdf3d"]["imageMode"];
+    assert_eq!(image["imageTopic"], t.image.as_str());
+    assert_eq!(image["calibrationTopic"], t.calibration.as_str());
+    assert_eq!(image["annotations"][&t.annotations]["visible"], true);
+    let tf = hdf3d::viz::scene::camera_transform("robot-1", "front", 0);
+    assert_eq!(tf.parent_frame_id, "robot-1");
+    assert_eq!(v["layout"]["first"], "3D!hdf3d");
+}

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use crate::synth::dataset::DEFAULT_MIN_VISIB_FRACT;
-use crate::synth::{write_dataset, LabelPolicy, SensorKind, SynthConfig};
+use crate::synth::{write_family_dataset, Family, LabelPolicy, SensorKind, SynthConfig};
 
 /// The depth sensor model, as the command line names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -29,13 +29,37 @@ impl From<SensorArg> for SensorKind {
     }
 }
 
+/// The scene family, as the command line names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FamilyArg {
+    /// Pallet-racking aisles driven straight down (camera 0.5-1.5 m high, pitched 2-12
+    /// degrees); obj_ids 1-7. The same seed writes the same bytes as before families existed.
+    Aisle,
+    /// Open staging / block-stacking halls crossed diagonally on turning paths (camera 0.3-2.5 m
+    /// high, pitched 0-25 degrees, rolled up to 2.5), every class in several standard sizes
+    /// (obj_ids 1-19).
+    Staging,
+}
+
+impl From<FamilyArg> for Family {
+    fn from(f: FamilyArg) -> Self {
+        match f {
+            FamilyArg::Aisle => Family::Aisle,
+            FamilyArg::Staging => Family::Staging,
+        }
+    }
+}
+
 /// Arguments of `hdf3d synth`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Output directory (the data set root; created if missing, files in it overwritten).
     #[arg(long)]
     pub out: PathBuf,
-    /// Number of scenes (each a separate warehouse aisle and camera drive).
+    /// Scene family: what kind of place the scenes show.
+    #[arg(long, value_enum, default_value_t = FamilyArg::Aisle)]
+    pub family: FamilyArg,
+    /// Number of scenes (each a separate warehouse aisle or hall and camera drive).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=999_999))]
     pub scenes: u32,
     /// Images per scene, played in order along the camera path.
@@ -81,7 +105,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         },
     };
     let started = std::time::Instant::now();
-    let summary = write_dataset(&cfg)
+    let family = Family::from(args.family);
+    let summary = write_family_dataset(&cfg, family)
         .with_context(|| format!("generating a synthetic data set in {}", args.out.display()))?;
     let per_class: Vec<String> = summary
         .visible_per_class
@@ -89,9 +114,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .map(|(k, v)| format!("{k} {v}"))
         .collect();
     println!(
-        "wrote {} images ({} scenes, sensor {}, {}x{}) to {} in {:.1} s: {} ground-truth entries, visible: {}",
+        "wrote {} images ({} {} scenes, sensor {}, {}x{}) to {} in {:.1} s: {} ground-truth entries, visible: {}",
         summary.images,
         cfg.scenes,
+        family.name(),
         cfg.sensor.name(),
         cfg.width,
         cfg.height,

@@ -4,15 +4,16 @@
 //!
 //! Ids: scenes `000001..`, images `000000..` within a scene. Object ids 1-5 are the LOCO classes
 //! in [`crate::detections::LOCO_CLASSES`] order; 6 and 7 are the two smaller KLT sizes, also named
-//! `small_load_carrier` in `classes.json` (one BOP model per distinct box size).
+//! `small_load_carrier` in `classes.json` (one BOP model per distinct box size). An `aisle` data
+//! set lists obj_ids 1-7; a `staging` one all 19 of [`super::model::ModelKind::ALL`], 8-19 being the other
+//! standard sizes of each class, named by their class.
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use super::frame::{FrameGenerator, InstanceGt, DEPTH_SCALE_MM};
-use super::model::ModelKind;
 use super::rng::Rng;
-use super::scene::{build_scene, LayoutParams};
+use super::scene::{build_family_scene, Family, LayoutParams};
 use super::sensor::SensorKind;
 use crate::image::RgbImage;
 use crate::recording::writer::{DatasetWriter, FrameToWrite, InstanceToWrite};
@@ -123,17 +124,29 @@ impl SynthConfig {
     }
 }
 
-/// The class table: every model's `obj_id` and class name.
+/// The class table of the `aisle` family: every model's `obj_id` and class name.
 pub fn classes() -> BTreeMap<u32, String> {
-    ModelKind::ALL
+    classes_for(Family::Aisle)
+}
+
+/// The class table of `family`'s data sets.
+pub fn classes_for(family: Family) -> BTreeMap<u32, String> {
+    family
+        .models()
         .iter()
         .map(|k| (k.obj_id(), k.class_name().to_string()))
         .collect()
 }
 
-/// Every model's box in millimetres.
+/// Every `aisle` model's box in millimetres.
 pub fn models_info() -> BTreeMap<u32, ModelInfo> {
-    ModelKind::ALL
+    models_info_for(Family::Aisle)
+}
+
+/// The model boxes of `family`'s data sets, millimetres.
+pub fn models_info_for(family: Family) -> BTreeMap<u32, ModelInfo> {
+    family
+        .models()
         .iter()
         .map(|k| {
             let (min, size) = k.model_box();
@@ -154,15 +167,22 @@ fn round_um(mm: f64) -> f64 {
     (mm * 1000.0).round() / 1000.0
 }
 
-/// Generates and writes the data set of `cfg`. The same configuration writes the same bytes.
+/// Generates and writes the `aisle` data set of `cfg`. The same configuration writes the same
+/// bytes.
 pub fn write_dataset(cfg: &SynthConfig) -> Result<SynthSummary, SynthError> {
+    write_family_dataset(cfg, Family::Aisle)
+}
+
+/// Generates and writes the data set of `cfg` with scenes of `family`. The same configuration
+/// and family write the same bytes.
+pub fn write_family_dataset(cfg: &SynthConfig, family: Family) -> Result<SynthSummary, SynthError> {
     cfg.validate()?;
     let mut gen = FrameGenerator::new(cfg.width, cfg.height, cfg.sensor);
     let intrinsics = gen.intrinsics();
     let writer = DatasetWriter::create(
         &cfg.out,
-        &classes(),
-        Some(&models_info()),
+        &classes_for(family),
+        Some(&models_info_for(family)),
         Some(&DatasetCamera {
             intrinsics,
             width: cfg.width,
@@ -170,7 +190,7 @@ pub fn write_dataset(cfg: &SynthConfig) -> Result<SynthSummary, SynthError> {
             depth_scale: DEPTH_SCALE_MM,
         }),
     )?;
-    let names = classes();
+    let names = classes_for(family);
     let mut summary = SynthSummary::default();
     let mut rgb = RgbImage {
         width: cfg.width,
@@ -180,7 +200,8 @@ pub fn write_dataset(cfg: &SynthConfig) -> Result<SynthSummary, SynthError> {
     let mut masks: Vec<Vec<u8>> = Vec::new();
     let count = cfg.images_per_scene as usize;
     for scene_id in 1..=cfg.scenes {
-        let scene = build_scene(
+        let scene = build_family_scene(
+            family,
             cfg.seed,
             u64::from(scene_id),
             &LayoutParams { images: count },

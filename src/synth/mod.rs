@@ -1,7 +1,10 @@
 //! Synthetic warehouse recordings with exact ground truth (`hdf3d synth`).
 //!
 //! - [`model`]: the LOCO classes and distractors built from boxes at real dimensions;
-//! - [`scene`]: a warehouse aisle, what stands in it, and the camera path of a driving robot;
+//! - [`scene`]: the scene families ([`Family`]); the `aisle` family: a warehouse aisle, what
+//!   stands in it, and the camera path of a robot driving down it;
+//! - [`staging`]: the `staging` family: an open staging / block-stacking hall with the size
+//!   spread of every class, crossed by a robot on a turning path;
 //! - [`render`]: the CPU renderer (boxes rasterised with a z-buffer: planar depth, instance ids,
 //!   shaded colour);
 //! - [`sensor`]: ideal, time-of-flight (Azure Kinect-like) and stereo (ZED2-like) depth models;
@@ -18,8 +21,11 @@ pub mod render;
 pub mod rng;
 pub mod scene;
 pub mod sensor;
+pub mod staging;
 
-pub use dataset::{write_dataset, LabelPolicy, SynthConfig, SynthError, SynthSummary};
+pub use dataset::{
+    write_dataset, write_family_dataset, LabelPolicy, SynthConfig, SynthError, SynthSummary,
+};
 pub use frame::{FrameGenerator, InstanceGt};
-pub use scene::{build_scene, LayoutParams, Scene};
+pub use scene::{build_family_scene, build_scene, Family, LayoutParams, Scene};
 pub use sensor::SensorKind;

@@ -143,24 +143,109 @@ fn shift(parts: &mut [Part], off: [f64; 3]) {
     }
 }
 
-/// A ground-truth model: one BOP `obj_id`.
+/// A ground-truth model: one BOP `obj_id`. A model has one size; a class with several standard
+/// sizes has one model per size (obj_ids 8 and up: the `staging` family's size spread).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum ModelKind {
+    /// A counterbalance forklift about 3.55 x 1.16 x 2.2 m (forks included).
     Forklift,
+    /// A EUR (EPAL 1) pallet 1200 x 800 x 144 mm.
     Pallet,
+    /// A hand pallet truck with 1150 mm forks.
     PalletTruck,
     /// A small load carrier (KLT) 600 x 400 x 280 mm.
     Klt6428,
+    /// A wire-mesh stillage 1200 x 800 x 970 mm.
     Stillage,
     /// KLT 400 x 300 x 220 mm.
     Klt4322,
     /// KLT 300 x 200 x 147 mm.
     Klt3215,
+    /// An ISO / EUR 2 industrial pallet 1200 x 1000 x 144 mm.
+    PalletEur2,
+    /// A half pallet (EUR 6) 800 x 600 x 144 mm.
+    PalletHalf,
+    /// VDA KLT 600 x 400 x 147 mm.
+    Klt6415,
+    /// VDA KLT 400 x 300 x 280 mm.
+    Klt4328,
+    /// VDA KLT 400 x 300 x 147 mm.
+    Klt4315,
+    /// A hand pallet truck with short 800 mm forks (for half pallets), a slimmer handle.
+    PalletTruckShort,
+    /// An electric pedestrian pallet truck: 1150 mm forks, a tall power unit and a tiller.
+    PalletTruckElectric,
+    /// A wire-mesh stillage 1200 x 1000 x 970 mm.
+    Stillage1210,
+    /// A wire-mesh stillage 1240 x 835 x 970 mm.
+    Stillage1208,
+    /// A low wire-mesh stillage 1200 x 800 x 600 mm.
+    StillageLow,
+    /// A compact counterbalance forklift 2.3 x 1.0 x 2.1 m (forks and overhead guard included).
+    ForkliftCompact,
+    /// A large counterbalance forklift 3.2 x 1.2 x 2.3 m.
+    ForkliftLarge,
+}
+
+/// The standard sizes the `staging` family's models are built at, `(kind, [L, W, H] metres)`:
+/// the table [`ModelKind::model_box`] is checked against.
+pub const STANDARD_SIZES: [(ModelKind, [f64; 3]); 17] = [
+    (ModelKind::Pallet, [1.2, 0.8, 0.144]),
+    (ModelKind::PalletEur2, [1.2, 1.0, 0.144]),
+    (ModelKind::PalletHalf, [0.8, 0.6, 0.144]),
+    (ModelKind::Klt6428, [0.6, 0.4, 0.28]),
+    (ModelKind::Klt6415, [0.6, 0.4, 0.147]),
+    (ModelKind::Klt4328, [0.4, 0.3, 0.28]),
+    (ModelKind::Klt4322, [0.4, 0.3, 0.22]),
+    (ModelKind::Klt4315, [0.4, 0.3, 0.147]),
+    (ModelKind::Klt3215, [0.3, 0.2, 0.147]),
+    (ModelKind::Stillage, [1.2, 0.8, 0.97]),
+    (ModelKind::Stillage1210, [1.2, 1.0, 0.97]),
+    (ModelKind::Stillage1208, [1.24, 0.835, 0.97]),
+    (ModelKind::StillageLow, [1.2, 0.8, 0.6]),
+    (ModelKind::ForkliftCompact, [2.3, 1.0, 2.1]),
+    (ModelKind::ForkliftLarge, [3.2, 1.2, 2.3]),
+    (ModelKind::PalletTruckShort, [1.1, 0.52, 1.205]),
+    (ModelKind::PalletTruckElectric, [1.75, 0.72, 1.325]),
+];
+
+/// The LOCO class of a model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ModelClass {
+    Forklift,
+    Pallet,
+    PalletTruck,
+    SmallLoadCarrier,
+    Stillage,
 }
 
 impl ModelKind {
     /// Every model in `obj_id` order.
-    pub const ALL: [ModelKind; 7] = [
+    pub const ALL: [ModelKind; 19] = [
+        ModelKind::Forklift,
+        ModelKind::Pallet,
+        ModelKind::PalletTruck,
+        ModelKind::Klt6428,
+        ModelKind::Stillage,
+        ModelKind::Klt4322,
+        ModelKind::Klt3215,
+        ModelKind::PalletEur2,
+        ModelKind::PalletHalf,
+        ModelKind::Klt6415,
+        ModelKind::Klt4328,
+        ModelKind::Klt4315,
+        ModelKind::PalletTruckShort,
+        ModelKind::PalletTruckElectric,
+        ModelKind::Stillage1210,
+        ModelKind::Stillage1208,
+        ModelKind::StillageLow,
+        ModelKind::ForkliftCompact,
+        ModelKind::ForkliftLarge,
+    ];
+
+    /// The models of the `aisle` family (obj_ids 1-7), the ones its `classes.json` and
+    /// `models_info.json` list.
+    pub const AISLE: [ModelKind; 7] = [
         ModelKind::Forklift,
         ModelKind::Pallet,
         ModelKind::PalletTruck,
@@ -171,7 +256,8 @@ impl ModelKind {
     ];
 
     /// The BOP object id: 1-5 are the LOCO classes in [`crate::detections::LOCO_CLASSES`] order
-    /// (the 600 x 400 KLT stands for `small_load_carrier`); 6 and 7 are the other KLT sizes.
+    /// (the 600 x 400 KLT stands for `small_load_carrier`); 6 and 7 are the other KLT sizes of the
+    /// `aisle` family; 8-19 the other standard sizes, in [`ModelKind::ALL`] order.
     pub fn obj_id(self) -> u32 {
         match self {
             ModelKind::Forklift => 1,
@@ -181,18 +267,53 @@ impl ModelKind {
             ModelKind::Stillage => 5,
             ModelKind::Klt4322 => 6,
             ModelKind::Klt3215 => 7,
+            ModelKind::PalletEur2 => 8,
+            ModelKind::PalletHalf => 9,
+            ModelKind::Klt6415 => 10,
+            ModelKind::Klt4328 => 11,
+            ModelKind::Klt4315 => 12,
+            ModelKind::PalletTruckShort => 13,
+            ModelKind::PalletTruckElectric => 14,
+            ModelKind::Stillage1210 => 15,
+            ModelKind::Stillage1208 => 16,
+            ModelKind::StillageLow => 17,
+            ModelKind::ForkliftCompact => 18,
+            ModelKind::ForkliftLarge => 19,
+        }
+    }
+
+    /// The model's class.
+    pub fn class(self) -> ModelClass {
+        match self {
+            ModelKind::Forklift | ModelKind::ForkliftCompact | ModelKind::ForkliftLarge => {
+                ModelClass::Forklift
+            }
+            ModelKind::Pallet | ModelKind::PalletEur2 | ModelKind::PalletHalf => ModelClass::Pallet,
+            ModelKind::PalletTruck
+            | ModelKind::PalletTruckShort
+            | ModelKind::PalletTruckElectric => ModelClass::PalletTruck,
+            ModelKind::Klt6428
+            | ModelKind::Klt4322
+            | ModelKind::Klt3215
+            | ModelKind::Klt6415
+            | ModelKind::Klt4328
+            | ModelKind::Klt4315 => ModelClass::SmallLoadCarrier,
+            ModelKind::Stillage
+            | ModelKind::Stillage1210
+            | ModelKind::Stillage1208
+            | ModelKind::StillageLow => ModelClass::Stillage,
         }
     }
 
     /// The LOCO class name.
     pub fn class_name(self) -> &'static str {
         use crate::detections::LOCO_CLASSES;
-        match self {
-            ModelKind::Forklift => LOCO_CLASSES[0],
-            ModelKind::Pallet => LOCO_CLASSES[1],
-            ModelKind::PalletTruck => LOCO_CLASSES[2],
-            ModelKind::Klt6428 | ModelKind::Klt4322 | ModelKind::Klt3215 => LOCO_CLASSES[3],
-            ModelKind::Stillage => LOCO_CLASSES[4],
+        match self.class() {
+            ModelClass::Forklift => LOCO_CLASSES[0],
+            ModelClass::Pallet => LOCO_CLASSES[1],
+            ModelClass::PalletTruck => LOCO_CLASSES[2],
+            ModelClass::SmallLoadCarrier => LOCO_CLASSES[3],
+            ModelClass::Stillage => LOCO_CLASSES[4],
         }
     }
 
@@ -229,6 +350,31 @@ impl ModelKind {
         }
     }
 
+    /// Where a load's footprint centre sits on the forks (forklifts and pallet trucks), in the
+    /// part builders' coordinates at floor level (Z = 0; a forklift's blades are 45 mm thick
+    /// from their lift height up); `None` for other models.
+    pub fn fork_centre_raw(self) -> Option<[f64; 3]> {
+        match self {
+            ModelKind::Forklift => Some([0.5, 0.0, 0.0]),
+            ModelKind::PalletTruck => Some([0.62, 0.0, 0.0]),
+            ModelKind::ForkliftCompact => Some([COMPACT_FORKLIFT.fork_len / 2.0, 0.0, 0.0]),
+            ModelKind::ForkliftLarge => Some([LARGE_FORKLIFT.fork_len / 2.0, 0.0, 0.0]),
+            ModelKind::PalletTruckShort => Some([SHORT_TRUCK.fork_len / 2.0, 0.0, 0.0]),
+            ModelKind::PalletTruckElectric => Some([ELECTRIC_TRUCK.fork_len / 2.0, 0.0, 0.0]),
+            _ => None,
+        }
+    }
+
+    /// The highest fork lift, metres above the lowest position (forklifts; 0 for the others).
+    pub fn max_fork_lift_m(self) -> f64 {
+        match self {
+            ModelKind::Forklift => 1.0,
+            ModelKind::ForkliftCompact => COMPACT_FORKLIFT.max_lift(),
+            ModelKind::ForkliftLarge => LARGE_FORKLIFT.max_lift(),
+            _ => 0.0,
+        }
+    }
+
     fn raw_parts(self, look: &Look) -> Vec<Part> {
         match self {
             ModelKind::Forklift => forklift(look),
@@ -238,6 +384,18 @@ impl ModelKind {
             ModelKind::Klt4322 => klt([0.4, 0.3, 0.22], look.body),
             ModelKind::Klt3215 => klt([0.3, 0.2, 0.147], look.body),
             ModelKind::Stillage => stillage(look.body),
+            ModelKind::PalletEur2 => block_pallet(1.2, 1.0, look.body),
+            ModelKind::PalletHalf => block_pallet(0.8, 0.6, look.body),
+            ModelKind::Klt6415 => klt([0.6, 0.4, 0.147], look.body),
+            ModelKind::Klt4328 => klt([0.4, 0.3, 0.28], look.body),
+            ModelKind::Klt4315 => klt([0.4, 0.3, 0.147], look.body),
+            ModelKind::PalletTruckShort => spec_pallet_truck(look, &SHORT_TRUCK),
+            ModelKind::PalletTruckElectric => spec_pallet_truck(look, &ELECTRIC_TRUCK),
+            ModelKind::Stillage1210 => stillage_sized([0.6, 0.5, 0.97], look.body),
+            ModelKind::Stillage1208 => stillage_sized([0.62, 0.4175, 0.97], look.body),
+            ModelKind::StillageLow => stillage_sized([0.6, 0.4, 0.6], look.body),
+            ModelKind::ForkliftCompact => spec_forklift(look, &COMPACT_FORKLIFT),
+            ModelKind::ForkliftLarge => spec_forklift(look, &LARGE_FORKLIFT),
         }
     }
 }
@@ -249,7 +407,8 @@ pub struct Look {
     pub body: Material,
     /// Second colour (forklift counterweight and mast).
     pub trim: Material,
-    /// Fork height above the lowest position, metres (forklift only, `0..=1.0`).
+    /// Fork height above the lowest position, metres (forklifts only, `0..=`
+    /// [`ModelKind::max_fork_lift_m`]).
     pub fork_lift_m: f64,
 }
 
@@ -261,9 +420,9 @@ pub const GALVANISED: Material = Material::new(0.62, 0.63, 0.65);
 impl Look {
     /// The look the model box is computed from (forks down).
     pub fn canonical(kind: ModelKind) -> Self {
-        let body = match kind {
-            ModelKind::Pallet => WOOD,
-            ModelKind::Stillage => GALVANISED,
+        let body = match kind.class() {
+            ModelClass::Pallet => WOOD,
+            ModelClass::Stillage => GALVANISED,
             _ => Material::new(0.9, 0.7, 0.1),
         };
         Self {
@@ -276,8 +435,8 @@ impl Look {
     /// A random plausible look for `kind`.
     pub fn random(kind: ModelKind, rng: &mut Rng) -> Self {
         let shade = rng.range(0.8, 1.1) as f32;
-        let body = match kind {
-            ModelKind::Pallet => {
+        let body = match kind.class() {
+            ModelClass::Pallet => {
                 if rng.chance(0.15) {
                     // Black plastic pallets: hard for time-of-flight sensors.
                     Material::new(0.06, 0.06, 0.065)
@@ -287,14 +446,14 @@ impl Look {
                     WOOD.scaled(shade)
                 }
             }
-            ModelKind::Klt6428 | ModelKind::Klt4322 | ModelKind::Klt3215 => *rng.pick(&[
+            ModelClass::SmallLoadCarrier => *rng.pick(&[
                 Material::new(0.15, 0.35, 0.75),
                 Material::new(0.55, 0.57, 0.6),
                 Material::new(0.2, 0.5, 0.85),
                 Material::new(0.75, 0.2, 0.15),
             ]),
-            ModelKind::Stillage => GALVANISED.scaled(shade),
-            ModelKind::Forklift | ModelKind::PalletTruck => *rng.pick(&[
+            ModelClass::Stillage => GALVANISED.scaled(shade),
+            ModelClass::Forklift | ModelClass::PalletTruck => *rng.pick(&[
                 Material::new(0.95, 0.75, 0.1),
                 Material::new(0.95, 0.45, 0.08),
                 Material::new(0.8, 0.12, 0.1),
@@ -305,8 +464,62 @@ impl Look {
         Self {
             body,
             trim: STEEL_DARK.scaled(shade),
-            fork_lift_m: if kind == ModelKind::Forklift && rng.chance(0.4) {
-                rng.range(0.1, 1.0)
+            fork_lift_m: if kind.class() == ModelClass::Forklift && rng.chance(0.4) {
+                rng.range(0.1, kind.max_fork_lift_m())
+            } else {
+                0.0
+            },
+        }
+    }
+}
+
+impl Look {
+    /// A random look for `kind` in the `staging` family's palettes: weathered and presswood
+    /// pallets beside grey and black plastic ones, grey, black (ESD) and yellow KLTs, painted
+    /// stillages, and other fleet colours; brightness spread wider than [`Look::random`].
+    pub fn random_staging(kind: ModelKind, rng: &mut Rng) -> Self {
+        let shade = rng.range(0.6, 1.2) as f32;
+        let body = match kind.class() {
+            ModelClass::Pallet => rng
+                .pick(&[
+                    WOOD,
+                    Material::new(0.55, 0.5, 0.42),
+                    Material::new(0.8, 0.68, 0.5),
+                    Material::new(0.4, 0.41, 0.43),
+                    Material::new(0.05, 0.05, 0.06),
+                    Material::new(0.6, 0.45, 0.3),
+                ])
+                .scaled(shade),
+            ModelClass::SmallLoadCarrier => *rng.pick(&[
+                Material::new(0.45, 0.47, 0.5),
+                Material::new(0.06, 0.06, 0.07),
+                Material::new(0.9, 0.75, 0.1),
+                Material::new(0.15, 0.35, 0.75),
+                Material::new(0.2, 0.6, 0.3),
+            ]),
+            ModelClass::Stillage => rng
+                .pick(&[
+                    GALVANISED,
+                    Material::new(0.3, 0.32, 0.36),
+                    Material::new(0.15, 0.25, 0.55),
+                ])
+                .scaled(shade),
+            ModelClass::Forklift | ModelClass::PalletTruck => rng
+                .pick(&[
+                    Material::new(0.85, 0.1, 0.08),
+                    Material::new(0.95, 0.55, 0.05),
+                    Material::new(0.35, 0.4, 0.45),
+                    Material::new(0.1, 0.45, 0.3),
+                    Material::new(0.9, 0.85, 0.8),
+                    Material::new(0.95, 0.8, 0.1),
+                ])
+                .scaled(shade.max(0.8)),
+        };
+        Self {
+            body,
+            trim: STEEL_DARK.scaled(rng.range(0.5, 1.4) as f32),
+            fork_lift_m: if kind.class() == ModelClass::Forklift && rng.chance(0.5) {
+                rng.range(0.05, kind.max_fork_lift_m())
             } else {
                 0.0
             },
@@ -363,6 +576,62 @@ pub fn eur_pallet(m: Material) -> Vec<Part> {
     parts
 }
 
+/// A block pallet of length `l` and width `w` (144 mm high) built like [`eur_pallet`]: three
+/// bottom boards and block rows along X, three cross boards, and deck boards along X (five up to
+/// 800 mm wide, seven above; four below 700 mm), alternately 145 and 100 mm wide.
+pub fn block_pallet(l: f64, w: f64, m: Material) -> Vec<Part> {
+    let mut parts = Vec::with_capacity(24);
+    let rows = [(-w / 2.0, 0.1), (-0.0725, 0.145), (w / 2.0 - 0.1, 0.1)];
+    let block_x = [
+        (-l / 2.0, 0.145),
+        (-0.0725, 0.145),
+        (l / 2.0 - 0.145, 0.145),
+    ];
+    for &(y0, wy) in &rows {
+        parts.push(Part::cuboid(
+            [-l / 2.0, y0, 0.0],
+            [l / 2.0, y0 + wy, 0.022],
+            m,
+        ));
+        for &(x0, wx) in &block_x {
+            parts.push(Part::cuboid(
+                [x0, y0, 0.022],
+                [x0 + wx, y0 + wy, 0.1],
+                m.scaled(0.9),
+            ));
+        }
+    }
+    for &(x0, wx) in &block_x {
+        parts.push(Part::cuboid(
+            [x0, -w / 2.0, 0.1],
+            [x0 + wx, w / 2.0, 0.122],
+            m,
+        ));
+    }
+    let widths: &[f64] = if w < 0.7 {
+        &[0.145, 0.1, 0.1, 0.145]
+    } else if w <= 0.8 {
+        &[0.145, 0.1, 0.145, 0.1, 0.145]
+    } else {
+        &[0.145, 0.1, 0.145, 0.1, 0.145, 0.1, 0.145]
+    };
+    let gap = (w - widths.iter().sum::<f64>()) / (widths.len() - 1) as f64;
+    for (k, &wy) in widths.iter().enumerate() {
+        // The last board ends exactly at the far edge, so the box is tight.
+        let y0 = if k + 1 == widths.len() {
+            w / 2.0 - wy
+        } else {
+            -w / 2.0 + widths[..k].iter().sum::<f64>() + k as f64 * gap
+        };
+        parts.push(Part::cuboid(
+            [-l / 2.0, y0, 0.122],
+            [l / 2.0, y0 + wy, 0.144],
+            m.scaled(1.05),
+        ));
+    }
+    parts
+}
+
 /// An open small load carrier (KLT) of outer size `[l, w, h]`: floor and four walls.
 pub fn klt(size: [f64; 3], m: Material) -> Vec<Part> {
     let [l, w, h] = size;
@@ -383,7 +652,13 @@ pub fn klt(size: [f64; 3], m: Material) -> Vec<Part> {
 /// A wire-mesh stillage 1200 x 800 x 970 mm: corner posts, a solid floor, a top rim and mesh
 /// sides of 6 mm wires on a 100 mm grid (see-through).
 pub fn stillage(m: Material) -> Vec<Part> {
-    let (x, y, h) = (0.6, 0.4, 0.97);
+    stillage_sized([0.6, 0.4, 0.97], m)
+}
+
+/// A wire-mesh stillage of half length `x`, half width `y` and height `h` (`[x, y, h]`, metres),
+/// built like [`stillage`].
+pub fn stillage_sized(half_and_height: [f64; 3], m: Material) -> Vec<Part> {
+    let [x, y, h] = half_and_height;
     let post = 0.04;
     let floor_z = [0.10, 0.13];
     let wire = 0.006;
@@ -624,6 +899,288 @@ pub fn forklift(look: &Look) -> Vec<Part> {
         ));
     }
     p
+}
+
+/// The dimensions of a counterbalance forklift built by [`spec_forklift`] (metres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForkliftSpec {
+    /// Overall length, rear of the counterweight to the fork tips.
+    pub length: f64,
+    /// Half the overall width (the counterweight and the drive wheels).
+    pub half_width: f64,
+    /// Fork blade length in front of the carriage.
+    pub fork_len: f64,
+    /// Top of the overhead guard.
+    pub guard_h: f64,
+    /// Top of the (lowered) mast.
+    pub mast_h: f64,
+    /// Drive (front) and steer (rear) wheel diameters.
+    pub wheels: [f64; 2],
+}
+
+impl ForkliftSpec {
+    /// The highest fork lift that keeps the backrest within the mast.
+    pub fn max_lift(&self) -> f64 {
+        (self.mast_h - 1.05).max(0.0)
+    }
+}
+
+/// A compact (1-1.5 t) forklift: 2.3 x 1.0 m, overhead guard at 2.1 m, 800 mm forks.
+pub const COMPACT_FORKLIFT: ForkliftSpec = ForkliftSpec {
+    length: 2.3,
+    half_width: 0.5,
+    fork_len: 0.8,
+    guard_h: 2.1,
+    mast_h: 1.95,
+    wheels: [0.4, 0.3],
+};
+
+/// A large (3 t class) forklift: 3.2 x 1.2 m, mast at 2.3 m, 1000 mm forks.
+pub const LARGE_FORKLIFT: ForkliftSpec = ForkliftSpec {
+    length: 3.2,
+    half_width: 0.6,
+    fork_len: 1.0,
+    guard_h: 2.2,
+    mast_h: 2.3,
+    wheels: [0.64, 0.5],
+};
+
+/// A counterbalance forklift of the dimensions in `spec`, a design apart from [`forklift`]: a
+/// rounded (stepped) counterweight, a battery hood, guard posts leaning on the hood, a two-stage
+/// mast, forks raised by `look.fork_lift_m` (clamped to [`ForkliftSpec::max_lift`]). Raw frame:
+/// the carriage face at X = 0, the fork tips at `fork_len`.
+pub fn spec_forklift(look: &Look, spec: &ForkliftSpec) -> Vec<Part> {
+    let (body, trim) = (look.body, look.trim);
+    let lift = look.fork_lift_m.clamp(0.0, spec.max_lift());
+    let rear = spec.fork_len - spec.length;
+    let hw = spec.half_width;
+    let mut p = Vec::with_capacity(40);
+    // Counterweight: a full-width block with a narrower step on top.
+    let cw_top = 0.42 * spec.guard_h;
+    p.push(Part::cuboid(
+        [rear, -hw, 0.12],
+        [rear + 0.45, hw, cw_top],
+        trim,
+    ));
+    p.push(Part::cuboid(
+        [rear + 0.05, -hw + 0.1, cw_top],
+        [rear + 0.4, hw - 0.1, cw_top + 0.08],
+        trim.scaled(0.9),
+    ));
+    // Chassis and battery hood.
+    let hood = 0.4 * spec.guard_h;
+    p.push(Part::cuboid(
+        [rear + 0.45, -hw + 0.04, 0.12],
+        [-0.22, hw - 0.04, hood],
+        body,
+    ));
+    p.push(Part::cuboid(
+        [rear + 0.55, -0.28, hood],
+        [rear + 0.95, 0.28, hood + 0.08],
+        DARK,
+    ));
+    p.push(Part::cuboid(
+        [rear + 0.55, -0.28, hood + 0.08],
+        [rear + 0.62, 0.28, hood + 0.45],
+        DARK,
+    ));
+    // Wheels: drive wheels under the mast, steer wheels under the counterweight.
+    let [df, dr] = spec.wheels;
+    for (x0, d) in [(-0.25 - df, df), (rear + 0.12, dr)] {
+        for (y0, y1) in [(-hw, -hw + 0.22), (hw - 0.22, hw)] {
+            p.push(Part::cuboid([x0, y0, 0.0], [x0 + d, y1, d], DARK));
+        }
+    }
+    // Steering column and wheel.
+    p.push(Part::bar(
+        [-0.45, 0.0, hood],
+        [-0.55, 0.0, hood + 0.45],
+        0.05,
+        DARK,
+    ));
+    // Overhead guard: front posts on the cowl, rear posts on the counterweight, a roof of slats.
+    let guard = STEEL_DARK.scaled(0.6);
+    let (gx0, gx1) = (rear + 0.5, -0.42);
+    for x0 in [gx0, gx1 - 0.06] {
+        for y0 in [-hw + 0.06, hw - 0.12] {
+            p.push(Part::cuboid(
+                [x0, y0, hood],
+                [x0 + 0.06, y0 + 0.06, spec.guard_h - 0.05],
+                guard,
+            ));
+        }
+    }
+    let slats = 6;
+    for k in 0..slats {
+        let y0 = -hw + 0.06 + f64::from(k) * (2.0 * hw - 0.18) / f64::from(slats - 1);
+        p.push(Part::cuboid(
+            [gx0, y0, spec.guard_h - 0.05],
+            [gx1, y0 + 0.06, spec.guard_h],
+            guard,
+        ));
+    }
+    // Mast: two uprights and a cross member, the inner stage, the lift cylinder.
+    let mast_y = 0.75 * hw;
+    for y0 in [-mast_y, mast_y - 0.1] {
+        p.push(Part::cuboid(
+            [-0.2, y0, 0.05],
+            [-0.06, y0 + 0.1, spec.mast_h],
+            trim,
+        ));
+    }
+    p.push(Part::cuboid(
+        [-0.2, -mast_y, spec.mast_h - 0.1],
+        [-0.1, mast_y, spec.mast_h],
+        trim,
+    ));
+    p.push(Part::bar(
+        [-0.15, 0.0, 0.1],
+        [-0.15, 0.0, 0.7 * spec.mast_h],
+        0.08,
+        trim.scaled(1.3),
+    ));
+    // Carriage, backrest and forks.
+    let z = lift;
+    let cw = 0.8 * hw;
+    p.push(Part::cuboid(
+        [-0.06, -cw, z + 0.08],
+        [-0.02, cw, z + 0.45],
+        trim,
+    ));
+    p.push(Part::cuboid(
+        [-0.06, -cw, z + 0.95],
+        [-0.02, cw, z + 1.0],
+        trim,
+    ));
+    for yc in [-cw + 0.02, 0.0, cw - 0.02] {
+        p.push(Part::cuboid(
+            [-0.06, yc - 0.02, z + 0.45],
+            [-0.02, yc + 0.02, z + 0.95],
+            trim,
+        ));
+    }
+    let fork_y = 0.5 * hw;
+    for yc in [-fork_y, fork_y] {
+        p.push(Part::cuboid(
+            [-0.02, yc - 0.06, z],
+            [0.03, yc + 0.06, z + 0.5],
+            STEEL_DARK,
+        ));
+        p.push(Part::cuboid(
+            [-0.02, yc - 0.06, z],
+            [spec.fork_len, yc + 0.06, z + 0.045],
+            STEEL_DARK,
+        ));
+    }
+    p
+}
+
+/// The dimensions of a pallet truck built by [`spec_pallet_truck`] (metres).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TruckSpec {
+    /// Fork length from the heel to the tips.
+    pub fork_len: f64,
+    /// Distance of each fork's centre line from the middle.
+    pub fork_y: f64,
+    /// Chassis (or power unit) length behind the heel, its half width and height.
+    pub chassis: [f64; 3],
+    /// Whether the chassis is an electric power unit (a tall cover) rather than a hand pump.
+    pub electric: bool,
+    /// Handle (tiller) lean back from vertical, degrees, and length.
+    pub handle: [f64; 2],
+}
+
+/// A hand pallet truck with short forks (800 mm) for half pallets, a narrow frame and a more
+/// upright handle.
+pub const SHORT_TRUCK: TruckSpec = TruckSpec {
+    fork_len: 0.8,
+    fork_y: 0.17,
+    chassis: [0.28, 0.25, 0.19],
+    electric: false,
+    handle: [8.0, 0.85],
+};
+
+/// An electric pedestrian pallet truck: 1150 mm forks, a 0.72 m wide power unit 0.5 m long, a
+/// tiller leaning far back.
+pub const ELECTRIC_TRUCK: TruckSpec = TruckSpec {
+    fork_len: 1.15,
+    fork_y: 0.2,
+    chassis: [0.5, 0.36, 0.85],
+    electric: true,
+    handle: [35.0, 0.55],
+};
+
+/// A pallet truck of the dimensions in `spec`. Raw frame: the fork heel at X = 0, the tips at
+/// `fork_len`.
+pub fn spec_pallet_truck(look: &Look, spec: &TruckSpec) -> Vec<Part> {
+    let body = look.body;
+    let [clen, chw, ch] = spec.chassis;
+    let mut parts = Vec::with_capacity(16);
+    for yc in [-spec.fork_y, spec.fork_y] {
+        parts.push(Part::cuboid(
+            [0.0, yc - 0.08, 0.03],
+            [spec.fork_len, yc + 0.08, 0.085],
+            body,
+        ));
+        parts.push(Part::cuboid(
+            [spec.fork_len - 0.2, yc - 0.05, 0.0],
+            [spec.fork_len - 0.07, yc + 0.05, 0.03],
+            DARK,
+        ));
+    }
+    let pivot_z;
+    if spec.electric {
+        // The power unit's cover, a darker top and the drive wheel under it.
+        parts.push(Part::cuboid([-clen, -chw, 0.03], [0.0, chw, ch], body));
+        parts.push(Part::cuboid(
+            [-clen, -chw + 0.03, ch],
+            [-0.1, chw - 0.03, ch + 0.03],
+            DARK,
+        ));
+        parts.push(Part::cuboid(
+            [-clen + 0.1, -0.1, 0.0],
+            [-clen + 0.35, 0.1, 0.03],
+            DARK,
+        ));
+        pivot_z = ch + 0.03;
+    } else {
+        parts.push(Part::cuboid([-clen, -chw, 0.03], [0.0, chw, ch], body));
+        parts.push(Part::cuboid(
+            [-clen + 0.05, -0.1, ch],
+            [-0.05, 0.1, ch + 0.26],
+            body.scaled(0.85),
+        ));
+        parts.push(Part::cuboid(
+            [-clen + 0.02, -0.08, 0.0],
+            [-0.1, 0.08, 0.17],
+            DARK,
+        ));
+        pivot_z = ch + 0.24;
+    }
+    let pivot = [-0.5 * clen, 0.0, pivot_z];
+    let [lean_deg, len] = spec.handle;
+    let lean = lean_deg.to_radians();
+    let top = [
+        pivot[0] - len * lean.sin(),
+        0.0,
+        pivot[2] + len * lean.cos(),
+    ];
+    for yc in [-0.05, 0.05] {
+        parts.push(Part::bar(
+            [pivot[0], yc, pivot[2]],
+            [top[0], yc, top[2]],
+            0.03,
+            DARK,
+        ));
+    }
+    // A straight grip across the top.
+    parts.push(Part::bar(
+        [top[0], -0.15, top[2]],
+        [top[0], 0.15, top[2]],
+        0.035,
+        DARK,
+    ));
+    parts
 }
 
 /// Distractors: objects in the scene without ground truth.

@@ -21,9 +21,28 @@ pub struct Instance {
     pub group: usize,
 }
 
-/// The camera path of one scene: a robot driving along the aisle.
+/// The camera path of one scene, by family.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CameraPath {
+pub enum CameraPath {
+    /// A robot driving along an aisle (`aisle` family).
+    Aisle(AislePath),
+    /// A robot crossing a staging hall on a turning path (`staging` family).
+    Staging(super::staging::StagingPath),
+}
+
+impl CameraPath {
+    /// The world-to-camera transform (OpenCV camera frame) for image `index` of `count`.
+    pub fn world_to_camera(&self, index: usize, count: usize) -> Rigid {
+        match self {
+            CameraPath::Aisle(p) => p.world_to_camera(index, count),
+            CameraPath::Staging(p) => p.world_to_camera(index, count),
+        }
+    }
+}
+
+/// The camera path of an `aisle` scene: a robot driving along the aisle.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AislePath {
     length_m: f64,
     y0: f64,
     wobble_m: f64,
@@ -36,7 +55,7 @@ pub struct CameraPath {
     pitch_rad: f64,
 }
 
-impl CameraPath {
+impl AislePath {
     fn random(rng: &mut Rng, length_m: f64) -> Self {
         let wobble_m = rng.range(0.0, 0.35);
         Self {
@@ -101,20 +120,20 @@ pub struct Scene {
 
 /// An oriented rectangle on the floor: centre, half extents, yaw.
 #[derive(Debug, Clone, Copy)]
-struct Footprint {
-    c: [f64; 2],
-    half: [f64; 2],
-    yaw: f64,
+pub(super) struct Footprint {
+    pub(super) c: [f64; 2],
+    pub(super) half: [f64; 2],
+    pub(super) yaw: f64,
 }
 
 impl Footprint {
-    fn axes(&self) -> [[f64; 2]; 2] {
+    pub(super) fn axes(&self) -> [[f64; 2]; 2] {
         let (s, c) = self.yaw.sin_cos();
         [[c, s], [-s, c]]
     }
 
     /// Separating-axis test with a `margin` around both.
-    fn overlaps(&self, other: &Footprint, margin: f64) -> bool {
+    pub(super) fn overlaps(&self, other: &Footprint, margin: f64) -> bool {
         let (a, b) = (self.axes(), other.axes());
         let d = [other.c[0] - self.c[0], other.c[1] - self.c[1]];
         for axis in a.iter().chain(b.iter()) {
@@ -131,15 +150,15 @@ impl Footprint {
     }
 }
 
-struct Builder<'a> {
-    rng: &'a mut Rng,
-    light: Lighting,
-    world: World,
-    instances: Vec<Instance>,
+pub(super) struct Builder<'a> {
+    pub(super) rng: &'a mut Rng,
+    pub(super) light: Lighting,
+    pub(super) world: World,
+    pub(super) instances: Vec<Instance>,
 }
 
 impl Builder<'_> {
-    fn instance(&mut self, kind: ModelKind, look: &Look, model_to_world: Rigid) {
+    pub(super) fn instance(&mut self, kind: ModelKind, look: &Look, model_to_world: Rigid) {
         // More than 65534 instances would overflow the id buffer; scenes hold a few hundred.
         let Ok(id) = u16::try_from(self.instances.len() + 1) else {
             return;
@@ -155,7 +174,7 @@ impl Builder<'_> {
         });
     }
 
-    fn clutter(&mut self, parts: &[Part], model_to_world: Rigid) {
+    pub(super) fn clutter(&mut self, parts: &[Part], model_to_world: Rigid) {
         self.world
             .add_object(parts, &model_to_world, 0, &self.light);
     }
@@ -215,6 +234,49 @@ impl Builder<'_> {
     }
 }
 
+/// A scene family: what kind of place the scenes show and how the camera moves through it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Family {
+    /// Pallet-racking aisles driven straight down the middle (the generator since the start; its
+    /// output for a seed never changes). Models: obj_ids 1-7.
+    #[default]
+    Aisle,
+    /// Open staging / block-stacking halls crossed on turning paths, with the size spread of
+    /// every class (see [`super::staging`]). Models: obj_ids 1-19.
+    Staging,
+}
+
+impl Family {
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Family::Aisle => "aisle",
+            Family::Staging => "staging",
+        }
+    }
+
+    /// The models a data set of this family lists in `classes.json` and `models_info.json`.
+    pub fn models(self) -> &'static [ModelKind] {
+        match self {
+            Family::Aisle => &ModelKind::AISLE,
+            Family::Staging => &ModelKind::ALL,
+        }
+    }
+}
+
+/// Builds scene number `scene_index` of a data set of `family` with seed `seed`.
+pub fn build_family_scene(
+    family: Family,
+    seed: u64,
+    scene_index: u64,
+    params: &LayoutParams,
+) -> Scene {
+    match family {
+        Family::Aisle => build_scene(seed, scene_index, params),
+        Family::Staging => super::staging::build_staging_scene(seed, scene_index, params),
+    }
+}
+
 /// Scene size and density knobs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LayoutParams {
@@ -222,11 +284,11 @@ pub struct LayoutParams {
     pub images: usize,
 }
 
-/// Builds scene number `scene_index` of the data set with seed `seed`.
+/// Builds scene number `scene_index` of an `aisle` data set with seed `seed`.
 pub fn build_scene(seed: u64, scene_index: u64, params: &LayoutParams) -> Scene {
     let mut rng = Rng::for_stream(seed, &[1, scene_index]);
     let length_m = (0.25 * params.images as f64).clamp(1.0, 30.0);
-    let path = CameraPath::random(&mut rng, length_m);
+    let path = CameraPath::Aisle(AislePath::random(&mut rng, length_m));
     let elevation: f64 = rng.range(45.0, 75.0).to_radians();
     let azimuth: f64 = rng.range(0.0, 360.0).to_radians();
     let key_dir = [

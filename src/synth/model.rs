@@ -189,7 +189,11 @@ pub enum ModelKind {
 
 /// The standard sizes the `staging` family's models are built at, `(kind, [L, W, H] metres)`:
 /// the table [`ModelKind::model_box`] is checked against.
-pub const STANDARD_SIZES: [(ModelKind, [f64; 3]); 17] = [
+/// The forklifts' and pallet trucks' lengths and heights follow from their forks, mast or guard
+/// and handle; they are stated here to the millimetre.
+pub const STANDARD_SIZES: [(ModelKind, [f64; 3]); 19] = [
+    (ModelKind::Forklift, [3.55, 1.16, 2.2]),
+    (ModelKind::PalletTruck, [1.615, 0.56, 1.298]),
     (ModelKind::Pallet, [1.2, 0.8, 0.144]),
     (ModelKind::PalletEur2, [1.2, 1.0, 0.144]),
     (ModelKind::PalletHalf, [0.8, 0.6, 0.144]),
@@ -205,8 +209,8 @@ pub const STANDARD_SIZES: [(ModelKind, [f64; 3]); 17] = [
     (ModelKind::StillageLow, [1.2, 0.8, 0.6]),
     (ModelKind::ForkliftCompact, [2.3, 1.0, 2.1]),
     (ModelKind::ForkliftLarge, [3.2, 1.2, 2.3]),
-    (ModelKind::PalletTruckShort, [1.1, 0.52, 1.205]),
-    (ModelKind::PalletTruckElectric, [1.75, 0.72, 1.325]),
+    (ModelKind::PalletTruckShort, [1.08, 0.5, 1.289]),
+    (ModelKind::PalletTruckElectric, [1.733, 0.72, 1.348]),
 ];
 
 /// The LOCO class of a model.
@@ -1336,6 +1340,53 @@ mod tests {
                 let look = Look::random(kind, &mut rng);
                 let parts = kind.parts(&look);
                 let (lo, hi) = bounds(&parts).unwrap();
+                for i in 0..3 {
+                    assert!(lo[i] >= min[i] - 1e-9, "{kind:?} {i}");
+                    assert!(hi[i] <= min[i] + size[i] + 1e-9, "{kind:?} {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn standard_sizes_are_the_model_boxes_of_every_model() {
+        for kind in ModelKind::ALL {
+            let rows: Vec<_> = STANDARD_SIZES.iter().filter(|(k, _)| *k == kind).collect();
+            assert_eq!(rows.len(), 1, "{kind:?} in the table once");
+            let (_, size) = kind.model_box();
+            for (a, b) in size.iter().zip(rows[0].1) {
+                assert!(
+                    (a - b).abs() <= 5e-4,
+                    "{kind:?}: {size:?} vs {:?}",
+                    rows[0].1
+                );
+            }
+        }
+        // The spread within classes the staging family relies on.
+        let len = |k: ModelKind| k.model_box().1[0];
+        assert!(len(ModelKind::ForkliftCompact) < len(ModelKind::ForkliftLarge));
+        assert!(len(ModelKind::ForkliftLarge) < len(ModelKind::Forklift));
+        assert!(len(ModelKind::PalletTruckShort) + 0.3 < len(ModelKind::PalletTruck));
+    }
+
+    #[test]
+    fn obj_ids_are_one_to_nineteen_and_aisle_keeps_one_to_seven() {
+        for (i, kind) in ModelKind::ALL.iter().enumerate() {
+            assert_eq!(kind.obj_id() as usize, i + 1, "{kind:?}");
+        }
+        for (i, kind) in ModelKind::AISLE.iter().enumerate() {
+            assert_eq!(*kind, ModelKind::ALL[i]);
+        }
+    }
+
+    #[test]
+    fn staging_looks_stay_inside_the_model_box() {
+        let mut rng = Rng::new(4);
+        for kind in ModelKind::ALL {
+            let (min, size) = kind.model_box();
+            for _ in 0..20 {
+                let look = Look::random_staging(kind, &mut rng);
+                let (lo, hi) = bounds(&kind.parts(&look)).unwrap();
                 for i in 0..3 {
                     assert!(lo[i] >= min[i] - 1e-9, "{kind:?} {i}");
                     assert!(hi[i] <= min[i] + size[i] + 1e-9, "{kind:?} {i}");

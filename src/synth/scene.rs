@@ -637,6 +637,24 @@ mod tests {
     }
 
     #[test]
+    fn aisle_cameras_stay_within_the_family_ranges() {
+        // Height 0.5-1.5 m and pitch 2-12 degrees a scene, bobbing by 1 cm and 0.03 rad.
+        let images = 20;
+        for s in 0..30 {
+            let scene = build_scene(6, s, &LayoutParams { images });
+            for im in 0..images {
+                let cam = scene.path.world_to_camera(im, images);
+                let z = cam.inverse().apply([0.0; 3])[2];
+                let pitch = (-cam.r[2][2]).asin().to_degrees();
+                assert!((0.49..=1.51).contains(&z), "{z}");
+                assert!((2.0 - 1.72..=12.0 + 1.72).contains(&pitch), "{pitch}");
+                // No roll: the camera's X axis is horizontal.
+                assert!(cam.r[0][2].abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
     fn scenes_are_deterministic_and_have_every_class() {
         let params = LayoutParams { images: 40 };
         let a = build_scene(5, 0, &params);

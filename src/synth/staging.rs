@@ -742,3 +742,211 @@ fn place_loose(b: &mut Builder<'_>, kind: Loose, pose: Rigid) {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synth::frame::FrameGenerator;
+    use crate::synth::model::{ModelClass, STANDARD_SIZES};
+    use crate::synth::sensor::SensorKind;
+
+    fn staging_path(scene: &Scene) -> StagingPath {
+        match scene.path {
+            CameraPath::Staging(p) => p,
+            CameraPath::Aisle(_) => panic!("a staging scene has a staging path"),
+        }
+    }
+
+    /// Camera height (world Z of the centre), pitch (down from horizontal) and roll, degrees.
+    fn camera_pose(cam: &Rigid) -> (f64, f64, f64) {
+        let centre = cam.inverse().apply([0.0; 3]);
+        let fwd = cam.r[2];
+        let pitch = (-fwd[2]).asin().to_degrees();
+        // Roll: how far the camera's X axis leaves the horizontal plane.
+        let roll = cam.r[0][2].asin().to_degrees();
+        (centre[2], pitch, roll)
+    }
+
+    #[test]
+    fn cameras_stay_within_the_family_ranges_and_cover_them() {
+        let params = LayoutParams { images: 20 };
+        let (mut h_min, mut h_max) = (f64::INFINITY, f64::NEG_INFINITY);
+        let (mut p_min, mut p_max) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut roll_max: f64 = 0.0;
+        for s in 0..40 {
+            let mut rng = Rng::for_stream(9, &[3, s]);
+            let path = StagingPath::random(&mut rng, 5.0);
+            for im in 0..params.images {
+                let (h, p, r) = camera_pose(&path.world_to_camera(im, params.images));
+                assert!((0.3 - 1e-9..=2.5 + 1e-9).contains(&h), "height {h}");
+                assert!((-1e-9..=25.0 + 1e-9).contains(&p), "pitch {p}");
+                assert!(r.abs() <= MAX_ROLL_DEG + 0.3, "roll {r}");
+                h_min = h_min.min(h);
+                h_max = h_max.max(h);
+                p_min = p_min.min(p);
+                p_max = p_max.max(p);
+                roll_max = roll_max.max(r.abs());
+            }
+        }
+        // Forty draws spread over the ranges, not bunched in one corner.
+        assert!(h_min < 0.6 && h_max > 2.2, "{h_min} {h_max}");
+        assert!(p_min < 4.0 && p_max > 21.0, "{p_min} {p_max}");
+        assert!(roll_max > 1.0, "{roll_max}");
+    }
+
+    #[test]
+    fn the_path_turns_and_crosses_the_hall_diagonally() {
+        let mut turning = 0;
+        for s in 0..20 {
+            let mut rng = Rng::for_stream(2, &[3, s]);
+            let path = StagingPath::random(&mut rng, 10.0);
+            let (_, h0) = path.pose_at(0.0);
+            let (_, h1) = path.pose_at(10.0);
+            // Diagonal: 20-70 degrees off the hall's axes.
+            let off = h0.rem_euclid(std::f64::consts::FRAC_PI_2).to_degrees();
+            assert!((20.0..=70.0).contains(&off), "{off}");
+            if (h1 - h0).abs() > 5f64.to_radians() {
+                turning += 1;
+            }
+            // The arc is continuous with the straight part.
+            let (a, _) = path.pose_at(path.turn_at_m - 1e-6);
+            let (b, _) = path.pose_at(path.turn_at_m + 1e-6);
+            assert!((a[0] - b[0]).hypot(a[1] - b[1]) < 1e-5);
+            let (c, _) = path.pose_at(10.0);
+            assert!(c[0].hypot(c[1]) <= 10.0 + 1e-9);
+        }
+        assert!(turning >= 5, "{turning}");
+    }
+
+    #[test]
+    fn pallet_stacks_hold_one_to_four_and_every_height_occurs() {
+        let params = LayoutParams { images: 20 };
+        let mut seen = [0usize; 5];
+        for s in 0..8 {
+            let scene = build_staging_scene(21, s, &params);
+            // Pallets of one stack share their footprint centre (within the 15 mm jitter).
+            let mut stacks: Vec<([f64; 2], usize)> = Vec::new();
+            for inst in &scene.instances {
+                if inst.kind.class() != ModelClass::Pallet {
+                    continue;
+                }
+                let c = inst.model_to_world.t;
+                match stacks
+                    .iter_mut()
+                    .find(|(p, _)| (p[0] - c[0]).hypot(p[1] - c[1]) < 0.15)
+                {
+                    Some((_, n)) => *n += 1,
+                    None => stacks.push(([c[0], c[1]], 1)),
+                }
+            }
+            for (_, n) in stacks {
+                assert!((1..=4).contains(&n), "a stack of {n}");
+                seen[n] += 1;
+            }
+        }
+        assert!(seen[1..].iter().all(|&n| n > 0), "{seen:?}");
+    }
+
+    #[test]
+    fn every_size_of_every_class_occurs() {
+        let params = LayoutParams { images: 20 };
+        let mut kinds: Vec<ModelKind> = Vec::new();
+        for s in 0..12 {
+            for i in build_staging_scene(4, s, &params).instances {
+                if !kinds.contains(&i.kind) {
+                    kinds.push(i.kind);
+                }
+            }
+        }
+        for (k, _) in STANDARD_SIZES {
+            assert!(kinds.contains(&k), "{k:?} never placed");
+        }
+    }
+
+    #[test]
+    fn objects_stand_off_the_path_within_reach() {
+        let params = LayoutParams { images: 20 };
+        for s in 0..4 {
+            let scene = build_staging_scene(8, s, &params);
+            let corridor = Corridor::new(&staging_path(&scene));
+            for inst in &scene.instances {
+                let c = inst.model_to_world.t;
+                let d = corridor.distance([c[0], c[1]]);
+                // Loads on forks stand a little past their carrier's centre.
+                assert!(
+                    d >= 0.9 && d <= MAX_DISTANCE_M + 1.5,
+                    "{:?} at {d}",
+                    inst.kind
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn ground_truth_boxes_are_their_models_boxes() {
+        let params = LayoutParams { images: 6 };
+        let mut gen = FrameGenerator::new(160, 120, SensorKind::Ideal);
+        let mut checked = 0;
+        for s in 0..3 {
+            let scene = build_staging_scene(13, s, &params);
+            for inst in &scene.instances {
+                let (min, size) = inst.kind.model_box();
+                let (lo, hi) = scene.world.group_bounds(inst.group).unwrap();
+                // The model box's corners in the world, and their bounds.
+                let mut blo = [f64::INFINITY; 3];
+                let mut bhi = [f64::NEG_INFINITY; 3];
+                for k in 0..8 {
+                    let p = [0, 1, 2].map(|i| min[i] + if k >> i & 1 == 1 { size[i] } else { 0.0 });
+                    let w = inst.model_to_world.apply(p);
+                    for i in 0..3 {
+                        blo[i] = blo[i].min(w[i]);
+                        bhi[i] = bhi[i].max(w[i]);
+                    }
+                }
+                let tight = !matches!(
+                    inst.kind.class(),
+                    ModelClass::Forklift | ModelClass::PalletTruck
+                );
+                for i in 0..3 {
+                    assert!(lo[i] >= blo[i] - 1e-6 && hi[i] <= bhi[i] + 1e-6, "{inst:?}");
+                    if tight {
+                        assert!((lo[i] - blo[i]).abs() < 1e-6, "{inst:?}");
+                        assert!((hi[i] - bhi[i]).abs() < 1e-6, "{inst:?}");
+                    }
+                }
+            }
+            for im in 0..params.images {
+                gen.generate(&scene, im, params.images, &mut Rng::new(1));
+                let cam = gen.world_to_camera;
+                for g in &gen.gt {
+                    let inst = &scene.instances[g.instance];
+                    assert_eq!(g.obj_id, inst.kind.obj_id());
+                    let m2c = cam.compose(&inst.model_to_world);
+                    for i in 0..3 {
+                        assert!((g.t_m2c_mm[i] - m2c.t[i] * 1000.0).abs() < 1e-6);
+                        for j in 0..3 {
+                            assert!((g.r_m2c[3 * i + j] - m2c.r[i][j]).abs() < 1e-9);
+                        }
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 50, "{checked}");
+    }
+
+    #[test]
+    fn same_seed_same_scene_other_seed_other_scene() {
+        let params = LayoutParams { images: 10 };
+        let a = build_staging_scene(3, 1, &params);
+        let b = build_staging_scene(3, 1, &params);
+        let c = build_staging_scene(4, 1, &params);
+        assert_eq!(a.instances, b.instances);
+        assert_eq!(a.path, b.path);
+        assert_eq!(a.world.box_count(), b.world.box_count());
+        assert_ne!(a.instances, c.instances);
+        // And not the aisle family's scene of the same seed.
+        let aisle = crate::synth::scene::build_scene(3, 1, &params);
+        assert_ne!(a.instances, aisle.instances);
+    }
+}

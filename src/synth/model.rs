@@ -1132,10 +1132,9 @@ pub fn spec_pallet_truck(look: &Look, spec: &TruckSpec) -> Vec<Part> {
             DARK,
         ));
     }
-    let pivot_z;
-    if spec.electric {
+    parts.push(Part::cuboid([-clen, -chw, 0.03], [0.0, chw, ch], body));
+    let pivot_z = if spec.electric {
         // The power unit's cover, a darker top and the drive wheel under it.
-        parts.push(Part::cuboid([-clen, -chw, 0.03], [0.0, chw, ch], body));
         parts.push(Part::cuboid(
             [-clen, -chw + 0.03, ch],
             [-0.1, chw - 0.03, ch + 0.03],
@@ -1146,9 +1145,9 @@ pub fn spec_pallet_truck(look: &Look, spec: &TruckSpec) -> Vec<Part> {
             [-clen + 0.35, 0.1, 0.03],
             DARK,
         ));
-        pivot_z = ch + 0.03;
+        ch + 0.03
     } else {
-        parts.push(Part::cuboid([-clen, -chw, 0.03], [0.0, chw, ch], body));
+        // The frame, the pump and the steering wheels.
         parts.push(Part::cuboid(
             [-clen + 0.05, -0.1, ch],
             [-0.05, 0.1, ch + 0.26],
@@ -1159,8 +1158,8 @@ pub fn spec_pallet_truck(look: &Look, spec: &TruckSpec) -> Vec<Part> {
             [-0.1, 0.08, 0.17],
             DARK,
         ));
-        pivot_z = ch + 0.24;
-    }
+        ch + 0.24
+    };
     let pivot = [-0.5 * clen, 0.0, pivot_z];
     let [lean_deg, len] = spec.handle;
     let lean = lean_deg.to_radians();

@@ -874,7 +874,7 @@ mod tests {
                 let d = corridor.distance([c[0], c[1]]);
                 // Loads on forks stand a little past their carrier's centre.
                 assert!(
-                    d >= 0.9 && d <= MAX_DISTANCE_M + 1.5,
+                    (0.9..=MAX_DISTANCE_M + 1.5).contains(&d),
                     "{:?} at {d}",
                     inst.kind
                 );

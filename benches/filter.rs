@@ -5,7 +5,8 @@
 //! the same frame as `f32` metres, the ROS `32FC1` / ZED type).
 //!
 //! Goals (issue 8): filter + paper pose <= 50 us for a 200 x 150 box, <= 0.5 ms for the full
-//! frame with 10 boxes, on one core. Run: `cargo bench --bench filter`. The ratio against the
+//! frame with 10 boxes, on one core; (issue 9) the amodal pose at most 2x the paper pose. Run:
+//! `cargo bench --bench filter`. The ratio against the
 //! NumPy reference on the same crops is `scripts/bench-vs-numpy.sh`.
 
 use std::hint::black_box;
@@ -235,7 +236,7 @@ fn bench(c: &mut Criterion) {
             },
         ),
     ] {
-        for mode in [PoseMode::Paper, PoseMode::Oriented] {
+        for mode in [PoseMode::Paper, PoseMode::Oriented, PoseMode::Amodal] {
             let settings = Settings {
                 pose: mode,
                 default: params,

@@ -231,14 +231,19 @@ impl FloorCache {
     }
 
     /// The current frame's floor plane from the settings' source, looked for once a frame.
+    /// With floor removal off, the amodal pose still fits one (RANSAC) for its up direction.
     fn plane(&mut self, frame: &CameraFrame, k: &Intrinsics, c: &Compiled) -> Option<FloorPlane> {
+        let fitter = &mut self.fitter;
         *self
             .plane
             .get_or_insert_with(|| match c.settings.floor.mode {
+                FloorMode::Off if c.settings.pose == crate::geometry::PoseMode::Amodal => {
+                    fitter.fit(&frame.depth, k, &c.ransac)
+                }
                 FloorMode::Off => None,
                 FloorMode::Mounting => c.mounting,
                 FloorMode::Extrinsics => frame.floor_from_extrinsics,
-                FloorMode::Ransac => self.fitter.fit(&frame.depth, k, &c.ransac),
+                FloorMode::Ransac => fitter.fit(&frame.depth, k, &c.ransac),
             })
     }
 

@@ -18,8 +18,10 @@ use crate::num::{json_kind, Shown};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Settings {
-    /// How the 3D box and yaw are estimated: `paper`, `oriented` or `amodal`.
-    #[serde(default)]
+    /// How the 3D box and yaw are estimated: `paper`, `oriented` or `amodal` (the default: the
+    /// whole object, gravity-aligned; up from the floor plane of `floor`, or with floor removal
+    /// off from a RANSAC floor fitted for it alone, else the camera's -Y).
+    #[serde(default = "default_pose")]
     pub pose: PoseMode,
     /// 2D detections scoring below this are dropped, in [0, 1].
     #[serde(default = "default_min_score")]
@@ -165,6 +167,12 @@ impl FloorSettings {
     }
 }
 
+/// The daemon's pose mode: amodal, the best on both synthetic scene families and every sensor
+/// model (README, "3D boxes"); `paper` is the paper's.
+fn default_pose() -> PoseMode {
+    PoseMode::Amodal
+}
+
 fn default_min_score() -> f32 {
     0.25
 }
@@ -179,7 +187,7 @@ fn default_min_points() -> usize {
 impl Default for Settings {
     fn default() -> Self {
         Self {
-            pose: PoseMode::default(),
+            pose: default_pose(),
             min_score: default_min_score(),
             min_points: default_min_points(),
             default: HdfParams::default(),

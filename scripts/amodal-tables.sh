@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# The amodal pose beside paper and oriented mode on both scene families (issue 9): every set of
+# scripts/synth-families.sh (aisle and staging x ideal, Kinect-like, ZED2-like; generated there
+# if missing), scored with ground-truth boxes and ground-truth masks (an ideal segmenter), with
+#   paper              --pose paper (the paper's, floor off)
+#   oriented           --pose oriented
+#   amodal             --pose amodal (the daemon's default), floor removal off: up from a
+#                      RANSAC floor fitted on each frame for the pose alone
+#   amodal+floor       --pose amodal --floor ransac: the same, and floor removal for forklift,
+#                      pallet_truck, stillage
+# at the paper's parameters (ideal: resolution 1; real sensors: 10; height 5 %, ignore_bg).
+# The Kinect-like sets also within its 5.5 m range. 3D IoU is the gravity-aligned one (in the
+# recording's floor frame), yaw error modulo 180 degrees on that floor.
+#
+#   scripts/amodal-tables.sh [OUT_DIR]     (default .cache/synth-families; ~10 min on 2 cores)
+#
+# Prints Markdown tables; each run's JSON stays in OUT_DIR/amodal-runs.
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+out="${1:-$root/.cache/synth-families}"
+if [ ! -f "$out/staging-stereo/classes.json" ]; then
+  "$root/scripts/synth-families.sh" "$out" >/dev/null
+fi
+cargo build --quiet --release --bin hdf3d --manifest-path "$root/Cargo.toml"
+bin="$root/target/release/hdf3d"
+runs="$out/amodal-runs"
+mkdir -p "$runs"
+
+jobs=()
+for family in aisle staging; do
+  for sensor in ideal kinect stereo; do
+    res=10
+    [ "$sensor" = ideal ] && res=1
+    for roi in box mask; do
+      for mode in paper oriented amodal amodal+floor; do
+        case "$mode" in
+          amodal+floor) args="--pose amodal --floor ransac" ;;
+          *) args="--pose $mode" ;;
+        esac
+        for range in all near; do
+          [ "$range" = near ] && [ "$sensor" != kinect ] && continue
+          extra=""
+          [ "$range" = near ] && extra="--max-depth 5.5"
+          name="$family-$sensor-$roi-$mode-$range"
+          # Runs already made are kept (delete OUT_DIR/amodal-runs to redo them).
+          [ -f "$runs/$name.json" ] && continue
+          jobs+=("$bin eval --dataset $out/$family-$sensor --boxes gt --roi $roi $args \
+            --resolution $res --height-pct 5 --ignore-bg true $extra \
+            --json $runs/$name.json > $runs/$name.txt")
+        done
+      done
+    done
+  done
+done
+[ "${#jobs[@]}" -eq 0 ] || printf '%s\n' "${jobs[@]}" | xargs -P "${JOBS:-2}" -I{} sh -c '{}'
+
+python3 - "$runs" <<'PY'
+import json, os, sys
+runs = sys.argv[1]
+def load(name):
+    with open(os.path.join(runs, name + ".json")) as f:
+        r = json.load(f)
+    return r.get("filter", r)
+def cell(m):
+    f = lambda v, d: "-" if v is None else f"{v:.{d}f}"
+    return f"{f(m['dist_error_m'], 2)} / {f(m['yaw_error_deg'], 1)} / {f(m['iou_3d'], 2)}"
+MODES = ["paper", "oriented", "amodal", "amodal+floor"]
+SENSORS = [("ideal", "all", "ideal"), ("kinect", "all", "Kinect-like"),
+           ("kinect", "near", "Kinect-like, <= 5.5 m"), ("stereo", "all", "ZED2-like")]
+for roi, what in [("mask", "ground-truth masks"), ("box", "ground-truth boxes")]:
+    print(f"\n**With {what}**: centre error (m) / yaw error (deg) / 3D IoU\n")
+    print("| family | sensor | " + " | ".join(MODES) + " |")
+    print("|---|---|" + "---|" * len(MODES))
+    for family in ["aisle", "staging"]:
+        for sensor, rng, label in SENSORS:
+            cells = [cell(load(f"{family}-{sensor}-{roi}-{m}-{rng}")["overall"]) for m in MODES]
+            print(f"| {family} | {label} | " + " | ".join(cells) + " |")
+for family in ["aisle", "staging"]:
+    for roi in ["mask", "box"]:
+        r = load(f"{family}-ideal-{roi}-amodal+floor-all")
+        print(f"\n**{family}, ideal, ground-truth {roi}, amodal+floor, per class**: centre / yaw / 3D IoU\n")
+        print("| class | entries | centre err (m) | yaw err (deg) | 3D IoU |")
+        print("|---|---|---|---|---|")
+        for c, m in r["per_class"].items():
+            print(f"| {c} | {m['entries']} | " + " | ".join(cell(m).split(" / ")) + " |")
+PY

@@ -251,6 +251,9 @@ fn main() {
         let mut query_rounds = 0;
         let mut next_queries = Duration::from_secs(1);
         let mut change_accepted = false;
+        // The daemon's memory once a minute.
+        let mut daemon_mib: Vec<f64> = Vec::new();
+        let mut next_sample = Duration::ZERO;
         // The most queries any camera reported dropped.
         let mut queries_dropped = 0u64;
         while started.elapsed() < total {
@@ -258,6 +261,10 @@ fn main() {
             let t = started.elapsed();
             if mem_start.is_none() {
                 mem_start = Some((rss_kib(daemon_pid), rss_kib(children.0[0].id())));
+            }
+            if t >= next_sample {
+                next_sample += Duration::from_secs(60);
+                daemon_mib.push(rss_kib(daemon_pid) as f64 / 1024.0);
             }
             if t >= next_queries && !(restarted && t < half + Duration::from_secs(5)) {
                 next_queries = t + Duration::from_secs(30.min(o.seconds / 4).max(3));
@@ -374,6 +381,14 @@ fn main() {
             mem_end.1,
             o.cameras,
             change_accepted && config.contains("\"pallet\""),
+        );
+        println!(
+            "  daemon memory each minute (MiB): {}",
+            daemon_mib
+                .iter()
+                .map(|m| format!("{m:.1}"))
+                .collect::<Vec<_>>()
+                .join(" ")
         );
         for f in failed_queries.iter().take(10) {
             println!("  unanswered: {f}");

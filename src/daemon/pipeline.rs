@@ -453,6 +453,7 @@ mod tests {
         let mut det = GroundTruthDetector::loco();
         let mut p = FrameProcessor::new("r", "c");
         let s = compiled(Settings {
+            pose: crate::geometry::PoseMode::Paper,
             default: crate::hdf::HdfParams {
                 resolution: 10.0,
                 ..Default::default()

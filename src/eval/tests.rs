@@ -103,6 +103,7 @@ fn write_dataset(root: &Path, with_gt: bool) {
 /// What `hdf3d eval` runs: the daemon's settings, every estimate scored.
 fn eval_settings(params: HdfParams) -> Settings {
     Settings {
+        pose: PoseMode::Paper,
         default: params,
         min_score: 0.0,
         min_points: 2,

@@ -94,6 +94,7 @@ fn run(frame: &CameraFrame, dets: &[Detection2D], s: Settings) -> Vec<Detection3
 #[test]
 fn a_box_becomes_a_filtered_3d_detection() {
     let s = Settings {
+        pose: PoseMode::Paper,
         default: HdfParams {
             resolution: 10.0,
             ..Default::default()
@@ -248,12 +249,17 @@ fn floor_removal_keeps_the_object_not_the_floor() {
     let mut core = Perception::new();
     let mut out = Vec::new();
     // Paper mode: the object is the farthest bin, so ignore_bg keeps the floor.
-    core.process(&frame, &d, &compiled(Settings::default()), &mut out)
+    let paper_settings = Settings {
+        pose: PoseMode::Paper,
+        ..Settings::default()
+    };
+    core.process(&frame, &d, &compiled(paper_settings), &mut out)
         .unwrap();
     let paper = out[0].pose;
     assert!(paper.center_m[2] < 2.9, "{paper:?}");
     let on = |mode: FloorMode, classes: &[&str]| {
         compiled(Settings {
+            pose: PoseMode::Paper,
             floor: FloorSettings {
                 mode,
                 height_m: 1.0,
@@ -489,4 +495,30 @@ fn compiling_checks_the_settings_against_the_class_table() {
     let c = compiled(Settings::default());
     assert_eq!(c.class_id("stillage"), Some(4));
     assert_eq!(c.class_id("crate"), None);
+}
+
+#[test]
+fn the_default_pose_is_amodal_and_paper_is_one_setting_away() {
+    let s = Settings {
+        default: HdfParams {
+            resolution: 10.0,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    assert_eq!(s.pose, PoseMode::Amodal);
+    let out = run(&tiny_frame(), &[det(1, pallet_box())], s.clone());
+    assert_eq!(out[0].pose.mode, PoseMode::Amodal);
+    // A pallet 2 m away, its 1.2 m typical length and 0.8 m width grown from a 10 x 10 face.
+    assert!(out[0].pose.assumed.length || out[0].pose.assumed.width);
+    let paper = run(
+        &tiny_frame(),
+        &[det(1, pallet_box())],
+        Settings {
+            pose: PoseMode::Paper,
+            ..s
+        },
+    );
+    assert_eq!(paper[0].pose.mode, PoseMode::Paper);
+    assert_eq!(paper[0].pose.center_m[2], 2.0);
 }

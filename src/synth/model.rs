@@ -531,11 +531,9 @@ impl Look {
     }
 }
 
-/// A EUR (EPAL) pallet, 1200 x 800 x 144 mm: 3 bottom boards, 9 blocks, 3 cross boards, 5 deck
-/// boards. The fork pockets between the blocks are open on all four sides.
-pub fn eur_pallet(m: Material) -> Vec<Part> {
-    let (l, w) = (1.2, 0.8);
-    let mut parts = Vec::with_capacity(20);
+/// A block pallet's base, `l` x `w`: three bottom boards and three rows of blocks along X, and
+/// three cross boards along Y over the block columns (up to 122 mm).
+fn pallet_base(l: f64, w: f64, m: Material, parts: &mut Vec<Part>) {
     // Bottom boards and block rows run along X, at these Y positions and widths.
     let rows = [(-w / 2.0, 0.1), (-0.0725, 0.145), (w / 2.0 - 0.1, 0.1)];
     let block_x = [
@@ -565,6 +563,14 @@ pub fn eur_pallet(m: Material) -> Vec<Part> {
             m,
         ));
     }
+}
+
+/// A EUR (EPAL) pallet, 1200 x 800 x 144 mm: 3 bottom boards, 9 blocks, 3 cross boards, 5 deck
+/// boards. The fork pockets between the blocks are open on all four sides.
+pub fn eur_pallet(m: Material) -> Vec<Part> {
+    let (l, w) = (1.2, 0.8);
+    let mut parts = Vec::with_capacity(20);
+    pallet_base(l, w, m, &mut parts);
     // Deck boards along X: 145, 100, 145, 100, 145 mm wide, evenly spaced.
     let widths = [0.145, 0.1, 0.145, 0.1, 0.145];
     let gap = (w - widths.iter().sum::<f64>()) / 4.0;
@@ -585,33 +591,7 @@ pub fn eur_pallet(m: Material) -> Vec<Part> {
 /// 800 mm wide, seven above; four below 700 mm), alternately 145 and 100 mm wide.
 pub fn block_pallet(l: f64, w: f64, m: Material) -> Vec<Part> {
     let mut parts = Vec::with_capacity(24);
-    let rows = [(-w / 2.0, 0.1), (-0.0725, 0.145), (w / 2.0 - 0.1, 0.1)];
-    let block_x = [
-        (-l / 2.0, 0.145),
-        (-0.0725, 0.145),
-        (l / 2.0 - 0.145, 0.145),
-    ];
-    for &(y0, wy) in &rows {
-        parts.push(Part::cuboid(
-            [-l / 2.0, y0, 0.0],
-            [l / 2.0, y0 + wy, 0.022],
-            m,
-        ));
-        for &(x0, wx) in &block_x {
-            parts.push(Part::cuboid(
-                [x0, y0, 0.022],
-                [x0 + wx, y0 + wy, 0.1],
-                m.scaled(0.9),
-            ));
-        }
-    }
-    for &(x0, wx) in &block_x {
-        parts.push(Part::cuboid(
-            [x0, -w / 2.0, 0.1],
-            [x0 + wx, w / 2.0, 0.122],
-            m,
-        ));
-    }
+    pallet_base(l, w, m, &mut parts);
     let widths: &[f64] = if w < 0.7 {
         &[0.145, 0.1, 0.1, 0.145]
     } else if w <= 0.8 {

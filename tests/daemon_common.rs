@@ -81,7 +81,10 @@ pub fn memory_source(rate_hz: f64, looping: bool) -> Box<dyn FrameSource> {
 
 /// A one-camera daemon config listening on `listen`, connecting to `connect`.
 pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> DaemonConfig {
+    // Paper mode: the tests check the paper's boxes of the test frame (the daemon's default pose,
+    // amodal, is covered by the library's tests).
     let settings = Settings {
+        pose: hdf3d::geometry::PoseMode::Paper,
         default: hdf3d::hdf::HdfParams {
             resolution: 10.0,
             ..Default::default()

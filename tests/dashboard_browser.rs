@@ -106,7 +106,7 @@ fn the_dashboard_shows_two_cameras_their_boxes_and_a_refused_change() {
             assert!(view["pixels"][class].as_u64().unwrap() > 0, "{view}");
         }
     }
-    assert_eq!(v["config"]["pose"], "paper", "{}", v["config"]);
+    assert_eq!(v["config"]["pose"], "amodal", "{}", v["config"]);
     assert_eq!(
         v["refused"].as_str().unwrap(),
         format!("refused: {message}")

@@ -128,6 +128,7 @@ fn config() -> EvalConfig {
         selection: Selection::default(),
         // What `hdf3d eval` runs: the daemon's settings, every detection and estimate scored.
         settings: Settings {
+            pose: hdf3d::geometry::PoseMode::Paper,
             min_score: 0.0,
             min_points: 2,
             ..Settings::default()

@@ -37,6 +37,9 @@ fn a_recording_reads_back_with_the_foxglove_schemas() {
             "--state-file",
             state.to_str().unwrap(),
             "--publish-images",
+            // The paper's boxes: their centres are the faces' known depths.
+            "--pose",
+            "paper",
         ],
         &dir.path().join("daemon.log"),
     );

@@ -62,6 +62,10 @@ pub struct Args {
     /// --images`.
     #[arg(long)]
     pub publish_images: bool,
+    /// The quick start camera's pose mode (`settings.pose`; default amodal, paper is the
+    /// paper's).
+    #[arg(long, value_enum)]
+    pub pose: Option<super::eval::PoseArg>,
 }
 
 impl Args {
@@ -109,7 +113,10 @@ impl Args {
                     rate_hz: self.rate,
                     looping: self.looping,
                 },
-                settings: Settings::default(),
+                settings: Settings {
+                    pose: self.pose.map_or(Settings::default().pose, Into::into),
+                    ..Settings::default()
+                },
             }],
         };
         Ok(config)

@@ -28,7 +28,8 @@ const want = Number(cameras);
     await page.waitForFunction(
       (n) => document.querySelectorAll("#fleet tbody tr").length === n &&
         [...document.querySelectorAll("#fleet tbody tr")].every((tr) => tr.children[2].textContent === "yes") &&
-        [...document.querySelectorAll("#fleet tbody tr")].every((tr) => tr.children[3].textContent !== "–") &&
+        // fps is known (and above 0) once a camera's status has seen two published frames.
+        [...document.querySelectorAll("#fleet tbody tr")].every((tr) => Number(tr.children[3].textContent) > 0) &&
         document.querySelectorAll("#views canvas").length === n &&
         [...document.querySelectorAll("#views canvas")].every((c) => Number(c.dataset.boxes) > 0),
       { timeout: 20000 }, want);

@@ -236,15 +236,38 @@ fn bench(c: &mut Criterion) {
             },
         ),
     ] {
-        for mode in [PoseMode::Paper, PoseMode::Oriented, PoseMode::Amodal] {
+        // Amodal twice: with the camera's mounting as its floor (the pose alone), and with floor
+        // removal off, when it fits a RANSAC floor on each frame for its up.
+        for (mode, mounted) in [
+            (PoseMode::Paper, false),
+            (PoseMode::Oriented, false),
+            (PoseMode::Amodal, true),
+            (PoseMode::Amodal, false),
+        ] {
+            let floor = if mounted {
+                hdf3d::perception::FloorSettings {
+                    mode: hdf3d::perception::FloorMode::Mounting,
+                    height_m: 1.0,
+                    classes: Vec::new(),
+                    ..Default::default()
+                }
+            } else {
+                Default::default()
+            };
             let settings = Settings {
                 pose: mode,
                 default: params,
                 min_points: 2,
+                floor,
                 ..Settings::default()
             };
             let config = Compiled::new(settings, &names).expect("valid settings");
-            let label = format!("{name}_{mode:?}").to_lowercase();
+            let ransac = if mode == PoseMode::Amodal && !mounted {
+                "_ransac"
+            } else {
+                ""
+            };
+            let label = format!("{name}_{mode:?}{ransac}").to_lowercase();
             for (kind, frame) in [("", &raw_frame), (" f32", &metric_frame)] {
                 c.bench_function(&format!("filter+pose 200x150 {label}{kind}"), |b| {
                     b.iter(|| {

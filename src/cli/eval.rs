@@ -58,8 +58,9 @@ pub enum PoseArg {
     Paper,
     /// Minimum-area rectangle of the kept points in the X-Z plane.
     Oriented,
-    /// The whole object's box, gravity-aligned (up from the floor: --floor), yaw from its
-    /// visible faces, hidden extents from the class's size prior.
+    /// The whole object's box, gravity-aligned (up from --floor's plane, else from a RANSAC
+    /// floor fitted for the pose alone), yaw from its visible faces, hidden extents from the
+    /// class's size prior.
     Amodal,
 }
 

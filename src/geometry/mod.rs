@@ -208,14 +208,7 @@ impl Pose3D {
         // and `length x up`, so the box is the same one either way round.
         let (a1, a2) = match mode {
             PoseMode::Paper => ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]),
-            _ => (
-                up,
-                [
-                    ax[1] * up[2] - ax[2] * up[1],
-                    ax[2] * up[0] - ax[0] * up[2],
-                    ax[0] * up[1] - ax[1] * up[0],
-                ],
-            ),
+            _ => (up, amodal::cross(ax, up)),
         };
         let mut out = [[0.0; 3]; 8];
         for (i, c) in out.iter_mut().enumerate() {

@@ -30,27 +30,11 @@ fn a_foxglove_client_decodes_scene_updates_whose_cubes_are_the_detections() {
     daemon_common::write_recording(&data);
     let endpoint = daemon_common::ep(free_port());
     let fox = free_port();
-    let state = dir.path().join("state.json");
-    let mut daemon = spawn_hdf3d(
-        &[
-            "run",
-            "--dataset",
-            data.to_str().unwrap(),
-            "--robot",
-            "r1",
-            "--camera",
-            "front",
-            "--rate",
-            "20",
-            "--loop",
-            "--listen",
-            &endpoint,
-            "--state-file",
-            state.to_str().unwrap(),
-            "--foxglove",
-            &format!("127.0.0.1:{fox}"),
-        ],
-        &dir.path().join("daemon.log"),
+    let mut daemon = spawn_quick_start(
+        dir.path(),
+        &data,
+        &endpoint,
+        &["--foxglove", &format!("127.0.0.1:{fox}")],
     );
     wait_status("r1/front", &endpoint);
 

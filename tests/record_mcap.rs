@@ -19,29 +19,16 @@ fn a_recording_reads_back_with_the_foxglove_schemas() {
     let data = dir.path().join("rec");
     daemon_common::write_recording(&data);
     let endpoint = daemon_common::ep(free_port());
-    let state = dir.path().join("state.json");
-    let mut daemon = spawn_hdf3d(
+    let mut daemon = spawn_quick_start(
+        dir.path(),
+        &data,
+        &endpoint,
         &[
-            "run",
-            "--dataset",
-            data.to_str().unwrap(),
-            "--robot",
-            "r1",
-            "--camera",
-            "front",
-            "--rate",
-            "20",
-            "--loop",
-            "--listen",
-            &endpoint,
-            "--state-file",
-            state.to_str().unwrap(),
             "--publish-images",
             // The paper's boxes: their centres are the faces' known depths.
             "--pose",
             "paper",
         ],
-        &dir.path().join("daemon.log"),
     );
     wait_status("r1/front", &endpoint);
 

@@ -156,3 +156,28 @@ pub fn free_port() -> u16 {
     let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     l.local_addr().unwrap().port()
 }
+
+/// `hdf3d run` on the recording `data` as camera `r1/front` (20 Hz, looping), listening on
+/// `endpoint`, with its state file under `dir` and `extra` arguments; its log in
+/// `dir/daemon.log`.
+pub fn spawn_quick_start(dir: &Path, data: &Path, endpoint: &str, extra: &[&str]) -> KillOnDrop {
+    let state = dir.join("state.json");
+    let mut args = vec![
+        "run",
+        "--dataset",
+        data.to_str().unwrap(),
+        "--robot",
+        "r1",
+        "--camera",
+        "front",
+        "--rate",
+        "20",
+        "--loop",
+        "--listen",
+        endpoint,
+        "--state-file",
+        state.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    spawn_hdf3d(&args, &dir.join("daemon.log"))
+}

@@ -440,15 +440,7 @@ impl PoseEstimator {
         let (lo, hi) = (*keys.start(), *keys.end());
         let b = roi.bbox;
         let w = view.width;
-        let kept_at = |u: usize, v: usize| -> bool {
-            let key = view.data[v * w + u].key();
-            let inside = b.x1 <= u && u <= b.x2 && b.y1 <= v && v <= b.y2;
-            let m = inside
-                && roi
-                    .mask
-                    .is_none_or(|m| m[(v - b.y1) * b.width() + (u - b.x1)] != 0);
-            m && lo <= key && key <= hi
-        };
+        let kept_at = |u: usize, v: usize| kept_key(view, roi, keys, u, v).is_some();
         // A neighbour this far away decides whether a point is where the object is cut off.
         let reach = stride.max(2);
         self.points.clear();
@@ -534,6 +526,27 @@ impl PoseEstimator {
     }
 }
 
+/// The key of image pixel `(u, v)` when the region keeps it: inside the box and its mask, with
+/// a key in `keys`.
+#[inline]
+fn kept_key<P: Pixel>(
+    view: &DepthView<'_, P>,
+    roi: &Roi<'_>,
+    keys: &RangeInclusive<P::Key>,
+    u: usize,
+    v: usize,
+) -> Option<P::Key> {
+    let b = roi.bbox;
+    if !(b.x1 <= u && u <= b.x2 && b.y1 <= v && v <= b.y2) {
+        return None;
+    }
+    let key = view.data[v * view.width + u].key();
+    let m = roi
+        .mask
+        .is_none_or(|m| m[(v - b.y1) * b.width() + (u - b.x1)] != 0);
+    (m && keys.contains(&key)).then_some(key)
+}
+
 /// The bounds of camera Y (`(v - cy) Z / fy`) over the kept points, from each row's extremes.
 fn y_bounds<P: Pixel>(
     view: &DepthView<'_, P>,
@@ -586,13 +599,7 @@ fn paper_pose<P: Pixel>(
 
     // Point I: the first kept pixel in row-major order whose X is the smallest. Only columns
     // whose smallest X is it can hold one; in each, the first such pixel from the top.
-    let inside = |u: usize, v: usize| -> Option<P::Key> {
-        let key = view.data[v * view.width + u].key();
-        let m = roi
-            .mask
-            .is_none_or(|m| m[(v - b.y1) * b.width() + (u - b.x1)] != 0);
-        (m && keys.contains(&key)).then_some(key)
-    };
+    let inside = |u: usize, v: usize| kept_key(view, roi, keys, u, v);
     let mut point_i: Option<(usize, usize, f64)> = None; // (v, u, Z)
     for (i, (&zl, &zh)) in ext.col_lo.iter().zip(&ext.col_hi).enumerate() {
         if zl > zh {

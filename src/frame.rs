@@ -29,6 +29,9 @@ pub struct CameraFrame {
     /// Planar Z depth, registered to `rgb`, in the sensor's pixel type.
     pub depth: DepthImage,
     pub intrinsics: Option<Intrinsics>,
+    /// The camera's optical frame id when the source names it (a ROS 2 `CameraInfo`'s
+    /// `header.frame_id`); empty otherwise.
+    pub frame_id: String,
     /// The floor (world `Z = 0`) in this camera's frame, when the source knows the camera's
     /// extrinsics (a recording's `cam_R_w2c` / `cam_t_w2c`).
     pub floor_from_extrinsics: Option<FloorPlane>,

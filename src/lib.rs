@@ -14,7 +14,9 @@
 //! - [`eval`]: the paper's metrics, `eval` and `sweep`.
 //! - [`synth`]: synthetic warehouse scenes with exact ground truth.
 //! - [`detector`]: the 2D detector trait and its implementations (ONNX YOLO, ground truth).
-//! - [`source`]: the frame source trait and the recorded-frame source.
+//! - [`source`]: the frame source trait, the recorded-frame source, rosbag2 MCAP replay and
+//!   the live ROS 2 camera source.
+//! - [`ros2`]: ROS 2 messages in CDR, type hashes and rmw_zenoh names (no ROS needed).
 //! - [`detections`]: the pipeline output (3D detections) in domain units.
 //!
 //! Edge (the only modules that know tokio, Zenoh, protobuf or the network):
@@ -40,6 +42,7 @@ pub mod image;
 pub mod num;
 pub mod perception;
 pub mod recording;
+pub mod ros2;
 pub mod source;
 pub mod synth;
 pub mod transport;

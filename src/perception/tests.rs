@@ -44,6 +44,7 @@ pub(crate) fn tiny_frame() -> CameraFrame {
             cx: 20.0,
             cy: 15.0,
         }),
+        frame_id: String::new(),
         floor_from_extrinsics: None,
         ground_truth: Some(vec![GroundTruthBox {
             gt_idx: 0,

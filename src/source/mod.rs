@@ -52,6 +52,7 @@ pub fn copy_frame(dst: &mut CameraFrame, src: &CameraFrame) {
     dst.rgb.rgb.clone_from(&src.rgb.rgb);
     dst.depth.clone_from_image(&src.depth);
     dst.intrinsics = src.intrinsics;
+    dst.frame_id.clone_from(&src.frame_id);
     dst.floor_from_extrinsics = src.floor_from_extrinsics;
     dst.ground_truth.clone_from(&src.ground_truth);
 }

@@ -1,6 +1,6 @@
 //! Where frames come from: the [`FrameSource`] trait the daemon's source thread drives, the
 //! recorded-frame source that replays a BOP scene ([`recorded`]), and an in-memory source for
-//! tests and benchmarks. Live cameras implement the same trait.
+//! tests and benchmarks, rosbag2 MCAP replay ([`bag`]) and live ROS 2 cameras ([`ros2`]).
 //!
 //! No tokio, Zenoh or protobuf here.
 
@@ -8,7 +8,9 @@ use std::time::Duration;
 
 use crate::frame::CameraFrame;
 
+pub mod bag;
 pub mod recorded;
+pub mod ros2;
 
 /// Why a source could not produce a frame.
 #[derive(Debug, thiserror::Error)]
@@ -17,6 +19,16 @@ pub enum SourceError {
     Recording { path: String, reason: String },
     #[error("source: {0}")]
     Other(String),
+    /// A ROS 2 message that could not become a frame (encoding, size, camera info), named.
+    #[error("ros2: {0}")]
+    Ros2(String),
+    /// A rosbag2 file that could not be read.
+    #[error("bag {path}: {reason}")]
+    Bag { path: String, reason: String },
+    /// A live source that has had nothing to give for a while: what it waits for. Not a frame
+    /// error; the caller asks again.
+    #[error("waiting: {0}")]
+    Waiting(String),
 }
 
 /// A stream of RGB-D frames.
@@ -35,6 +47,12 @@ pub trait FrameSource: Send {
     /// Fills `frame` with the next frame (reusing its buffers) and stamps its `seq` and
     /// `capture_time_ns`. `Ok(false)` at the end of the stream.
     fn next_frame(&mut self, frame: &mut CameraFrame) -> Result<bool, SourceError>;
+
+    /// Input the source dropped before it became a frame (a live source's messages left without
+    /// a partner or superseded), counted from the start.
+    fn dropped(&self) -> u64 {
+        0
+    }
 }
 
 /// Unix time now, in nanoseconds (0 if the clock is before 1970).

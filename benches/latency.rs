@@ -95,6 +95,7 @@ fn latency(c: &mut Criterion) {
         },
         foxglove: None,
         images: Default::default(),
+        ros2: Default::default(),
         cameras: vec![CameraConfig {
             robot: "bench".into(),
             camera: "cam".into(),
@@ -108,6 +109,7 @@ fn latency(c: &mut Criterion) {
                 looping: true,
             },
             settings: Settings::default(),
+            ros2_output: Default::default(),
         }],
     };
     let source: Box<dyn FrameSource> =

@@ -102,6 +102,7 @@ pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> Da
         },
         foxglove: None,
         images: Default::default(),
+        ros2: Default::default(),
         cameras: vec![CameraConfig {
             robot: "r1".into(),
             camera: "front".into(),
@@ -115,6 +116,7 @@ pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> Da
                 looping: true,
             },
             settings,
+            ros2_output: Default::default(),
         }],
     }
 }

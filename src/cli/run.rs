@@ -1,25 +1,56 @@
-//! `hdf3d run --config FILE.toml`, or the one-camera quick start
-//! `hdf3d run --dataset DIR [--scene N] [--detector ground_truth|MODEL.onnx] [--robot R]
-//! [--camera C] [--rate HZ] [--loop]`; either with `--foxglove ADDR` (the live Foxglove view)
-//! and `--publish-images` (JPEGs over Zenoh for `hdf3d record --images`). Runs the daemon until SIGINT / SIGTERM (or until every
-//! non-looping source has ended).
+//! `hdf3d run --config FILE.toml`, or a one-camera quick start: a BOP recording
+//! (`--dataset DIR [--scene N] [--detector ground_truth|MODEL.onnx] [--rate HZ] [--loop]`), a live
+//! ROS 2 camera over rmw_zenoh (`--ros2 [--rgb-topic T --depth-topic T --info-topic T]
+//! [--domain N] --detector MODEL.onnx [--connect tcp/127.0.0.1:7447]`) or a rosbag2 MCAP file
+//! (`--bag FILE.mcap [topics] [--rate HZ] [--loop]`), the last two publishing
+//! `vision_msgs/Detection3DArray` too; any of them with `--foxglove ADDR` (the live Foxglove
+//! view) and `--publish-images` (JPEGs over Zenoh for `hdf3d record --images`). Runs the daemon
+//! until SIGINT / SIGTERM (or until every non-looping source has ended).
 
 use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::daemon::config::{CameraConfig, DaemonConfig, FoxgloveConfig, Settings, SourceConfig};
+use crate::daemon::config::{
+    BagConfig, CameraConfig, CameraTopics, DaemonConfig, Distro, FoxgloveConfig, Ros2Config,
+    Ros2Output, Settings, SourceConfig,
+};
 use crate::transport::SessionOptions;
 
 /// Arguments of `hdf3d run`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The daemon's TOML config (every key is documented in deploy/hdf3d.toml).
-    #[arg(long, conflicts_with = "dataset")]
+    #[arg(long, conflicts_with_all = ["dataset", "ros2", "bag"])]
     pub config: Option<PathBuf>,
     /// Quick start: play this BOP recording as one camera.
-    #[arg(long, required_unless_present = "config")]
+    #[arg(long, required_unless_present_any = ["config", "ros2", "bag"], conflicts_with_all = ["ros2", "bag"])]
     pub dataset: Option<PathBuf>,
+    /// Quick start: a live ROS 2 camera (its driver's topics over rmw_zenoh; connect to the
+    /// robot's rmw_zenohd router with --connect).
+    #[arg(long, conflicts_with = "bag")]
+    pub ros2: bool,
+    /// Quick start: play this rosbag2 MCAP file (at the recorded pace unless --rate).
+    #[arg(long, value_name = "FILE.mcap")]
+    pub bag: Option<PathBuf>,
+    /// The colour image topic (--ros2, --bag).
+    #[arg(long, default_value = "/camera/camera/color/image_raw")]
+    pub rgb_topic: String,
+    /// The depth topic, aligned to colour: 16UC1 millimetres or 32FC1 metres (--ros2, --bag).
+    #[arg(
+        long,
+        default_value = "/camera/camera/aligned_depth_to_color/image_raw"
+    )]
+    pub depth_topic: String,
+    /// The camera info topic (--ros2, --bag).
+    #[arg(long, default_value = "/camera/camera/color/camera_info")]
+    pub info_topic: String,
+    /// The ROS 2 domain id (ROS_DOMAIN_ID).
+    #[arg(long, default_value_t = 0)]
+    pub domain: u32,
+    /// The ROS 2 distribution of the robot's rmw_zenoh (type hashes in every key).
+    #[arg(long, value_enum, default_value = "jazzy")]
+    pub distro: DistroArg,
     /// Scene id (default: the first scene of the split).
     #[arg(long)]
     pub scene: Option<u32>,
@@ -33,9 +64,9 @@ pub struct Args {
     pub robot: String,
     #[arg(long, default_value = "front")]
     pub camera: String,
-    /// Playback rate, frames per second.
-    #[arg(long, default_value_t = 10.0)]
-    pub rate: f64,
+    /// Playback rate, frames per second (default 10 for --dataset, the recorded pace for --bag).
+    #[arg(long)]
+    pub rate: Option<f64>,
     /// Start the recording over at its end.
     #[arg(long = "loop")]
     pub looping: bool,
@@ -86,10 +117,39 @@ impl Args {
         if let Some(path) = &self.config {
             return Ok(DaemonConfig::from_file(path)?);
         }
-        let dataset = self
-            .dataset
-            .clone()
-            .context("either --config FILE or --dataset DIR is needed")?;
+        let topics = CameraTopics {
+            rgb_topic: self.rgb_topic.clone(),
+            depth_topic: self.depth_topic.clone(),
+            info_topic: self.info_topic.clone(),
+            ..CameraTopics::default()
+        };
+        let source = if self.ros2 {
+            SourceConfig::Ros2(topics)
+        } else if let Some(path) = &self.bag {
+            SourceConfig::Bag(BagConfig {
+                path: path.clone(),
+                rgb_topic: topics.rgb_topic,
+                depth_topic: topics.depth_topic,
+                info_topic: topics.info_topic,
+                stamp_tolerance_ms: topics.stamp_tolerance_ms,
+                rate_hz: self.rate,
+                looping: self.looping,
+            })
+        } else {
+            SourceConfig::Recorded {
+                dataset: self.dataset.clone().context(
+                    "one of --config FILE, --dataset DIR, --ros2 or --bag FILE is needed",
+                )?,
+                split: self.split.clone(),
+                scene: self.scene,
+                rate_hz: self.rate.unwrap_or(10.0),
+                looping: self.looping,
+            }
+        };
+        let ros2_output = Ros2Output {
+            enabled: self.ros2 || self.bag.is_some(),
+            ..Ros2Output::default()
+        };
         let config = DaemonConfig {
             prefix: self.prefix.clone(),
             state_file: self.state_file.clone(),
@@ -101,25 +161,40 @@ impl Args {
             },
             foxglove: None,
             images: Default::default(),
+            ros2: Ros2Config {
+                domain_id: self.domain,
+                distro: self.distro.into(),
+            },
             cameras: vec![CameraConfig {
                 robot: self.robot.clone(),
                 camera: self.camera.clone(),
                 detector: self.detector.clone(),
                 detector_input_size: None,
-                source: SourceConfig::Recorded {
-                    dataset,
-                    split: self.split.clone(),
-                    scene: self.scene,
-                    rate_hz: self.rate,
-                    looping: self.looping,
-                },
+                source,
                 settings: Settings {
                     pose: self.pose.map_or(Settings::default().pose, Into::into),
                     ..Settings::default()
                 },
+                ros2_output,
             }],
         };
         Ok(config)
+    }
+}
+
+/// `--distro`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DistroArg {
+    Humble,
+    Jazzy,
+}
+
+impl From<DistroArg> for Distro {
+    fn from(d: DistroArg) -> Self {
+        match d {
+            DistroArg::Humble => Distro::Humble,
+            DistroArg::Jazzy => Distro::Jazzy,
+        }
     }
 }
 

@@ -16,6 +16,9 @@ pub use crate::perception::settings::{
 
 use crate::detector::yolo::MAX_INPUT_SIDE;
 use crate::num::Shown;
+pub use crate::ros2::names::Distro;
+use crate::ros2::names::{check_domain, name_token, NameError, TopicName};
+use crate::source::ros2::Topics;
 use crate::transport::keys::{check_name, Keys, DEFAULT_PREFIX};
 use crate::transport::SessionOptions;
 
@@ -59,8 +62,54 @@ pub struct DaemonConfig {
     /// Colour images for viewers: to the Foxglove view, and over Zenoh when `publish`.
     #[serde(default)]
     pub images: ImagesConfig,
+    /// The ROS 2 graph the `ros2` sources and outputs join (over rmw_zenoh).
+    #[serde(default)]
+    pub ros2: Ros2Config,
     /// One entry per camera.
     pub cameras: Vec<CameraConfig>,
+}
+
+/// The ROS 2 graph: domain and distribution (rmw_zenoh's keys and tokens depend on both).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2Config {
+    /// `ROS_DOMAIN_ID`, 0..=232.
+    #[serde(default)]
+    pub domain_id: u32,
+    /// `jazzy` (REP-2016 type hashes; also Kilted and Rolling) or `humble`.
+    #[serde(default)]
+    pub distro: Distro,
+}
+
+/// A camera's `vision_msgs/Detection3DArray` output.
+#[derive(Debug, Clone, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ros2Output {
+    /// Publish it. Default off in a config file; on in the `--ros2` and `--bag` quick starts.
+    #[serde(default)]
+    pub enabled: bool,
+    /// The topic; default `/<robot>/<camera>/detections_3d` (names made ROS name tokens:
+    /// `robot-1` becomes `robot_1`).
+    #[serde(default)]
+    pub topic: Option<String>,
+    /// The header's frame id; default the source's (a ROS 2 camera info's), else
+    /// `<robot>/<camera>` (the Foxglove view's optical frame).
+    #[serde(default)]
+    pub frame_id: Option<String>,
+}
+
+impl Ros2Output {
+    /// The topic to publish on, checked.
+    pub fn topic_name(&self, robot: &str, camera: &str) -> Result<TopicName, NameError> {
+        match &self.topic {
+            Some(t) => TopicName::parse(t),
+            None => TopicName::parse(&format!(
+                "/{}/{}/detections_3d",
+                name_token(robot),
+                name_token(camera)
+            )),
+        }
+    }
 }
 
 /// The live Foxglove WebSocket server.
@@ -155,6 +204,9 @@ pub struct CameraConfig {
     /// The remotely changeable part: filter parameters, pose mode, thresholds.
     #[serde(default)]
     pub settings: Settings,
+    /// The `vision_msgs/Detection3DArray` output beside the protobuf one.
+    #[serde(default)]
+    pub ros2_output: Ros2Output,
 }
 
 /// A detector input size: `640` (square) or `[width, height]`.
@@ -200,6 +252,120 @@ pub enum SourceConfig {
         #[serde(default, rename = "loop")]
         looping: bool,
     },
+    /// A live ROS 2 camera driver's topics, over rmw_zenoh (the daemon's `[ros2]` domain).
+    Ros2(CameraTopics),
+    /// A rosbag2 MCAP file.
+    Bag(BagConfig),
+}
+
+/// A rosbag2 MCAP file played as a camera.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BagConfig {
+    pub path: PathBuf,
+    #[serde(default = "default_rgb_topic")]
+    pub rgb_topic: String,
+    #[serde(default = "default_depth_topic")]
+    pub depth_topic: String,
+    #[serde(default = "default_info_topic")]
+    pub info_topic: String,
+    #[serde(default = "default_stamp_tolerance")]
+    pub stamp_tolerance_ms: f64,
+    /// Frames per second in (0, 1000]; absent: the recorded pace.
+    #[serde(default)]
+    pub rate_hz: Option<f64>,
+    /// Start over at the end instead of stopping.
+    #[serde(default, rename = "loop")]
+    pub looping: bool,
+}
+
+impl BagConfig {
+    /// Its topics and tolerance.
+    pub fn camera_topics(&self) -> CameraTopics {
+        CameraTopics {
+            rgb_topic: self.rgb_topic.clone(),
+            depth_topic: self.depth_topic.clone(),
+            info_topic: self.info_topic.clone(),
+            stamp_tolerance_ms: self.stamp_tolerance_ms,
+        }
+    }
+}
+
+/// A ROS 2 camera's topics (the RealSense driver's by default) and how colour and depth pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraTopics {
+    #[serde(default = "default_rgb_topic")]
+    pub rgb_topic: String,
+    /// Depth aligned to the colour image (`16UC1` millimetres or `32FC1` metres).
+    #[serde(default = "default_depth_topic")]
+    pub depth_topic: String,
+    #[serde(default = "default_info_topic")]
+    pub info_topic: String,
+    /// Colour and depth images pair when their stamps differ by at most this, milliseconds, in
+    /// (0, 1000].
+    #[serde(default = "default_stamp_tolerance")]
+    pub stamp_tolerance_ms: f64,
+}
+
+impl Default for CameraTopics {
+    fn default() -> Self {
+        Self {
+            rgb_topic: default_rgb_topic(),
+            depth_topic: default_depth_topic(),
+            info_topic: default_info_topic(),
+            stamp_tolerance_ms: default_stamp_tolerance(),
+        }
+    }
+}
+
+impl CameraTopics {
+    /// The topics, checked, as the sources take them.
+    pub fn topics(&self) -> Result<Topics, NameError> {
+        Ok(Topics {
+            colour: TopicName::parse(&self.rgb_topic)?.to_string(),
+            depth: TopicName::parse(&self.depth_topic)?.to_string(),
+            info: TopicName::parse(&self.info_topic)?.to_string(),
+        })
+    }
+
+    pub fn tolerance(&self) -> std::time::Duration {
+        std::time::Duration::from_secs_f64(self.stamp_tolerance_ms.clamp(0.0, 1000.0) / 1000.0)
+    }
+
+    fn validate(&self, key: &dyn Fn(&str) -> String) -> Result<(), ConfigError> {
+        for (name, topic) in [
+            ("source.rgb_topic", &self.rgb_topic),
+            ("source.depth_topic", &self.depth_topic),
+            ("source.info_topic", &self.info_topic),
+        ] {
+            TopicName::parse(topic).map_err(|e| invalid(key(name), e.to_string()))?;
+        }
+        let t = self.stamp_tolerance_ms;
+        if !(t.is_finite() && t > 0.0 && t <= 1000.0) {
+            return Err(invalid(
+                key("source.stamp_tolerance_ms"),
+                format!("must be in (0, 1000], got {}", Shown(t)),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn default_rgb_topic() -> String {
+    "/camera/camera/color/image_raw".into()
+}
+
+fn default_depth_topic() -> String {
+    "/camera/camera/aligned_depth_to_color/image_raw".into()
+}
+
+fn default_info_topic() -> String {
+    "/camera/camera/color/camera_info".into()
+}
+
+fn default_stamp_tolerance() -> f64 {
+    25.0
 }
 
 fn default_split() -> String {
@@ -262,6 +428,7 @@ impl DaemonConfig {
                 format!("must be in 4096..=8388608, got {}", im.max_bytes),
             ));
         }
+        check_domain(self.ros2.domain_id).map_err(|e| invalid("ros2.domain_id", e.to_string()))?;
         if self.cameras.is_empty() {
             return Err(invalid("cameras", "at least one camera is needed"));
         }
@@ -305,15 +472,41 @@ impl DaemonConfig {
                     ));
                 }
             }
+            let rate_ok = |r: f64| r.is_finite() && r > 0.0 && r <= 1000.0;
+            let bad_rate = |r: f64| {
+                invalid(
+                    key("source.rate_hz"),
+                    format!("must be in (0, 1000], got {}", Shown(r)),
+                )
+            };
             match &cam.source {
                 SourceConfig::Recorded { rate_hz, .. } => {
-                    if !(rate_hz.is_finite() && *rate_hz > 0.0 && *rate_hz <= 1000.0) {
-                        return Err(invalid(
-                            key("source.rate_hz"),
-                            format!("must be in (0, 1000], got {}", Shown(*rate_hz)),
-                        ));
+                    if !rate_ok(*rate_hz) {
+                        return Err(bad_rate(*rate_hz));
                     }
                 }
+                SourceConfig::Ros2(topics) => topics.validate(&key)?,
+                SourceConfig::Bag(bag) => {
+                    bag.camera_topics().validate(&key)?;
+                    if let Some(r) = bag.rate_hz.filter(|r| !rate_ok(*r)) {
+                        return Err(bad_rate(r));
+                    }
+                }
+            }
+            if cam.detector == "ground_truth"
+                && !matches!(cam.source, SourceConfig::Recorded { .. })
+            {
+                return Err(invalid(
+                    key("detector"),
+                    "\"ground_truth\" needs a recording with ground truth; a ROS 2 camera or bag \
+                     has none: give a YOLO .onnx model",
+                ));
+            }
+            let out = &cam.ros2_output;
+            out.topic_name(&cam.robot, &cam.camera)
+                .map_err(|e| invalid(key("ros2_output.topic"), e.to_string()))?;
+            if out.frame_id.as_deref() == Some("") {
+                return Err(invalid(key("ros2_output.frame_id"), "must not be empty"));
             }
             cam.settings
                 .validate(None)
@@ -444,6 +637,7 @@ source = { type = "recorded", dataset = "data" }
                 assert!(!looping);
                 assert_eq!(split, "test");
             }
+            other => panic!("{other:?}"),
         }
     }
 

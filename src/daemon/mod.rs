@@ -32,14 +32,20 @@ use crate::detector::ground_truth::GroundTruthDetector;
 use crate::detector::yolo::{YoloConfig, YoloDetector};
 use crate::detector::{Detector, DetectorError};
 use crate::perception::Compiled;
+use crate::ros2::frames::Stream;
+use crate::ros2::msgs::Detection3DArray;
+use crate::ros2::names::{name_token, Qos, TopicName};
+use crate::source::bag::{BagOptions, BagSource};
 use crate::source::recorded::RecordedSource;
+use crate::source::ros2::{Inbox, LiveSource, Topics};
 use crate::source::{FrameSource, SourceError};
+use crate::transport::ros2::{Ros2Node, Ros2Publisher, Ros2Subscription};
 use crate::transport::session::Role;
 use crate::transport::{
     self, CameraEndpoints, CameraId, DeclareError, DetectionPublisher, ImagePublisher,
     JsonQueryable, Keys, Liveliness,
 };
-use pipeline::{CameraShared, FrameSink, PipelineParts, SinkError};
+use pipeline::{CameraShared, FrameSink, Outgoing, PipelineParts, SinkError};
 use state::StateFile;
 use stats::CameraStats;
 
@@ -84,8 +90,20 @@ pub fn make_detector(
     Ok(Box::new(YoloDetector::new(&config)?))
 }
 
-/// Builds a camera's frame source from its config.
-pub fn make_source(config: &SourceConfig) -> Result<Box<dyn FrameSource>, SourceError> {
+/// A live ROS 2 source's inbox and the topics to subscribe to for it.
+pub struct Ros2Input {
+    pub inbox: Arc<Inbox>,
+    pub topics: Topics,
+}
+
+/// Builds a camera's frame source from its config; a live ROS 2 source also gives the inbox
+/// its subscriptions feed (declared once the session is open).
+pub fn make_source(
+    config: &SourceConfig,
+    ros2: &config::Ros2Config,
+) -> Result<(Box<dyn FrameSource>, Option<Ros2Input>), SourceError> {
+    let topics_of =
+        |t: &config::CameraTopics| t.topics().map_err(|e| SourceError::Ros2(e.to_string()));
     match config {
         SourceConfig::Recorded {
             dataset,
@@ -93,9 +111,33 @@ pub fn make_source(config: &SourceConfig) -> Result<Box<dyn FrameSource>, Source
             scene,
             rate_hz,
             looping,
-        } => Ok(Box::new(RecordedSource::open(
-            dataset, split, *scene, *rate_hz, *looping,
-        )?)),
+        } => Ok((
+            Box::new(RecordedSource::open(
+                dataset, split, *scene, *rate_hz, *looping,
+            )?),
+            None,
+        )),
+        SourceConfig::Ros2(t) => {
+            let topics = topics_of(t)?;
+            let inbox = Inbox::new(t.tolerance());
+            let describe = format!(
+                "ros2 domain {} ({} + {} + {})",
+                ros2.domain_id, topics.colour, topics.depth, topics.info
+            );
+            let source = LiveSource::new(Arc::clone(&inbox), topics.clone(), describe);
+            Ok((Box::new(source), Some(Ros2Input { inbox, topics })))
+        }
+        SourceConfig::Bag(bag) => {
+            let t = bag.camera_topics();
+            let source = BagSource::open(BagOptions {
+                path: bag.path.clone(),
+                topics: topics_of(&t)?,
+                rate_hz: bag.rate_hz,
+                looping: bag.looping,
+                tolerance: t.tolerance(),
+            })?;
+            Ok((Box::new(source), None))
+        }
     }
 }
 
@@ -107,42 +149,91 @@ pub async fn run(
 ) -> Result<(), DaemonError> {
     config.validate()?;
     let mut sources = Vec::with_capacity(config.cameras.len());
+    let mut inputs = Vec::with_capacity(config.cameras.len());
     for cam in &config.cameras {
-        sources.push(make_source(&cam.source).map_err(|e| DaemonError::Camera {
-            camera: format!("{}/{}", cam.robot, cam.camera),
-            reason: e.to_string(),
-        })?);
+        let (source, input) =
+            make_source(&cam.source, &config.ros2).map_err(|e| DaemonError::Camera {
+                camera: format!("{}/{}", cam.robot, cam.camera),
+                reason: e.to_string(),
+            })?;
+        sources.push(source);
+        inputs.push(input);
     }
-    run_with_sources(config, sources, shutdown).await
+    run_inner(config, sources, inputs, shutdown).await
 }
 
-/// A camera checked and ready to start: shared state, source, detector, compiled settings.
-type Prepared = (
-    Arc<CameraShared>,
-    Box<dyn FrameSource>,
-    Box<dyn Detector>,
-    Compiled,
-);
+/// A camera checked and ready to start.
+struct Prepared {
+    shared: Arc<CameraShared>,
+    source: Box<dyn FrameSource>,
+    detector: Box<dyn Detector>,
+    compiled: Compiled,
+    input: Option<Ros2Input>,
+    ros2_output: config::Ros2Output,
+}
 
-/// The frame loop's sink in the daemon: the camera's Zenoh publisher.
-impl FrameSink for DetectionPublisher {
-    fn send(&mut self, frame: &[u8]) -> Result<(), SinkError> {
-        self.put(frame).map_err(|e| SinkError(e.to_string()))
+/// A camera's `vision_msgs/Detection3DArray` publisher and what it fills messages with.
+struct Ros2Out {
+    publisher: Ros2Publisher,
+    classes: Vec<String>,
+    /// The configured frame id, else the source's, else this.
+    frame_id: Option<String>,
+    fallback_frame_id: String,
+    msg: Detection3DArray,
+    buf: Vec<u8>,
+}
+
+/// The frame loop's sink in the daemon: the camera's Zenoh publisher, and its ROS 2 publisher
+/// when `ros2_output` is on.
+struct DaemonSink {
+    zenoh: DetectionPublisher,
+    ros2: Option<Ros2Out>,
+}
+
+impl FrameSink for DaemonSink {
+    fn send(&mut self, out: &Outgoing<'_>) -> Result<(), SinkError> {
+        let sent = self
+            .zenoh
+            .put(out.encoded)
+            .map_err(|e| SinkError(e.to_string()));
+        if let Some(r) = &mut self.ros2 {
+            let frame_id = match (&r.frame_id, out.frame_id) {
+                (Some(f), _) => f.as_str(),
+                (None, "") => r.fallback_frame_id.as_str(),
+                (None, f) => f,
+            };
+            crate::ros2::to_detection_array(out.frame, &r.classes, frame_id, &mut r.msg);
+            r.msg.encode(&mut r.buf);
+            r.publisher
+                .put(&r.buf)
+                .map_err(|e| SinkError(format!("ROS 2 publisher: {e}")))?;
+        }
+        sent
     }
+}
+
+/// A camera's ROS 2 node and subscriptions (live source), with the inbox they feed.
+struct Ros2Camera {
+    node: Ros2Node,
+    subscriptions: Vec<Ros2Subscription>,
+    inbox: Option<Arc<Inbox>>,
 }
 
 struct Camera {
     shared: Arc<CameraShared>,
-    threads: pipeline::CameraThreads<DetectionPublisher>,
+    threads: pipeline::CameraThreads<DaemonSink>,
     token: Option<Liveliness>,
     servers: Vec<tokio::task::JoinHandle<JsonQueryable>>,
     view: Option<std::thread::JoinHandle<Option<ImagePublisher>>>,
+    ros2: Option<Ros2Camera>,
 }
 
-/// What the cameras' view threads feed: the live Foxglove server, Zenoh images.
+/// What the cameras' view threads feed (the live Foxglove server, Zenoh images), and the ROS 2
+/// graph their outputs join.
 struct Viewers<'a> {
     foxglove: Option<&'a crate::viz::LiveServer>,
     images: &'a ImagesConfig,
+    ros2: config::Ros2Config,
 }
 
 /// Runs the daemon with the given frame sources, one per configured camera in order (the way
@@ -150,6 +241,16 @@ struct Viewers<'a> {
 pub async fn run_with_sources(
     config: DaemonConfig,
     sources: Vec<Box<dyn FrameSource>>,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(), DaemonError> {
+    let inputs = sources.iter().map(|_| None).collect();
+    run_inner(config, sources, inputs, shutdown).await
+}
+
+async fn run_inner(
+    config: DaemonConfig,
+    sources: Vec<Box<dyn FrameSource>>,
+    mut inputs: Vec<Option<Ros2Input>>,
     shutdown: impl Future<Output = ()>,
 ) -> Result<(), DaemonError> {
     config.validate()?;
@@ -203,7 +304,14 @@ pub async fn run_with_sources(
             finished: AtomicBool::new(false),
             stats: Mutex::new(CameraStats::default()),
         });
-        prepared.push((shared, source, detector, compiled));
+        prepared.push(Prepared {
+            shared,
+            source,
+            detector,
+            compiled,
+            input: inputs.get_mut(prepared.len()).and_then(Option::take),
+            ros2_output: cam.ros2_output.clone(),
+        });
     }
 
     let session = transport::open(&config.zenoh, Role::Daemon).await?;
@@ -227,6 +335,7 @@ pub async fn run_with_sources(
     let viewers = Viewers {
         foxglove: foxglove.as_ref(),
         images: &config.images,
+        ros2: config.ros2,
     };
     let stop = Arc::new(AtomicBool::new(false));
     let (stop_tx, stop_rx) = watch::channel(false);
@@ -294,7 +403,15 @@ async fn start_cameras(
     viewers: &Viewers<'_>,
     cameras: &mut Vec<Camera>,
 ) -> Result<(), DaemonError> {
-    for (index, (shared, source, detector, compiled)) in prepared.into_iter().enumerate() {
+    for (index, p) in prepared.into_iter().enumerate() {
+        let Prepared {
+            shared,
+            source,
+            detector,
+            compiled,
+            input,
+            ros2_output,
+        } = p;
         // One owner per camera: refused if another daemon's token for it is on the network.
         let token_key = keys.camera_keys(&shared.id).liveliness;
         transport::owner::ensure_unowned(
@@ -343,12 +460,17 @@ async fn start_cameras(
         } else {
             (None, None)
         };
+        let (ros2, ros2_out) =
+            declare_ros2(session, &shared, viewers.ros2, input, &ros2_output).await?;
         let threads = pipeline::start(PipelineParts {
             shared: Arc::clone(&shared),
             source,
             detector,
             settings: settings_rx,
-            sink: endpoints.publisher,
+            sink: DaemonSink {
+                zenoh: endpoints.publisher,
+                ros2: ros2_out,
+            },
             view: view_feed,
             stop: Arc::clone(stop),
             done: done_tx.clone(),
@@ -362,9 +484,87 @@ async fn start_cameras(
             token: Some(endpoints.token),
             servers,
             view,
+            ros2,
         });
     }
     Ok(())
+}
+
+/// A camera's ROS 2 side: node `hdf3d_<camera>` in namespace `/<robot>` (names made ROS name
+/// tokens), the live source's three subscriptions feeding its inbox, and the detections
+/// publisher when `ros2_output` is on.
+async fn declare_ros2(
+    session: &zenoh::Session,
+    shared: &CameraShared,
+    graph: config::Ros2Config,
+    input: Option<Ros2Input>,
+    output: &config::Ros2Output,
+) -> Result<(Option<Ros2Camera>, Option<Ros2Out>), DaemonError> {
+    if input.is_none() && !output.enabled {
+        return Ok((None, None));
+    }
+    let id = &shared.id;
+    let node = Ros2Node::declare(
+        session,
+        graph.domain_id,
+        graph.distro,
+        &format!("/{}", name_token(id.robot())),
+        &format!("hdf3d_{}", name_token(id.camera())),
+        &id.to_string(),
+    )
+    .await?;
+    let mut subscriptions = Vec::new();
+    let bad_topic = |e: crate::ros2::names::NameError| DaemonError::Camera {
+        camera: id.to_string(),
+        reason: e.to_string(),
+    };
+    let inbox = match input {
+        Some(Ros2Input { inbox, topics }) => {
+            for (topic, ty, stream) in [
+                (&topics.colour, crate::ros2::IMAGE, Stream::Colour),
+                (&topics.depth, crate::ros2::IMAGE, Stream::Depth),
+                (&topics.info, crate::ros2::CAMERA_INFO, Stream::Info),
+            ] {
+                let topic = TopicName::parse(topic).map_err(bad_topic)?;
+                let feed = Arc::clone(&inbox);
+                subscriptions.push(
+                    node.subscribe(&topic, ty, Qos::SENSOR_DATA, move |payload| {
+                        feed.push(stream, payload)
+                    })
+                    .await?,
+                );
+            }
+            Some(inbox)
+        }
+        None => None,
+    };
+    let out = if output.enabled {
+        let topic = output
+            .topic_name(id.robot(), id.camera())
+            .map_err(bad_topic)?;
+        let publisher = node
+            .publisher(&topic, crate::ros2::DETECTION_3D_ARRAY, Qos::DEFAULT)
+            .await?;
+        tracing::info!(camera = %id, topic = %topic, "publishing vision_msgs/Detection3DArray");
+        Some(Ros2Out {
+            publisher,
+            classes: shared.classes.clone(),
+            frame_id: output.frame_id.clone(),
+            fallback_frame_id: id.to_string(),
+            msg: Detection3DArray::default(),
+            buf: Vec::new(),
+        })
+    } else {
+        None
+    };
+    Ok((
+        Some(Ros2Camera {
+            node,
+            subscriptions,
+            inbox,
+        }),
+        out,
+    ))
 }
 
 /// Stops every camera: the source threads stop, the inference threads finish their frame in
@@ -377,6 +577,11 @@ async fn stop_all(
 ) {
     stop.store(true, Ordering::Relaxed);
     let _ = stop_tx.send(true);
+    for cam in &cameras {
+        if let Some(inbox) = cam.ros2.as_ref().and_then(|r| r.inbox.as_ref()) {
+            inbox.close();
+        }
+    }
     for cam in cameras {
         let name = cam.shared.id.to_string();
         let threads = cam.threads;
@@ -386,9 +591,14 @@ async fn stop_all(
         })
         .await;
         match joined {
-            Ok(Ok(publisher)) => {
-                if let Err(e) = publisher.undeclare().await {
+            Ok(Ok(sink)) => {
+                if let Err(e) = sink.zenoh.undeclare().await {
                     tracing::warn!(camera = %name, "undeclaring publisher: {e}");
+                }
+                if let Some(r) = sink.ros2 {
+                    if let Err(e) = r.publisher.undeclare().await {
+                        tracing::warn!(camera = %name, "undeclaring the ROS 2 publisher: {e}");
+                    }
                 }
             }
             _ => tracing::error!(camera = %name, "inference thread panicked"),
@@ -414,6 +624,16 @@ async fn stop_all(
         if let Some(token) = cam.token {
             if let Err(e) = token.undeclare().await {
                 tracing::warn!(camera = %name, "undeclaring liveliness token: {e}");
+            }
+        }
+        if let Some(r) = cam.ros2 {
+            for sub in r.subscriptions {
+                if let Err(e) = sub.undeclare().await {
+                    tracing::warn!(camera = %name, "undeclaring a ROS 2 subscription: {e}");
+                }
+            }
+            if let Err(e) = r.node.undeclare().await {
+                tracing::warn!(camera = %name, "undeclaring the ROS 2 node: {e}");
             }
         }
         tracing::info!(camera = %name, "camera stopped");

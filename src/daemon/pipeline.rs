@@ -19,7 +19,7 @@ use crate::detections::DetectionFrame;
 use crate::detector::{Detection2D, Detector, DetectorError};
 use crate::frame::CameraFrame;
 use crate::perception::{Compiled, Perception, PerceptionError};
-use crate::source::{unix_now_ns, FrameSource};
+use crate::source::{unix_now_ns, FrameSource, SourceError};
 use crate::transport::CameraId;
 use crate::wire::FrameEncoder;
 
@@ -70,6 +70,24 @@ impl CameraShared {
         };
         if let Some(suppressed) = logged {
             tracing::warn!(camera = %self.id, suppressed, "{message}");
+        }
+    }
+
+    /// Notes what a live source waits for as the camera's last error (not counted as a frame
+    /// error), logged at most once every [`WARN_EVERY`].
+    pub fn waiting(&self, message: String) {
+        let now = Instant::now();
+        let due = {
+            let mut s = self.stats();
+            let due = s.warned.is_none_or(|t| now.duration_since(t) >= WARN_EVERY);
+            if due {
+                s.warned = Some(now);
+            }
+            s.last_error = Some(message.clone());
+            due
+        };
+        if due {
+            tracing::warn!(camera = %self.id, "{message}");
         }
     }
 
@@ -215,11 +233,21 @@ impl SetFrom for Vec<String> {
     }
 }
 
-/// Where the inference thread sends each encoded frame: the camera's Zenoh publisher in the
-/// daemon, anything else in tests (the frame loop needs no network).
+/// One processed frame as the sink gets it.
+pub struct Outgoing<'a> {
+    /// The frame in domain units.
+    pub frame: &'a DetectionFrame,
+    /// The same, encoded as the protobuf `DetectionFrame`.
+    pub encoded: &'a [u8],
+    /// The camera's optical frame id when the source names it (ROS 2), else empty.
+    pub frame_id: &'a str,
+}
+
+/// Where the inference thread sends each frame: the camera's Zenoh publisher (and its ROS 2
+/// publisher) in the daemon, anything else in tests (the frame loop needs no network).
 pub trait FrameSink: Send {
-    /// Sends one encoded `DetectionFrame`.
-    fn send(&mut self, frame: &[u8]) -> Result<(), SinkError>;
+    /// Sends one frame.
+    fn send(&mut self, out: &Outgoing<'_>) -> Result<(), SinkError>;
 }
 
 /// A frame the sink could not send, and why.
@@ -313,6 +341,7 @@ fn source_loop(
     let interval = source.interval();
     let mut due = Instant::now();
     let mut consecutive_errors = 0u32;
+    let mut source_dropped = 0u64;
     loop {
         if let Some(iv) = interval {
             if !sleep_until(due, stop) {
@@ -328,7 +357,17 @@ fn source_loop(
             break;
         }
         let mut frame = recycle.try_take().unwrap_or_default();
-        match source.next_frame(&mut frame) {
+        let result = source.next_frame(&mut frame);
+        // What the source itself left behind (a live source's unpaired messages) counts as
+        // dropped frames too.
+        let now_dropped = source.dropped();
+        if now_dropped > source_dropped {
+            shared
+                .frames_dropped
+                .fetch_add(now_dropped - source_dropped, Ordering::Relaxed);
+            source_dropped = now_dropped;
+        }
+        match result {
             Ok(true) => {
                 consecutive_errors = 0;
                 shared.frames_in.fetch_add(1, Ordering::Relaxed);
@@ -341,6 +380,11 @@ fn source_loop(
             Ok(false) => {
                 tracing::info!(camera = %shared.id, "source ended");
                 break;
+            }
+            Err(SourceError::Waiting(what)) => {
+                // Not a frame error: the camera has not sent (or stopped sending) frames.
+                shared.waiting(format!("source waiting: {what}"));
+                recycle.put(frame);
             }
             Err(e) => {
                 consecutive_errors += 1;
@@ -382,8 +426,12 @@ fn inference_loop(
         match processor.process(detector.as_mut(), &frame, &settings) {
             Ok(times) => {
                 let t_pub = Instant::now();
-                let bytes = processor.encode();
-                let result = sink.send(bytes);
+                processor.encode();
+                let result = sink.send(&Outgoing {
+                    frame: &processor.out,
+                    encoded: processor.encoder.last(),
+                    frame_id: &frame.frame_id,
+                });
                 let publish_us = us(t_pub.elapsed());
                 let total_us = processor
                     .out
@@ -505,11 +553,11 @@ mod tests {
     struct Collect(Arc<Mutex<Vec<Vec<u8>>>>);
 
     impl FrameSink for Collect {
-        fn send(&mut self, frame: &[u8]) -> Result<(), SinkError> {
+        fn send(&mut self, out: &Outgoing<'_>) -> Result<(), SinkError> {
             self.0
                 .lock()
                 .map_err(|e| SinkError(e.to_string()))?
-                .push(frame.to_vec());
+                .push(out.encoded.to_vec());
             Ok(())
         }
     }

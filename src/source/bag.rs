@@ -1,5 +1,6 @@
 //! rosbag2 MCAP replay: a bag's colour, aligned depth and camera info topics (CDR, as
-//! `ros2 bag record` writes them, chunks uncompressed, zstd or lz4) played through the same
+//! `ros2 bag record` writes them, chunks uncompressed, zstd or lz4; one `.mcap` file or a
+//! rosbag2 bag directory, whose `.mcap` files play in name order) played through the same
 //! pairing as a live camera ([`crate::ros2::frames`]), at the recorded pace (gaps longer than
 //! [`MAX_GAP`] shortened to it) or at a fixed rate, once or in a loop.
 //!
@@ -131,9 +132,29 @@ impl Reader {
     }
 }
 
+/// The `.mcap` files of `path`: the file itself, or a bag directory's in name order.
+fn bag_files(path: &Path) -> Result<Vec<PathBuf>, SourceError> {
+    if !path.is_dir() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(path)
+        .map_err(|e| bag_err(path, e))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "mcap"))
+        .collect();
+    files.sort();
+    if files.is_empty() {
+        return Err(bag_err(path, "the directory holds no .mcap file"));
+    }
+    Ok(files)
+}
+
 /// Frames from a rosbag2 MCAP file.
 pub struct BagSource {
     options: BagOptions,
+    /// The bag's files, in play order, and the one being read.
+    files: Vec<PathBuf>,
+    file: usize,
     reader: Reader,
     pairer: Pairer,
     info: Option<(Vec<u8>, CameraInfo)>,
@@ -156,9 +177,12 @@ impl BagSource {
                 ));
             }
         }
-        let reader = Reader::open(&options.path)?;
+        let files = bag_files(&options.path)?;
+        let reader = Reader::open(&files[0])?;
         let tolerance_ns = u64::try_from(options.tolerance.as_nanos()).unwrap_or(u64::MAX);
         Ok(Self {
+            files,
+            file: 0,
             reader,
             pairer: Pairer::new(INBOX_CAPACITY, tolerance_ns),
             options,
@@ -236,7 +260,13 @@ impl FrameSource for BagSource {
             return Ok(false);
         }
         loop {
-            if let Some((colour, depth)) = self.pairer.take_pair() {
+            // A pair waits for the first camera info (bags often record it after the images).
+            let pair = if self.pairer.waiting(Stream::Info) {
+                self.pairer.take_pair()
+            } else {
+                None
+            };
+            if let Some((colour, depth)) = pair {
                 if let Some(bytes) = self.pairer.info() {
                     if self.info.as_ref().is_none_or(|(b, _)| b != bytes) {
                         let decoded = CameraInfo::decode(bytes).map_err(|e| {
@@ -256,12 +286,16 @@ impl FrameSource for BagSource {
                 self.frames_this_pass += 1;
                 return Ok(true);
             }
-            let path = self.options.path.clone();
+            let path = self.files[self.file].clone();
             match self
                 .reader
                 .next(&path, &self.options.topics, &mut self.topics_seen)?
             {
                 Some((stream, payload)) => self.pairer.push(stream, payload),
+                None if self.file + 1 < self.files.len() => {
+                    self.file += 1;
+                    self.reader = Reader::open(&self.files[self.file])?;
+                }
                 None => {
                     if self.frames_this_pass == 0 {
                         self.exhausted = true;
@@ -270,7 +304,8 @@ impl FrameSource for BagSource {
                     if !self.options.looping {
                         return Ok(false);
                     }
-                    self.reader = Reader::open(&path)?;
+                    self.file = 0;
+                    self.reader = Reader::open(&self.files[0])?;
                     self.frames_this_pass = 0;
                     self.paced = None;
                 }

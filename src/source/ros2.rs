@@ -137,7 +137,13 @@ impl FrameSource for LiveSource {
             if state.closed {
                 return Ok(false);
             }
-            if let Some((c, d)) = state.pairer.take_pair() {
+            // Images wait (bounded) for the first camera info.
+            let pair = if state.pairer.waiting(Stream::Info) {
+                state.pairer.take_pair()
+            } else {
+                None
+            };
+            if let Some((c, d)) = pair {
                 let info = state.pairer.info().map(<[u8]>::to_vec);
                 break (c, d, info);
             }
@@ -257,7 +263,10 @@ mod tests {
         );
         inbox.push(Stream::Depth, image(1, "8UC1", 1));
         let e = src.next_frame(&mut frame).unwrap_err();
-        assert!(e.to_string().contains("no camera info received yet"), "{e}");
+        assert!(
+            e.to_string().contains("waiting: no camera info on /i"),
+            "{e}"
+        );
         inbox.push(Stream::Info, info());
         inbox.push(Stream::Colour, image(2, "rgb8", 3));
         inbox.push(Stream::Depth, image(2, "8UC1", 1));

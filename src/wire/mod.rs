@@ -378,6 +378,11 @@ impl FrameEncoder {
         m.detections.extend(spare);
         &self.buf
     }
+
+    /// The bytes of the last [`Self::encode`].
+    pub fn last(&self) -> &[u8] {
+        &self.buf
+    }
 }
 
 /// Converts a frame to its wire message, failing on the first detection that cannot be

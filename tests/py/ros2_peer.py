@@ -212,7 +212,7 @@ def live(args):
             pub, gid = pubs[topic]
             att = zenoh.ext.z_serialize((zenoh.ext.Int64(i + 1), zenoh.ext.Int64(time.time_ns()),
                                          gid))
-            pub.put(TS.serialize_cdr(msg, msgtype), attachment=att)
+            pub.put(bytes(TS.serialize_cdr(msg, msgtype)), attachment=att)
 
     wait(listener, args.want, args.seconds, tick)
     report(listener, graph(sess))

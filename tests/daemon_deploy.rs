@@ -23,7 +23,18 @@ fn the_documented_config_and_zenoh_files_parse() {
     let c = DaemonConfig::from_file(&deploy("hdf3d.toml")).unwrap();
     assert_eq!(c.cameras.len(), 1);
     assert_eq!(c.cameras[0].settings.classes["pallet"].resolution, 10.0);
-    for f in ["zenohd.json5", "zenoh-client.json5", "acl.json5"] {
+    let r = DaemonConfig::from_file(&deploy("hdf3d-ros2.toml")).unwrap();
+    assert!(r.cameras[0].ros2_output.enabled);
+    assert!(matches!(
+        r.cameras[0].source,
+        hdf3d::daemon::config::SourceConfig::Ros2(_)
+    ));
+    for f in [
+        "zenohd.json5",
+        "zenoh-client.json5",
+        "acl.json5",
+        "rmw_zenohd.json5",
+    ] {
         zenoh::Config::from_file(deploy(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
     }
     let unit = std::fs::read_to_string(deploy("hdf3d.service")).unwrap();

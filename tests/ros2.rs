@@ -59,7 +59,9 @@ fn check_samples(v: &Value, want: usize) {
     assert_eq!(v["errors"], serde_json::json!([]), "{v}");
     let samples = v["samples"].as_array().unwrap();
     assert!(samples.len() >= want, "{} samples: {v}", samples.len());
-    let hash = v["hashes"]["vision_msgs/msg/Detection3DArray"].as_str().unwrap();
+    let hash = v["hashes"]["vision_msgs/msg/Detection3DArray"]
+        .as_str()
+        .unwrap();
     let gid = &samples[0]["gid"];
     for pair in samples.windows(2) {
         assert!(pair[1]["seq"].as_i64() > pair[0]["seq"].as_i64(), "{v}");
@@ -135,11 +137,13 @@ fn frames_published_as_rmw_zenoh_would_come_out_on_both_outputs() {
         .collect();
     let image = v["hashes"]["sensor_msgs/msg/Image"].as_str().unwrap();
     let info = v["hashes"]["sensor_msgs/msg/CameraInfo"].as_str().unwrap();
-    let dets = v["hashes"]["vision_msgs/msg/Detection3DArray"].as_str().unwrap();
+    let dets = v["hashes"]["vision_msgs/msg/Detection3DArray"]
+        .as_str()
+        .unwrap();
     let has = |kind: &str, tail: &str| {
-        tokens.iter().any(|t| {
-            t.contains(&format!("/{kind}/%/%robot_1/hdf3d_front")) && t.ends_with(tail)
-        })
+        tokens
+            .iter()
+            .any(|t| t.contains(&format!("/{kind}/%/%robot_1/hdf3d_front")) && t.ends_with(tail))
     };
     assert!(has("NN", "hdf3d_front"), "{tokens:?}");
     for (topic, hash) in [
@@ -174,10 +178,7 @@ fn frames_published_as_rmw_zenoh_would_come_out_on_both_outputs() {
     assert_eq!(v["samples"], serde_json::json!([]), "{v}");
     let s = status(&endpoint);
     let last = s["last_error"].as_str().unwrap_or_default();
-    assert!(
-        last.contains("encoding \"yuv422\" is not supported"),
-        "{s}"
-    );
+    assert!(last.contains("encoding \"yuv422\" is not supported"), "{s}");
     assert_eq!(s["state"], "running");
     assert!(daemon.terminate().success());
 }
@@ -187,8 +188,15 @@ fn replay(bag: &Path, dir: &Path) {
     let endpoint = daemon_common::ep(free_port());
     // The peer listens on its own port; the daemon connects to it.
     let mut py = python();
-    py.arg(format!("{ROOT}/tests/py/ros2_peer.py"))
-        .args(["listen", "--connect", &endpoint, "--want", "4", "--seconds", "60"]);
+    py.arg(format!("{ROOT}/tests/py/ros2_peer.py")).args([
+        "listen",
+        "--connect",
+        &endpoint,
+        "--want",
+        "4",
+        "--seconds",
+        "60",
+    ]);
     let listener = std::thread::spawn(move || run_with_deadline(py, Duration::from_secs(90)));
     let mut daemon = spawn(dir, &endpoint, &["--bag", bag.to_str().unwrap(), "--loop"]);
     let (ok, out, err) = listener.join().unwrap();

@@ -154,11 +154,7 @@ impl Args {
             prefix: self.prefix.clone(),
             state_file: self.state_file.clone(),
             onnxruntime_library: None,
-            zenoh: SessionOptions {
-                config_file: self.zenoh_config.clone(),
-                listen: (!self.listen.is_empty()).then(|| self.listen.clone()),
-                connect: (!self.connect.is_empty()).then(|| self.connect.clone()),
-            },
+            zenoh: self.session_options(),
             foxglove: None,
             images: Default::default(),
             ros2: Ros2Config {
@@ -179,6 +175,25 @@ impl Args {
             }],
         };
         Ok(config)
+    }
+}
+
+impl Args {
+    /// The Zenoh endpoints. A live ROS 2 camera with none given joins the robot's ROS 2 graph
+    /// the way rmw_zenoh's default session does: a peer connecting to the `rmw_zenohd` router
+    /// on tcp/127.0.0.1:7447 and listening on a free loopback port.
+    fn session_options(&self) -> SessionOptions {
+        let given = |v: &Vec<String>| (!v.is_empty()).then(|| v.clone());
+        let (mut listen, mut connect) = (given(&self.listen), given(&self.connect));
+        if self.ros2 && listen.is_none() && connect.is_none() && self.zenoh_config.is_none() {
+            listen = Some(vec!["tcp/127.0.0.1:0".to_string()]);
+            connect = Some(vec![crate::transport::session::DEFAULT_LISTEN.to_string()]);
+        }
+        SessionOptions {
+            config_file: self.zenoh_config.clone(),
+            listen,
+            connect,
+        }
     }
 }
 

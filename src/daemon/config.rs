@@ -552,6 +552,88 @@ source = { type = "recorded", dataset = "data" }
     }
 
     #[test]
+    fn ros2_sources_and_outputs_are_typed_and_checked() {
+        let ros2 = MINIMAL
+            .replace(
+                "camera = \"front\"",
+                "camera = \"front\"\ndetector = \"m.onnx\"",
+            )
+            .replace(
+                "{ type = \"recorded\", dataset = \"data\" }",
+                "{ type = \"ros2\" }",
+            );
+        let c = DaemonConfig::from_toml(&ros2).unwrap();
+        assert_eq!(c.ros2, Ros2Config::default());
+        assert_eq!(c.ros2.distro, Distro::Jazzy);
+        assert_eq!(
+            c.cameras[0].source,
+            SourceConfig::Ros2(CameraTopics::default())
+        );
+        assert!(!c.cameras[0].ros2_output.enabled);
+        assert_eq!(
+            c.cameras[0]
+                .ros2_output
+                .topic_name("robot-1", "front")
+                .unwrap()
+                .as_str(),
+            "/robot_1/front/detections_3d"
+        );
+        let text = format!(
+            "[ros2]\ndomain_id = 7\ndistro = \"humble\"\n{ros2}[cameras.ros2_output]\nenabled = true\n\
+             topic = \"/fleet/dets\"\nframe_id = \"cam\"\n"
+        );
+        let c = DaemonConfig::from_toml(&text).unwrap();
+        assert_eq!((c.ros2.domain_id, c.ros2.distro), (7, Distro::Humble));
+        assert_eq!(c.cameras[0].ros2_output.frame_id.as_deref(), Some("cam"));
+        let bag = ros2.replace(
+            "{ type = \"ros2\" }",
+            "{ type = \"bag\", path = \"run.mcap\", rgb_topic = \"/c\", rate_hz = 5, loop = true }",
+        );
+        match &DaemonConfig::from_toml(&bag).unwrap().cameras[0].source {
+            SourceConfig::Bag(b) => {
+                assert_eq!(
+                    (b.rgb_topic.as_str(), b.rate_hz, b.looping),
+                    ("/c", Some(5.0), true)
+                );
+                assert_eq!(b.depth_topic, default_depth_topic());
+            }
+            other => panic!("{other:?}"),
+        }
+        for (bad, key) in [
+            (
+                ros2.replace("\"ros2\" }", "\"ros2\", rgb_topic = \"camera\" }"),
+                "source.rgb_topic",
+            ),
+            (
+                ros2.replace("\"ros2\" }", "\"ros2\", depth = \"/d\" }"),
+                "depth",
+            ),
+            (
+                ros2.replace("\"ros2\" }", "\"ros2\", stamp_tolerance_ms = 0 }"),
+                "source.stamp_tolerance_ms",
+            ),
+            (bag.replace("rate_hz = 5", "rate_hz = 0"), "source.rate_hz"),
+            (format!("[ros2]\ndomain_id = 300\n{ros2}"), "ros2.domain_id"),
+            (format!("[ros2]\ndistro = \"iron\"\n{ros2}"), "iron"),
+            (
+                format!("{ros2}[cameras.ros2_output]\ntopic = \"/a b\"\n"),
+                "ros2_output.topic",
+            ),
+            (
+                format!("{ros2}[cameras.ros2_output]\nframe_id = \"\"\n"),
+                "ros2_output.frame_id",
+            ),
+            (
+                ros2.replace("detector = \"m.onnx\"\n", ""),
+                "cameras[0].detector",
+            ),
+        ] {
+            let e = DaemonConfig::from_toml(&bad).unwrap_err();
+            assert!(e.to_string().contains(key), "{bad}: {e}");
+        }
+    }
+
+    #[test]
     fn the_onnxruntime_library_reaches_the_detector() {
         assert_eq!(
             DaemonConfig::from_toml(MINIMAL)

@@ -133,6 +133,7 @@ fn the_dependency_rule_holds() {
         "frame",
         "detections",
         "perception",
+        "ros2",
     ];
     let no_network = ["recording", "eval", "synth", "detector", "source"];
     let mut broken = Vec::new();

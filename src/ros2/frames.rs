@@ -347,8 +347,8 @@ impl Pairer {
         }
         let (ci, di) = best?;
         self.dropped += (ci + di) as u64;
-        let colour = self.colour.drain(..=ci).last()?.1;
-        let depth = self.depth.drain(..=di).last()?.1;
+        let colour = self.colour.drain(..=ci).next_back()?.1;
+        let depth = self.depth.drain(..=di).next_back()?.1;
         Some((colour, depth))
     }
 }

@@ -197,7 +197,9 @@ impl Ros2Publisher {
     /// Publishes one CDR payload with its attachment (sequence numbers count from 1).
     pub fn put(&mut self, cdr: &[u8]) -> Result<(), ZenohError> {
         self.seq += 1;
-        let now = i64::try_from(crate::source::unix_now_ns()).unwrap_or(i64::MAX);
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| i64::try_from(d.as_nanos()).unwrap_or(i64::MAX));
         self.publisher
             .put(cdr.to_vec())
             .attachment(attachment(self.seq, now, &self.gid))

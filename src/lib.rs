@@ -18,6 +18,7 @@
 //!   the live ROS 2 camera source.
 //! - [`ros2`]: ROS 2 messages in CDR, type hashes and rmw_zenoh names (no ROS needed).
 //! - [`detections`]: the pipeline output (3D detections) in domain units.
+//! - [`tracking`]: tracks of 3D detections: ids, states, velocities (Kalman + Kuhn-Munkres).
 //!
 //! Edge (the only modules that know tokio, Zenoh, protobuf or the network):
 //! - [`wire`]: protobuf messages and their conversion from domain types.
@@ -45,6 +46,7 @@ pub mod recording;
 pub mod ros2;
 pub mod source;
 pub mod synth;
+pub mod tracking;
 pub mod transport;
 pub mod viz;
 pub mod wire;

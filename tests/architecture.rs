@@ -134,6 +134,7 @@ fn the_dependency_rule_holds() {
         "detections",
         "perception",
         "ros2",
+        "tracking",
     ];
     let no_network = ["recording", "eval", "synth", "detector", "source"];
     let mut broken = Vec::new();

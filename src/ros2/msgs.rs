@@ -330,6 +330,23 @@ mod tests {
         }
     }
 
+    proptest::proptest! {
+        /// Any bytes after a valid header decode to a message or a typed error, never a panic,
+        /// and never allocate beyond the payload (the sequence lengths are checked first).
+        #[test]
+        fn any_payload_decodes_or_is_refused(body in proptest::collection::vec(0u8..=255, 0..512)) {
+            let mut payload = crate::ros2::cdr::CDR_LE.to_vec();
+            payload.extend_from_slice(&body);
+            let _ = Image::decode(&payload);
+            let _ = CameraInfo::decode(&payload);
+            if let Ok(arr) = Detection3DArray::decode(&payload) {
+                let mut buf = Vec::new();
+                arr.encode(&mut buf);
+                proptest::prop_assert!(Detection3DArray::decode(&buf).is_ok());
+            }
+        }
+    }
+
     fn unhex(s: &str) -> Vec<u8> {
         (0..s.len() / 2)
             .map(|i| u8::from_str_radix(&s[2 * i..2 * i + 2], 16).unwrap())

@@ -1,0 +1,398 @@
+//! Multi-object tracking of 3D detections: stable ids, states and velocities.
+//!
+//! One [`Tracker`] per camera (or per robot, fed by its cameras in one frame). Each track is a
+//! constant-velocity Kalman filter on the box centre (one exact 2-state filter per axis: the
+//! noises are isotropic, so the axes decouple), its yaw smoothed modulo 180 degrees (a box's
+//! length axis has no front) and its size smoothed. Detections are associated per class by 3D
+//! distance from each track's predicted centre, gated, with an optimal assignment
+//! (Kuhn-Munkres, `pathfinding`). Tracks are [`TrackState::Tentative`] until seen
+//! [`TrackerConfig::confirm_hits`] times, then [`TrackState::Confirmed`], [`TrackState::Lost`]
+//! while unseen (still predicted and matched), and removed after
+//! [`TrackerConfig::max_lost_s`]. Ids count from 1 and are never reused within a tracker's life.
+//!
+//! The tracker runs in whatever frame its measurements are in; it must be one where the
+//! objects' motion is not the camera's own (the map, or the robot base of a standing robot),
+//! otherwise the robot's motion becomes the objects' velocity.
+//!
+//! Pure: no I/O, no threads; the per-frame buffers are reused.
+
+use pathfinding::kuhn_munkres::kuhn_munkres_min;
+use pathfinding::matrix::Matrix;
+
+/// A track's state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackState {
+    /// Seen fewer than `confirm_hits` times in a row.
+    Tentative,
+    /// Seen often enough, and in this frame.
+    Confirmed,
+    /// Confirmed once, not seen in this frame (predicted).
+    Lost,
+    /// Gone: not seen for `max_lost_s` (or a tentative track missed once).
+    Removed,
+}
+
+/// Tracker parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackerConfig {
+    /// A detection farther than this from a track's predicted centre is not its, metres.
+    pub gate_m: f64,
+    /// Detections in a row that confirm a track.
+    pub confirm_hits: u32,
+    /// A confirmed track unseen this long is removed, seconds.
+    pub max_lost_s: f64,
+    /// White-acceleration process noise, m/s^2 (how quickly objects change speed).
+    pub accel_noise: f64,
+    /// Measurement noise of a centre: `base + per_m * range` metres (standard deviation).
+    pub meas_noise_base_m: f64,
+    pub meas_noise_per_m: f64,
+    /// Weight of a new yaw / size in the smoothed one, (0, 1].
+    pub smoothing: f64,
+}
+
+impl Default for TrackerConfig {
+    fn default() -> Self {
+        Self {
+            gate_m: 1.5,
+            confirm_hits: 3,
+            max_lost_s: 1.0,
+            accel_noise: 0.3,
+            meas_noise_base_m: 0.05,
+            meas_noise_per_m: 0.02,
+            smoothing: 0.3,
+        }
+    }
+}
+
+/// One detection as the tracker takes it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    pub class_id: u32,
+    /// Box centre in the tracking frame, metres.
+    pub center_m: [f64; 3],
+    /// The camera's position in the tracking frame (the range sets the measurement noise).
+    pub camera_m: [f64; 3],
+    /// Yaw about the tracking frame's up, radians.
+    pub yaw_rad: f64,
+    pub size_m: [f64; 3],
+}
+
+/// What the tracker says about one detection.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TrackInfo {
+    /// The track's id (from 1).
+    pub id: u32,
+    /// Tentative or confirmed.
+    pub confirmed: bool,
+    /// Velocity of the centre in the tracking frame, m/s.
+    pub velocity_mps: [f64; 3],
+    /// Frames since the track began (1 on its first).
+    pub age_frames: u32,
+    /// The smoothed centre, yaw and size.
+    pub center_m: [f64; 3],
+    pub yaw_rad: f64,
+    pub size_m: [f64; 3],
+}
+
+/// One axis of a constant-velocity Kalman filter: position and velocity with their covariance.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Axis {
+    p: f64,
+    v: f64,
+    /// Covariance `[[pp, pv], [pv, vv]]`.
+    pp: f64,
+    pv: f64,
+    vv: f64,
+}
+
+impl Axis {
+    fn new(p: f64, var_p: f64) -> Self {
+        // An unknown velocity: up to ~5 m/s (a fast forklift).
+        Self {
+            p,
+            v: 0.0,
+            pp: var_p,
+            pv: 0.0,
+            vv: 25.0,
+        }
+    }
+
+    /// Predicts `dt` seconds ahead with white-acceleration noise `q` (m^2/s^3 spectral density).
+    fn predict(&mut self, dt: f64, q: f64) {
+        self.p += self.v * dt;
+        let (pp, pv, vv) = (self.pp, self.pv, self.vv);
+        self.pp = pp + 2.0 * dt * pv + dt * dt * vv + q * dt.powi(3) / 3.0;
+        self.pv = pv + dt * vv + q * dt * dt / 2.0;
+        self.vv = vv + q * dt;
+    }
+
+    fn update(&mut self, z: f64, r: f64) {
+        let s = self.pp + r;
+        if !(s.is_finite() && s > 0.0) {
+            return;
+        }
+        let (kp, kv) = (self.pp / s, self.pv / s);
+        let y = z - self.p;
+        self.p += kp * y;
+        self.v += kv * y;
+        let (pp, pv, vv) = (self.pp, self.pv, self.vv);
+        self.pp = (1.0 - kp) * pp;
+        self.pv = (1.0 - kp) * pv;
+        self.vv = vv - kv * pv;
+    }
+}
+
+#[derive(Debug, Clone)]
+struct Track {
+    id: u32,
+    class_id: u32,
+    state: TrackState,
+    axes: [Axis; 3],
+    /// `(cos 2yaw, sin 2yaw)`, smoothed: yaw modulo 180 degrees.
+    yaw2: [f64; 2],
+    size_m: [f64; 3],
+    hits: u32,
+    age_frames: u32,
+    last_seen_ns: u64,
+    last_ns: u64,
+}
+
+impl Track {
+    fn center(&self) -> [f64; 3] {
+        [self.axes[0].p, self.axes[1].p, self.axes[2].p]
+    }
+
+    fn info(&self) -> TrackInfo {
+        TrackInfo {
+            id: self.id,
+            confirmed: self.state == TrackState::Confirmed,
+            velocity_mps: [self.axes[0].v, self.axes[1].v, self.axes[2].v],
+            age_frames: self.age_frames,
+            center_m: self.center(),
+            yaw_rad: 0.5 * self.yaw2[1].atan2(self.yaw2[0]),
+            size_m: self.size_m,
+        }
+    }
+}
+
+/// A track that changed state without a detection this frame.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrackEvent {
+    pub id: u32,
+    pub class_id: u32,
+    /// [`TrackState::Lost`] or [`TrackState::Removed`].
+    pub state: TrackState,
+}
+
+/// The tracks of one camera (or robot).
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    config: TrackerConfig,
+    tracks: Vec<Track>,
+    next_id: u32,
+    /// Scratch: per-class index lists and the assignment's cost matrix.
+    rows: Vec<usize>,
+    cols: Vec<usize>,
+    costs: Vec<i64>,
+    matched: Vec<bool>,
+}
+
+/// Costs are integer micrometres for the optimal assignment.
+const COST_SCALE: f64 = 1e6;
+
+fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+}
+
+impl Tracker {
+    pub fn new(config: TrackerConfig) -> Self {
+        Self {
+            config,
+            tracks: Vec::new(),
+            next_id: 1,
+            rows: Vec::new(),
+            cols: Vec::new(),
+            costs: Vec::new(),
+            matched: Vec::new(),
+        }
+    }
+
+    pub fn config(&self) -> &TrackerConfig {
+        &self.config
+    }
+
+    /// Tracks alive (tentative, confirmed or lost).
+    pub fn len(&self) -> usize {
+        self.tracks.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.tracks.is_empty()
+    }
+
+    /// Takes one frame's detections at `time_ns`: `out[i]` is detection `i`'s track (cleared and
+    /// refilled), `events` the tracks that became lost or were removed this frame. A frame
+    /// older than the last one is taken as simultaneous with it.
+    pub fn update(
+        &mut self,
+        time_ns: u64,
+        detections: &[Measurement],
+        out: &mut Vec<TrackInfo>,
+        events: &mut Vec<TrackEvent>,
+    ) {
+        out.clear();
+        out.resize(detections.len(), TrackInfo::default());
+        events.clear();
+        let c = self.config;
+        let q = c.accel_noise * c.accel_noise;
+        for t in &mut self.tracks {
+            let dt = time_ns.saturating_sub(t.last_ns) as f64 * 1e-9;
+            if dt > 0.0 {
+                for a in &mut t.axes {
+                    a.predict(dt, q);
+                }
+                t.last_ns = time_ns;
+            }
+        }
+        let mut assigned: Vec<Option<usize>> = vec![None; detections.len()];
+        self.matched.clear();
+        self.matched.resize(self.tracks.len(), false);
+        // Per class: tracks x (detections + one "unmatched" column per track).
+        let mut classes: Vec<u32> = detections.iter().map(|d| d.class_id).collect();
+        classes.sort_unstable();
+        classes.dedup();
+        let gate = (c.gate_m * COST_SCALE) as i64;
+        for class in classes {
+            self.rows.clear();
+            self.rows
+                .extend((0..self.tracks.len()).filter(|&i| self.tracks[i].class_id == class));
+            self.cols.clear();
+            self.cols
+                .extend((0..detections.len()).filter(|&j| detections[j].class_id == class));
+            if self.rows.is_empty() {
+                continue;
+            }
+            let (nr, nd) = (self.rows.len(), self.cols.len());
+            let nc = nd + nr;
+            self.costs.clear();
+            for &ti in &self.rows {
+                let pred = self.tracks[ti].center();
+                for &dj in &self.cols {
+                    let d = dist(pred, detections[dj].center_m);
+                    // Beyond the gate: worse than leaving both unmatched.
+                    let cost = if d.is_finite() && d <= c.gate_m {
+                        (d * COST_SCALE) as i64
+                    } else {
+                        4 * gate + 1
+                    };
+                    self.costs.push(cost);
+                }
+                for k in 0..nr {
+                    self.costs.push(if self.rows[k] == ti {
+                        gate
+                    } else {
+                        4 * gate + 1
+                    });
+                }
+            }
+            let Ok(m) = Matrix::from_vec(nr, nc, self.costs.clone()) else {
+                continue;
+            };
+            let (_, cols) = kuhn_munkres_min(&m);
+            for (r, &col) in cols.iter().enumerate() {
+                if col < nd && self.costs[r * nc + col] <= gate {
+                    let (ti, dj) = (self.rows[r], self.cols[col]);
+                    assigned[dj] = Some(ti);
+                    self.matched[ti] = true;
+                }
+            }
+        }
+        // Updates, then births.
+        for (j, det) in detections.iter().enumerate() {
+            let range = dist(det.center_m, det.camera_m);
+            let sigma = c.meas_noise_base_m
+                + c.meas_noise_per_m * if range.is_finite() { range } else { 0.0 };
+            let r = sigma * sigma;
+            let (c2, s2) = ((2.0 * det.yaw_rad).cos(), (2.0 * det.yaw_rad).sin());
+            let ti = match assigned[j] {
+                Some(ti) => {
+                    let t = &mut self.tracks[ti];
+                    for (a, z) in t.axes.iter_mut().zip(det.center_m) {
+                        a.update(z, r);
+                    }
+                    let w = c.smoothing;
+                    if c2.is_finite() && s2.is_finite() {
+                        t.yaw2 = [
+                            (1.0 - w) * t.yaw2[0] + w * c2,
+                            (1.0 - w) * t.yaw2[1] + w * s2,
+                        ];
+                    }
+                    for (s, z) in t.size_m.iter_mut().zip(det.size_m) {
+                        if z.is_finite() {
+                            *s = (1.0 - w) * *s + w * z;
+                        }
+                    }
+                    t.hits += 1;
+                    t.age_frames += 1;
+                    t.last_seen_ns = time_ns;
+                    if t.state == TrackState::Lost || t.hits >= c.confirm_hits {
+                        t.state = TrackState::Confirmed;
+                    }
+                    ti
+                }
+                None => {
+                    if !det.center_m.iter().all(|v| v.is_finite()) {
+                        continue;
+                    }
+                    let id = self.next_id;
+                    self.next_id = self.next_id.saturating_add(1);
+                    self.tracks.push(Track {
+                        id,
+                        class_id: det.class_id,
+                        state: if c.confirm_hits <= 1 {
+                            TrackState::Confirmed
+                        } else {
+                            TrackState::Tentative
+                        },
+                        axes: det.center_m.map(|p| Axis::new(p, r)),
+                        yaw2: [c2, s2],
+                        size_m: det.size_m,
+                        hits: 1,
+                        age_frames: 1,
+                        last_seen_ns: time_ns,
+                        last_ns: time_ns,
+                    });
+                    self.matched.push(true);
+                    self.tracks.len() - 1
+                }
+            };
+            out[j] = self.tracks[ti].info();
+        }
+        // Tracks without a detection: lost, or removed.
+        let max_lost_ns = (c.max_lost_s * 1e9) as u64;
+        for (t, &m) in self.tracks.iter_mut().zip(&self.matched) {
+            if m {
+                continue;
+            }
+            t.age_frames += 1;
+            let state = match t.state {
+                TrackState::Tentative => TrackState::Removed,
+                _ if time_ns.saturating_sub(t.last_seen_ns) > max_lost_ns => TrackState::Removed,
+                _ => TrackState::Lost,
+            };
+            if state != t.state {
+                events.push(TrackEvent {
+                    id: t.id,
+                    class_id: t.class_id,
+                    state,
+                });
+            }
+            t.state = state;
+        }
+        self.tracks.retain(|t| t.state != TrackState::Removed);
+    }
+}
+
+#[cfg(test)]
+mod tests;

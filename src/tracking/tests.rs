@@ -1,0 +1,173 @@
+use super::*;
+
+/// A small deterministic normal noise source (LCG + Box-Muller).
+struct Noise(u64);
+
+impl Noise {
+    fn uniform(&mut self) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((self.0 >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    }
+
+    fn normal(&mut self, sigma: f64) -> f64 {
+        let (a, b) = (self.uniform(), self.uniform());
+        sigma * (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+    }
+}
+
+fn det(class_id: u32, c: [f64; 3]) -> Measurement {
+    Measurement {
+        class_id,
+        center_m: c,
+        camera_m: [0.0, 0.0, 0.0],
+        yaw_rad: 0.3,
+        size_m: [1.2, 0.8, 0.15],
+    }
+}
+
+const DT_NS: u64 = 100_000_000;
+
+#[test]
+fn a_standing_object_keeps_one_id_and_a_near_zero_velocity() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let mut noise = Noise(1);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    // 5 cm of jitter per axis at 10 Hz; the speed's RMS over the last 3 s.
+    let mut sq = 0.0;
+    for k in 0..80u64 {
+        let j = [noise.normal(0.05), noise.normal(0.05), noise.normal(0.05)];
+        t.update(
+            k * DT_NS,
+            &[det(1, [3.0 + j[0], 0.5 + j[1], j[2]])],
+            &mut out,
+            &mut ev,
+        );
+        assert_eq!(out[0].id, 1);
+        assert_eq!(out[0].confirmed, k >= 2, "frame {k}");
+        assert_eq!(out[0].age_frames as u64, k + 1);
+        if k >= 50 {
+            sq += out[0].velocity_mps.iter().map(|v| v * v).sum::<f64>();
+        }
+    }
+    let rms = (sq / 30.0).sqrt();
+    assert!(rms < 0.15, "{rms}");
+    assert!((out[0].yaw_rad - 0.3).abs() < 1e-9);
+}
+
+#[test]
+fn a_driving_forklifts_velocity_is_estimated() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let mut noise = Noise(7);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    for k in 0..40u64 {
+        let s = k as f64 * 0.1;
+        let c = [
+            1.5 * s + noise.normal(0.1),
+            noise.normal(0.1),
+            5.0 + noise.normal(0.1),
+        ];
+        t.update(k * DT_NS, &[det(0, c)], &mut out, &mut ev);
+        assert_eq!(out[0].id, 1, "frame {k}");
+    }
+    let v = out[0].velocity_mps;
+    assert!(
+        (v[0] - 1.5).abs() < 0.2 && v[1].abs() < 0.2 && v[2].abs() < 0.2,
+        "{v:?}"
+    );
+}
+
+#[test]
+fn crossing_objects_keep_their_ids_and_classes_never_mix() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let mut noise = Noise(3);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    let mut ids = None;
+    for k in 0..60u64 {
+        let s = k as f64 * 0.1;
+        // Two pallet trucks driving towards each other 0.6 m apart, and a pallet where they
+        // cross.
+        let a = [-3.0 + 1.2 * s + noise.normal(0.05), 0.0, 4.0];
+        let b = [4.0 - 1.2 * s + noise.normal(0.05), 0.0, 4.6];
+        let p = [0.5, 0.0, 4.3];
+        t.update(
+            k * DT_NS,
+            &[det(2, a), det(2, b), det(1, p)],
+            &mut out,
+            &mut ev,
+        );
+        let now = (out[0].id, out[1].id, out[2].id);
+        assert!(now.0 != now.1 && now.1 != now.2 && now.0 != now.2);
+        match ids {
+            None => ids = Some(now),
+            Some(first) => assert_eq!(now, first, "frame {k}"),
+        }
+    }
+    assert_eq!(t.len(), 3);
+}
+
+#[test]
+fn a_lost_track_is_removed_after_max_lost_and_ids_are_never_reused() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    for k in 0..5u64 {
+        t.update(k * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
+    }
+    assert!(out[0].confirmed);
+    // Unseen: lost at once, removed after 1 s.
+    t.update(5 * DT_NS, &[], &mut out, &mut ev);
+    assert_eq!(
+        ev,
+        [TrackEvent {
+            id: 1,
+            class_id: 1,
+            state: TrackState::Lost
+        }]
+    );
+    // Seen again within the second: the same id, confirmed again.
+    t.update(8 * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
+    assert_eq!((out[0].id, out[0].confirmed), (1, true));
+    let mut removed = false;
+    for k in 9..30u64 {
+        t.update(k * DT_NS, &[], &mut out, &mut ev);
+        removed |= ev
+            .iter()
+            .any(|e| e.state == TrackState::Removed && e.id == 1);
+    }
+    assert!(removed && t.is_empty());
+    // A spurious detection is a tentative track, removed when missed; ids go on counting.
+    t.update(40 * DT_NS, &[det(3, [0.0, 0.0, 1.0])], &mut out, &mut ev);
+    assert_eq!((out[0].id, out[0].confirmed), (2, false));
+    t.update(41 * DT_NS, &[], &mut out, &mut ev);
+    assert_eq!(ev[0].state, TrackState::Removed);
+    t.update(42 * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
+    assert_eq!(out[0].id, 3);
+}
+
+#[test]
+fn far_or_invalid_detections_start_no_false_matches() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    t.update(0, &[det(1, [0.0, 0.0, 2.0])], &mut out, &mut ev);
+    // 3 m away: beyond the gate, a new track.
+    t.update(DT_NS, &[det(1, [3.0, 0.0, 2.0])], &mut out, &mut ev);
+    assert_eq!(out[0].id, 2);
+    t.update(
+        2 * DT_NS,
+        &[det(1, [f64::NAN, 0.0, 2.0])],
+        &mut out,
+        &mut ev,
+    );
+    assert_eq!(out[0].id, 0);
+    // Yaw near +-90 degrees is one direction modulo 180.
+    let mut t = Tracker::new(TrackerConfig::default());
+    for (k, yaw) in [1.55f64, -1.55, 1.56, -1.56].into_iter().enumerate() {
+        let mut d = det(1, [0.0, 0.0, 2.0]);
+        d.yaw_rad = yaw;
+        t.update(k as u64 * DT_NS, &[d], &mut out, &mut ev);
+    }
+    let y = out[0].yaw_rad;
+    assert!((y.abs() - std::f64::consts::FRAC_PI_2).abs() < 0.05, "{y}");
+}

@@ -110,6 +110,7 @@ fn latency(c: &mut Criterion) {
             },
             settings: Settings::default(),
             ros2_output: Default::default(),
+            tracking: Default::default(),
         }],
     };
     let source: Box<dyn FrameSource> =

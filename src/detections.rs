@@ -65,6 +65,23 @@ pub struct Detection3D {
     pub bbox: PixelBox,
     /// The 3D box in the camera frame (metres, radians).
     pub pose: Pose3D,
+    /// Its track, when the camera tracks (`tracking`).
+    pub track: Option<Track>,
+}
+
+/// A detection's track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Track {
+    /// Unique within the camera's run, from 1, never reused.
+    pub id: u32,
+    /// Confirmed (seen often enough), else tentative.
+    pub confirmed: bool,
+    /// The centre's velocity, m/s, in the world (map) frame when `in_world`, else the camera's.
+    pub velocity_mps: [f64; 3],
+    /// Frames since the track began (1 on its first).
+    pub age_frames: u32,
+    /// Tracked in the world frame (the source knows the camera's pose), not the camera's.
+    pub in_world: bool,
 }
 
 /// Every object found in one processed camera frame.

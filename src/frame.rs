@@ -3,7 +3,7 @@
 //! and a camera's colour image as JPEG, as published for viewers ([`CameraImage`]).
 
 use crate::geometry::floor::FloorPlane;
-use crate::geometry::Intrinsics;
+use crate::geometry::{Intrinsics, Rigid};
 use crate::image::{DepthImage, PixelBox, RgbImage};
 
 /// A ground-truth 2D box carried by a recorded frame (used by the `ground_truth` detector and by
@@ -35,6 +35,9 @@ pub struct CameraFrame {
     /// The floor (world `Z = 0`) in this camera's frame, when the source knows the camera's
     /// extrinsics (a recording's `cam_R_w2c` / `cam_t_w2c`).
     pub floor_from_extrinsics: Option<FloorPlane>,
+    /// The camera's pose in the world (camera to world), when the source knows it (a
+    /// recording's `cam_R_w2c` / `cam_t_w2c`): tracks are then kept in the world frame.
+    pub world_from_camera: Option<Rigid>,
     /// Ground-truth boxes when the source has them.
     pub ground_truth: Option<Vec<GroundTruthBox>>,
 }

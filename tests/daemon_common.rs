@@ -117,6 +117,7 @@ pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> Da
             },
             settings,
             ros2_output: Default::default(),
+            tracking: Default::default(),
         }],
     }
 }

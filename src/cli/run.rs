@@ -172,6 +172,7 @@ impl Args {
                     ..Settings::default()
                 },
                 ros2_output,
+                tracking: Default::default(),
             }],
         };
         Ok(config)

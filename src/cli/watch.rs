@@ -144,6 +144,16 @@ pub fn format_line(f: &DetectionFrame, classes: &[String]) -> String {
             p.yaw_rad.to_degrees(),
             p.points
         ));
+        if let Some(t) = &d.track {
+            let [vx, vy, vz] = t.velocity_mps;
+            line.push_str(&format!(
+                " track=#{}{} v=({vx:.2},{vy:.2},{vz:.2})m/s{} age={}",
+                t.id,
+                if t.confirmed { "" } else { "(tentative)" },
+                if t.in_world { " world" } else { " camera" },
+                t.age_frames
+            ));
+        }
     }
     if f.detections.len() > LINE_DETECTIONS {
         line.push_str(&format!(
@@ -169,6 +179,13 @@ pub fn format_json(f: &DetectionFrame, classes: &[String]) -> String {
                 "size_m": d.pose.size_m,
                 "yaw_rad": d.pose.yaw_rad,
                 "points": d.pose.points,
+                "track": d.track.map(|t| serde_json::json!({
+                    "id": t.id,
+                    "state": if t.confirmed { "confirmed" } else { "tentative" },
+                    "velocity_mps": t.velocity_mps,
+                    "velocity_frame": if t.in_world { "world" } else { "camera" },
+                    "age_frames": t.age_frames,
+                })),
             })
         })
         .collect();

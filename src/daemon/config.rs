@@ -207,6 +207,90 @@ pub struct CameraConfig {
     /// The `vision_msgs/Detection3DArray` output beside the protobuf one.
     #[serde(default)]
     pub ros2_output: Ros2Output,
+    /// Tracks: ids, states and velocities on every detection.
+    #[serde(default)]
+    pub tracking: TrackingConfig,
+}
+
+/// A camera's tracker.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrackingConfig {
+    /// Track the camera's detections. Default true.
+    #[serde(default = "default_true")]
+    pub enabled: bool,
+    /// A detection farther than this from a track's predicted centre is not its, metres, in
+    /// (0, 100]. Default 1.5.
+    #[serde(default = "default_gate")]
+    pub gate_m: f64,
+    /// Detections in a row that confirm a track, 1..=100. Default 3.
+    #[serde(default = "default_confirm")]
+    pub confirm_hits: u32,
+    /// A track unseen this long is removed, seconds, in (0, 3600]. Default 1.
+    #[serde(default = "default_max_lost")]
+    pub max_lost_s: f64,
+}
+
+impl Default for TrackingConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            gate_m: default_gate(),
+            confirm_hits: default_confirm(),
+            max_lost_s: default_max_lost(),
+        }
+    }
+}
+
+impl TrackingConfig {
+    /// The tracker's parameters, when tracking is on.
+    pub fn tracker(&self) -> Option<crate::tracking::TrackerConfig> {
+        self.enabled.then(|| crate::tracking::TrackerConfig {
+            gate_m: self.gate_m,
+            confirm_hits: self.confirm_hits,
+            max_lost_s: self.max_lost_s,
+            ..Default::default()
+        })
+    }
+
+    fn validate(&self, key: &dyn Fn(&str) -> String) -> Result<(), ConfigError> {
+        if !(self.gate_m.is_finite() && self.gate_m > 0.0 && self.gate_m <= 100.0) {
+            return Err(invalid(
+                key("tracking.gate_m"),
+                format!("must be in (0, 100], got {}", Shown(self.gate_m)),
+            ));
+        }
+        if !(1..=100).contains(&self.confirm_hits) {
+            return Err(invalid(
+                key("tracking.confirm_hits"),
+                format!("must be in 1..=100, got {}", self.confirm_hits),
+            ));
+        }
+        let l = self.max_lost_s;
+        if !(l.is_finite() && l > 0.0 && l <= 3600.0) {
+            return Err(invalid(
+                key("tracking.max_lost_s"),
+                format!("must be in (0, 3600], got {}", Shown(l)),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn default_true() -> bool {
+    true
+}
+
+fn default_gate() -> f64 {
+    1.5
+}
+
+fn default_confirm() -> u32 {
+    3
+}
+
+fn default_max_lost() -> f64 {
+    1.0
 }
 
 /// A detector input size: `640` (square) or `[width, height]`.
@@ -502,6 +586,7 @@ impl DaemonConfig {
                      has none: give a YOLO .onnx model",
                 ));
             }
+            cam.tracking.validate(&key)?;
             let out = &cam.ros2_output;
             out.topic_name(&cam.robot, &cam.camera)
                 .map_err(|e| invalid(key("ros2_output.topic"), e.to_string()))?;

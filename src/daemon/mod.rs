@@ -170,6 +170,7 @@ struct Prepared {
     compiled: Compiled,
     input: Option<Ros2Input>,
     ros2_output: config::Ros2Output,
+    tracking: Option<crate::tracking::TrackerConfig>,
 }
 
 /// A camera's `vision_msgs/Detection3DArray` publisher and what it fills messages with.
@@ -311,6 +312,7 @@ async fn run_inner(
             compiled,
             input: inputs.get_mut(prepared.len()).and_then(Option::take),
             ros2_output: cam.ros2_output.clone(),
+            tracking: cam.tracking.tracker(),
         });
     }
 
@@ -411,6 +413,7 @@ async fn start_cameras(
             compiled,
             input,
             ros2_output,
+            tracking,
         } = p;
         // One owner per camera: refused if another daemon's token for it is on the network.
         let token_key = keys.camera_keys(&shared.id).liveliness;
@@ -471,6 +474,7 @@ async fn start_cameras(
                 zenoh: endpoints.publisher,
                 ros2: ros2_out,
             },
+            tracking,
             view: view_feed,
             stop: Arc::clone(stop),
             done: done_tx.clone(),

@@ -20,6 +20,7 @@ use crate::detector::{Detection2D, Detector, DetectorError};
 use crate::frame::CameraFrame;
 use crate::perception::{Compiled, Perception, PerceptionError};
 use crate::source::{unix_now_ns, FrameSource, SourceError};
+use crate::tracking::{FrameTracker, TrackerConfig};
 use crate::transport::CameraId;
 use crate::wire::FrameEncoder;
 
@@ -158,6 +159,8 @@ pub struct FrameProcessor {
     pub out: DetectionFrame,
     pub encoder: FrameEncoder,
     published: u64,
+    /// The camera's tracker, when it tracks.
+    pub tracking: Option<FrameTracker>,
 }
 
 fn us(d: Duration) -> f64 {
@@ -192,6 +195,9 @@ impl FrameProcessor {
         let report =
             self.core
                 .process(frame, &self.detections_2d, config, &mut self.out.detections)?;
+        if let Some(t) = &mut self.tracking {
+            t.track(frame, &mut self.out);
+        }
         // The class table rides along on the first frame and then every CLASS_TABLE_EVERY.
         if self.published.is_multiple_of(CLASS_TABLE_EVERY) {
             self.out
@@ -269,6 +275,8 @@ pub struct PipelineParts<S> {
     /// The compiled settings; a remote change sends new ones.
     pub settings: watch::Receiver<Arc<Compiled>>,
     pub sink: S,
+    /// The tracker's parameters; `None`: no tracking.
+    pub tracking: Option<TrackerConfig>,
     /// The viewers' feed (Foxglove, images), when the daemon has viewers.
     pub view: Option<super::view::ViewFeed>,
     pub stop: Arc<AtomicBool>,
@@ -285,6 +293,7 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
         detector,
         settings,
         mut sink,
+        tracking,
         view,
         stop,
         done,
@@ -300,8 +309,9 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
         std::thread::Builder::new()
             .name(format!("infer {name}"))
             .spawn(move || {
-                let p =
-                    inference_loop(shared, detector, settings, &mut sink, view, &slot, &recycle);
+                let p = inference_loop(
+                    shared, detector, settings, &mut sink, tracking, view, &slot, &recycle,
+                );
                 let _ = done.send(index);
                 drop(p);
                 sink
@@ -407,11 +417,13 @@ fn inference_loop(
     mut detector: Box<dyn Detector>,
     mut settings_rx: watch::Receiver<Arc<Compiled>>,
     sink: &mut dyn FrameSink,
+    tracking: Option<TrackerConfig>,
     mut view: Option<super::view::ViewFeed>,
     slot: &LatestSlot<CameraFrame>,
     recycle: &LatestSlot<CameraFrame>,
 ) -> FrameProcessor {
     let mut processor = FrameProcessor::new(shared.id.robot(), shared.id.camera());
+    processor.tracking = tracking.map(FrameTracker::new);
     let mut settings = Arc::clone(&settings_rx.borrow_and_update());
     loop {
         let frame = match slot.take_timeout(Duration::from_millis(200)) {
@@ -586,6 +598,7 @@ mod tests {
             detector: Box::new(GroundTruthDetector::loco()),
             settings: rx,
             sink: Collect(Arc::clone(&sent)),
+            tracking: Some(Default::default()),
             view: None,
             stop: Arc::new(AtomicBool::new(false)),
             done,

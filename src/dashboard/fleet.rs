@@ -247,6 +247,7 @@ mod tests {
                     assumed: crate::geometry::Assumed::default(),
                     mode: crate::geometry::PoseMode::Oriented,
                 },
+                track: None,
             }],
             ..Default::default()
         };

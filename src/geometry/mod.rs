@@ -42,6 +42,46 @@ pub struct IntrinsicsError {
     pub reason: String,
 }
 
+/// A rigid transform `p' = r * p + t` (rotation row-major, translation in metres): here the
+/// camera's pose in the world, camera frame to world frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rigid {
+    pub r: [f64; 9],
+    pub t_m: [f64; 3],
+}
+
+impl Rigid {
+    /// The camera-to-world transform of a BOP world-to-camera pose (`cam_R_w2c`, `cam_t_w2c`
+    /// in metres): `x_w = R^T (x_c - t)`.
+    pub fn camera_to_world(r_w2c: &[f64; 9], t_w2c_m: &[f64; 3]) -> Self {
+        let r = r_w2c;
+        let rt = [r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]];
+        let t = t_w2c_m;
+        let t_m = [
+            -(rt[0] * t[0] + rt[1] * t[1] + rt[2] * t[2]),
+            -(rt[3] * t[0] + rt[4] * t[1] + rt[5] * t[2]),
+            -(rt[6] * t[0] + rt[7] * t[1] + rt[8] * t[2]),
+        ];
+        Self { r: rt, t_m }
+    }
+
+    /// Rotates a direction.
+    pub fn rotate(&self, v: [f64; 3]) -> [f64; 3] {
+        let r = &self.r;
+        [
+            r[0] * v[0] + r[1] * v[1] + r[2] * v[2],
+            r[3] * v[0] + r[4] * v[1] + r[5] * v[2],
+            r[6] * v[0] + r[7] * v[1] + r[8] * v[2],
+        ]
+    }
+
+    /// Transforms a point.
+    pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
+        let q = self.rotate(p);
+        [q[0] + self.t_m[0], q[1] + self.t_m[1], q[2] + self.t_m[2]]
+    }
+}
+
 /// Pinhole camera intrinsics in pixels.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {

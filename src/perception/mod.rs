@@ -362,6 +362,7 @@ impl Perception {
                     score: d.score,
                     bbox: d.bbox,
                     pose,
+                    track: None,
                 });
             }
             inspect(&BoxResult {

@@ -45,6 +45,7 @@ pub(crate) fn tiny_frame() -> CameraFrame {
             cy: 15.0,
         }),
         frame_id: String::new(),
+        world_from_camera: None,
         floor_from_extrinsics: None,
         ground_truth: Some(vec![GroundTruthBox {
             gt_idx: 0,

@@ -30,7 +30,7 @@ use nalgebra::{Matrix3, Vector3};
 
 use crate::frame::{CameraFrame, GroundTruthBox};
 use crate::geometry::floor::FloorPlane;
-use crate::geometry::{Intrinsics, IntrinsicsError};
+use crate::geometry::{Intrinsics, IntrinsicsError, Rigid};
 use crate::image::PixelBox;
 use crate::num::Shown;
 
@@ -506,6 +506,10 @@ impl Scene {
             .cam_r_w2c
             .zip(camera.cam_t_w2c_mm)
             .and_then(|(r, t)| FloorPlane::from_world_to_camera(&r, &t.map(|v| v / 1000.0)).ok());
+        frame.world_from_camera = camera
+            .cam_r_w2c
+            .zip(camera.cam_t_w2c_mm)
+            .map(|(r, t)| Rigid::camera_to_world(&r, &t.map(|v| v / 1000.0)));
         frame.seq = self.image_ids.binary_search(&im_id).unwrap_or(0) as u64;
         frame.capture_time_ns = 0;
         let boxes = match &self.ground_truth {

@@ -264,6 +264,7 @@ pub fn decode_pair(
         &info.header.frame_id
     });
     frame.floor_from_extrinsics = None;
+    frame.world_from_camera = None;
     frame.ground_truth = None;
     Ok(())
 }

@@ -77,7 +77,7 @@ pub fn to_detection_array(
             position,
             orientation,
             size,
-            id: String::new(),
+            id: d.track.map(|t| t.id.to_string()).unwrap_or_default(),
         };
         match out.detections.get_mut(i) {
             Some(slot) => *slot = det,

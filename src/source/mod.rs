@@ -72,6 +72,7 @@ pub fn copy_frame(dst: &mut CameraFrame, src: &CameraFrame) {
     dst.intrinsics = src.intrinsics;
     dst.frame_id.clone_from(&src.frame_id);
     dst.floor_from_extrinsics = src.floor_from_extrinsics;
+    dst.world_from_camera = src.world_from_camera;
     dst.ground_truth.clone_from(&src.ground_truth);
 }
 

@@ -14,9 +14,15 @@
 //! objects' motion is not the camera's own (the map, or the robot base of a standing robot),
 //! otherwise the robot's motion becomes the objects' velocity.
 //!
+//! [`FrameTracker`] feeds a camera's processed frames to a tracker, in the world frame when the
+//! source knows the camera's pose.
+//!
 //! Pure: no I/O, no threads; the per-frame buffers are reused.
 
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
+
+use crate::detections::{DetectionFrame, Track as DetectionTrack};
+use crate::frame::CameraFrame;
 use pathfinding::matrix::Matrix;
 
 /// A track's state.
@@ -396,3 +402,64 @@ impl Tracker {
 
 #[cfg(test)]
 mod tests;
+
+/// A camera's tracker fed by its processed frames: detections become measurements in the world
+/// frame when the frame knows the camera's pose (up = world +Z, the BOP floor's normal), else in
+/// the camera frame (yaw about the camera's up); each detection gets its track.
+#[derive(Debug, Clone)]
+pub struct FrameTracker {
+    tracker: Tracker,
+    measurements: Vec<Measurement>,
+    infos: Vec<TrackInfo>,
+    /// The tracks that became lost or were removed in the last frame.
+    pub events: Vec<TrackEvent>,
+}
+
+impl FrameTracker {
+    pub fn new(config: TrackerConfig) -> Self {
+        Self {
+            tracker: Tracker::new(config),
+            measurements: Vec::new(),
+            infos: Vec::new(),
+            events: Vec::new(),
+        }
+    }
+
+    /// Tracks `out`'s detections (made from `frame`), setting each one's `track`.
+    pub fn track(&mut self, frame: &CameraFrame, out: &mut DetectionFrame) {
+        let world = frame.world_from_camera;
+        self.measurements.clear();
+        for d in &out.detections {
+            let p = &d.pose;
+            let (center_m, camera_m, yaw_rad) = match &world {
+                Some(w) => {
+                    let ax = w.rotate(p.length_axis());
+                    (w.apply(p.center_m), w.t_m, ax[1].atan2(ax[0]))
+                }
+                None => (p.center_m, [0.0; 3], p.yaw_rad),
+            };
+            self.measurements.push(Measurement {
+                class_id: d.class_id,
+                center_m,
+                camera_m,
+                yaw_rad,
+                size_m: p.size_m,
+            });
+        }
+        self.tracker.update(
+            frame.capture_time_ns,
+            &self.measurements,
+            &mut self.infos,
+            &mut self.events,
+        );
+        for (d, info) in out.detections.iter_mut().zip(&self.infos) {
+            d.track = (info.id != 0).then_some(DetectionTrack {
+                id: info.id,
+                confirmed: info.confirmed,
+                velocity_mps: info.velocity_mps,
+                age_frames: info.age_frames,
+                in_world: world.is_some(),
+            });
+        }
+    }
+}

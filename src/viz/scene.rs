@@ -64,8 +64,20 @@ pub fn class_name(classes: &[String], id: u32) -> String {
 pub fn label(classes: &[String], d: &Detection3D) -> String {
     let [x, y, z] = d.pose.center_m;
     let distance = (x * x + y * y + z * z).sqrt();
+    let track = match &d.track {
+        Some(t) => {
+            let [vx, vy, vz] = t.velocity_mps;
+            format!(
+                " #{}{} {:.1} m/s",
+                t.id,
+                if t.confirmed { "" } else { "?" },
+                (vx * vx + vy * vy + vz * vz).sqrt()
+            )
+        }
+        None => String::new(),
+    };
     format!(
-        "{} {:.2} {:.2} m",
+        "{} {:.2} {:.2} m{track}",
         class_name(classes, d.class_id),
         d.score,
         distance
@@ -313,6 +325,7 @@ mod tests {
                         assumed: crate::geometry::Assumed::default(),
                         mode: crate::geometry::PoseMode::Oriented,
                     },
+                    track: None,
                 })
                 .collect(),
             ..Default::default()

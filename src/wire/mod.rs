@@ -21,6 +21,17 @@ pub mod v1 {
 /// by the largest values in range: tag 1 + length 1 + class 2+1 + score 2+1 + box 8+2 +
 /// centre 9+2 + size 9+2 + yaw 2+1 + points 2+1 + flags 1+1.
 pub const MAX_DETECTION_BYTES: usize = 48;
+/// The same for a tracked detection: a track adds at most id 4+1 + velocity 6+2 + age 2+1.
+pub const MAX_TRACKED_DETECTION_BYTES: usize = 64;
+/// Largest track id: a four-byte varint.
+pub const MAX_TRACK_ID: u32 = (1 << 28) - 1;
+/// Largest |velocity| in cm/s: a two-byte zig-zag varint.
+pub const MAX_VELOCITY_CMS: i32 = (1 << 13) - 1;
+/// The saturation point of a track's age: a two-byte varint.
+pub const MAX_TRACK_AGE: u32 = (1 << 14) - 1;
+/// `flags` bit 5: the track is confirmed; bit 6: its velocity is in the world frame.
+const CONFIRMED_BIT: u32 = 1 << 5;
+const WORLD_BIT: u32 = 1 << 6;
 /// Largest class id, pixel coordinate: two-byte varints.
 pub const MAX_CLASS_ID: u32 = (1 << 14) - 1;
 pub const MAX_PIXEL: usize = (1 << 14) - 1;
@@ -190,6 +201,34 @@ pub fn detection_to_wire(d: &Detection3D, out: &mut v1::Detection3D) -> Result<(
         0
     };
     out.flags = assumed | mode_bits(p.mode) << MODE_SHIFT;
+    out.velocity_cms.clear();
+    match &d.track {
+        Some(t) => {
+            if t.id == 0 || t.id > MAX_TRACK_ID {
+                return Err(WireError::OutOfRange {
+                    field: "track_id",
+                    value: f64::from(t.id),
+                    min: 1.0,
+                    max: f64::from(MAX_TRACK_ID),
+                });
+            }
+            for &v in &t.velocity_mps {
+                let cms = (finite("velocity", v)? * 100.0).round();
+                // Saturated: within +-8191 after the clamp.
+                out.velocity_cms.push(
+                    cms.clamp(-f64::from(MAX_VELOCITY_CMS), f64::from(MAX_VELOCITY_CMS)) as i32,
+                );
+            }
+            out.track_id = t.id;
+            out.track_age = t.age_frames.min(MAX_TRACK_AGE);
+            out.flags |= if t.confirmed { CONFIRMED_BIT } else { 0 }
+                | if t.in_world { WORLD_BIT } else { 0 };
+        }
+        None => {
+            out.track_id = 0;
+            out.track_age = 0;
+        }
+    }
     Ok(())
 }
 
@@ -278,15 +317,46 @@ pub fn detection_from_wire(w: &v1::Detection3D, up: [f64; 3]) -> Result<Detectio
             max: f64::from(MAX_YAW_MRAD),
         });
     }
-    if w.flags >= 1 << (MODE_SHIFT + 2) {
+    if w.flags >= WORLD_BIT << 1 {
         return Err(WireError::OutOfRange {
             field: "flags",
             value: f64::from(w.flags),
             min: 0.0,
-            max: f64::from((1u32 << (MODE_SHIFT + 2)) - 1),
+            max: f64::from((WORLD_BIT << 1) - 1),
         });
     }
-    let mode = match w.flags >> MODE_SHIFT {
+    let track = match w.track_id {
+        0 => None,
+        id => {
+            let v = exactly::<3, i32>("velocity_cms", &w.velocity_cms)?;
+            if v.iter()
+                .any(|c| !(-MAX_VELOCITY_CMS..=MAX_VELOCITY_CMS).contains(c))
+            {
+                return Err(WireError::OutOfRange {
+                    field: "velocity_cms",
+                    value: v.iter().map(|c| f64::from(*c).abs()).fold(0.0, f64::max),
+                    min: -f64::from(MAX_VELOCITY_CMS),
+                    max: f64::from(MAX_VELOCITY_CMS),
+                });
+            }
+            if id > MAX_TRACK_ID {
+                return Err(WireError::OutOfRange {
+                    field: "track_id",
+                    value: f64::from(id),
+                    min: 1.0,
+                    max: f64::from(MAX_TRACK_ID),
+                });
+            }
+            Some(crate::detections::Track {
+                id,
+                confirmed: w.flags & CONFIRMED_BIT != 0,
+                velocity_mps: v.map(|c| f64::from(c) / 100.0),
+                age_frames: w.track_age.min(MAX_TRACK_AGE),
+                in_world: w.flags & WORLD_BIT != 0,
+            })
+        }
+    };
+    let mode = match (w.flags >> MODE_SHIFT) & 3 {
         0 => PoseMode::Paper,
         1 => PoseMode::Oriented,
         2 => PoseMode::Amodal,
@@ -322,6 +392,7 @@ pub fn detection_from_wire(w: &v1::Detection3D, up: [f64; 3]) -> Result<Detectio
             },
             mode,
         },
+        track,
     })
 }
 

@@ -21,6 +21,7 @@ fn detection(center_m: [f64; 3], size_m: [f64; 3], yaw_rad: f64) -> Detection3D 
             assumed: crate::geometry::Assumed::default(),
             mode: crate::geometry::PoseMode::Oriented,
         },
+        track: None,
     }
 }
 
@@ -44,6 +45,7 @@ fn the_largest_detection_takes_exactly_the_bound() {
             assumed: crate::geometry::Assumed::from_bits(7),
             mode: crate::geometry::PoseMode::Amodal,
         },
+        track: None,
     };
     let mut w = v1::Detection3D::default();
     detection_to_wire(&d, &mut w).unwrap();
@@ -280,6 +282,7 @@ fn arb_detection() -> impl Strategy<Value = Detection3D> {
                     assumed: crate::geometry::Assumed::default(),
                     mode: crate::geometry::PoseMode::Oriented,
                 },
+                track: None,
             },
         )
 }
@@ -473,4 +476,61 @@ fn a_camera_image_round_trips_and_bad_ones_are_refused() {
         assert!(decode_image(&bytes).is_err(), "{bad:?}");
     }
     assert!(decode_image(&[0xFF; 7]).is_err());
+}
+
+#[test]
+fn a_track_takes_at_most_16_bytes_more_and_round_trips() {
+    let mut d = detection([1.0, -0.5, 4.0], [1.2, 0.8, 0.15], 0.2);
+    d.track = Some(crate::detections::Track {
+        id: MAX_TRACK_ID,
+        confirmed: true,
+        velocity_mps: [-100.0, 81.91, 0.004],
+        age_frames: u32::MAX,
+        in_world: true,
+    });
+    let mut w = v1::Detection3D::default();
+    detection_to_wire(&d, &mut w).unwrap();
+    assert_eq!(w.velocity_cms, [-MAX_VELOCITY_CMS, 8191, 0]);
+    assert_eq!(w.track_age, MAX_TRACK_AGE);
+    let mut untracked = w.clone();
+    untracked.track_id = 0;
+    untracked.velocity_cms.clear();
+    untracked.track_age = 0;
+    untracked.flags &= 0b11111;
+    assert!(detection_wire_len(&w) - detection_wire_len(&untracked) <= 16);
+    // The largest detection with the largest track: exactly the tracked bound.
+    let mut big = v1::Detection3D {
+        class_id: MAX_CLASS_ID,
+        score_e4: 10_000,
+        box_px: vec![MAX_PIXEL as u32; 4],
+        center_mm: vec![-(MAX_CENTER_MM as i32); 3],
+        size_mm: vec![MAX_SIZE_MM as u32; 3],
+        yaw_mrad: -MAX_YAW_MRAD,
+        point_count: MAX_POINT_COUNT,
+        flags: 0b111_1111 - 0b1000,
+        track_id: MAX_TRACK_ID,
+        velocity_cms: vec![-MAX_VELOCITY_CMS; 3],
+        track_age: MAX_TRACK_AGE,
+    };
+    assert_eq!(detection_wire_len(&big), MAX_TRACKED_DETECTION_BYTES);
+    let back = detection_from_wire(&w, crate::geometry::CAMERA_UP).unwrap();
+    let t = back.track.unwrap();
+    assert_eq!(
+        (t.id, t.confirmed, t.in_world, t.age_frames),
+        (MAX_TRACK_ID, true, true, MAX_TRACK_AGE)
+    );
+    assert_eq!(t.velocity_mps, [-81.91, 81.91, 0.0]);
+    assert_eq!(back.pose.mode, d.pose.mode);
+    // A track id without three velocities, or out-of-range values, are refused by name.
+    big.velocity_cms.pop();
+    let e = detection_from_wire(&big, crate::geometry::CAMERA_UP).unwrap_err();
+    assert!(e.to_string().contains("velocity_cms"), "{e}");
+    big.velocity_cms = vec![0, 0, 9000];
+    let e = detection_from_wire(&big, crate::geometry::CAMERA_UP).unwrap_err();
+    assert!(e.to_string().contains("velocity_cms"), "{e}");
+    big.velocity_cms = vec![0; 3];
+    big.flags = 128;
+    assert!(detection_from_wire(&big, crate::geometry::CAMERA_UP).is_err());
+    d.track.as_mut().unwrap().id = 0;
+    assert!(detection_to_wire(&d, &mut w).is_err());
 }

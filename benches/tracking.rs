@@ -1,14 +1,15 @@
 //! The tracker's cost per frame: 30 tracks of 5 classes moving at up to 1.5 m/s, each seen in
 //! every frame with centimetre jitter (prediction, per-class optimal assignment, updates), and
-//! 30 tracks with a third of them unseen each frame (lost and re-found). Issue 13 asks for at
-//! most 50 us per frame for 30 tracks.
+//! 30 tracks with a third of them unseen each frame (lost and re-found), and 30 tracks of one
+//! class (one 30 x 60 assignment instead of five small ones). Issue 13 asks for at most 50 us per
+//! frame for 30 tracks.
 //!
 //! `cargo bench --bench tracking`
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hdf3d::tracking::{Measurement, Tracker, TrackerConfig};
 
-fn scene(k: u64, n: usize, skip_every: usize) -> Vec<Measurement> {
+fn scene(k: u64, n: usize, skip_every: usize, classes: usize) -> Vec<Measurement> {
     let t = k as f64 * 0.1;
     (0..n)
         .filter(|&i| skip_every == 0 || (i + k as usize) % skip_every != 0)
@@ -18,8 +19,12 @@ fn scene(k: u64, n: usize, skip_every: usize) -> Vec<Measurement> {
             // A deterministic centimetre-scale jitter.
             let j = ((k as usize * 31 + i * 17) % 7) as f64 * 0.005;
             Measurement {
-                class_id: (i % 5) as u32,
-                center_m: [2.0 * lane - 30.0 + speed * t + j, 0.0, 3.0 + (i % 4) as f64 + j],
+                class_id: (i % classes) as u32,
+                center_m: [
+                    2.0 * lane - 30.0 + speed * t + j,
+                    0.0,
+                    3.0 + (i % 4) as f64 + j,
+                ],
                 camera_m: [0.0; 3],
                 yaw_rad: 0.1 * lane,
                 size_m: [1.2, 0.8, 0.15],
@@ -30,8 +35,13 @@ fn scene(k: u64, n: usize, skip_every: usize) -> Vec<Measurement> {
 
 fn tracker(c: &mut Criterion) {
     let mut group = c.benchmark_group("tracking");
-    for (name, skip) in [("30_tracks_all_seen", 0), ("30_tracks_a_third_unseen", 3)] {
-        let frames: Vec<Vec<Measurement>> = (0..2000).map(|k| scene(k, 30, skip)).collect();
+    for (name, skip, classes) in [
+        ("30_tracks_all_seen", 0, 5),
+        ("30_tracks_a_third_unseen", 3, 5),
+        ("30_tracks_one_class", 0, 1),
+    ] {
+        let frames: Vec<Vec<Measurement>> =
+            (0..2000).map(|k| scene(k, 30, skip, classes)).collect();
         let mut t = Tracker::new(TrackerConfig::default());
         let (mut out, mut ev) = (Vec::new(), Vec::new());
         // Warm: the tracks exist and are confirmed.

@@ -86,6 +86,45 @@ pub fn to_detection_array(
     }
 }
 
+/// Message payloads for the tests of the modules that read them.
+#[cfg(test)]
+pub(crate) mod testing {
+    use super::msgs::{CameraInfo, Header, Image, Time};
+
+    /// A 2x2 `Image` payload of `encoding` (`bpp` bytes a pixel, every byte `fill`).
+    pub fn image_2x2(stamp_ns: u64, encoding: &str, bpp: u32, fill: u8) -> Vec<u8> {
+        let data = vec![fill; (4 * bpp) as usize];
+        let mut buf = Vec::new();
+        Image {
+            header: Header {
+                stamp: Time::from_ns(stamp_ns),
+                frame_id: "cam".into(),
+            },
+            height: 2,
+            width: 2,
+            encoding,
+            is_bigendian: false,
+            step: 2 * bpp,
+            data: &data,
+        }
+        .encode(&mut buf);
+        buf
+    }
+
+    /// A `CameraInfo` payload for 2x2 images.
+    pub fn info_2x2() -> Vec<u8> {
+        let mut buf = Vec::new();
+        CameraInfo {
+            width: 2,
+            height: 2,
+            k: [10.0, 0.0, 1.0, 0.0, 10.0, 1.0, 0.0, 0.0, 1.0],
+            ..Default::default()
+        }
+        .encode(&mut buf);
+        buf
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -251,6 +251,23 @@ impl Detection3DArray {
 mod tests {
     use super::*;
 
+    /// A 640x480 plumb-bob camera info.
+    fn sample_info(header: &Header) -> CameraInfo {
+        CameraInfo {
+            header: header.clone(),
+            height: 480,
+            width: 640,
+            distortion_model: "plumb_bob".into(),
+            d: vec![0.1, 0.0, 0.0, 0.0, 0.0],
+            k: [600.0, 0.0, 320.0, 0.0, 601.0, 240.0, 0.0, 0.0, 1.0],
+            roi: RegionOfInterest {
+                do_rectify: true,
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+    }
+
     #[test]
     fn time_converts_to_and_from_unix_nanoseconds() {
         let t = Time::from_ns(1_700_000_000_123_456_789);
@@ -295,19 +312,7 @@ mod tests {
         img.encode(&mut buf);
         assert_eq!(Image::decode(&buf).unwrap(), img);
 
-        let info = CameraInfo {
-            header: header.clone(),
-            height: 480,
-            width: 640,
-            distortion_model: "plumb_bob".into(),
-            d: vec![0.1, 0.0, 0.0, 0.0, 0.0],
-            k: [600.0, 0.0, 320.0, 0.0, 601.0, 240.0, 0.0, 0.0, 1.0],
-            roi: RegionOfInterest {
-                do_rectify: true,
-                ..Default::default()
-            },
-            ..Default::default()
-        };
+        let info = sample_info(&header);
         info.encode(&mut buf);
         assert_eq!(CameraInfo::decode(&buf).unwrap(), info);
 
@@ -378,19 +383,7 @@ mod tests {
         .encode(&mut buf);
         assert_eq!(buf, unhex(IMAGE_HEX));
 
-        let mut info = CameraInfo {
-            header: header.clone(),
-            height: 480,
-            width: 640,
-            distortion_model: "plumb_bob".into(),
-            d: vec![0.1, 0.0, 0.0, 0.0, 0.0],
-            k: [600.0, 0.0, 320.0, 0.0, 601.0, 240.0, 0.0, 0.0, 1.0],
-            roi: RegionOfInterest {
-                do_rectify: true,
-                ..Default::default()
-            },
-            ..Default::default()
-        };
+        let mut info = sample_info(&header);
         info.r[0] = 1.0;
         info.r[4] = 1.0;
         info.r[8] = 1.0;

@@ -317,7 +317,7 @@ impl FrameSource for BagSource {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros2::msgs::{Header, Image, Time};
+    use crate::ros2::testing::{image_2x2, info_2x2};
     use mcap::records::MessageHeader;
 
     fn topics() -> Topics {
@@ -326,25 +326,6 @@ mod tests {
             depth: "/cam/depth".into(),
             info: "/cam/info".into(),
         }
-    }
-
-    fn image(stamp_ns: u64, encoding: &str, bpp: u32) -> Vec<u8> {
-        let data = vec![7u8; (4 * bpp) as usize];
-        let mut buf = Vec::new();
-        Image {
-            header: Header {
-                stamp: Time::from_ns(stamp_ns),
-                frame_id: "cam".into(),
-            },
-            height: 2,
-            width: 2,
-            encoding,
-            is_bigendian: false,
-            step: 2 * bpp,
-            data: &data,
-        }
-        .encode(&mut buf);
-        buf
     }
 
     /// A bag written by the `mcap` crate (zstd chunks): `frames` colour + depth pairs 50 ms
@@ -365,14 +346,7 @@ mod tests {
         let depth = w.add_channel(image_schema, &t.depth, "cdr", &meta).unwrap();
         let info = w.add_channel(info_schema, &t.info, "cdr", &meta).unwrap();
         let other = w.add_channel(info_schema, "/other", "cdr", &meta).unwrap();
-        let mut info_msg = Vec::new();
-        CameraInfo {
-            width: 2,
-            height: 2,
-            k: [10.0, 0.0, 1.0, 0.0, 10.0, 1.0, 0.0, 0.0, 1.0],
-            ..Default::default()
-        }
-        .encode(&mut info_msg);
+        let info_msg = info_2x2();
         let put = |w: &mut mcap::Writer<_>, channel_id: u16, t: u64, data: &[u8]| {
             let header = MessageHeader {
                 channel_id,
@@ -386,8 +360,13 @@ mod tests {
         put(&mut w, other, 0, &info_msg);
         for i in 0..frames {
             let t = 1_000_000_000 + i * 50_000_000;
-            put(&mut w, colour, t, &image(t, "rgb8", 3));
-            put(&mut w, depth, t + 1, &image(t + 1_000_000, "16UC1", 2));
+            put(&mut w, colour, t, &image_2x2(t, "rgb8", 3, 7));
+            put(
+                &mut w,
+                depth,
+                t + 1,
+                &image_2x2(t + 1_000_000, "16UC1", 2, 7),
+            );
         }
         w.finish().unwrap();
     }

@@ -186,7 +186,7 @@ impl FrameSource for LiveSource {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::ros2::msgs::{Header, Image, Time};
+    use crate::ros2::testing::{image_2x2, info_2x2};
 
     fn topics() -> Topics {
         Topics {
@@ -196,48 +196,17 @@ mod tests {
         }
     }
 
-    fn image(stamp_ns: u64, encoding: &str, bpp: u32) -> Vec<u8> {
-        let data = vec![0u8; (4 * bpp) as usize];
-        let mut buf = Vec::new();
-        Image {
-            header: Header {
-                stamp: Time::from_ns(stamp_ns),
-                frame_id: "cam".into(),
-            },
-            height: 2,
-            width: 2,
-            encoding,
-            is_bigendian: false,
-            step: 2 * bpp,
-            data: &data,
-        }
-        .encode(&mut buf);
-        buf
-    }
-
-    fn info() -> Vec<u8> {
-        let mut buf = Vec::new();
-        CameraInfo {
-            width: 2,
-            height: 2,
-            k: [10.0, 0.0, 1.0, 0.0, 10.0, 1.0, 0.0, 0.0, 1.0],
-            ..Default::default()
-        }
-        .encode(&mut buf);
-        buf
-    }
-
     #[test]
     fn frames_come_from_pushed_messages_and_closing_ends_the_stream() {
         let inbox = Inbox::new(Duration::from_millis(5));
         let mut src = LiveSource::new(Arc::clone(&inbox), topics(), "test".into());
-        inbox.push(Stream::Info, info());
-        inbox.push(Stream::Colour, image(1_000_000, "rgb8", 3));
+        inbox.push(Stream::Info, info_2x2());
+        inbox.push(Stream::Colour, image_2x2(1_000_000, "rgb8", 3, 0));
         let feeder = {
             let inbox = Arc::clone(&inbox);
             std::thread::spawn(move || {
                 std::thread::sleep(Duration::from_millis(30));
-                inbox.push(Stream::Depth, image(2_000_000, "16UC1", 2));
+                inbox.push(Stream::Depth, image_2x2(2_000_000, "16UC1", 2, 0));
             })
         };
         let mut frame = CameraFrame::default();
@@ -253,7 +222,7 @@ mod tests {
     fn waiting_names_the_missing_topics_and_bad_messages_are_errors() {
         let inbox = Inbox::new(Duration::from_millis(5));
         let mut src = LiveSource::new(Arc::clone(&inbox), topics(), "test".into());
-        inbox.push(Stream::Colour, image(1, "rgb8", 3));
+        inbox.push(Stream::Colour, image_2x2(1, "rgb8", 3, 0));
         let mut frame = CameraFrame::default();
         let e = src.next_frame(&mut frame).unwrap_err();
         assert!(
@@ -261,15 +230,15 @@ mod tests {
                 .contains("no depth image on /d, no camera info on /i"),
             "{e}"
         );
-        inbox.push(Stream::Depth, image(1, "8UC1", 1));
+        inbox.push(Stream::Depth, image_2x2(1, "8UC1", 1, 0));
         let e = src.next_frame(&mut frame).unwrap_err();
         assert!(
             e.to_string().contains("waiting: no camera info on /i"),
             "{e}"
         );
-        inbox.push(Stream::Info, info());
-        inbox.push(Stream::Colour, image(2, "rgb8", 3));
-        inbox.push(Stream::Depth, image(2, "8UC1", 1));
+        inbox.push(Stream::Info, info_2x2());
+        inbox.push(Stream::Colour, image_2x2(2, "rgb8", 3, 0));
+        inbox.push(Stream::Depth, image_2x2(2, "8UC1", 1, 0));
         let e = src.next_frame(&mut frame).unwrap_err();
         assert!(
             e.to_string().contains("encoding \"8UC1\" is not supported"),

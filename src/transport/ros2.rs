@@ -111,6 +111,15 @@ impl Ros2Node {
         Ok((key, token))
     }
 
+    async fn token(&self, what: &'static str, key: &str) -> Result<LivelinessToken, DeclareError> {
+        self.session
+            .liveliness()
+            .declare_token(key.to_string())
+            .into_future()
+            .await
+            .map_err(|e| err(&self.owner, what, key, e))
+    }
+
     /// Subscribes to `topic` of `type_name`, whatever type hash its publishers send (the
     /// token announces this distribution's); `on_payload` gets each sample's CDR bytes on Zenoh's
     /// receiving task.
@@ -130,13 +139,7 @@ impl Ros2Node {
             .into_future()
             .await
             .map_err(|e| err(&self.owner, "ROS 2 subscription", &key, e))?;
-        let token = self
-            .session
-            .liveliness()
-            .declare_token(token_key.clone())
-            .into_future()
-            .await
-            .map_err(|e| err(&self.owner, "ROS 2 subscription token", &token_key, e))?;
+        let token = self.token("ROS 2 subscription token", &token_key).await?;
         Ok(Ros2Subscription { subscriber, token })
     }
 
@@ -156,13 +159,7 @@ impl Ros2Node {
             .into_future()
             .await
             .map_err(|e| err(&self.owner, "ROS 2 publisher", &key, e))?;
-        let token = self
-            .session
-            .liveliness()
-            .declare_token(token_key.clone())
-            .into_future()
-            .await
-            .map_err(|e| err(&self.owner, "ROS 2 publisher token", &token_key, e))?;
+        let token = self.token("ROS 2 publisher token", &token_key).await?;
         Ok(Ros2Publisher {
             publisher,
             token,

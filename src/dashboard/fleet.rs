@@ -89,6 +89,9 @@ pub struct TopBox {
     pub size_x: f64,
     pub size_z: f64,
     pub yaw: f64,
+    /// The track id, when the camera tracks (0: none), and whether it is confirmed.
+    pub track_id: u32,
+    pub confirmed: bool,
 }
 
 /// One camera as the page shows it.
@@ -180,6 +183,8 @@ impl Fleet {
                     let a = p.length_axis();
                     finite(a[2].atan2(a[0]))
                 },
+                track_id: d.track.map_or(0, |t| t.id),
+                confirmed: d.track.is_some_and(|t| t.confirmed),
             });
         }
     }

@@ -48,8 +48,8 @@ pub struct CameraChannels {
     annotations: Channel<ImageAnnotations>,
     calibration: Channel<CameraCalibration>,
     tf: Arc<Channel<FrameTransform>>,
-    /// Entities in the last `SceneUpdate`, deleted when the next has fewer.
-    last_entities: usize,
+    /// The entity ids of the last `SceneUpdate`: those the next one lacks are deleted.
+    last_entities: Vec<String>,
 }
 
 impl CameraChannels {
@@ -69,7 +69,7 @@ impl CameraChannels {
             annotations: ctx.channel_builder(t.annotations).build(),
             calibration: ctx.channel_builder(t.calibration).build(),
             tf: Arc::clone(tf),
-            last_entities: 0,
+            last_entities: Vec::new(),
         }
     }
 
@@ -81,8 +81,7 @@ impl CameraChannels {
     /// Logs a frame's 3D boxes, its 2D boxes and the camera's transform.
     pub fn log_detections(&mut self, frame: &DetectionFrame, classes: &[String]) {
         let t = frame.capture_time_ns;
-        let update = scene::scene_update(frame, classes, self.last_entities);
-        self.last_entities = frame.detections.len();
+        let update = scene::scene_update(frame, classes, &mut self.last_entities);
         self.boxes.log_with_time(&update, t);
         self.annotations
             .log_with_time(&scene::image_annotations(frame, classes), t);

@@ -130,17 +130,28 @@ fn finite(v: f64) -> f64 {
     }
 }
 
-/// The frame's detections as one `SceneUpdate`: entity `ROBOT/CAMERA/INDEX` per detection in the
-/// camera's optical frame, each with one cube and one text label, living 1 s (a stalled camera's
-/// boxes fade), and the entities of the previous frame beyond this one's count deleted.
+/// The frame's detections as one `SceneUpdate`: one entity per detection in the camera's optical
+/// frame, `ROBOT/CAMERA/track/ID` for a tracked detection (the same entity frame to frame) and
+/// `ROBOT/CAMERA/INDEX` otherwise, each with one cube and one text label, living 1 s (a stalled
+/// camera's boxes fade). The entities of `previous` (the last frame's ids) that this frame does
+/// not have are deleted, and `previous` becomes this frame's.
 pub fn scene_update(
     frame: &DetectionFrame,
     classes: &[String],
-    previous_count: usize,
+    previous: &mut Vec<String>,
 ) -> SceneUpdate {
     let frame_id = camera_frame_id(&frame.robot, &frame.camera);
     let ts = timestamp(frame.capture_time_ns);
-    let entity_id = |i: usize| format!("{frame_id}/{i}");
+    let ids: Vec<String> = frame
+        .detections
+        .iter()
+        .enumerate()
+        .map(|(i, d)| match &d.track {
+            Some(t) => format!("{frame_id}/track/{}", t.id),
+            None => format!("{frame_id}/{i}"),
+        })
+        .collect();
+    let entity_id = |i: usize| ids[i].clone();
     let entities = frame
         .detections
         .iter()
@@ -188,13 +199,16 @@ pub fn scene_update(
             }
         })
         .collect();
-    let deletions = (frame.detections.len()..previous_count)
-        .map(|i| foxglove::messages::SceneEntityDeletion {
+    let deletions = previous
+        .iter()
+        .filter(|p| !ids.contains(p))
+        .map(|p| foxglove::messages::SceneEntityDeletion {
             timestamp: Some(ts),
             r#type: foxglove::messages::scene_entity_deletion::Type::MatchingId as i32,
-            id: entity_id(i),
+            id: p.clone(),
         })
         .collect();
+    *previous = ids;
     SceneUpdate {
         deletions,
         entities,
@@ -338,7 +352,8 @@ mod tests {
             .iter()
             .map(|s| s.to_string())
             .collect();
-        let u = scene_update(&frame(2), &classes, 4);
+        let mut previous: Vec<String> = (0..4).map(|i| format!("r/c/{i}")).collect();
+        let u = scene_update(&frame(2), &classes, &mut previous);
         assert_eq!(u.entities.len(), 2);
         let e = &u.entities[1];
         assert_eq!(e.id, "r/c/1");
@@ -370,6 +385,24 @@ mod tests {
         // The previous frame's entities 2 and 3 are deleted.
         let gone: Vec<&str> = u.deletions.iter().map(|d| d.id.as_str()).collect();
         assert_eq!(gone, ["r/c/2", "r/c/3"]);
+        assert_eq!(previous, ["r/c/0", "r/c/1"]);
+        // A tracked detection keeps its entity; the untracked one it replaces is deleted.
+        let mut f = frame(2);
+        f.detections[1].track = Some(crate::detections::Track {
+            id: 12,
+            confirmed: false,
+            velocity_mps: [0.3, 0.0, 0.4],
+            age_frames: 2,
+            in_world: false,
+        });
+        let u = scene_update(&f, &classes, &mut previous);
+        assert_eq!(u.entities[1].id, "r/c/track/12");
+        assert_eq!(
+            u.entities[1].texts[0].text,
+            "pallet 0.90 4.04 m #12? 0.5 m/s"
+        );
+        let gone: Vec<&str> = u.deletions.iter().map(|d| d.id.as_str()).collect();
+        assert_eq!(gone, ["r/c/1"]);
     }
 
     #[test]

@@ -126,7 +126,7 @@ function drawView(c) {
     g.restore();
     g.globalAlpha = 1;
     g.fillStyle = "#ffffff";
-    g.fillText(`${b.class} ${b.score.toFixed(2)}`, x + 6, y - 6);
+    g.fillText(`${b.class} ${b.score.toFixed(2)}${b.track_id ? ` #${b.track_id}${b.confirmed ? "" : "?"}` : ""}`, x + 6, y - 6);
     drawn++;
   }
   canvas.dataset.boxes = String(drawn);

@@ -6,7 +6,10 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use crate::synth::dataset::DEFAULT_MIN_VISIB_FRACT;
-use crate::synth::{write_family_dataset, Family, LabelPolicy, SensorKind, SynthConfig};
+use crate::synth::{
+    write_family_dataset_with, write_yolo_dataset, Family, LabelPolicy, Randomisation, SensorKind,
+    SynthConfig, YoloSplit,
+};
 
 /// The depth sensor model, as the command line names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -85,6 +88,19 @@ pub struct Args {
     /// Label an instance only with at least this share of its silhouette visible (0..=1).
     #[arg(long = "min-visib-fract", default_value_t = DEFAULT_MIN_VISIB_FRACT)]
     pub min_visib_fract: f64,
+    /// Domain randomisation for detector training: lights and light colour, object and surface
+    /// colours, image-space textures, distractor clutter, camera height / pitch / roll / heading
+    /// and field of view, exposure, blur, noise and JPEG artefacts (see `synth::randomise`).
+    /// Without it the output is the plain generator's, byte for byte.
+    #[arg(long)]
+    pub randomise: bool,
+    /// Write the Ultralytics YOLO segmentation layout to --out instead of BOP: images/{train,val},
+    /// labels/{train,val} (one polygon row per labelled instance), data.yaml.
+    #[arg(long)]
+    pub yolo: bool,
+    /// With --yolo: the last this many scenes go to the val split.
+    #[arg(long = "val-scenes", default_value_t = 0)]
+    pub val_scenes: u32,
 }
 
 /// Runs `hdf3d synth`.
@@ -106,8 +122,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let started = std::time::Instant::now();
     let family = Family::from(args.family);
-    let summary = write_family_dataset(&cfg, family)
-        .with_context(|| format!("generating a synthetic data set in {}", args.out.display()))?;
+    let randomise = args.randomise.then(Randomisation::broad);
+    let summary = if args.yolo {
+        write_yolo_dataset(
+            &cfg,
+            family,
+            randomise.as_ref(),
+            YoloSplit {
+                val_scenes: args.val_scenes,
+            },
+        )
+    } else {
+        write_family_dataset_with(&cfg, family, randomise.as_ref())
+    }
+    .with_context(|| format!("generating a synthetic data set in {}", args.out.display()))?;
     let per_class: Vec<String> = summary
         .visible_per_class
         .iter()

@@ -40,6 +40,7 @@ pub use decode::{read_rgb_image, MAX_DECODED_BYTES, MAX_IMAGE_PIXELS};
 pub use json::kind as json_kind;
 pub mod model_box;
 pub mod writer;
+pub mod yolo;
 
 use decode::{read_depth_raw, read_gray8, read_rgb, Expected, ExpectedFrom};
 use json::{io_error, read_json, root, Field};

@@ -12,8 +12,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use super::frame::{FrameGenerator, InstanceGt, DEPTH_SCALE_MM};
+use super::randomise::Randomisation;
 use super::rng::Rng;
-use super::scene::{build_family_scene, Family, LayoutParams};
+use super::scene::{build_family_scene, Family, LayoutParams, Scene};
 use super::sensor::SensorKind;
 use crate::image::RgbImage;
 use crate::recording::writer::{DatasetWriter, FrameToWrite, InstanceToWrite};
@@ -86,6 +87,8 @@ pub enum SynthError {
     Invalid { field: &'static str, reason: String },
     #[error(transparent)]
     Recording(#[from] RecordingError),
+    #[error("encoding an image: {0}")]
+    Image(#[from] image::ImageError),
 }
 
 /// What was written.
@@ -176,6 +179,86 @@ pub fn write_dataset(cfg: &SynthConfig) -> Result<SynthSummary, SynthError> {
 /// Generates and writes the data set of `cfg` with scenes of `family`. The same configuration
 /// and family write the same bytes.
 pub fn write_family_dataset(cfg: &SynthConfig, family: Family) -> Result<SynthSummary, SynthError> {
+    write_family_dataset_with(cfg, family, None)
+}
+
+/// A scene of a data set being generated, and its randomisation's light colour when randomised.
+struct SceneFrames<'a> {
+    scene: Scene,
+    scene_id: u32,
+    randomise: Option<(&'a Randomisation, [f32; 3])>,
+}
+
+impl<'a> SceneFrames<'a> {
+    fn new(
+        cfg: &SynthConfig,
+        family: Family,
+        scene_id: u32,
+        randomise: Option<&'a Randomisation>,
+    ) -> Self {
+        let count = cfg.images_per_scene as usize;
+        let mut scene = build_family_scene(
+            family,
+            cfg.seed,
+            u64::from(scene_id),
+            &LayoutParams { images: count },
+        );
+        let randomise = randomise.map(|r| {
+            let tint = r.apply_to_scene(&mut scene, cfg.seed, u64::from(scene_id), count);
+            (r, tint)
+        });
+        tracing::info!(
+            scene_id,
+            instances = scene.instances.len(),
+            boxes = scene.world.box_count(),
+            "synth: scene"
+        );
+        Self {
+            scene,
+            scene_id,
+            randomise,
+        }
+    }
+
+    /// Renders image `im` into `gen` and keeps the ground truth `cfg.labels` labels. With
+    /// randomisation, returns the image as the JPEG it was degraded to.
+    fn render(
+        &self,
+        gen: &mut FrameGenerator,
+        cfg: &SynthConfig,
+        im: u32,
+        scratch: &mut Vec<f32>,
+    ) -> Result<Option<Vec<u8>>, SynthError> {
+        let count = cfg.images_per_scene as usize;
+        let mut rng = Rng::for_stream(cfg.seed, &[2, u64::from(self.scene_id), u64::from(im)]);
+        let jpeg = match self.randomise {
+            Some((r, tint)) => {
+                let mut frame_rng =
+                    Rng::for_stream(cfg.seed, &[8, u64::from(self.scene_id), u64::from(im)]);
+                let base = self.scene.path.world_to_camera(im as usize, count);
+                let (pose, intr) = r.camera(&base, cfg.width, cfg.height, &mut frame_rng);
+                gen.renderer.intrinsics = intr;
+                gen.generate_from(&self.scene, &pose, &mut rng);
+                Some(r.degrade(gen, tint, &mut frame_rng, scratch)?)
+            }
+            None => {
+                gen.generate(&self.scene, im as usize, count, &mut rng);
+                None
+            }
+        };
+        gen.gt.retain(|g| cfg.labels.labels(g));
+        Ok(jpeg)
+    }
+}
+
+/// Like [`write_family_dataset`], with the images and scenes randomised by `randomise` when
+/// given (see [`super::randomise`]; every frame then has its own intrinsics in
+/// `scene_camera.json`, and its RGB is the decoded JPEG).
+pub fn write_family_dataset_with(
+    cfg: &SynthConfig,
+    family: Family,
+    randomise: Option<&Randomisation>,
+) -> Result<SynthSummary, SynthError> {
     cfg.validate()?;
     let mut gen = FrameGenerator::new(cfg.width, cfg.height, cfg.sensor);
     let intrinsics = gen.intrinsics();
@@ -198,25 +281,12 @@ pub fn write_family_dataset(cfg: &SynthConfig, family: Family) -> Result<SynthSu
         rgb: Vec::new(),
     };
     let mut masks: Vec<Vec<u8>> = Vec::new();
-    let count = cfg.images_per_scene as usize;
+    let mut scratch = Vec::new();
     for scene_id in 1..=cfg.scenes {
-        let scene = build_family_scene(
-            family,
-            cfg.seed,
-            u64::from(scene_id),
-            &LayoutParams { images: count },
-        );
-        tracing::info!(
-            scene_id,
-            instances = scene.instances.len(),
-            boxes = scene.world.box_count(),
-            "synth: scene"
-        );
+        let frames = SceneFrames::new(cfg, family, scene_id, randomise);
         let mut sw = writer.scene(SPLIT, scene_id)?;
         for im in 0..cfg.images_per_scene {
-            let mut rng = Rng::for_stream(cfg.seed, &[2, u64::from(scene_id), u64::from(im)]);
-            gen.generate(&scene, im as usize, count, &mut rng);
-            gen.gt.retain(|g| cfg.labels.labels(g));
+            frames.render(&mut gen, cfg, im, &mut scratch)?;
             std::mem::swap(&mut rgb.rgb, &mut gen.rgb);
             while masks.len() < gen.gt.len() {
                 masks.push(Vec::new());
@@ -258,7 +328,7 @@ pub fn write_family_dataset(cfg: &SynthConfig, family: Family) -> Result<SynthSu
                     rgb: &rgb,
                     depth_raw: &gen.depth_raw,
                     camera: SceneCamera {
-                        intrinsics,
+                        intrinsics: gen.intrinsics(),
                         depth_scale: DEPTH_SCALE_MM,
                         cam_r_w2c: Some(r_w2c),
                         cam_t_w2c_mm: Some(cam.t.map(|v| v * 1000.0)),
@@ -275,6 +345,91 @@ pub fn write_family_dataset(cfg: &SynthConfig, family: Family) -> Result<SynthSu
             }
         }
         sw.finish()?;
+    }
+    Ok(summary)
+}
+
+/// Where the images of a YOLO export go: the last `val_scenes` scenes of the run to `val`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct YoloSplit {
+    pub val_scenes: u32,
+}
+
+/// Generates the data set of `cfg` (randomised by `randomise` when given) and writes it in the
+/// Ultralytics YOLO segmentation layout under `cfg.out` (see [`crate::recording::yolo`]):
+/// images as JPEG (the randomised JPEG itself, or quality 95 without randomisation), one polygon
+/// row per labelled instance from its visible mask, class ids in
+/// [`crate::detections::LOCO_CLASSES`] order. Image names are
+/// `FAMILY-SENSOR-sSEED-SCENE-IMAGE`, so runs with other seeds, families or sensors can share one
+/// root.
+pub fn write_yolo_dataset(
+    cfg: &SynthConfig,
+    family: Family,
+    randomise: Option<&Randomisation>,
+    split: YoloSplit,
+) -> Result<SynthSummary, SynthError> {
+    use crate::recording::yolo::{label_row, mask_polygon, Split, YoloWriter};
+    cfg.validate()?;
+    let writer = YoloWriter::create(&cfg.out, &crate::detections::LOCO_CLASSES)?;
+    let mut gen = FrameGenerator::new(cfg.width, cfg.height, cfg.sensor);
+    let mut summary = SynthSummary::default();
+    let mut mask = Vec::new();
+    let mut scratch = Vec::new();
+    let mut rows = Vec::new();
+    for scene_id in 1..=cfg.scenes {
+        let frames = SceneFrames::new(cfg, family, scene_id, randomise);
+        let to = if scene_id + split.val_scenes > cfg.scenes {
+            Split::Val
+        } else {
+            Split::Train
+        };
+        for im in 0..cfg.images_per_scene {
+            let jpeg = match frames.render(&mut gen, cfg, im, &mut scratch)? {
+                Some(j) => j,
+                None => {
+                    let mut j = Vec::new();
+                    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut j, 95).encode(
+                        &gen.rgb,
+                        cfg.width as u32,
+                        cfg.height as u32,
+                        image::ExtendedColorType::Rgb8,
+                    )?;
+                    j
+                }
+            };
+            rows.clear();
+            for g in &gen.gt {
+                let Some(kind) = frames.scene.instances.get(g.instance).map(|i| i.kind) else {
+                    continue;
+                };
+                let Some(class) = crate::detections::LOCO_CLASSES
+                    .iter()
+                    .position(|c| *c == kind.class_name())
+                else {
+                    continue;
+                };
+                gen.mask_into(g, &mut mask);
+                let poly = mask_polygon(&mask, cfg.width, cfg.height);
+                if let Some(row) = label_row(class, &poly, cfg.width, cfg.height) {
+                    rows.push(row);
+                    *summary
+                        .visible_per_class
+                        .entry(kind.class_name().to_string())
+                        .or_insert(0) += 1;
+                }
+            }
+            let name = format!(
+                "{}-{}-s{}-{:06}-{:06}",
+                family.name(),
+                cfg.sensor.name(),
+                cfg.seed,
+                scene_id,
+                im
+            );
+            writer.write(to, &name, "jpg", &jpeg, &rows)?;
+            summary.images += 1;
+            summary.instances += rows.len() as u64;
+        }
     }
     Ok(summary)
 }

@@ -10,13 +10,15 @@
 //! - [`sensor`]: ideal, time-of-flight (Azure Kinect-like) and stereo (ZED2-like) depth models;
 //! - [`frame`]: one image and its BOP ground truth;
 //! - [`dataset`]: a whole data set written in the BOP layout;
+//! - [`randomise`]: domain randomisation for detector training data (scenes, camera, image);
 //! - [`rng`]: the seeded random numbers that make the output a pure function of the seed.
 //!
-//! No I/O here but through [`crate::recording`]'s writer.
+//! No I/O here but through [`crate::recording`]'s writers (BOP, and the YOLO layout).
 
 pub mod dataset;
 pub mod frame;
 pub mod model;
+pub mod randomise;
 pub mod render;
 pub mod rng;
 pub mod scene;
@@ -24,8 +26,10 @@ pub mod sensor;
 pub mod staging;
 
 pub use dataset::{
-    write_dataset, write_family_dataset, LabelPolicy, SynthConfig, SynthError, SynthSummary,
+    write_dataset, write_family_dataset, write_family_dataset_with, write_yolo_dataset,
+    LabelPolicy, SynthConfig, SynthError, SynthSummary, YoloSplit,
 };
 pub use frame::{FrameGenerator, InstanceGt};
+pub use randomise::Randomisation;
 pub use scene::{build_family_scene, build_scene, Family, LayoutParams, Scene};
 pub use sensor::SensorKind;

@@ -50,6 +50,8 @@ pub struct WorldBox {
     shade: [[u8; 3]; 6],
     /// Near-infrared reflectivity, 0-255.
     ir: u8,
+    /// The diffuse albedo the shades were computed from (for [`World::relight`]).
+    albedo: [f32; 3],
     /// Instance id: 0 for anything without ground truth, else ground-truth index + 1.
     id: u16,
 }
@@ -196,6 +198,7 @@ impl World {
                 axes,
                 shade,
                 ir: (p.material.luminance() * 255.0).round().clamp(0.0, 255.0) as u8,
+                albedo: p.material.rgb,
                 id,
             });
         }
@@ -211,6 +214,48 @@ impl World {
     /// Number of boxes.
     pub fn box_count(&self) -> usize {
         self.boxes.len()
+    }
+
+    /// Number of groups (objects, ground truth or not).
+    pub fn group_count(&self) -> usize {
+        self.groups.len()
+    }
+
+    /// Recomputes every box's albedo, shades and reflectivity under `light`: `albedo(group,
+    /// instance id, box index, old albedo)` gives each box's new colour (components clamped to
+    /// `[0, 1]`). Geometry and instance ids are untouched.
+    pub fn relight(
+        &mut self,
+        light: &Lighting,
+        mut albedo: impl FnMut(usize, u16, usize, [f32; 3]) -> [f32; 3],
+    ) {
+        for (gi, g) in self.groups.iter().enumerate() {
+            for bi in g.start..g.end {
+                let Some(b) = self.boxes.get_mut(bi) else {
+                    continue;
+                };
+                let rgb = albedo(gi, b.id, bi, b.albedo).map(|c| {
+                    if c.is_finite() {
+                        c.clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    }
+                });
+                b.albedo = rgb;
+                for i in 0..3 {
+                    let len = dot(b.axes[i], b.axes[i]).sqrt();
+                    let unit = if len > 0.0 {
+                        scale(b.axes[i], 1.0 / len)
+                    } else {
+                        b.axes[i]
+                    };
+                    b.shade[2 * i] = light.shade(rgb, scale(unit, -1.0));
+                    b.shade[2 * i + 1] = light.shade(rgb, unit);
+                }
+                let lum = super::model::Material { rgb }.luminance();
+                b.ir = (lum * 255.0).round().clamp(0.0, 255.0) as u8;
+            }
+        }
     }
 
     /// The nearest surface along a world ray `origin + t * dir` with `t > t_min`: `(t, instance
@@ -394,6 +439,12 @@ impl Renderer {
                 .iter()
                 .map(|&iz| if iz > 0.0 { 1.0 / f64::from(iz) } else { 0.0 }),
         );
+    }
+
+    /// The last render's nearest face per pixel: `box index * 8 + face` (`u32::MAX`: nothing),
+    /// row-major.
+    pub fn face_tags(&self) -> &[u32] {
+        &self.face
     }
 
     /// Writes the last render's instance ids, colours (RGB, 3 bytes a pixel) and reflectivity.

@@ -113,7 +113,7 @@ fn bench(c: &mut Criterion) {
                     &mut ds,
                     &mut cands,
                 );
-                nms(&mut cands, 0.7, 300);
+                nms(&mut cands, 0.7, 300, true);
             })
         });
         let typical = typical_output(n, size as f32);
@@ -126,7 +126,7 @@ fn bench(c: &mut Criterion) {
                     &mut ds,
                     &mut cands,
                 );
-                nms(&mut cands, 0.7, 300);
+                nms(&mut cands, 0.7, 300, true);
             })
         });
         eprintln!(

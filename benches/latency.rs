@@ -100,6 +100,7 @@ fn latency(c: &mut Criterion) {
             camera: "cam".into(),
             detector: "ground_truth".into(),
             detector_input_size: None,
+            yolo: None,
             source: SourceConfig::Recorded {
                 dataset: "(in memory)".into(),
                 split: "test".into(),

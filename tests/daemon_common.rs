@@ -107,6 +107,7 @@ pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> Da
             camera: "front".into(),
             detector: "ground_truth".into(),
             detector_input_size: None,
+            yolo: None,
             source: SourceConfig::Recorded {
                 dataset: "(in memory)".into(),
                 split: "test".into(),

@@ -36,6 +36,9 @@ pub struct ModelOptions {
     /// NMS IoU threshold.
     #[arg(long, default_value_t = 0.7)]
     pub iou: f32,
+    /// NMS across classes (Ultralytics' `agnostic_nms`); default: per class.
+    #[arg(long = "agnostic-nms")]
+    pub agnostic_nms: bool,
     /// Input size (square) for models with a dynamic input.
     #[arg(long)]
     pub imgsz: Option<usize>,
@@ -50,6 +53,7 @@ impl ModelOptions {
         let mut config = YoloConfig::new(model);
         config.confidence = confidence;
         config.iou = self.iou;
+        config.class_aware_nms = !self.agnostic_nms;
         config.input_size = self.imgsz.map(|s| [s, s]);
         config.runtime.library = self.ort_library.clone();
         config

@@ -106,6 +106,7 @@ impl Args {
                 camera: self.camera.clone(),
                 detector: self.detector.clone(),
                 detector_input_size: None,
+                yolo: None,
                 source: SourceConfig::Recorded {
                     dataset,
                     split: self.split.clone(),

@@ -152,6 +152,9 @@ pub struct CameraConfig {
     /// A model with a fixed input runs at its own size.
     #[serde(default)]
     pub detector_input_size: Option<InputSize>,
+    /// A YOLO detector's thresholds (`[cameras.yolo]`); `None`: Ultralytics' predict defaults.
+    #[serde(default)]
+    pub yolo: Option<YoloThresholds>,
     /// The remotely changeable part: filter parameters, pose mode, thresholds.
     #[serde(default)]
     pub settings: Settings,
@@ -172,6 +175,77 @@ impl InputSize {
             InputSize::Square(s) => [s, s],
             InputSize::WidthHeight(wh) => wh,
         }
+    }
+}
+
+/// A YOLO detector's score and NMS thresholds, from `[cameras.yolo]`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct YoloThresholds {
+    /// Minimum score (exclusive) of a detection, in [0, 1]. Default 0.25.
+    #[serde(default = "default_confidence")]
+    pub confidence: f32,
+    /// Per-class minimum scores by class name, overriding `confidence`, each in [0, 1].
+    #[serde(default)]
+    pub class_confidence: std::collections::BTreeMap<String, f32>,
+    /// NMS IoU threshold, in [0, 1]. Default 0.7.
+    #[serde(default = "default_iou")]
+    pub iou: f32,
+    /// NMS per class (true, the default) or across classes.
+    #[serde(default = "default_class_aware")]
+    pub class_aware_nms: bool,
+    /// Most detections a frame, at least 1. Default 300.
+    #[serde(default = "default_max_detections")]
+    pub max_detections: usize,
+}
+
+fn default_confidence() -> f32 {
+    0.25
+}
+fn default_iou() -> f32 {
+    0.7
+}
+fn default_class_aware() -> bool {
+    true
+}
+fn default_max_detections() -> usize {
+    300
+}
+
+impl Default for YoloThresholds {
+    fn default() -> Self {
+        Self {
+            confidence: default_confidence(),
+            class_confidence: Default::default(),
+            iou: default_iou(),
+            class_aware_nms: default_class_aware(),
+            max_detections: default_max_detections(),
+        }
+    }
+}
+
+impl YoloThresholds {
+    /// The first out-of-range value: `(key under [cameras.yolo], reason)`.
+    fn check(&self) -> Result<(), (String, String)> {
+        let unit = |k: String, v: f32| {
+            if (0.0..=1.0).contains(&v) {
+                Ok(())
+            } else {
+                Err((k, format!("must be in [0, 1], got {}", Shown(f64::from(v)))))
+            }
+        };
+        unit("confidence".into(), self.confidence)?;
+        unit("iou".into(), self.iou)?;
+        for (name, &v) in &self.class_confidence {
+            unit(format!("class_confidence.{name}"), v)?;
+        }
+        if self.max_detections == 0 || self.max_detections > 100_000 {
+            return Err((
+                "max_detections".into(),
+                format!("must be in 1..=100000, got {}", self.max_detections),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -305,6 +379,13 @@ impl DaemonConfig {
                     ));
                 }
             }
+            if let Some(y) = &cam.yolo {
+                if cam.detector == "ground_truth" {
+                    return Err(invalid(key("yolo"), "only for a YOLO .onnx detector"));
+                }
+                y.check()
+                    .map_err(|(k, reason)| invalid(key(&format!("yolo.{k}")), reason))?;
+            }
             match &cam.source {
                 SourceConfig::Recorded { rate_hz, .. } => {
                     if !(rate_hz.is_finite() && *rate_hz > 0.0 && *rate_hz <= 1000.0) {
@@ -375,11 +456,45 @@ source = { type = "recorded", dataset = "data" }
         );
         // The model exists; the library does not: the error names the library, not the model.
         let model = concat!(env!("CARGO_MANIFEST_DIR"), "/models/tiny-detect.onnx");
-        let err = crate::daemon::make_detector(model, None, None, lib)
+        let err = crate::daemon::make_detector(model, None, None, None, lib)
             .err()
             .unwrap()
             .to_string();
         assert!(err.contains("/nonexistent/libonnxruntime.so"), "{err}");
+    }
+
+    #[test]
+    fn yolo_thresholds_come_from_their_own_table_and_are_checked() {
+        let onnx = format!(
+            "{}yolo = {{ confidence = 0.4, iou = 0.5, class_aware_nms = false, class_confidence = {{ pallet = 0.6 }} }}\n",
+            MINIMAL.replace(
+                "camera = \"front\"",
+                "camera = \"front\"\ndetector = \"m.onnx\"",
+            )
+        );
+        let y = DaemonConfig::from_toml(&onnx).unwrap().cameras[0]
+            .yolo
+            .clone()
+            .unwrap();
+        assert_eq!((y.confidence, y.iou, y.class_aware_nms), (0.4, 0.5, false));
+        assert_eq!(y.max_detections, 300);
+        assert_eq!(y.class_confidence.get("pallet"), Some(&0.6));
+        for (bad, named) in [
+            ("confidence = 0.4", "confidence = 1.5"),
+            ("iou = 0.5", "iou = -0.1"),
+            ("pallet = 0.6", "pallet = 2"),
+        ] {
+            let e = DaemonConfig::from_toml(&onnx.replace(bad, named)).unwrap_err();
+            let key = bad.split(' ').next().unwrap();
+            assert!(e.to_string().contains(&format!("cameras[0].yolo.")), "{e}");
+            assert!(e.to_string().contains(key), "{e}");
+        }
+        let e = DaemonConfig::from_toml(&onnx.replace("iou = 0.5", "nms = 0.5")).unwrap_err();
+        assert!(e.to_string().contains("nms"), "{e}");
+        // Refused for the ground-truth detector, like the input size.
+        let gt = format!("{MINIMAL}yolo = {{ confidence = 0.4 }}\n");
+        let e = DaemonConfig::from_toml(&gt).unwrap_err();
+        assert!(e.to_string().contains("cameras[0].yolo"), "{e}");
     }
 
     #[test]

@@ -72,6 +72,7 @@ pub fn make_detector(
     spec: &str,
     source_classes: Option<Vec<String>>,
     input_size: Option<config::InputSize>,
+    thresholds: Option<&config::YoloThresholds>,
     onnxruntime_library: Option<&std::path::Path>,
 ) -> Result<Box<dyn Detector>, DetectorError> {
     if spec == "ground_truth" {
@@ -80,6 +81,13 @@ pub fn make_detector(
     }
     let mut config = YoloConfig::new(spec);
     config.input_size = input_size.map(config::InputSize::width_height);
+    if let Some(t) = thresholds {
+        config.confidence = t.confidence;
+        config.class_confidence = t.class_confidence.clone();
+        config.iou = t.iou;
+        config.class_aware_nms = t.class_aware_nms;
+        config.max_detections = t.max_detections;
+    }
     config.runtime.library = onnxruntime_library.map(std::path::Path::to_path_buf);
     Ok(Box::new(YoloDetector::new(&config)?))
 }
@@ -182,6 +190,7 @@ pub async fn run_with_sources(
             &cam.detector,
             source.class_names(),
             cam.detector_input_size,
+            cam.yolo.as_ref(),
             config.onnxruntime_library.as_deref(),
         )
         .map_err(|e| camera_err(e.to_string()))?;

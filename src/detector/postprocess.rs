@@ -130,10 +130,15 @@ pub fn iou(a: &[f32; 4], b: &[f32; 4]) -> f32 {
     }
 }
 
-/// Class-aware NMS in place: sorts `candidates` by score (highest first, ties by anchor) and keeps
-/// those not suppressed (IoU above `iou_threshold` with a kept box of the same class), at most
-/// `max_detections`.
-pub fn nms(candidates: &mut Vec<Candidate>, iou_threshold: f32, max_detections: usize) {
+/// NMS in place: sorts `candidates` by score (highest first, ties by anchor) and keeps those not
+/// suppressed (IoU above `iou_threshold` with a kept box: of the same class when `class_aware`,
+/// of any class otherwise), at most `max_detections`.
+pub fn nms(
+    candidates: &mut Vec<Candidate>,
+    iou_threshold: f32,
+    max_detections: usize,
+    class_aware: bool,
+) {
     candidates.sort_unstable_by(|a, b| b.score.total_cmp(&a.score).then(a.anchor.cmp(&b.anchor)));
     let mut kept = 0;
     for i in 0..candidates.len() {
@@ -141,9 +146,9 @@ pub fn nms(candidates: &mut Vec<Candidate>, iou_threshold: f32, max_detections: 
             break;
         }
         let c = candidates[i];
-        let suppressed = candidates[..kept]
-            .iter()
-            .any(|k| k.class_id == c.class_id && iou(&k.xyxy, &c.xyxy) > iou_threshold);
+        let suppressed = candidates[..kept].iter().any(|k| {
+            (!class_aware || k.class_id == c.class_id) && iou(&k.xyxy, &c.xyxy) > iou_threshold
+        });
         if !suppressed {
             candidates[kept] = c;
             kept += 1;
@@ -263,10 +268,15 @@ mod tests {
             cand(0, 0.6, [6.0, 0.0, 16.0, 10.0], 4),
         ];
         let mut all = c.clone();
-        nms(&mut c, 0.5, 300);
+        nms(&mut c, 0.5, 300, true);
         let anchors: Vec<usize> = c.iter().map(|k| k.anchor).collect();
         assert_eq!(anchors, vec![1, 2, 3, 4]);
-        nms(&mut all, 0.3, 2);
+        // Across classes: the class-1 box on top of anchor 1 goes too.
+        let mut agnostic = all.clone();
+        nms(&mut agnostic, 0.5, 300, false);
+        let anchors: Vec<usize> = agnostic.iter().map(|k| k.anchor).collect();
+        assert_eq!(anchors, vec![1, 3, 4]);
+        nms(&mut all, 0.3, 2, true);
         let anchors: Vec<usize> = all.iter().map(|k| k.anchor).collect();
         assert_eq!(anchors, vec![1, 2]);
     }
@@ -283,7 +293,7 @@ mod tests {
                 .map(|(i, &(k, s, x, y, w, h))| cand(k, s, [x, y, x + w, y + h], i))
                 .collect();
             let before = c.clone();
-            nms(&mut c, thr, 300);
+            nms(&mut c, thr, 300, true);
             prop_assert!(c.windows(2).all(|w| w[0].score >= w[1].score));
             for (i, a) in c.iter().enumerate() {
                 for b in &c[i + 1..] {

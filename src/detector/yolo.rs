@@ -69,6 +69,9 @@ pub struct YoloConfig {
     /// NMS IoU threshold: a box overlapping a better box of its class by more is dropped.
     #[serde(default = "default_iou")]
     pub iou: f32,
+    /// NMS per class (Ultralytics' default); `false` suppresses across classes (`agnostic_nms`).
+    #[serde(default = "default_true")]
+    pub class_aware_nms: bool,
     #[serde(default = "default_max_detections")]
     pub max_detections: usize,
     /// Decode instance masks when the model is a segment model.
@@ -87,6 +90,7 @@ impl YoloConfig {
             confidence: default_confidence(),
             class_confidence: BTreeMap::new(),
             iou: default_iou(),
+            class_aware_nms: true,
             max_detections: default_max_detections(),
             masks: true,
         }
@@ -128,6 +132,7 @@ pub struct YoloDetector {
     proto_output: Option<usize>,
     thresholds: Vec<f32>,
     iou: f32,
+    class_aware_nms: bool,
     max_detections: usize,
     masks: bool,
     state: FrameState,
@@ -327,6 +332,7 @@ impl YoloDetector {
             proto_output,
             thresholds,
             iou: config.iou,
+            class_aware_nms: config.class_aware_nms,
             max_detections: config.max_detections,
             masks: config.masks,
             state: FrameState::default(),
@@ -406,7 +412,12 @@ impl YoloDetector {
             &mut st.decode,
             &mut st.candidates,
         );
-        nms(&mut st.candidates, self.iou, self.max_detections);
+        nms(
+            &mut st.candidates,
+            self.iou,
+            self.max_detections,
+            self.class_aware_nms,
+        );
 
         let protos = match (self.proto_output, self.masks) {
             (Some(i), true) => {

@@ -519,7 +519,8 @@ fn the_daemon_and_eval_give_identical_detections() {
             crate::source::recorded::RecordedSource::open(root, "test", Some(scene), 1000.0, false)
                 .unwrap();
         let mut detector =
-            crate::daemon::make_detector("ground_truth", source.class_names(), None, None).unwrap();
+            crate::daemon::make_detector("ground_truth", source.class_names(), None, None, None)
+                .unwrap();
         let daemon_cfg = Compiled::new(cfg.settings.clone(), detector.class_names()).unwrap();
         let mut p = FrameProcessor::new("r", "c");
         let mut frame = CameraFrame::default();

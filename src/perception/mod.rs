@@ -23,7 +23,7 @@ use crate::image::{with_depth_view, DepthImage, PixelBox, Roi};
 
 pub mod settings;
 
-pub use settings::{change_from_pairs, ChangeError, FloorMode, FloorSettings, Settings};
+pub use settings::{change_from_pairs, ChangeError, FloorMode, FloorSettings, RoiMode, Settings};
 
 /// Why a frame could not be processed. Each names the frame (its sequence number).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -316,9 +316,9 @@ impl Perception {
                 continue;
             };
             let t0 = Instant::now();
-            let mut roi = match &d.mask {
-                Some(m) => Roi::masked(d.bbox, &m.data),
-                None => Roi::boxed(d.bbox),
+            let mut roi = match (&d.mask, s.roi) {
+                (Some(m), settings::RoiMode::Mask) => Roi::masked(d.bbox, &m.data),
+                _ => Roi::boxed(d.bbox),
             };
             if plan.floor {
                 match self.floor.get(frame, &k, config) {

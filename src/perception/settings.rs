@@ -49,6 +49,23 @@ pub struct Settings {
     /// replaces the class's default.
     #[serde(default = "default_sizes")]
     pub sizes: BTreeMap<String, SizePrior>,
+    /// What the filter reads of a detection: `mask` (the default: the segment model's mask
+    /// inside the box when the detection has one, else the box) or `box` (paper mode: the whole
+    /// box, masks ignored).
+    #[serde(default)]
+    pub roi: RoiMode,
+}
+
+/// Which pixels of a detection the filter and the pose read, for [`Settings::roi`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RoiMode {
+    /// The detection's instance mask inside its box when it has one (a segment model), else
+    /// the box.
+    #[default]
+    Mask,
+    /// The whole box (the paper's mode), even when the detection has a mask.
+    Box,
 }
 
 /// The default size priors, by class name.
@@ -195,6 +212,7 @@ impl Default for Settings {
             floor: FloorSettings::default(),
             height_windows: BTreeMap::new(),
             sizes: default_sizes(),
+            roi: RoiMode::default(),
         }
     }
 }

@@ -522,3 +522,43 @@ fn the_default_pose_is_amodal_and_paper_is_one_setting_away() {
     assert_eq!(paper[0].pose.mode, PoseMode::Paper);
     assert_eq!(paper[0].pose.center_m[2], 2.0);
 }
+
+#[test]
+fn roi_mask_reads_the_detections_mask_and_roi_box_the_whole_box() {
+    // Resolution 0.1: one bin, the filter keeps everything it is given; the mask marks the
+    // box's left half (7 of 14 columns).
+    let b = pallet_box();
+    let mut d = det(1, b);
+    let (w, h) = (b.x2 - b.x1 + 1, b.y2 - b.y1 + 1);
+    d.mask = Some(BoxMask {
+        data: (0..w * h)
+            .map(|i| if i % w < w / 2 { 1 } else { 0 })
+            .collect(),
+    });
+    let one_bin = |roi| Settings {
+        default: HdfParams {
+            resolution: 0.1,
+            ..Default::default()
+        },
+        roi,
+        ..Settings::default()
+    };
+    let masked = run(
+        &tiny_frame(),
+        std::slice::from_ref(&d),
+        one_bin(RoiMode::Mask),
+    );
+    assert_eq!(masked[0].pose.points, (w / 2) * h);
+    let boxed = run(&tiny_frame(), &[d], one_bin(RoiMode::Box));
+    assert_eq!(boxed[0].pose.points, b.area());
+    // The default is `mask`; a change to `box` is accepted remotely, anything else refused.
+    assert_eq!(Settings::default().roi, RoiMode::Mask);
+    let s = Settings::default()
+        .apply_change(&serde_json::json!({"roi": "box"}), None)
+        .unwrap();
+    assert_eq!(s.roi, RoiMode::Box);
+    let e = s
+        .apply_change(&serde_json::json!({"roi": "polygon"}), None)
+        .unwrap_err();
+    assert!(e.to_string().contains("roi"), "{e}");
+}

@@ -4,6 +4,12 @@
 //!
 //!     ORT_DYLIB_PATH=$(scripts/fetch-ort.sh) cargo bench --bench detector
 //!
+//! `shipped_seg`: the shipped segment model (models/hdf3d-yolo11n-seg.onnx, skipped when absent)
+//! at its own fixed input size on **one** intra-op thread: `session.run` alone, and the whole
+//! `detect_rgb` (letterbox, run, decode, NMS, masks) on a 640 x 480 `hdf3d synth` frame
+//! (staging, seed 1), so that `detect_rgb - session_run` is everything outside `session.run`
+//! (goal: <= 3 % of it).
+//!
 //! `HDF3D_BENCH_THREADS` sets ONNX Runtime's intra-op threads (default 0 = one per core).
 //! Post-processing is measured on two outputs: the model's own (random weights: no anchor passes
 //! 0.25, so this is decode alone) and a typical one with 40 objects, each predicted by a cluster
@@ -147,9 +153,63 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// A 640 x 480 synthetic warehouse frame: what the camera gives the detector.
+fn warehouse_frame() -> RgbImage {
+    use hdf3d::synth::{build_family_scene, Family, FrameGenerator, LayoutParams, SensorKind};
+    let scene = build_family_scene(Family::Staging, 1, 1, &LayoutParams { images: 20 });
+    let mut gen = FrameGenerator::new(640, 480, SensorKind::Ideal);
+    let mut rng = hdf3d::synth::rng::Rng::new(1);
+    gen.generate(&scene, 5, 20, &mut rng);
+    RgbImage {
+        width: 640,
+        height: 480,
+        rgb: gen.rgb.clone(),
+    }
+}
+
+fn bench_shipped(c: &mut Criterion) {
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/hdf3d-yolo11n-seg.onnx");
+    if !model.exists() {
+        eprintln!("shipped_seg: {} not found, skipped", model.display());
+        return;
+    }
+    let runtime = RuntimeConfig {
+        intra_threads: 1,
+        ..RuntimeConfig::default()
+    };
+    let mut config = YoloConfig::new(&model);
+    config.runtime = runtime.clone();
+    let mut det = YoloDetector::new(&config).unwrap();
+    let (w, h) = det.input_size();
+    let frame = warehouse_frame();
+    let mut out = Vec::new();
+    det.detect_rgb(&frame, &mut out).unwrap();
+    eprintln!(
+        "shipped_seg: input {w}x{h}, {} detections on the frame, {} with masks",
+        out.len(),
+        out.iter().filter(|d| d.mask.is_some()).count()
+    );
+    let mut g = c.benchmark_group(format!("shipped_seg_{w}x{h}"));
+    let lb = Letterbox::new(frame.width, frame.height, w, h).unwrap();
+    let (mut scratch, mut input) = (ResizeScratch::default(), Vec::new());
+    letterbox_chw_into(&frame, &lb, &mut scratch, &mut input);
+    let mut session = open_session(&runtime, &model).unwrap();
+    g.bench_function("session_run", |b| {
+        b.iter(|| {
+            let t = TensorRef::from_array_view(([1usize, 3, h, w], input.as_slice())).unwrap();
+            let outputs = session.run(ort::inputs![t]).unwrap();
+            black_box(outputs.len());
+        })
+    });
+    g.bench_function("detect_rgb_640x480", |b| {
+        b.iter(|| det.detect_rgb(black_box(&frame), &mut out).unwrap())
+    });
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).warm_up_time(std::time::Duration::from_secs(1)).measurement_time(std::time::Duration::from_secs(4));
-    targets = bench
+    targets = bench, bench_shipped
 }
 criterion_main!(benches);

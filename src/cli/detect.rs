@@ -20,6 +20,9 @@ pub struct Args {
     /// Print one JSON array instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Also write the image with the detections drawn (masks, boxes, class and score) as PNG.
+    #[arg(long)]
+    pub draw: Option<PathBuf>,
     /// Minimum score.
     #[arg(long, default_value_t = 0.25)]
     pub conf: f32,
@@ -82,6 +85,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     detector.detect_rgb(&rgb, &mut detections)?;
 
     let names = detector.class_names();
+    if let Some(out) = &args.draw {
+        let mut canvas = rgb.clone();
+        crate::viz::draw::draw_detections(&mut canvas, &detections, names);
+        image::save_buffer(
+            out,
+            &canvas.rgb,
+            canvas.width as u32,
+            canvas.height as u32,
+            image::ExtendedColorType::Rgb8,
+        )
+        .with_context(|| format!("writing {}", out.display()))?;
+    }
     let name = |id: u32| names.get(id as usize).map_or("?", String::as_str);
     if args.json {
         let out: Vec<JsonDetection> = detections

@@ -3,7 +3,7 @@
 //!
 //! ```text
 //! hdf3d eval --dataset DIR [--split test] [--scenes 1,2] --boxes gt|model
-//!            [--model M.onnx [--conf 0.001] [--iou 0.7] [--imgsz N] [--ort-library LIB]]
+//!            [--model M.onnx [--conf 0.001] [--iou 0.7] [--agnostic-nms] [--imgsz N] [--ort-library LIB]]
 //!            [--roi box|mask]
 //!            [--params FILE.toml | --resolution R --height-pct P --ignore-bg true|false]
 //!            [--pose paper|oriented|amodal] [--json OUT.json] [--dump-masks DIR]

@@ -486,7 +486,7 @@ source = { type = "recorded", dataset = "data" }
         ] {
             let e = DaemonConfig::from_toml(&onnx.replace(bad, named)).unwrap_err();
             let key = bad.split(' ').next().unwrap();
-            assert!(e.to_string().contains(&format!("cameras[0].yolo.")), "{e}");
+            assert!(e.to_string().contains("cameras[0].yolo."), "{e}");
             assert!(e.to_string().contains(key), "{e}");
         }
         let e = DaemonConfig::from_toml(&onnx.replace("iou = 0.5", "nms = 0.5")).unwrap_err();

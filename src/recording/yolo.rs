@@ -73,7 +73,7 @@ pub fn mask_parts(mask: &[u8], w: usize, h: usize) -> Vec<(Vec<[f64; 2]>, usize)
         let ring = trace(&label, w, h, next, start);
         parts.push((ring, count));
     }
-    parts.sort_by(|a, b| b.1.cmp(&a.1));
+    parts.sort_by_key(|p| std::cmp::Reverse(p.1));
     parts
 }
 

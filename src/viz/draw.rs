@@ -259,7 +259,7 @@ mod tests {
             .flat_map(|v| (20..80).map(move |u| (u, v)))
             .map(|(u, v)| px(&img, u, v))
             .collect();
-        assert!(label.iter().any(|&p| p == c));
+        assert!(label.contains(&c));
         assert!(label.iter().any(|&p| p != c), "no text drawn");
         // Nothing drawn far from the detection.
         assert_eq!(px(&img, 90, 5), [0, 0, 0]);

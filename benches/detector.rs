@@ -6,9 +6,9 @@
 //!
 //! `shipped_seg`: the shipped segment model (models/hdf3d-yolo11n-seg.onnx, skipped when absent)
 //! at its own fixed input size on **one** intra-op thread: `session.run` alone, and the whole
-//! `detect_rgb` (letterbox, run, decode, NMS, masks) on a 640 x 480 `hdf3d synth` frame
-//! (staging, seed 1), so that `detect_rgb - session_run` is everything outside `session.run`
-//! (goal: <= 3 % of it).
+//! `detect_rgb` (letterbox, run, decode, NMS, masks) on a 640 x 480 `hdf3d synth` frame (the
+//! demo recording's image 25), so that `detect_rgb - session_run` is everything outside
+//! `session.run` (goal: <= 3 % of it).
 //!
 //! `HDF3D_BENCH_THREADS` sets ONNX Runtime's intra-op threads (default 0 = one per core).
 //! Post-processing is measured on two outputs: the model's own (random weights: no anchor passes
@@ -88,16 +88,18 @@ fn bench(c: &mut Criterion) {
         // session.run alone, on the pre-processed input.
         let mut session = open_session(&runtime, &model).expect("ORT_DYLIB_PATH and the model");
         let mut output0 = Vec::new();
-        g.bench_function("session_run", |b| {
-            b.iter(|| {
-                let t = TensorRef::from_array_view(([1usize, 3, size, size], input.as_slice()))
-                    .unwrap();
-                let outputs = session.run(ort::inputs![t]).unwrap();
-                let (_, data) = outputs[0].try_extract_tensor::<f32>().unwrap();
-                output0.clear();
-                output0.extend_from_slice(data);
-            })
-        });
+        // Once outside the measurement, so that the output is there when a filter skips it.
+        letterbox_chw_into(&camera, &lb, &mut scratch, &mut input);
+        let mut run = |output0: &mut Vec<f32>| {
+            let t =
+                TensorRef::from_array_view(([1usize, 3, size, size], input.as_slice())).unwrap();
+            let outputs = session.run(ort::inputs![t]).unwrap();
+            let (_, data) = outputs[0].try_extract_tensor::<f32>().unwrap();
+            output0.clear();
+            output0.extend_from_slice(data);
+        };
+        run(&mut output0);
+        g.bench_function("session_run", |b| b.iter(|| run(&mut output0)));
         assert_eq!(output0.len(), (4 + NC) * n);
 
         // Post-processing.
@@ -156,10 +158,12 @@ fn bench(c: &mut Criterion) {
 /// A 640 x 480 synthetic warehouse frame: what the camera gives the detector.
 fn warehouse_frame() -> RgbImage {
     use hdf3d::synth::{build_family_scene, Family, FrameGenerator, LayoutParams, SensorKind};
-    let scene = build_family_scene(Family::Staging, 1, 1, &LayoutParams { images: 20 });
-    let mut gen = FrameGenerator::new(640, 480, SensorKind::Ideal);
+    // The demo recording's image 25 (`hdf3d synth --scenes 1 --images 40 --seed 7 --sensor
+    // kinect`): a forklift, pallets and a stillage in an aisle.
+    let scene = build_family_scene(Family::Aisle, 7, 1, &LayoutParams { images: 40 });
+    let mut gen = FrameGenerator::new(640, 480, SensorKind::Kinect);
     let mut rng = hdf3d::synth::rng::Rng::new(1);
-    gen.generate(&scene, 5, 20, &mut rng);
+    gen.generate(&scene, 25, 40, &mut rng);
     RgbImage {
         width: 640,
         height: 480,

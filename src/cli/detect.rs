@@ -20,6 +20,9 @@ pub struct Args {
     /// Print one JSON array instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Also write the image with the detections drawn (masks, boxes, class and score) as PNG.
+    #[arg(long)]
+    pub draw: Option<PathBuf>,
     /// Minimum score.
     #[arg(long, default_value_t = 0.25)]
     pub conf: f32,
@@ -36,6 +39,9 @@ pub struct ModelOptions {
     /// NMS IoU threshold.
     #[arg(long, default_value_t = 0.7)]
     pub iou: f32,
+    /// NMS across classes (Ultralytics' `agnostic_nms`); default: per class.
+    #[arg(long = "agnostic-nms")]
+    pub agnostic_nms: bool,
     /// Input size (square) for models with a dynamic input.
     #[arg(long)]
     pub imgsz: Option<usize>,
@@ -50,6 +56,7 @@ impl ModelOptions {
         let mut config = YoloConfig::new(model);
         config.confidence = confidence;
         config.iou = self.iou;
+        config.class_aware_nms = !self.agnostic_nms;
         config.input_size = self.imgsz.map(|s| [s, s]);
         config.runtime.library = self.ort_library.clone();
         config
@@ -78,6 +85,18 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     detector.detect_rgb(&rgb, &mut detections)?;
 
     let names = detector.class_names();
+    if let Some(out) = &args.draw {
+        let mut canvas = rgb.clone();
+        crate::viz::draw::draw_detections(&mut canvas, &detections, names);
+        image::save_buffer(
+            out,
+            &canvas.rgb,
+            canvas.width as u32,
+            canvas.height as u32,
+            image::ExtendedColorType::Rgb8,
+        )
+        .with_context(|| format!("writing {}", out.display()))?;
+    }
     let name = |id: u32| names.get(id as usize).map_or("?", String::as_str);
     if args.json {
         let out: Vec<JsonDetection> = detections

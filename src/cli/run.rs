@@ -166,6 +166,7 @@ impl Args {
                 camera: self.camera.clone(),
                 detector: self.detector.clone(),
                 detector_input_size: None,
+                yolo: None,
                 source,
                 settings: Settings {
                     pose: self.pose.map_or(Settings::default().pose, Into::into),

@@ -4,10 +4,11 @@
 # Self-contained on a fresh clone (Rust and Python 3 needed): builds the release binary,
 # generates the demo recording with `hdf3d synth` into .cache/demo if it is missing (falling back
 # to the committed fixture tests/data/bop_small when synth is not available), starts the daemon
-# in the background on it (looping, `ground_truth` detector: the committed YOLO models are test
-# models, so the recording's own boxes stand in for a trained detector; set HDF3D_DEMO_DETECTOR
-# to a trained .onnx model to use it, and the ONNX Runtime library is fetched), watches the
-# detections for ~12 s, changes a filter parameter remotely half-way, prints the camera's status,
+# in the background on it (looping) with the shipped detector models/hdf3d-yolo11n-seg.onnx (its
+# masks read by the filter; the ONNX Runtime library is fetched; see models/README.md for how good
+# it is), or HDF3D_DEMO_DETECTOR: ground_truth (the recording's own boxes, every score 1.00) or
+# another .onnx model; watches the detections for ~12 s, changes a filter parameter remotely
+# half-way, prints the camera's status,
 # and stops both cleanly. It ends by itself. The daemon runs two cameras (robot-1/front and
 # robot-2/front) on the recording, serves the live Foxglove view (HDF3D_DEMO_FOXGLOVE, default
 # 127.0.0.1:8765) and publishes images; `hdf3d dashboard` serves the fleet dashboard
@@ -19,7 +20,7 @@ cd "$root"
 
 seconds="${HDF3D_DEMO_SECONDS:-12}"
 export RUST_LOG="${RUST_LOG:-warn,hdf3d=info}"
-detector="${HDF3D_DEMO_DETECTOR:-ground_truth}"
+detector="${HDF3D_DEMO_DETECTOR:-models/hdf3d-yolo11n-seg.onnx}"
 foxglove="${HDF3D_DEMO_FOXGLOVE:-127.0.0.1:8765}"
 dashboard_addr="${HDF3D_DEMO_DASHBOARD:-127.0.0.1:8080}"
 
@@ -27,9 +28,13 @@ echo "== building hdf3d (release)" >&2
 cargo build --release --quiet
 bin="$root/target/release/hdf3d"
 
+yolo=""
 if [ "$detector" != "ground_truth" ]; then
   ORT_DYLIB_PATH="$(scripts/fetch-ort.sh)"
   export ORT_DYLIB_PATH
+  # The YOLO thresholds from the daemon config: NMS at IoU 0.5 merges the shipped model's
+  # overlapping duplicates of one forklift.
+  yolo='yolo = { confidence = 0.25, iou = 0.5 }'
 fi
 
 demo="$root/.cache/demo"
@@ -74,11 +79,13 @@ publish = true
 robot = "robot-1"
 camera = "front"
 detector = "$detector"
+$yolo
 source = { type = "recorded", dataset = "$demo", loop = true, rate_hz = 10 }
 [[cameras]]
 robot = "robot-2"
 camera = "front"
 detector = "$detector"
+$yolo
 source = { type = "recorded", dataset = "$demo", loop = true, rate_hz = 10 }
 TOML
 echo "== hdf3d run --config (robot-1/front, robot-2/front on ${demo#"$root"/}, --detector $detector) --foxglove $foxglove" >&2

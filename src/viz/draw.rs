@@ -69,14 +69,16 @@ pub fn draw_detections(img: &mut RgbImage, detections: &[Detection2D], names: &[
         let (tw, th) = (label.chars().count() * 6 * scale + scale, 9 * scale);
         // Above the box when there is room, else inside its top edge.
         let y0 = if b.y1 >= th { b.y1 - th } else { b.y1 };
-        fill(img, b.x1, y0, b.x1 + tw - 1, y0 + th - 1, c);
+        // Shifted left when it would run past the image's right edge.
+        let x0 = b.x1.min(img.width.saturating_sub(tw));
+        fill(img, x0, y0, x0 + tw - 1, y0 + th - 1, c);
         let lum = 0.299 * f32::from(c[0]) + 0.587 * f32::from(c[1]) + 0.114 * f32::from(c[2]);
         let ink = if lum > 140.0 {
             [0, 0, 0]
         } else {
             [255, 255, 255]
         };
-        text(img, b.x1 + scale, y0 + scale, &label, scale, ink);
+        text(img, x0 + scale, y0 + scale, &label, scale, ink);
     }
 }
 

@@ -12,7 +12,7 @@ use hdf3d::tracking::{Measurement, Tracker, TrackerConfig};
 fn scene(k: u64, n: usize, skip_every: usize, classes: usize) -> Vec<Measurement> {
     let t = k as f64 * 0.1;
     (0..n)
-        .filter(|&i| skip_every == 0 || (i + k as usize) % skip_every != 0)
+        .filter(|&i| skip_every == 0 || !(i + k as usize).is_multiple_of(skip_every))
         .map(|i| {
             let lane = i as f64;
             let speed = 1.5 * ((i % 3) as f64 - 1.0);

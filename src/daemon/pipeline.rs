@@ -309,8 +309,10 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
         std::thread::Builder::new()
             .name(format!("infer {name}"))
             .spawn(move || {
+                let mut processor = FrameProcessor::new(shared.id.robot(), shared.id.camera());
+                processor.tracking = tracking.map(FrameTracker::new);
                 let p = inference_loop(
-                    shared, detector, settings, &mut sink, tracking, view, &slot, &recycle,
+                    shared, detector, settings, &mut sink, processor, view, &slot, &recycle,
                 );
                 let _ = done.send(index);
                 drop(p);
@@ -412,18 +414,19 @@ fn source_loop(
     slot.close();
 }
 
+// The loop's eight inputs are the camera's parts; a struct for them would be built once and
+// destructured at once.
+#[allow(clippy::too_many_arguments)]
 fn inference_loop(
     shared: Arc<CameraShared>,
     mut detector: Box<dyn Detector>,
     mut settings_rx: watch::Receiver<Arc<Compiled>>,
     sink: &mut dyn FrameSink,
-    tracking: Option<TrackerConfig>,
+    mut processor: FrameProcessor,
     mut view: Option<super::view::ViewFeed>,
     slot: &LatestSlot<CameraFrame>,
     recycle: &LatestSlot<CameraFrame>,
 ) -> FrameProcessor {
-    let mut processor = FrameProcessor::new(shared.id.robot(), shared.id.camera());
-    processor.tracking = tracking.map(FrameTracker::new);
     let mut settings = Arc::clone(&settings_rx.borrow_and_update());
     loop {
         let frame = match slot.take_timeout(Duration::from_millis(200)) {

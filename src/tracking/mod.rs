@@ -197,6 +197,8 @@ pub struct Tracker {
     config: TrackerConfig,
     tracks: Vec<Track>,
     next_id: u32,
+    /// The latest frame time seen.
+    last_time_ns: u64,
     /// Scratch: per-class index lists and the assignment's cost matrix.
     rows: Vec<usize>,
     cols: Vec<usize>,
@@ -217,6 +219,7 @@ impl Tracker {
             config,
             tracks: Vec::new(),
             next_id: 1,
+            last_time_ns: 0,
             rows: Vec::new(),
             cols: Vec::new(),
             costs: Vec::new(),
@@ -239,7 +242,8 @@ impl Tracker {
 
     /// Takes one frame's detections at `time_ns`: `out[i]` is detection `i`'s track (cleared and
     /// refilled), `events` the tracks that became lost or were removed this frame. A frame
-    /// older than the last one is taken as simultaneous with it.
+    /// a little older than the last one is taken as simultaneous with it; one older by more
+    /// than `max_lost_s` (a replay starting over) removes every track first (ids go on).
     pub fn update(
         &mut self,
         time_ns: u64,
@@ -251,6 +255,18 @@ impl Tracker {
         out.resize(detections.len(), TrackInfo::default());
         events.clear();
         let c = self.config;
+        let max_lost_ns = (c.max_lost_s * 1e9) as u64;
+        if time_ns.saturating_add(max_lost_ns) < self.last_time_ns {
+            for t in self.tracks.drain(..) {
+                events.push(TrackEvent {
+                    id: t.id,
+                    class_id: t.class_id,
+                    state: TrackState::Removed,
+                });
+            }
+            self.last_time_ns = time_ns;
+        }
+        self.last_time_ns = self.last_time_ns.max(time_ns);
         let q = c.accel_noise * c.accel_noise;
         for t in &mut self.tracks {
             let dt = time_ns.saturating_sub(t.last_ns) as f64 * 1e-9;
@@ -376,7 +392,6 @@ impl Tracker {
             out[j] = self.tracks[ti].info();
         }
         // Tracks without a detection: lost, or removed.
-        let max_lost_ns = (c.max_lost_s * 1e9) as u64;
         for (t, &m) in self.tracks.iter_mut().zip(&self.matched) {
             if m {
                 continue;

@@ -171,3 +171,20 @@ fn far_or_invalid_detections_start_no_false_matches() {
     let y = out[0].yaw_rad;
     assert!((y.abs() - std::f64::consts::FRAC_PI_2).abs() < 0.05, "{y}");
 }
+
+#[test]
+fn a_replay_starting_over_starts_new_tracks() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    for k in 50..60u64 {
+        t.update(k * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
+    }
+    assert_eq!(out[0].id, 1);
+    // Back to the start of the bag, 5 s earlier: the old track is removed, a new one begins.
+    t.update(10 * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
+    assert_eq!(ev[0].state, TrackState::Removed);
+    assert_eq!((out[0].id, out[0].age_frames), (2, 1));
+    // A frame a little late is simply simultaneous.
+    t.update(9 * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
+    assert_eq!(out[0].id, 2);
+}

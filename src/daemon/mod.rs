@@ -7,8 +7,12 @@
 //! while the camera runs; a camera whose token already exists on the network is not started
 //! ([`crate::transport::owner`]). With `foxglove.listen` configured it serves the live Foxglove
 //! view of every camera, and with `images.publish` it publishes JPEGs of the colour images on
-//! `.../image`, both from a `view` thread per camera ([`view`]). On shutdown it finishes the frame in flight, undeclares everything and
-//! closes the session.
+//! `.../image`, both from a `view` thread per camera ([`view`]). A camera whose source is a live
+//! ROS 2 camera (`type = "ros2"`) or that has `ros2_output` joins the ROS 2 graph as node
+//! `/<robot>/hdf3d_<camera>` (its subscriptions feed the source's inbox; its publisher sends
+//! `vision_msgs/Detection3DArray` beside the protobuf frames), and every camera tracks its
+//! detections (`tracking`) unless told not to. On shutdown it finishes the frame in flight,
+//! undeclares everything and closes the session.
 
 pub mod config;
 pub(crate) mod pipeline;

@@ -257,26 +257,26 @@ impl TrackingConfig {
     }
 
     fn validate(&self, key: &dyn Fn(&str) -> String) -> Result<(), ConfigError> {
-        if !(self.gate_m.is_finite() && self.gate_m > 0.0 && self.gate_m <= 100.0) {
-            return Err(invalid(
-                key("tracking.gate_m"),
-                format!("must be in (0, 100], got {}", Shown(self.gate_m)),
-            ));
-        }
+        check_positive(key("tracking.gate_m"), self.gate_m, 100.0)?;
         if !(1..=100).contains(&self.confirm_hits) {
             return Err(invalid(
                 key("tracking.confirm_hits"),
                 format!("must be in 1..=100, got {}", self.confirm_hits),
             ));
         }
-        let l = self.max_lost_s;
-        if !(l.is_finite() && l > 0.0 && l <= 3600.0) {
-            return Err(invalid(
-                key("tracking.max_lost_s"),
-                format!("must be in (0, 3600], got {}", Shown(l)),
-            ));
-        }
+        check_positive(key("tracking.max_lost_s"), self.max_lost_s, 3600.0)
+    }
+}
+
+/// `value` in `(0, max]`, else an error naming `key`.
+fn check_positive(key: String, value: f64, max: f64) -> Result<(), ConfigError> {
+    if value.is_finite() && value > 0.0 && value <= max {
         Ok(())
+    } else {
+        Err(invalid(
+            key,
+            format!("must be in (0, {max}], got {}", Shown(value)),
+        ))
     }
 }
 
@@ -499,14 +499,11 @@ impl CameraTopics {
         ] {
             TopicName::parse(topic).map_err(|e| invalid(key(name), e.to_string()))?;
         }
-        let t = self.stamp_tolerance_ms;
-        if !(t.is_finite() && t > 0.0 && t <= 1000.0) {
-            return Err(invalid(
-                key("source.stamp_tolerance_ms"),
-                format!("must be in (0, 1000], got {}", Shown(t)),
-            ));
-        }
-        Ok(())
+        check_positive(
+            key("source.stamp_tolerance_ms"),
+            self.stamp_tolerance_ms,
+            1000.0,
+        )
     }
 }
 
@@ -637,24 +634,15 @@ impl DaemonConfig {
                 y.check()
                     .map_err(|(k, reason)| invalid(key(&format!("yolo.{k}")), reason))?;
             }
-            let rate_ok = |r: f64| r.is_finite() && r > 0.0 && r <= 1000.0;
-            let bad_rate = |r: f64| {
-                invalid(
-                    key("source.rate_hz"),
-                    format!("must be in (0, 1000], got {}", Shown(r)),
-                )
-            };
             match &cam.source {
                 SourceConfig::Recorded { rate_hz, .. } => {
-                    if !rate_ok(*rate_hz) {
-                        return Err(bad_rate(*rate_hz));
-                    }
+                    check_positive(key("source.rate_hz"), *rate_hz, 1000.0)?;
                 }
                 SourceConfig::Ros2(topics) => topics.validate(&key)?,
                 SourceConfig::Bag(bag) => {
                     bag.camera_topics().validate(&key)?;
-                    if let Some(r) = bag.rate_hz.filter(|r| !rate_ok(*r)) {
-                        return Err(bad_rate(r));
+                    if let Some(r) = bag.rate_hz {
+                        check_positive(key("source.rate_hz"), r, 1000.0)?;
                     }
                 }
             }

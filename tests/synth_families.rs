@@ -13,7 +13,8 @@
 //! - a `staging` set lists obj_ids 1-19, every one named by its LOCO class, with its standard
 //!   box in `models_info.json`; its ground-truth boxes are those sizes.
 
-use std::collections::BTreeMap;
+mod files_common;
+
 use std::path::Path;
 
 use hdf3d::recording::Dataset;
@@ -100,19 +101,7 @@ fn hex(bytes: &[u8]) -> String {
 
 /// `find . -type f -printf '%P\n' | LC_ALL=C sort | xargs sha256sum | sha256sum` of `dir`.
 fn tree_hash(dir: &Path) -> String {
-    let mut files: BTreeMap<String, Vec<u8>> = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_str().unwrap().to_string();
-                files.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
+    let files = files_common::tree(dir);
     let listing: String = files
         .iter()
         .map(|(name, bytes)| format!("{}  {name}\n", hex(&sha256(bytes))))

@@ -5,8 +5,11 @@
 //! the same seed writes the same bytes. Fixtures are generated here, in a temporary directory
 //! (160 x 120, a few images).
 
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
+mod files_common;
+
+use std::path::Path;
+
+use files_common::tree;
 
 use hdf3d::frame::CameraFrame;
 use hdf3d::recording::model_box::gt_box;
@@ -27,24 +30,6 @@ fn config(out: &Path, sensor: SensorKind, seed: u64) -> SynthConfig {
         height: 120,
         labels: LabelPolicy::ALL,
     }
-}
-
-/// Every file under `dir` with its bytes, by relative path.
-fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut out = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(dir).unwrap().to_path_buf();
-                out.insert(rel, std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    out
 }
 
 #[test]
@@ -195,7 +180,7 @@ fn same_seed_same_bytes_other_seed_other_bytes() {
         assert!(ta.len() > 20);
         assert_eq!(ta.keys().collect::<Vec<_>>(), tb.keys().collect::<Vec<_>>());
         for (k, v) in &ta {
-            assert!(tb[k] == *v, "{} differs between two runs", k.display());
+            assert!(tb[k] == *v, "{} differs between two runs", k);
         }
         assert_ne!(ta, tc);
     }
@@ -291,8 +276,8 @@ fn label_policy_lists_only_what_it_labels() {
     // Same pixels: the policy changes the listing, not the images.
     let (ta, ts) = (tree(all_dir.path()), tree(some_dir.path()));
     for (k, v) in &ta {
-        if k.to_string_lossy().contains("/depth/") || k.to_string_lossy().contains("/rgb/") {
-            assert!(ts[k] == *v, "{} differs", k.display());
+        if k.contains("/depth/") || k.contains("/rgb/") {
+            assert!(ts[k] == *v, "{} differs", k);
         }
     }
 }

@@ -3,7 +3,11 @@
 //! instance of the same set written as BOP, randomised output a pure function of the seed and
 //! different from the plain generator's.
 
+mod files_common;
+
 use std::path::Path;
+
+use files_common::tree;
 
 use hdf3d::recording::Dataset;
 use hdf3d::synth::{
@@ -24,24 +28,6 @@ fn cfg(out: &Path, seed: u64) -> SynthConfig {
     }
 }
 
-fn files(root: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut out = Vec::new();
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                let rel = p.strip_prefix(root).unwrap().display().to_string();
-                out.push((rel, std::fs::read(&p).unwrap()));
-            }
-        }
-    }
-    out.sort();
-    out
-}
-
 #[test]
 fn yolo_export_of_a_randomised_set() {
     let r = Randomisation::broad();
@@ -54,7 +40,7 @@ fn yolo_export_of_a_randomised_set() {
         assert!(summary.instances > 0, "{family:?}: no labels at all");
         let yaml = std::fs::read_to_string(dir.path().join("data.yaml")).unwrap();
         assert!(yaml.contains("  0: forklift\n  1: pallet\n  2: pallet_truck\n  3: small_load_carrier\n  4: stillage\n"));
-        let all = files(dir.path());
+        let all = tree(dir.path());
         let train = all
             .iter()
             .filter(|(n, _)| n.starts_with("images/train/"))
@@ -93,7 +79,7 @@ fn yolo_export_of_a_randomised_set() {
             YoloSplit { val_scenes: 1 },
         )
         .unwrap();
-        assert!(files(again.path()) == all, "{family:?}: not deterministic");
+        assert!(tree(again.path()) == all, "{family:?}: not deterministic");
     }
 }
 
@@ -104,7 +90,7 @@ fn randomised_bop_set_reads_back_with_its_own_cameras_and_differs_from_the_plain
     write_family_dataset(&cfg(plain.path(), 3), Family::Aisle).unwrap();
     let r = Randomisation::broad();
     write_family_dataset_with(&cfg(rand.path(), 3), Family::Aisle, Some(&r)).unwrap();
-    assert!(files(plain.path()) != files(rand.path()));
+    assert!(tree(plain.path()) != tree(rand.path()));
     let ds = Dataset::open(rand.path()).unwrap();
     let mut fx = Vec::new();
     for scene_id in ds.scene_ids("test").unwrap() {

@@ -269,6 +269,28 @@ pub fn decode_pair(
     Ok(())
 }
 
+/// The latest camera info, decoded only when its bytes change (drivers send the same one with
+/// every frame).
+#[derive(Debug, Clone, Default)]
+pub struct InfoCache(Option<(Vec<u8>, CameraInfo)>);
+
+impl InfoCache {
+    /// Takes the latest payload (`None`: none received yet); on a decoding error the previous
+    /// info is kept.
+    pub fn update(&mut self, payload: Option<&[u8]>) -> Result<(), CdrError> {
+        if let Some(bytes) = payload {
+            if self.0.as_ref().is_none_or(|(b, _)| b != bytes) {
+                self.0 = Some((bytes.to_vec(), CameraInfo::decode(bytes)?));
+            }
+        }
+        Ok(())
+    }
+
+    pub fn get(&self) -> Option<&CameraInfo> {
+        self.0.as_ref().map(|(_, i)| i)
+    }
+}
+
 /// Colour and depth payloads waiting to be paired by stamp, at most `capacity` of each (the
 /// oldest goes first), and the latest camera info.
 #[derive(Debug)]

@@ -19,8 +19,7 @@ use mcap::sans_io::linear_reader::{LinearReadEvent, LinearReader, LinearReaderOp
 use super::ros2::{Topics, INBOX_CAPACITY};
 use super::{interval_from_rate, FrameSource, SourceError};
 use crate::frame::CameraFrame;
-use crate::ros2::frames::{decode_pair, Pairer, Stream};
-use crate::ros2::msgs::CameraInfo;
+use crate::ros2::frames::{decode_pair, InfoCache, Pairer, Stream};
 use crate::ros2::{CAMERA_INFO, IMAGE};
 
 /// The largest record (or decompressed chunk) read, bytes.
@@ -157,7 +156,7 @@ pub struct BagSource {
     file: usize,
     reader: Reader,
     pairer: Pairer,
-    info: Option<(Vec<u8>, CameraInfo)>,
+    info: InfoCache,
     seq: u64,
     frames_this_pass: u64,
     topics_seen: BTreeSet<String>,
@@ -186,7 +185,7 @@ impl BagSource {
             reader,
             pairer: Pairer::new(INBOX_CAPACITY, tolerance_ns),
             options,
-            info: None,
+            info: InfoCache::default(),
             seq: 0,
             frames_this_pass: 0,
             topics_seen: BTreeSet::new(),
@@ -267,18 +266,10 @@ impl FrameSource for BagSource {
                 None
             };
             if let Some((colour, depth)) = pair {
-                if let Some(bytes) = self.pairer.info() {
-                    if self.info.as_ref().is_none_or(|(b, _)| b != bytes) {
-                        let decoded = CameraInfo::decode(bytes).map_err(|e| {
-                            SourceError::Ros2(format!(
-                                "camera info on {}: {e}",
-                                self.options.topics.info
-                            ))
-                        })?;
-                        self.info = Some((bytes.to_vec(), decoded));
-                    }
-                }
-                decode_pair(&colour, &depth, self.info.as_ref().map(|(_, i)| i), frame)
+                self.info.update(self.pairer.info()).map_err(|e| {
+                    SourceError::Ros2(format!("camera info on {}: {e}", self.options.topics.info))
+                })?;
+                decode_pair(&colour, &depth, self.info.get(), frame)
                     .map_err(|e| SourceError::Ros2(e.to_string()))?;
                 self.pace(frame.capture_time_ns);
                 frame.seq = self.seq;

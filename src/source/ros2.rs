@@ -9,8 +9,7 @@ use std::time::{Duration, Instant};
 
 use super::{FrameSource, SourceError};
 use crate::frame::CameraFrame;
-use crate::ros2::frames::{decode_pair, Pairer, Stream};
-use crate::ros2::msgs::CameraInfo;
+use crate::ros2::frames::{decode_pair, InfoCache, Pairer, Stream};
 
 /// Payloads held per image topic while waiting for their partner.
 pub const INBOX_CAPACITY: usize = 4;
@@ -74,7 +73,7 @@ pub struct LiveSource {
     inbox: Arc<Inbox>,
     topics: Topics,
     describe: String,
-    info: Option<(Vec<u8>, CameraInfo)>,
+    info: InfoCache,
     seq: u64,
     last_frame: Instant,
     dropped: u64,
@@ -86,7 +85,7 @@ impl LiveSource {
             inbox,
             topics,
             describe,
-            info: None,
+            info: InfoCache::default(),
             seq: 0,
             last_frame: Instant::now(),
             dropped: 0,
@@ -144,7 +143,8 @@ impl FrameSource for LiveSource {
                 None
             };
             if let Some((c, d)) = pair {
-                let info = state.pairer.info().map(<[u8]>::to_vec);
+                // Decoded here only when the camera info's bytes change.
+                let info = self.info.update(state.pairer.info());
                 break (c, d, info);
             }
             let now = Instant::now();
@@ -161,16 +161,8 @@ impl FrameSource for LiveSource {
         };
         self.dropped = state.pairer.dropped;
         drop(state);
-        // Camera info changes rarely: decode it only when its bytes change.
-        if let Some(bytes) = info {
-            if self.info.as_ref().is_none_or(|(b, _)| *b != bytes) {
-                let decoded = CameraInfo::decode(&bytes).map_err(|e| {
-                    SourceError::Ros2(format!("camera info on {}: {e}", self.topics.info))
-                })?;
-                self.info = Some((bytes, decoded));
-            }
-        }
-        decode_pair(&colour, &depth, self.info.as_ref().map(|(_, i)| i), frame).map_err(|e| {
+        info.map_err(|e| SourceError::Ros2(format!("camera info on {}: {e}", self.topics.info)))?;
+        decode_pair(&colour, &depth, self.info.get(), frame).map_err(|e| {
             SourceError::Ros2(format!(
                 "{e} ({} + {} + {})",
                 self.topics.colour, self.topics.depth, self.topics.info

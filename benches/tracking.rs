@@ -28,6 +28,13 @@ fn scene(k: u64, n: usize, skip_every: usize, classes: usize) -> Vec<Measurement
                 camera_m: [0.0; 3],
                 yaw_rad: 0.1 * lane,
                 size_m: [1.2, 0.8, 0.15],
+                // Boxes side by side, drifting with the object (the image-overlap cue's work).
+                box_px: Some([
+                    40.0 * lane + 10.0 * speed * t,
+                    100.0,
+                    40.0 * lane + 10.0 * speed * t + 36.0,
+                    160.0,
+                ]),
             }
         })
         .collect()

@@ -250,6 +250,8 @@ pub fn write_recording(root: &Path) {
                     obj_id: if b.class_name == "pallet" { 1 } else { 2 },
                     cam_r_m2c: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
                     cam_t_m2c_mm: [0.0, 0.0, 2000.0],
+                    inst_id: None,
+                    vel_w_mps: None,
                 },
                 info: GtInfo {
                     bbox_obj: xywh,
@@ -275,6 +277,7 @@ pub fn write_recording(root: &Path) {
                         depth_scale: 0.1,
                         cam_r_w2c: None,
                         cam_t_w2c_mm: None,
+                        time_s: None,
                     },
                     instances: Some(&instances),
                 },

@@ -61,6 +61,8 @@ fn write_dataset(root: &Path) {
                     obj_id,
                     cam_r_m2c: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
                     cam_t_m2c_mm: [0.0, 0.0, f64::from(depth)],
+                    inst_id: None,
+                    vel_w_mps: None,
                 },
                 info: GtInfo {
                     bbox_obj: bbox,
@@ -94,6 +96,7 @@ fn write_dataset(root: &Path) {
         depth_scale: 1.0,
         cam_r_w2c: None,
         cam_t_w2c_mm: None,
+        time_s: None,
     };
     scene
         .write_frame(
@@ -151,6 +154,7 @@ fn detector_boxes_masks_and_ap() {
         &config(),
         Some(&mut det as &mut dyn Detector),
         RoiSource::Box,
+        |_, _| Ok(()),
     )
     .unwrap();
     assert_eq!(stats.instances, 3);
@@ -186,6 +190,7 @@ fn detector_boxes_masks_and_ap() {
         &config(),
         Some(&mut det as &mut dyn Detector),
         RoiSource::Mask,
+        |_, _| Ok(()),
     )
     .unwrap();
     let m = r.mask_ap50.as_ref().unwrap();
@@ -198,7 +203,7 @@ fn detector_boxes_masks_and_ap() {
     assert_eq!(f.per_class["pallet"].empty_masks, 1);
 
     // Oracle segmenter: ground-truth boxes narrowed by the ground-truth masks.
-    let (r, _) = evaluate_detected(&ds, &config(), None, RoiSource::GroundTruthMask).unwrap();
+    let (r, _) = evaluate_detected(&ds, &config(), None, RoiSource::GroundTruthMask, |_, _| Ok(())).unwrap();
     assert!(r.box_ap50.is_none() && r.mask_ap50.is_none());
     assert_eq!(r.filter.overall.mean_iou, 1.0);
     assert_eq!(r.filter.overall.entries, 3);

@@ -109,6 +109,57 @@ fn tree_hash(dir: &Path) -> String {
     hex(&sha256(listing.as_bytes()))
 }
 
+/// `text` (serde_json's pretty printing) without our tracking extension fields (`inst_id`,
+/// `vel_w_mps`, `time_s`, each the last fields of their object): the bytes from before they
+/// existed.
+fn without_extensions(text: &str) -> String {
+    let mut kept: Vec<&str> = Vec::new();
+    let mut lines = text.split('\n');
+    let mut dropped = false;
+    while let Some(line) = lines.next() {
+        let t = line.trim_start();
+        if t.starts_with("\"inst_id\":") || t.starts_with("\"time_s\":") {
+            dropped = true;
+            continue;
+        }
+        if t.starts_with("\"vel_w_mps\":") {
+            for inner in lines.by_ref() {
+                if inner.trim_start().starts_with(']') {
+                    break;
+                }
+            }
+            dropped = true;
+            continue;
+        }
+        if dropped {
+            // The field before the dropped ones is now the object's last: no comma.
+            if let Some(last) = kept.last_mut() {
+                *last = last.strip_suffix(',').unwrap_or(last);
+            }
+            dropped = false;
+        }
+        kept.push(line);
+    }
+    kept.join("\n")
+}
+
+/// [`tree_hash`] of `dir` with its JSON files [`without_extensions`].
+fn tree_hash_without_extensions(dir: &Path) -> String {
+    let files = files_common::tree(dir);
+    let listing: String = files
+        .iter()
+        .map(|(name, bytes)| {
+            let bytes = if name.ends_with(".json") {
+                without_extensions(std::str::from_utf8(bytes).unwrap()).into_bytes()
+            } else {
+                bytes.clone()
+            };
+            format!("{}  {name}\n", hex(&sha256(&bytes)))
+        })
+        .collect();
+    hex(&sha256(listing.as_bytes()))
+}
+
 fn tiny(out: &Path, sensor: SensorKind) -> SynthConfig {
     SynthConfig {
         out: out.to_path_buf(),
@@ -119,6 +170,7 @@ fn tiny(out: &Path, sensor: SensorKind) -> SynthConfig {
         width: 64,
         height: 48,
         labels: LabelPolicy::default_for(64, 48),
+        motion: Default::default(),
     }
 }
 
@@ -155,10 +207,15 @@ fn aisle_output_is_byte_identical_to_before_families() {
         let cfg = tiny(tmp.path(), sensor);
         // `write_dataset` is the aisle family; both entry points write the same bytes.
         hdf3d::synth::write_dataset(&cfg).unwrap();
-        assert_eq!(tree_hash(tmp.path()), want, "{sensor:?}");
+        // Images, masks and BOP's own fields as before the tracking fields were added.
+        assert_eq!(
+            tree_hash_without_extensions(tmp.path()),
+            want,
+            "{sensor:?}"
+        );
         let tmp2 = tempfile::tempdir().unwrap();
         write_family_dataset(&tiny(tmp2.path(), sensor), Family::Aisle).unwrap();
-        assert_eq!(tree_hash(tmp2.path()), want, "{sensor:?}");
+        assert_eq!(tree_hash(tmp2.path()), tree_hash(tmp.path()), "{sensor:?}");
     }
 }
 
@@ -174,6 +231,7 @@ fn staging_sets_name_every_size_by_its_class_and_state_its_box() {
         width: 160,
         height: 120,
         labels: LabelPolicy::default_for(160, 120),
+        motion: Default::default(),
     };
     let summary = write_family_dataset(&cfg, Family::Staging).unwrap();
     assert_eq!(summary.images, 6);

@@ -29,6 +29,7 @@ fn config(out: &Path, sensor: SensorKind, seed: u64) -> SynthConfig {
         width: 160,
         height: 120,
         labels: LabelPolicy::ALL,
+        motion: Default::default(),
     }
 }
 

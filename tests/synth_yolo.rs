@@ -25,6 +25,7 @@ fn cfg(out: &Path, seed: u64) -> SynthConfig {
         width: 160,
         height: 120,
         labels: LabelPolicy::default_for(160, 120),
+        motion: Default::default(),
     }
 }
 

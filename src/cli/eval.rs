@@ -9,7 +9,7 @@
 //!            [--pose paper|oriented|amodal] [--json OUT.json] [--dump-masks DIR]
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
 //!            [--per-instance OUT.csv] [--max-depth M] [--height-window CLASS=METRES,...]
-//!            [--min-score S] [--min-points N] [--timing]
+//!            [--min-score S] [--min-points N] [--timing] [--tracks [--fps F]]
 //! ```
 //!
 //! Every option fills the daemon's own `Settings` (`perception::Settings`), and the
@@ -34,6 +34,10 @@
 //! `cam_t_w2c` (world Z = 0), or a RANSAC fit per frame. With `--pose amodal` the same plane gives
 //! up.
 //!
+//! `--tracks` runs the daemon's tracker on each scene's 3D detections and adds a `tracks` object
+//! (MOTA, IDF1, id switches per 100 ground-truth track-frames, velocity error; overall and
+//! `per_class`) to the JSON and a table to the output (`eval::tracks`).
+//!
 //! `--boxes model` runs the detector and adds box and mask AP@50 (`eval::detected`); `--roi mask`
 //! runs the filter on the segment model's mask inside the box, and with `--boxes gt` on the
 //! ground-truth visible mask (the oracle segmenter).
@@ -44,6 +48,7 @@ use anyhow::Context;
 
 use std::collections::BTreeMap;
 
+use crate::eval::tracks::{TrackEval, TracksReport};
 use crate::eval::{self, report, EvalConfig, Selection, Timing};
 use crate::geometry::floor::RansacParams;
 use crate::geometry::PoseMode;
@@ -184,6 +189,15 @@ pub struct Args {
     /// Add the perception core's timing to the output and the JSON (`timing`).
     #[arg(long)]
     pub timing: bool,
+    /// Track each scene's detections with the daemon's tracker (its default parameters) and
+    /// score the tracks: MOTA, IDF1, id switches per 100 ground-truth track-frames and velocity
+    /// error, overall and per class (`tracks` in the JSON). Needs `inst_id` in scene_gt.json
+    /// and the images' times (`time_s`, or --fps); `vel_w_mps` for the velocity error.
+    #[arg(long)]
+    pub tracks: bool,
+    /// With --tracks: the frame rate of a recording without `time_s` (image id / fps).
+    #[arg(long, requires = "tracks")]
+    pub fps: Option<f64>,
     #[command(flatten)]
     pub model_options: crate::cli::detect::ModelOptions,
 }
@@ -250,14 +264,21 @@ pub fn eval_settings(pose: PoseArg) -> Settings {
     }
 }
 
-/// The report's JSON with the `timing` object beside `overall` and `per_class` when asked.
-fn with_timing(
+/// The report's JSON with the `timing` and `tracks` objects beside `overall` and `per_class`
+/// when asked.
+fn with_extras(
     report: &impl serde::Serialize,
     timing: Option<&Timing>,
+    tracks: Option<&TracksReport>,
 ) -> anyhow::Result<serde_json::Value> {
     let mut v = serde_json::to_value(report)?;
-    if let (Some(t), Some(obj)) = (timing, v.as_object_mut()) {
-        obj.insert("timing".into(), serde_json::to_value(t)?);
+    if let Some(obj) = v.as_object_mut() {
+        if let Some(t) = timing {
+            obj.insert("timing".into(), serde_json::to_value(t)?);
+        }
+        if let Some(t) = tracks {
+            obj.insert("tracks".into(), serde_json::to_value(t)?);
+        }
     }
     Ok(v)
 }
@@ -354,14 +375,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
              count as false detections)"
         );
     }
+    if let Some(fps) = args.fps {
+        if !(fps.is_finite() && fps > 0.0 && fps <= 10_000.0) {
+            anyhow::bail!("--fps {fps}: must be in (0, 10000]");
+        }
+    }
+    let tracks = args.tracks.then(|| {
+        let tracker = crate::daemon::config::TrackingConfig::default()
+            .tracker()
+            .unwrap_or_default();
+        TrackEval::new(tracker, args.fps)
+    });
     if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
-        return run_detected(&args, &dataset, &config);
+        return run_detected(&args, &dataset, &config, tracks);
     }
     let mut rows = match &args.per_instance {
         Some(path) => Some(PerInstanceCsv::create(path)?),
         None => None,
     };
-    let (report, stats, timing) = eval::evaluate(&dataset, &config, |gf, results| {
+    let mut tracks = tracks;
+    let class_names = eval::gt_class_table(&dataset);
+    let (report, stats, timing) = eval::evaluate(&dataset, &config, |gf, results, dets| {
+        if let Some(t) = tracks.as_mut() {
+            t.frame(gf, dets, &class_names)?;
+        }
         if let Some(rows) = rows.as_mut() {
             rows.write_frame(gf, results)
                 .map_err(|e| eval::EvalError::Output {
@@ -407,8 +444,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(t) = &timing {
         print_timing(t);
     }
+    let tracks = tracks.map(TrackEval::finish);
+    if let Some(t) = &tracks {
+        print!("{}", report::tracks_table(t));
+    }
     if let Some(path) = &args.json {
-        write_json(path, &with_timing(&report, timing.as_ref())?)?;
+        write_json(
+            path,
+            &with_extras(&report, timing.as_ref(), tracks.as_ref())?,
+        )?;
     }
     Ok(())
 }
@@ -484,7 +528,12 @@ impl PerInstanceCsv {
 }
 
 /// `--boxes model`, or `--boxes gt --roi mask` (oracle segmenter).
-fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::Result<()> {
+fn run_detected(
+    args: &Args,
+    dataset: &Dataset,
+    config: &EvalConfig,
+    mut tracks: Option<TrackEval>,
+) -> anyhow::Result<()> {
     use crate::detector::yolo::YoloDetector;
     use crate::eval::detected::{evaluate_detected, RoiSource};
     if config.dump_masks.is_some() || args.per_instance.is_some() {
@@ -507,10 +556,17 @@ fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::
         (BoxSource::Model, RoiArg::Box) => RoiSource::Box,
         (BoxSource::Model, RoiArg::Mask) => RoiSource::Mask,
     };
+    let class_names = match &detector {
+        Some(d) => crate::detector::Detector::class_names(d).to_vec(),
+        None => eval::gt_class_table(dataset),
+    };
     let det = detector
         .as_mut()
         .map(|d| d as &mut dyn crate::detector::Detector);
-    let (report, stats) = evaluate_detected(dataset, config, det, roi)?;
+    let (report, stats) = evaluate_detected(dataset, config, det, roi, |gf, dets| match &mut tracks {
+        Some(t) => t.frame(gf, dets, &class_names),
+        None => Ok(()),
+    })?;
     println!(
         "{} scenes, {} frames, {} instances, regions {:?}: {} detections, {} matched no instance, \
          {} instances missed",
@@ -546,8 +602,15 @@ fn run_detected(args: &Args, dataset: &Dataset, config: &EvalConfig) -> anyhow::
     if let Some(t) = &timing {
         print_timing(t);
     }
+    let tracks = tracks.map(TrackEval::finish);
+    if let Some(t) = &tracks {
+        print!("{}", report::tracks_table(t));
+    }
     if let Some(path) = &args.json {
-        write_json(path, &with_timing(&report, timing.as_ref())?)?;
+        write_json(
+            path,
+            &with_extras(&report, timing.as_ref(), tracks.as_ref())?,
+        )?;
     }
     Ok(())
 }

@@ -7,6 +7,7 @@ use anyhow::Context;
 
 use crate::synth::dataset::DEFAULT_MIN_VISIB_FRACT;
 use crate::synth::{
+    Motion,
     write_family_dataset_with, write_yolo_dataset, Family, LabelPolicy, Randomisation, SensorKind,
     SynthConfig, YoloSplit,
 };
@@ -101,6 +102,16 @@ pub struct Args {
     /// With --yolo: the last this many scenes go to the val split.
     #[arg(long = "val-scenes", default_value_t = 0)]
     pub val_scenes: u32,
+    /// Forklifts and pallet trucks driving through each scene at constant velocity (up to this
+    /// many: placements that would pass through something or out of view are left out), for
+    /// tracking ground truth (`vel_w_mps` in scene_gt.json). 0: every object stands, and the
+    /// images are the same as before movers existed.
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u32).range(0..=16))]
+    pub movers: u32,
+    /// The robot's speed along its path, m/s: sets each image's `time_s` in scene_camera.json
+    /// (the images are evenly spaced along the path).
+    #[arg(long = "robot-speed", default_value_t = crate::synth::motion::DEFAULT_ROBOT_SPEED_MPS)]
+    pub robot_speed: f64,
 }
 
 /// Runs `hdf3d synth`.
@@ -118,6 +129,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 LabelPolicy::default_for(args.width as usize, args.height as usize).min_visib_px,
             ),
             min_visib_fract: args.min_visib_fract,
+        },
+        motion: Motion {
+            movers: args.movers,
+            robot_speed_mps: args.robot_speed,
         },
     };
     let started = std::time::Instant::now();

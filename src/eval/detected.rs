@@ -23,9 +23,10 @@ use serde::Serialize;
 
 use super::ap::{greedy_match, ApAccumulator};
 use super::{
-    for_each_gt_frame, ClassAccumulators, EvalConfig, EvalError, EvalReport, InstanceResult,
-    Scorer, Timing, WalkStats,
+    for_each_gt_frame, ClassAccumulators, EvalConfig, EvalError, EvalReport, GtFrame,
+    InstanceResult, Scorer, Timing, WalkStats,
 };
+use crate::detections::Detection3D;
 use crate::detector::{Detection2D, Detector};
 use crate::image::PixelBox;
 use crate::recording::Dataset;
@@ -136,12 +137,14 @@ pub fn mask_iou(det: &Detection2D, gt_mask: &[u8], gt_pixels: u64, width: usize)
 
 /// Evaluates the filter on `detector`'s regions (`roi` = [`RoiSource::Box`] or
 /// [`RoiSource::Mask`]), or with `detector = None` and [`RoiSource::GroundTruthMask`] on the
-/// ground-truth masks.
+/// ground-truth masks. `on_frame` sees every frame and the 3D detections the daemon would
+/// publish (for extra metrics); pass `|_, _| Ok(())` when none are needed.
 pub fn evaluate_detected(
     dataset: &Dataset,
     config: &EvalConfig,
     mut detector: Option<&mut dyn Detector>,
     roi: RoiSource,
+    mut on_frame: impl FnMut(&GtFrame<'_>, &mut [Detection3D]) -> Result<(), EvalError>,
 ) -> Result<(DetectedReport, WalkStats), EvalError> {
     if (roi == RoiSource::GroundTruthMask) != detector.is_none() {
         return Err(EvalError::Detector(
@@ -185,11 +188,11 @@ pub fn evaluate_detected(
                 }
             }
             scorer.gt_detections(gf, &compiled, Some(&crops[..gf.instances.len()]))?;
-            scorer.run(gf, &compiled, Some, None, |i, r| results[i] = r)?;
+            let dets = scorer.run(gf, &compiled, Some, None, |i, r| results[i] = r)?;
             for (entry, r) in gf.instances.iter().zip(&results) {
                 acc.add(entry.class_name, r);
             }
-            return Ok(());
+            return on_frame(gf, dets);
         };
         let dets = scorer.detections_mut();
         det.detect(gf.frame, dets)
@@ -226,7 +229,7 @@ pub fn evaluate_detected(
                 d.mask = None;
             }
         }
-        scorer.run(
+        let dets = scorer.run(
             gf,
             &compiled,
             |d| instance_of[d],
@@ -237,6 +240,7 @@ pub fn evaluate_detected(
                 }
             },
         )?;
+        on_frame(gf, dets)?;
         let scored: Vec<bool> = {
             let mut s = vec![false; gf.instances.len()];
             for i in instance_of.iter().flatten() {

@@ -207,6 +207,8 @@ mod tests {
                 obj_id: 1,
                 cam_r_m2c: [c, 0.0, -s, 0.0, 1.0, 0.0, s, 0.0, c],
                 cam_t_m2c_mm: [0.0, 0.0, 3000.0],
+                inst_id: None,
+                vel_w_mps: None,
             },
         );
         let g = UprightBox::from_gt(&gt, &CAM);

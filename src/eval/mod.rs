@@ -58,6 +58,7 @@ use crate::recording::{bop_id, Dataset, RecordingError};
 
 pub(crate) mod ap;
 pub mod detected;
+pub mod tracks;
 pub(crate) mod iou3d;
 pub(crate) mod metrics;
 pub(crate) mod report;
@@ -119,6 +120,17 @@ pub enum EvalError {
     DumpMask { path: PathBuf, reason: String },
     #[error("{}: cannot write: {reason}", path.display())]
     Output { path: PathBuf, reason: String },
+    #[error(
+        "scene {scene_id} image {im_id}: no time_s in scene_camera.json, and tracking needs \
+         the images' times (give --fps for a recording taken at a fixed rate)"
+    )]
+    NoFrameTimes { scene_id: u32, im_id: u32 },
+    #[error(
+        "scene {scene_id} image {im_id}: a ground-truth instance has no inst_id in \
+         scene_gt.json, and tracking evaluation needs scene-stable instance ids (hdf3d synth \
+         writes them)"
+    )]
+    NoInstanceIds { scene_id: u32, im_id: u32 },
 }
 
 /// Which frames, and which instances in them, to evaluate.
@@ -170,6 +182,10 @@ pub struct GtEntry<'a> {
     pub box3d: Option<GtBox3D>,
     /// The model's X axis in the camera frame (the ground-truth yaw's direction).
     pub x_axis: [f64; 3],
+    /// The scene-stable instance id (`inst_id`), when the recording has it.
+    pub inst_id: Option<u32>,
+    /// The instance's world-frame velocity, m/s (`vel_w_mps`), when the recording has it.
+    pub vel_w_mps: Option<[f64; 3]>,
 }
 
 /// One frame with its evaluable ground truth.
@@ -179,6 +195,8 @@ pub struct GtFrame<'a> {
     pub im_id: u32,
     pub frame: &'a CameraFrame,
     pub intrinsics: Intrinsics,
+    /// When the image was taken, seconds from the scene's start (`time_s`), when known.
+    pub time_s: Option<f64>,
     /// Instances with `px_count_visib > 0` and a non-empty visible box, in `GTIDX` order.
     pub instances: &'a [GtEntry<'a>],
 }
@@ -315,6 +333,8 @@ pub fn for_each_gt_frame(
                         let r = &inst.pose.cam_r_m2c;
                         [r[0], r[3], r[6]]
                     },
+                    inst_id: inst.pose.inst_id,
+                    vel_w_mps: inst.pose.vel_w_mps,
                 });
             }
             stats.frames += 1;
@@ -324,6 +344,7 @@ pub fn for_each_gt_frame(
                 im_id,
                 frame: &frame,
                 intrinsics,
+                time_s: scene.camera(im_id).and_then(|c| c.time_s),
                 instances: &entries,
             })?;
         }
@@ -531,7 +552,7 @@ impl Scorer {
         target: impl Fn(usize) -> Option<usize>,
         dump: Option<&Path>,
         mut on_box: impl FnMut(usize, InstanceResult),
-    ) -> Result<&[Detection3D], EvalError> {
+    ) -> Result<&mut [Detection3D], EvalError> {
         let width = gf.frame.depth.width;
         let floor_frame = gf
             .frame
@@ -570,18 +591,18 @@ impl Scorer {
         if let Some(e) = dump_err {
             return Err(e);
         }
-        Ok(&self.out)
+        Ok(&mut self.out)
     }
 
     /// Scores every instance of `gf` on its ground-truth box (the `ground_truth` detector),
-    /// in `GTIDX` order, into `results`.
+    /// in `GTIDX` order, into `results`. Returns the frame's 3D detections.
     pub fn score_gt_boxes(
         &mut self,
         gf: &GtFrame<'_>,
         config: &Compiled,
         dump: Option<&Path>,
         results: &mut Vec<InstanceResult>,
-    ) -> Result<(), EvalError> {
+    ) -> Result<&mut [Detection3D], EvalError> {
         self.gt_detections(gf, config, None)?;
         results.clear();
         results.extend(
@@ -589,8 +610,7 @@ impl Scorer {
                 .iter()
                 .map(|e| InstanceResult::missed(e.gt_idx)),
         );
-        self.run(gf, config, Some, dump, |i, r| results[i] = r)?;
-        Ok(())
+        self.run(gf, config, Some, dump, |i, r| results[i] = r)
     }
 }
 
@@ -660,12 +680,17 @@ impl ClassAccumulators {
     }
 }
 
-/// Runs the evaluation on ground-truth boxes. `on_frame` sees every frame and its results (for
-/// extra metrics); pass `|_, _| Ok(())` when none are needed.
+/// Runs the evaluation on ground-truth boxes. `on_frame` sees every frame, its instances'
+/// results (in `GTIDX` order) and the 3D detections the daemon would publish (for extra
+/// metrics); pass `|_, _, _| Ok(())` when none are needed.
 pub fn evaluate(
     dataset: &Dataset,
     config: &EvalConfig,
-    mut on_frame: impl FnMut(&GtFrame<'_>, &[InstanceResult]) -> Result<(), EvalError>,
+    mut on_frame: impl FnMut(
+        &GtFrame<'_>,
+        &[InstanceResult],
+        &mut [Detection3D],
+    ) -> Result<(), EvalError>,
 ) -> Result<(EvalReport, WalkStats, Timing), EvalError> {
     let compiled = config.compile(&gt_class_table(dataset))?;
     let floor_mode = config.settings.floor.mode;
@@ -679,7 +704,8 @@ pub fn evaluate(
                 im_id: gf.im_id,
             });
         }
-        scorer.score_gt_boxes(gf, &compiled, config.dump_masks.as_deref(), &mut results)?;
+        let dets =
+            scorer.score_gt_boxes(gf, &compiled, config.dump_masks.as_deref(), &mut results)?;
         for (entry, r) in gf.instances.iter().zip(&results) {
             tracing::trace!(
                 scene = gf.scene_id,
@@ -690,7 +716,7 @@ pub fn evaluate(
             );
             acc.add(entry.class_name, r);
         }
-        on_frame(gf, &results)
+        on_frame(gf, &results, dets)
     })?;
     stats.frames_without_floor = scorer.frames_without_floor;
     if stats.instances == 0 {

@@ -1,9 +1,11 @@
-//! The printed tables (like the paper's Tables 2 and 3) and the JSON reports.
+//! The printed tables (like the paper's Tables 2 and 3, and the tracking table) and the JSON
+//! reports.
 
 use std::fmt::Write;
 
 use super::metrics::ClassMetrics;
 use super::sweep::SweepReport;
+use super::tracks::{TrackMetrics, TracksReport};
 use super::EvalReport;
 
 fn opt(v: Option<f64>, decimals: usize) -> String {
@@ -83,5 +85,35 @@ pub fn sweep_table(report: &SweepReport) -> String {
             opt(m.dist_error_m, 3),
         );
     }
+    out
+}
+
+fn tracks_row(out: &mut String, name: &str, m: &TrackMetrics) {
+    let _ = writeln!(
+        out,
+        "{:<20} {:>6} {:>8} {:>6} {:>6} {:>9} {:>11} {:>13}",
+        name,
+        m.gt_tracks,
+        m.gt_track_frames,
+        opt(m.mota, 3),
+        opt(m.idf1, 3),
+        opt(m.id_switches_per_100, 2),
+        opt(m.velocity_error_moving_mps, 3),
+        opt(m.velocity_error_standing_mps, 3),
+    );
+}
+
+/// The tracking table (`eval --tracks`), per class with an Overall row.
+pub fn tracks_table(report: &TracksReport) -> String {
+    let mut out = String::from("Tracks:\n");
+    let _ = writeln!(
+        out,
+        "{:<20} {:>6} {:>8} {:>6} {:>6} {:>9} {:>11} {:>13}",
+        "Class", "Tracks", "Frames", "MOTA", "IDF1", "IDsw/100", "v err mov.", "v err stand."
+    );
+    for (name, m) in &report.per_class {
+        tracks_row(&mut out, name, m);
+    }
+    tracks_row(&mut out, "Overall", &report.overall);
     out
 }

@@ -146,6 +146,9 @@ pub struct SceneCamera {
     pub cam_r_w2c: Option<[f64; 9]>,
     /// World-to-camera translation, mm, when given.
     pub cam_t_w2c_mm: Option<[f64; 3]>,
+    /// When the image was taken, seconds from the scene's start (`time_s`, our extension field:
+    /// `hdf3d synth` writes it; tracking evaluation needs it).
+    pub time_s: Option<f64>,
 }
 
 impl SceneCamera {
@@ -164,6 +167,12 @@ pub struct GtPose {
     pub cam_r_m2c: [f64; 9],
     /// Translation, mm (`cam_t_m2c`).
     pub cam_t_m2c_mm: [f64; 3],
+    /// The instance's id, stable across the scene's images (`inst_id`, our extension field:
+    /// `hdf3d synth` writes it; tracking evaluation needs it).
+    pub inst_id: Option<u32>,
+    /// The instance's velocity in the world frame, m/s (`vel_w_mps`, our extension field; `[0,
+    /// 0, 0]` for a standing object).
+    pub vel_w_mps: Option<[f64; 3]>,
 }
 
 impl GtPose {
@@ -714,6 +723,11 @@ fn read_models_info(path: &Path) -> Result<BTreeMap<u32, ModelInfo>, RecordingEr
     })
 }
 
+/// The latest `time_s` accepted: about 31 years of one scene.
+const MAX_TIME_S: f64 = 1e9;
+/// The fastest ground-truth velocity component accepted, m/s.
+const MAX_SPEED_MPS: f64 = 100.0;
+
 fn read_scene_camera(
     path: &Path,
     defaults: Option<&DatasetCamera>,
@@ -746,6 +760,17 @@ fn read_scene_camera(
             };
             let cam_r_w2c = m.key_opt("cam_R_w2c", |g| g.f64_array::<9>())?;
             let cam_t_w2c_mm = m.key_opt("cam_t_w2c", |g| g.f64_array::<3>())?;
+            let time_s = m.key_opt("time_s", |g| {
+                let t = g.f64()?;
+                if (0.0..=MAX_TIME_S).contains(&t) {
+                    Ok(t)
+                } else {
+                    Err(g.error(format!(
+                        "time must be in [0, {MAX_TIME_S}] seconds, got {}",
+                        Shown(t)
+                    )))
+                }
+            })?;
             out.insert(
                 im_id,
                 SceneCamera {
@@ -753,6 +778,7 @@ fn read_scene_camera(
                     depth_scale,
                     cam_r_w2c,
                     cam_t_w2c_mm,
+                    time_s,
                 },
             );
             Ok(())
@@ -801,10 +827,22 @@ fn read_scene_gt(
                 })
             }
         })?;
+        let vel_w_mps = g.key_opt("vel_w_mps", |h| {
+            let v = h.f64_array::<3>()?;
+            if v.iter().all(|c| c.abs() <= MAX_SPEED_MPS) {
+                Ok(v)
+            } else {
+                Err(h.error(format!(
+                    "velocity components must be within +-{MAX_SPEED_MPS} m/s, got {v:?}"
+                )))
+            }
+        })?;
         Ok(GtPose {
             obj_id,
             cam_r_m2c: g.key("cam_R_m2c", |h| h.f64_array::<9>())?,
             cam_t_m2c_mm: g.key("cam_t_m2c", |h| h.f64_array::<3>())?,
+            inst_id: g.key_opt("inst_id", |h| h.u32())?,
+            vel_w_mps,
         })
     })
 }

@@ -88,6 +88,8 @@ mod tests {
             obj_id: 1,
             cam_r_m2c: [0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0],
             cam_t_m2c_mm: [100.0, 0.0, 3000.0],
+            inst_id: None,
+            vel_w_mps: None,
         };
         let b = gt_box(&model, &pose);
         for a in 0..3 {
@@ -111,6 +113,8 @@ mod tests {
             obj_id: 1,
             cam_r_m2c: [0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0],
             cam_t_m2c_mm: [0.0; 3],
+            inst_id: None,
+            vel_w_mps: None,
         };
         assert_eq!(gt_yaw_rad(&pose), None);
     }

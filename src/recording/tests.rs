@@ -23,6 +23,7 @@ fn camera(depth_scale: f64) -> SceneCamera {
         depth_scale,
         cam_r_w2c: Some([1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]),
         cam_t_w2c_mm: Some([0.0, -1200.0, 0.0]),
+        time_s: None,
     }
 }
 
@@ -65,6 +66,8 @@ fn pose(obj_id: u32, z_mm: f64) -> GtPose {
         obj_id,
         cam_r_m2c: [0.0, 0.0, 1.0, 0.0, 1.0, 0.0, -1.0, 0.0, 0.0],
         cam_t_m2c_mm: [10.0, 20.0, z_mm],
+        inst_id: None,
+        vel_w_mps: None,
     }
 }
 

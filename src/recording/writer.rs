@@ -9,7 +9,7 @@
 //! let rgb = RgbImage { width: 2, height: 1, rgb: vec![0; 6] };
 //! let depth_raw = vec![1500u16, 0];
 //! let intrinsics = Intrinsics { fx: 500.0, fy: 500.0, cx: 1.0, cy: 0.5 };
-//! let camera = SceneCamera { intrinsics, depth_scale: 1.0, cam_r_w2c: None, cam_t_w2c_mm: None };
+//! let camera = SceneCamera { intrinsics, depth_scale: 1.0, cam_r_w2c: None, cam_t_w2c_mm: None, time_s: None };
 //! let classes = BTreeMap::from([(1, "pallet".to_string())]);
 //! let writer = DatasetWriter::create("out/demo", &classes, None, None)?;
 //! let mut scene = writer.scene("test", 1)?;
@@ -153,6 +153,8 @@ struct SceneCameraJson {
     cam_R_w2c: Option<[f64; 9]>,
     #[serde(skip_serializing_if = "Option::is_none")]
     cam_t_w2c: Option<[f64; 3]>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    time_s: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -161,6 +163,10 @@ struct GtJson {
     cam_R_m2c: [f64; 9],
     cam_t_m2c: [f64; 3],
     obj_id: u32,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    inst_id: Option<u32>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    vel_w_mps: Option<[f64; 3]>,
 }
 
 #[derive(Serialize)]
@@ -380,6 +386,7 @@ impl SceneWriter {
                         depth_scale: c.depth_scale,
                         cam_R_w2c: c.cam_r_w2c,
                         cam_t_w2c: c.cam_t_w2c_mm,
+                        time_s: c.time_s,
                     },
                 )
             })
@@ -400,6 +407,8 @@ impl SceneWriter {
                         cam_R_m2c: p.cam_r_m2c,
                         cam_t_m2c: p.cam_t_m2c_mm,
                         obj_id: p.obj_id,
+                        inst_id: p.inst_id,
+                        vel_w_mps: p.vel_w_mps,
                     })
                     .collect(),
             );

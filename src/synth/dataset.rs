@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use super::frame::{FrameGenerator, InstanceGt, DEPTH_SCALE_MM};
+use super::motion::{self, Motion, MAX_MOVERS, MAX_ROBOT_SPEED_MPS};
 use super::randomise::Randomisation;
 use super::rng::Rng;
 use super::scene::{build_family_scene, Family, LayoutParams, Scene};
@@ -40,6 +41,8 @@ pub struct SynthConfig {
     pub height: usize,
     /// Which instances each image labels.
     pub labels: LabelPolicy,
+    /// Moving objects, and the robot's speed (the time between images).
+    pub motion: Motion,
 }
 
 /// The default visible-pixel minimum at 640 x 480: a 20 x 20 patch.
@@ -114,6 +117,19 @@ impl SynthConfig {
                 format!("{} (must be 1..={MAX_IDS})", self.images_per_scene),
             );
         }
+        let speed = self.motion.robot_speed_mps;
+        if !(speed > 0.0 && speed <= MAX_ROBOT_SPEED_MPS) {
+            return bad(
+                "robot-speed",
+                format!("{speed} m/s (must be in (0, {MAX_ROBOT_SPEED_MPS}])"),
+            );
+        }
+        if self.motion.movers > MAX_MOVERS {
+            return bad(
+                "movers",
+                format!("{} (must be 0..={MAX_MOVERS})", self.motion.movers),
+            );
+        }
         let f = self.labels.min_visib_fract;
         if !(0.0..=1.0).contains(&f) || f.is_nan() {
             return bad("min-visib-fract", format!("{f} (must be 0..=1)"));
@@ -165,6 +181,11 @@ pub fn models_info_for(family: Family) -> BTreeMap<u32, ModelInfo> {
         .collect()
 }
 
+/// Rounds to six decimals: seconds to microseconds, m/s to micrometres per second.
+fn round6(v: f64) -> f64 {
+    (v * 1e6).round() / 1e6
+}
+
 /// Rounds millimetres to micrometres, so that `1200.0000000000002` is written as `1200.0`.
 fn round_um(mm: f64) -> f64 {
     (mm * 1000.0).round() / 1000.0
@@ -203,6 +224,18 @@ impl<'a> SceneFrames<'a> {
             u64::from(scene_id),
             &LayoutParams { images: count },
         );
+        if cfg.motion.movers > 0 {
+            // Stream 9: movers, drawn after the scene so that it is the same scene without them.
+            let mut rng = Rng::for_stream(cfg.seed, &[9, u64::from(scene_id)]);
+            motion::add_movers(
+                &mut scene,
+                &mut rng,
+                cfg.motion.movers,
+                count,
+                cfg.motion.robot_speed_mps,
+                cfg.sensor.hfov_deg().to_radians(),
+            );
+        }
         let randomise = randomise.map(|r| {
             let tint = r.apply_to_scene(&mut scene, cfg.seed, u64::from(scene_id), count);
             (r, tint)
@@ -210,6 +243,7 @@ impl<'a> SceneFrames<'a> {
         tracing::info!(
             scene_id,
             instances = scene.instances.len(),
+            movers = scene.movers.len(),
             boxes = scene.world.box_count(),
             "synth: scene"
         );
@@ -220,16 +254,30 @@ impl<'a> SceneFrames<'a> {
         }
     }
 
-    /// Renders image `im` into `gen` and keeps the ground truth `cfg.labels` labels. With
-    /// randomisation, returns the image as the JPEG it was degraded to.
+    /// When image `im` is taken, seconds from the scene's start.
+    fn time_s(&self, cfg: &SynthConfig, im: u32) -> f64 {
+        motion::image_time_s(
+            &self.scene,
+            im as usize,
+            cfg.images_per_scene as usize,
+            cfg.motion.robot_speed_mps,
+        )
+    }
+
+    /// Renders image `im` into `gen` (the movers where they are then) and keeps the ground truth
+    /// `cfg.labels` labels. With randomisation, returns the image as the JPEG it was degraded to.
     fn render(
-        &self,
+        &mut self,
         gen: &mut FrameGenerator,
         cfg: &SynthConfig,
         im: u32,
         scratch: &mut Vec<f32>,
     ) -> Result<Option<Vec<u8>>, SynthError> {
         let count = cfg.images_per_scene as usize;
+        if !self.scene.movers.is_empty() {
+            let t = self.time_s(cfg, im);
+            self.scene.set_time(t);
+        }
         let mut rng = Rng::for_stream(cfg.seed, &[2, u64::from(self.scene_id), u64::from(im)]);
         let jpeg = match self.randomise {
             Some((r, tint)) => {
@@ -283,7 +331,7 @@ pub fn write_family_dataset_with(
     let mut masks: Vec<Vec<u8>> = Vec::new();
     let mut scratch = Vec::new();
     for scene_id in 1..=cfg.scenes {
-        let frames = SceneFrames::new(cfg, family, scene_id, randomise);
+        let mut frames = SceneFrames::new(cfg, family, scene_id, randomise);
         let mut sw = writer.scene(SPLIT, scene_id)?;
         for im in 0..cfg.images_per_scene {
             frames.render(&mut gen, cfg, im, &mut scratch)?;
@@ -303,6 +351,8 @@ pub fn write_family_dataset_with(
                         obj_id: g.obj_id,
                         cam_r_m2c: g.r_m2c,
                         cam_t_m2c_mm: g.t_m2c_mm,
+                        inst_id: u32::try_from(g.instance + 1).ok(),
+                        vel_w_mps: Some(g.velocity_mps.map(round6)),
                     },
                     info: GtInfo {
                         bbox_obj: g.bbox_obj,
@@ -332,6 +382,7 @@ pub fn write_family_dataset_with(
                         depth_scale: DEPTH_SCALE_MM,
                         cam_r_w2c: Some(r_w2c),
                         cam_t_w2c_mm: Some(cam.t.map(|v| v * 1000.0)),
+                        time_s: Some(round6(frames.time_s(cfg, im))),
                     },
                     instances: Some(&instances),
                 },
@@ -377,7 +428,7 @@ pub fn write_yolo_dataset(
     let mut scratch = Vec::new();
     let mut rows = Vec::new();
     for scene_id in 1..=cfg.scenes {
-        let frames = SceneFrames::new(cfg, family, scene_id, randomise);
+        let mut frames = SceneFrames::new(cfg, family, scene_id, randomise);
         let to = if scene_id + split.val_scenes > cfg.scenes {
             Split::Val
         } else {

@@ -38,6 +38,8 @@ pub struct InstanceGt {
     pub px_count_valid: u64,
     pub px_count_visib: u64,
     pub visib_fract: f64,
+    /// The instance's world-frame velocity, m/s.
+    pub velocity_mps: [f64; 3],
 }
 
 /// The camera of a generated data set.
@@ -200,6 +202,7 @@ impl FrameGenerator {
                 px_count_valid: cov.px_valid as u64,
                 px_count_visib: px_visib,
                 visib_fract: px_visib as f64 / cov.px_all as f64,
+                velocity_mps: inst.velocity_mps,
             });
         }
     }

@@ -10,6 +10,8 @@
 //! - [`sensor`]: ideal, time-of-flight (Azure Kinect-like) and stereo (ZED2-like) depth models;
 //! - [`frame`]: one image and its BOP ground truth;
 //! - [`dataset`]: a whole data set written in the BOP layout;
+//! - [`motion`]: moving objects (forklifts and pallet trucks driving) and image times, the
+//!   ground truth for tracking;
 //! - [`randomise`]: domain randomisation for detector training data (scenes, camera, image);
 //! - [`rng`]: the seeded random numbers that make the output a pure function of the seed.
 //!
@@ -18,6 +20,7 @@
 pub mod dataset;
 pub mod frame;
 pub mod model;
+pub mod motion;
 pub mod randomise;
 pub mod render;
 pub mod rng;
@@ -30,6 +33,7 @@ pub use dataset::{
     LabelPolicy, SynthConfig, SynthError, SynthSummary, YoloSplit,
 };
 pub use frame::{FrameGenerator, InstanceGt};
+pub use motion::Motion;
 pub use randomise::Randomisation;
 pub use scene::{build_family_scene, build_scene, Family, LayoutParams, Scene};
 pub use sensor::SensorKind;

@@ -295,6 +295,36 @@ impl World {
     pub fn group_bounds(&self, group: usize) -> Option<([f64; 3], [f64; 3])> {
         self.groups.get(group).map(|g| (g.lo, g.hi))
     }
+
+    /// Moves group `group` by `d` (world frame, metres): a translation, so the baked shading
+    /// stays right. An unknown group is left alone.
+    pub fn translate_group(&mut self, group: usize, d: [f64; 3]) {
+        let Some(g) = self.groups.get_mut(group) else {
+            return;
+        };
+        g.lo = add(g.lo, d);
+        g.hi = add(g.hi, d);
+        if let Some(boxes) = self.boxes.get_mut(g.start..g.end) {
+            for b in boxes {
+                b.center = add(b.center, d);
+            }
+        }
+    }
+
+    /// The world bounds of every box that reaches into heights `[z_lo, z_hi]` (what stands in
+    /// the way of something driving on the floor).
+    pub fn box_bounds_between(&self, z_lo: f64, z_hi: f64) -> Vec<([f64; 3], [f64; 3])> {
+        self.boxes
+            .iter()
+            .filter_map(|b| {
+                let reach: [f64; 3] =
+                    std::array::from_fn(|i| (0..3).map(|k| b.axes[k][i].abs()).sum());
+                let lo = sub(b.center, reach);
+                let hi = add(b.center, reach);
+                (hi[2] >= z_lo && lo[2] <= z_hi).then_some((lo, hi))
+            })
+            .collect()
+    }
 }
 
 /// The view frustum of a camera in its own frame: inward plane normals through the origin

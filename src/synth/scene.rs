@@ -19,6 +19,9 @@ pub struct Instance {
     pub model_to_world: Rigid,
     /// The instance's render group in [`Scene::world`].
     pub group: usize,
+    /// World-frame velocity, m/s: zero for everything but [`Scene::movers`] while they drive
+    /// (see [`Scene::set_time`]).
+    pub velocity_mps: [f64; 3],
 }
 
 /// The camera path of one scene, by family.
@@ -36,6 +39,20 @@ impl CameraPath {
         match self {
             CameraPath::Aisle(p) => p.world_to_camera(index, count),
             CameraPath::Staging(p) => p.world_to_camera(index, count),
+        }
+    }
+
+    /// How far along the path image `index` of `count` is taken, metres (the images are
+    /// evenly spaced along the path).
+    pub fn distance_m(&self, index: usize, count: usize) -> f64 {
+        let length_m = match self {
+            CameraPath::Aisle(p) => p.length_m,
+            CameraPath::Staging(p) => p.length_m(),
+        };
+        if count > 1 {
+            length_m * index as f64 / (count - 1) as f64
+        } else {
+            0.0
         }
     }
 }
@@ -116,6 +133,56 @@ pub struct Scene {
     pub world: World,
     pub instances: Vec<Instance>,
     pub path: CameraPath,
+    /// The light the world's shading was baked with (for objects added later).
+    pub light: Lighting,
+    /// The instances that drive (see [`super::motion`]), at their time-0 poses.
+    pub movers: Vec<Mover>,
+}
+
+/// A ground-truth instance that stands, drives in a straight line at constant velocity from
+/// `drive_s.0` to `drive_s.1` seconds after the scene's start, and stands again.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Mover {
+    /// Index into [`Scene::instances`].
+    pub instance: usize,
+    /// Its model-to-world transform before it drives.
+    pub start: Rigid,
+    /// World-frame velocity while it drives, m/s.
+    pub velocity_mps: [f64; 3],
+    /// When it starts and stops, seconds.
+    pub drive_s: (f64, f64),
+}
+
+impl Mover {
+    /// Where its model frame is, and its velocity, at `time_s`.
+    pub fn at(&self, time_s: f64) -> ([f64; 3], [f64; 3]) {
+        let (t0, t1) = self.drive_s;
+        let s = time_s.clamp(t0, t1.max(t0)) - t0;
+        let p = std::array::from_fn(|i| self.start.t[i] + self.velocity_mps[i] * s);
+        let v = if (t0..t1).contains(&time_s) {
+            self.velocity_mps
+        } else {
+            [0.0; 3]
+        };
+        (p, v)
+    }
+}
+
+impl Scene {
+    /// Moves every [`Mover`] to where it is `time_s` seconds after the scene's start, with its
+    /// velocity then.
+    pub fn set_time(&mut self, time_s: f64) {
+        for m in &self.movers {
+            let Some(inst) = self.instances.get_mut(m.instance) else {
+                continue;
+            };
+            let (to, v) = m.at(time_s);
+            let d: [f64; 3] = std::array::from_fn(|i| to[i] - inst.model_to_world.t[i]);
+            self.world.translate_group(inst.group, d);
+            inst.model_to_world.t = to;
+            inst.velocity_mps = v;
+        }
+    }
 }
 
 /// An oriented rectangle on the floor: centre, half extents, yaw.
@@ -171,6 +238,7 @@ impl Builder<'_> {
             kind,
             model_to_world,
             group,
+            velocity_mps: [0.0; 3],
         });
     }
 
@@ -322,6 +390,8 @@ pub fn build_scene(seed: u64, scene_index: u64, params: &LayoutParams) -> Scene 
         world: b.world,
         instances: b.instances,
         path,
+        light,
+        movers: Vec::new(),
     }
 }
 

@@ -191,6 +191,8 @@ pub fn build_staging_scene(seed: u64, scene_index: u64, params: &LayoutParams) -
         world: b.world,
         instances: b.instances,
         path: CameraPath::Staging(path),
+        light,
+        movers: Vec::new(),
     }
 }
 

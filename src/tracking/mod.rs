@@ -21,7 +21,8 @@
 
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
 
-use crate::detections::{DetectionFrame, Track as DetectionTrack};
+use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
+use crate::geometry::Rigid;
 use crate::frame::CameraFrame;
 use pathfinding::matrix::Matrix;
 
@@ -55,6 +56,21 @@ pub struct TrackerConfig {
     pub meas_noise_per_m: f64,
     /// Weight of a new yaw / size in the smoothed one, (0, 1].
     pub smoothing: f64,
+    /// A detection whose 2D box overlaps a track's box of the previous frame by at least this
+    /// IoU may be its even beyond `gate_m` (a 3D estimate that jumped), and overlap lowers the
+    /// association cost: `min(distance, gate) * (1 - IoU)`. Above 1: 3D distance only.
+    pub iou_gate: f64,
+    /// Robust update (Huber): a centre whose innovation is more than this Mahalanobis distance
+    /// from the prediction pulls the track with its noise inflated in proportion, so that a
+    /// wrong 3D estimate does not become a velocity. Infinite: a plain Kalman update.
+    pub huber_k: f64,
+    /// Beyond this Mahalanobis distance a matched centre is taken as a wrong 3D estimate (the
+    /// depth filter's region on the wall behind): the track keeps its id and box but its motion
+    /// is not updated. Infinite: never.
+    pub reject_k: f64,
+    /// A new track's speed prior, m/s (standard deviation per axis about standing still): most
+    /// things in a warehouse stand, and a few frames of a new track say little about its speed.
+    pub initial_speed_sigma_mps: f64,
 }
 
 impl Default for TrackerConfig {
@@ -64,9 +80,13 @@ impl Default for TrackerConfig {
             confirm_hits: 3,
             max_lost_s: 1.0,
             accel_noise: 0.3,
-            meas_noise_base_m: 0.05,
-            meas_noise_per_m: 0.02,
+            meas_noise_base_m: 0.15,
+            meas_noise_per_m: 0.05,
             smoothing: 0.3,
+            iou_gate: 0.3,
+            huber_k: 3.5,
+            reject_k: 4.3,
+            initial_speed_sigma_mps: 0.5,
         }
     }
 }
@@ -82,6 +102,9 @@ pub struct Measurement {
     /// Yaw about the tracking frame's up, radians.
     pub yaw_rad: f64,
     pub size_m: [f64; 3],
+    /// The detection's 2D box `[x1, y1, x2, y2]`, pixels, when it has one (the association's
+    /// image-overlap cue, between frames of one camera).
+    pub box_px: Option<[f64; 4]>,
 }
 
 /// What the tracker says about one detection.
@@ -113,14 +136,14 @@ struct Axis {
 }
 
 impl Axis {
-    fn new(p: f64, var_p: f64) -> Self {
-        // An unknown velocity: up to ~5 m/s (a fast forklift).
+    /// A new track's axis at `p`, standing still give or take `speed_sigma` m/s.
+    fn new(p: f64, var_p: f64, speed_sigma: f64) -> Self {
         Self {
             p,
             v: 0.0,
             pp: var_p,
             pv: 0.0,
-            vv: 25.0,
+            vv: speed_sigma * speed_sigma,
         }
     }
 
@@ -162,6 +185,9 @@ struct Track {
     age_frames: u32,
     last_seen_ns: u64,
     last_ns: u64,
+    /// The 2D box of its last detection, and the update (frame) it came in.
+    box_px: Option<[f64; 4]>,
+    box_update: u64,
 }
 
 impl Track {
@@ -199,6 +225,8 @@ pub struct Tracker {
     next_id: u32,
     /// The latest frame time seen.
     last_time_ns: u64,
+    /// Updates so far (the frame counter the 2D cue compares with).
+    updates: u64,
     /// Scratch: per-class index lists and the assignment's cost matrix.
     rows: Vec<usize>,
     cols: Vec<usize>,
@@ -213,6 +241,19 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
+/// IoU of two `[x1, y1, x2, y2]` boxes.
+fn box_iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let ih = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let inter = iw * ih;
+    let union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
+    if union > 0.0 && inter.is_finite() {
+        inter / union
+    } else {
+        0.0
+    }
+}
+
 impl Tracker {
     pub fn new(config: TrackerConfig) -> Self {
         Self {
@@ -220,6 +261,7 @@ impl Tracker {
             tracks: Vec::new(),
             next_id: 1,
             last_time_ns: 0,
+            updates: 0,
             rows: Vec::new(),
             cols: Vec::new(),
             costs: Vec::new(),
@@ -254,6 +296,7 @@ impl Tracker {
         out.clear();
         out.resize(detections.len(), TrackInfo::default());
         events.clear();
+        self.updates += 1;
         let c = self.config;
         let max_lost_ns = (c.max_lost_s * 1e9) as u64;
         if time_ns.saturating_add(max_lost_ns) < self.last_time_ns {
@@ -299,12 +342,20 @@ impl Tracker {
             let nc = nd + nr;
             self.costs.clear();
             for &ti in &self.rows {
-                let pred = self.tracks[ti].center();
+                let t = &self.tracks[ti];
+                let pred = t.center();
+                // The image-overlap cue: only against the box of the frame just before.
+                let last_box = t.box_px.filter(|_| t.box_update + 1 == self.updates);
                 for &dj in &self.cols {
                     let d = dist(pred, detections[dj].center_m);
-                    // Beyond the gate: worse than leaving both unmatched.
-                    let cost = if d.is_finite() && d <= c.gate_m {
-                        (d * COST_SCALE) as i64
+                    let iou = match (&last_box, &detections[dj].box_px) {
+                        (Some(a), Some(b)) => box_iou(a, b),
+                        _ => 0.0,
+                    };
+                    let near = d.is_finite() && d <= c.gate_m;
+                    // Beyond the gate and the overlap: worse than leaving both unmatched.
+                    let cost = if near || iou >= c.iou_gate {
+                        (d.min(c.gate_m) * (1.0 - iou) * COST_SCALE) as i64
                     } else {
                         4 * gate + 1
                     };
@@ -340,8 +391,27 @@ impl Tracker {
             let ti = match assigned[j] {
                 Some(ti) => {
                     let t = &mut self.tracks[ti];
-                    for (a, z) in t.axes.iter_mut().zip(det.center_m) {
-                        a.update(z, r);
+                    // The innovation's Mahalanobis distance (3 axes).
+                    let rho: f64 = t
+                        .axes
+                        .iter()
+                        .zip(det.center_m)
+                        .map(|(a, z)| (z - a.p).powi(2) / (a.pp + r))
+                        .sum::<f64>()
+                        .sqrt();
+                    let r_eff = if rho.is_finite() && rho > c.huber_k {
+                        r * rho / c.huber_k
+                    } else {
+                        r
+                    };
+                    if !(rho > c.reject_k) {
+                        for (a, z) in t.axes.iter_mut().zip(det.center_m) {
+                            a.update(z, r_eff);
+                        }
+                    }
+                    if det.box_px.is_some() {
+                        t.box_px = det.box_px;
+                        t.box_update = self.updates;
                     }
                     let w = c.smoothing;
                     if c2.is_finite() && s2.is_finite() {
@@ -377,13 +447,15 @@ impl Tracker {
                         } else {
                             TrackState::Tentative
                         },
-                        axes: det.center_m.map(|p| Axis::new(p, r)),
+                        axes: det.center_m.map(|p| Axis::new(p, r, c.initial_speed_sigma_mps)),
                         yaw2: [c2, s2],
                         size_m: det.size_m,
                         hits: 1,
                         age_frames: 1,
                         last_seen_ns: time_ns,
                         last_ns: time_ns,
+                        box_px: det.box_px,
+                        box_update: self.updates,
                     });
                     self.matched.push(true);
                     self.tracks.len() - 1
@@ -442,11 +514,26 @@ impl FrameTracker {
 
     /// Tracks `out`'s detections (made from `frame`), setting each one's `track`.
     pub fn track(&mut self, frame: &CameraFrame, out: &mut DetectionFrame) {
-        let world = frame.world_from_camera;
+        self.track_detections(
+            frame.capture_time_ns,
+            frame.world_from_camera.as_ref(),
+            &mut out.detections,
+        );
+    }
+
+    /// Tracks `detections` (camera frame) taken at `time_ns`, in the world frame when
+    /// `world_from_camera` is given, setting each one's `track`.
+    pub fn track_detections(
+        &mut self,
+        time_ns: u64,
+        world_from_camera: Option<&Rigid>,
+        detections: &mut [Detection3D],
+    ) {
+        let world = world_from_camera;
         self.measurements.clear();
-        for d in &out.detections {
+        for d in detections.iter() {
             let p = &d.pose;
-            let (center_m, camera_m, yaw_rad) = match &world {
+            let (center_m, camera_m, yaw_rad) = match world {
                 Some(w) => {
                     let ax = w.rotate(p.length_axis());
                     (w.apply(p.center_m), w.t_m, ax[1].atan2(ax[0]))
@@ -459,15 +546,20 @@ impl FrameTracker {
                 camera_m,
                 yaw_rad,
                 size_m: p.size_m,
+                box_px: Some({
+                    let b = &d.bbox;
+                    // Inclusive pixels: the box reaches to the far edge of its last pixel.
+                    [b.x1, b.y1, b.x2 + 1, b.y2 + 1].map(|v| v as f64)
+                }),
             });
         }
         self.tracker.update(
-            frame.capture_time_ns,
+            time_ns,
             &self.measurements,
             &mut self.infos,
             &mut self.events,
         );
-        for (d, info) in out.detections.iter_mut().zip(&self.infos) {
+        for (d, info) in detections.iter_mut().zip(&self.infos) {
             d.track = (info.id != 0).then_some(DetectionTrack {
                 id: info.id,
                 confirmed: info.confirmed,

@@ -25,6 +25,7 @@ fn det(class_id: u32, c: [f64; 3]) -> Measurement {
         camera_m: [0.0, 0.0, 0.0],
         yaw_rad: 0.3,
         size_m: [1.2, 0.8, 0.15],
+        box_px: None,
     }
 }
 
@@ -187,4 +188,84 @@ fn a_replay_starting_over_starts_new_tracks() {
     // A frame a little late is simply simultaneous.
     t.update(9 * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
     assert_eq!(out[0].id, 2);
+}
+
+fn boxed(c: [f64; 3], b: [f64; 4]) -> Measurement {
+    Measurement {
+        box_px: Some(b),
+        ..det(1, c)
+    }
+}
+
+#[test]
+fn a_3d_estimate_that_jumps_keeps_its_track_by_its_2d_box_and_moves_it_little() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    let b = [100.0, 80.0, 180.0, 140.0];
+    for k in 0..10u64 {
+        t.update(k * DT_NS, &[boxed([3.0, 0.5, 0.0], b)], &mut out, &mut ev);
+    }
+    // The depth filter picks the wall behind: 3 m further, beyond the 3D gate, same box.
+    t.update(10 * DT_NS, &[boxed([6.0, 0.5, 0.0], b)], &mut out, &mut ev);
+    assert_eq!(out[0].id, 1, "the 2D overlap keeps the track");
+    let speed = out[0].velocity_mps.iter().map(|v| v * v).sum::<f64>().sqrt();
+    assert!(speed < 0.05, "an outlier became a velocity: {speed}");
+    assert!((out[0].center_m[0] - 3.0).abs() < 0.05, "{:?}", out[0].center_m);
+    // Without a box the same jump starts a new track.
+    let mut t = Tracker::new(TrackerConfig::default());
+    for k in 0..10u64 {
+        t.update(k * DT_NS, &[det(1, [3.0, 0.5, 0.0])], &mut out, &mut ev);
+    }
+    t.update(10 * DT_NS, &[det(1, [6.0, 0.5, 0.0])], &mut out, &mut ev);
+    assert_eq!(out[0].id, 2);
+}
+
+#[test]
+fn the_2d_cue_needs_the_previous_frames_box_and_enough_overlap() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    for k in 0..5u64 {
+        t.update(
+            k * DT_NS,
+            &[boxed([3.0, 0.5, 0.0], [100.0, 80.0, 180.0, 140.0])],
+            &mut out,
+            &mut ev,
+        );
+    }
+    // A box beside it (IoU 0) 3 m away: a new object, not the track.
+    t.update(
+        5 * DT_NS,
+        &[boxed([6.0, 0.5, 0.0], [200.0, 80.0, 280.0, 140.0])],
+        &mut out,
+        &mut ev,
+    );
+    assert_eq!(out[0].id, 2);
+}
+
+#[test]
+fn a_forklift_that_stands_then_drives_off_keeps_its_id_and_gets_its_speed() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let mut noise = Noise(11);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    // 6 Hz, 2 s standing, then 2 m/s at once (the worst case for the speed prior and the
+    // outlier rejection), with 15 cm of jitter and a box that follows it.
+    let dt = 1.0 / 6.0;
+    for k in 0..42u64 {
+        let s = k as f64 * dt;
+        let x = 4.0 + 2.0 * (s - 2.0).max(0.0);
+        let c = [
+            x + noise.normal(0.15),
+            noise.normal(0.15),
+            5.0 + noise.normal(0.15),
+        ];
+        let u = 100.0 + 40.0 * (x - 4.0);
+        let m = boxed(c, [u, 80.0, u + 120.0, 160.0]);
+        t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+        assert_eq!(out[0].id, 1, "frame {k}");
+    }
+    let v = out[0].velocity_mps;
+    assert!(
+        (v[0] - 2.0).abs() < 0.3 && v[1].abs() < 0.3 && v[2].abs() < 0.3,
+        "{v:?}"
+    );
 }

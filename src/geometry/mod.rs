@@ -11,7 +11,9 @@
 //!   faces and the extents it hides from the class's size prior ([`amodal`]);
 //!
 //! and the floor plane and floor mask of the floor-removal option ([`floor`], ours, off by
-//! default), and the height window for stacked objects ([`stack`], ours, off by default).
+//! default), the height window for stacked objects ([`stack`], ours, off by default), rigid
+//! transforms between frames ([`Rigid`], [`CoordinateFrame`]) and the camera's mounting on the
+//! robot ([`mounting`]: camera -> base, and the floor it implies).
 //!
 //! Pure: no I/O, no transport.
 
@@ -22,9 +24,11 @@ use std::ops::RangeInclusive;
 use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, Roi};
 
 pub use amodal::{Assumed, Gravity, SizePrior, CAMERA_UP};
+pub use mounting::Mounting;
 
 pub mod amodal;
 pub mod floor;
+pub mod mounting;
 pub(crate) mod oriented;
 pub mod stack;
 
@@ -42,8 +46,8 @@ pub struct IntrinsicsError {
     pub reason: String,
 }
 
-/// A rigid transform `p' = r * p + t` (rotation row-major, translation in metres): here the
-/// camera's pose in the world, camera frame to world frame.
+/// A rigid transform `p' = r * p + t` (rotation row-major, translation in metres), named
+/// `a_from_b` for the transform taking frame `b`'s coordinates to frame `a`'s.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Rigid {
     pub r: [f64; 9],
@@ -79,6 +83,148 @@ impl Rigid {
     pub fn apply(&self, p: [f64; 3]) -> [f64; 3] {
         let q = self.rotate(p);
         [q[0] + self.t_m[0], q[1] + self.t_m[1], q[2] + self.t_m[2]]
+    }
+
+    /// The identity.
+    pub const IDENTITY: Rigid = Rigid {
+        r: [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0],
+        t_m: [0.0; 3],
+    };
+
+    /// `self` after `other`: `a_from_b.compose(&b_from_c)` is `a_from_c`.
+    pub fn compose(&self, other: &Rigid) -> Rigid {
+        let (a, b) = (&self.r, &other.r);
+        let mut r = [0.0; 9];
+        for i in 0..3 {
+            for j in 0..3 {
+                r[3 * i + j] = (0..3).map(|k| a[3 * i + k] * b[3 * k + j]).sum();
+            }
+        }
+        Rigid {
+            r,
+            t_m: self.apply(other.t_m),
+        }
+    }
+
+    /// The inverse transform: `b_from_a` of `a_from_b`.
+    pub fn inverse(&self) -> Rigid {
+        let r = &self.r;
+        let rt = [r[0], r[3], r[6], r[1], r[4], r[7], r[2], r[5], r[8]];
+        let inv = Rigid {
+            r: rt,
+            t_m: [0.0; 3],
+        };
+        let t = inv.rotate(self.t_m);
+        Rigid {
+            r: rt,
+            t_m: [-t[0], -t[1], -t[2]],
+        }
+    }
+
+    /// Rotates a direction by the inverse rotation (`R^T v`).
+    pub fn unrotate(&self, v: [f64; 3]) -> [f64; 3] {
+        let r = &self.r;
+        [
+            r[0] * v[0] + r[3] * v[1] + r[6] * v[2],
+            r[1] * v[0] + r[4] * v[1] + r[7] * v[2],
+            r[2] * v[0] + r[5] * v[1] + r[8] * v[2],
+        ]
+    }
+
+    /// The rotation of roll, pitch and yaw about the fixed X, Y and Z axes (REP-103:
+    /// `R = Rz(yaw) Ry(pitch) Rx(roll)`), radians, with translation `t_m`.
+    pub fn from_rpy(rpy_rad: [f64; 3], t_m: [f64; 3]) -> Rigid {
+        let (sr, cr) = rpy_rad[0].sin_cos();
+        let (sp, cp) = rpy_rad[1].sin_cos();
+        let (sy, cy) = rpy_rad[2].sin_cos();
+        Rigid {
+            r: [
+                cy * cp,
+                cy * sp * sr - sy * cr,
+                cy * sp * cr + sy * sr,
+                sy * cp,
+                sy * sp * sr + cy * cr,
+                sy * sp * cr - cy * sr,
+                -sp,
+                cp * sr,
+                cp * cr,
+            ],
+            t_m,
+        }
+    }
+
+    /// The rotation of the quaternion `[x, y, z, w]` (normalised here) with translation `t_m`;
+    /// `None` when a value is not finite or the quaternion's norm is not within
+    /// [[`MIN_QUATERNION_NORM`], [`MAX_QUATERNION_NORM`]] (not a rotation written down with
+    /// rounding, but a mistake).
+    pub fn from_quaternion(q: [f64; 4], t_m: [f64; 3]) -> Option<Rigid> {
+        if !q.iter().chain(&t_m).all(|v| v.is_finite()) {
+            return None;
+        }
+        let n = q.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(MIN_QUATERNION_NORM..=MAX_QUATERNION_NORM).contains(&n) {
+            return None;
+        }
+        let [x, y, z, w] = q.map(|v| v / n);
+        Some(Rigid {
+            r: [
+                1.0 - 2.0 * (y * y + z * z),
+                2.0 * (x * y - z * w),
+                2.0 * (x * z + y * w),
+                2.0 * (x * y + z * w),
+                1.0 - 2.0 * (x * x + z * z),
+                2.0 * (y * z - x * w),
+                2.0 * (x * z - y * w),
+                2.0 * (y * z + x * w),
+                1.0 - 2.0 * (x * x + y * y),
+            ],
+            t_m,
+        })
+    }
+
+    /// The rotation as a unit quaternion `[x, y, z, w]` with `w >= 0`.
+    pub fn quaternion(&self) -> [f64; 4] {
+        use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+        let m = Matrix3::from_row_slice(&self.r);
+        let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix(&m));
+        let q = if q.w < 0.0 {
+            -q.into_inner()
+        } else {
+            q.into_inner()
+        };
+        [q.i, q.j, q.k, q.w]
+    }
+}
+
+/// The smallest quaternion norm [`Rigid::from_quaternion`] takes (a unit quaternion written with
+/// a few digits is within 1% of 1).
+pub const MIN_QUATERNION_NORM: f64 = 0.99;
+/// The largest quaternion norm [`Rigid::from_quaternion`] takes.
+pub const MAX_QUATERNION_NORM: f64 = 1.01;
+
+/// The frame a detection's pose is expressed in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CoordinateFrame {
+    /// The camera's optical frame (X right, Y down, Z forward); yaw as [`Pose3D::yaw_rad`]
+    /// says.
+    #[default]
+    Camera,
+    /// The robot's base (REP-103: X forward, Y left, Z up, origin on the floor under the
+    /// robot), through the camera's [`Mounting`]; yaw about +Z from +X towards +Y.
+    Base,
+    /// The map (Z up) through the robot's pose; yaw about +Z from +X towards +Y.
+    Map,
+}
+
+impl CoordinateFrame {
+    /// `camera`, `base` or `map`.
+    pub fn name(self) -> &'static str {
+        match self {
+            CoordinateFrame::Camera => "camera",
+            CoordinateFrame::Base => "base",
+            CoordinateFrame::Map => "map",
+        }
     }
 }
 
@@ -184,7 +330,11 @@ pub enum PoseMode {
     Amodal,
 }
 
-/// A 3D box estimate in the camera frame.
+/// Up in the base and map frames: +Z.
+pub const FRAME_UP: [f64; 3] = [0.0, 0.0, 1.0];
+
+/// A 3D box estimate in the camera frame (or, through [`Pose3D::in_frame`], in a Z-up base or
+/// map frame: see [`Pose3D::box_axes`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Pose3D {
     /// Box centre, metres, camera frame.
@@ -222,6 +372,50 @@ impl Pose3D {
                 };
                 amodal::yaw_direction(&g, self.yaw_rad).unwrap_or([1.0, 0.0, 0.0])
             }
+        }
+    }
+
+    /// The box's length axis (size X) and up (size Y's direction) in `frame`, the frame the
+    /// pose is in: in the camera frame those of the mode that made it ([`Self::length_axis`];
+    /// up [`CAMERA_UP`] in paper and oriented mode, [`Self::up`] in amodal mode); in the base
+    /// and map frames (Z up) the yaw's heading `[cos, sin, 0]` about +Z and +Z
+    /// ([`Self::in_frame`]).
+    pub fn box_axes(&self, frame: CoordinateFrame) -> ([f64; 3], [f64; 3]) {
+        match frame {
+            CoordinateFrame::Camera => (
+                self.length_axis(),
+                match self.mode {
+                    PoseMode::Amodal => self.up,
+                    _ => CAMERA_UP,
+                },
+            ),
+            CoordinateFrame::Base | CoordinateFrame::Map => {
+                let yaw = if self.yaw_rad.is_finite() {
+                    self.yaw_rad
+                } else {
+                    0.0
+                };
+                ([yaw.cos(), yaw.sin(), 0.0], FRAME_UP)
+            }
+        }
+    }
+
+    /// This camera-frame pose in a Z-up frame (base or map), `frame_from_camera`: the centre
+    /// transformed, the yaw that of the length axis about the frame's +Z (from +X towards +Y;
+    /// a length axis along Z, which a gravity-aligned box never has, gives yaw 0), up +Z;
+    /// size, points, assumed extents and mode kept (size stays `[length, height, width]`).
+    pub fn in_frame(&self, frame_from_camera: &Rigid) -> Pose3D {
+        let ax = frame_from_camera.rotate(self.length_axis());
+        let yaw = if ax[0].hypot(ax[1]) > 1e-9 {
+            ax[1].atan2(ax[0])
+        } else {
+            0.0
+        };
+        Pose3D {
+            center_m: frame_from_camera.apply(self.center_m),
+            yaw_rad: yaw,
+            up: FRAME_UP,
+            ..*self
         }
     }
 

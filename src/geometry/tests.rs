@@ -358,3 +358,53 @@ proptest::proptest! {
             slow.map(|p| (p.center_m[1].to_bits(), p.size_m[1].to_bits(), p.points)));
     }
 }
+
+mod rigid {
+    use crate::geometry::Rigid;
+
+    fn close(a: &Rigid, b: &Rigid) -> bool {
+        a.r.iter().zip(&b.r).all(|(x, y)| (x - y).abs() < 1e-12)
+            && a.t_m.iter().zip(&b.t_m).all(|(x, y)| (x - y).abs() < 1e-12)
+    }
+
+    #[test]
+    fn compose_inverse_and_quaternions_round_trip() {
+        let a = Rigid::from_rpy([0.3, -0.2, 2.5], [1.0, -2.0, 0.5]);
+        let b = Rigid::from_rpy([-1.1, 0.4, -0.7], [0.2, 0.3, 1.1]);
+        assert!(close(&a.compose(&a.inverse()), &Rigid::IDENTITY));
+        assert!(close(&a.inverse().compose(&a), &Rigid::IDENTITY));
+        // compose applies the right-hand side first.
+        let p = [0.4, -1.3, 2.2];
+        let ab = a.compose(&b).apply(p);
+        let want = a.apply(b.apply(p));
+        assert!(ab.iter().zip(want).all(|(x, y)| (x - y).abs() < 1e-12));
+        // unrotate is the inverse rotation.
+        let v = a.unrotate(a.rotate(p));
+        assert!(v.iter().zip(p).all(|(x, y)| (x - y).abs() < 1e-12));
+        // Quaternion out and back in.
+        let q = a.quaternion();
+        assert!(q[3] >= 0.0);
+        let back = Rigid::from_quaternion(q, a.t_m).unwrap();
+        assert!(close(&back, &a), "{back:?} {a:?}");
+        // Yaw 90 degrees about Z is the quaternion (0, 0, sin 45, cos 45).
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        let yaw = Rigid::from_quaternion([0.0, 0.0, s, s], [0.0; 3]).unwrap();
+        let x = yaw.rotate([1.0, 0.0, 0.0]);
+        assert!((x[0]).abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12);
+        assert!(close(
+            &yaw,
+            &Rigid::from_rpy([0.0, 0.0, std::f64::consts::FRAC_PI_2], [0.0; 3])
+        ));
+    }
+
+    #[test]
+    fn a_quaternion_far_from_unit_or_not_finite_is_refused() {
+        assert!(Rigid::from_quaternion([0.0, 0.0, 0.0, 0.0], [0.0; 3]).is_none());
+        assert!(Rigid::from_quaternion([0.0, 0.0, 0.0, 1.2], [0.0; 3]).is_none());
+        assert!(Rigid::from_quaternion([0.0, 0.0, 0.0, f64::NAN], [0.0; 3]).is_none());
+        assert!(Rigid::from_quaternion([0.0, 0.0, 0.0, 1.0], [f64::INFINITY, 0.0, 0.0]).is_none());
+        // Within 1% of unit: normalised.
+        let r = Rigid::from_quaternion([0.0, 0.0, 0.0, 1.005], [0.0; 3]).unwrap();
+        assert!(close(&r, &Rigid::IDENTITY));
+    }
+}

@@ -247,7 +247,6 @@ fn bench(c: &mut Criterion) {
             let floor = if mounted {
                 hdf3d::perception::FloorSettings {
                     mode: hdf3d::perception::FloorMode::Mounting,
-                    height_m: 1.0,
                     classes: Vec::new(),
                     ..Default::default()
                 }

@@ -42,6 +42,47 @@ struct StateDoc {
     cameras: BTreeMap<String, Settings>,
 }
 
+/// Rewrites the floor height and pitch that state files before the mounting held
+/// (`floor.height_m`, `floor.pitch_deg`, written with every camera's settings) into the
+/// camera's `mounting` (`translation_m = [0, 0, height]`, `rpy_deg = [0, pitch, 0]`, the same
+/// floor plane), unless the entry already has a mounting; then the old keys are dropped.
+fn migrate_floor_mounting(doc: &mut serde_json::Value, path: &Path) {
+    let Some(cameras) = doc.get_mut("cameras").and_then(|c| c.as_object_mut()) else {
+        return;
+    };
+    for (camera, settings) in cameras.iter_mut() {
+        let Some(entry) = settings.as_object_mut() else {
+            continue;
+        };
+        let Some(floor) = entry.get_mut("floor").and_then(|f| f.as_object_mut()) else {
+            continue;
+        };
+        let height = floor.remove("height_m");
+        let pitch = floor.remove("pitch_deg");
+        if height.is_none() && pitch.is_none() {
+            continue;
+        }
+        if entry.contains_key("mounting") {
+            continue;
+        }
+        let number = |v: Option<serde_json::Value>, default: f64| {
+            v.and_then(|v| v.as_f64()).unwrap_or(default)
+        };
+        let (h, p) = (number(height, 1.0), number(pitch, 0.0));
+        tracing::info!(
+            state_file = %path.display(),
+            camera = %camera,
+            height_m = h,
+            pitch_deg = p,
+            "state file: floor.height_m / floor.pitch_deg moved to the camera's mounting"
+        );
+        entry.insert(
+            "mounting".into(),
+            serde_json::json!({ "translation_m": [0.0, 0.0, h], "rpy_deg": [0.0, p, 0.0] }),
+        );
+    }
+}
+
 /// The state file and what it holds; owns the file's lock while it lives.
 #[derive(Debug)]
 pub struct StateFile {
@@ -107,11 +148,17 @@ impl StateFile {
                 })
             }
         }
+        let parse_err = |e: serde_json::Error| StateError::Parse {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        };
         let doc = match std::fs::read_to_string(path) {
-            Ok(text) => serde_json::from_str(&text).map_err(|e| StateError::Parse {
-                path: path.display().to_string(),
-                reason: e.to_string(),
-            })?,
+            Ok(text) => {
+                let mut value: serde_json::Value =
+                    serde_json::from_str(&text).map_err(parse_err)?;
+                migrate_floor_mounting(&mut value, path);
+                serde_json::from_value(value).map_err(parse_err)?
+            }
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => StateDoc {
                 version: 1,
                 ..Default::default()
@@ -227,6 +274,41 @@ mod tests {
             e.to_string().contains("state.json") && e.to_string().contains("colour"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn an_old_floor_height_and_pitch_become_the_mounting() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("state.json");
+        std::fs::write(
+            &path,
+            r#"{"version": 1, "cameras": {
+                "r/a": {"floor": {"mode": "mounting", "height_m": 0.8, "pitch_deg": 12.5}},
+                "r/b": {"floor": {"height_m": 2.0},
+                        "mounting": {"translation_m": [0.1, 0.0, 1.5]}}}}"#,
+        )
+        .unwrap();
+        let s = StateFile::load(&path).unwrap();
+        let a = s.get("r", "a").unwrap();
+        assert_eq!(a.floor.mode, crate::perception::FloorMode::Mounting);
+        assert_eq!(
+            a.mounting,
+            crate::geometry::Mounting::height_pitch(0.8, 12.5)
+        );
+        // The same floor plane as the old keys made.
+        let old = crate::geometry::floor::FloorPlane::from_height_pitch(0.8, 12.5f64.to_radians())
+            .unwrap();
+        let new = a.mounting.floor().unwrap();
+        assert!((new.offset_m - old.offset_m).abs() < 1e-12);
+        assert!(new
+            .normal
+            .iter()
+            .zip(old.normal)
+            .all(|(x, y)| (x - y).abs() < 1e-12));
+        // A mounting already there wins; the old key is dropped.
+        let b = s.get("r", "b").unwrap();
+        assert_eq!(b.mounting.translation_m, [0.1, 0.0, 1.5]);
+        assert!(b.validate(None).is_ok());
     }
 
     #[test]

@@ -124,13 +124,10 @@ impl Compiled {
             })
             .collect();
         let mounting = match floor.mode {
-            FloorMode::Mounting => Some(
-                FloorPlane::from_height_pitch(floor.height_m, floor.pitch_deg.to_radians())
-                    .map_err(|e| ChangeError {
-                        field: "floor".into(),
-                        reason: e.to_string(),
-                    })?,
-            ),
+            FloorMode::Mounting => Some(settings.mounting.floor().map_err(|e| ChangeError {
+                field: "mounting".into(),
+                reason: e.to_string(),
+            })?),
             _ => None,
         };
         Ok(Self {

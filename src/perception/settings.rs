@@ -1,5 +1,7 @@
 //! The one configuration of the perception core, as users write it: per-class filter
-//! parameters (a default and per-class overrides), floor removal, height windows, pose mode and
+//! parameters (a default and per-class overrides), floor removal, the camera's mounting (the
+//! floor's height and tilt, and the frames the daemon tracks and publishes in), height windows,
+//! pose mode and
 //! the minimum score and points of a published detection. The daemon's TOML (`settings` of a
 //! camera), its remote changes ([`Settings::apply_change`], all-or-nothing, naming the field of
 //! any invalid change) and `hdf3d eval` all fill this one type; [`super::Compiled`] turns it
@@ -10,7 +12,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::geometry::{PoseMode, SizePrior};
+use crate::geometry::{Mounting, PoseMode, SizePrior};
 use crate::hdf::{HdfParams, ParamsError};
 use crate::num::{json_kind, Shown};
 
@@ -38,6 +40,10 @@ pub struct Settings {
     /// Floor removal before the filter (ours; off by default, which is paper mode).
     #[serde(default)]
     pub floor: FloorSettings,
+    /// The camera's mounting on the robot (camera -> base): the output and tracking frames
+    /// and, with floor mode `mounting`, the floor's height and tilt derive from it.
+    #[serde(default)]
+    pub mounting: Mounting,
     /// Height windows for stacked objects (ours; empty by default, which is paper mode): class
     /// name -> metres; the class's kept pixels are narrowed to the band of camera-frame height
     /// that holds the most of them ([`crate::geometry::stack`]).
@@ -83,8 +89,8 @@ pub enum FloorMode {
     /// No floor removal: paper mode.
     #[default]
     Off,
-    /// The plane from the camera's mounting: `height_m` above the floor, tilted down by
-    /// `pitch_deg`, no roll.
+    /// The plane from the camera's mounting ([`Settings::mounting`]): the base's floor seen
+    /// from the camera, its height, pitch and roll.
     Mounting,
     /// The plane the frame's source knows from the camera's extrinsics (world `Z = 0` through
     /// a recording's `cam_R_w2c` / `cam_t_w2c`); frames without one are filtered without it.
@@ -101,22 +107,18 @@ pub enum FloorMode {
 pub struct FloorSettings {
     #[serde(default)]
     pub mode: FloorMode,
-    /// Camera height above the floor, metres (`mounting`).
-    #[serde(default = "default_floor_height")]
-    pub height_m: f64,
-    /// Downward tilt of the camera, degrees (`mounting`).
-    #[serde(default)]
-    pub pitch_deg: f64,
+    /// The removed `floor.height_m` and `floor.pitch_deg` (the mounting holds them now): read
+    /// only to be refused with a message pointing at `mounting`, never written.
+    #[serde(default, rename = "height_m", skip_serializing)]
+    pub removed_height_m: Option<serde::de::IgnoredAny>,
+    #[serde(default, rename = "pitch_deg", skip_serializing)]
+    pub removed_pitch_deg: Option<serde::de::IgnoredAny>,
     /// Pixels within this distance of the plane are floor, metres.
     #[serde(default = "default_floor_margin")]
     pub margin_m: f64,
     /// The classes it applies to.
     #[serde(default = "default_floor_classes")]
     pub classes: Vec<String>,
-}
-
-fn default_floor_height() -> f64 {
-    1.0
 }
 
 fn default_floor_margin() -> f64 {
@@ -135,8 +137,8 @@ impl Default for FloorSettings {
     fn default() -> Self {
         Self {
             mode: FloorMode::Off,
-            height_m: default_floor_height(),
-            pitch_deg: 0.0,
+            removed_height_m: None,
+            removed_pitch_deg: None,
             margin_m: default_floor_margin(),
             classes: default_floor_classes(),
         }
@@ -150,20 +152,13 @@ impl FloorSettings {
     }
 
     fn validate(&self, class_names: Option<&[String]>) -> Result<(), ChangeError> {
-        if !(self.height_m.is_finite() && self.height_m > 0.0 && self.height_m <= 100.0) {
-            return Err(change_err(
-                "floor.height_m",
-                format!("must be in (0, 100] metres, got {}", Shown(self.height_m)),
-            ));
-        }
-        if !(self.pitch_deg.is_finite() && self.pitch_deg.abs() < 90.0) {
-            return Err(change_err(
-                "floor.pitch_deg",
-                format!(
-                    "must be in (-90, 90) degrees, got {}",
-                    Shown(self.pitch_deg)
-                ),
-            ));
+        for (field, given) in [
+            ("floor.height_m", self.removed_height_m.is_some()),
+            ("floor.pitch_deg", self.removed_pitch_deg.is_some()),
+        ] {
+            if given {
+                return Err(change_err(field, MOVED_TO_MOUNTING));
+            }
         }
         if !(self.margin_m.is_finite() && (0.0..=1.0).contains(&self.margin_m)) {
             return Err(change_err(
@@ -183,6 +178,11 @@ impl FloorSettings {
         Ok(())
     }
 }
+
+/// Why `floor.height_m` and `floor.pitch_deg` are refused.
+const MOVED_TO_MOUNTING: &str = "removed: the floor's height and pitch come from the camera's \
+     mounting; give mounting.translation_m = [x, y, height] and mounting.rpy_deg = [roll, pitch, \
+     yaw] instead (a [cameras.settings.mounting] table in the config file)";
 
 /// The daemon's pose mode: amodal, the best on both synthetic scene families and every sensor
 /// model (README, "3D boxes"); `paper` is the paper's.
@@ -210,6 +210,7 @@ impl Default for Settings {
             default: HdfParams::default(),
             classes: BTreeMap::new(),
             floor: FloorSettings::default(),
+            mounting: Mounting::default(),
             height_windows: BTreeMap::new(),
             sizes: default_sizes(),
             roi: RoiMode::default(),
@@ -260,6 +261,9 @@ impl Settings {
     /// The error's field is the dotted path under the settings.
     pub fn validate(&self, class_names: Option<&[String]>) -> Result<(), ChangeError> {
         self.floor.validate(class_names)?;
+        self.mounting
+            .validate()
+            .map_err(|(field, reason)| change_err(format!("mounting.{field}"), reason))?;
         for (class, &m) in &self.height_windows {
             let field = format!("height_windows.{class}");
             known_class(class, class_names).map_err(|reason| change_err(&field, reason))?;
@@ -368,6 +372,9 @@ fn merge(
                         // `validate`).
                         "height_windows" | "sizes" => {
                             t.insert(k.clone(), v.clone());
+                        }
+                        _ if p == "floor.height_m" || p == "floor.pitch_deg" => {
+                            return Err(change_err(p, MOVED_TO_MOUNTING))
                         }
                         _ => return Err(change_err(p, "unknown field")),
                     }

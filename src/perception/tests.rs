@@ -264,11 +264,11 @@ fn floor_removal_keeps_the_object_not_the_floor() {
             pose: PoseMode::Paper,
             floor: FloorSettings {
                 mode,
-                height_m: 1.0,
-                pitch_deg: 0.0,
                 margin_m: 0.03,
                 classes: classes.iter().map(|c| c.to_string()).collect(),
+                ..FloorSettings::default()
             },
+            mounting: crate::geometry::Mounting::height_pitch(1.0, 0.0),
             ..Settings::default()
         })
     };
@@ -345,7 +345,6 @@ fn floor_removal_with_a_mask_reads_their_intersection() {
     let s = Settings {
         floor: FloorSettings {
             mode: FloorMode::Mounting,
-            height_m: 1.0,
             classes: vec!["forklift".into()],
             ..FloorSettings::default()
         },

@@ -1,9 +1,10 @@
 //! Detections in domain units, plain data: the 2D detections a detector gives the perception
 //! core ([`Detection2D`]), the 3D detections the core makes of them ([`Detection3D`]) and one
-//! processed frame of them, and the class table of the LOCO classes. The wire format and its
+//! processed frame of them with the frame its poses are in, and the class table of the LOCO classes. The wire format and its
 //! quantisation live in the `wire` module.
 
-use crate::geometry::Pose3D;
+pub use crate::geometry::CoordinateFrame;
+use crate::geometry::{Pose3D, Rigid};
 use crate::image::PixelBox;
 
 /// The LOCO classes in the order the paper's models use (class id = index).
@@ -63,7 +64,8 @@ pub struct Detection3D {
     pub score: f32,
     /// The 2D box, inclusive pixels.
     pub bbox: PixelBox,
-    /// The 3D box in the camera frame (metres, radians).
+    /// The 3D box (metres, radians) in its frame's [`DetectionFrame::frame`] (the camera's
+    /// out of the perception core).
     pub pose: Pose3D,
     /// Its track, when the camera tracks (`tracking`).
     pub track: Option<Track>,
@@ -76,11 +78,14 @@ pub struct Track {
     pub id: u32,
     /// Confirmed (seen often enough), else tentative.
     pub confirmed: bool,
-    /// The centre's velocity, m/s, in the world (map) frame when `in_world`, else the camera's.
+    /// The centre's velocity, m/s, along the axes of the detection's frame
+    /// ([`DetectionFrame::frame`]): over the ground when `in_world`, else relative to the
+    /// robot's base.
     pub velocity_mps: [f64; 3],
     /// Frames since the track began (1 on its first).
     pub age_frames: u32,
-    /// Tracked in the world frame (the source knows the camera's pose), not the camera's.
+    /// Tracked in the map (world) frame (the robot's pose or the recording's extrinsics were
+    /// known), not in the robot's base frame.
     pub in_world: bool,
 }
 
@@ -98,4 +103,14 @@ pub struct DetectionFrame {
     pub detections: Vec<Detection3D>,
     /// Class names indexed by class id; empty when the frame does not carry the table.
     pub class_names: Vec<String>,
+    /// The frame the detections' poses and velocities are in: the camera's output frame, or
+    /// the base when it asked for the map and no pose was known.
+    pub frame: CoordinateFrame,
+    /// That frame's id (a ROS 2 `frame_id`); empty when not known.
+    pub frame_id: String,
+    /// The camera's mounting this frame used (camera optical frame -> base), for viewers; not
+    /// on the wire.
+    pub base_from_camera: Option<Rigid>,
+    /// The robot's pose this frame used (base -> map), for viewers; not on the wire.
+    pub map_from_base: Option<Rigid>,
 }

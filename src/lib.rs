@@ -19,6 +19,8 @@
 //! - [`ros2`]: ROS 2 messages in CDR, type hashes and rmw_zenoh names (no ROS needed).
 //! - [`detections`]: the pipeline output (3D detections) in domain units.
 //! - [`tracking`]: tracks of 3D detections: ids, states, velocities (Kalman + Kuhn-Munkres).
+//! - [`pose`]: the robot's pose in the map (bounded buffer, staleness), a frame's transforms
+//!   (mounting, pose) and its detections expressed in the output frame.
 //!
 //! Edge (the only modules that know tokio, Zenoh, protobuf or the network):
 //! - [`wire`]: protobuf messages and their conversion from domain types.
@@ -42,6 +44,7 @@ pub mod hdf;
 pub mod image;
 pub mod num;
 pub mod perception;
+pub mod pose;
 pub mod recording;
 pub mod ros2;
 pub mod source;

@@ -135,6 +135,7 @@ fn the_dependency_rule_holds() {
         "perception",
         "ros2",
         "tracking",
+        "pose",
     ];
     let no_network = ["recording", "eval", "synth", "detector", "source"];
     let mut broken = Vec::new();

@@ -14,15 +14,15 @@
 //! objects' motion is not the camera's own (the map, or the robot base of a standing robot),
 //! otherwise the robot's motion becomes the objects' velocity.
 //!
-//! [`FrameTracker`] feeds a camera's processed frames to a tracker, in the world frame when the
-//! source knows the camera's pose.
+//! [`FrameTracker`] feeds a camera's processed frames to a tracker in the frame it is given
+//! ([`TrackingFrame`]: the map when the robot's pose is known, else the robot's base).
 //!
 //! Pure: no I/O, no threads; the per-frame buffers are reused.
 
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
 
 use crate::detections::{DetectionFrame, Track as DetectionTrack};
-use crate::frame::CameraFrame;
+use crate::geometry::Rigid;
 use pathfinding::matrix::Matrix;
 
 /// A track's state.
@@ -240,6 +240,15 @@ impl Tracker {
         self.tracks.is_empty()
     }
 
+    /// Removes every track (ids go on), each reported as removed in `events` (appended).
+    pub fn clear(&mut self, events: &mut Vec<TrackEvent>) {
+        events.extend(self.tracks.drain(..).map(|t| TrackEvent {
+            id: t.id,
+            class_id: t.class_id,
+            state: TrackState::Removed,
+        }));
+    }
+
     /// Takes one frame's detections at `time_ns`: `out[i]` is detection `i`'s track (cleared and
     /// refilled), `events` the tracks that became lost or were removed this frame. A frame
     /// a little older than the last one is taken as simultaneous with it; one older by more
@@ -418,9 +427,18 @@ impl Tracker {
 #[cfg(test)]
 mod tests;
 
-/// A camera's tracker fed by its processed frames: detections become measurements in the world
-/// frame when the frame knows the camera's pose (up = world +Z, the BOP floor's normal), else in
-/// the camera frame (yaw about the camera's up); each detection gets its track.
+/// Where a frame's detections are tracked: the tracking frame from the camera's optical frame,
+/// and whether that frame is the map (else the robot's base).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingFrame {
+    pub from_camera: Rigid,
+    pub in_map: bool,
+}
+
+/// A camera's tracker fed by its processed frames: detections (in the camera frame) become
+/// measurements in the tracking frame ([`TrackingFrame`]: the map when the robot's pose or the
+/// recording's extrinsics are known, else the robot's base; up is its +Z), and each detection
+/// gets its track, its velocity in the tracking frame.
 #[derive(Debug, Clone)]
 pub struct FrameTracker {
     tracker: Tracker,
@@ -428,6 +446,10 @@ pub struct FrameTracker {
     infos: Vec<TrackInfo>,
     /// The tracks that became lost or were removed in the last frame.
     pub events: Vec<TrackEvent>,
+    /// Whether the last frame was tracked in the map; tracks do not carry over between the
+    /// map and the base.
+    last_in_map: Option<bool>,
+    cleared: Vec<TrackEvent>,
 }
 
 impl FrameTracker {
@@ -437,43 +459,48 @@ impl FrameTracker {
             measurements: Vec::new(),
             infos: Vec::new(),
             events: Vec::new(),
+            last_in_map: None,
+            cleared: Vec::new(),
         }
     }
 
-    /// Tracks `out`'s detections (made from `frame`), setting each one's `track`.
-    pub fn track(&mut self, frame: &CameraFrame, out: &mut DetectionFrame) {
-        let world = frame.world_from_camera;
+    /// Tracks `out`'s camera-frame detections, taken at `time_ns`, in `frame`, setting each
+    /// one's `track` (its velocity along the tracking frame's axes).
+    /// When the tracking frame changes between the map and the base (a pose came or went
+    /// stale), every track is removed first (ids go on): positions in one are not in the other.
+    pub fn track(&mut self, time_ns: u64, frame: &TrackingFrame, out: &mut DetectionFrame) {
+        self.cleared.clear();
+        if self.last_in_map.is_some_and(|m| m != frame.in_map) {
+            self.tracker.clear(&mut self.cleared);
+        }
+        self.last_in_map = Some(frame.in_map);
+        let t = &frame.from_camera;
         self.measurements.clear();
         for d in &out.detections {
             let p = &d.pose;
-            let (center_m, camera_m, yaw_rad) = match &world {
-                Some(w) => {
-                    let ax = w.rotate(p.length_axis());
-                    (w.apply(p.center_m), w.t_m, ax[1].atan2(ax[0]))
-                }
-                None => (p.center_m, [0.0; 3], p.yaw_rad),
-            };
+            let ax = t.rotate(p.length_axis());
             self.measurements.push(Measurement {
                 class_id: d.class_id,
-                center_m,
-                camera_m,
-                yaw_rad,
+                center_m: t.apply(p.center_m),
+                camera_m: t.t_m,
+                yaw_rad: ax[1].atan2(ax[0]),
                 size_m: p.size_m,
             });
         }
         self.tracker.update(
-            frame.capture_time_ns,
+            time_ns,
             &self.measurements,
             &mut self.infos,
             &mut self.events,
         );
+        self.events.append(&mut self.cleared);
         for (d, info) in out.detections.iter_mut().zip(&self.infos) {
             d.track = (info.id != 0).then_some(DetectionTrack {
                 id: info.id,
                 confirmed: info.confirmed,
                 velocity_mps: info.velocity_mps,
                 age_frames: info.age_frames,
-                in_world: world.is_some(),
+                in_world: frame.in_map,
             });
         }
     }

@@ -188,3 +188,76 @@ fn a_replay_starting_over_starts_new_tracks() {
     t.update(9 * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
     assert_eq!(out[0].id, 2);
 }
+
+/// One camera-frame detection of an object at `map_point`, seen by a camera at `map_from_camera`.
+fn seen(map_from_camera: &crate::geometry::Rigid, map_point: [f64; 3]) -> DetectionFrame {
+    let c = map_from_camera.inverse().apply(map_point);
+    DetectionFrame {
+        detections: vec![crate::detections::Detection3D {
+            class_id: 1,
+            score: 0.9,
+            bbox: crate::image::PixelBox {
+                x1: 0,
+                y1: 0,
+                x2: 1,
+                y2: 1,
+            },
+            pose: crate::geometry::Pose3D {
+                center_m: c,
+                size_m: [1.2, 0.15, 0.8],
+                yaw_rad: 0.0,
+                points: 100,
+                up: crate::geometry::CAMERA_UP,
+                assumed: Default::default(),
+                mode: crate::geometry::PoseMode::Oriented,
+            },
+            track: None,
+        }],
+        ..Default::default()
+    }
+}
+
+#[test]
+fn in_the_map_a_moving_robots_standing_object_stands_still() {
+    use crate::geometry::{Mounting, Rigid};
+    let base_from_camera = Mounting::default().base_from_optical();
+    let object = [6.0, 1.0, 0.5];
+    let mut in_map = FrameTracker::new(TrackerConfig::default());
+    let mut in_base = FrameTracker::new(TrackerConfig::default());
+    let (mut v_map, mut v_base) = ([0.0; 3], [0.0; 3]);
+    // The robot drives along the map's X at 1 m/s.
+    for k in 0..20u64 {
+        let map_from_base = Rigid::from_rpy([0.0; 3], [k as f64 * 0.1, 0.0, 0.0]);
+        let map_from_camera = map_from_base.compose(&base_from_camera);
+        let mut f = seen(&map_from_camera, object);
+        let map = TrackingFrame {
+            from_camera: map_from_camera,
+            in_map: true,
+        };
+        in_map.track(k * DT_NS, &map, &mut f);
+        v_map = f.detections[0].track.unwrap().velocity_mps;
+        assert!(f.detections[0].track.unwrap().in_world);
+        let mut f = seen(&map_from_camera, object);
+        let base = TrackingFrame {
+            from_camera: base_from_camera,
+            in_map: false,
+        };
+        in_base.track(k * DT_NS, &base, &mut f);
+        v_base = f.detections[0].track.unwrap().velocity_mps;
+    }
+    assert!(v_map.iter().all(|v| v.abs() < 0.05), "{v_map:?}");
+    // In the base it comes towards the robot at the robot's speed.
+    assert!((v_base[0] + 1.0).abs() < 0.1, "{v_base:?}");
+    // Switching to the base (the pose went stale) ends the map's tracks; ids go on.
+    let mut f = seen(&base_from_camera, object);
+    let base = TrackingFrame {
+        from_camera: base_from_camera,
+        in_map: false,
+    };
+    in_map.track(20 * DT_NS, &base, &mut f);
+    assert_eq!(f.detections[0].track.unwrap().id, 2);
+    assert!(in_map
+        .events
+        .iter()
+        .any(|e| e.id == 1 && e.state == TrackState::Removed));
+}

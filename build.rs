@@ -4,6 +4,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let protos = [
         "proto/hdf3d/v1/detections.proto",
         "proto/hdf3d/v1/image.proto",
+        "proto/hdf3d/v1/pose.proto",
     ];
     for p in &protos {
         println!("cargo:rerun-if-changed={p}");

@@ -1,6 +1,7 @@
 //! The wire format: protobuf messages generated from `proto/hdf3d/v1/*.proto` at build time, and
-//! every conversion between the domain types of [`crate::detections`] and the wire types, with a
-//! typed [`WireError`] naming the field that was missing or out of range.
+//! every conversion between the domain types of [`crate::detections`] (and the robot's pose of
+//! [`crate::pose`]) and the wire types, with a typed [`WireError`] ([`PoseWireError`]) naming
+//! the field that was missing or out of range.
 //!
 //! Protobuf stops here. Units on the wire: millimetres, milliradians, pixels and score in 1/10000,
 //! within ranges chosen so one detection is at most [`MAX_DETECTION_BYTES`] on the wire.
@@ -9,8 +10,11 @@ use prost::Message;
 
 use crate::detections::{Detection3D, DetectionFrame};
 use crate::frame::CameraImage;
-use crate::geometry::{Assumed, Intrinsics, Pose3D, PoseMode, CAMERA_UP};
+use crate::geometry::{
+    Assumed, CoordinateFrame, Intrinsics, Pose3D, PoseMode, CAMERA_UP, FRAME_UP,
+};
 use crate::image::PixelBox;
+use crate::pose::{PoseError, RobotPose};
 
 /// Generated `hdf3d.v1` messages.
 pub mod v1 {
@@ -233,9 +237,13 @@ pub fn detection_to_wire(d: &Detection3D, out: &mut v1::Detection3D) -> Result<(
 }
 
 /// The frame's up vector on the wire: that of its first amodal box (all of a frame's amodal
-/// boxes share the frame's floor), empty when it has none.
+/// boxes share the frame's floor), empty when it has none or is not in the camera frame (up is
+/// then +Z).
 fn up_to_wire(frame: &DetectionFrame, out: &mut Vec<i32>) -> Result<(), WireError> {
     out.clear();
+    if frame.frame != CoordinateFrame::Camera {
+        return Ok(());
+    }
     if let Some(d) = frame
         .detections
         .iter()
@@ -427,7 +435,9 @@ impl FrameEncoder {
             m.up_e4.clear();
             self.last_skipped.push(e);
         }
-        let amodal_ok = !m.up_e4.is_empty();
+        m.frame = frame_to_wire_enum(frame.frame) as i32;
+        m.frame_id.clone_from(&frame.frame_id);
+        let amodal_ok = !m.up_e4.is_empty() || frame.frame != CoordinateFrame::Camera;
         // Keep the detection structs (and their Vecs) around for the next frame.
         let mut used = 0;
         for d in &frame.detections {
@@ -478,25 +488,132 @@ pub fn frame_to_wire(frame: &DetectionFrame) -> Result<v1::DetectionFrame, WireE
             up_to_wire(frame, &mut up)?;
             up
         },
+        frame: frame_to_wire_enum(frame.frame) as i32,
+        frame_id: frame.frame_id.clone(),
     })
+}
+
+fn frame_to_wire_enum(frame: CoordinateFrame) -> v1::Frame {
+    match frame {
+        CoordinateFrame::Camera => v1::Frame::Camera,
+        CoordinateFrame::Base => v1::Frame::Base,
+        CoordinateFrame::Map => v1::Frame::Map,
+    }
+}
+
+fn frame_from_wire_enum(frame: i32) -> Result<CoordinateFrame, WireError> {
+    match v1::Frame::try_from(frame) {
+        Ok(v1::Frame::Camera) => Ok(CoordinateFrame::Camera),
+        Ok(v1::Frame::Base) => Ok(CoordinateFrame::Base),
+        Ok(v1::Frame::Map) => Ok(CoordinateFrame::Map),
+        Err(_) => Err(WireError::OutOfRange {
+            field: "frame",
+            value: f64::from(frame),
+            min: 0.0,
+            max: 2.0,
+        }),
+    }
 }
 
 /// Converts a wire frame to domain units; the error names the first bad field.
 pub fn frame_from_wire(w: &v1::DetectionFrame) -> Result<DetectionFrame, WireError> {
-    let up = up_from_wire(&w.up_e4)?;
+    let frame = frame_from_wire_enum(w.frame)?;
+    let up = match frame {
+        CoordinateFrame::Camera => up_from_wire(&w.up_e4)?,
+        _ if !w.up_e4.is_empty() => {
+            return Err(WireError::Decode(
+                "field up_e4: only sent in the camera frame (up is +Z in the base and map)".into(),
+            ))
+        }
+        _ => FRAME_UP,
+    };
+    let mut detections = w
+        .detections
+        .iter()
+        .map(|d| detection_from_wire(d, up))
+        .collect::<Result<Vec<_>, _>>()?;
+    if frame != CoordinateFrame::Camera {
+        // Every box of a Z-up frame is yawed about +Z, whatever made it.
+        for d in &mut detections {
+            d.pose.up = FRAME_UP;
+        }
+    }
     Ok(DetectionFrame {
         robot: w.robot.clone(),
         camera: w.camera.clone(),
         seq: w.seq,
         capture_time_ns: w.capture_time_ns,
         publish_time_ns: w.publish_time_ns,
-        detections: w
-            .detections
-            .iter()
-            .map(|d| detection_from_wire(d, up))
-            .collect::<Result<_, _>>()?,
+        detections,
         class_names: w.class_names.clone(),
+        frame,
+        frame_id: w.frame_id.clone(),
+        base_from_camera: None,
+        map_from_base: None,
     })
+}
+
+/// Largest `RobotPose` message taken, bytes (a pose with frame ids is under 200).
+pub const MAX_POSE_BYTES: usize = 4096;
+
+/// Why a `RobotPose` message was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PoseWireError {
+    #[error("RobotPose of {0} bytes: larger than {MAX_POSE_BYTES}")]
+    TooLarge(usize),
+    #[error("malformed RobotPose: {0}")]
+    Decode(String),
+    #[error("RobotPose field {0}")]
+    Field(#[from] PoseError),
+    #[error("RobotPose field {field}: expected {expected} values, got {got}")]
+    WrongLength {
+        field: &'static str,
+        expected: usize,
+        got: usize,
+    },
+}
+
+/// Encodes a robot's pose (map and base frame ids as given) into `out` (cleared first).
+pub fn encode_pose(pose: &RobotPose, frame_id: &str, child_frame_id: &str, out: &mut Vec<u8>) {
+    let w = v1::RobotPose {
+        stamp_ns: pose.stamp_ns,
+        frame_id: frame_id.to_string(),
+        child_frame_id: child_frame_id.to_string(),
+        position_m: pose.position_m.to_vec(),
+        orientation: pose.orientation.to_vec(),
+    };
+    out.clear();
+    // Encoding into a Vec grows it as needed and cannot fail.
+    let _ = w.encode(out);
+}
+
+/// Decodes and checks a `RobotPose` ([`RobotPose::new`]); the frame ids are not kept.
+pub fn decode_pose(bytes: &[u8]) -> Result<RobotPose, PoseWireError> {
+    if bytes.len() > MAX_POSE_BYTES {
+        return Err(PoseWireError::TooLarge(bytes.len()));
+    }
+    let w = v1::RobotPose::decode(bytes).map_err(|e| PoseWireError::Decode(e.to_string()))?;
+    let len = |field: &'static str, got: usize, expected: usize| {
+        if got == expected {
+            Ok(())
+        } else {
+            Err(PoseWireError::WrongLength {
+                field,
+                expected,
+                got,
+            })
+        }
+    };
+    len("position_m", w.position_m.len(), 3)?;
+    len("orientation", w.orientation.len(), 4)?;
+    let p = [w.position_m[0], w.position_m[1], w.position_m[2]];
+    let q = [
+        w.orientation[0],
+        w.orientation[1],
+        w.orientation[2],
+        w.orientation[3],
+    ];
+    Ok(RobotPose::new(w.stamp_ns, p, q)?)
 }
 
 /// Decodes the bytes of a `DetectionFrame` into domain units.

@@ -242,6 +242,7 @@ fn encoder_skips_unrepresentable_detections_and_reuses_its_buffers() {
             detection([0.1, f64::INFINITY, 3.0], [1.0; 3], 0.5),
         ],
         class_names: vec!["pallet".into()],
+        ..Default::default()
     };
     let bytes = enc.encode(&frame).to_vec();
     assert_eq!(enc.last_skipped.len(), 1);
@@ -309,6 +310,7 @@ proptest! {
             publish_time_ns: t.wrapping_add(5),
             detections: dets.clone(),
             class_names: vec!["pallet".into(), "forklift".into()],
+            ..Default::default()
         };
         let mut enc = FrameEncoder::new();
         let back = decode_frame(enc.encode(&frame)).unwrap();
@@ -379,6 +381,7 @@ proptest! {
             publish_time_ns: 5,
             detections: dets,
             class_names: vec!["pallet".into()],
+            ..Default::default()
         };
         let mut bytes = FrameEncoder::new().encode(&frame).to_vec();
         for (at, byte) in &edits {
@@ -533,4 +536,123 @@ fn a_track_takes_at_most_16_bytes_more_and_round_trips() {
     assert!(detection_from_wire(&big, crate::geometry::CAMERA_UP).is_err());
     d.track.as_mut().unwrap().id = 0;
     assert!(detection_to_wire(&d, &mut w).is_err());
+}
+
+#[test]
+fn the_frame_and_its_id_ride_along_and_a_z_up_frame_sends_no_up() {
+    let mut d = detection([1.0, 2.0, 0.5], [1.2, 0.8, 0.15], -2.0);
+    d.pose.mode = PoseMode::Amodal;
+    d.pose.up = crate::geometry::FRAME_UP;
+    let frame = DetectionFrame {
+        robot: "r".into(),
+        camera: "c".into(),
+        detections: vec![d.clone()],
+        frame: crate::geometry::CoordinateFrame::Map,
+        frame_id: "map".into(),
+        ..Default::default()
+    };
+    let w = frame_to_wire(&frame).unwrap();
+    assert_eq!(w.frame, v1::Frame::Map as i32);
+    assert!(w.up_e4.is_empty());
+    let mut enc = FrameEncoder::new();
+    let bytes = enc.encode(&frame).to_vec();
+    assert!(enc.last_skipped.is_empty());
+    assert_eq!(bytes, w.encode_to_vec());
+    let back = decode_frame(&bytes).unwrap();
+    assert_eq!(back.frame, crate::geometry::CoordinateFrame::Map);
+    assert_eq!(back.frame_id, "map");
+    assert_eq!(back.detections[0].pose.up, crate::geometry::FRAME_UP);
+    assert_eq!(back.detections[0].pose.center_m, [1.0, 2.0, 0.5]);
+    // The default is the camera frame, as before the field existed: it costs nothing.
+    let cam = DetectionFrame {
+        detections: vec![detection([0.1, 0.2, 3.0], [1.0; 3], 0.5)],
+        ..Default::default()
+    };
+    let w = frame_to_wire(&cam).unwrap();
+    assert_eq!(w.frame, 0);
+    assert_eq!(
+        decode_frame(&w.encode_to_vec()).unwrap().frame,
+        crate::geometry::CoordinateFrame::Camera
+    );
+    // An unknown frame, or an up in a Z-up frame, is refused.
+    let mut bad = w.clone();
+    bad.frame = 3;
+    assert_eq!(
+        frame_from_wire(&bad).unwrap_err(),
+        WireError::OutOfRange {
+            field: "frame",
+            value: 3.0,
+            min: 0.0,
+            max: 2.0
+        }
+    );
+    let mut bad = w;
+    bad.frame = v1::Frame::Base as i32;
+    bad.up_e4 = vec![0, 0, 10_000];
+    assert!(frame_from_wire(&bad)
+        .unwrap_err()
+        .to_string()
+        .contains("up_e4"));
+}
+
+#[test]
+fn robot_poses_round_trip_and_bad_ones_name_the_field() {
+    let pose = crate::pose::RobotPose::new(7, [1.5, -2.0, 0.25], [0.0, 0.0, 0.6, 0.8]).unwrap();
+    let mut buf = Vec::new();
+    encode_pose(&pose, "map", "base_link", &mut buf);
+    assert_eq!(decode_pose(&buf).unwrap(), pose);
+    let w = v1::RobotPose::decode(buf.as_slice()).unwrap();
+    assert_eq!(
+        (w.frame_id.as_str(), w.child_frame_id.as_str()),
+        ("map", "base_link")
+    );
+    let cases = [
+        (
+            v1::RobotPose {
+                position_m: vec![1.0, 2.0],
+                ..w.clone()
+            },
+            "position_m",
+        ),
+        (
+            v1::RobotPose {
+                orientation: vec![0.0; 4],
+                ..w.clone()
+            },
+            "orientation",
+        ),
+        (
+            v1::RobotPose {
+                orientation: vec![0.0, 0.0, 1.0],
+                ..w.clone()
+            },
+            "orientation",
+        ),
+        (
+            v1::RobotPose {
+                stamp_ns: 0,
+                ..w.clone()
+            },
+            "stamp",
+        ),
+        (
+            v1::RobotPose {
+                position_m: vec![f64::NAN, 0.0, 0.0],
+                ..w.clone()
+            },
+            "position.x",
+        ),
+    ];
+    for (bad, field) in cases {
+        let e = decode_pose(&bad.encode_to_vec()).unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+    }
+    assert!(matches!(
+        decode_pose(b"\x0a\xff"),
+        Err(PoseWireError::Decode(_))
+    ));
+    assert!(matches!(
+        decode_pose(&vec![0u8; MAX_POSE_BYTES + 1]),
+        Err(PoseWireError::TooLarge(_))
+    ));
 }

@@ -15,28 +15,26 @@ pub mod typehash;
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 use crate::detections::DetectionFrame;
-use crate::geometry::{amodal, Pose3D, PoseMode, CAMERA_UP};
+use crate::geometry::{amodal, CoordinateFrame, Pose3D, PoseMode};
 use msgs::{Detection3D, Detection3DArray, Header, Time};
 
 /// The ROS 2 message types the daemon uses.
 pub const IMAGE: &str = "sensor_msgs/msg/Image";
 pub const CAMERA_INFO: &str = "sensor_msgs/msg/CameraInfo";
 pub const DETECTION_3D_ARRAY: &str = "vision_msgs/msg/Detection3DArray";
+pub const ODOMETRY: &str = "nav_msgs/msg/Odometry";
 
 /// A box's centre, orientation (unit quaternion `[x, y, z, w]`) and size as `vision_msgs`
-/// `BoundingBox3D` holds them, in the camera frame. Paper mode's box is the camera-axis-aligned
-/// one (identity orientation, size along camera X, Y, Z). Oriented and amodal boxes have x along
-/// their length, z along their up (the floor's normal in amodal mode, the camera's -Y
-/// otherwise) and y across: size is `[length, width, height]`.
-pub fn bounding_box(pose: &Pose3D) -> ([f64; 3], [f64; 4], [f64; 3]) {
-    if pose.mode == PoseMode::Paper {
+/// `BoundingBox3D` holds them, in `frame` (the frame the pose is in). In the camera frame paper
+/// mode's box is the camera-axis-aligned one (identity orientation, size along camera X, Y, Z);
+/// every other box has x along its length, z along its up (in the camera frame the floor's
+/// normal in amodal mode, the camera's -Y otherwise; +Z in the base and map frames) and y
+/// across: size is `[length, width, height]`.
+pub fn bounding_box(pose: &Pose3D, frame: CoordinateFrame) -> ([f64; 3], [f64; 4], [f64; 3]) {
+    if pose.mode == PoseMode::Paper && frame == CoordinateFrame::Camera {
         return (pose.center_m, [0.0, 0.0, 0.0, 1.0], pose.size_m);
     }
-    let x = pose.length_axis();
-    let z = match pose.mode {
-        PoseMode::Amodal => pose.up,
-        _ => CAMERA_UP,
-    };
+    let (x, z) = pose.box_axes(frame);
     let y = amodal::cross(z, x);
     let m = Matrix3::from_columns(&[Vector3::from(x), Vector3::from(y), Vector3::from(z)]);
     // The axes are orthonormal by construction; re-orthonormalise against rounding.
@@ -51,7 +49,8 @@ pub fn bounding_box(pose: &Pose3D) -> ([f64; 3], [f64; 4], [f64; 3]) {
     (pose.center_m, orientation, [length, width, height])
 }
 
-/// Fills `out` with a frame's 3D detections: stamp = the frame's capture time, `frame_id`, one
+/// Fills `out` with a frame's 3D detections (in the frame's [`DetectionFrame::frame`], whose
+/// id `frame_id` is): stamp = the frame's capture time, `frame_id`, one
 /// `Detection3D` per detection with its class name (from `classes`, by class id) and score.
 /// Reuses `out`'s vectors.
 pub fn to_detection_array(
@@ -66,7 +65,7 @@ pub fn to_detection_array(
     };
     out.detections.truncate(frame.detections.len());
     for (i, d) in frame.detections.iter().enumerate() {
-        let (position, orientation, size) = bounding_box(&d.pose);
+        let (position, orientation, size) = bounding_box(&d.pose, frame.frame);
         let class_id = classes
             .get(d.class_id as usize)
             .cloned()
@@ -128,6 +127,7 @@ pub(crate) mod testing {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::CAMERA_UP;
 
     fn rotate(q: [f64; 4], v: [f64; 3]) -> [f64; 3] {
         let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q[3], q[0], q[1], q[2]));
@@ -147,7 +147,7 @@ mod tests {
             assumed: Default::default(),
             mode: PoseMode::Amodal,
         };
-        let (c, q, s) = bounding_box(&pose);
+        let (c, q, s) = bounding_box(&pose, CoordinateFrame::Camera);
         assert_eq!(c, pose.center_m);
         assert_eq!(s, [1.2, 0.8, 0.144]);
         let norm: f64 = q.iter().map(|v| v * v).sum();
@@ -182,8 +182,30 @@ mod tests {
             mode: PoseMode::Paper,
         };
         assert_eq!(
-            bounding_box(&pose),
+            bounding_box(&pose, CoordinateFrame::Camera),
             ([0.0, 0.0, 2.0], [0.0, 0.0, 0.0, 1.0], [1.0, 2.0, 3.0])
         );
+    }
+
+    #[test]
+    fn a_box_in_the_base_is_yawed_about_z() {
+        // Any mode: x along the heading (yaw 90 degrees: the base's +Y), z up.
+        for mode in [PoseMode::Paper, PoseMode::Oriented, PoseMode::Amodal] {
+            let pose = Pose3D {
+                center_m: [3.0, 1.0, 0.4],
+                size_m: [1.2, 0.8, 0.5],
+                yaw_rad: std::f64::consts::FRAC_PI_2,
+                points: 10,
+                up: crate::geometry::FRAME_UP,
+                assumed: Default::default(),
+                mode,
+            };
+            let (c, q, s) = bounding_box(&pose, CoordinateFrame::Base);
+            assert_eq!((c, s), ([3.0, 1.0, 0.4], [1.2, 0.5, 0.8]));
+            let x = rotate(q, [1.0, 0.0, 0.0]);
+            let z = rotate(q, [0.0, 0.0, 1.0]);
+            assert!(x[0].abs() < 1e-12 && (x[1] - 1.0).abs() < 1e-12, "{x:?}");
+            assert!((z[2] - 1.0).abs() < 1e-12, "{z:?}");
+        }
     }
 }

@@ -1,6 +1,6 @@
 //! The ROS 2 messages the daemon reads and writes, with their CDR layout: `sensor_msgs/Image`
-//! and `sensor_msgs/CameraInfo` in (borrowing the image bytes from the payload), and
-//! `vision_msgs/Detection3DArray` out. Field order and types are those of the Jazzy
+//! and `sensor_msgs/CameraInfo` in (borrowing the image bytes from the payload), `nav_msgs/Odometry`
+//! in (a robot's pose), and `vision_msgs/Detection3DArray` out. Field order and types are those of the Jazzy
 //! definitions (`common_interfaces` 5.3, `vision_msgs` 4.1); [`super::typehash`] holds the same
 //! definitions for the type hashes.
 
@@ -247,9 +247,100 @@ impl Detection3DArray {
     }
 }
 
+/// `nav_msgs/Odometry`: the base (`child_frame_id`) in the odometry's frame
+/// (`header.frame_id`), with its velocity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Odometry {
+    pub header: Header,
+    pub child_frame_id: String,
+    /// `pose.pose.position`, metres.
+    pub position: [f64; 3],
+    /// `pose.pose.orientation`, quaternion `[x, y, z, w]`.
+    pub orientation: [f64; 4],
+    /// `pose.covariance`, row-major 6x6.
+    pub pose_covariance: [f64; 36],
+    /// `twist.twist.linear`, m/s, and `twist.twist.angular`, rad/s, in the child frame.
+    pub linear: [f64; 3],
+    pub angular: [f64; 3],
+    /// `twist.covariance`, row-major 6x6.
+    pub twist_covariance: [f64; 36],
+}
+
+impl Default for Odometry {
+    fn default() -> Self {
+        Self {
+            header: Header::default(),
+            child_frame_id: String::new(),
+            position: [0.0; 3],
+            orientation: [0.0, 0.0, 0.0, 1.0],
+            pose_covariance: [0.0; 36],
+            linear: [0.0; 3],
+            angular: [0.0; 3],
+            twist_covariance: [0.0; 36],
+        }
+    }
+}
+
+impl Odometry {
+    /// Decodes a payload (strings and arrays bounded by the payload's length).
+    pub fn decode(payload: &[u8]) -> Result<Self, CdrError> {
+        let mut r = CdrReader::new(payload)?;
+        Ok(Self {
+            header: read_header(&mut r)?,
+            child_frame_id: r.str("child_frame_id")?.to_string(),
+            position: r.f64_array("pose.pose.position")?,
+            orientation: r.f64_array("pose.pose.orientation")?,
+            pose_covariance: r.f64_array("pose.covariance")?,
+            linear: r.f64_array("twist.twist.linear")?,
+            angular: r.f64_array("twist.twist.angular")?,
+            twist_covariance: r.f64_array("twist.covariance")?,
+        })
+    }
+
+    pub fn encode(&self, buf: &mut Vec<u8>) {
+        let mut w = CdrWriter::new(buf);
+        write_header(&mut w, &self.header);
+        w.str(&self.child_frame_id);
+        w.f64_array(&self.position);
+        w.f64_array(&self.orientation);
+        w.f64_array(&self.pose_covariance);
+        w.f64_array(&self.linear);
+        w.f64_array(&self.angular);
+        w.f64_array(&self.twist_covariance);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn odometry_round_trips_and_a_short_payload_is_an_error() {
+        let mut odom = Odometry {
+            header: Header {
+                stamp: Time {
+                    sec: 1_765_000_000,
+                    nanosec: 250_000_000,
+                },
+                frame_id: "map".into(),
+            },
+            child_frame_id: "base_link".into(),
+            position: [1.5, -2.0, 0.0],
+            orientation: [0.0, 0.0, 0.6, 0.8],
+            linear: [0.4, 0.0, 0.0],
+            angular: [0.0, 0.0, 0.1],
+            ..Default::default()
+        };
+        odom.pose_covariance[0] = 0.01;
+        odom.twist_covariance[35] = 0.02;
+        let mut buf = Vec::new();
+        odom.encode(&mut buf);
+        assert_eq!(Odometry::decode(&buf).unwrap(), odom);
+        for cut in [buf.len() - 1, buf.len() / 2, 12] {
+            let e = Odometry::decode(&buf[..cut]).unwrap_err();
+            assert!(!e.to_string().is_empty());
+        }
+    }
 
     /// A 640x480 plumb-bob camera info.
     fn sample_info(header: &Header) -> CameraInfo {

@@ -152,6 +152,29 @@ const TYPES: &[(&str, &[Field])] = &[
         ],
     ),
     (
+        "geometry_msgs/msg/Twist",
+        &[
+            f("linear", N("geometry_msgs/msg/Vector3")),
+            f("angular", N("geometry_msgs/msg/Vector3")),
+        ],
+    ),
+    (
+        "geometry_msgs/msg/TwistWithCovariance",
+        &[
+            f("twist", N("geometry_msgs/msg/Twist")),
+            arr("covariance", P(FLOAT64), 36),
+        ],
+    ),
+    (
+        "nav_msgs/msg/Odometry",
+        &[
+            f("header", N("std_msgs/msg/Header")),
+            f("child_frame_id", P(STRING)),
+            f("pose", N("geometry_msgs/msg/PoseWithCovariance")),
+            f("twist", N("geometry_msgs/msg/TwistWithCovariance")),
+        ],
+    ),
+    (
         "vision_msgs/msg/ObjectHypothesis",
         &[f("class_id", P(STRING)), f("score", P(FLOAT64))],
     ),
@@ -286,6 +309,10 @@ mod tests {
             (
                 "geometry_msgs/msg/Pose",
                 "RIHS01_d501954e9476cea2996984e812054b68026ae0bfae789d9a10b23daf35cc90fa",
+            ),
+            (
+                "nav_msgs/msg/Odometry",
+                "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0",
             ),
             (
                 "vision_msgs/msg/Detection3DArray",

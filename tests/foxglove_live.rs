@@ -174,7 +174,12 @@ fn the_shipped_layout_names_the_daemons_topics() {
     assert_eq!(image["imageTopic"], t.image.as_str());
     assert_eq!(image["calibrationTopic"], t.calibration.as_str());
     assert_eq!(image["annotations"][&t.annotations]["visible"], true);
-    let tf = hdf3d::viz::scene::camera_transform("robot-1", "front", 0);
+    let frame = hdf3d::detections::DetectionFrame {
+        robot: "robot-1".into(),
+        camera: "front".into(),
+        ..Default::default()
+    };
+    let tf = hdf3d::viz::scene::camera_transform(&frame, 0);
     assert_eq!(tf.parent_frame_id, "robot-1");
     assert_eq!(v["layout"]["first"], "3D!hdf3d");
 }

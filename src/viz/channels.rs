@@ -85,8 +85,10 @@ impl CameraChannels {
         self.boxes.log_with_time(&update, t);
         self.annotations
             .log_with_time(&scene::image_annotations(frame, classes), t);
-        self.tf
-            .log_with_time(&scene::camera_transform(&self.robot, &self.camera, t), t);
+        self.tf.log_with_time(&scene::camera_transform(frame, t), t);
+        if let Some(robot) = scene::robot_transform(frame, t) {
+            self.tf.log_with_time(&robot, t);
+        }
     }
 
     /// Logs a JPEG of the colour image and, with intrinsics, the camera's calibration.

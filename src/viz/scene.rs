@@ -1,7 +1,8 @@
 //! Detections and camera model as Foxglove messages: a `SceneUpdate` with one entity per
 //! detection (a cube coloured by class and a text label with class, score and distance), the
-//! 2D boxes as `ImageAnnotations`, the intrinsics as `CameraCalibration` and the camera's
-//! optical frame in the robot's frame as a `FrameTransform`. Pure conversions, no I/O.
+//! 2D boxes as `ImageAnnotations`, the intrinsics as `CameraCalibration`, the camera's optical
+//! frame in the robot's frame (its mounting) and the robot in the map (its pose, when known) as
+//! `FrameTransform`s. Pure conversions, no I/O.
 
 use foxglove::messages::{
     CameraCalibration, Color, CubePrimitive, FrameTransform, ImageAnnotations, Point2,
@@ -9,8 +10,8 @@ use foxglove::messages::{
     Timestamp, Vector3,
 };
 
-use crate::detections::{Detection3D, DetectionFrame};
-use crate::geometry::Intrinsics;
+use crate::detections::{CoordinateFrame, Detection3D, DetectionFrame};
+use crate::geometry::{Intrinsics, Rigid};
 
 /// Class colours by class id (sRGB), repeated past the end; the dashboard uses the same.
 pub const CLASS_PALETTE: [[u8; 3]; 8] = [
@@ -52,6 +53,29 @@ pub fn camera_frame_id(robot: &str, camera: &str) -> String {
     format!("{robot}/{camera}")
 }
 
+/// The robot's base frame id in the view: `ROBOT` (X forward, Y left, Z up).
+pub fn base_frame_id(robot: &str) -> String {
+    robot.to_string()
+}
+
+/// The map's frame id in the view: the frame's own id when it is in the map, else `map`.
+pub fn map_frame_id(frame: &DetectionFrame) -> String {
+    if frame.frame == CoordinateFrame::Map && !frame.frame_id.is_empty() {
+        frame.frame_id.clone()
+    } else {
+        "map".to_string()
+    }
+}
+
+/// The view's id of the frame a detection frame's boxes are in.
+pub fn detections_frame_id(frame: &DetectionFrame) -> String {
+    match frame.frame {
+        CoordinateFrame::Camera => camera_frame_id(&frame.robot, &frame.camera),
+        CoordinateFrame::Base => base_frame_id(&frame.robot),
+        CoordinateFrame::Map => map_frame_id(frame),
+    }
+}
+
 /// The name of class `id` in `classes`, or `class#ID`.
 pub fn class_name(classes: &[String], id: u32) -> String {
     classes
@@ -84,15 +108,18 @@ pub fn label(classes: &[String], d: &Detection3D) -> String {
     )
 }
 
-/// The rotation of a detection's box in the camera frame: its X axis along the box's length
-/// ([`crate::geometry::Pose3D::length_axis`]: the camera's X in paper mode, whose box is
-/// axis-aligned with its yaw reported beside it; yawed about the camera's -Y in oriented mode;
-/// about the floor's up in amodal mode), its Y axis down (-up), Z completing them.
-fn box_quaternion(pose: &crate::geometry::Pose3D) -> Quaternion {
+/// The rotation of a detection's box in its frame: its X axis along the box's length
+/// ([`crate::geometry::Pose3D::box_axes`]; in the camera frame the camera's X in paper mode,
+/// whose box is axis-aligned with its yaw reported beside it, yawed about the camera's -Y in
+/// oriented mode, about the floor's up in amodal mode; yawed about +Z in the base and map), its
+/// Y axis down (-up; the camera's Y in paper and oriented mode), Z completing them.
+fn box_quaternion(pose: &crate::geometry::Pose3D, frame: CoordinateFrame) -> Quaternion {
     use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3 as V};
-    let x = V::from(pose.length_axis());
-    let down = match pose.mode {
-        crate::geometry::PoseMode::Amodal => -V::from(pose.up),
+    let (x, up) = pose.box_axes(frame);
+    let x = V::from(x);
+    let down = match (frame, pose.mode) {
+        (CoordinateFrame::Camera, crate::geometry::PoseMode::Amodal)
+        | (CoordinateFrame::Base | CoordinateFrame::Map, _) => -V::from(up),
         _ => V::y(),
     };
     let z = x.cross(&down);
@@ -130,8 +157,8 @@ fn finite(v: f64) -> f64 {
     }
 }
 
-/// The frame's detections as one `SceneUpdate`: one entity per detection in the camera's optical
-/// frame, `ROBOT/CAMERA/track/ID` for a tracked detection (the same entity frame to frame) and
+/// The frame's detections as one `SceneUpdate`: one entity per detection in the frame its boxes
+/// are in ([`detections_frame_id`]), `ROBOT/CAMERA/track/ID` for a tracked detection (the same entity frame to frame) and
 /// `ROBOT/CAMERA/INDEX` otherwise, each with one cube and one text label, living 1 s (a stalled
 /// camera's boxes fade). The entities of `previous` (the last frame's ids) that this frame does
 /// not have are deleted, and `previous` becomes this frame's.
@@ -140,15 +167,16 @@ pub fn scene_update(
     classes: &[String],
     previous: &mut Vec<String>,
 ) -> SceneUpdate {
-    let frame_id = camera_frame_id(&frame.robot, &frame.camera);
+    let entity_root = camera_frame_id(&frame.robot, &frame.camera);
+    let frame_id = detections_frame_id(frame);
     let ts = timestamp(frame.capture_time_ns);
     let ids: Vec<String> = frame
         .detections
         .iter()
         .enumerate()
         .map(|(i, d)| match &d.track {
-            Some(t) => format!("{frame_id}/track/{}", t.id),
-            None => format!("{frame_id}/{i}"),
+            Some(t) => format!("{entity_root}/track/{}", t.id),
+            None => format!("{entity_root}/{i}"),
         })
         .collect();
     let entity_id = |i: usize| ids[i].clone();
@@ -161,15 +189,24 @@ pub fn scene_update(
             let [sx, sy, sz] = d.pose.size_m.map(finite);
             let pose = Pose {
                 position: Some(Vector3 { x, y, z }),
-                orientation: Some(box_quaternion(&d.pose)),
+                orientation: Some(box_quaternion(&d.pose, frame.frame)),
             };
-            // The label floats just above the box (camera Y points down).
-            let above = Pose {
-                position: Some(Vector3 {
+            // The label floats just above the box (camera Y points down; the base's and map's
+            // Z up).
+            let label_at = match frame.frame {
+                CoordinateFrame::Camera => Vector3 {
                     x,
                     y: y - sy / 2.0 - 0.1,
                     z,
-                }),
+                },
+                _ => Vector3 {
+                    x,
+                    y,
+                    z: z + sy / 2.0 + 0.1,
+                },
+            };
+            let above = Pose {
+                position: Some(label_at),
                 orientation: Some(yaw_quaternion(0.0)),
             };
             SceneEntity {
@@ -285,25 +322,51 @@ pub fn camera_calibration(
     }
 }
 
-/// The camera's optical frame `ROBOT/CAMERA` (X right, Y down, Z forward) in the robot's frame
-/// `ROBOT` (X forward, Y left, Z up), at the robot's origin: the camera's mounting offset is
-/// not known to the daemon, so the translation is zero.
-pub fn camera_transform(robot: &str, camera: &str, unix_ns: u64) -> FrameTransform {
+/// The camera's optical frame `ROBOT/CAMERA` (X right, Y down, Z forward) in the robot's base
+/// frame `ROBOT` (X forward, Y left, Z up): the camera's mounting when the frame carries it
+/// (the daemon's frames), else (frames read back from the wire) at the robot's origin, level.
+pub fn camera_transform(frame: &DetectionFrame, unix_ns: u64) -> FrameTransform {
+    // robot_from_optical of a level camera: optical Z -> robot X, optical X -> robot -Y,
+    // optical Y -> robot -Z.
+    let level = Rigid::IDENTITY.compose(&crate::geometry::mounting::BODY_FROM_OPTICAL);
+    let t = frame.base_from_camera.unwrap_or(level);
+    transform(
+        base_frame_id(&frame.robot),
+        camera_frame_id(&frame.robot, &frame.camera),
+        &t,
+        unix_ns,
+    )
+}
+
+/// The robot's base `ROBOT` in the map, when the frame carries the robot's pose.
+pub fn robot_transform(frame: &DetectionFrame, unix_ns: u64) -> Option<FrameTransform> {
+    let t = frame.map_from_base?;
+    Some(transform(
+        map_frame_id(frame),
+        base_frame_id(&frame.robot),
+        &t,
+        unix_ns,
+    ))
+}
+
+fn transform(
+    parent: String,
+    child: String,
+    parent_from_child: &Rigid,
+    unix_ns: u64,
+) -> FrameTransform {
+    let [x, y, z] = parent_from_child.t_m.map(finite);
+    let [qx, qy, qz, qw] = parent_from_child.quaternion();
     FrameTransform {
         timestamp: Some(timestamp(unix_ns)),
-        parent_frame_id: robot.to_string(),
-        child_frame_id: camera_frame_id(robot, camera),
-        translation: Some(Vector3 {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-        }),
-        // robot_from_optical: optical Z -> robot X, optical X -> robot -Y, optical Y -> robot -Z.
+        parent_frame_id: parent,
+        child_frame_id: child,
+        translation: Some(Vector3 { x, y, z }),
         rotation: Some(Quaternion {
-            x: -0.5,
-            y: 0.5,
-            z: -0.5,
-            w: 0.5,
+            x: qx,
+            y: qy,
+            z: qz,
+            w: qw,
         }),
     }
 }
@@ -427,11 +490,14 @@ mod tests {
         let c = camera_calibration("r/c", 0, 640, 480, &k);
         assert_eq!(c.k, [500.0, 0.0, 320.0, 0.0, 510.0, 240.0, 0.0, 0.0, 1.0]);
         assert_eq!(c.p.len(), 12);
-        let t = camera_transform("r", "c", 0);
+        let t = camera_transform(&frame(0), 0);
         assert_eq!(
             (t.parent_frame_id.as_str(), t.child_frame_id.as_str()),
             ("r", "r/c")
         );
+        let v = t.translation.unwrap();
+        assert_eq!((v.x, v.y, v.z), (0.0, 0.0, 0.0));
+        assert!(robot_transform(&frame(0), 0).is_none());
         // The optical Z axis (forward) is the robot's X axis.
         let q = t.rotation.unwrap();
         let v = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
@@ -442,6 +508,58 @@ mod tests {
             q.w, q.x, q.y, q.z,
         )) * nalgebra::Vector3::y();
         assert!((v + nalgebra::Vector3::z()).norm() < 1e-12);
+    }
+
+    #[test]
+    fn boxes_in_the_base_and_map_are_drawn_there_with_the_mounting_and_pose() {
+        let mounting = crate::geometry::Mounting {
+            translation_m: [0.2, 0.0, 1.5],
+            rpy_deg: [0.0, 10.0, 0.0],
+        };
+        let base_from_camera = mounting.base_from_optical();
+        let mut f = frame(1);
+        let cam = f.detections[0].pose;
+        f.detections[0].pose = cam.in_frame(&base_from_camera);
+        f.frame = CoordinateFrame::Base;
+        f.frame_id = "base_link".into();
+        f.base_from_camera = Some(base_from_camera);
+        let u = scene_update(&f, &[], &mut Vec::new());
+        let e = &u.entities[0];
+        // The view names the base after the robot (its camera transform's parent).
+        assert_eq!((e.frame_id.as_str(), e.id.as_str()), ("r", "r/c/0"));
+        let cube = &e.cubes[0];
+        let p = cube.pose.as_ref().unwrap().position.as_ref().unwrap();
+        let want = base_from_camera.apply(cam.center_m);
+        assert!((p.x - want[0]).abs() < 1e-12 && (p.z - want[2]).abs() < 1e-12);
+        // The cube's X is the box's length axis, its Y points down (-Z).
+        let q = cube.pose.as_ref().unwrap().orientation.as_ref().unwrap();
+        let rot = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q.w, q.x, q.y, q.z,
+        ));
+        let x = rot * nalgebra::Vector3::x();
+        let in_base = base_from_camera.rotate(cam.length_axis());
+        let flat = nalgebra::Vector3::new(in_base[0], in_base[1], 0.0).normalize();
+        assert!((x - flat).norm() < 1e-9, "{x:?} {flat:?}");
+        assert!((rot * nalgebra::Vector3::y() + nalgebra::Vector3::z()).norm() < 1e-9);
+        // The label floats above it along +Z.
+        let l = e.texts[0].pose.as_ref().unwrap().position.as_ref().unwrap();
+        assert!((l.z - (p.z + 0.15 / 2.0 + 0.1)).abs() < 1e-12);
+        // The camera's transform is its mounting.
+        let t = camera_transform(&f, 0);
+        let v = t.translation.unwrap();
+        assert_eq!((v.x, v.y, v.z), (0.2, 0.0, 1.5));
+        // In the map: the map's id, and the robot's pose as a transform.
+        f.frame = CoordinateFrame::Map;
+        f.frame_id = "site".into();
+        f.map_from_base = Some(Rigid::from_rpy([0.0, 0.0, 1.0], [4.0, 5.0, 0.0]));
+        let u = scene_update(&f, &[], &mut Vec::new());
+        assert_eq!(u.entities[0].frame_id, "site");
+        let r = robot_transform(&f, 0).unwrap();
+        assert_eq!(
+            (r.parent_frame_id.as_str(), r.child_frame_id.as_str()),
+            ("site", "r")
+        );
+        assert_eq!(r.translation.unwrap().x, 4.0);
     }
 
     #[test]

@@ -119,7 +119,9 @@ pub fn config(state_dir: &Path, listen: Vec<String>, connect: Vec<String>) -> Da
             settings,
             ros2_output: Default::default(),
             tracking: Default::default(),
+            output_frame: Default::default(),
         }],
+        robots: Vec::new(),
     }
 }
 

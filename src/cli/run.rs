@@ -174,7 +174,9 @@ impl Args {
                 },
                 ros2_output,
                 tracking: Default::default(),
+                output_frame: Default::default(),
             }],
+            robots: Vec::new(),
         };
         Ok(config)
     }

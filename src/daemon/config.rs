@@ -15,6 +15,7 @@ pub use crate::perception::settings::{
 };
 
 use crate::detector::yolo::MAX_INPUT_SIDE;
+pub use crate::geometry::CoordinateFrame;
 use crate::num::Shown;
 pub use crate::ros2::names::Distro;
 use crate::ros2::names::{check_domain, name_token, NameError, TopicName};
@@ -67,7 +68,80 @@ pub struct DaemonConfig {
     pub ros2: Ros2Config,
     /// One entry per camera.
     pub cameras: Vec<CameraConfig>,
+    /// Per robot (optional): its frame ids and where its pose in the map comes from.
+    #[serde(default)]
+    pub robots: Vec<RobotConfig>,
 }
+
+/// A robot's frames: the ids of its base and of the map, and its pose source (base -> map).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// The robot (the `robot` of its cameras).
+    pub robot: String,
+    /// The frame id of the robot's base (ROS 2 headers, the Foxglove view); default the
+    /// robot's name.
+    #[serde(default)]
+    pub base_frame_id: Option<String>,
+    /// The frame id of the map; default `map`.
+    #[serde(default = "default_map_frame_id")]
+    pub map_frame_id: String,
+    /// Where the robot's pose in the map comes from; absent: nowhere (its cameras track and
+    /// publish in the base frame at most).
+    #[serde(default)]
+    pub pose: Option<PoseSourceConfig>,
+}
+
+/// A robot's pose source.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PoseSourceConfig {
+    /// `hdf3d.v1.RobotPose` protobuf messages on `<prefix>/<robot>/pose`.
+    Zenoh {
+        /// A pose farther than this from a frame's capture time is stale, milliseconds, in
+        /// (0, 10000]. Default 200.
+        #[serde(default = "default_max_pose_age")]
+        max_age_ms: f64,
+    },
+    /// `nav_msgs/Odometry` on a ROS 2 topic (the daemon's `[ros2]` domain): `pose.pose` is the
+    /// base (`child_frame_id`) in the odometry's frame (`header.frame_id`), taken as the map.
+    Odometry {
+        /// The topic, e.g. `/odom`.
+        topic: String,
+        /// As for `zenoh`.
+        #[serde(default = "default_max_pose_age")]
+        max_age_ms: f64,
+    },
+}
+
+impl PoseSourceConfig {
+    /// The staleness limit.
+    pub fn max_age(&self) -> std::time::Duration {
+        let ms = match self {
+            PoseSourceConfig::Zenoh { max_age_ms }
+            | PoseSourceConfig::Odometry { max_age_ms, .. } => *max_age_ms,
+        };
+        std::time::Duration::from_secs_f64(ms.clamp(0.0, 10_000.0) / 1000.0)
+    }
+}
+
+fn default_map_frame_id() -> String {
+    "map".into()
+}
+
+fn default_max_pose_age() -> f64 {
+    200.0
+}
+
+impl RobotConfig {
+    /// The base's frame id.
+    pub fn base_frame_id(&self) -> &str {
+        self.base_frame_id.as_deref().unwrap_or(&self.robot)
+    }
+}
+
+/// A camera name that would clash with a robot key (`<prefix>/<robot>/pose`).
+pub const RESERVED_CAMERA_NAMES: [&str; 1] = ["pose"];
 
 /// The ROS 2 graph: domain and distribution (rmw_zenoh's keys and tokens depend on both).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -213,6 +287,11 @@ pub struct CameraConfig {
     /// Tracks: ids, states and velocities on every detection.
     #[serde(default)]
     pub tracking: TrackingConfig,
+    /// The frame published detections are in: `camera` (the default: the optical frame),
+    /// `base` (through `settings.mounting`) or `map` (through the robot's pose as well; the
+    /// base while no fresh pose is known).
+    #[serde(default)]
+    pub output_frame: CoordinateFrame,
 }
 
 /// A camera's tracker.
@@ -665,8 +744,71 @@ impl DaemonConfig {
             cam.settings
                 .validate(None)
                 .map_err(|e| invalid(key(&format!("settings.{}", e.field)), e.reason))?;
+            if RESERVED_CAMERA_NAMES.contains(&cam.camera.as_str()) {
+                return Err(invalid(
+                    key("camera"),
+                    format!(
+                        "{:?} is reserved (<prefix>/<robot>/pose carries the robot's pose)",
+                        cam.camera
+                    ),
+                ));
+            }
+        }
+        for (i, r) in self.robots.iter().enumerate() {
+            let key = |k: &str| format!("robots[{i}].{k}");
+            check_name("robot", &r.robot).map_err(|e| invalid(key("robot"), e.to_string()))?;
+            if self.robots[..i].iter().any(|o| o.robot == r.robot) {
+                return Err(invalid(
+                    key("robot"),
+                    format!("{} is configured twice", r.robot),
+                ));
+            }
+            if !self.cameras.iter().any(|c| c.robot == r.robot) {
+                return Err(invalid(
+                    key("robot"),
+                    format!("{:?} is the robot of no camera", r.robot),
+                ));
+            }
+            for (name, id) in [
+                ("base_frame_id", r.base_frame_id()),
+                ("map_frame_id", r.map_frame_id.as_str()),
+            ] {
+                if id.is_empty() || id.len() > 256 || id.chars().any(char::is_control) {
+                    return Err(invalid(
+                        key(name),
+                        format!(
+                            "must be 1 to 256 characters without control characters, got {id:?}"
+                        ),
+                    ));
+                }
+            }
+            if r.base_frame_id() == r.map_frame_id {
+                return Err(invalid(
+                    key("map_frame_id"),
+                    format!(
+                        "must differ from the base's frame id {:?}",
+                        r.base_frame_id()
+                    ),
+                ));
+            }
+            match &r.pose {
+                None => {}
+                Some(PoseSourceConfig::Zenoh { max_age_ms }) => {
+                    check_positive(key("pose.max_age_ms"), *max_age_ms, 10_000.0)?;
+                }
+                Some(PoseSourceConfig::Odometry { topic, max_age_ms }) => {
+                    TopicName::parse(topic)
+                        .map_err(|e| invalid(key("pose.topic"), e.to_string()))?;
+                    check_positive(key("pose.max_age_ms"), *max_age_ms, 10_000.0)?;
+                }
+            }
         }
         Ok(())
+    }
+
+    /// A robot's entry, when it has one.
+    pub fn robot(&self, robot: &str) -> Option<&RobotConfig> {
+        self.robots.iter().find(|r| r.robot == robot)
     }
 }
 
@@ -780,6 +922,72 @@ source = { type = "recorded", dataset = "data" }
             (
                 ros2.replace("detector = \"m.onnx\"\n", ""),
                 "cameras[0].detector",
+            ),
+        ] {
+            let e = DaemonConfig::from_toml(&bad).unwrap_err();
+            assert!(e.to_string().contains(key), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn output_frames_and_robots_are_typed_and_checked() {
+        let c = DaemonConfig::from_toml(MINIMAL).unwrap();
+        assert_eq!(c.cameras[0].output_frame, CoordinateFrame::Camera);
+        assert!(c.robots.is_empty());
+        let text = MINIMAL.replace(
+            "camera = \"front\"",
+            "camera = \"front\"\noutput_frame = \"map\"",
+        ) + "[[robots]]\nrobot = \"r1\"\nbase_frame_id = \"r1/base_link\"\n\
+             pose = { type = \"odometry\", topic = \"/r1/odom\", max_age_ms = 50 }\n";
+        let c = DaemonConfig::from_toml(&text).unwrap();
+        assert_eq!(c.cameras[0].output_frame, CoordinateFrame::Map);
+        let r = c.robot("r1").unwrap();
+        assert_eq!(
+            (r.base_frame_id(), r.map_frame_id.as_str()),
+            ("r1/base_link", "map")
+        );
+        assert_eq!(
+            r.pose,
+            Some(PoseSourceConfig::Odometry {
+                topic: "/r1/odom".into(),
+                max_age_ms: 50.0
+            })
+        );
+        assert_eq!(
+            r.pose.as_ref().unwrap().max_age(),
+            std::time::Duration::from_millis(50)
+        );
+        let zenoh = format!("{MINIMAL}[[robots]]\nrobot = \"r1\"\npose = {{ type = \"zenoh\" }}\n");
+        let c = DaemonConfig::from_toml(&zenoh).unwrap();
+        assert_eq!(c.robots[0].base_frame_id(), "r1");
+        assert_eq!(
+            c.robots[0].pose,
+            Some(PoseSourceConfig::Zenoh { max_age_ms: 200.0 })
+        );
+        for (bad, key) in [
+            (text.replace("\"map\"", "\"world\""), "world"),
+            (
+                text.replace("\"r1\"\nbase", "\"r2\"\nbase"),
+                "robots[0].robot",
+            ),
+            (text.replace("/r1/odom", "r1 odom"), "robots[0].pose.topic"),
+            (
+                text.replace("max_age_ms = 50", "max_age_ms = 0"),
+                "robots[0].pose.max_age_ms",
+            ),
+            (text.replace("r1/base_link", ""), "robots[0].base_frame_id"),
+            (
+                text.replace("r1/base_link", "map"),
+                "robots[0].map_frame_id",
+            ),
+            (
+                format!("{text}[[robots]]\nrobot = \"r1\"\n"),
+                "robots[1].robot",
+            ),
+            (text.replace("\"odometry\"", "\"tf\""), "tf"),
+            (
+                MINIMAL.replace("camera = \"front\"", "camera = \"pose\""),
+                "cameras[0].camera",
             ),
         ] {
             let e = DaemonConfig::from_toml(&bad).unwrap_err();
@@ -990,12 +1198,28 @@ source = { type = "recorded", dataset = "data" }
                 "floor.margin_m",
             ),
             (
-                serde_json::json!({"floor": {"pitch_deg": 95.0}}),
+                serde_json::json!({"floor": {"pitch_deg": 10.0}}),
                 "floor.pitch_deg",
             ),
             (
-                serde_json::json!({"floor": {"height_m": 0.0}}),
+                serde_json::json!({"floor": {"height_m": 0.8}}),
                 "floor.height_m",
+            ),
+            (
+                serde_json::json!({"mounting": {"rpy_deg": [0, 95, 0]}}),
+                "mounting.rpy_deg",
+            ),
+            (
+                serde_json::json!({"mounting": {"translation_m": [0, 0, 0]}}),
+                "mounting.translation_m",
+            ),
+            (
+                serde_json::json!({"mounting": {"translation_m": [0, 1]}}),
+                "mounting.translation_m",
+            ),
+            (
+                serde_json::json!({"mounting": {"height_m": 1}}),
+                "mounting.height_m",
             ),
             (
                 serde_json::json!({"floor": {"classes": "pallet"}}),
@@ -1032,13 +1256,47 @@ source = { type = "recorded", dataset = "data" }
         let names: Vec<String> = ["forklift", "pallet"].map(String::from).to_vec();
         let next = s
             .apply_change(
-                &serde_json::json!({"floor": {"mode": "mounting", "height_m": 0.8,
-                    "pitch_deg": 10.0, "classes": ["forklift"]}}),
+                &serde_json::json!({"floor": {"mode": "mounting", "classes": ["forklift"]},
+                    "mounting": {"translation_m": [0.3, 0.0, 0.8], "rpy_deg": [0, 10, 0]}}),
                 Some(&names),
             )
             .unwrap();
         assert!(next.floor.applies_to("forklift") && !next.floor.applies_to("pallet"));
-        assert_eq!((next.floor.height_m, next.floor.pitch_deg), (0.8, 10.0));
+        assert_eq!(next.mounting.translation_m, [0.3, 0.0, 0.8]);
+        assert_eq!(next.mounting.rpy_deg, [0.0, 10.0, 0.0]);
+        // The old keys are refused, pointing at the mounting; nothing is applied.
+        let e = next
+            .apply_change(
+                &serde_json::json!({"min_score": 0.5, "floor": {"height_m": 1.2}}),
+                Some(&names),
+            )
+            .unwrap_err();
+        assert_eq!(e.field, "floor.height_m");
+        assert!(e.reason.contains("mounting.translation_m"), "{e}");
+        // In a config file too.
+        let text =
+            format!("{MINIMAL}[cameras.settings.floor]\nmode = \"mounting\"\npitch_deg = 5\n");
+        let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+        assert!(
+            e.contains("settings.floor.pitch_deg") && e.contains("mounting.rpy_deg"),
+            "{e}"
+        );
+        let text = format!(
+            "{MINIMAL}[cameras.settings.mounting]\ntranslation_m = [0.2, 0, 1.5]\nrpy_deg = [0, 20, 0]\n"
+        );
+        let m = DaemonConfig::from_toml(&text).unwrap().cameras[0]
+            .settings
+            .mounting;
+        assert_eq!(
+            (m.translation_m, m.rpy_deg),
+            ([0.2, 0.0, 1.5], [0.0, 20.0, 0.0])
+        );
+        let bad = text.replace("1.5]", "-1]");
+        let e = DaemonConfig::from_toml(&bad).unwrap_err().to_string();
+        assert!(
+            e.contains("cameras[0].settings.mounting.translation_m"),
+            "{e}"
+        );
         let windowed = s
             .apply_change(
                 &serde_json::json!({"height_windows": {"pallet": 0.2}}),
@@ -1205,6 +1463,9 @@ source = { type = "recorded", dataset = "data" }
             Just("height_m"),
             Just("pitch_deg"),
             Just("margin_m"),
+            Just("mounting"),
+            Just("translation_m"),
+            Just("rpy_deg"),
             Just("height_windows"),
             Just("resolution"),
             Just("max_height_percentage"),

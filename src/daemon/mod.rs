@@ -16,6 +16,7 @@
 
 pub mod config;
 pub(crate) mod pipeline;
+pub(crate) mod poses;
 pub(crate) mod slot;
 pub mod state;
 pub(crate) mod stats;
@@ -49,7 +50,8 @@ use crate::transport::{
     self, CameraEndpoints, CameraId, DeclareError, DetectionPublisher, ImagePublisher,
     JsonQueryable, Keys, Liveliness,
 };
-use pipeline::{CameraShared, FrameSink, Outgoing, PipelineParts, SinkError};
+use pipeline::{CameraShared, FrameSink, Outgoing, OutputFrames, PipelineParts, SinkError};
+use poses::RobotPoses;
 use state::StateFile;
 use stats::CameraStats;
 
@@ -183,6 +185,13 @@ struct Prepared {
     input: Option<Ros2Input>,
     ros2_output: config::Ros2Output,
     tracking: Option<crate::tracking::TrackerConfig>,
+    frames: OutputFrames,
+}
+
+/// A robot's pose source, once declared.
+enum PoseInput {
+    Zenoh(crate::transport::client::PayloadSubscriber),
+    Odometry(Ros2Node, Ros2Subscription),
 }
 
 /// A camera's `vision_msgs/Detection3DArray` publisher and what it fills messages with.
@@ -210,10 +219,15 @@ impl FrameSink for DaemonSink {
             .put(out.encoded)
             .map_err(|e| SinkError(e.to_string()));
         if let Some(r) = &mut self.ros2 {
-            let frame_id = match (&r.frame_id, out.frame_id) {
-                (Some(f), _) => f.as_str(),
-                (None, "") => r.fallback_frame_id.as_str(),
-                (None, f) => f,
+            // In the camera frame: the configured id, else the source's, else ROBOT/CAMERA; in
+            // the base or map: that frame's id.
+            let frame_id = match (out.frame.frame, &r.frame_id, out.frame_id) {
+                (crate::detections::CoordinateFrame::Camera, Some(f), _) => f.as_str(),
+                (crate::detections::CoordinateFrame::Camera, None, "") => {
+                    r.fallback_frame_id.as_str()
+                }
+                (crate::detections::CoordinateFrame::Camera, None, f) => f,
+                _ => out.frame.frame_id.as_str(),
             };
             crate::ros2::to_detection_array(out.frame, &r.classes, frame_id, &mut r.msg);
             r.msg.encode(&mut r.buf);
@@ -280,6 +294,25 @@ async fn run_inner(
         reason: e.to_string(),
     })?;
     let state = Arc::new(StateFile::load(&config.state_file)?);
+    // One pose buffer per robot with a pose source, shared by its cameras.
+    let mut robot_poses: Vec<(config::RobotConfig, Arc<RobotPoses>)> = Vec::new();
+    for r in &config.robots {
+        let Some(source) = &r.pose else { continue };
+        let what = match source {
+            config::PoseSourceConfig::Zenoh { .. } => {
+                let key = keys
+                    .robot_pose(&r.robot)
+                    .map_err(|e| ConfigError::Invalid {
+                        key: "robots".into(),
+                        reason: e.to_string(),
+                    })?;
+                format!("zenoh {key}")
+            }
+            config::PoseSourceConfig::Odometry { topic, .. } => format!("odometry {topic}"),
+        };
+        let poses = RobotPoses::new(&r.robot, what, source.max_age());
+        robot_poses.push((r.clone(), Arc::new(poses)));
+    }
 
     // Everything that can be refused is checked before the network is touched.
     let mut prepared = Vec::new();
@@ -317,7 +350,20 @@ async fn run_inner(
             queries_dropped: Arc::default(),
             finished: AtomicBool::new(false),
             stats: Mutex::new(CameraStats::default()),
+            poses: robot_poses
+                .iter()
+                .find(|(r, _)| r.robot == cam.robot)
+                .map(|(_, p)| Arc::clone(p)),
         });
+        let robot = config.robot(&cam.robot);
+        let frames = OutputFrames {
+            wanted: cam.output_frame,
+            camera_frame_id: shared.id.to_string(),
+            base_frame_id: robot
+                .map_or(cam.robot.as_str(), |r| r.base_frame_id())
+                .to_string(),
+            map_frame_id: robot.map_or("map", |r| r.map_frame_id.as_str()).to_string(),
+        };
         prepared.push(Prepared {
             shared,
             source,
@@ -326,11 +372,19 @@ async fn run_inner(
             input: inputs.get_mut(prepared.len()).and_then(Option::take),
             ros2_output: cam.ros2_output.clone(),
             tracking: cam.tracking.tracker(),
+            frames,
         });
     }
 
     let session = transport::open(&config.zenoh, Role::Daemon).await?;
     tracing::info!(zid = %session.zid(), cameras = prepared.len(), "daemon session open");
+    let pose_inputs = match declare_pose_inputs(&session, &keys, config.ros2, &robot_poses).await {
+        Ok(inputs) => inputs,
+        Err(e) => {
+            let _ = session.close().await;
+            return Err(e);
+        }
+    };
     let foxglove = match &config.foxglove {
         Some(f) => match crate::viz::LiveServer::start(f.addr()?, "hdf3d").await {
             Ok(server) => {
@@ -370,6 +424,7 @@ async fn run_inner(
     )
     .await;
     if let Err(e) = started {
+        undeclare_pose_inputs(pose_inputs).await;
         stop_all(&session, cameras, &stop, &stop_tx).await;
         if let Some(f) = foxglove {
             f.stop().await;
@@ -399,11 +454,89 @@ async fn run_inner(
             }
         }
     }
+    undeclare_pose_inputs(pose_inputs).await;
     stop_all(&session, cameras, &stop, &stop_tx).await;
     if let Some(f) = foxglove {
         f.stop().await;
     }
     Ok(())
+}
+
+/// Subscribes to each robot's pose source: `<prefix>/<robot>/pose` over Zenoh, or the
+/// odometry topic as ROS 2 node `/<robot>/hdf3d_pose`.
+async fn declare_pose_inputs(
+    session: &zenoh::Session,
+    keys: &Keys,
+    graph: config::Ros2Config,
+    robots: &[(config::RobotConfig, Arc<RobotPoses>)],
+) -> Result<Vec<PoseInput>, DaemonError> {
+    let mut inputs = Vec::new();
+    let robot_err = |robot: &str, reason: String| DaemonError::Camera {
+        camera: format!("{robot} (pose)"),
+        reason,
+    };
+    for (r, poses) in robots {
+        let feed = Arc::clone(poses);
+        let input = match &r.pose {
+            None => continue,
+            Some(config::PoseSourceConfig::Zenoh { .. }) => {
+                let key = keys
+                    .robot_pose(&r.robot)
+                    .map_err(|e| robot_err(&r.robot, e.to_string()))?;
+                let oversized = Arc::clone(poses);
+                let sub = crate::transport::client::PayloadSubscriber::declare(
+                    session,
+                    &key,
+                    move |payload| feed.on_protobuf(payload),
+                    move |n| oversized.refuse(format!("a message of {n} bytes")),
+                )
+                .await
+                .map_err(|e| robot_err(&r.robot, e.to_string()))?;
+                tracing::info!(robot = %r.robot, key = %key, "robot pose from hdf3d.v1.RobotPose");
+                PoseInput::Zenoh(sub)
+            }
+            Some(config::PoseSourceConfig::Odometry { topic, .. }) => {
+                let topic =
+                    TopicName::parse(topic).map_err(|e| robot_err(&r.robot, e.to_string()))?;
+                let node = Ros2Node::declare(
+                    session,
+                    graph.domain_id,
+                    graph.distro,
+                    &format!("/{}", name_token(&r.robot)),
+                    "hdf3d_pose",
+                    &r.robot,
+                )
+                .await?;
+                let sub = node
+                    .subscribe(
+                        &topic,
+                        crate::ros2::ODOMETRY,
+                        Qos::SENSOR_DATA,
+                        move |payload| feed.on_odometry(&payload),
+                    )
+                    .await?;
+                tracing::info!(robot = %r.robot, topic = %topic, "robot pose from nav_msgs/Odometry");
+                PoseInput::Odometry(node, sub)
+            }
+        };
+        inputs.push(input);
+    }
+    Ok(inputs)
+}
+
+async fn undeclare_pose_inputs(inputs: Vec<PoseInput>) {
+    for input in inputs {
+        let result = match input {
+            PoseInput::Zenoh(sub) => sub.undeclare().await,
+            PoseInput::Odometry(node, sub) => match sub.undeclare().await {
+                Ok(()) => node.undeclare().await,
+                Err(e) => Err(e),
+            },
+        };
+        if let Err(e) = result {
+            tracing::warn!("undeclaring a pose subscription: {e}");
+        }
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -427,6 +560,7 @@ async fn start_cameras(
             input,
             ros2_output,
             tracking,
+            frames,
         } = p;
         // One owner per camera: refused if another daemon's token for it is on the network.
         let token_key = keys.camera_keys(&shared.id).liveliness;
@@ -488,6 +622,7 @@ async fn start_cameras(
                 ros2: ros2_out,
             },
             tracking,
+            frames,
             view: view_feed,
             stop: Arc::clone(stop),
             done: done_tx.clone(),

@@ -13,14 +13,16 @@ use std::time::{Duration, Instant};
 
 use tokio::sync::watch;
 
+use super::poses::RobotPoses;
 use super::slot::LatestSlot;
 use super::stats::{CameraStats, Status};
-use crate::detections::DetectionFrame;
+use crate::detections::{CoordinateFrame, DetectionFrame};
 use crate::detector::{Detection2D, Detector, DetectorError};
 use crate::frame::CameraFrame;
 use crate::perception::{Compiled, Perception, PerceptionError};
+use crate::pose::{express, FrameTransforms};
 use crate::source::{unix_now_ns, FrameSource, SourceError};
-use crate::tracking::{FrameTracker, TrackerConfig};
+use crate::tracking::{FrameTracker, TrackerConfig, TrackingFrame};
 use crate::transport::CameraId;
 use crate::wire::FrameEncoder;
 
@@ -43,6 +45,8 @@ pub struct CameraShared {
     pub queries_dropped: Arc<AtomicU64>,
     pub finished: AtomicBool,
     pub stats: Mutex<CameraStats>,
+    /// The robot's poses, when it has a pose source.
+    pub poses: Option<Arc<RobotPoses>>,
 }
 
 impl CameraShared {
@@ -113,6 +117,16 @@ impl CameraShared {
             queries_dropped: self.queries_dropped.load(Ordering::Relaxed),
             frame_errors: s.frame_errors,
             frames_without_floor: s.frames_without_floor,
+            frames_without_pose: s.frames_without_pose,
+            pose_source: self.poses.as_ref().map(|p| p.source.clone()),
+            poses_received: self
+                .poses
+                .as_ref()
+                .map_or(0, |p| p.received.load(Ordering::Relaxed)),
+            poses_refused: self
+                .poses
+                .as_ref()
+                .map_or(0, |p| p.refused.load(Ordering::Relaxed)),
             detections_out: s.detections_out,
             fps: s.fps(now),
             latency: s.latency.report(),
@@ -147,6 +161,20 @@ pub struct StageTimes {
     /// Floor removal was asked for (a listed class was boxed) but no floor plane was found:
     /// the frame was filtered without it.
     pub no_floor: bool,
+    /// The camera's robot has a pose source (or the camera publishes in the map) but no fresh
+    /// pose was known at the frame's capture time: tracked and published in the base frame.
+    pub no_pose: bool,
+}
+
+/// The frame a camera publishes in and the ids of its frames.
+#[derive(Debug, Clone, Default)]
+pub struct OutputFrames {
+    /// The camera's `output_frame`.
+    pub wanted: CoordinateFrame,
+    /// The camera's optical frame id when the source names none: `<robot>/<camera>`.
+    pub camera_frame_id: String,
+    pub base_frame_id: String,
+    pub map_frame_id: String,
 }
 
 /// The inference thread's reusable state: the detector's output, the perception core and the
@@ -161,6 +189,10 @@ pub struct FrameProcessor {
     published: u64,
     /// The camera's tracker, when it tracks.
     pub tracking: Option<FrameTracker>,
+    /// The frame it publishes in.
+    pub frames: OutputFrames,
+    /// The robot's poses, when it has a pose source.
+    pub poses: Option<Arc<RobotPoses>>,
 }
 
 fn us(d: Duration) -> f64 {
@@ -173,6 +205,12 @@ impl FrameProcessor {
             out: DetectionFrame {
                 robot: robot.to_string(),
                 camera: camera.to_string(),
+                ..Default::default()
+            },
+            frames: OutputFrames {
+                camera_frame_id: format!("{robot}/{camera}"),
+                base_frame_id: robot.to_string(),
+                map_frame_id: "map".to_string(),
                 ..Default::default()
             },
             ..Default::default()
@@ -195,9 +233,42 @@ impl FrameProcessor {
         let report =
             self.core
                 .process(frame, &self.detections_2d, config, &mut self.out.detections)?;
+        // The camera's detections in the frames: tracked in the map when the robot's pose (or
+        // the recording's extrinsics) is known, else in the base; published in the output frame.
+        let base_from_camera = config.settings().mounting.base_from_optical();
+        let map_from_base = self
+            .poses
+            .as_ref()
+            .and_then(|p| p.at(frame.capture_time_ns))
+            .map(|p| p.map_from_base());
+        let transforms =
+            FrameTransforms::new(base_from_camera, frame.world_from_camera, map_from_base);
+        let (tracking_from_camera, in_map) = transforms.tracking();
         if let Some(t) = &mut self.tracking {
-            t.track(frame, &mut self.out);
+            let tf = TrackingFrame {
+                from_camera: tracking_from_camera,
+                in_map,
+            };
+            t.track(frame.capture_time_ns, &tf, &mut self.out);
         }
+        let (out_frame, out_from_camera) = transforms.output(self.frames.wanted);
+        express(
+            &mut self.out,
+            out_frame,
+            &out_from_camera,
+            &tracking_from_camera,
+        );
+        let f = &self.frames;
+        let id = match out_frame {
+            CoordinateFrame::Camera if frame.frame_id.is_empty() => &f.camera_frame_id,
+            CoordinateFrame::Camera => &frame.frame_id,
+            CoordinateFrame::Base => &f.base_frame_id,
+            CoordinateFrame::Map => &f.map_frame_id,
+        };
+        self.out.frame_id.clone_from(id);
+        self.out.base_from_camera = Some(base_from_camera);
+        self.out.map_from_base = transforms.map_from_base();
+        let wants_pose = self.poses.is_some() || f.wanted == CoordinateFrame::Map;
         // The class table rides along on the first frame and then every CLASS_TABLE_EVERY.
         if self.published.is_multiple_of(CLASS_TABLE_EVERY) {
             self.out
@@ -211,6 +282,7 @@ impl FrameProcessor {
             filter_us: report.filter_us,
             pose_us: report.pose_us,
             no_floor: report.no_floor,
+            no_pose: wants_pose && !in_map,
         })
     }
 
@@ -277,6 +349,8 @@ pub struct PipelineParts<S> {
     pub sink: S,
     /// The tracker's parameters; `None`: no tracking.
     pub tracking: Option<TrackerConfig>,
+    /// The frame the camera publishes in, and its ids.
+    pub frames: OutputFrames,
     /// The viewers' feed (Foxglove, images), when the daemon has viewers.
     pub view: Option<super::view::ViewFeed>,
     pub stop: Arc<AtomicBool>,
@@ -294,6 +368,7 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
         settings,
         mut sink,
         tracking,
+        frames,
         view,
         stop,
         done,
@@ -311,6 +386,8 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
             .spawn(move || {
                 let mut processor = FrameProcessor::new(shared.id.robot(), shared.id.camera());
                 processor.tracking = tracking.map(FrameTracker::new);
+                processor.frames = frames;
+                processor.poses = shared.poses.clone();
                 let p = inference_loop(
                     shared, detector, settings, &mut sink, processor, view, &slot, &recycle,
                 );
@@ -466,6 +543,21 @@ fn inference_loop(
                 tracing::trace!(seq = frame.seq, detections = n, "frame out");
                 let mut s = shared.stats();
                 s.frames_without_floor += u64::from(times.no_floor);
+                if times.no_pose {
+                    s.frames_without_pose += 1;
+                    let now = Instant::now();
+                    if s.pose_warned
+                        .is_none_or(|t| now.duration_since(t) >= WARN_EVERY)
+                    {
+                        s.pose_warned = Some(now);
+                        tracing::warn!(
+                            camera = %shared.id,
+                            frames_without_pose = s.frames_without_pose,
+                            "no fresh robot pose at frame {}: tracked and published in the base frame",
+                            frame.seq
+                        );
+                    }
+                }
                 match result {
                     Ok(()) => {
                         s.published(Instant::now(), n);
@@ -592,6 +684,7 @@ mod tests {
             queries_dropped: Arc::default(),
             finished: AtomicBool::new(false),
             stats: Mutex::new(CameraStats::default()),
+            poses: None,
         });
         let (_tx, rx) = watch::channel(Arc::new(compiled(Settings::default())));
         let (done, mut done_rx) = tokio::sync::mpsc::unbounded_channel();
@@ -602,6 +695,7 @@ mod tests {
             settings: rx,
             sink: Collect(Arc::clone(&sent)),
             tracking: Some(Default::default()),
+            frames: OutputFrames::default(),
             view: None,
             stop: Arc::new(AtomicBool::new(false)),
             done,
@@ -634,6 +728,7 @@ mod tests {
             queries_dropped: Arc::default(),
             finished: AtomicBool::new(false),
             stats: Mutex::new(CameraStats::default()),
+            poses: None,
         };
         for i in 0..50 {
             shared.error(format!("frame {i}: bad"));

@@ -78,6 +78,10 @@ pub struct CameraStats {
     pub frame_errors: u64,
     /// Frames filtered without floor removal because no floor plane was found.
     pub frames_without_floor: u64,
+    /// Frames without a fresh robot pose (tracked and published in the base frame), and when
+    /// that was last logged.
+    pub frames_without_pose: u64,
+    pub pose_warned: Option<Instant>,
     pub latency: StageLatency,
     /// Publish instants of the most recent frames, for fps.
     recent: VecDeque<Instant>,
@@ -95,6 +99,8 @@ impl Default for CameraStats {
             detections_out: 0,
             frame_errors: 0,
             frames_without_floor: 0,
+            frames_without_pose: 0,
+            pose_warned: None,
             latency: StageLatency::default(),
             recent: VecDeque::with_capacity(64),
             last_error: None,
@@ -163,6 +169,14 @@ pub struct Status {
     pub frame_errors: u64,
     /// Frames filtered without floor removal because no floor plane was found.
     pub frames_without_floor: u64,
+    /// Frames without a fresh robot pose where one was wanted (the robot has a pose source or
+    /// the camera publishes in the map): tracked and published in the base frame.
+    pub frames_without_pose: u64,
+    /// The robot's pose source (`zenoh <key>`, `odometry <topic>`), when it has one, and the
+    /// poses it received and refused (malformed, invalid).
+    pub pose_source: Option<String>,
+    pub poses_received: u64,
+    pub poses_refused: u64,
     pub detections_out: u64,
     pub fps: f64,
     pub latency: LatencyReport,

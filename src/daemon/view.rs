@@ -204,6 +204,7 @@ mod tests {
             queries_dropped: Arc::default(),
             finished: AtomicBool::new(false),
             stats: Mutex::new(Default::default()),
+            poses: None,
         })
     }
 

@@ -9,6 +9,7 @@
 //! | `<prefix>/<robot>/<camera>/status` | queryable: the camera's status as JSON |
 //! | `<prefix>/<robot>/<camera>/image` | a protobuf `CameraImage` (JPEG), rate-limited, when the daemon publishes images |
 //! | `<prefix>/<robot>/<camera>` | liveliness token while the camera runs |
+//! | `<prefix>/<robot>/pose` | the robot's pose in the map, one protobuf `RobotPose` per pose (published by the robot's localisation, read by the daemon) |
 
 /// The default key prefix.
 pub const DEFAULT_PREFIX: &str = "hdf3d";
@@ -169,6 +170,13 @@ impl Keys {
         self.camera(robot, camera)
     }
 
+    /// `<prefix>/<robot>/pose`: where a robot's pose in the map is published (`RobotPose`);
+    /// no camera may be called `pose`.
+    pub fn robot_pose(&self, robot: &str) -> Result<String, KeyError> {
+        check_name("robot", robot)?;
+        Ok(format!("{}/{robot}/pose", self.prefix))
+    }
+
     /// Every key of `camera` (its names are validated, so this cannot fail).
     pub fn camera_keys(&self, camera: &CameraId) -> CameraKeys {
         let root = format!("{}/{camera}", self.prefix);
@@ -221,6 +229,8 @@ mod tests {
         assert_eq!(k.status("r1", "front").unwrap(), "hdf3d/r1/front/status");
         assert_eq!(k.liveliness("r1", "front").unwrap(), "hdf3d/r1/front");
         assert_eq!(k.all_detections(), "hdf3d/*/*/detections");
+        assert_eq!(k.robot_pose("r1").unwrap(), "hdf3d/r1/pose");
+        assert!(k.robot_pose("r/1").is_err());
         let k = Keys::new("site/a").unwrap();
         assert_eq!(k.status("r", "c").unwrap(), "site/a/r/c/status");
         for key in [k.detections("r", "c").unwrap(), k.all_detections()] {

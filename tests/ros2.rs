@@ -237,3 +237,56 @@ fn bags_written_by_rosbags_and_by_mcap_ros2_replay() {
         replay(&out, &run_dir);
     }
 }
+
+/// `nav_msgs/Odometry` as rosbags serialises it: our type hash is rosbags', our decoder reads
+/// its CDR field by field, our encoder writes the same bytes, and rosbags reads ours back.
+#[test]
+fn odometry_is_the_cdr_and_type_hash_rosbags_has() {
+    use hdf3d::ros2::msgs::Odometry;
+    let v = peer(&["odometry"], 60);
+    assert_eq!(
+        v["hash"].as_str(),
+        hdf3d::ros2::typehash::rihs01(hdf3d::ros2::ODOMETRY).as_deref()
+    );
+    let cdr: Vec<u8> = (0..v["cdr"].as_str().unwrap().len() / 2)
+        .map(|i| u8::from_str_radix(&v["cdr"].as_str().unwrap()[2 * i..2 * i + 2], 16).unwrap())
+        .collect();
+    let odom = Odometry::decode(&cdr).unwrap();
+    // The fixed message of ros2_peer.py's odometry_message.
+    assert_eq!(
+        odom.header.stamp.to_ns(),
+        1_765_000_000 * 1_000_000_000 + 123
+    );
+    assert_eq!(
+        (odom.header.frame_id.as_str(), odom.child_frame_id.as_str()),
+        ("map", "base_link")
+    );
+    assert_eq!(odom.position, [1.5, -2.0, 0.0]);
+    let (s, c) = 0.25f64.sin_cos();
+    assert_eq!(odom.orientation, [0.0, 0.0, s, c]);
+    assert_eq!(
+        (odom.linear, odom.angular),
+        ([0.4, 0.0, 0.0], [0.0, 0.0, 0.1])
+    );
+    for i in 0..36 {
+        assert_eq!(odom.pose_covariance[i], i as f64 * 0.01);
+        assert_eq!(odom.twist_covariance[i], i as f64 * -0.5);
+    }
+    let mut ours = Vec::new();
+    odom.encode(&mut ours);
+    assert_eq!(ours, cdr, "our CDR differs from rosbags'");
+    // Ours, changed, read by rosbags.
+    let mut moved = odom.clone();
+    moved.position = [-7.25, 3.5, 0.125];
+    moved.child_frame_id = "r1/base".into();
+    moved.encode(&mut ours);
+    let hex: String = ours.iter().map(|b| format!("{b:02x}")).collect();
+    let back = peer(&["odometry", "--decode", &hex], 60);
+    let d = &back["decoded"];
+    assert_eq!(d["child_frame_id"], "r1/base");
+    assert_eq!(d["pose"]["pose"]["position"]["x"], -7.25);
+    assert_eq!(d["pose"]["pose"]["position"]["z"], 0.125);
+    assert_eq!(d["twist"]["covariance"][35], 35.0 * -0.5);
+    // A truncated payload is an error, never a panic.
+    assert!(Odometry::decode(&cdr[..cdr.len() - 8]).is_err());
+}

@@ -13,6 +13,12 @@ eclipse-zenoh (the Zenoh session, zenoh-ext serialisation).
         Only the subscriber side (for bag replay).
     ros2_peer.py write-bag OUT.mcap --writer rosbags|mcap [--frames N]
         Writes a rosbag2 MCAP bag of the same frames.
+    ros2_peer.py odometry [--decode HEX]
+        Prints rosbags' RIHS01 hash of nav_msgs/msg/Odometry and its CDR of a fixed message
+        (see odometry_message), and with --decode the fields of the given CDR as rosbags reads it.
+    ros2_peer.py publish-odom --connect EP --topic T [--seconds S] [--x X] [--y Y] [--yaw RAD]
+        Publishes nav_msgs/Odometry at 50 Hz exactly as rmw_zenoh_cpp (Jazzy) would, stamped
+        with the current time, the base at (X, Y) turned by YAW; prints how many it sent.
 
 The frames: 640x480, a wall at 3 m and a box face at 2 m over the left half, the RealSense
 driver's topics and frame ids, stamps 100 ms apart.
@@ -281,6 +287,64 @@ def as_dict(msg):
     return msg
 
 
+def odometry_message(stamp_ns, x=1.5, y=-2.0, yaw=0.5):
+    G = "geometry_msgs/msg/"
+    return T["nav_msgs/msg/Odometry"](
+        header=T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9,
+                                                   nanosec=stamp_ns % 10**9),
+            frame_id="map"),
+        child_frame_id="base_link",
+        pose=T[G + "PoseWithCovariance"](
+            pose=T[G + "Pose"](
+                position=T[G + "Point"](x=x, y=y, z=0.0),
+                orientation=T[G + "Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2),
+                                                w=math.cos(yaw / 2))),
+            covariance=np.arange(36, dtype=np.float64) * 0.01),
+        twist=T[G + "TwistWithCovariance"](
+            twist=T[G + "Twist"](linear=T[G + "Vector3"](x=0.4, y=0.0, z=0.0),
+                                 angular=T[G + "Vector3"](x=0.0, y=0.0, z=0.1)),
+            covariance=np.arange(36, dtype=np.float64) * -0.5))
+
+
+def odometry(args):
+    msgtype = "nav_msgs/msg/Odometry"
+    out = {
+        "hash": TS.hash_rihs01(msgtype),
+        "cdr": bytes(TS.serialize_cdr(odometry_message(T0 + 123), msgtype)).hex(),
+    }
+    if args.decode:
+        m = TS.deserialize_cdr(bytes.fromhex(args.decode), msgtype)
+        out["decoded"] = as_dict(m)
+    print(json.dumps(out))
+
+
+def publish_odom(args):
+    import zenoh.ext
+
+    msgtype = "nav_msgs/msg/Odometry"
+    sess = session(args.connect)
+    zid = str(sess.zid())
+    node = sess.liveliness().declare_token(f"@ros2_lv/0/{zid}/0/0/NN/%/%/localisation")
+    tok = sess.liveliness().declare_token(
+        f"@ros2_lv/0/{zid}/0/1/MP/%/%/localisation/{args.topic.replace('/', '%')}/"
+        f"{dds(msgtype)}/{TS.hash_rihs01(msgtype)}/1:2:,10:,:,:,,")
+    pub = sess.declare_publisher(key(args.topic, msgtype))
+    gid = os.urandom(16)
+    n = 0
+    deadline = time.time() + args.seconds
+    while time.time() < deadline:
+        n += 1
+        msg = odometry_message(time.time_ns(), args.x, args.y, args.yaw)
+        att = zenoh.ext.z_serialize((zenoh.ext.Int64(n), zenoh.ext.Int64(time.time_ns()), gid))
+        pub.put(bytes(TS.serialize_cdr(msg, msgtype)), attachment=att)
+        time.sleep(0.02)
+    print(json.dumps({"published": n}))
+    tok.undeclare()
+    node.undeclare()
+    sess.close()
+
+
 def main():
     p = argparse.ArgumentParser()
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -297,8 +361,18 @@ def main():
     wb.add_argument("out")
     wb.add_argument("--writer", choices=["rosbags", "mcap"], required=True)
     wb.add_argument("--frames", type=int, default=10)
+    od = sub.add_parser("odometry")
+    od.add_argument("--decode")
+    po = sub.add_parser("publish-odom")
+    po.add_argument("--connect", required=True)
+    po.add_argument("--topic", required=True)
+    po.add_argument("--seconds", type=float, default=5)
+    po.add_argument("--x", type=float, default=0.0)
+    po.add_argument("--y", type=float, default=0.0)
+    po.add_argument("--yaw", type=float, default=0.0)
     args = p.parse_args()
-    {"live": live, "listen": listen, "write-bag": write_bag}[args.cmd](args)
+    {"live": live, "listen": listen, "write-bag": write_bag, "odometry": odometry,
+     "publish-odom": publish_odom}[args.cmd](args)
 
 
 if __name__ == "__main__":

@@ -29,6 +29,20 @@ fn the_documented_config_and_zenoh_files_parse() {
         r.cameras[0].source,
         hdf3d::daemon::config::SourceConfig::Ros2(_)
     ));
+    // The ROS 2 robot publishes in its odometry's frame, through the mounting and the odometry.
+    assert_eq!(
+        r.cameras[0].output_frame,
+        hdf3d::daemon::config::CoordinateFrame::Map
+    );
+    assert_eq!(
+        r.cameras[0].settings.mounting.translation_m,
+        [0.25, 0.0, 0.9]
+    );
+    assert!(matches!(
+        r.robot("robot-1").and_then(|b| b.pose.as_ref()),
+        Some(hdf3d::daemon::config::PoseSourceConfig::Odometry { .. })
+    ));
+    assert_eq!(c.cameras[0].settings.mounting, Default::default());
     for f in [
         "zenohd.json5",
         "zenoh-client.json5",

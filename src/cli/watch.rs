@@ -122,11 +122,12 @@ pub const LINE_DETECTIONS: usize = 6;
 pub fn format_line(f: &DetectionFrame, classes: &[String]) -> String {
     let latency_ms = crate::source::unix_now_ns().saturating_sub(f.capture_time_ns) as f64 / 1e6;
     let mut line = format!(
-        "{}/{} seq={} latency={:.1}ms detections={}",
+        "{}/{} seq={} latency={:.1}ms frame={} detections={}",
         f.robot,
         f.camera,
         f.seq,
         latency_ms,
+        f.frame.name(),
         f.detections.len()
     );
     for d in f.detections.iter().take(LINE_DETECTIONS) {
@@ -150,7 +151,11 @@ pub fn format_line(f: &DetectionFrame, classes: &[String]) -> String {
                 " track=#{}{} v=({vx:.2},{vy:.2},{vz:.2})m/s{} age={}",
                 t.id,
                 if t.confirmed { "" } else { "(tentative)" },
-                if t.in_world { " world" } else { " camera" },
+                if t.in_world {
+                    " over-ground"
+                } else {
+                    " robot-relative"
+                },
                 t.age_frames
             ));
         }
@@ -183,7 +188,8 @@ pub fn format_json(f: &DetectionFrame, classes: &[String]) -> String {
                     "id": t.id,
                     "state": if t.confirmed { "confirmed" } else { "tentative" },
                     "velocity_mps": t.velocity_mps,
-                    "velocity_frame": if t.in_world { "world" } else { "camera" },
+                    "velocity_frame": f.frame.name(),
+                    "tracked_in": if t.in_world { "map" } else { "base" },
                     "age_frames": t.age_frames,
                 })),
             })
@@ -195,6 +201,8 @@ pub fn format_json(f: &DetectionFrame, classes: &[String]) -> String {
         "seq": f.seq,
         "capture_time_ns": f.capture_time_ns,
         "publish_time_ns": f.publish_time_ns,
+        "frame": f.frame.name(),
+        "frame_id": f.frame_id,
         "detections": detections,
     })
     .to_string()

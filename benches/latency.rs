@@ -112,7 +112,9 @@ fn latency(c: &mut Criterion) {
             settings: Settings::default(),
             ros2_output: Default::default(),
             tracking: Default::default(),
+            output_frame: Default::default(),
         }],
+        robots: Vec::new(),
     };
     let source: Box<dyn FrameSource> =
         Box::new(MemorySource::new(vec![frame()], None, 100.0, true));

@@ -158,8 +158,10 @@ mod tests {
         let t = Mounting::height_pitch(1.0, 45.0).base_from_optical();
         assert!(close3(t.rotate([0.0, 0.0, 1.0]), [s, 0.0, -s]));
         // Yawed 90 degrees: looking along the base's +Y (left).
-        let mut m = Mounting::default();
-        m.rpy_deg = [0.0, 0.0, 90.0];
+        let mut m = Mounting {
+            rpy_deg: [0.0, 0.0, 90.0],
+            ..Default::default()
+        };
         assert!(close3(
             m.base_from_optical().rotate([0.0, 0.0, 1.0]),
             [0.0, 1.0, 0.0]
@@ -187,8 +189,10 @@ mod tests {
             assert!((new.offset_m - old.offset_m).abs() < 1e-12);
         }
         // Roll tilts it sideways: rolled 10 degrees right-down, the floor's normal leans in X.
-        let mut m = Mounting::default();
-        m.rpy_deg = [10.0, 0.0, 0.0];
+        let m = Mounting {
+            rpy_deg: [10.0, 0.0, 0.0],
+            ..Default::default()
+        };
         let f = m.floor().unwrap();
         let r = f64::to_radians(10.0);
         assert!(close3(f.normal, [-r.sin(), -r.cos(), 0.0]), "{f:?}");

@@ -148,6 +148,48 @@ impl LivelinessWatch {
     }
 }
 
+/// Largest sample a [`PayloadSubscriber`] hands on, bytes; larger ones are counted and dropped
+/// before anything is decoded.
+pub const MAX_SMALL_PAYLOAD: usize = 64 * 1024;
+
+/// A subscriber to small messages (a robot's poses) that hands each sample's payload to a
+/// callback on Zenoh's receiving task: the callback must be quick and never block.
+pub struct PayloadSubscriber {
+    subscriber: Subscriber<()>,
+}
+
+impl PayloadSubscriber {
+    /// Subscribes to `keyexpr`; `on_payload` gets every payload of at most
+    /// [`MAX_SMALL_PAYLOAD`] bytes, `on_oversized` the size of every larger one.
+    pub async fn declare(
+        session: &zenoh::Session,
+        keyexpr: &str,
+        on_payload: impl Fn(&[u8]) + Send + Sync + 'static,
+        on_oversized: impl Fn(usize) + Send + Sync + 'static,
+    ) -> Result<Self, ZenohError> {
+        let subscriber = session
+            .declare_subscriber(keyexpr.to_string())
+            .callback(move |s: Sample| {
+                let len = s.payload().len();
+                if len > MAX_SMALL_PAYLOAD {
+                    on_oversized(len);
+                } else {
+                    on_payload(&s.payload().to_bytes());
+                }
+            })
+            .await
+            .map_err(|e| ZenohError(format!("subscribing to {keyexpr}: {e}")))?;
+        Ok(Self { subscriber })
+    }
+
+    pub async fn undeclare(self) -> Result<(), ZenohError> {
+        self.subscriber
+            .undeclare()
+            .await
+            .map_err(|e| ZenohError(e.to_string()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -243,47 +285,5 @@ mod tests {
         sub.undeclare().await.unwrap();
         client.close().await.unwrap();
         daemon.close().await.unwrap();
-    }
-}
-
-/// Largest sample a [`PayloadSubscriber`] hands on, bytes; larger ones are counted and dropped
-/// before anything is decoded.
-pub const MAX_SMALL_PAYLOAD: usize = 64 * 1024;
-
-/// A subscriber to small messages (a robot's poses) that hands each sample's payload to a
-/// callback on Zenoh's receiving task: the callback must be quick and never block.
-pub struct PayloadSubscriber {
-    subscriber: Subscriber<()>,
-}
-
-impl PayloadSubscriber {
-    /// Subscribes to `keyexpr`; `on_payload` gets every payload of at most
-    /// [`MAX_SMALL_PAYLOAD`] bytes, `on_oversized` the size of every larger one.
-    pub async fn declare(
-        session: &zenoh::Session,
-        keyexpr: &str,
-        on_payload: impl Fn(&[u8]) + Send + Sync + 'static,
-        on_oversized: impl Fn(usize) + Send + Sync + 'static,
-    ) -> Result<Self, ZenohError> {
-        let subscriber = session
-            .declare_subscriber(keyexpr.to_string())
-            .callback(move |s: Sample| {
-                let len = s.payload().len();
-                if len > MAX_SMALL_PAYLOAD {
-                    on_oversized(len);
-                } else {
-                    on_payload(&s.payload().to_bytes());
-                }
-            })
-            .await
-            .map_err(|e| ZenohError(format!("subscribing to {keyexpr}: {e}")))?;
-        Ok(Self { subscriber })
-    }
-
-    pub async fn undeclare(self) -> Result<(), ZenohError> {
-        self.subscriber
-            .undeclare()
-            .await
-            .map_err(|e| ZenohError(e.to_string()))
     }
 }

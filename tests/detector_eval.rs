@@ -203,7 +203,10 @@ fn detector_boxes_masks_and_ap() {
     assert_eq!(f.per_class["pallet"].empty_masks, 1);
 
     // Oracle segmenter: ground-truth boxes narrowed by the ground-truth masks.
-    let (r, _) = evaluate_detected(&ds, &config(), None, RoiSource::GroundTruthMask, |_, _| Ok(())).unwrap();
+    let (r, _) = evaluate_detected(&ds, &config(), None, RoiSource::GroundTruthMask, |_, _| {
+        Ok(())
+    })
+    .unwrap();
     assert!(r.box_ap50.is_none() && r.mask_ap50.is_none());
     assert_eq!(r.filter.overall.mean_iou, 1.0);
     assert_eq!(r.filter.overall.entries, 3);

@@ -208,11 +208,7 @@ fn aisle_output_is_byte_identical_to_before_families() {
         // `write_dataset` is the aisle family; both entry points write the same bytes.
         hdf3d::synth::write_dataset(&cfg).unwrap();
         // Images, masks and BOP's own fields as before the tracking fields were added.
-        assert_eq!(
-            tree_hash_without_extensions(tmp.path()),
-            want,
-            "{sensor:?}"
-        );
+        assert_eq!(tree_hash_without_extensions(tmp.path()), want, "{sensor:?}");
         let tmp2 = tempfile::tempdir().unwrap();
         write_family_dataset(&tiny(tmp2.path(), sensor), Family::Aisle).unwrap();
         assert_eq!(tree_hash(tmp2.path()), tree_hash(tmp.path()), "{sensor:?}");

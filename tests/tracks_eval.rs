@@ -34,8 +34,7 @@ fn synth(out: &Path, family: &str, sensor: &str) {
     ok(
         &hdf3d(&[
             "synth", "--out", o, "--family", family, "--sensor", sensor, "--scenes", "1",
-            "--images", "24", "--width", "320", "--height", "240", "--seed", "5", "--movers",
-            "3",
+            "--images", "24", "--width", "320", "--height", "240", "--seed", "5", "--movers", "3",
         ]),
         "synth",
     );
@@ -53,7 +52,10 @@ fn synth_writes_track_ground_truth_and_movers_move() {
     let t1 = cams["1"]["time_s"].as_f64().unwrap();
     let t2 = cams["2"]["time_s"].as_f64().unwrap();
     assert_eq!(t0, 0.0);
-    assert!(t1 > 0.0 && ((t2 - t1) - (t1 - t0)).abs() < 1e-5, "{t0} {t1} {t2}");
+    assert!(
+        t1 > 0.0 && ((t2 - t1) - (t1 - t0)).abs() < 1e-5,
+        "{t0} {t1} {t2}"
+    );
     // Every entry has an id and a velocity; movers have a speed, and their world position
     // (camera-to-world of cam_t_m2c) advances by v * dt.
     let world = |im: &str, e: &Value| -> [f64; 3] {
@@ -159,10 +161,7 @@ fn eval_tracks_refuses_a_recording_without_instance_ids_or_times() {
     ]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("time_s") || err.contains("inst_id"),
-        "{err}"
-    );
+    assert!(err.contains("time_s") || err.contains("inst_id"), "{err}");
     let out = hdf3d(&[
         "eval",
         "--dataset",

@@ -384,7 +384,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let tracker = crate::daemon::config::TrackingConfig::default()
             .tracker()
             .unwrap_or_default();
-        TrackEval::new(tracker, args.fps)
+        TrackEval::new(
+            tracker,
+            args.fps,
+            config.settings.mounting.base_from_optical(),
+        )
     });
     if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
         return run_detected(&args, &dataset, &config, tracks);
@@ -563,10 +567,11 @@ fn run_detected(
     let det = detector
         .as_mut()
         .map(|d| d as &mut dyn crate::detector::Detector);
-    let (report, stats) = evaluate_detected(dataset, config, det, roi, |gf, dets| match &mut tracks {
-        Some(t) => t.frame(gf, dets, &class_names),
-        None => Ok(()),
-    })?;
+    let (report, stats) =
+        evaluate_detected(dataset, config, det, roi, |gf, dets| match &mut tracks {
+            Some(t) => t.frame(gf, dets, &class_names),
+            None => Ok(()),
+        })?;
     println!(
         "{} scenes, {} frames, {} instances, regions {:?}: {} detections, {} matched no instance, \
          {} instances missed",

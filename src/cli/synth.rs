@@ -7,9 +7,8 @@ use anyhow::Context;
 
 use crate::synth::dataset::DEFAULT_MIN_VISIB_FRACT;
 use crate::synth::{
-    Motion,
-    write_family_dataset_with, write_yolo_dataset, Family, LabelPolicy, Randomisation, SensorKind,
-    SynthConfig, YoloSplit,
+    write_family_dataset_with, write_yolo_dataset, Family, LabelPolicy, Motion, Randomisation,
+    SensorKind, SynthConfig, YoloSplit,
 };
 
 /// The depth sensor model, as the command line names it.

@@ -58,11 +58,11 @@ use crate::recording::{bop_id, Dataset, RecordingError};
 
 pub(crate) mod ap;
 pub mod detected;
-pub mod tracks;
 pub(crate) mod iou3d;
 pub(crate) mod metrics;
 pub(crate) mod report;
 pub mod sweep;
+pub mod tracks;
 
 use metrics::MetricsAccumulator;
 

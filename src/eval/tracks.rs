@@ -32,8 +32,10 @@ use serde::Serialize;
 
 use super::{EvalError, GtFrame};
 use crate::detections::Detection3D;
+use crate::geometry::Rigid;
 use crate::image::PixelBox;
-use crate::tracking::{FrameTracker, TrackerConfig};
+use crate::pose::FrameTransforms;
+use crate::tracking::{FrameTracker, TrackerConfig, TrackingFrame};
 
 /// The box IoU at which a hypothesis and an instance correspond.
 pub const MATCH_IOU: f64 = 0.5;
@@ -359,11 +361,13 @@ impl MotAccumulator {
     }
 }
 
-/// Tracks each scene's frames with the daemon's tracker (in the world frame when the recording
-/// has extrinsics) and scores the tracks.
+/// Tracks each scene's frames with the daemon's tracker (in the map, the recording's world, when
+/// it has extrinsics, else in the robot's base as the daemon does) and scores the tracks.
 #[derive(Debug)]
 pub struct TrackEval {
     config: TrackerConfig,
+    /// The camera's mounting, for frames without extrinsics.
+    base_from_camera: Rigid,
     tracker: FrameTracker,
     acc: MotAccumulator,
     scene: Option<u32>,
@@ -374,10 +378,12 @@ pub struct TrackEval {
 }
 
 impl TrackEval {
-    /// `fps` times the images of recordings without `time_s` (image id / fps).
-    pub fn new(config: TrackerConfig, fps: Option<f64>) -> Self {
+    /// `fps` times the images of recordings without `time_s` (image id / fps);
+    /// `base_from_camera` is the camera's mounting (settings.mounting).
+    pub fn new(config: TrackerConfig, fps: Option<f64>, base_from_camera: Rigid) -> Self {
         Self {
             config,
+            base_from_camera,
             tracker: FrameTracker::new(config),
             acc: MotAccumulator::new(),
             scene: None,
@@ -409,8 +415,14 @@ impl TrackEval {
                 im_id: gf.im_id,
             })?;
         let time_ns = (time_s * 1e9).round() as u64;
-        self.tracker
-            .track_detections(time_ns, gf.frame.world_from_camera.as_ref(), detections);
+        let (from_camera, in_map) =
+            FrameTransforms::new(self.base_from_camera, gf.frame.world_from_camera, None)
+                .tracking();
+        let frame = TrackingFrame {
+            from_camera,
+            in_map,
+        };
+        self.tracker.track_detections(time_ns, &frame, detections);
         self.gts.clear();
         for e in gf.instances {
             let inst_id = e.inst_id.ok_or(EvalError::NoInstanceIds {
@@ -562,7 +574,10 @@ mod tests {
         let mut tentative = hyp(1, 0, 9.0);
         tentative.confirmed = false;
         acc.add_frame(&[gt(1, 0, 1.0)], &[tentative]);
-        acc.add_frame(&[gt(1, 0, 1.0), gt(2, 100, 0.0)], &[hyp(1, 0, 1.3), hyp(2, 100, 0.1)]);
+        acc.add_frame(
+            &[gt(1, 0, 1.0), gt(2, 100, 0.0)],
+            &[hyp(1, 0, 1.3), hyp(2, 100, 0.1)],
+        );
         acc.end_scene();
         let r = acc.report().overall;
         assert!((r.velocity_error_moving_mps.unwrap() - 0.3).abs() < 1e-12);

@@ -111,7 +111,12 @@ pub fn add_movers(
                 centres[k][1] + dist * bearing.sin(),
             ];
             let course = if rng.chance(0.5) {
-                heading + if rng.chance(0.5) { 0.0 } else { std::f64::consts::PI }
+                heading
+                    + if rng.chance(0.5) {
+                        0.0
+                    } else {
+                        std::f64::consts::PI
+                    }
             } else {
                 rng.range(0.0, std::f64::consts::TAU)
             } + rng.normal() * 0.05;
@@ -134,14 +139,7 @@ pub fn add_movers(
                 drive,
             };
             let ok = clear_path(
-                &lane,
-                course,
-                half,
-                &times,
-                &centres,
-                &obstacles,
-                &placed,
-                radius,
+                &lane, course, half, &times, &centres, &obstacles, &placed, radius,
             ) && seen_enough(&lane, &times, &cams, tan_half);
             if ok {
                 found = Some((lane, course));
@@ -167,9 +165,7 @@ pub fn add_movers(
         let look = Look::random(kind, rng);
         let parts = kind.parts(&look);
         let light = scene.light;
-        let group = scene
-            .world
-            .add_object(&parts, &model_to_world, id, &light);
+        let group = scene.world.add_object(&parts, &model_to_world, id, &light);
         let mover = Mover {
             instance: scene.instances.len(),
             start: model_to_world,
@@ -351,7 +347,10 @@ mod tests {
         let plain = build_family_scene(Family::Aisle, 3, 1, &LayoutParams { images: 30 });
         let (moving, n) = scene_with_movers(Family::Aisle, 3, 30);
         assert_eq!(moving.instances.len(), plain.instances.len() + n);
-        assert_eq!(moving.instances[..plain.instances.len()], plain.instances[..]);
+        assert_eq!(
+            moving.instances[..plain.instances.len()],
+            plain.instances[..]
+        );
     }
 
     #[test]

@@ -195,8 +195,8 @@ impl MotAccumulator {
     /// detections (distinct track ids).
     pub fn add_frame(&mut self, gts: &[GtObject], hyps: &[Hypothesis]) {
         for g in gts {
-            if !self.gt_class.contains_key(&g.inst_id) {
-                self.gt_class.insert(g.inst_id, g.class.clone());
+            if let std::collections::hash_map::Entry::Vacant(e) = self.gt_class.entry(g.inst_id) {
+                e.insert(g.class.clone());
                 self.both(&g.class, |c| c.gt_tracks += 1);
             }
             self.both(&g.class, |c| c.gt_frames += 1);
@@ -250,8 +250,8 @@ impl MotAccumulator {
                     });
                 }
                 // One "unmatched" column per row, as costly as the worst acceptable match.
-                for k in 0..nr {
-                    costs.push(if rows[k] == gi {
+                for &other in &rows {
+                    costs.push(if other == gi {
                         reject + 1
                     } else {
                         4 * COST_SCALE as i64

@@ -412,7 +412,8 @@ impl Tracker {
                     } else {
                         r
                     };
-                    if !(rho > c.reject_k) {
+                    // A NaN distance (never from finite input) updates like a small one.
+                    if rho.is_nan() || rho <= c.reject_k {
                         for (a, z) in t.axes.iter_mut().zip(det.center_m) {
                             a.update(z, r_eff);
                         }

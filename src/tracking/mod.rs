@@ -4,8 +4,11 @@
 //! constant-velocity Kalman filter on the box centre (one exact 2-state filter per axis: the
 //! noises are isotropic, so the axes decouple), its yaw smoothed modulo 180 degrees (a box's
 //! length axis has no front) and its size smoothed. Detections are associated per class by 3D
-//! distance from each track's predicted centre, gated, with an optimal assignment
-//! (Kuhn-Munkres, `pathfinding`). Tracks are [`TrackState::Tentative`] until seen
+//! distance from each track's predicted centre, gated, and by the overlap of their 2D box with
+//! the track's box of the frame before ([`TrackerConfig::iou_gate`]: a 3D estimate that jumped
+//! keeps its track), with an optimal assignment (Kuhn-Munkres, `pathfinding`). The update is
+//! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
+//! track little or not at all. Tracks are [`TrackState::Tentative`] until seen
 //! [`TrackerConfig::confirm_hits`] times, then [`TrackState::Confirmed`], [`TrackState::Lost`]
 //! while unseen (still predicted and matched), and removed after
 //! [`TrackerConfig::max_lost_s`]. Ids count from 1 and are never reused within a tracker's life.

@@ -734,3 +734,26 @@ fn without_camera_json_the_principal_point_is_checked_per_image() {
         .unwrap();
     scene.read_frame(0, &mut CameraFrame::default()).unwrap();
 }
+
+#[test]
+fn tracking_extension_fields_are_checked() {
+    // A negative image time names its file and field.
+    let dir = fixture();
+    edit_json(&scene_file(dir.path(), "scene_camera.json"), |v| {
+        v["3"]["time_s"] = serde_json::json!(-1.0);
+    });
+    let e = open_err(dir.path());
+    assert!(
+        matches!(&e, RecordingError::Field { path, field, .. }
+            if path.ends_with("scene_camera.json") && field == "\"3\".\"time_s\""),
+        "{e:?}"
+    );
+    // A sensible one is read.
+    let dir = fixture();
+    edit_json(&scene_file(dir.path(), "scene_camera.json"), |v| {
+        v["3"]["time_s"] = serde_json::json!(0.25);
+    });
+    let ds = Dataset::open(dir.path()).unwrap();
+    let scene = ds.open_scene("test", 2).unwrap();
+    assert_eq!(scene.camera(3).and_then(|c| c.time_s), Some(0.25));
+}

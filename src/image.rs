@@ -474,6 +474,22 @@ pub struct PixelBox {
     pub y2: usize,
 }
 
+/// Intersection over union of two `[x1, y1, x2, y2]` boxes with continuous edges; 0 when the
+/// union is empty (or not a number).
+pub fn xyxy_iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
+    let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+    let ih = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+    let inter = iw * ih;
+    let area_a = (a[2] - a[0]).max(0.0) * (a[3] - a[1]).max(0.0);
+    let area_b = (b[2] - b[0]).max(0.0) * (b[3] - b[1]).max(0.0);
+    let union = area_a + area_b - inter;
+    if union > 0.0 {
+        inter / union
+    } else {
+        0.0
+    }
+}
+
 impl PixelBox {
     /// The box of a BOP `[x, y, w, h]` (pixels `x..x+w-1`, `y..y+h-1`), clipped to a
     /// `width` x `height` image. `None` when the box is empty or lies outside the image.
@@ -538,6 +554,17 @@ impl PixelBox {
 
     pub fn area(&self) -> usize {
         self.width() * self.height()
+    }
+
+    /// The box's edges `[x1, y1, x2 + 1, y2 + 1]`: inclusive pixels reach to the far edge of
+    /// their last pixel.
+    pub fn edges(&self) -> [f64; 4] {
+        [self.x1, self.y1, self.x2 + 1, self.y2 + 1].map(|v| v as f64)
+    }
+
+    /// Intersection over union with `other`, over their pixels.
+    pub fn iou(&self, other: &PixelBox) -> f64 {
+        xyxy_iou(&self.edges(), &other.edges())
     }
 
     /// Whether this box fits inside a `width` x `height` image.

@@ -48,7 +48,7 @@ use anyhow::Context;
 
 use std::collections::BTreeMap;
 
-use crate::eval::tracks::{TrackEval, TracksReport};
+use crate::eval::tracks::TrackEval;
 use crate::eval::{self, report, EvalConfig, Selection, Timing};
 use crate::geometry::floor::RansacParams;
 use crate::geometry::PoseMode;
@@ -264,23 +264,36 @@ pub fn eval_settings(pose: PoseArg) -> Settings {
     }
 }
 
-/// The report's JSON with the `timing` and `tracks` objects beside `overall` and `per_class`
-/// when asked.
-fn with_extras(
+/// The end of every `eval` run: the timing line (`--timing`) and the tracking table
+/// (`--tracks`) printed, and the JSON (`--json`) written with the `timing` and `tracks` objects
+/// beside `overall` and `per_class` when asked.
+fn finish_run(
+    args: &Args,
     report: &impl serde::Serialize,
-    timing: Option<&Timing>,
-    tracks: Option<&TracksReport>,
-) -> anyhow::Result<serde_json::Value> {
+    timing: Timing,
+    tracks: Option<TrackEval>,
+) -> anyhow::Result<()> {
+    let timing = args.timing.then_some(timing);
+    if let Some(t) = &timing {
+        print_timing(t);
+    }
+    let tracks = tracks.map(TrackEval::finish);
+    if let Some(t) = &tracks {
+        print!("{}", report::tracks_table(t));
+    }
+    let Some(path) = &args.json else {
+        return Ok(());
+    };
     let mut v = serde_json::to_value(report)?;
     if let Some(obj) = v.as_object_mut() {
-        if let Some(t) = timing {
+        if let Some(t) = &timing {
             obj.insert("timing".into(), serde_json::to_value(t)?);
         }
-        if let Some(t) = tracks {
+        if let Some(t) = &tracks {
             obj.insert("tracks".into(), serde_json::to_value(t)?);
         }
     }
-    Ok(v)
+    write_json(path, &v)
 }
 
 /// Prints the timing line.
@@ -444,21 +457,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     print!("{}", report::eval_table(&report));
-    let timing = args.timing.then_some(timing);
-    if let Some(t) = &timing {
-        print_timing(t);
-    }
-    let tracks = tracks.map(TrackEval::finish);
-    if let Some(t) = &tracks {
-        print!("{}", report::tracks_table(t));
-    }
-    if let Some(path) = &args.json {
-        write_json(
-            path,
-            &with_extras(&report, timing.as_ref(), tracks.as_ref())?,
-        )?;
-    }
-    Ok(())
+    finish_run(&args, &report, timing, tracks)
 }
 
 /// The `--per-instance` CSV writer.
@@ -603,19 +602,6 @@ fn run_detected(
             );
         }
     }
-    let timing = args.timing.then_some(report.timing);
-    if let Some(t) = &timing {
-        print_timing(t);
-    }
-    let tracks = tracks.map(TrackEval::finish);
-    if let Some(t) = &tracks {
-        print!("{}", report::tracks_table(t));
-    }
-    if let Some(path) = &args.json {
-        write_json(
-            path,
-            &with_extras(&report, timing.as_ref(), tracks.as_ref())?,
-        )?;
-    }
-    Ok(())
+    let timing = report.timing;
+    finish_run(args, &report, timing, tracks)
 }

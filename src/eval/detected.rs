@@ -87,23 +87,7 @@ pub struct DetectedReport {
 
 /// IoU of a detection's box and a ground-truth pixel box (inclusive pixels, so `x2 + 1`).
 pub fn box_iou(det: &[f32; 4], gt: &PixelBox) -> f64 {
-    let g = [
-        gt.x1 as f64,
-        gt.y1 as f64,
-        gt.x2 as f64 + 1.0,
-        gt.y2 as f64 + 1.0,
-    ];
-    let d = det.map(f64::from);
-    let iw = (d[2].min(g[2]) - d[0].max(g[0])).max(0.0);
-    let ih = (d[3].min(g[3]) - d[1].max(g[1])).max(0.0);
-    let inter = iw * ih;
-    let union =
-        (d[2] - d[0]).max(0.0) * (d[3] - d[1]).max(0.0) + (g[2] - g[0]) * (g[3] - g[1]) - inter;
-    if union > 0.0 {
-        inter / union
-    } else {
-        0.0
-    }
+    crate::image::xyxy_iou(&det.map(f64::from), &gt.edges())
 }
 
 /// Pixel IoU of a detection's mask (within its box; the whole box without a mask) and a

@@ -141,19 +141,6 @@ impl Counts {
     }
 }
 
-/// IoU of two inclusive pixel boxes.
-pub fn pixel_box_iou(a: &PixelBox, b: &PixelBox) -> f64 {
-    let iw = (a.x2.min(b.x2) + 1).saturating_sub(a.x1.max(b.x1));
-    let ih = (a.y2.min(b.y2) + 1).saturating_sub(a.y1.max(b.y1));
-    let inter = (iw * ih) as f64;
-    let union = (a.area() + b.area()) as f64 - inter;
-    if union > 0.0 {
-        inter / union
-    } else {
-        0.0
-    }
-}
-
 /// Accumulates the metrics over frames, scene by scene.
 #[derive(Debug, Default)]
 pub struct MotAccumulator {
@@ -206,7 +193,7 @@ impl MotAccumulator {
         }
         let iou = |g: &GtObject, h: &Hypothesis| {
             if g.class == h.class {
-                pixel_box_iou(&g.bbox, &h.bbox)
+                g.bbox.iou(&h.bbox)
             } else {
                 0.0
             }
@@ -602,8 +589,8 @@ mod tests {
 
     #[test]
     fn pixel_box_iou_is_inclusive() {
-        assert_eq!(pixel_box_iou(&bx(0), &bx(0)), 1.0);
-        assert_eq!(pixel_box_iou(&bx(0), &bx(10)), 200.0 / 600.0);
-        assert_eq!(pixel_box_iou(&bx(0), &bx(20)), 0.0);
+        assert_eq!(bx(0).iou(&bx(0)), 1.0);
+        assert_eq!(bx(0).iou(&bx(10)), 200.0 / 600.0);
+        assert_eq!(bx(0).iou(&bx(20)), 0.0);
     }
 }

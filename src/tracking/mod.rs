@@ -26,6 +26,7 @@ use pathfinding::kuhn_munkres::kuhn_munkres_min;
 
 use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
 use crate::geometry::Rigid;
+use crate::image::xyxy_iou;
 use pathfinding::matrix::Matrix;
 
 /// A track's state.
@@ -243,19 +244,6 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
-/// IoU of two `[x1, y1, x2, y2]` boxes.
-fn box_iou(a: &[f64; 4], b: &[f64; 4]) -> f64 {
-    let iw = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
-    let ih = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
-    let inter = iw * ih;
-    let union = (a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter;
-    if union > 0.0 && inter.is_finite() {
-        inter / union
-    } else {
-        0.0
-    }
-}
-
 impl Tracker {
     pub fn new(config: TrackerConfig) -> Self {
         Self {
@@ -360,7 +348,7 @@ impl Tracker {
                 for &dj in &self.cols {
                     let d = dist(pred, detections[dj].center_m);
                     let iou = match (&last_box, &detections[dj].box_px) {
-                        (Some(a), Some(b)) => box_iou(a, b),
+                        (Some(a), Some(b)) => xyxy_iou(a, b),
                         _ => 0.0,
                     };
                     let near = d.is_finite() && d <= c.gate_m;
@@ -572,11 +560,7 @@ impl FrameTracker {
                 camera_m: t.t_m,
                 yaw_rad: ax[1].atan2(ax[0]),
                 size_m: p.size_m,
-                box_px: Some({
-                    let b = &d.bbox;
-                    // Inclusive pixels: the box reaches to the far edge of its last pixel.
-                    [b.x1, b.y1, b.x2 + 1, b.y2 + 1].map(|v| v as f64)
-                }),
+                box_px: Some(d.bbox.edges()),
             });
         }
         self.tracker.update(

@@ -17,6 +17,7 @@
 #   HDF3D_WORKERS     data loader workers [2]
 #   HDF3D_SCENES      scenes per family x sensor [20], HDF3D_IMAGES images per scene [20]
 #   HDF3D_EXPORT_ONLY 1: skip training, export the run's best.pt (or last.pt)
+#   HDF3D_BIN         an hdf3d binary to generate the data with [build target/release/hdf3d]
 #
 # Data: for each family (aisle, staging) and sensor (ideal, kinect, stereo) one seed (see
 # SEEDS below: 1001-1006, never used for evaluation), SCENES scenes of IMAGES images at
@@ -52,12 +53,16 @@ fi
 
 # 2. The data, once (a finished set has data/.complete).
 if [ ! -f "$data/.complete" ]; then
-    cargo build --release --quiet
+    bin="${HDF3D_BIN:-}"
+    if [ -z "$bin" ]; then
+        cargo build --release --quiet
+        bin="$root/target/release/hdf3d"
+    fi
     rm -rf "$data"
     seed=1001
     for family in aisle staging; do
         for sensor in ideal kinect stereo; do
-            "$root/target/release/hdf3d" synth --out "$data" --family "$family" --sensor "$sensor" \
+            "$bin" synth --out "$data" --family "$family" --sensor "$sensor" \
                 --scenes "$scenes" --images "$images" --seed "$seed" \
                 --randomise --yolo --val-scenes 1
             seed=$((seed + 1))

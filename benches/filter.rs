@@ -5,7 +5,8 @@
 //! the same frame as `f32` metres, the ROS `32FC1` / ZED type).
 //!
 //! Goals (issue 8): filter + paper pose <= 50 us for a 200 x 150 box, <= 0.5 ms for the full
-//! frame with 10 boxes, on one core; (issue 9) the amodal pose at most 2x the paper pose. Run:
+//! frame with 10 boxes, on one core; (issue 9) the amodal pose at most 2x the paper pose (and
+//! what the depth gate adds to it: `_gate`). Run:
 //! `cargo bench --bench filter`. The ratio against the
 //! NumPy reference on the same crops is `scripts/bench-vs-numpy.sh`.
 
@@ -18,7 +19,7 @@ use hdf3d::frame::CameraFrame;
 use hdf3d::geometry::{Intrinsics, PoseMode};
 use hdf3d::hdf::HdfParams;
 use hdf3d::image::{DepthImage, PixelBox};
-use hdf3d::perception::{Compiled, Perception, Settings};
+use hdf3d::perception::{Compiled, DepthGate, Perception, Settings};
 
 const W: usize = 640;
 const H: usize = 480;
@@ -236,13 +237,15 @@ fn bench(c: &mut Criterion) {
             },
         ),
     ] {
-        // Amodal twice: with the camera's mounting as its floor (the pose alone), and with floor
-        // removal off, when it fits a RANSAC floor on each frame for its up.
-        for (mode, mounted) in [
-            (PoseMode::Paper, false),
-            (PoseMode::Oriented, false),
-            (PoseMode::Amodal, true),
-            (PoseMode::Amodal, false),
+        // Amodal three times: with the camera's mounting as its floor (the pose alone), the same
+        // with the depth gate (the daemon's default), and with floor removal off, when it fits a
+        // RANSAC floor on each frame for its up.
+        for (mode, mounted, gate) in [
+            (PoseMode::Paper, false, DepthGate::Off),
+            (PoseMode::Oriented, false, DepthGate::Off),
+            (PoseMode::Amodal, true, DepthGate::Off),
+            (PoseMode::Amodal, true, DepthGate::Floor),
+            (PoseMode::Amodal, false, DepthGate::Off),
         ] {
             let floor = if mounted {
                 hdf3d::perception::FloorSettings {
@@ -258,6 +261,7 @@ fn bench(c: &mut Criterion) {
                 default: params,
                 min_points: 2,
                 floor,
+                depth_gate: gate,
                 ..Settings::default()
             };
             let config = Compiled::new(settings, &names).expect("valid settings");
@@ -266,7 +270,12 @@ fn bench(c: &mut Criterion) {
             } else {
                 ""
             };
-            let label = format!("{name}_{mode:?}{ransac}").to_lowercase();
+            let gated = if gate == DepthGate::Floor {
+                "_gate"
+            } else {
+                ""
+            };
+            let label = format!("{name}_{mode:?}{ransac}{gated}").to_lowercase();
             for (kind, frame) in [("", &raw_frame), (" f32", &metric_frame)] {
                 c.bench_function(&format!("filter+pose 200x150 {label}{kind}"), |b| {
                     b.iter(|| {

@@ -8,11 +8,14 @@
 #                      RANSAC floor fitted on each frame for the pose alone
 #   amodal+floor       --pose amodal --floor ransac: the same, and floor removal for forklift,
 #                      pallet_truck, stillage
+#   amodal+gate        --pose amodal --depth-gate floor: amodal with the depth gate (the
+#                      daemon's default: its settings' pose and depth_gate)
 # at the paper's parameters (ideal: resolution 1; real sensors: 10; height 5 %, ignore_bg).
 # The Kinect-like sets also within its 5.5 m range. 3D IoU is the gravity-aligned one (in the
 # recording's floor frame), yaw error modulo 180 degrees on that floor.
 #
-#   scripts/amodal-tables.sh [OUT_DIR]     (default .cache/synth-families; ~10 min on 2 cores)
+#   scripts/amodal-tables.sh [OUT_DIR]     (default .cache/synth-families; ~15 min on 2 cores)
+#   HDF3D_BIN=path/to/hdf3d scripts/amodal-tables.sh   (a binary already built: no release build)
 #
 # Prints Markdown tables; each run's JSON stays in OUT_DIR/amodal-runs.
 set -euo pipefail
@@ -21,8 +24,11 @@ out="${1:-$root/.cache/synth-families}"
 if [ ! -f "$out/staging-stereo/classes.json" ]; then
   "$root/scripts/synth-families.sh" "$out" >/dev/null
 fi
-cargo build --quiet --release --bin hdf3d --manifest-path "$root/Cargo.toml"
-bin="$root/target/release/hdf3d"
+bin="${HDF3D_BIN:-}"
+if [ -z "$bin" ]; then
+  cargo build --quiet --release --bin hdf3d --manifest-path "$root/Cargo.toml"
+  bin="$root/target/release/hdf3d"
+fi
 runs="$out/amodal-runs"
 mkdir -p "$runs"
 
@@ -32,9 +38,10 @@ for family in aisle staging; do
     res=10
     [ "$sensor" = ideal ] && res=1
     for roi in box mask; do
-      for mode in paper oriented amodal amodal+floor; do
+      for mode in paper oriented amodal amodal+floor amodal+gate; do
         case "$mode" in
           amodal+floor) args="--pose amodal --floor ransac" ;;
+          amodal+gate) args="--pose amodal --depth-gate floor" ;;
           *) args="--pose $mode" ;;
         esac
         for range in all near; do
@@ -64,7 +71,7 @@ def load(name):
 def cell(m):
     f = lambda v, d: "-" if v is None else f"{v:.{d}f}"
     return f"{f(m['dist_error_m'], 2)} / {f(m['yaw_error_deg'], 1)} / {f(m['iou_3d'], 2)}"
-MODES = ["paper", "oriented", "amodal", "amodal+floor"]
+MODES = ["paper", "oriented", "amodal", "amodal+floor", "amodal+gate"]
 SENSORS = [("ideal", "all", "ideal"), ("kinect", "all", "Kinect-like"),
            ("kinect", "near", "Kinect-like, <= 5.5 m"), ("stereo", "all", "ZED2-like")]
 for roi, what in [("mask", "ground-truth masks"), ("box", "ground-truth boxes")]:
@@ -77,8 +84,8 @@ for roi, what in [("mask", "ground-truth masks"), ("box", "ground-truth boxes")]
             print(f"| {family} | {label} | " + " | ".join(cells) + " |")
 for family in ["aisle", "staging"]:
     for roi in ["mask", "box"]:
-        r = load(f"{family}-ideal-{roi}-amodal+floor-all")
-        print(f"\n**{family}, ideal, ground-truth {roi}, amodal+floor, per class**: centre / yaw / 3D IoU\n")
+        r = load(f"{family}-ideal-{roi}-amodal+gate-all")
+        print(f"\n**{family}, ideal, ground-truth {roi}, amodal+gate, per class**: centre / yaw / 3D IoU\n")
         print("| class | entries | centre err (m) | yaw err (deg) | 3D IoU |")
         print("|---|---|---|---|---|")
         for c, m in r["per_class"].items():

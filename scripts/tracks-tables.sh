@@ -1,11 +1,18 @@
 #!/usr/bin/env bash
 # The tracking table of the README ("Tracks"): both scene families, the three sensor models,
 # 3 scenes x 60 images at 640 x 480 with up to 3 movers a scene, scored with `hdf3d eval
-# --tracks` on ground-truth boxes. Writes .cache/tracks/FAMILY-SENSOR/ and their eval JSON.
+# --tracks` on ground-truth boxes with the daemon's pose and depth gate (`--pose amodal
+# --depth-gate floor`; DEPTH_GATE=off for the figures without the gate). Writes
+# .cache/tracks/FAMILY-SENSOR/ and their eval JSON. HDF3D_BIN=path/to/hdf3d uses a binary
+# already built instead of a release build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-cargo build --release --quiet --bin hdf3d
-bin=target/release/hdf3d
+bin="${HDF3D_BIN:-}"
+if [ -z "$bin" ]; then
+    cargo build --release --quiet --bin hdf3d
+    bin=target/release/hdf3d
+fi
+gate="${DEPTH_GATE:-floor}"
 out=.cache/tracks
 mkdir -p "$out"
 for family in aisle staging; do
@@ -13,8 +20,8 @@ for family in aisle staging; do
         set_dir="$out/$family-$sensor"
         [ -d "$set_dir" ] || "$bin" synth --out "$set_dir" --family "$family" --sensor "$sensor" \
             --scenes 3 --images 60 --movers 3 --seed 21
-        "$bin" eval --dataset "$set_dir" --boxes gt --pose amodal --tracks \
-            --json "$out/$family-$sensor.json" | sed -n '/^Tracks:/,$p' | tail -1 |
+        "$bin" eval --dataset "$set_dir" --boxes gt --pose amodal --depth-gate "$gate" --tracks \
+            --json "$out/$family-$sensor-gate-$gate.json" | sed -n '/^Tracks:/,$p' | tail -1 |
             sed "s/^Overall/$family $sensor/"
     done
 done

@@ -10,6 +10,7 @@
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
 //!            [--per-instance OUT.csv] [--max-depth M] [--height-window CLASS=METRES,...]
 //!            [--min-score S] [--min-points N] [--timing] [--tracks [--fps F]]
+//!            [--depth-gate off|floor]
 //! ```
 //!
 //! Every option fills the daemon's own `Settings` (`perception::Settings`), and the
@@ -34,6 +35,11 @@
 //! `cam_t_w2c` (world Z = 0), or a RANSAC fit per frame. With `--pose amodal` the same plane gives
 //! up.
 //!
+//! `--depth-gate floor` (ours, default off = paper mode; the daemon's default is `floor`) keeps
+//! the filter's kept depths to those the box's object can be at (`geometry::gate`: from the
+//! class's largest size against the box's angle, from where the box's bottom edge meets the
+//! floor, the plane of `--floor` or else a RANSAC fit). Not with `--pose paper`.
+//!
 //! `--tracks` runs the daemon's tracker on each scene's 3D detections and adds a `tracks` object
 //! (MOTA, IDF1, id switches per 100 ground-truth track-frames, velocity error; overall and
 //! `per_class`) to the JSON and a table to the output (`eval::tracks`).
@@ -53,7 +59,9 @@ use crate::eval::{self, report, EvalConfig, Selection, Timing};
 use crate::geometry::floor::RansacParams;
 use crate::geometry::PoseMode;
 use crate::hdf::HdfParams;
-use crate::perception::{settings::default_floor_classes, FloorMode, FloorSettings, Settings};
+use crate::perception::{
+    settings::default_floor_classes, DepthGate, FloorMode, FloorSettings, Settings,
+};
 use crate::recording::Dataset;
 
 /// The 3D pose estimator, as the command line names it.
@@ -166,6 +174,12 @@ pub struct Args {
     /// holds the most of them.
     #[arg(long = "height-window", value_delimiter = ',')]
     pub height_window: Vec<String>,
+    /// Depth limits on what the filter keeps (ours; off = paper mode; the daemon's default is
+    /// floor): `floor` keeps a box's depths to those its class's object can be at, from its
+    /// size against the box's angle and from where the box's bottom edge meets the floor. Not
+    /// applied with --pose paper (paper mode is the paper's filter).
+    #[arg(long = "depth-gate", value_enum, default_value_t = DepthGateArg::Off)]
+    pub depth_gate: DepthGateArg,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]
     pub floor_margin: f64,
@@ -200,6 +214,22 @@ pub struct Args {
     pub fps: Option<f64>,
     #[command(flatten)]
     pub model_options: crate::cli::detect::ModelOptions,
+}
+
+/// The depth gate, as the command line names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum DepthGateArg {
+    Off,
+    Floor,
+}
+
+impl From<DepthGateArg> for DepthGate {
+    fn from(a: DepthGateArg) -> Self {
+        match a {
+            DepthGateArg::Off => DepthGate::Off,
+            DepthGateArg::Floor => DepthGate::Floor,
+        }
+    }
 }
 
 /// What the filter reads.
@@ -254,12 +284,13 @@ pub fn class_params(
 }
 
 /// The evaluation's settings: the daemon's defaults, but every estimate scored (minimum score
-/// 0, minimum points 2), with `pose`.
+/// 0, minimum points 2), with `pose` and no depth gate (paper mode's filter input).
 pub fn eval_settings(pose: PoseArg) -> Settings {
     Settings {
         pose: pose.into(),
         min_score: 0.0,
         min_points: 2,
+        depth_gate: DepthGate::Off,
         ..Settings::default()
     }
 }
@@ -323,6 +354,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     settings.min_score = args.min_score;
     settings.min_points = args.min_points;
+    settings.depth_gate = args.depth_gate.into();
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
     let known: Vec<&str> = dataset

@@ -11,7 +11,8 @@
 //!   faces and the extents it hides from the class's size prior ([`amodal`]);
 //!
 //! and the floor plane and floor mask of the floor-removal option ([`floor`], ours, off by
-//! default), the height window for stacked objects ([`stack`], ours, off by default), rigid
+//! default), the depth gate from where a box's bottom edge meets the floor ([`gate`], ours, off
+//! by default), the height window for stacked objects ([`stack`], ours, off by default), rigid
 //! transforms between frames ([`Rigid`], [`CoordinateFrame`]) and the camera's mounting on the
 //! robot ([`mounting`]: camera -> base, and the floor it implies).
 //!
@@ -28,6 +29,7 @@ pub use mounting::Mounting;
 
 pub mod amodal;
 pub mod floor;
+pub mod gate;
 pub mod mounting;
 pub(crate) mod oriented;
 pub mod stack;

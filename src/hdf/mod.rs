@@ -532,6 +532,95 @@ impl HdfFilter {
         }
     }
 
+    /// The last [`HdfFilter::run`]'s decision within depth limits (the depth gate, ours; not
+    /// the paper's). A chosen region that lies within `limits` is kept as it is: the box keeps
+    /// exactly what paper mode keeps. Otherwise, of that run's regions, the one with the most
+    /// pixels within the limits (each bin's count times the share of it inside them; on ties
+    /// the first in the run's order) is chosen and its bounds clipped to them. `ignore_bg`
+    /// passes over the regions reaching the farthest bin as in paper mode (they are chosen only
+    /// when no other has pixels within the limits), unless that bin lies past the limits (the
+    /// background is cut off by them). `decision` is returned unchanged when it
+    /// is not a region (nothing kept, or no peak), is not the last run's, or when no region has
+    /// pixels within the limits.
+    pub fn limit(
+        &self,
+        decision: HdfDecision,
+        limits: DepthRange,
+        params: &HdfParams,
+    ) -> HdfDecision {
+        let HdfDecision::Region {
+            bins,
+            valid,
+            regions,
+            lower_m,
+            upper_m,
+            ..
+        } = decision
+        else {
+            return decision;
+        };
+        let (lo, hi) = (limits.lo_m, limits.hi_m);
+        let edges = &self.edges;
+        if bins != self.hist.len()
+            || edges.len() != bins + 1
+            || lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less)
+        {
+            return decision;
+        }
+        if lo <= lower_m && upper_m <= hi {
+            return decision;
+        }
+        let skip_far = params.ignore_bg && edges[bins - 1] < hi;
+        let within = |r: &PeakRegion| -> f64 {
+            (r.left..=r.right)
+                .map(|i| {
+                    let (a, b) = (edges[i], edges[i + 1]);
+                    let overlap = (b.min(hi) - a.max(lo)).max(0.0);
+                    if b > a {
+                        self.hist[i] as f64 * overlap / (b - a)
+                    } else {
+                        0.0
+                    }
+                })
+                .sum()
+        };
+        let pick = |skip: bool| {
+            let mut best: Option<(f64, PeakRegion)> = None;
+            for r in self
+                .regions
+                .iter()
+                .filter(|r| !(skip && r.right == bins - 1))
+            {
+                let n = within(r);
+                if n > 0.0 && best.is_none_or(|(m, _)| n > m) {
+                    best = Some((n, *r));
+                }
+            }
+            best
+        };
+        // As in paper mode, the regions reaching the farthest bin are the last resort.
+        let best = if skip_far {
+            pick(true).or_else(|| pick(false))
+        } else {
+            pick(false)
+        };
+        let Some((_, chosen)) = best else {
+            return decision;
+        };
+        let (lower_m, upper_m) = (edges[chosen.left].max(lo), edges[chosen.right].min(hi));
+        if lower_m.partial_cmp(&upper_m) != Some(std::cmp::Ordering::Less) {
+            return decision;
+        }
+        HdfDecision::Region {
+            bins,
+            valid,
+            regions,
+            chosen,
+            lower_m,
+            upper_m,
+        }
+    }
+
     /// Steps 4-9 of the reference on the filled histogram. `None` means no peak: keep all.
     fn decide(&mut self, valid: usize, params: &HdfParams) -> Option<HdfDecision> {
         let hist = &self.hist;

@@ -719,3 +719,52 @@ fn kept_range_is_keeps_with_validity_included() {
         }
     }
 }
+
+/// The depth gate's re-decision (ours): the paper's bins and regions, the first region
+/// reaching into the limits, clipped to them.
+#[test]
+fn limit_picks_the_largest_region_within_the_limits_and_clips_it() {
+    let mut f = HdfFilter::new();
+    // Edges 0.5, 1.5, ..., 8.5: an object in bin 3 (3.5..4.5), more background in bin 6 (6.5..7.5).
+    let v = with_unit_edges(rep(4.0, 40).chain(rep(7.0, 60)));
+    let p = params(1.0, 5.0, false);
+    let d = f.run_values(&v, &p);
+    assert_eq!(kept(&v, &d), rep(7.0, 60).collect::<Vec<_>>());
+    // The background lies past a 6 m limit: the object's region is chosen.
+    let limits = DepthRange {
+        lo_m: DepthRange::ALL.lo_m,
+        hi_m: 6.0,
+    };
+    let g = f.limit(d, limits, &p);
+    assert_eq!(kept(&v, &g), rep(4.0, 40).collect::<Vec<_>>());
+    let HdfDecision::Region {
+        lower_m, upper_m, ..
+    } = g
+    else {
+        panic!("{g:?}");
+    };
+    assert_eq!((lower_m, upper_m), (2.5, 4.5));
+    // Limits the paper's choice already lies in change nothing.
+    let wide = DepthRange {
+        lo_m: 1.0,
+        hi_m: 8.0,
+    };
+    let d = f.run_values(&v, &p);
+    assert_eq!(f.limit(d, wide, &p), d);
+    // A region that reaches past a limit is clipped to it.
+    let clip = DepthRange {
+        lo_m: 6.8,
+        hi_m: 8.0,
+    };
+    let c = f.limit(d, clip, &p);
+    assert!(matches!(c, HdfDecision::Region { lower_m, .. } if lower_m == 6.8));
+    // No region within the limits, nothing kept or no peak: the decision is unchanged.
+    let none = DepthRange {
+        lo_m: 0.6,
+        hi_m: 0.9,
+    };
+    assert_eq!(f.limit(d, none, &p), d);
+    let flat = f.run_values(&[0.8, 0.9, 1.0], &p);
+    assert_eq!(f.limit(flat, none, &p), flat);
+    assert_eq!(f.limit(HdfDecision::Empty, none, &p), HdfDecision::Empty);
+}

@@ -2,8 +2,8 @@
 //! configuration in, the frame's 3D detections out. The daemon's pipeline, `hdf3d eval`,
 //! `hdf3d sweep` and the benches all run this one chain per box:
 //!
-//! region (box, or the detection's mask) -> floor left out (listed classes) -> HDF ->
-//! height window (listed classes) -> pose -> minimum points.
+//! region (box, or the detection's mask) -> floor left out (listed classes) -> HDF -> depth
+//! gate (when on) -> height window (listed classes) -> pose -> minimum points.
 //!
 //! Owns: [`Settings`] (the one configuration type, [`settings`]), [`Compiled`] (those settings
 //! turned into tables indexed by class id whenever they change, so the per-box path does no
@@ -16,14 +16,19 @@ use std::time::Instant;
 use crate::detections::{Detection2D, Detection3D};
 use crate::frame::CameraFrame;
 use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
+use crate::geometry::gate;
 use crate::geometry::stack::HeightWindow;
-use crate::geometry::{AmodalContext, Gravity, Intrinsics, Pose3D, PoseEstimator, SizePrior};
+use crate::geometry::{
+    AmodalContext, Gravity, Intrinsics, Pose3D, PoseEstimator, PoseMode, SizePrior,
+};
 use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
 use crate::image::{with_depth_view, DepthImage, PixelBox, Roi};
 
 pub mod settings;
 
-pub use settings::{change_from_pairs, ChangeError, FloorMode, FloorSettings, RoiMode, Settings};
+pub use settings::{
+    change_from_pairs, ChangeError, DepthGate, FloorMode, FloorSettings, RoiMode, Settings,
+};
 
 /// Why a frame could not be processed. Each names the frame (its sequence number).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -93,6 +98,8 @@ struct ClassPlan {
     window_m: Option<f64>,
     /// The class's size prior for the amodal pose.
     prior: Option<SizePrior>,
+    /// The class's largest 3D diagonal, metres, when the depth gate is on and it has a prior.
+    gate_diameter_m: Option<f64>,
 }
 
 /// [`Settings`] compiled for one class table: validated against it, and turned into one
@@ -121,6 +128,13 @@ impl Compiled {
                 floor: floor.applies_to(name),
                 window_m: settings.height_windows.get(name).copied(),
                 prior: settings.sizes.get(name).copied(),
+                gate_diameter_m: match (settings.depth_gate, settings.pose) {
+                    (DepthGate::Off, _) | (_, PoseMode::Paper) => None,
+                    (DepthGate::Floor, _) => settings.sizes.get(name).map(|p| {
+                        (p.length_m[2].powi(2) + p.width_m[2].powi(2) + p.height_m[2].powi(2))
+                            .sqrt()
+                    }),
+                },
             })
             .collect();
         let mounting = match floor.mode {
@@ -151,6 +165,12 @@ impl Compiled {
 
     pub fn class_names(&self) -> &[String] {
         &self.class_names
+    }
+
+    /// Whether the depth gate is on: asked for, and not in paper mode (whose filter input and
+    /// decision are the paper's).
+    fn gates(&self) -> bool {
+        self.settings.depth_gate != DepthGate::Off && self.settings.pose != PoseMode::Paper
     }
 
     /// The class id of `name` in this table.
@@ -228,13 +248,13 @@ impl FloorCache {
     }
 
     /// The current frame's floor plane from the settings' source, looked for once a frame.
-    /// With floor removal off, the amodal pose still fits one (RANSAC) for its up direction.
+    /// With floor removal off, the amodal pose and the depth gate still fit one (RANSAC).
     fn plane(&mut self, frame: &CameraFrame, k: &Intrinsics, c: &Compiled) -> Option<FloorPlane> {
         let fitter = &mut self.fitter;
         *self
             .plane
             .get_or_insert_with(|| match c.settings.floor.mode {
-                FloorMode::Off if c.settings.pose == crate::geometry::PoseMode::Amodal => {
+                FloorMode::Off if c.settings.pose == PoseMode::Amodal || c.gates() => {
                     fitter.fit(&frame.depth, k, &c.ransac)
                 }
                 FloorMode::Off => None,
@@ -303,7 +323,7 @@ impl Perception {
         let min_points = s.min_points.max(settings::MIN_POINTS);
         let mut report = FrameReport::default();
         self.floor.reset();
-        let amodal = s.pose == crate::geometry::PoseMode::Amodal;
+        let amodal = s.pose == PoseMode::Amodal;
         for (index, d) in detections.iter().enumerate() {
             if d.score < s.min_score {
                 continue;
@@ -326,7 +346,13 @@ impl Perception {
                     None => report.no_floor = true,
                 }
             }
-            let decision = self.filter.run(depth, &roi, &plan.params);
+            let mut decision = self.filter.run(depth, &roi, &plan.params);
+            if let Some(diameter) = plan.gate_diameter_m {
+                let plane = self.floor.plane(frame, &k, config);
+                if let Some(range) = gate::limits(depth, plane.as_ref(), &k, d.bbox, diameter) {
+                    decision = self.filter.limit(decision, range, &plan.params);
+                }
+            }
             let kept = decision.kept_range();
             if let (Some(h), Some(range)) = (plan.window_m, kept) {
                 if self.window.narrow(depth, &roi, &range, &k, h).is_some() {

@@ -1,8 +1,7 @@
 //! The one configuration of the perception core, as users write it: per-class filter
 //! parameters (a default and per-class overrides), floor removal, the camera's mounting (the
 //! floor's height and tilt, and the frames the daemon tracks and publishes in), height windows,
-//! pose mode and
-//! the minimum score and points of a published detection. The daemon's TOML (`settings` of a
+//! the depth gate, pose mode and the minimum score and points of a published detection. The daemon's TOML (`settings` of a
 //! camera), its remote changes ([`Settings::apply_change`], all-or-nothing, naming the field of
 //! any invalid change) and `hdf3d eval` all fill this one type; [`super::Compiled`] turns it
 //! into tables by class id for the per-box path.
@@ -60,6 +59,32 @@ pub struct Settings {
     /// box, masks ignored).
     #[serde(default)]
     pub roi: RoiMode,
+    /// Depth limits on what the filter keeps (ours; `off` is paper mode): `floor` (the
+    /// default) keeps a box's kept depths to those its object can be at, from the class's
+    /// largest size against the box's angular size, from where the box's bottom edge meets the
+    /// floor, and, for an object seen standing on the floor, not much nearer than that
+    /// ([`crate::geometry::gate`]). The floor is the plane of `floor`, or with floor removal
+    /// off a RANSAC floor fitted for it; classes without a size prior (`sizes`) are not gated,
+    /// nor is paper mode (`pose = "paper"`: the paper's filter, whatever this says).
+    #[serde(default = "default_depth_gate")]
+    pub depth_gate: DepthGate,
+}
+
+/// The depth limits on what the filter keeps, for [`Settings::depth_gate`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DepthGate {
+    /// None: paper mode.
+    #[default]
+    Off,
+    /// From the class's largest size, the box's angular size and the floor below it.
+    Floor,
+}
+
+/// The daemon's depth gate: on, as it helps with boxes on both synthetic scene families and
+/// every sensor model and leaves masked detections as they were (README, "3D boxes").
+fn default_depth_gate() -> DepthGate {
+    DepthGate::Floor
 }
 
 /// Which pixels of a detection the filter and the pose read, for [`Settings::roi`].
@@ -214,6 +239,7 @@ impl Default for Settings {
             height_windows: BTreeMap::new(),
             sizes: default_sizes(),
             roi: RoiMode::default(),
+            depth_gate: default_depth_gate(),
         }
     }
 }

@@ -563,3 +563,101 @@ fn roi_mask_reads_the_detections_mask_and_roi_box_the_whole_box() {
         .unwrap_err();
     assert!(e.to_string().contains("roi"), "{e}");
 }
+
+/// A 40x30 frame from a level camera 1 m above the floor (f = 20 px): a "stillage" standing on
+/// the floor 3 m away, its box rows 8..=21, columns 10..=29 (the floor below it); its mesh shows
+/// a rack 8 m away on two columns of every three, and the aisle's end 12 m away above it (rows
+/// 8..=9). The rack is the box's largest depth region and the aisle's end its farthest.
+fn frame_with_mesh() -> (CameraFrame, PixelBox) {
+    let (w, h) = (40, 30);
+    let k = Intrinsics {
+        fx: 20.0,
+        fy: 20.0,
+        cx: 20.0,
+        cy: 15.0,
+    };
+    let b = PixelBox {
+        x1: 10,
+        y1: 8,
+        x2: 29,
+        y2: 21,
+    };
+    let depth = DepthImage::metres_from_fn(w, h, |u, v| {
+        let in_box = (b.x1..=b.x2).contains(&u) && (b.y1..=b.y2).contains(&v);
+        if in_box && v <= 9 {
+            12.0
+        } else if in_box {
+            if (u - b.x1).is_multiple_of(3) {
+                3.0
+            } else {
+                8.0
+            }
+        } else if v as f64 > k.cy {
+            (k.fy / (v as f64 - k.cy)) as f32
+        } else {
+            8.0
+        }
+    });
+    let frame = CameraFrame {
+        intrinsics: Some(k),
+        depth,
+        floor_from_extrinsics: Some(FloorPlane::from_height_pitch(1.0, 0.0).unwrap()),
+        ..tiny_frame()
+    };
+    (frame, b)
+}
+
+#[test]
+fn the_depth_gate_keeps_the_object_not_what_its_box_shows_past_it() {
+    let (frame, b) = frame_with_mesh();
+    let stillage = 4;
+    let settings = |depth_gate, pose| Settings {
+        depth_gate,
+        pose,
+        floor: FloorSettings {
+            mode: FloorMode::Extrinsics,
+            classes: vec![],
+            ..Default::default()
+        },
+        ..Settings::default()
+    };
+    // Without the gate the filter skips the aisle's end (the farthest bin) and keeps the rack:
+    // 12 rows x 13 columns.
+    let off = run(
+        &frame,
+        &[det(stillage, b)],
+        settings(DepthGate::Off, PoseMode::Amodal),
+    );
+    assert_eq!(off[0].pose.points, 12 * 13);
+    // The gate (the default) limits the depths to those a stillage in this box can be at
+    // (at most ~4 m by its size, at least ~2.5 m as it stands on the floor): its 12 x 7 mesh
+    // pixels.
+    assert_eq!(Settings::default().depth_gate, DepthGate::Floor);
+    let on = run(
+        &frame,
+        &[det(stillage, b)],
+        settings(DepthGate::Floor, PoseMode::Amodal),
+    );
+    assert_eq!(on[0].pose.points, 12 * 7);
+    // Paper mode is the paper's filter whatever the gate says.
+    let paper = run(
+        &frame,
+        &[det(stillage, b)],
+        settings(DepthGate::Floor, PoseMode::Paper),
+    );
+    let paper_off = run(
+        &frame,
+        &[det(stillage, b)],
+        settings(DepthGate::Off, PoseMode::Paper),
+    );
+    assert_eq!(paper[0].pose, paper_off[0].pose);
+    assert_eq!(paper[0].pose.points, 12 * 13);
+    // Changeable remotely, from the `key=value` pairs `hdf3d config set` sends.
+    let change = change_from_pairs(&["depth_gate=off"]).unwrap();
+    let s = Settings::default().apply_change(&change, None).unwrap();
+    assert_eq!(s.depth_gate, DepthGate::Off);
+    let e = s
+        .apply_change(&serde_json::json!({"depth_gate": "sometimes"}), None)
+        .unwrap_err();
+    assert!(e.to_string().contains("depth_gate"), "{e}");
+}

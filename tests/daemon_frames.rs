@@ -245,6 +245,43 @@ async fn detections_come_out_in_the_base_then_in_the_map_with_zenoh_poses() {
         .unwrap();
     let now: Settings = serde_json::from_str(&now).unwrap();
     assert_eq!(now.mounting, higher);
+    assert_eq!(now.output_frame, Some(CoordinateFrame::Map));
+
+    // The output frame changes remotely: `front` (the config file's camera frame, which its
+    // settings now say) publishes in its robot's base from the next frame; a frame that is not
+    // one is refused naming the field.
+    let front = "hdf3d/r1/front/config";
+    let before = within("get front", query(&session, front, None, 5.0))
+        .await
+        .unwrap();
+    let before: serde_json::Value = serde_json::from_str(&before).unwrap();
+    assert_eq!(before["output_frame"], "camera");
+    let change = hdf3d::daemon::config::change_from_pairs(&["output_frame=base"]).unwrap();
+    let reply = within(
+        "set output frame",
+        query(&session, front, Some(change.to_string()), 5.0),
+    )
+    .await
+    .unwrap();
+    let after: serde_json::Value = serde_json::from_str(&reply).unwrap();
+    assert_eq!(after["output_frame"], "base");
+    frame_where(&sub, "a base frame from front", |f| {
+        f.camera == "front" && f.frame == CoordinateFrame::Base && f.frame_id == "r1/base_link"
+    })
+    .await;
+    let e = within(
+        "bad output frame",
+        query(
+            &session,
+            front,
+            Some(r#"{"output_frame": "world"}"#.into()),
+            5.0,
+        ),
+    )
+    .await
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("output_frame"), "{e}");
 
     // The poses stop: once they are stale the frames fall back to the base.
     publishing.store(false, Ordering::Relaxed);

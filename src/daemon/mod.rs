@@ -334,10 +334,16 @@ async fn run_inner(
         )
         .map_err(|e| camera_err(e.to_string()))?;
         let classes = detector.class_names().to_vec();
+        // The output frame in use is in the settings, so that it can be changed remotely; the
+        // camera's `output_frame` is its value until then.
+        let with_frame = |mut s: Settings| {
+            s.output_frame.get_or_insert(cam.output_frame);
+            s
+        };
         let compiled = match state.get(&cam.robot, &cam.camera) {
-            Some(s) => Compiled::new(s, &classes)
+            Some(s) => Compiled::new(with_frame(s), &classes)
                 .map_err(|e| camera_err(format!("state file {}: {e}", state.path().display())))?,
-            None => Compiled::new(cam.settings.clone(), &classes)
+            None => Compiled::new(with_frame(cam.settings.clone()), &classes)
                 .map_err(|e| camera_err(format!("settings.{}: {}", e.field, e.reason)))?,
         };
         let shared = Arc::new(CameraShared {

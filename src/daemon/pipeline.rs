@@ -169,7 +169,7 @@ pub struct StageTimes {
 /// The frame a camera publishes in and the ids of its frames.
 #[derive(Debug, Clone, Default)]
 pub struct OutputFrames {
-    /// The camera's `output_frame`.
+    /// The camera's `output_frame` in the config file, when its settings name none.
     pub wanted: CoordinateFrame,
     /// The camera's optical frame id when the source names none: `<robot>/<camera>`.
     pub camera_frame_id: String,
@@ -251,7 +251,8 @@ impl FrameProcessor {
             };
             t.track(frame.capture_time_ns, &tf, &mut self.out);
         }
-        let (out_frame, out_from_camera) = transforms.output(self.frames.wanted);
+        let wanted = config.settings().output_frame.unwrap_or(self.frames.wanted);
+        let (out_frame, out_from_camera) = transforms.output(wanted);
         express(
             &mut self.out,
             out_frame,
@@ -268,7 +269,7 @@ impl FrameProcessor {
         self.out.frame_id.clone_from(id);
         self.out.base_from_camera = Some(base_from_camera);
         self.out.map_from_base = transforms.map_from_base();
-        let wants_pose = self.poses.is_some() || f.wanted == CoordinateFrame::Map;
+        let wants_pose = self.poses.is_some() || wanted == CoordinateFrame::Map;
         // The class table rides along on the first frame and then every CLASS_TABLE_EVERY.
         if self.published.is_multiple_of(CLASS_TABLE_EVERY) {
             self.out

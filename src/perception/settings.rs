@@ -11,7 +11,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
-use crate::geometry::{Mounting, PoseMode, SizePrior};
+use crate::geometry::{CoordinateFrame, Mounting, PoseMode, SizePrior};
 use crate::hdf::{HdfParams, ParamsError};
 use crate::num::{json_kind, Shown};
 
@@ -68,6 +68,12 @@ pub struct Settings {
     /// nor is paper mode (`pose = "paper"`: the paper's filter, whatever this says).
     #[serde(default = "default_depth_gate")]
     pub depth_gate: DepthGate,
+    /// The frame the daemon publishes this camera's detections in: `camera`, `base` or `map`
+    /// ([`CoordinateFrame`]). Unset, the camera's `output_frame` in the config file; the daemon
+    /// fills it in from there, so a remote change (`output_frame=base`) and `config get` see the
+    /// frame in use. Not read by the perception core itself.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output_frame: Option<CoordinateFrame>,
 }
 
 /// The depth limits on what the filter keeps, for [`Settings::depth_gate`].
@@ -240,6 +246,7 @@ impl Default for Settings {
             sizes: default_sizes(),
             roi: RoiMode::default(),
             depth_gate: default_depth_gate(),
+            output_frame: None,
         }
     }
 }

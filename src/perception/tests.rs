@@ -208,17 +208,22 @@ fn a_mask_narrows_the_box() {
     assert_eq!(out[0].pose.points, 16);
 }
 
+/// The intrinsics of the 40x30 frames below: f = 20 px, centre (20, 15).
+fn level_camera() -> Intrinsics {
+    Intrinsics {
+        fx: 20.0,
+        fy: 20.0,
+        cx: 20.0,
+        cy: 15.0,
+    }
+}
+
 /// A 40x30 frame from a level camera 1 m above the floor (f = 20 px): a wall at 8 m, a
 /// "forklift" face at 3 m on columns 10..=29 down to the floor (rows 0..=21), the floor in
 /// front of it.
 fn frame_with_floor() -> CameraFrame {
     let (w, h) = (40, 30);
-    let k = Intrinsics {
-        fx: 20.0,
-        fy: 20.0,
-        cx: 20.0,
-        cy: 15.0,
-    };
+    let k = level_camera();
     let depth = DepthImage::metres_from_fn(w, h, |u, v| {
         // The floor (Y = 1 m) seen at row v lies at Z = fy * 1 m / (v - cy).
         let floor = (v as f64 > k.cy).then(|| k.fy / (v as f64 - k.cy));
@@ -570,12 +575,7 @@ fn roi_mask_reads_the_detections_mask_and_roi_box_the_whole_box() {
 /// 8..=9). The rack is the box's largest depth region and the aisle's end its farthest.
 fn frame_with_mesh() -> (CameraFrame, PixelBox) {
     let (w, h) = (40, 30);
-    let k = Intrinsics {
-        fx: 20.0,
-        fy: 20.0,
-        cx: 20.0,
-        cy: 15.0,
-    };
+    let k = level_camera();
     let b = PixelBox {
         x1: 10,
         y1: 8,

@@ -19,8 +19,9 @@
 //!   whose bottom is hidden has its occluder there, and a racked one's bottom row is far nearer
 //!   than the floor seen below it, so none of them gets a near limit.
 //!
-//! The perception core applies the limits to the filter's decision ([`crate::hdf::HdfFilter::limit`]:
-//! the paper's bins and regions, the first region reaching into the limits, clipped to them).
+//! The perception core applies the limits to the filter's decision
+//! ([`crate::hdf::HdfFilter::limit`]: the paper's bins and regions; a chosen region within the
+//! limits is kept as it is, else the region with the most pixels within them, clipped to them).
 //!
 //! Owns: [`limits`] (the depths an object in a box can be at), [`size_far_m`],
 //! [`stands_on_floor`]. Pure: no I/O, no allocation.
@@ -157,9 +158,9 @@ pub fn size_far_m(k: &Intrinsics, b: PixelBox, diameter_m: f64) -> Option<f64> {
 /// readings in the [`CONTACT_ROWS`] rows just below the box, at least [`CONTACT_SHARE`] (and at
 /// least 3) are within [`CONTACT_MARGIN_M`] of the plane, and at most [`BOTTOM_NEARER_SHARE`]
 /// of the readings in the box's bottom row are nearer than `near_m` (the near limit that
-/// follows). A racked object
-/// fails the second test (the floor seen below it is far behind it), a stacked one or one
-/// behind an occluder the first. False for a box at the image's bottom edge.
+/// follows). A racked object fails the second test (the floor seen below it is far behind it),
+/// a stacked one or one behind an occluder the first. False for a box at the image's bottom
+/// edge.
 pub fn stands_on_floor(
     depth: &DepthImage,
     plane: &FloorPlane,
@@ -215,8 +216,8 @@ mod tests {
         (plane, k)
     }
 
-    /// Depth of a level camera's view of the floor, with `object` (metres, or 0 for floor)
-    /// drawn in the rows and columns it covers.
+    /// Depth of a level camera's view of the floor (a wall 20 m away above the horizon), with
+    /// `object` drawn where it gives a depth (metres; `None`: floor or wall).
     fn floor_view(object: impl Fn(usize, usize) -> Option<f32>) -> DepthImage {
         DepthImage::metres_from_fn(100, 100, |u, v| {
             object(u, v).unwrap_or(if v > 50 {

@@ -360,7 +360,24 @@ fn eval_max_depth_and_floor_classes() {
         "pallet=50",
     ]);
     assert_eq!(wide["overall"], all["overall"]);
+    // The depth gate runs beside the amodal pose; paper mode is never gated.
+    let (gated, _) = run_json(&[
+        "eval",
+        "--dataset",
+        d,
+        "--boxes",
+        "gt",
+        "--pose",
+        "amodal",
+        "--depth-gate",
+        "floor",
+    ]);
+    assert_eq!(gated["overall"]["entries"], 4);
     for (args, needle) in [
+        (
+            vec!["--depth-gate", "floor"],
+            "needs --pose oriented or amodal",
+        ),
         (vec!["--max-depth=-1"], "max depth"),
         (vec!["--max-depth", "1"], "within --max-depth 1 m"),
         (

@@ -38,7 +38,7 @@
 //! `--depth-gate floor` (ours, default off = paper mode; the daemon's default is `floor`) keeps
 //! the filter's kept depths to those the box's object can be at (`geometry::gate`: from the
 //! class's largest size against the box's angle, from where the box's bottom edge meets the
-//! floor, the plane of `--floor` or else a RANSAC fit). Not with `--pose paper`.
+//! floor, the plane of `--floor` or else a RANSAC fit). Refused with `--pose paper`.
 //!
 //! `--tracks` runs the daemon's tracker on each scene's 3D detections and adds a `tracks` object
 //! (MOTA, IDF1, id switches per 100 ground-truth track-frames, velocity error; overall and
@@ -176,8 +176,8 @@ pub struct Args {
     pub height_window: Vec<String>,
     /// Depth limits on what the filter keeps (ours; off = paper mode; the daemon's default is
     /// floor): `floor` keeps a box's depths to those its class's object can be at, from its
-    /// size against the box's angle and from where the box's bottom edge meets the floor. Not
-    /// applied with --pose paper (paper mode is the paper's filter).
+    /// size against the box's angle and from where the box's bottom edge meets the floor.
+    /// Refused with --pose paper (paper mode is the paper's filter).
     #[arg(long = "depth-gate", value_enum, default_value_t = DepthGateArg::Off)]
     pub depth_gate: DepthGateArg,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
@@ -354,6 +354,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     )?;
     settings.min_score = args.min_score;
     settings.min_points = args.min_points;
+    if args.depth_gate != DepthGateArg::Off && args.pose == PoseArg::Paper {
+        anyhow::bail!(
+            "--depth-gate {:?} needs --pose oriented or amodal: paper mode is the paper's filter, \
+             never gated",
+            args.depth_gate
+        );
+    }
     settings.depth_gate = args.depth_gate.into();
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;

@@ -10,6 +10,8 @@
 #                      pallet_truck, stillage
 #   amodal+gate        --pose amodal --depth-gate floor: amodal with the depth gate (the
 #                      daemon's default: its settings' pose and depth_gate)
+#   gate+floor-out     --pose amodal --depth-gate floor-out: the same, and the floor left out
+#                      of every box read whole
 # at the paper's parameters (ideal: resolution 1; real sensors: 10; height 5 %, ignore_bg).
 # The Kinect-like sets also within its 5.5 m range. 3D IoU is the gravity-aligned one (in the
 # recording's floor frame), yaw error modulo 180 degrees on that floor.
@@ -38,10 +40,11 @@ for family in aisle staging; do
     res=10
     [ "$sensor" = ideal ] && res=1
     for roi in box mask; do
-      for mode in paper oriented amodal amodal+floor amodal+gate; do
+      for mode in paper oriented amodal amodal+floor amodal+gate gate+floor-out; do
         case "$mode" in
           amodal+floor) args="--pose amodal --floor ransac" ;;
           amodal+gate) args="--pose amodal --depth-gate floor" ;;
+          gate+floor-out) args="--pose amodal --depth-gate floor-out" ;;
           *) args="--pose $mode" ;;
         esac
         for range in all near; do
@@ -71,7 +74,7 @@ def load(name):
 def cell(m):
     f = lambda v, d: "-" if v is None else f"{v:.{d}f}"
     return f"{f(m['dist_error_m'], 2)} / {f(m['yaw_error_deg'], 1)} / {f(m['iou_3d'], 2)}"
-MODES = ["paper", "oriented", "amodal", "amodal+floor", "amodal+gate"]
+MODES = ["paper", "oriented", "amodal", "amodal+floor", "amodal+gate", "gate+floor-out"]
 SENSORS = [("ideal", "all", "ideal"), ("kinect", "all", "Kinect-like"),
            ("kinect", "near", "Kinect-like, <= 5.5 m"), ("stereo", "all", "ZED2-like")]
 for roi, what in [("mask", "ground-truth masks"), ("box", "ground-truth boxes")]:

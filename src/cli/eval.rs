@@ -10,7 +10,7 @@
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
 //!            [--per-instance OUT.csv] [--max-depth M] [--height-window CLASS=METRES,...]
 //!            [--min-score S] [--min-points N] [--timing] [--tracks [--fps F]]
-//!            [--depth-gate off|floor]
+//!            [--depth-gate off|floor|floor-out]
 //! ```
 //!
 //! Every option fills the daemon's own `Settings` (`perception::Settings`), and the
@@ -38,7 +38,8 @@
 //! `--depth-gate floor` (ours, default off = paper mode; the daemon's default is `floor`) keeps
 //! the filter's kept depths to those the box's object can be at (`geometry::gate`: from the
 //! class's largest size against the box's angle, from where the box's bottom edge meets the
-//! floor, the plane of `--floor` or else a RANSAC fit). Refused with `--pose paper`.
+//! floor, the plane of `--floor` or else a RANSAC fit); `floor-out` also leaves the floor's
+//! pixels out of a box read whole. Refused with `--pose paper`.
 //!
 //! `--tracks` runs the daemon's tracker on each scene's 3D detections and adds a `tracks` object
 //! (MOTA, IDF1, id switches per 100 ground-truth track-frames, velocity error; overall and
@@ -176,8 +177,9 @@ pub struct Args {
     pub height_window: Vec<String>,
     /// Depth limits on what the filter keeps (ours; off = paper mode; the daemon's default is
     /// floor): `floor` keeps a box's depths to those its class's object can be at, from its
-    /// size against the box's angle and from where the box's bottom edge meets the floor.
-    /// Refused with --pose paper (paper mode is the paper's filter).
+    /// size against the box's angle and from where the box's bottom edge meets the floor;
+    /// `floor-out` also leaves the floor's pixels out of a box read whole. Refused with --pose
+    /// paper (paper mode is the paper's filter).
     #[arg(long = "depth-gate", value_enum, default_value_t = DepthGateArg::Off)]
     pub depth_gate: DepthGateArg,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
@@ -221,6 +223,7 @@ pub struct Args {
 pub enum DepthGateArg {
     Off,
     Floor,
+    FloorOut,
 }
 
 impl From<DepthGateArg> for DepthGate {
@@ -228,6 +231,7 @@ impl From<DepthGateArg> for DepthGate {
         match a {
             DepthGateArg::Off => DepthGate::Off,
             DepthGateArg::Floor => DepthGate::Floor,
+            DepthGateArg::FloorOut => DepthGate::FloorOut,
         }
     }
 }

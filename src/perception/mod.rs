@@ -2,8 +2,8 @@
 //! configuration in, the frame's 3D detections out. The daemon's pipeline, `hdf3d eval`,
 //! `hdf3d sweep` and the benches all run this one chain per box:
 //!
-//! region (box, or the detection's mask) -> floor left out (listed classes) -> HDF -> depth
-//! gate (when on) -> height window (listed classes) -> pose -> minimum points.
+//! region (box, or the detection's mask) -> floor left out (listed classes; with the depth gate's
+//! `floor_out` every box read whole) -> HDF -> depth gate (when on) -> height window (listed classes) -> pose -> minimum points.
 //!
 //! Owns: [`Settings`] (the one configuration type, [`settings`]), [`Compiled`] (those settings
 //! turned into tables indexed by class id whenever they change, so the per-box path does no
@@ -100,6 +100,8 @@ struct ClassPlan {
     prior: Option<SizePrior>,
     /// The class's largest 3D diagonal, metres, when the depth gate is on and it has a prior.
     gate_diameter_m: Option<f64>,
+    /// The gate leaves the floor out of a box read whole (`floor_out`).
+    gate_floor_out: bool,
 }
 
 /// [`Settings`] compiled for one class table: validated against it, and turned into one
@@ -130,11 +132,16 @@ impl Compiled {
                 prior: settings.sizes.get(name).copied(),
                 gate_diameter_m: match (settings.depth_gate, settings.pose) {
                     (DepthGate::Off, _) | (_, PoseMode::Paper) => None,
-                    (DepthGate::Floor, _) => settings.sizes.get(name).map(|p| {
-                        (p.length_m[2].powi(2) + p.width_m[2].powi(2) + p.height_m[2].powi(2))
-                            .sqrt()
-                    }),
+                    (DepthGate::Floor | DepthGate::FloorOut, _) => {
+                        settings.sizes.get(name).map(|p| {
+                            (p.length_m[2].powi(2) + p.width_m[2].powi(2) + p.height_m[2].powi(2))
+                                .sqrt()
+                        })
+                    }
                 },
+                gate_floor_out: settings.depth_gate == DepthGate::FloorOut
+                    && settings.pose != PoseMode::Paper
+                    && settings.sizes.contains_key(name),
             })
             .collect();
         let mounting = match floor.mode {
@@ -337,13 +344,16 @@ impl Perception {
                 (Some(m), settings::RoiMode::Mask) => Roi::masked(d.bbox, &m.data),
                 _ => Roi::boxed(d.bbox),
             };
-            if plan.floor {
+            // `floor_out` also leaves the floor out of a box read whole (a mask already leaves
+            // it out, and keeps an object's bottom boards, which the floor margin would take).
+            let gate_floor = plan.gate_floor_out && roi.mask.is_none();
+            if plan.floor || gate_floor {
                 match self.floor.get(frame, &k, config) {
                     Some(floor) => {
                         exclude_into(&roi, floor, depth.width, &mut self.region);
                         roi = Roi::masked(d.bbox, &self.region);
                     }
-                    None => report.no_floor = true,
+                    None => report.no_floor |= plan.floor,
                 }
             }
             let mut decision = self.filter.run(depth, &roi, &plan.params);

@@ -63,7 +63,8 @@ pub struct Settings {
     /// default) keeps a box's kept depths to those its object can be at, from the class's
     /// largest size against the box's angular size, from where the box's bottom edge meets the
     /// floor, and, for an object seen standing on the floor, not much nearer than that
-    /// ([`crate::geometry::gate`]). The floor is the plane of `floor`, or with floor removal
+    /// ([`crate::geometry::gate`]); `floor_out` also leaves the floor's pixels out of a box read
+    /// whole (without a mask). The floor is the plane of `floor`, or with floor removal
     /// off a RANSAC floor fitted for it; classes without a size prior (`sizes`) are not gated,
     /// nor is paper mode (`pose = "paper"`: the paper's filter, whatever this says).
     #[serde(default = "default_depth_gate")]
@@ -85,6 +86,10 @@ pub enum DepthGate {
     Off,
     /// From the class's largest size, the box's angular size and the floor below it.
     Floor,
+    /// As `floor`, and the floor's own pixels (within `floor.margin_m` of the plane) left out
+    /// of a box read whole (a mask is read as it is: it leaves the floor out already and keeps
+    /// an object's bottom boards).
+    FloorOut,
 }
 
 /// The daemon's depth gate: on, as it helps with boxes on both synthetic scene families and

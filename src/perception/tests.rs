@@ -661,3 +661,53 @@ fn the_depth_gate_keeps_the_object_not_what_its_box_shows_past_it() {
         .unwrap_err();
     assert!(e.to_string().contains("depth_gate"), "{e}");
 }
+
+#[test]
+fn floor_out_leaves_the_floor_out_of_a_box_read_whole() {
+    // The forklift face at 3 m fills rows 5..=21 of its box (17 x 20 pixels), the floor in
+    // front of it rows 22..=29; floor removal is off, the plane known.
+    let frame = CameraFrame {
+        floor_from_extrinsics: Some(FloorPlane::from_height_pitch(1.0, 0.0).unwrap()),
+        ..frame_with_floor()
+    };
+    let settings = |depth_gate| Settings {
+        depth_gate,
+        floor: FloorSettings {
+            mode: FloorMode::Extrinsics,
+            classes: vec![],
+            ..Default::default()
+        },
+        ..Settings::default()
+    };
+    let forklift = det(0, forklift_box());
+    let on = run(
+        &frame,
+        std::slice::from_ref(&forklift),
+        settings(DepthGate::FloorOut),
+    );
+    assert_eq!(on[0].pose.points, 17 * 20);
+    // Without it the filter keeps the floor (the face is the farthest bin, which ignore_bg
+    // skips), also with the gate's limits alone (the floor is within them).
+    let off = run(
+        &frame,
+        std::slice::from_ref(&forklift),
+        settings(DepthGate::Off),
+    );
+    assert_ne!(off[0].pose.points, 17 * 20);
+    let limits = run(
+        &frame,
+        std::slice::from_ref(&forklift),
+        settings(DepthGate::Floor),
+    );
+    assert_eq!(limits[0].pose.points, off[0].pose.points);
+    // A mask is read as it is: the gate takes no floor out of it.
+    let b = forklift_box();
+    let masked = Detection2D {
+        mask: Some(BoxMask {
+            data: vec![255; b.area()],
+        }),
+        ..forklift
+    };
+    let read = run(&frame, &[masked], settings(DepthGate::FloorOut));
+    assert_eq!(read[0].pose.points, off[0].pose.points);
+}

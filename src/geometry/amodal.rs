@@ -96,6 +96,11 @@ pub struct SizePrior {
 }
 
 impl SizePrior {
+    /// The diagonal of the largest box of the class, metres: no object of it is larger.
+    pub fn largest_diagonal_m(&self) -> f64 {
+        (self.length_m[2].powi(2) + self.width_m[2].powi(2) + self.height_m[2].powi(2)).sqrt()
+    }
+
     /// Checks each range: finite, `0 < smallest <= typical <= largest <= 50` metres. The error
     /// names the axis.
     pub fn validate(&self) -> Result<(), (&'static str, String)> {

@@ -125,23 +125,20 @@ impl Compiled {
         let floor = &settings.floor;
         let plans = class_names
             .iter()
-            .map(|name| ClassPlan {
-                params: *settings.params_for(name),
-                floor: floor.applies_to(name),
-                window_m: settings.height_windows.get(name).copied(),
-                prior: settings.sizes.get(name).copied(),
-                gate_diameter_m: match (settings.depth_gate, settings.pose) {
-                    (DepthGate::Off, _) | (_, PoseMode::Paper) => None,
-                    (DepthGate::Floor | DepthGate::FloorOut, _) => {
-                        settings.sizes.get(name).map(|p| {
-                            (p.length_m[2].powi(2) + p.width_m[2].powi(2) + p.height_m[2].powi(2))
-                                .sqrt()
-                        })
-                    }
-                },
-                gate_floor_out: settings.depth_gate == DepthGate::FloorOut
-                    && settings.pose != PoseMode::Paper
-                    && settings.sizes.contains_key(name),
+            .map(|name| {
+                let prior = settings.sizes.get(name).copied();
+                let gate_diameter_m = prior
+                    .filter(|_| settings.gates())
+                    .map(|p| p.largest_diagonal_m());
+                ClassPlan {
+                    params: *settings.params_for(name),
+                    floor: floor.applies_to(name),
+                    window_m: settings.height_windows.get(name).copied(),
+                    prior,
+                    gate_diameter_m,
+                    gate_floor_out: settings.depth_gate == DepthGate::FloorOut
+                        && gate_diameter_m.is_some(),
+                }
             })
             .collect();
         let mounting = match floor.mode {
@@ -172,12 +169,6 @@ impl Compiled {
 
     pub fn class_names(&self) -> &[String] {
         &self.class_names
-    }
-
-    /// Whether the depth gate is on: asked for, and not in paper mode (whose filter input and
-    /// decision are the paper's).
-    fn gates(&self) -> bool {
-        self.settings.depth_gate != DepthGate::Off && self.settings.pose != PoseMode::Paper
     }
 
     /// The class id of `name` in this table.
@@ -261,7 +252,7 @@ impl FloorCache {
         *self
             .plane
             .get_or_insert_with(|| match c.settings.floor.mode {
-                FloorMode::Off if c.settings.pose == PoseMode::Amodal || c.gates() => {
+                FloorMode::Off if c.settings.pose == PoseMode::Amodal || c.settings.gates() => {
                     fitter.fit(&frame.depth, k, &c.ransac)
                 }
                 FloorMode::Off => None,

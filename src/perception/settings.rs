@@ -290,6 +290,12 @@ fn change_err(field: impl Into<String>, reason: impl Into<String>) -> ChangeErro
 }
 
 impl Settings {
+    /// Whether the depth gate is on: asked for, and not in paper mode (whose filter input and
+    /// decision are the paper's).
+    pub fn gates(&self) -> bool {
+        self.depth_gate != DepthGate::Off && self.pose != PoseMode::Paper
+    }
+
     /// The HDF parameters for `class`.
     pub fn params_for(&self, class: &str) -> &HdfParams {
         self.classes.get(class).unwrap_or(&self.default)

@@ -52,6 +52,7 @@ fn two_cameras(dir: &std::path::Path, port: u16, pose: PoseSourceConfig) -> Daem
         base_frame_id: Some("r1/base_link".into()),
         map_frame_id: "map".into(),
         pose: Some(pose),
+        tracks: Default::default(),
     }];
     cfg
 }
@@ -351,4 +352,85 @@ async fn odometry_from_an_rmw_zenoh_peer_puts_the_detections_in_the_map() {
     assert!(ok, "publish-odom failed: {err}\n{out}");
     within("close", session.close()).await.unwrap();
     daemon.stop().await;
+}
+
+/// The class -> track id of a `camera` frame whose two detections are confirmed tracks.
+async fn ids_of(
+    sub: &zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    camera: &str,
+) -> Vec<(u32, u32)> {
+    let f = frame_where(sub, &format!("{camera}'s confirmed tracks"), |f| {
+        f.camera == camera
+            && f.detections.len() == 2
+            && f.detections
+                .iter()
+                .all(|d| d.track.is_some_and(|t| t.confirmed))
+    })
+    .await;
+    let mut ids: Vec<(u32, u32)> = f
+        .detections
+        .iter()
+        .map(|d| (d.class_id, d.track.unwrap().id))
+        .collect();
+    ids.sort_unstable();
+    ids
+}
+
+/// Robot `r1`'s cameras `front` and `back` on the same view (one mounting, no pose), `back`'s
+/// detector listing the two objects the other way round, its tracks `per_camera` or
+/// `per_robot`; the two cameras' class -> track id.
+async fn two_cameras_ids(tracks: &str) -> (Vec<(u32, u32)>, Vec<(u32, u32)>) {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let mut cfg = config(dir.path(), vec![ep(port)], vec![]);
+    let mut back = cfg.cameras[0].clone();
+    back.camera = "back".into();
+    cfg.cameras.push(back);
+    cfg.robots = vec![RobotConfig {
+        robot: "r1".into(),
+        base_frame_id: None,
+        map_frame_id: "map".into(),
+        pose: None,
+        tracks: serde_json::from_value(serde_json::json!(tracks)).unwrap(),
+    }];
+    let mut reversed = test_frame();
+    reversed.ground_truth.as_mut().unwrap().reverse();
+    let back_source = Box::new(hdf3d::source::MemorySource::new(
+        vec![reversed],
+        None,
+        20.0,
+        true,
+    ));
+    let daemon = spawn_daemon(cfg, vec![memory_source(20.0, true), back_source]);
+    let session = client(vec![ep(port)]).await;
+    ready_camera(&session, "hdf3d/r1/back/status").await;
+    let sub = within(
+        "subscribe",
+        session.declare_subscriber("hdf3d/r1/*/detections"),
+    )
+    .await
+    .unwrap();
+    let front = ids_of(&sub, "front").await;
+    let back = ids_of(&sub, "back").await;
+    // Tracks are stable: a later frame of each says the same.
+    assert_eq!(ids_of(&sub, "front").await, front);
+    assert_eq!(ids_of(&sub, "back").await, back);
+    drop(sub);
+    session.close().await.unwrap();
+    daemon.stop().await;
+    (front, back)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_robot_tracking_per_robot_gives_what_two_cameras_see_one_id() {
+    let (front, back) = two_cameras_ids("per_robot").await;
+    assert_eq!(
+        front, back,
+        "one track per object across the robot's cameras"
+    );
+    assert_ne!(front[0].1, front[1].1);
+    // Per camera each camera numbers its own, in the order it first saw them.
+    let (front, back) = two_cameras_ids("per_camera").await;
+    assert_eq!(front.iter().map(|p| p.1).collect::<Vec<_>>(), [1, 2]);
+    assert_eq!(back.iter().map(|p| p.1).collect::<Vec<_>>(), [2, 1]);
 }

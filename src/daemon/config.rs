@@ -90,6 +90,21 @@ pub struct RobotConfig {
     /// publish in the base frame at most).
     #[serde(default)]
     pub pose: Option<PoseSourceConfig>,
+    /// `per_camera` (the default): each camera tracks its own detections, ids unique per
+    /// camera. `per_robot`: one tracker fed by all the robot's cameras, ids unique per robot,
+    /// an object that two overlapping cameras see is one track (its cameras' `tracking` tables
+    /// must then be equal).
+    #[serde(default)]
+    pub tracks: TrackScope,
+}
+
+/// Whose tracker a camera's detections go to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TrackScope {
+    #[default]
+    PerCamera,
+    PerRobot,
 }
 
 /// A robot's pose source.
@@ -782,6 +797,35 @@ impl DaemonConfig {
                     ));
                 }
             }
+            if r.tracks == TrackScope::PerRobot {
+                let mut cams = self
+                    .cameras
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, c)| c.robot == r.robot);
+                let first = cams.next().map(|(_, c)| c.tracking);
+                for (n, (j, c)) in cams.enumerate() {
+                    if Some(c.tracking) != first {
+                        return Err(invalid(
+                            format!("cameras[{j}].tracking"),
+                            format!(
+                                "robot {:?} tracks per_robot: its cameras' tracking tables must \
+                                 be equal",
+                                r.robot
+                            ),
+                        ));
+                    }
+                    if n + 2 > crate::tracking::MAX_SOURCES {
+                        return Err(invalid(
+                            key("tracks"),
+                            format!(
+                                "per_robot takes at most {} cameras",
+                                crate::tracking::MAX_SOURCES
+                            ),
+                        ));
+                    }
+                }
+            }
             if r.base_frame_id() == r.map_frame_id {
                 return Err(invalid(
                     key("map_frame_id"),
@@ -993,6 +1037,32 @@ source = { type = "recorded", dataset = "data" }
             let e = DaemonConfig::from_toml(&bad).unwrap_err();
             assert!(e.to_string().contains(key), "{bad}: {e}");
         }
+    }
+
+    #[test]
+    fn a_robot_tracks_per_camera_unless_told_per_robot_and_then_with_one_table() {
+        let c = DaemonConfig::from_toml(&format!("{MINIMAL}[[robots]]\nrobot = \"r1\"\n")).unwrap();
+        assert_eq!(c.robots[0].tracks, TrackScope::PerCamera);
+        let two = format!(
+            "{MINIMAL}{}[[robots]]\nrobot = \"r1\"\ntracks = \"per_robot\"\n",
+            MINIMAL.replace("\"front\"", "\"back\"")
+        );
+        let c = DaemonConfig::from_toml(&two).unwrap();
+        assert_eq!(c.robots[0].tracks, TrackScope::PerRobot);
+        let unequal = two.replacen(
+            "camera = \"back\"",
+            "camera = \"back\"\ntracking = { gate_m = 2.0 }",
+            1,
+        );
+        let e = DaemonConfig::from_toml(&unequal).unwrap_err().to_string();
+        assert!(
+            e.contains("cameras[1].tracking") && e.contains("per_robot"),
+            "{e}"
+        );
+        // Per camera, the tables may differ.
+        DaemonConfig::from_toml(&unequal.replace("per_robot", "per_camera")).unwrap();
+        let e = DaemonConfig::from_toml(&two.replace("per_robot", "per_fleet")).unwrap_err();
+        assert!(e.to_string().contains("per_fleet"), "{e}");
     }
 
     #[test]

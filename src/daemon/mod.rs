@@ -11,7 +11,8 @@
 //! ROS 2 camera (`type = "ros2"`) or that has `ros2_output` joins the ROS 2 graph as node
 //! `/<robot>/hdf3d_<camera>` (its subscriptions feed the source's inbox; its publisher sends
 //! `vision_msgs/Detection3DArray` beside the protobuf frames), and every camera tracks its
-//! detections (`tracking`) unless told not to. On shutdown it finishes the frame in flight,
+//! detections (`tracking`) unless told not to, with its own tracker or, for a robot that
+//! tracks `per_robot`, the robot's. On shutdown it finishes the frame in flight,
 //! undeclares everything and closes the session.
 
 pub mod config;
@@ -184,7 +185,7 @@ struct Prepared {
     compiled: Compiled,
     input: Option<Ros2Input>,
     ros2_output: config::Ros2Output,
-    tracking: Option<crate::tracking::TrackerConfig>,
+    tracking: Option<pipeline::CameraTracker>,
     frames: OutputFrames,
 }
 
@@ -314,6 +315,32 @@ async fn run_inner(
         robot_poses.push((r.clone(), Arc::new(poses)));
     }
 
+    // The trackers of robots that track per robot, one handle per camera in config order.
+    let mut robot_trackers: Vec<Option<pipeline::CameraTracker>> =
+        config.cameras.iter().map(|_| None).collect();
+    for r in config
+        .robots
+        .iter()
+        .filter(|r| r.tracks == config::TrackScope::PerRobot)
+    {
+        let cams: Vec<usize> = (0..config.cameras.len())
+            .filter(|&i| config.cameras[i].robot == r.robot)
+            .collect();
+        // Validated: the robot's cameras have one tracking table.
+        let Some(tracker) = cams
+            .first()
+            .and_then(|&i| config.cameras[i].tracking.tracker())
+        else {
+            continue;
+        };
+        for (&i, t) in cams
+            .iter()
+            .zip(pipeline::CameraTracker::robot(tracker, cams.len()))
+        {
+            robot_trackers[i] = t;
+        }
+    }
+
     // Everything that can be refused is checked before the network is touched.
     let mut prepared = Vec::new();
     for (cam, source) in config.cameras.iter().zip(sources) {
@@ -377,7 +404,9 @@ async fn run_inner(
             compiled,
             input: inputs.get_mut(prepared.len()).and_then(Option::take),
             ros2_output: cam.ros2_output.clone(),
-            tracking: cam.tracking.tracker(),
+            tracking: robot_trackers[prepared.len()]
+                .take()
+                .or_else(|| cam.tracking.tracker().map(pipeline::CameraTracker::own)),
             frames,
         });
     }

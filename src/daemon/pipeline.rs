@@ -22,7 +22,7 @@ use crate::frame::CameraFrame;
 use crate::perception::{Compiled, Perception, PerceptionError};
 use crate::pose::{express, FrameTransforms};
 use crate::source::{unix_now_ns, FrameSource, SourceError};
-use crate::tracking::{FrameTracker, TrackerConfig, TrackingFrame};
+use crate::tracking::{FrameTracker, TrackerConfig, TrackingFrame, MAX_SOURCES};
 use crate::transport::CameraId;
 use crate::wire::FrameEncoder;
 
@@ -177,6 +177,57 @@ pub struct OutputFrames {
     pub map_frame_id: String,
 }
 
+/// A camera's tracker: its own, or its robot's, which all the robot's cameras feed (ids, states
+/// and velocities are then the robot's: an object two cameras see is one track).
+#[derive(Debug)]
+pub enum CameraTracker {
+    Own(Box<FrameTracker>),
+    Robot {
+        tracker: Arc<Mutex<FrameTracker>>,
+        /// This camera among the robot's, `0..MAX_SOURCES`.
+        source: u8,
+    },
+}
+
+impl CameraTracker {
+    /// A camera's own tracker with `config`.
+    pub fn own(config: TrackerConfig) -> Self {
+        CameraTracker::Own(Box::new(FrameTracker::new(config)))
+    }
+
+    /// One tracker for `cameras` cameras of a robot (at most [`MAX_SOURCES`]: the rest are
+    /// `None`), in their order.
+    pub fn robot(config: TrackerConfig, cameras: usize) -> Vec<Option<Self>> {
+        let tracker = Arc::new(Mutex::new(FrameTracker::new(config)));
+        (0..cameras)
+            .map(|i| {
+                let source = u8::try_from(i)
+                    .ok()
+                    .filter(|&s| usize::from(s) < MAX_SOURCES)?;
+                Some(CameraTracker::Robot {
+                    tracker: Arc::clone(&tracker),
+                    source,
+                })
+            })
+            .collect()
+    }
+
+    fn track(&mut self, time_ns: u64, frame: TrackingFrame, out: &mut DetectionFrame) {
+        match self {
+            CameraTracker::Own(t) => t.track(time_ns, &frame, out),
+            CameraTracker::Robot { tracker, source } => {
+                let frame = TrackingFrame {
+                    source: *source,
+                    ..frame
+                };
+                // The tracks stay usable even if a thread panicked while holding the lock.
+                let mut t = tracker.lock().unwrap_or_else(|p| p.into_inner());
+                t.track(time_ns, &frame, out);
+            }
+        }
+    }
+}
+
 /// The inference thread's reusable state: the detector's output, the perception core and the
 /// outgoing frame with its encoder.
 #[derive(Debug, Default)]
@@ -188,7 +239,7 @@ pub struct FrameProcessor {
     pub encoder: FrameEncoder,
     published: u64,
     /// The camera's tracker, when it tracks.
-    pub tracking: Option<FrameTracker>,
+    pub tracking: Option<CameraTracker>,
     /// The frame it publishes in.
     pub frames: OutputFrames,
     /// The robot's poses, when it has a pose source.
@@ -248,8 +299,9 @@ impl FrameProcessor {
             let tf = TrackingFrame {
                 from_camera: tracking_from_camera,
                 in_map,
+                source: 0,
             };
-            t.track(frame.capture_time_ns, &tf, &mut self.out);
+            t.track(frame.capture_time_ns, tf, &mut self.out);
         }
         let wanted = config.settings().output_frame.unwrap_or(self.frames.wanted);
         let (out_frame, out_from_camera) = transforms.output(wanted);
@@ -348,8 +400,8 @@ pub struct PipelineParts<S> {
     /// The compiled settings; a remote change sends new ones.
     pub settings: watch::Receiver<Arc<Compiled>>,
     pub sink: S,
-    /// The tracker's parameters; `None`: no tracking.
-    pub tracking: Option<TrackerConfig>,
+    /// The camera's tracker (its own or its robot's); `None`: no tracking.
+    pub tracking: Option<CameraTracker>,
     /// The frame the camera publishes in, and its ids.
     pub frames: OutputFrames,
     /// The viewers' feed (Foxglove, images), when the daemon has viewers.
@@ -386,7 +438,7 @@ pub fn start<S: FrameSink + 'static>(parts: PipelineParts<S>) -> std::io::Result
             .name(format!("infer {name}"))
             .spawn(move || {
                 let mut processor = FrameProcessor::new(shared.id.robot(), shared.id.camera());
-                processor.tracking = tracking.map(FrameTracker::new);
+                processor.tracking = tracking;
                 processor.frames = frames;
                 processor.poses = shared.poses.clone();
                 let p = inference_loop(
@@ -695,7 +747,7 @@ mod tests {
             detector: Box::new(GroundTruthDetector::loco()),
             settings: rx,
             sink: Collect(Arc::clone(&sent)),
-            tracking: Some(Default::default()),
+            tracking: Some(CameraTracker::own(Default::default())),
             frames: OutputFrames::default(),
             view: None,
             stop: Arc::new(AtomicBool::new(false)),

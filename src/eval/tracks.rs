@@ -408,6 +408,7 @@ impl TrackEval {
         let frame = TrackingFrame {
             from_camera,
             in_map,
+            source: 0,
         };
         self.tracker.track_detections(time_ns, &frame, detections);
         self.gts.clear();

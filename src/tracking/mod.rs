@@ -20,6 +20,12 @@
 //! [`FrameTracker`] feeds a camera's processed frames to a tracker in the frame it is given
 //! ([`TrackingFrame`]: the map when the robot's pose is known, else the robot's base).
 //!
+//! One tracker can take the frames of several cameras (a robot's, [`Tracker::update_from`]:
+//! each frame names its camera, up to [`MAX_SOURCES`]). A track is then the robot's: any of its
+//! cameras may match it, it is lost only when none of the cameras that saw it last still sees
+//! it, and the 2D-box cue compares boxes of one camera only. With one camera this is exactly
+//! the per-camera tracker.
+//!
 //! Pure: no I/O, no threads; the per-frame buffers are reused.
 
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
@@ -188,9 +194,14 @@ struct Track {
     age_frames: u32,
     last_seen_ns: u64,
     last_ns: u64,
-    /// The 2D box of its last detection, and the update (frame) it came in.
+    /// The 2D box of its last detection, the camera it came from and that camera's update
+    /// (frame) it came in.
     box_px: Option<[f64; 4]>,
+    box_source: u8,
     box_update: u64,
+    /// The cameras whose latest frame matched it, and those that ever did (bit per source).
+    seen_now: u64,
+    seen_ever: u64,
 }
 
 impl Track {
@@ -220,6 +231,9 @@ pub struct TrackEvent {
     pub state: TrackState,
 }
 
+/// The most cameras one tracker takes frames from (sources `0..MAX_SOURCES`).
+pub const MAX_SOURCES: usize = 64;
+
 /// The tracks of one camera (or robot).
 #[derive(Debug, Clone)]
 pub struct Tracker {
@@ -228,8 +242,8 @@ pub struct Tracker {
     next_id: u32,
     /// The latest frame time seen.
     last_time_ns: u64,
-    /// Updates so far (the frame counter the 2D cue compares with).
-    updates: u64,
+    /// Updates so far per source (the frame counter the 2D cue compares with).
+    updates: [u64; MAX_SOURCES],
     /// Scratch: per-class index lists and the assignment's cost matrix.
     rows: Vec<usize>,
     cols: Vec<usize>,
@@ -251,7 +265,7 @@ impl Tracker {
             tracks: Vec::new(),
             next_id: 1,
             last_time_ns: 0,
-            updates: 0,
+            updates: [0; MAX_SOURCES],
             rows: Vec::new(),
             cols: Vec::new(),
             costs: Vec::new(),
@@ -292,10 +306,28 @@ impl Tracker {
         out: &mut Vec<TrackInfo>,
         events: &mut Vec<TrackEvent>,
     ) {
+        self.update_from(0, time_ns, detections, out, events);
+    }
+
+    /// [`Tracker::update`] with a frame of camera `source` (taken modulo [`MAX_SOURCES`]) of
+    /// several feeding this tracker. A track unmatched in this frame is lost only when no
+    /// camera's latest frame matched it; one this camera never saw keeps its state (and is
+    /// removed only when no camera saw it for `max_lost_s`).
+    pub fn update_from(
+        &mut self,
+        source: u8,
+        time_ns: u64,
+        detections: &[Measurement],
+        out: &mut Vec<TrackInfo>,
+        events: &mut Vec<TrackEvent>,
+    ) {
         out.clear();
         out.resize(detections.len(), TrackInfo::default());
         events.clear();
-        self.updates += 1;
+        let source = source % MAX_SOURCES as u8;
+        let bit = 1u64 << source;
+        self.updates[usize::from(source)] += 1;
+        let update = self.updates[usize::from(source)];
         let c = self.config;
         let max_lost_ns = (c.max_lost_s * 1e9) as u64;
         if time_ns.saturating_add(max_lost_ns) < self.last_time_ns {
@@ -343,8 +375,11 @@ impl Tracker {
             for &ti in &self.rows {
                 let t = &self.tracks[ti];
                 let pred = t.center();
-                // The image-overlap cue: only against the box of the frame just before.
-                let last_box = t.box_px.filter(|_| t.box_update + 1 == self.updates);
+                // The image-overlap cue: only against the box of this camera's frame just
+                // before.
+                let last_box = t
+                    .box_px
+                    .filter(|_| t.box_source == source && t.box_update + 1 == update);
                 for &dj in &self.cols {
                     let d = dist(pred, detections[dj].center_m);
                     let iou = match (&last_box, &detections[dj].box_px) {
@@ -411,8 +446,11 @@ impl Tracker {
                     }
                     if det.box_px.is_some() {
                         t.box_px = det.box_px;
-                        t.box_update = self.updates;
+                        t.box_source = source;
+                        t.box_update = update;
                     }
+                    t.seen_now |= bit;
+                    t.seen_ever |= bit;
                     let w = c.smoothing;
                     if c2.is_finite() && s2.is_finite() {
                         t.yaw2 = [
@@ -457,7 +495,10 @@ impl Tracker {
                         last_seen_ns: time_ns,
                         last_ns: time_ns,
                         box_px: det.box_px,
-                        box_update: self.updates,
+                        box_source: source,
+                        box_update: update,
+                        seen_now: bit,
+                        seen_ever: bit,
                     });
                     self.matched.push(true);
                     self.tracks.len() - 1
@@ -465,15 +506,24 @@ impl Tracker {
             };
             out[j] = self.tracks[ti].info();
         }
-        // Tracks without a detection: lost, or removed.
+        // Tracks without a detection: lost (no camera sees them now), or removed.
         for (t, &m) in self.tracks.iter_mut().zip(&self.matched) {
             if m {
                 continue;
             }
-            t.age_frames += 1;
+            let stale = time_ns.saturating_sub(t.last_seen_ns) > max_lost_ns;
+            if t.seen_ever & bit == 0 && !stale {
+                // Another camera's track, out of this one's sight.
+                continue;
+            }
+            if t.seen_ever & bit != 0 {
+                t.age_frames += 1;
+            }
+            t.seen_now &= !bit;
             let state = match t.state {
+                _ if stale => TrackState::Removed,
+                _ if t.seen_now != 0 => t.state,
                 TrackState::Tentative => TrackState::Removed,
-                _ if time_ns.saturating_sub(t.last_seen_ns) > max_lost_ns => TrackState::Removed,
                 _ => TrackState::Lost,
             };
             if state != t.state {
@@ -493,11 +543,13 @@ impl Tracker {
 mod tests;
 
 /// Where a frame's detections are tracked: the tracking frame from the camera's optical frame,
-/// and whether that frame is the map (else the robot's base).
+/// whether that frame is the map (else the robot's base), and which of the tracker's cameras
+/// the frame is from (0 when it has one; [`Tracker::update_from`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackingFrame {
     pub from_camera: Rigid,
     pub in_map: bool,
+    pub source: u8,
 }
 
 /// A camera's tracker fed by its processed frames: detections (in the camera frame) become
@@ -563,7 +615,8 @@ impl FrameTracker {
                 box_px: Some(d.bbox.edges()),
             });
         }
-        self.tracker.update(
+        self.tracker.update_from(
+            frame.source,
             time_ns,
             &self.measurements,
             &mut self.infos,

@@ -234,6 +234,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
         let map = TrackingFrame {
             from_camera: map_from_camera,
             in_map: true,
+            source: 0,
         };
         in_map.track(k * DT_NS, &map, &mut f);
         v_map = f.detections[0].track.unwrap().velocity_mps;
@@ -242,6 +243,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
         let base = TrackingFrame {
             from_camera: base_from_camera,
             in_map: false,
+            source: 0,
         };
         in_base.track(k * DT_NS, &base, &mut f);
         v_base = f.detections[0].track.unwrap().velocity_mps;
@@ -254,6 +256,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
     let base = TrackingFrame {
         from_camera: base_from_camera,
         in_map: false,
+        source: 0,
     };
     in_map.track(20 * DT_NS, &base, &mut f);
     assert_eq!(f.detections[0].track.unwrap().id, 2);
@@ -350,4 +353,139 @@ fn a_forklift_that_stands_then_drives_off_keeps_its_id_and_gets_its_speed() {
         (v[0] - 2.0).abs() < 0.3 && v[1].abs() < 0.3 && v[2].abs() < 0.3,
         "{v:?}"
     );
+}
+
+/// Frames from cameras 0 and 1 of one robot, alternating, 50 ms apart.
+const HALF_NS: u64 = DT_NS / 2;
+
+#[test]
+fn two_cameras_seeing_one_object_give_it_one_track_that_is_never_lost() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    for k in 0..40u64 {
+        let source = (k % 2) as u8;
+        // The two cameras' calibrations disagree by 10 cm.
+        let c = [3.0 + 0.1 * f64::from(source), 0.5, 0.0];
+        t.update_from(source, k * HALF_NS, &[det(1, c)], &mut out, &mut ev);
+        assert_eq!(out[0].id, 1, "frame {k}");
+        assert_eq!(out[0].confirmed, k >= 2, "frame {k}");
+        assert!(ev.is_empty(), "frame {k}: {ev:?}");
+    }
+    assert_eq!(t.len(), 1);
+    // Two separate trackers would each have given it id 1; a third object is id 2.
+    t.update_from(
+        1,
+        40 * HALF_NS,
+        &[det(2, [0.0, 4.0, 0.0])],
+        &mut out,
+        &mut ev,
+    );
+    assert_eq!(out[0].id, 2);
+}
+
+#[test]
+fn a_track_only_one_camera_sees_is_not_lost_in_the_other_cameras_frames() {
+    let config = TrackerConfig::default();
+    let mut t = Tracker::new(config);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    let (a, b) = ([3.0, 0.5, 0.0], [-2.0, 0.0, 0.0]);
+    for k in 0..20u64 {
+        let (source, c, want) = if k % 2 == 0 { (0, a, 1) } else { (1, b, 2) };
+        t.update_from(source, k * HALF_NS, &[det(1, c)], &mut out, &mut ev);
+        assert_eq!(out[0].id, want, "frame {k}");
+        assert!(ev.is_empty(), "frame {k}: {ev:?}");
+        if k >= 4 {
+            assert!(out[0].confirmed, "frame {k}");
+        }
+    }
+    // Camera 0 stops seeing its object: lost in camera 0's next frame, not in camera 1's.
+    t.update_from(0, 20 * HALF_NS, &[], &mut out, &mut ev);
+    assert_eq!(
+        ev,
+        vec![TrackEvent {
+            id: 1,
+            class_id: 1,
+            state: TrackState::Lost
+        }]
+    );
+    // Camera 1 goes on seeing its own; track 1 is removed only once it has not been seen for
+    // `max_lost_s`, whichever camera's frame finds it so.
+    let mut removed_at = None;
+    for k in 21..60u64 {
+        let source = (k % 2) as u8;
+        let dets = if source == 1 { vec![det(1, b)] } else { vec![] };
+        t.update_from(source, k * HALF_NS, &dets, &mut out, &mut ev);
+        if source == 1 {
+            assert_eq!(out[0].id, 2);
+            assert!(out[0].confirmed);
+        }
+        assert!(ev.iter().all(|e| e.id == 1), "{ev:?}");
+        if ev.iter().any(|e| e.state == TrackState::Removed) {
+            removed_at.get_or_insert(k);
+        }
+    }
+    let removed_at = removed_at.expect("track 1 was never removed");
+    let unseen_s = (removed_at - 18) as f64 * HALF_NS as f64 * 1e-9;
+    assert!(
+        unseen_s > config.max_lost_s && unseen_s <= config.max_lost_s + 0.1,
+        "{unseen_s}"
+    );
+    assert_eq!(t.len(), 1);
+}
+
+#[test]
+fn an_object_handed_over_between_cameras_keeps_its_id_and_its_velocity() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    // 1 m/s along X: camera 0 sees it first, both in the middle, camera 1 alone at the end.
+    for k in 0..60u64 {
+        let time = k * HALF_NS;
+        let c = [time as f64 * 1e-9, 0.0, 0.0];
+        let source = (k % 2) as u8;
+        let sees = match source {
+            0 => k < 30,
+            _ => k >= 20,
+        };
+        let dets = if sees { vec![det(1, c)] } else { vec![] };
+        t.update_from(source, time, &dets, &mut out, &mut ev);
+        assert!(ev.is_empty(), "frame {k}: {ev:?}");
+        if sees {
+            assert_eq!(out[0].id, 1, "frame {k}");
+        }
+    }
+    assert!((out[0].velocity_mps[0] - 1.0).abs() < 0.1, "{:?}", out[0]);
+}
+
+#[test]
+fn the_2d_box_cue_compares_boxes_of_one_camera_only() {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    let b = [100.0, 80.0, 180.0, 140.0];
+    for k in 0..10u64 {
+        t.update_from(
+            0,
+            k * DT_NS,
+            &[boxed([3.0, 0.5, 0.0], b)],
+            &mut out,
+            &mut ev,
+        );
+    }
+    // The same pixels in another camera are another place: beyond the gate, a new track.
+    t.update_from(
+        1,
+        10 * DT_NS,
+        &[boxed([6.0, 3.5, 0.0], b)],
+        &mut out,
+        &mut ev,
+    );
+    assert_eq!(out[0].id, 2);
+    // In camera 0, its next frame, they are the jump the cue exists for.
+    t.update_from(
+        0,
+        11 * DT_NS,
+        &[boxed([6.0, 0.5, 0.0], b)],
+        &mut out,
+        &mut ev,
+    );
+    assert_eq!(out[0].id, 1);
 }

@@ -2,9 +2,11 @@
 //! port per test, a timeout around every await): one robot's two cameras on the same frames,
 //! one publishing in the camera frame and one asking for the map. Before the robot's pose
 //! arrives the second publishes in its base (and says so); with `hdf3d.v1.RobotPose` messages
-//! on `<prefix>/<robot>/pose` (or `nav_msgs/Odometry` from an independent rmw_zenoh peer,
-//! tests/py/ros2_peer.py) it publishes in the map, and every box is the first camera's moved
-//! through the mounting and the pose; a remote mounting change moves them, a bad one is refused.
+//! on `<prefix>/<robot>/pose` (or `nav_msgs/Odometry`, or `/tf` through `odom`, from an
+//! independent rmw_zenoh peer, tests/py/ros2_peer.py) it publishes in the map, and every box is
+//! the first camera's moved through the mounting and the pose; a remote mounting change moves
+//! them, a bad one is refused. A robot that tracks `per_robot` gives an object its two cameras
+//! see one track id on both.
 
 mod daemon_common;
 mod viewers_common;
@@ -350,6 +352,61 @@ async fn odometry_from_an_rmw_zenoh_peer_puts_the_detections_in_the_map() {
     assert_eq!(s["poses_refused"], 0, "{s}");
     let (ok, out, err) = peer.await.unwrap();
     assert!(ok, "publish-odom failed: {err}\n{out}");
+    within("close", session.close()).await.unwrap();
+    daemon.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn tf_from_an_rmw_zenoh_peer_puts_the_detections_in_the_map_through_odom() {
+    let dir = tempfile::tempdir().unwrap();
+    let port = free_port();
+    let cfg = two_cameras(
+        dir.path(),
+        port,
+        PoseSourceConfig::Tf {
+            topic: "/tf".into(),
+            max_age_ms: 300.0,
+        },
+    );
+    let daemon = spawn_daemon(
+        cfg,
+        vec![memory_source(20.0, true), memory_source(20.0, true)],
+    );
+    let session = client(vec![ep(port)]).await;
+    ready_camera(&session, "hdf3d/r1/front_map/status").await;
+    let sub = within(
+        "subscribe",
+        session.declare_subscriber("hdf3d/r1/*/detections"),
+    )
+    .await
+    .unwrap();
+    // tests/py/ros2_peer.py publishes map -> r1/odom (10 Hz, stamped ahead) and r1/odom ->
+    // r1/base_link (50 Hz) on /tf as rmw_zenoh_cpp would.
+    let endpoint = ep(port);
+    let peer = tokio::task::spawn_blocking(move || {
+        let mut py = viewers_common::python();
+        py.arg(format!("{}/tests/py/ros2_peer.py", viewers_common::ROOT))
+            .args(["publish-tf", "--connect", &endpoint])
+            .args(["--base", "r1/base_link", "--odom", "r1/odom"])
+            .args(["--seconds", "6", "--x", "10", "--y", "5", "--yaw"])
+            .arg(std::f64::consts::FRAC_PI_2.to_string());
+        viewers_common::run_with_deadline(py, Duration::from_secs(60))
+    });
+    let (cam, map) = camera_and_other(&sub, "a map-frame frame", |f| {
+        f.frame == CoordinateFrame::Map
+    })
+    .await;
+    assert_eq!(map.frame_id, "map");
+    check_moved(
+        &cam,
+        &map,
+        &map_from_base().compose(&mounting().base_from_optical()),
+    );
+    let s = status_of(&session, "front_map").await;
+    assert_eq!(s["pose_source"], "tf /tf (map -> r1/base_link)");
+    assert!(s["poses_received"].as_u64().unwrap() > 0, "{s}");
+    let (ok, out, err) = peer.await.unwrap();
+    assert!(ok, "publish-tf failed: {err}\n{out}");
     within("close", session.close()).await.unwrap();
     daemon.stop().await;
 }

@@ -127,6 +127,21 @@ pub enum PoseSourceConfig {
         #[serde(default = "default_max_pose_age")]
         max_age_ms: f64,
     },
+    /// `tf2_msgs/TFMessage` on a ROS 2 topic (default `/tf`): the robot's base
+    /// (`base_frame_id`) in the map (`map_frame_id`) through the transform tree (`map -> odom ->
+    /// base_link`), as of each newer transform of the base. `/tf_static` is not read: the base
+    /// must be reached through `/tf` alone (the camera's mounting is in its settings).
+    Tf {
+        #[serde(default = "default_tf_topic")]
+        topic: String,
+        /// As for `zenoh`.
+        #[serde(default = "default_max_pose_age")]
+        max_age_ms: f64,
+    },
+}
+
+fn default_tf_topic() -> String {
+    "/tf".into()
 }
 
 impl PoseSourceConfig {
@@ -134,7 +149,8 @@ impl PoseSourceConfig {
     pub fn max_age(&self) -> std::time::Duration {
         let ms = match self {
             PoseSourceConfig::Zenoh { max_age_ms }
-            | PoseSourceConfig::Odometry { max_age_ms, .. } => *max_age_ms,
+            | PoseSourceConfig::Odometry { max_age_ms, .. }
+            | PoseSourceConfig::Tf { max_age_ms, .. } => *max_age_ms,
         };
         std::time::Duration::from_secs_f64(ms.clamp(0.0, 10_000.0) / 1000.0)
     }
@@ -840,7 +856,10 @@ impl DaemonConfig {
                 Some(PoseSourceConfig::Zenoh { max_age_ms }) => {
                     check_positive(key("pose.max_age_ms"), *max_age_ms, 10_000.0)?;
                 }
-                Some(PoseSourceConfig::Odometry { topic, max_age_ms }) => {
+                Some(
+                    PoseSourceConfig::Odometry { topic, max_age_ms }
+                    | PoseSourceConfig::Tf { topic, max_age_ms },
+                ) => {
                     TopicName::parse(topic)
                         .map_err(|e| invalid(key("pose.topic"), e.to_string()))?;
                     check_positive(key("pose.max_age_ms"), *max_age_ms, 10_000.0)?;
@@ -1001,6 +1020,14 @@ source = { type = "recorded", dataset = "data" }
             r.pose.as_ref().unwrap().max_age(),
             std::time::Duration::from_millis(50)
         );
+        let tf = format!("{MINIMAL}[[robots]]\nrobot = \"r1\"\npose = {{ type = \"tf\" }}\n");
+        assert_eq!(
+            DaemonConfig::from_toml(&tf).unwrap().robots[0].pose,
+            Some(PoseSourceConfig::Tf {
+                topic: "/tf".into(),
+                max_age_ms: 200.0
+            })
+        );
         let zenoh = format!("{MINIMAL}[[robots]]\nrobot = \"r1\"\npose = {{ type = \"zenoh\" }}\n");
         let c = DaemonConfig::from_toml(&zenoh).unwrap();
         assert_eq!(c.robots[0].base_frame_id(), "r1");
@@ -1028,7 +1055,14 @@ source = { type = "recorded", dataset = "data" }
                 format!("{text}[[robots]]\nrobot = \"r1\"\n"),
                 "robots[1].robot",
             ),
-            (text.replace("\"odometry\"", "\"tf\""), "tf"),
+            (text.replace("\"odometry\"", "\"gps\""), "gps"),
+            (
+                text.replace(
+                    "\"odometry\", topic = \"/r1/odom\"",
+                    "\"tf\", topic = \"tf x\"",
+                ),
+                "robots[0].pose.topic",
+            ),
             (
                 MINIMAL.replace("camera = \"front\"", "camera = \"pose\""),
                 "cameras[0].camera",

@@ -192,7 +192,8 @@ struct Prepared {
 /// A robot's pose source, once declared.
 enum PoseInput {
     Zenoh(crate::transport::client::PayloadSubscriber),
-    Odometry(Ros2Node, Ros2Subscription),
+    /// `nav_msgs/Odometry` or `/tf`.
+    Ros2(Ros2Node, Ros2Subscription),
 }
 
 /// A camera's `vision_msgs/Detection3DArray` publisher and what it fills messages with.
@@ -310,6 +311,9 @@ async fn run_inner(
                 format!("zenoh {key}")
             }
             config::PoseSourceConfig::Odometry { topic, .. } => format!("odometry {topic}"),
+            config::PoseSourceConfig::Tf { topic, .. } => {
+                format!("tf {topic} ({} -> {})", r.map_frame_id, r.base_frame_id())
+            }
         };
         let poses = RobotPoses::new(&r.robot, what, source.max_age());
         robot_poses.push((r.clone(), Arc::new(poses)));
@@ -498,7 +502,7 @@ async fn run_inner(
 }
 
 /// Subscribes to each robot's pose source: `<prefix>/<robot>/pose` over Zenoh, or the
-/// odometry topic as ROS 2 node `/<robot>/hdf3d_pose`.
+/// odometry or `/tf` topic as ROS 2 node `/<robot>/hdf3d_pose`.
 async fn declare_pose_inputs(
     session: &zenoh::Session,
     keys: &Keys,
@@ -530,7 +534,10 @@ async fn declare_pose_inputs(
                 tracing::info!(robot = %r.robot, key = %key, "robot pose from hdf3d.v1.RobotPose");
                 PoseInput::Zenoh(sub)
             }
-            Some(config::PoseSourceConfig::Odometry { topic, .. }) => {
+            Some(
+                source @ (config::PoseSourceConfig::Odometry { topic, .. }
+                | config::PoseSourceConfig::Tf { topic, .. }),
+            ) => {
                 let topic =
                     TopicName::parse(topic).map_err(|e| robot_err(&r.robot, e.to_string()))?;
                 let node = Ros2Node::declare(
@@ -542,16 +549,27 @@ async fn declare_pose_inputs(
                     &r.robot,
                 )
                 .await?;
-                let sub = node
-                    .subscribe(
+                let sub = if let config::PoseSourceConfig::Tf { .. } = source {
+                    let tf = poses::TfFeed::new(feed, &r.map_frame_id, r.base_frame_id());
+                    tracing::info!(robot = %r.robot, topic = %topic, map = %r.map_frame_id, base = %r.base_frame_id(), "robot pose from tf2_msgs/TFMessage");
+                    node.subscribe(
+                        &topic,
+                        crate::ros2::TF_MESSAGE,
+                        Qos::DEFAULT,
+                        move |payload| tf.on_tf(&payload),
+                    )
+                    .await?
+                } else {
+                    tracing::info!(robot = %r.robot, topic = %topic, "robot pose from nav_msgs/Odometry");
+                    node.subscribe(
                         &topic,
                         crate::ros2::ODOMETRY,
                         Qos::SENSOR_DATA,
                         move |payload| feed.on_odometry(&payload),
                     )
-                    .await?;
-                tracing::info!(robot = %r.robot, topic = %topic, "robot pose from nav_msgs/Odometry");
-                PoseInput::Odometry(node, sub)
+                    .await?
+                };
+                PoseInput::Ros2(node, sub)
             }
         };
         inputs.push(input);
@@ -563,7 +581,7 @@ async fn undeclare_pose_inputs(inputs: Vec<PoseInput>) {
     for input in inputs {
         let result = match input {
             PoseInput::Zenoh(sub) => sub.undeclare().await,
-            PoseInput::Odometry(node, sub) => match sub.undeclare().await {
+            PoseInput::Ros2(node, sub) => match sub.undeclare().await {
                 Ok(()) => node.undeclare().await,
                 Err(e) => Err(e),
             },

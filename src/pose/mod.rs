@@ -5,8 +5,13 @@
 //! mounting, base -> map from the pose or camera -> map from a recording's extrinsics) with
 //! which its camera-frame detections are expressed in the output frame ([`express`]).
 //!
+//! A robot's pose may also come from its transform tree ([`tf`]: ROS 2 `/tf`, `map -> odom ->
+//! base_link` composed).
+//!
 //! Pure: no I/O, no threads (the daemon shares a buffer between a robot's pose subscription
 //! and its cameras behind a mutex).
+
+pub mod tf;
 
 use std::collections::VecDeque;
 

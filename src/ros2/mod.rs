@@ -23,6 +23,7 @@ pub const IMAGE: &str = "sensor_msgs/msg/Image";
 pub const CAMERA_INFO: &str = "sensor_msgs/msg/CameraInfo";
 pub const DETECTION_3D_ARRAY: &str = "vision_msgs/msg/Detection3DArray";
 pub const ODOMETRY: &str = "nav_msgs/msg/Odometry";
+pub const TF_MESSAGE: &str = "tf2_msgs/msg/TFMessage";
 
 /// A box's centre, orientation (unit quaternion `[x, y, z, w]`) and size as `vision_msgs`
 /// `BoundingBox3D` holds them, in `frame` (the frame the pose is in). In the camera frame paper

@@ -1,6 +1,6 @@
 //! The ROS 2 messages the daemon reads and writes, with their CDR layout: `sensor_msgs/Image`
 //! and `sensor_msgs/CameraInfo` in (borrowing the image bytes from the payload), `nav_msgs/Odometry`
-//! in (a robot's pose), and `vision_msgs/Detection3DArray` out. Field order and types are those of the Jazzy
+//! and `tf2_msgs/TFMessage` in (a robot's pose), and `vision_msgs/Detection3DArray` out. Field order and types are those of the Jazzy
 //! definitions (`common_interfaces` 5.3, `vision_msgs` 4.1); [`super::typehash`] holds the same
 //! definitions for the type hashes.
 
@@ -310,9 +310,86 @@ impl Odometry {
     }
 }
 
+/// One `geometry_msgs/TransformStamped`: the child frame in the parent (`header.frame_id`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TransformStamped {
+    pub header: Header,
+    pub child_frame_id: String,
+    /// `transform.translation`, metres.
+    pub translation: [f64; 3],
+    /// `transform.rotation`, quaternion `[x, y, z, w]`.
+    pub rotation: [f64; 4],
+}
+
+/// `tf2_msgs/TFMessage`: a batch of transforms (`/tf`, `/tf_static`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TfMessage {
+    pub transforms: Vec<TransformStamped>,
+}
+
+impl TfMessage {
+    /// Decodes a payload (the transform count bounded by the payload's length: each is at least
+    /// 8 + 4 + 4 + 56 bytes).
+    pub fn decode(payload: &[u8]) -> Result<Self, CdrError> {
+        let mut r = CdrReader::new(payload)?;
+        let n = r.seq_len("transforms", 72)?;
+        let mut transforms = Vec::with_capacity(n);
+        for _ in 0..n {
+            transforms.push(TransformStamped {
+                header: read_header(&mut r)?,
+                child_frame_id: r.str("transforms.child_frame_id")?.to_string(),
+                translation: r.f64_array("transforms.transform.translation")?,
+                rotation: r.f64_array("transforms.transform.rotation")?,
+            });
+        }
+        Ok(Self { transforms })
+    }
+
+    pub fn encode(&self, buf: &mut Vec<u8>) {
+        let mut w = CdrWriter::new(buf);
+        w.seq_len(self.transforms.len());
+        for t in &self.transforms {
+            write_header(&mut w, &t.header);
+            w.str(&t.child_frame_id);
+            w.f64_array(&t.translation);
+            w.f64_array(&t.rotation);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tf_message_round_trips_and_a_short_or_lying_payload_is_an_error() {
+        let t = |parent: &str, child: &str, x: f64| TransformStamped {
+            header: Header {
+                stamp: Time {
+                    sec: 1_765_000_000,
+                    nanosec: 5,
+                },
+                frame_id: parent.into(),
+            },
+            child_frame_id: child.into(),
+            translation: [x, -2.0, 0.25],
+            rotation: [0.0, 0.0, 0.6, 0.8],
+        };
+        let msg = TfMessage {
+            transforms: vec![t("map", "odom", 1.0), t("odom", "base_link", 2.5)],
+        };
+        let mut buf = Vec::new();
+        msg.encode(&mut buf);
+        assert_eq!(TfMessage::decode(&buf).unwrap(), msg);
+        for cut in [0, 3, 8, buf.len() / 2, buf.len() - 1] {
+            assert!(TfMessage::decode(&buf[..cut]).is_err(), "cut at {cut}");
+        }
+        // A count the payload cannot hold is refused before anything is allocated.
+        let mut lying = buf.clone();
+        lying[4..8].copy_from_slice(&u32::MAX.to_le_bytes());
+        let e = TfMessage::decode(&lying).unwrap_err();
+        assert!(e.to_string().contains("transforms"), "{e}");
+    }
 
     #[test]
     fn odometry_round_trips_and_a_short_payload_is_an_error() {

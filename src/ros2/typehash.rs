@@ -175,6 +175,25 @@ const TYPES: &[(&str, &[Field])] = &[
         ],
     ),
     (
+        "geometry_msgs/msg/Transform",
+        &[
+            f("translation", N("geometry_msgs/msg/Vector3")),
+            f("rotation", N("geometry_msgs/msg/Quaternion")),
+        ],
+    ),
+    (
+        "geometry_msgs/msg/TransformStamped",
+        &[
+            f("header", N("std_msgs/msg/Header")),
+            f("child_frame_id", P(STRING)),
+            f("transform", N("geometry_msgs/msg/Transform")),
+        ],
+    ),
+    (
+        "tf2_msgs/msg/TFMessage",
+        &[seq("transforms", N("geometry_msgs/msg/TransformStamped"))],
+    ),
+    (
         "vision_msgs/msg/ObjectHypothesis",
         &[f("class_id", P(STRING)), f("score", P(FLOAT64))],
     ),
@@ -313,6 +332,14 @@ mod tests {
             (
                 "nav_msgs/msg/Odometry",
                 "RIHS01_3cc97dc7fb7502f8714462c526d369e35b603cfc34d946e3f2eda2766dfec6e0",
+            ),
+            (
+                "tf2_msgs/msg/TFMessage",
+                "RIHS01_e369d0f05a23ae52508854b66f6aa0437f3449d652e8cbf22d5abe85d020f087",
+            ),
+            (
+                "geometry_msgs/msg/TransformStamped",
+                "RIHS01_0a241f87d04668d94099cbb5ba11691d5ad32c2f29682e4eb5653424bd275206",
             ),
             (
                 "vision_msgs/msg/Detection3DArray",

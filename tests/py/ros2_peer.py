@@ -19,6 +19,10 @@ eclipse-zenoh (the Zenoh session, zenoh-ext serialisation).
     ros2_peer.py publish-odom --connect EP --topic T [--seconds S] [--x X] [--y Y] [--yaw RAD]
         Publishes nav_msgs/Odometry at 50 Hz exactly as rmw_zenoh_cpp (Jazzy) would, stamped
         with the current time, the base at (X, Y) turned by YAW; prints how many it sent.
+    ros2_peer.py publish-tf --connect EP --base B --odom O [--seconds S] [--x X] [--y Y] [--yaw RAD]
+        Publishes tf2_msgs/TFMessage on /tf as a robot's localisation and odometry would: at 50 Hz
+        O -> B (the base 2 m along odom's X) with B -> B/laser, and at 10 Hz map -> O stamped
+        0.3 s ahead (a transform tolerance), so that the base is at (X, Y) turned by YAW in the map.
 
 The frames: 640x480, a wall at 3 m and a box face at 2 m over the left half, the RealSense
 driver's topics and frame ids, stamps 100 ms apart.
@@ -345,6 +349,55 @@ def publish_odom(args):
     sess.close()
 
 
+def transform(parent, child, stamp_ns, xyz, yaw):
+    G = "geometry_msgs/msg/"
+    return T[G + "TransformStamped"](
+        header=T["std_msgs/msg/Header"](
+            stamp=T["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9,
+                                                   nanosec=stamp_ns % 10**9),
+            frame_id=parent),
+        child_frame_id=child,
+        transform=T[G + "Transform"](
+            translation=T[G + "Vector3"](x=xyz[0], y=xyz[1], z=xyz[2]),
+            rotation=T[G + "Quaternion"](x=0.0, y=0.0, z=math.sin(yaw / 2), w=math.cos(yaw / 2))))
+
+
+def publish_tf(args):
+    import zenoh.ext
+
+    msgtype = "tf2_msgs/msg/TFMessage"
+    sess = session(args.connect)
+    zid = str(sess.zid())
+    node = sess.liveliness().declare_token(f"@ros2_lv/0/{zid}/0/0/NN/%/%/robot_state")
+    tok = sess.liveliness().declare_token(
+        f"@ros2_lv/0/{zid}/0/1/MP/%/%/robot_state/%tf/"
+        f"{dds(msgtype)}/{TS.hash_rihs01(msgtype)}/1:2:,100:,:,:,,")
+    pub = sess.declare_publisher(key("/tf", msgtype))
+    gid = os.urandom(16)
+    # map_from_base = map_from_odom * odom_from_base, odom_from_base = (2, 0, 0): odom sits at
+    # (X, Y) - R(YAW) (2, 0, 0) in the map, turned by YAW.
+    odom_xy = (args.x - 2 * math.cos(args.yaw), args.y - 2 * math.sin(args.yaw))
+    n = 0
+    deadline = time.time() + args.seconds
+    while time.time() < deadline:
+        n += 1
+        now = time.time_ns()
+        msgs = [[transform(args.odom, args.base, now, (2.0, 0.0, 0.0), 0.0),
+                 transform(args.base, args.base + "/laser", now, (0.3, 0.0, 0.2), 0.0)]]
+        if n % 5 == 1:
+            msgs.insert(0, [transform("map", args.odom, now + 300_000_000,
+                                      (odom_xy[0], odom_xy[1], 0.0), args.yaw)])
+        for transforms in msgs:
+            msg = T[msgtype](transforms=transforms)
+            att = zenoh.ext.z_serialize((zenoh.ext.Int64(n), zenoh.ext.Int64(now), gid))
+            pub.put(bytes(TS.serialize_cdr(msg, msgtype)), attachment=att)
+        time.sleep(0.02)
+    print(json.dumps({"published": n}))
+    tok.undeclare()
+    node.undeclare()
+    sess.close()
+
+
 def main():
     p = argparse.ArgumentParser()
     sub = p.add_subparsers(dest="cmd", required=True)
@@ -370,9 +423,17 @@ def main():
     po.add_argument("--x", type=float, default=0.0)
     po.add_argument("--y", type=float, default=0.0)
     po.add_argument("--yaw", type=float, default=0.0)
+    pt = sub.add_parser("publish-tf")
+    pt.add_argument("--connect", required=True)
+    pt.add_argument("--base", required=True)
+    pt.add_argument("--odom", required=True)
+    pt.add_argument("--seconds", type=float, default=5)
+    pt.add_argument("--x", type=float, default=0.0)
+    pt.add_argument("--y", type=float, default=0.0)
+    pt.add_argument("--yaw", type=float, default=0.0)
     args = p.parse_args()
     {"live": live, "listen": listen, "write-bag": write_bag, "odometry": odometry,
-     "publish-odom": publish_odom}[args.cmd](args)
+     "publish-odom": publish_odom, "publish-tf": publish_tf}[args.cmd](args)
 
 
 if __name__ == "__main__":

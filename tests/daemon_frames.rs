@@ -297,18 +297,19 @@ async fn detections_come_out_in_the_base_then_in_the_map_with_zenoh_poses() {
     daemon.stop().await;
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
-async fn odometry_from_an_rmw_zenoh_peer_puts_the_detections_in_the_map() {
+/// The robot's pose from `pose`, fed by tests/py/ros2_peer.py `peer_args` (an rmw_zenoh peer
+/// publishing as rmw_zenoh_cpp would, stamped now, the base at (10, 5) turned 90 degrees left):
+/// the map camera's boxes are the first camera's moved through the mounting and that pose, and
+/// its status names the source `source` and counts at most `max_refused` refused poses.
+async fn pose_from_a_ros2_peer(
+    pose: PoseSourceConfig,
+    peer_args: &[&str],
+    source: &str,
+    max_refused: u64,
+) {
     let dir = tempfile::tempdir().unwrap();
     let port = free_port();
-    let cfg = two_cameras(
-        dir.path(),
-        port,
-        PoseSourceConfig::Odometry {
-            topic: "/r1/odom".into(),
-            max_age_ms: 300.0,
-        },
-    );
+    let cfg = two_cameras(dir.path(), port, pose);
     let daemon = spawn_daemon(
         cfg,
         vec![memory_source(20.0, true), memory_source(20.0, true)],
@@ -321,18 +322,13 @@ async fn odometry_from_an_rmw_zenoh_peer_puts_the_detections_in_the_map() {
     )
     .await
     .unwrap();
-    // tests/py/ros2_peer.py publishes the odometry as rmw_zenoh_cpp would, stamped now.
     let endpoint = ep(port);
+    let args: Vec<String> = peer_args.iter().map(|a| a.to_string()).collect();
     let peer = tokio::task::spawn_blocking(move || {
         let mut py = viewers_common::python();
         py.arg(format!("{}/tests/py/ros2_peer.py", viewers_common::ROOT))
-            .args([
-                "publish-odom",
-                "--connect",
-                &endpoint,
-                "--topic",
-                "/r1/odom",
-            ])
+            .args(&args)
+            .args(["--connect", &endpoint])
             .args(["--seconds", "6", "--x", "10", "--y", "5", "--yaw"])
             .arg(std::f64::consts::FRAC_PI_2.to_string());
         viewers_common::run_with_deadline(py, Duration::from_secs(60))
@@ -348,67 +344,43 @@ async fn odometry_from_an_rmw_zenoh_peer_puts_the_detections_in_the_map() {
         &map_from_base().compose(&mounting().base_from_optical()),
     );
     let s = status_of(&session, "front_map").await;
-    assert_eq!(s["pose_source"], "odometry /r1/odom");
-    assert_eq!(s["poses_refused"], 0, "{s}");
+    assert_eq!(s["pose_source"], source);
+    assert!(s["poses_received"].as_u64().unwrap() > 0, "{s}");
+    assert!(s["poses_refused"].as_u64().unwrap() <= max_refused, "{s}");
     let (ok, out, err) = peer.await.unwrap();
-    assert!(ok, "publish-odom failed: {err}\n{out}");
+    assert!(ok, "{peer_args:?} failed: {err}\n{out}");
     within("close", session.close()).await.unwrap();
     daemon.stop().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn odometry_from_an_rmw_zenoh_peer_puts_the_detections_in_the_map() {
+    pose_from_a_ros2_peer(
+        PoseSourceConfig::Odometry {
+            topic: "/r1/odom".into(),
+            max_age_ms: 300.0,
+        },
+        &["publish-odom", "--topic", "/r1/odom"],
+        "odometry /r1/odom",
+        0,
+    )
+    .await;
+}
+
+/// map -> r1/odom at 10 Hz, stamped ahead, and r1/odom -> r1/base_link at 50 Hz on /tf: the
+/// odometry received before the first map -> odom (at most 4 messages) has no chain to the map.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn tf_from_an_rmw_zenoh_peer_puts_the_detections_in_the_map_through_odom() {
-    let dir = tempfile::tempdir().unwrap();
-    let port = free_port();
-    let cfg = two_cameras(
-        dir.path(),
-        port,
+    pose_from_a_ros2_peer(
         PoseSourceConfig::Tf {
             topic: "/tf".into(),
             max_age_ms: 300.0,
         },
-    );
-    let daemon = spawn_daemon(
-        cfg,
-        vec![memory_source(20.0, true), memory_source(20.0, true)],
-    );
-    let session = client(vec![ep(port)]).await;
-    ready_camera(&session, "hdf3d/r1/front_map/status").await;
-    let sub = within(
-        "subscribe",
-        session.declare_subscriber("hdf3d/r1/*/detections"),
+        &["publish-tf", "--base", "r1/base_link", "--odom", "r1/odom"],
+        "tf /tf (map -> r1/base_link)",
+        4,
     )
-    .await
-    .unwrap();
-    // tests/py/ros2_peer.py publishes map -> r1/odom (10 Hz, stamped ahead) and r1/odom ->
-    // r1/base_link (50 Hz) on /tf as rmw_zenoh_cpp would.
-    let endpoint = ep(port);
-    let peer = tokio::task::spawn_blocking(move || {
-        let mut py = viewers_common::python();
-        py.arg(format!("{}/tests/py/ros2_peer.py", viewers_common::ROOT))
-            .args(["publish-tf", "--connect", &endpoint])
-            .args(["--base", "r1/base_link", "--odom", "r1/odom"])
-            .args(["--seconds", "6", "--x", "10", "--y", "5", "--yaw"])
-            .arg(std::f64::consts::FRAC_PI_2.to_string());
-        viewers_common::run_with_deadline(py, Duration::from_secs(60))
-    });
-    let (cam, map) = camera_and_other(&sub, "a map-frame frame", |f| {
-        f.frame == CoordinateFrame::Map
-    })
     .await;
-    assert_eq!(map.frame_id, "map");
-    check_moved(
-        &cam,
-        &map,
-        &map_from_base().compose(&mounting().base_from_optical()),
-    );
-    let s = status_of(&session, "front_map").await;
-    assert_eq!(s["pose_source"], "tf /tf (map -> r1/base_link)");
-    assert!(s["poses_received"].as_u64().unwrap() > 0, "{s}");
-    let (ok, out, err) = peer.await.unwrap();
-    assert!(ok, "publish-tf failed: {err}\n{out}");
-    within("close", session.close()).await.unwrap();
-    daemon.stop().await;
 }
 
 /// The class -> track id of a `camera` frame whose two detections are confirmed tracks.

@@ -308,8 +308,9 @@ mod tests {
     use super::*;
 
     /// The published Jazzy values (`ros2 interface` / the Jazzy type description files), and
-    /// for vision_msgs 4.1 the values Python `rosbags` 0.11.9 computes from the .msg files
-    /// (`Typestore.hash_rihs01`).
+    /// for vision_msgs 4.1 and tf2_msgs / `TransformStamped` the values Python `rosbags`
+    /// computes from the .msg files (`Typestore.hash_rihs01`, 0.11.9; its Jazzy store agrees
+    /// with the published Odometry and Image values above).
     #[test]
     fn hashes_match_the_published_values() {
         for (name, hash) in [

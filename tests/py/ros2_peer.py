@@ -323,30 +323,38 @@ def odometry(args):
     print(json.dumps(out))
 
 
-def publish_odom(args):
+def publish_at_50hz(args, node_name, topic, msgtype, depth, messages):
+    """Publishes `messages(n, now_ns)` (a list of messages) every 20 ms for args.seconds as
+    rmw_zenoh_cpp would: node and publisher tokens (reliable, volatile, keep last `depth`), the
+    (sequence, timestamp, GID) attachment; prints how many rounds it sent."""
     import zenoh.ext
 
-    msgtype = "nav_msgs/msg/Odometry"
     sess = session(args.connect)
     zid = str(sess.zid())
-    node = sess.liveliness().declare_token(f"@ros2_lv/0/{zid}/0/0/NN/%/%/localisation")
+    node = sess.liveliness().declare_token(f"@ros2_lv/0/{zid}/0/0/NN/%/%/{node_name}")
     tok = sess.liveliness().declare_token(
-        f"@ros2_lv/0/{zid}/0/1/MP/%/%/localisation/{args.topic.replace('/', '%')}/"
-        f"{dds(msgtype)}/{TS.hash_rihs01(msgtype)}/1:2:,10:,:,:,,")
-    pub = sess.declare_publisher(key(args.topic, msgtype))
+        f"@ros2_lv/0/{zid}/0/1/MP/%/%/{node_name}/{topic.replace('/', '%')}/"
+        f"{dds(msgtype)}/{TS.hash_rihs01(msgtype)}/1:2:,{depth}:,:,:,,")
+    pub = sess.declare_publisher(key(topic, msgtype))
     gid = os.urandom(16)
     n = 0
     deadline = time.time() + args.seconds
     while time.time() < deadline:
         n += 1
-        msg = odometry_message(time.time_ns(), args.x, args.y, args.yaw)
-        att = zenoh.ext.z_serialize((zenoh.ext.Int64(n), zenoh.ext.Int64(time.time_ns()), gid))
-        pub.put(bytes(TS.serialize_cdr(msg, msgtype)), attachment=att)
+        now = time.time_ns()
+        for msg in messages(n, now):
+            att = zenoh.ext.z_serialize((zenoh.ext.Int64(n), zenoh.ext.Int64(now), gid))
+            pub.put(bytes(TS.serialize_cdr(msg, msgtype)), attachment=att)
         time.sleep(0.02)
     print(json.dumps({"published": n}))
     tok.undeclare()
     node.undeclare()
     sess.close()
+
+
+def publish_odom(args):
+    publish_at_50hz(args, "localisation", args.topic, "nav_msgs/msg/Odometry", 10,
+                    lambda n, now: [odometry_message(now, args.x, args.y, args.yaw)])
 
 
 def transform(parent, child, stamp_ns, xyz, yaw):
@@ -363,39 +371,20 @@ def transform(parent, child, stamp_ns, xyz, yaw):
 
 
 def publish_tf(args):
-    import zenoh.ext
-
     msgtype = "tf2_msgs/msg/TFMessage"
-    sess = session(args.connect)
-    zid = str(sess.zid())
-    node = sess.liveliness().declare_token(f"@ros2_lv/0/{zid}/0/0/NN/%/%/robot_state")
-    tok = sess.liveliness().declare_token(
-        f"@ros2_lv/0/{zid}/0/1/MP/%/%/robot_state/%tf/"
-        f"{dds(msgtype)}/{TS.hash_rihs01(msgtype)}/1:2:,100:,:,:,,")
-    pub = sess.declare_publisher(key("/tf", msgtype))
-    gid = os.urandom(16)
     # map_from_base = map_from_odom * odom_from_base, odom_from_base = (2, 0, 0): odom sits at
     # (X, Y) - R(YAW) (2, 0, 0) in the map, turned by YAW.
     odom_xy = (args.x - 2 * math.cos(args.yaw), args.y - 2 * math.sin(args.yaw))
-    n = 0
-    deadline = time.time() + args.seconds
-    while time.time() < deadline:
-        n += 1
-        now = time.time_ns()
+
+    def messages(n, now):
         msgs = [[transform(args.odom, args.base, now, (2.0, 0.0, 0.0), 0.0),
                  transform(args.base, args.base + "/laser", now, (0.3, 0.0, 0.2), 0.0)]]
         if n % 5 == 1:
             msgs.insert(0, [transform("map", args.odom, now + 300_000_000,
                                       (odom_xy[0], odom_xy[1], 0.0), args.yaw)])
-        for transforms in msgs:
-            msg = T[msgtype](transforms=transforms)
-            att = zenoh.ext.z_serialize((zenoh.ext.Int64(n), zenoh.ext.Int64(now), gid))
-            pub.put(bytes(TS.serialize_cdr(msg, msgtype)), attachment=att)
-        time.sleep(0.02)
-    print(json.dumps({"published": n}))
-    tok.undeclare()
-    node.undeclare()
-    sess.close()
+        return [T[msgtype](transforms=t) for t in msgs]
+
+    publish_at_50hz(args, "robot_state", "/tf", msgtype, 100, messages)
 
 
 def main():

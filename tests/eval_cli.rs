@@ -373,10 +373,33 @@ fn eval_max_depth_and_floor_classes() {
         "floor",
     ]);
     assert_eq!(gated["overall"]["entries"], 4);
+    // A mask grown along depth: with the amodal pose and ground-truth masks.
+    let (grown, _) = run_json(&[
+        "eval",
+        "--dataset",
+        d,
+        "--boxes",
+        "gt",
+        "--roi",
+        "mask",
+        "--pose",
+        "amodal",
+        "--mask-depth",
+        "grown",
+    ]);
+    assert_eq!(grown["overall"]["entries"], 4);
     for (args, needle) in [
         (
             vec!["--depth-gate", "floor"],
             "needs --pose oriented or amodal",
+        ),
+        (
+            vec!["--mask-depth", "grown", "--roi", "mask"],
+            "--mask-depth grown needs --pose amodal and --roi mask",
+        ),
+        (
+            vec!["--mask-depth", "grown", "--pose", "amodal"],
+            "--mask-depth grown needs --pose amodal and --roi mask",
         ),
         (vec!["--max-depth=-1"], "max depth"),
         (vec!["--max-depth", "1"], "within --max-depth 1 m"),

@@ -61,7 +61,7 @@ use crate::geometry::floor::RansacParams;
 use crate::geometry::PoseMode;
 use crate::hdf::HdfParams;
 use crate::perception::{
-    settings::default_floor_classes, DepthGate, FloorMode, FloorSettings, Settings,
+    settings::default_floor_classes, DepthGate, FloorMode, FloorSettings, MaskDepth, Settings,
 };
 use crate::recording::Dataset;
 
@@ -182,6 +182,12 @@ pub struct Args {
     /// paper (paper mode is the paper's filter).
     #[arg(long = "depth-gate", value_enum, default_value_t = DepthGateArg::Off)]
     pub depth_gate: DepthGateArg,
+    /// What the amodal pose reads of a mask along depth (ours; region = the filter's kept
+    /// region, as in paper mode, and the daemon's default): `grown` grows the kept depth range
+    /// over the mask's dense readings, up to the class's largest size and within the depth
+    /// gate's limits. Needs --pose amodal and --roi mask.
+    #[arg(long = "mask-depth", value_enum, default_value_t = MaskDepthArg::Region)]
+    pub mask_depth: MaskDepthArg,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]
     pub floor_margin: f64,
@@ -234,6 +240,13 @@ impl From<DepthGateArg> for DepthGate {
             DepthGateArg::FloorOut => DepthGate::FloorOut,
         }
     }
+}
+
+/// What the amodal pose reads of a mask along depth, as the command line names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum MaskDepthArg {
+    Region,
+    Grown,
 }
 
 /// What the filter reads.
@@ -366,6 +379,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     settings.depth_gate = args.depth_gate.into();
+    if args.mask_depth == MaskDepthArg::Grown {
+        if args.pose != PoseArg::Amodal || args.roi != RoiArg::Mask {
+            anyhow::bail!("--mask-depth grown needs --pose amodal and --roi mask");
+        }
+        settings.mask_depth = MaskDepth::Grown;
+    }
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
     let known: Vec<&str> = dataset

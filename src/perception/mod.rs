@@ -3,7 +3,9 @@
 //! `hdf3d sweep` and the benches all run this one chain per box:
 //!
 //! region (box, or the detection's mask) -> floor left out (listed classes; with the depth gate's
-//! `floor_out` every box read whole) -> HDF -> depth gate (when on) -> height window (listed classes) -> pose -> minimum points.
+//! `floor_out` every box read whole) -> HDF -> depth gate (when on) -> height window (listed
+//! classes) -> a mask's kept range grown along depth (`mask_depth = "grown"`, amodal pose,
+//! [`grow`], within the gate's limits) -> pose -> minimum points.
 //!
 //! Owns: [`Settings`] (the one configuration type, [`settings`]), [`Compiled`] (those settings
 //! turned into tables indexed by class id whenever they change, so the per-box path does no
@@ -22,12 +24,14 @@ use crate::geometry::{
     AmodalContext, Gravity, Intrinsics, Pose3D, PoseEstimator, PoseMode, SizePrior,
 };
 use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
-use crate::image::{with_depth_view, DepthImage, PixelBox, Roi};
+use crate::image::{with_depth_view, DepthImage, DepthRange, PixelBox, Roi};
 
+pub mod grow;
 pub mod settings;
 
 pub use settings::{
-    change_from_pairs, ChangeError, DepthGate, FloorMode, FloorSettings, RoiMode, Settings,
+    change_from_pairs, ChangeError, DepthGate, FloorMode, FloorSettings, MaskDepth, RoiMode,
+    Settings,
 };
 
 /// Why a frame could not be processed. Each names the frame (its sequence number).
@@ -102,6 +106,9 @@ struct ClassPlan {
     gate_diameter_m: Option<f64>,
     /// The gate leaves the floor out of a box read whole (`floor_out`).
     gate_floor_out: bool,
+    /// How far a mask's kept range may grow along depth, metres (the class's largest
+    /// diagonal), when masks are grown and it has a prior.
+    grow_reach_m: Option<f64>,
 }
 
 /// [`Settings`] compiled for one class table: validated against it, and turned into one
@@ -138,6 +145,9 @@ impl Compiled {
                     gate_diameter_m,
                     gate_floor_out: settings.depth_gate == DepthGate::FloorOut
                         && gate_diameter_m.is_some(),
+                    grow_reach_m: prior
+                        .filter(|_| settings.grows_masks())
+                        .map(|p| p.largest_diagonal_m()),
                 }
             })
             .collect();
@@ -285,6 +295,7 @@ pub struct Perception {
     floor: FloorCache,
     /// A box's region when the floor is left out of it: box-local, non-zero = read.
     region: Vec<u8>,
+    growth: grow::Growth,
 }
 
 impl Perception {
@@ -348,9 +359,11 @@ impl Perception {
                 }
             }
             let mut decision = self.filter.run(depth, &roi, &plan.params);
+            let mut limits = None;
             if let Some(diameter) = plan.gate_diameter_m {
                 let plane = self.floor.plane(frame, &k, config);
-                if let Some(range) = gate::limits(depth, plane.as_ref(), &k, d.bbox, diameter) {
+                limits = gate::limits(depth, plane.as_ref(), &k, d.bbox, diameter);
+                if let Some(range) = limits {
                     decision = self.filter.limit(decision, range, &plan.params);
                 }
             }
@@ -372,8 +385,24 @@ impl Perception {
             } else {
                 AmodalContext::default()
             };
+            // A mask read (the detection's, not a box) grown along depth for the pose.
+            let read_mask = d.mask.is_some() && s.roi == settings::RoiMode::Mask;
+            let pose_range = match (kept, plan.grow_reach_m) {
+                (Some(r), Some(reach)) if read_mask => {
+                    // Within the depth gate's limits, when it is on: where the object can be.
+                    let g = self.growth.grow(depth, &roi, r, reach);
+                    Some(match limits {
+                        Some(l) => DepthRange {
+                            lo_m: g.lo_m.max(l.lo_m).min(r.lo_m),
+                            hi_m: g.hi_m.min(l.hi_m).max(r.hi_m),
+                        },
+                        None => g,
+                    })
+                }
+                _ => kept,
+            };
             let pose =
-                kept.and_then(|r| self.pose.estimate_with(depth, &roi, &r, &k, s.pose, &ctx));
+                pose_range.and_then(|r| self.pose.estimate_with(depth, &roi, &r, &k, s.pose, &ctx));
             let t2 = Instant::now();
             report.boxes += 1;
             report.box_pixels += d.bbox.area();

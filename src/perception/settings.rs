@@ -69,6 +69,16 @@ pub struct Settings {
     /// nor is paper mode (`pose = "paper"`: the paper's filter, whatever this says).
     #[serde(default = "default_depth_gate")]
     pub depth_gate: DepthGate,
+    /// What the amodal pose reads of a detection's mask along depth (ours): `region` (the
+    /// default; the filter's kept region, as in paper mode) or `grown`: the kept depth range
+    /// grown over the mask's own readings while they stay dense, up to the class's largest
+    /// size beyond it and within the depth gate's limits ([`super::grow`]), so that the whole
+    /// visible object makes the box, not its dominant depth slice. Better with an accurate
+    /// segmenter, not yet with the shipped model's coarse masks (README, "3D boxes"). Only with
+    /// `pose = "amodal"`, a mask read (`roi = "mask"` and a segmentation model) and a size
+    /// prior; the 2D kept mask stays the filter's.
+    #[serde(default)]
+    pub mask_depth: MaskDepth,
     /// The frame the daemon publishes this camera's detections in: `camera`, `base` or `map`
     /// ([`CoordinateFrame`]). Unset, the camera's `output_frame` in the config file; the daemon
     /// fills it in from there, so a remote change (`output_frame=base`) and `config get` see the
@@ -90,6 +100,17 @@ pub enum DepthGate {
     /// of a box read whole (a mask is read as it is: it leaves the floor out already and keeps
     /// an object's bottom boards).
     FloorOut,
+}
+
+/// What the amodal pose reads of a mask along depth, for [`Settings::mask_depth`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MaskDepth {
+    /// The filter's kept region (paper mode's).
+    #[default]
+    Region,
+    /// The kept range grown over the mask's dense readings.
+    Grown,
 }
 
 /// The daemon's depth gate: on, as it helps with boxes on both synthetic scene families and
@@ -251,6 +272,7 @@ impl Default for Settings {
             sizes: default_sizes(),
             roi: RoiMode::default(),
             depth_gate: default_depth_gate(),
+            mask_depth: MaskDepth::Region,
             output_frame: None,
         }
     }
@@ -294,6 +316,11 @@ impl Settings {
     /// decision are the paper's).
     pub fn gates(&self) -> bool {
         self.depth_gate != DepthGate::Off && self.pose != PoseMode::Paper
+    }
+
+    /// Whether the amodal pose reads masks grown along depth: asked for, in amodal mode.
+    pub fn grows_masks(&self) -> bool {
+        self.mask_depth == MaskDepth::Grown && self.pose == PoseMode::Amodal
     }
 
     /// The HDF parameters for `class`.

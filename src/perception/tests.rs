@@ -711,3 +711,102 @@ fn floor_out_leaves_the_floor_out_of_a_box_read_whole() {
     let read = run(&frame, &[masked], settings(DepthGate::FloorOut));
     assert_eq!(read[0].pose.points, off[0].pose.points);
 }
+
+/// A level camera's view (f = 20 px, 1 m above the floor) of a forklift's face at 3 m on
+/// columns 10..=19 and its side receding from 3.05 m to 3.5 m on columns 20..=29 (5 cm a
+/// column), rows 5..=21, in front of a wall at 8 m; its mask covers both.
+fn frame_with_receding_side() -> (CameraFrame, Detection2D) {
+    let k = level_camera();
+    let depth = DepthImage::metres_from_fn(40, 30, |u, v| {
+        if !(5..=21).contains(&v) {
+            8.0
+        } else if (10..20).contains(&u) {
+            3.0
+        } else if (20..30).contains(&u) {
+            3.0 + 0.05 * (u - 19) as f32
+        } else {
+            8.0
+        }
+    });
+    let frame = CameraFrame {
+        intrinsics: Some(k),
+        depth,
+        ..tiny_frame()
+    };
+    let b = PixelBox {
+        x1: 10,
+        y1: 5,
+        x2: 29,
+        y2: 21,
+    };
+    let d = Detection2D {
+        mask: Some(BoxMask {
+            data: vec![255; b.area()],
+        }),
+        ..det(0, b)
+    };
+    (frame, d)
+}
+
+#[test]
+fn a_grown_mask_gives_the_amodal_pose_the_whole_visible_object() {
+    let (frame, d) = frame_with_receding_side();
+    let settings = |mask_depth, pose| Settings {
+        mask_depth,
+        pose,
+        depth_gate: DepthGate::Off,
+        ..Settings::default()
+    };
+    assert_eq!(Settings::default().mask_depth, MaskDepth::Region);
+    let region = run(
+        &frame,
+        std::slice::from_ref(&d),
+        settings(MaskDepth::Region, PoseMode::Amodal),
+    );
+    let grown = run(
+        &frame,
+        std::slice::from_ref(&d),
+        settings(MaskDepth::Grown, PoseMode::Amodal),
+    );
+    // The filter keeps the face and the side's near part; grown, the pose reads all of the
+    // mask's 17 x 20 pixels.
+    assert!(region[0].pose.points < 17 * 20, "{:?}", region[0].pose);
+    assert_eq!(grown[0].pose.points, 17 * 20);
+    // Paper mode, and a box read without a mask, are as they were.
+    for pose in [PoseMode::Paper, PoseMode::Oriented] {
+        let a = run(
+            &frame,
+            std::slice::from_ref(&d),
+            settings(MaskDepth::Region, pose),
+        );
+        let b = run(
+            &frame,
+            std::slice::from_ref(&d),
+            settings(MaskDepth::Grown, pose),
+        );
+        assert_eq!(a[0].pose, b[0].pose, "{pose:?}");
+    }
+    let boxed = Detection2D {
+        mask: None,
+        ..d.clone()
+    };
+    let a = run(
+        &frame,
+        std::slice::from_ref(&boxed),
+        settings(MaskDepth::Region, PoseMode::Amodal),
+    );
+    let b = run(
+        &frame,
+        std::slice::from_ref(&boxed),
+        settings(MaskDepth::Grown, PoseMode::Amodal),
+    );
+    assert_eq!(a[0].pose, b[0].pose);
+    // Changeable remotely; a bad value is refused naming the field.
+    let change = change_from_pairs(&["mask_depth=grown"]).unwrap();
+    let s = Settings::default().apply_change(&change, None).unwrap();
+    assert_eq!(s.mask_depth, MaskDepth::Grown);
+    let e = s
+        .apply_change(&serde_json::json!({"mask_depth": "deep"}), None)
+        .unwrap_err();
+    assert!(e.to_string().contains("mask_depth"), "{e}");
+}

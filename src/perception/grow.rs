@@ -1,0 +1,170 @@
+//! A mask read along its whole depth (ours, `mask_depth = "grown"`): the filter's kept depth
+//! range grown, for the amodal pose, over the mask's own readings while they stay dense.
+//!
+//! The paper's filter keeps one dominant depth region of what it reads. Inside a box that drops
+//! the background, but inside a segmentation mask, which already leaves the background out, it
+//! mostly drops the object's own far parts: a forklift seen at an angle spans metres of depth
+//! and keeps its nearest metre. [`Growth::grow`] extends the kept range bin by bin
+//! ([`BIN_M`]) towards nearer and farther depths while every next bin holds at least
+//! [`MIN_SHARE`] of the mask's readings, and never past the class's largest size from the kept
+//! range: a sparse fringe (a stereo sensor's flying pixels at the mask's edges, a mask that
+//! leaks onto the wall behind across a gap) stops it. The perception core then keeps the grown
+//! range within the depth gate's limits when the gate is on. The 2D kept mask stays the
+//! filter's.
+//!
+//! Pure: no I/O; the histogram buffer is reused.
+
+use crate::image::{is_valid_depth, DepthImage, DepthRange, Roi};
+
+/// The growth's depth step, metres.
+pub const BIN_M: f64 = 0.05;
+
+/// A bin the range grows into holds at least this share of the mask's readings within reach.
+pub const MIN_SHARE: f64 = 0.001;
+
+/// Bins at most (a reach so large is not an object's size).
+const MAX_BINS: usize = 4096;
+
+/// Reusable state of [`Growth::grow`].
+#[derive(Debug, Default, Clone)]
+pub struct Growth {
+    hist: Vec<u32>,
+}
+
+impl Growth {
+    /// `kept` grown over the readings of `roi`'s mask in `depth`, at most `reach_m` nearer and
+    /// farther; `kept` itself when there is no mask, no finite range or reach, or nothing to
+    /// grow into. Never narrower than `kept`.
+    pub fn grow(
+        &mut self,
+        depth: &DepthImage,
+        roi: &Roi<'_>,
+        kept: DepthRange,
+        reach_m: f64,
+    ) -> DepthRange {
+        let Some(mask) = roi.mask else {
+            return kept;
+        };
+        let b = roi.bbox;
+        let bw = b.width();
+        let usable = kept.lo_m.is_finite()
+            && kept.hi_m.is_finite()
+            && kept.lo_m <= kept.hi_m
+            && kept.hi_m < 1e5
+            && reach_m.is_finite()
+            && reach_m > 0.0
+            && roi.check(depth.width, depth.height).is_ok()
+            && mask.len() >= bw * b.height();
+        if !usable {
+            return kept;
+        }
+        let base = kept.lo_m - reach_m;
+        let bins = ((kept.hi_m + reach_m - base) / BIN_M).ceil();
+        if !(1.0..=MAX_BINS as f64).contains(&bins) {
+            return kept;
+        }
+        let bins = bins as usize;
+        self.hist.clear();
+        self.hist.resize(bins, 0);
+        let mut n = 0u64;
+        for v in b.y1..=b.y2 {
+            let row = &mask[(v - b.y1) * bw..(v - b.y1 + 1) * bw];
+            for (i, &m) in row.iter().enumerate() {
+                if m == 0 {
+                    continue;
+                }
+                let Some(z) = depth.get(b.x1 + i, v) else {
+                    continue;
+                };
+                if !is_valid_depth(z) || z < base {
+                    continue;
+                }
+                if let Some(h) = self.hist.get_mut(((z - base) / BIN_M) as usize) {
+                    *h += 1;
+                    n += 1;
+                }
+            }
+        }
+        if n == 0 {
+            return kept;
+        }
+        let need = ((n as f64 * MIN_SHARE).ceil() as u32).max(1);
+        let bin_of = |z: f64| (((z - base) / BIN_M) as usize).min(bins - 1);
+        let (mut lo, mut hi) = (bin_of(kept.lo_m), bin_of(kept.hi_m));
+        while lo > 0 && self.hist[lo - 1] >= need {
+            lo -= 1;
+        }
+        while hi + 1 < bins && self.hist[hi + 1] >= need {
+            hi += 1;
+        }
+        DepthRange {
+            lo_m: (base + lo as f64 * BIN_M).clamp(base, kept.lo_m),
+            hi_m: (base + (hi + 1) as f64 * BIN_M).clamp(kept.hi_m, kept.hi_m + reach_m),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::image::PixelBox;
+
+    /// A 40 x 10 mask over a surface receding from 2 m to 2.78 m across its columns (2 cm a
+    /// column), with a stereo-like fringe: two pixels at 5.5 m and two at 1.0 m.
+    fn receding() -> (DepthImage, Vec<u8>, PixelBox) {
+        let depth = DepthImage::metres_from_fn(40, 10, |u, v| match (u, v) {
+            (0, 0) | (1, 0) => 5.5,
+            (2, 0) | (3, 0) => 1.0,
+            _ => 2.0 + 0.02 * u as f32,
+        });
+        let bbox = PixelBox {
+            x1: 0,
+            y1: 0,
+            x2: 39,
+            y2: 9,
+        };
+        (depth, vec![1u8; 400], bbox)
+    }
+
+    #[test]
+    fn the_kept_range_grows_over_the_dense_readings_and_stops_at_a_sparse_fringe() {
+        let (depth, mask, bbox) = receding();
+        let roi = Roi::masked(bbox, &mask);
+        let kept = DepthRange {
+            lo_m: 2.0,
+            hi_m: 2.5,
+        };
+        let g = Growth::default().grow(&depth, &roi, kept, 5.0);
+        // The surface: 2.0 .. 2.78 m, to the bin edges around it.
+        assert!((1.95 - 1e-9..=2.0).contains(&g.lo_m), "{g:?}");
+        assert!((2.78..=2.85 + 1e-9).contains(&g.hi_m), "{g:?}");
+        // The fringe pixels lie past empty bins: not reached.
+        assert!(g.hi_m < 5.0 && g.lo_m > 1.5, "{g:?}");
+        // The reach bounds it: 0.1 m beyond the kept range at most.
+        let g = Growth::default().grow(&depth, &roi, kept, 0.1);
+        assert!(g.hi_m <= 2.6 + 1e-9 && g.hi_m > 2.55, "{g:?}");
+    }
+
+    #[test]
+    fn without_a_mask_or_a_finite_range_nothing_grows() {
+        let (depth, mask, bbox) = receding();
+        let kept = DepthRange {
+            lo_m: 2.0,
+            hi_m: 2.5,
+        };
+        let mut g = Growth::default();
+        assert_eq!(g.grow(&depth, &Roi::boxed(bbox), kept, 5.0), kept);
+        let roi = Roi::masked(bbox, &mask);
+        assert_eq!(g.grow(&depth, &roi, DepthRange::ALL, 5.0), DepthRange::ALL);
+        assert_eq!(g.grow(&depth, &roi, kept, f64::NAN), kept);
+        assert_eq!(g.grow(&depth, &roi, kept, 1e9), kept);
+        // A mask shorter than its box is not read.
+        assert_eq!(
+            g.grow(&depth, &Roi::masked(bbox, &mask[..10]), kept, 5.0),
+            kept
+        );
+        // An empty mask: nothing to grow into.
+        let none = vec![0u8; 400];
+        assert_eq!(g.grow(&depth, &Roi::masked(bbox, &none), kept, 5.0), kept);
+    }
+}

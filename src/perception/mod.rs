@@ -342,9 +342,11 @@ impl Perception {
                 continue;
             };
             let t0 = Instant::now();
-            let mut roi = match (&d.mask, s.roi) {
-                (Some(m), settings::RoiMode::Mask) => Roi::masked(d.bbox, &m.data),
-                _ => Roi::boxed(d.bbox),
+            // The detection's own mask, when it is read.
+            let own_mask = d.mask.as_ref().filter(|_| s.roi == settings::RoiMode::Mask);
+            let mut roi = match own_mask {
+                Some(m) => Roi::masked(d.bbox, &m.data),
+                None => Roi::boxed(d.bbox),
             };
             // `floor_out` also leaves the floor out of a box read whole (a mask already leaves
             // it out, and keeps an object's bottom boards, which the floor margin would take).
@@ -386,9 +388,8 @@ impl Perception {
                 AmodalContext::default()
             };
             // A mask read (the detection's, not a box) grown along depth for the pose.
-            let read_mask = d.mask.is_some() && s.roi == settings::RoiMode::Mask;
             let pose_range = match (kept, plan.grow_reach_m) {
-                (Some(r), Some(reach)) if read_mask => {
+                (Some(r), Some(reach)) if own_mask.is_some() => {
                     // Within the depth gate's limits, when it is on: where the object can be.
                     let g = self.growth.grow(depth, &roi, r, reach);
                     Some(match limits {

@@ -14,7 +14,7 @@
 //!
 //! Pure: no I/O; the histogram buffer is reused.
 
-use crate::image::{is_valid_depth, DepthImage, DepthRange, Roi};
+use crate::image::{with_depth_view, DepthImage, DepthRange, Roi};
 
 /// The growth's depth step, metres.
 pub const BIN_M: f64 = 0.05;
@@ -42,19 +42,13 @@ impl Growth {
         kept: DepthRange,
         reach_m: f64,
     ) -> DepthRange {
-        let Some(mask) = roi.mask else {
-            return kept;
-        };
-        let b = roi.bbox;
-        let bw = b.width();
-        let usable = kept.lo_m.is_finite()
+        let usable = roi.mask.is_some()
+            && kept.lo_m.is_finite()
             && kept.hi_m.is_finite()
             && kept.lo_m <= kept.hi_m
             && kept.hi_m < 1e5
             && reach_m.is_finite()
-            && reach_m > 0.0
-            && roi.check(depth.width, depth.height).is_ok()
-            && mask.len() >= bw * b.height();
+            && reach_m > 0.0;
         if !usable {
             return kept;
         }
@@ -66,25 +60,24 @@ impl Growth {
         let bins = bins as usize;
         self.hist.clear();
         self.hist.resize(bins, 0);
+        // The mask's readings within reach, read as the filter reads them (a region that does
+        // not fit the image is read as nothing).
+        let band = DepthRange {
+            lo_m: base,
+            hi_m: base + bins as f64 * BIN_M,
+        };
+        let hist = &mut self.hist;
         let mut n = 0u64;
-        for v in b.y1..=b.y2 {
-            let row = &mask[(v - b.y1) * bw..(v - b.y1 + 1) * bw];
-            for (i, &m) in row.iter().enumerate() {
-                if m == 0 {
-                    continue;
-                }
-                let Some(z) = depth.get(b.x1 + i, v) else {
-                    continue;
-                };
-                if !is_valid_depth(z) || z < base {
-                    continue;
-                }
-                if let Some(h) = self.hist.get_mut(((z - base) / BIN_M) as usize) {
-                    *h += 1;
-                    n += 1;
-                }
+        with_depth_view!(depth, |view| {
+            if let Some(keys) = view.key_range(&band) {
+                roi.for_each_kept(&view, &keys, |_, _, key| {
+                    if let Some(h) = hist.get_mut(((view.metres(key) - base) / BIN_M) as usize) {
+                        *h += 1;
+                        n += 1;
+                    }
+                });
             }
-        }
+        });
         if n == 0 {
             return kept;
         }

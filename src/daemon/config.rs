@@ -339,9 +339,14 @@ pub struct TrackingConfig {
     /// Detections in a row that confirm a track, 1..=100. Default 3.
     #[serde(default = "default_confirm")]
     pub confirm_hits: u32,
-    /// A track unseen this long is removed, seconds, in (0, 3600]. Default 1.
+    /// A track unseen this long is removed, seconds, in (0, 3600]. Default 3.
     #[serde(default = "default_max_lost")]
     pub max_lost_s: f64,
+    /// Weigh a standing model of each object against its moving one (the published velocity
+    /// is near zero while the object stands). False: one constant-velocity filter. Default
+    /// true.
+    #[serde(default = "default_true")]
+    pub standing_model: bool,
 }
 
 impl Default for TrackingConfig {
@@ -351,6 +356,7 @@ impl Default for TrackingConfig {
             gate_m: default_gate(),
             confirm_hits: default_confirm(),
             max_lost_s: default_max_lost(),
+            standing_model: true,
         }
     }
 }
@@ -362,6 +368,7 @@ impl TrackingConfig {
             gate_m: self.gate_m,
             confirm_hits: self.confirm_hits,
             max_lost_s: self.max_lost_s,
+            standing_model: self.standing_model,
             ..Default::default()
         })
     }
@@ -403,7 +410,7 @@ fn default_confirm() -> u32 {
 }
 
 fn default_max_lost() -> f64 {
-    1.0
+    3.0
 }
 
 /// A detector input size: `640` (square) or `[width, height]`.

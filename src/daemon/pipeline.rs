@@ -300,6 +300,7 @@ impl FrameProcessor {
                 from_camera: tracking_from_camera,
                 in_map,
                 source: 0,
+                intrinsics: frame.intrinsics,
             };
             t.track(frame.capture_time_ns, tf, &mut self.out);
         }

@@ -409,6 +409,7 @@ impl TrackEval {
             from_camera,
             in_map,
             source: 0,
+            intrinsics: Some(gf.intrinsics),
         };
         self.tracker.track_detections(time_ns, &frame, detections);
         self.gts.clear();

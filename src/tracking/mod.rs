@@ -31,8 +31,12 @@
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
 
 use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
-use crate::geometry::Rigid;
+use crate::geometry::{Intrinsics, Rigid};
 use crate::image::xyxy_iou;
+use motion::Kinematics;
+pub use motion::MotionConfig;
+
+mod motion;
 use pathfinding::matrix::Matrix;
 
 /// A track's state.
@@ -80,6 +84,28 @@ pub struct TrackerConfig {
     /// A new track's speed prior, m/s (standard deviation per axis about standing still): most
     /// things in a warehouse stand, and a few frames of a new track say little about its speed.
     pub initial_speed_sigma_mps: f64,
+    /// A standing model beside the moving one ([`MotionConfig::standing_model`]).
+    pub standing_model: bool,
+    /// How often an object starts or stops, per second ([`MotionConfig::switch_rate_hz`]).
+    pub switch_rate_hz: f64,
+    /// How fast a standing object's position may wander, m/s.
+    pub standing_drift_mps: f64,
+    /// A new track's probability of moving.
+    pub initial_moving_prob: f64,
+}
+
+impl TrackerConfig {
+    /// The motion filter's share of the parameters.
+    pub fn motion(&self) -> MotionConfig {
+        MotionConfig {
+            accel_noise: self.accel_noise,
+            initial_speed_sigma_mps: self.initial_speed_sigma_mps,
+            standing_model: self.standing_model,
+            switch_rate_hz: self.switch_rate_hz,
+            standing_drift_mps: self.standing_drift_mps,
+            initial_moving_prob: self.initial_moving_prob,
+        }
+    }
 }
 
 impl Default for TrackerConfig {
@@ -87,7 +113,7 @@ impl Default for TrackerConfig {
         Self {
             gate_m: 1.5,
             confirm_hits: 3,
-            max_lost_s: 1.0,
+            max_lost_s: 3.0,
             accel_noise: 0.3,
             meas_noise_base_m: 0.15,
             meas_noise_per_m: 0.05,
@@ -96,6 +122,10 @@ impl Default for TrackerConfig {
             huber_k: 3.5,
             reject_k: 4.3,
             initial_speed_sigma_mps: 0.5,
+            standing_model: true,
+            switch_rate_hz: 0.1,
+            standing_drift_mps: 0.05,
+            initial_moving_prob: 0.5,
         }
     }
 }
@@ -116,6 +146,46 @@ pub struct Measurement {
     pub box_px: Option<[f64; 4]>,
 }
 
+/// The camera a frame was taken with, in the tracking frame: with it, the 2D-box cue compares
+/// a detection's box with the track's box of the frame before moved to where the track's
+/// predicted centre now projects (and scaled by its change of depth), not with that box where
+/// it was: a robot driving past objects moves their boxes across the image, and a box left in
+/// place would overlap the neighbour that moved in rather than the object itself.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct View {
+    pub camera_from_tracking: Rigid,
+    pub intrinsics: Intrinsics,
+}
+
+/// Nearer than this a centre does not move a box (it is at or behind the camera), metres.
+const MIN_BOX_DEPTH_M: f64 = 0.05;
+
+impl View {
+    /// `(u, v, depth)` of a tracking-frame point in this view; `None` behind the camera.
+    fn anchor(&self, p: [f64; 3]) -> Option<[f64; 3]> {
+        let c = self.camera_from_tracking.apply(p);
+        if c[2].is_nan() || c[2] < MIN_BOX_DEPTH_M {
+            return None;
+        }
+        let (u, v) = self.intrinsics.project(c)?;
+        Some([u, v, c[2]])
+    }
+
+    /// `b`, whose track's centre was at `from` (`(u, v, depth)` in its frame), moved to where
+    /// the track's centre `now` projects in this view; `None` when it no longer projects.
+    fn moved_box(&self, b: &[f64; 4], from: [f64; 3], now: [f64; 3]) -> Option<[f64; 4]> {
+        let to = self.anchor(now)?;
+        let s = from[2] / to[2];
+        let moved = [
+            to[0] + s * (b[0] - from[0]),
+            to[1] + s * (b[1] - from[1]),
+            to[0] + s * (b[2] - from[0]),
+            to[1] + s * (b[3] - from[1]),
+        ];
+        moved.iter().all(|v| v.is_finite()).then_some(moved)
+    }
+}
+
 /// What the tracker says about one detection.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct TrackInfo {
@@ -133,60 +203,12 @@ pub struct TrackInfo {
     pub size_m: [f64; 3],
 }
 
-/// One axis of a constant-velocity Kalman filter: position and velocity with their covariance.
-#[derive(Debug, Clone, Copy, PartialEq)]
-struct Axis {
-    p: f64,
-    v: f64,
-    /// Covariance `[[pp, pv], [pv, vv]]`.
-    pp: f64,
-    pv: f64,
-    vv: f64,
-}
-
-impl Axis {
-    /// A new track's axis at `p`, standing still give or take `speed_sigma` m/s.
-    fn new(p: f64, var_p: f64, speed_sigma: f64) -> Self {
-        Self {
-            p,
-            v: 0.0,
-            pp: var_p,
-            pv: 0.0,
-            vv: speed_sigma * speed_sigma,
-        }
-    }
-
-    /// Predicts `dt` seconds ahead with white-acceleration noise `q` (m^2/s^3 spectral density).
-    fn predict(&mut self, dt: f64, q: f64) {
-        self.p += self.v * dt;
-        let (pp, pv, vv) = (self.pp, self.pv, self.vv);
-        self.pp = pp + 2.0 * dt * pv + dt * dt * vv + q * dt.powi(3) / 3.0;
-        self.pv = pv + dt * vv + q * dt * dt / 2.0;
-        self.vv = vv + q * dt;
-    }
-
-    fn update(&mut self, z: f64, r: f64) {
-        let s = self.pp + r;
-        if !(s.is_finite() && s > 0.0) {
-            return;
-        }
-        let (kp, kv) = (self.pp / s, self.pv / s);
-        let y = z - self.p;
-        self.p += kp * y;
-        self.v += kv * y;
-        let (pp, pv, vv) = (self.pp, self.pv, self.vv);
-        self.pp = (1.0 - kp) * pp;
-        self.pv = (1.0 - kp) * pv;
-        self.vv = vv - kv * pv;
-    }
-}
-
 #[derive(Debug, Clone)]
 struct Track {
     id: u32,
     class_id: u32,
     state: TrackState,
-    axes: [Axis; 3],
+    motion: Kinematics,
     /// `(cos 2yaw, sin 2yaw)`, smoothed: yaw modulo 180 degrees.
     yaw2: [f64; 2],
     size_m: [f64; 3],
@@ -199,6 +221,9 @@ struct Track {
     box_px: Option<[f64; 4]>,
     box_source: u8,
     box_update: u64,
+    /// Where the track's centre was in that frame's image: `(u, v, depth)`, when the frame
+    /// came with its [`View`].
+    box_anchor: Option<[f64; 3]>,
     /// The cameras whose latest frame matched it, and those that ever did (bit per source).
     seen_now: u64,
     seen_ever: u64,
@@ -206,14 +231,14 @@ struct Track {
 
 impl Track {
     fn center(&self) -> [f64; 3] {
-        [self.axes[0].p, self.axes[1].p, self.axes[2].p]
+        self.motion.center()
     }
 
     fn info(&self) -> TrackInfo {
         TrackInfo {
             id: self.id,
             confirmed: self.state == TrackState::Confirmed,
-            velocity_mps: [self.axes[0].v, self.axes[1].v, self.axes[2].v],
+            velocity_mps: self.motion.velocity(),
             age_frames: self.age_frames,
             center_m: self.center(),
             yaw_rad: 0.5 * self.yaw2[1].atan2(self.yaw2[0]),
@@ -306,7 +331,7 @@ impl Tracker {
         out: &mut Vec<TrackInfo>,
         events: &mut Vec<TrackEvent>,
     ) {
-        self.update_from(0, time_ns, detections, out, events);
+        self.update_from(0, time_ns, None, detections, out, events);
     }
 
     /// [`Tracker::update`] with a frame of camera `source` (taken modulo [`MAX_SOURCES`]) of
@@ -317,6 +342,7 @@ impl Tracker {
         &mut self,
         source: u8,
         time_ns: u64,
+        view: Option<&View>,
         detections: &[Measurement],
         out: &mut Vec<TrackInfo>,
         events: &mut Vec<TrackEvent>,
@@ -341,13 +367,11 @@ impl Tracker {
             self.last_time_ns = time_ns;
         }
         self.last_time_ns = self.last_time_ns.max(time_ns);
-        let q = c.accel_noise * c.accel_noise;
+        let mc = c.motion();
         for t in &mut self.tracks {
             let dt = time_ns.saturating_sub(t.last_ns) as f64 * 1e-9;
             if dt > 0.0 {
-                for a in &mut t.axes {
-                    a.predict(dt, q);
-                }
+                t.motion.predict(dt, &mc);
                 t.last_ns = time_ns;
             }
         }
@@ -377,9 +401,12 @@ impl Tracker {
                 let pred = t.center();
                 // The image-overlap cue: only against the box of this camera's frame just
                 // before.
-                let last_box = t
-                    .box_px
-                    .filter(|_| t.box_source == source && t.box_update + 1 == update);
+                let last_box = t.box_px.filter(|_| t.box_source == source).and_then(|b| {
+                    match (view, t.box_anchor) {
+                        (Some(v), Some(a)) => v.moved_box(&b, a, pred),
+                        _ => (t.box_update + 1 == update).then_some(b),
+                    }
+                });
                 for &dj in &self.cols {
                     let d = dist(pred, detections[dj].center_m);
                     let iou = match (&last_box, &detections[dj].box_px) {
@@ -417,6 +444,7 @@ impl Tracker {
         }
         // Updates, then births.
         for (j, det) in detections.iter().enumerate() {
+            let z = det.center_m;
             let range = dist(det.center_m, det.camera_m);
             let sigma = c.meas_noise_base_m
                 + c.meas_noise_per_m * if range.is_finite() { range } else { 0.0 };
@@ -426,13 +454,7 @@ impl Tracker {
                 Some(ti) => {
                     let t = &mut self.tracks[ti];
                     // The innovation's Mahalanobis distance (3 axes).
-                    let rho: f64 = t
-                        .axes
-                        .iter()
-                        .zip(det.center_m)
-                        .map(|(a, z)| (z - a.p).powi(2) / (a.pp + r))
-                        .sum::<f64>()
-                        .sqrt();
+                    let rho = t.motion.mahalanobis(&z, r);
                     let r_eff = if rho.is_finite() && rho > c.huber_k {
                         r * rho / c.huber_k
                     } else {
@@ -440,14 +462,13 @@ impl Tracker {
                     };
                     // A NaN distance (never from finite input) updates like a small one.
                     if rho.is_nan() || rho <= c.reject_k {
-                        for (a, z) in t.axes.iter_mut().zip(det.center_m) {
-                            a.update(z, r_eff);
-                        }
+                        t.motion.update(&z, r_eff);
                     }
                     if det.box_px.is_some() {
                         t.box_px = det.box_px;
                         t.box_source = source;
                         t.box_update = update;
+                        t.box_anchor = None;
                     }
                     t.seen_now |= bit;
                     t.seen_ever |= bit;
@@ -485,9 +506,7 @@ impl Tracker {
                         } else {
                             TrackState::Tentative
                         },
-                        axes: det
-                            .center_m
-                            .map(|p| Axis::new(p, r, c.initial_speed_sigma_mps)),
+                        motion: Kinematics::new(z, r, &mc),
                         yaw2: [c2, s2],
                         size_m: det.size_m,
                         hits: 1,
@@ -497,6 +516,7 @@ impl Tracker {
                         box_px: det.box_px,
                         box_source: source,
                         box_update: update,
+                        box_anchor: None,
                         seen_now: bit,
                         seen_ever: bit,
                     });
@@ -504,7 +524,11 @@ impl Tracker {
                     self.tracks.len() - 1
                 }
             };
-            out[j] = self.tracks[ti].info();
+            let t = &mut self.tracks[ti];
+            if let (Some(v), true) = (view, t.box_px.is_some() && t.box_update == update) {
+                t.box_anchor = v.anchor(t.center());
+            }
+            out[j] = t.info();
         }
         // Tracks without a detection: lost (no camera sees them now), or removed.
         for (t, &m) in self.tracks.iter_mut().zip(&self.matched) {
@@ -550,6 +574,9 @@ pub struct TrackingFrame {
     pub from_camera: Rigid,
     pub in_map: bool,
     pub source: u8,
+    /// The camera's intrinsics, for the 2D-box cue's [`View`] (without them the cue compares
+    /// boxes where they were).
+    pub intrinsics: Option<Intrinsics>,
 }
 
 /// A camera's tracker fed by its processed frames: detections (in the camera frame) become
@@ -615,9 +642,17 @@ impl FrameTracker {
                 box_px: Some(d.bbox.edges()),
             });
         }
+        let view = frame
+            .intrinsics
+            .filter(Intrinsics::is_valid)
+            .map(|intrinsics| View {
+                camera_from_tracking: t.inverse(),
+                intrinsics,
+            });
         self.tracker.update_from(
             frame.source,
             time_ns,
+            view.as_ref(),
             &self.measurements,
             &mut self.infos,
             &mut self.events,

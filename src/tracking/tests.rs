@@ -111,7 +111,10 @@ fn crossing_objects_keep_their_ids_and_classes_never_mix() {
 
 #[test]
 fn a_lost_track_is_removed_after_max_lost_and_ids_are_never_reused() {
-    let mut t = Tracker::new(TrackerConfig::default());
+    let mut t = Tracker::new(TrackerConfig {
+        max_lost_s: 1.0,
+        ..Default::default()
+    });
     let (mut out, mut ev) = (Vec::new(), Vec::new());
     for k in 0..5u64 {
         t.update(k * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
@@ -235,6 +238,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
             from_camera: map_from_camera,
             in_map: true,
             source: 0,
+            intrinsics: None,
         };
         in_map.track(k * DT_NS, &map, &mut f);
         v_map = f.detections[0].track.unwrap().velocity_mps;
@@ -244,6 +248,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
             from_camera: base_from_camera,
             in_map: false,
             source: 0,
+            intrinsics: None,
         };
         in_base.track(k * DT_NS, &base, &mut f);
         v_base = f.detections[0].track.unwrap().velocity_mps;
@@ -257,6 +262,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
         from_camera: base_from_camera,
         in_map: false,
         source: 0,
+        intrinsics: None,
     };
     in_map.track(20 * DT_NS, &base, &mut f);
     assert_eq!(f.detections[0].track.unwrap().id, 2);
@@ -366,7 +372,7 @@ fn two_cameras_seeing_one_object_give_it_one_track_that_is_never_lost() {
         let source = (k % 2) as u8;
         // The two cameras' calibrations disagree by 10 cm.
         let c = [3.0 + 0.1 * f64::from(source), 0.5, 0.0];
-        t.update_from(source, k * HALF_NS, &[det(1, c)], &mut out, &mut ev);
+        t.update_from(source, k * HALF_NS, None, &[det(1, c)], &mut out, &mut ev);
         assert_eq!(out[0].id, 1, "frame {k}");
         assert_eq!(out[0].confirmed, k >= 2, "frame {k}");
         assert!(ev.is_empty(), "frame {k}: {ev:?}");
@@ -376,6 +382,7 @@ fn two_cameras_seeing_one_object_give_it_one_track_that_is_never_lost() {
     t.update_from(
         1,
         40 * HALF_NS,
+        None,
         &[det(2, [0.0, 4.0, 0.0])],
         &mut out,
         &mut ev,
@@ -385,13 +392,16 @@ fn two_cameras_seeing_one_object_give_it_one_track_that_is_never_lost() {
 
 #[test]
 fn a_track_only_one_camera_sees_is_not_lost_in_the_other_cameras_frames() {
-    let config = TrackerConfig::default();
+    let config = TrackerConfig {
+        max_lost_s: 1.0,
+        ..Default::default()
+    };
     let mut t = Tracker::new(config);
     let (mut out, mut ev) = (Vec::new(), Vec::new());
     let (a, b) = ([3.0, 0.5, 0.0], [-2.0, 0.0, 0.0]);
     for k in 0..20u64 {
         let (source, c, want) = if k % 2 == 0 { (0, a, 1) } else { (1, b, 2) };
-        t.update_from(source, k * HALF_NS, &[det(1, c)], &mut out, &mut ev);
+        t.update_from(source, k * HALF_NS, None, &[det(1, c)], &mut out, &mut ev);
         assert_eq!(out[0].id, want, "frame {k}");
         assert!(ev.is_empty(), "frame {k}: {ev:?}");
         if k >= 4 {
@@ -399,7 +409,7 @@ fn a_track_only_one_camera_sees_is_not_lost_in_the_other_cameras_frames() {
         }
     }
     // Camera 0 stops seeing its object: lost in camera 0's next frame, not in camera 1's.
-    t.update_from(0, 20 * HALF_NS, &[], &mut out, &mut ev);
+    t.update_from(0, 20 * HALF_NS, None, &[], &mut out, &mut ev);
     assert_eq!(
         ev,
         vec![TrackEvent {
@@ -414,7 +424,7 @@ fn a_track_only_one_camera_sees_is_not_lost_in_the_other_cameras_frames() {
     for k in 21..60u64 {
         let source = (k % 2) as u8;
         let dets = if source == 1 { vec![det(1, b)] } else { vec![] };
-        t.update_from(source, k * HALF_NS, &dets, &mut out, &mut ev);
+        t.update_from(source, k * HALF_NS, None, &dets, &mut out, &mut ev);
         if source == 1 {
             assert_eq!(out[0].id, 2);
             assert!(out[0].confirmed);
@@ -447,7 +457,7 @@ fn an_object_handed_over_between_cameras_keeps_its_id_and_its_velocity() {
             _ => k >= 20,
         };
         let dets = if sees { vec![det(1, c)] } else { vec![] };
-        t.update_from(source, time, &dets, &mut out, &mut ev);
+        t.update_from(source, time, None, &dets, &mut out, &mut ev);
         assert!(ev.is_empty(), "frame {k}: {ev:?}");
         if sees {
             assert_eq!(out[0].id, 1, "frame {k}");
@@ -465,6 +475,7 @@ fn the_2d_box_cue_compares_boxes_of_one_camera_only() {
         t.update_from(
             0,
             k * DT_NS,
+            None,
             &[boxed([3.0, 0.5, 0.0], b)],
             &mut out,
             &mut ev,
@@ -474,6 +485,7 @@ fn the_2d_box_cue_compares_boxes_of_one_camera_only() {
     t.update_from(
         1,
         10 * DT_NS,
+        None,
         &[boxed([6.0, 3.5, 0.0], b)],
         &mut out,
         &mut ev,
@@ -483,9 +495,99 @@ fn the_2d_box_cue_compares_boxes_of_one_camera_only() {
     t.update_from(
         0,
         11 * DT_NS,
+        None,
         &[boxed([6.0, 0.5, 0.0], b)],
         &mut out,
         &mut ev,
     );
     assert_eq!(out[0].id, 1);
+}
+
+/// A camera driving sideways past a standing object (0.4 m wide, 3 m ahead) at 0.3 m a frame:
+/// its box moves 50 px a frame, more than the 67-px box overlaps itself. In frame 6 the 3D
+/// estimate jumps 2.5 m deep (the depth filter took the wall behind): only the box can keep
+/// the track, and only when it is moved to where the track now projects.
+fn driving_past(view: bool) -> Vec<u32> {
+    let k = Intrinsics {
+        fx: 500.0,
+        fy: 500.0,
+        cx: 320.0,
+        cy: 240.0,
+    };
+    let object = [1.0, 0.0, 3.0];
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    let mut ids = Vec::new();
+    for f in 0..10u64 {
+        let cam_x = 0.3 * f as f64;
+        let camera_from_tracking = Rigid {
+            t_m: [-cam_x, 0.0, 0.0],
+            ..Rigid::IDENTITY
+        };
+        let c = camera_from_tracking.apply(object);
+        let (u, v) = k.project(c).unwrap();
+        let half = 0.5 * 0.4 * k.fx / c[2];
+        let mut m = det(1, object);
+        m.camera_m = [cam_x, 0.0, 0.0];
+        m.box_px = Some([u - half, v - half, u + half, v + half]);
+        if f == 6 {
+            m.center_m[2] += 2.5;
+        }
+        let v = View {
+            camera_from_tracking,
+            intrinsics: k,
+        };
+        t.update_from(0, f * DT_NS, view.then_some(&v), &[m], &mut out, &mut ev);
+        ids.push(out[0].id);
+    }
+    ids
+}
+
+#[test]
+fn a_box_moved_with_the_camera_keeps_a_track_whose_3d_estimate_jumped() {
+    assert_eq!(driving_past(true), vec![1; 10]);
+    // Without the view the boxes of consecutive frames overlap by IoU 0.15, below the cue's
+    // 0.3: the jump starts a new track.
+    let without = driving_past(false);
+    assert_eq!(without[..6], [1; 6]);
+    assert_ne!(without[6], 1, "{without:?}");
+}
+
+#[test]
+fn a_moved_box_follows_the_projection_and_scales_with_depth() {
+    let k = Intrinsics {
+        fx: 500.0,
+        fy: 500.0,
+        cx: 320.0,
+        cy: 240.0,
+    };
+    // The camera 1 m nearer: a box about a centre at 4 m grows by 4/3 about where it projects.
+    let v = View {
+        camera_from_tracking: Rigid {
+            t_m: [0.0, 0.0, -1.0],
+            ..Rigid::IDENTITY
+        },
+        intrinsics: k,
+    };
+    let from = [370.0, 240.0, 4.0];
+    let b = v
+        .moved_box(&[350.0, 220.0, 390.0, 260.0], from, [0.4, 0.0, 4.0])
+        .unwrap();
+    // The centre (0.4, 0, 4) is now 3 m ahead: u = 320 + 500 * 0.4 / 3.
+    let u = 320.0 + 500.0 * 0.4 / 3.0;
+    let s = 4.0 / 3.0;
+    let want = [
+        u - 20.0 * s,
+        240.0 - 20.0 * s,
+        u + 20.0 * s,
+        240.0 + 20.0 * s,
+    ];
+    for (a, w) in b.iter().zip(want) {
+        assert!((a - w).abs() < 1e-9, "{b:?} vs {want:?}");
+    }
+    // Behind the camera: no box.
+    assert_eq!(
+        v.moved_box(&[0.0, 0.0, 1.0, 1.0], from, [0.0, 0.0, 0.5]),
+        None
+    );
 }

@@ -503,17 +503,20 @@ fn the_2d_box_cue_compares_boxes_of_one_camera_only() {
     assert_eq!(out[0].id, 1);
 }
 
+/// A 640 x 480 camera with a 500-pixel focal length.
+const VGA: Intrinsics = Intrinsics {
+    fx: 500.0,
+    fy: 500.0,
+    cx: 320.0,
+    cy: 240.0,
+};
+
 /// A camera driving sideways past a standing object (0.4 m wide, 3 m ahead) at 0.3 m a frame:
 /// its box moves 50 px a frame, more than the 67-px box overlaps itself. In frame 6 the 3D
 /// estimate jumps 2.5 m deep (the depth filter took the wall behind): only the box can keep
 /// the track, and only when it is moved to where the track now projects.
 fn driving_past(view: bool) -> Vec<u32> {
-    let k = Intrinsics {
-        fx: 500.0,
-        fy: 500.0,
-        cx: 320.0,
-        cy: 240.0,
-    };
+    let k = VGA;
     let object = [1.0, 0.0, 3.0];
     let mut t = Tracker::new(TrackerConfig::default());
     let (mut out, mut ev) = (Vec::new(), Vec::new());
@@ -555,12 +558,7 @@ fn a_box_moved_with_the_camera_keeps_a_track_whose_3d_estimate_jumped() {
 
 #[test]
 fn a_moved_box_follows_the_projection_and_scales_with_depth() {
-    let k = Intrinsics {
-        fx: 500.0,
-        fy: 500.0,
-        cx: 320.0,
-        cy: 240.0,
-    };
+    let k = VGA;
     // The camera 1 m nearer: a box about a centre at 4 m grows by 4/3 about where it projects.
     let v = View {
         camera_from_tracking: Rigid {

@@ -1,12 +1,14 @@
 //! Multi-object tracking of 3D detections: stable ids, states and velocities.
 //!
-//! One [`Tracker`] per camera (or per robot, fed by its cameras in one frame). Each track is a
-//! constant-velocity Kalman filter on the box centre (one exact 2-state filter per axis: the
-//! noises are isotropic, so the axes decouple), its yaw smoothed modulo 180 degrees (a box's
-//! length axis has no front) and its size smoothed. Detections are associated per class by 3D
-//! distance from each track's predicted centre, gated, and by the overlap of their 2D box with
-//! the track's box of the frame before ([`TrackerConfig::iou_gate`]: a 3D estimate that jumped
-//! keeps its track), with an optimal assignment (Kuhn-Munkres, `pathfinding`). The update is
+//! One [`Tracker`] per camera (or per robot, fed by its cameras in one frame). Each track's
+//! centre is a standing and a moving Kalman model weighed against each other (`motion`: an
+//! interacting multiple model, [`TrackerConfig::standing_model`]), its yaw smoothed modulo 180
+//! degrees (a box's length axis has no front) and its size smoothed. Detections are associated
+//! per class by 3D distance from each track's predicted centre, gated, and by the overlap of
+//! their 2D box with the track's last box moved to where its predicted centre now projects
+//! ([`View`]; without one, the box of the frame before) ([`TrackerConfig::iou_gate`]: a 3D
+//! estimate that jumped keeps its track), with an optimal assignment (Kuhn-Munkres,
+//! `pathfinding`). The update is
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
 //! track little or not at all. Tracks are [`TrackState::Tentative`] until seen
 //! [`TrackerConfig::confirm_hits`] times, then [`TrackState::Confirmed`], [`TrackState::Lost`]
@@ -34,10 +36,10 @@ use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
 use crate::geometry::{Intrinsics, Rigid};
 use crate::image::xyxy_iou;
 use motion::Kinematics;
-pub use motion::MotionConfig;
+use pathfinding::matrix::Matrix;
 
 mod motion;
-use pathfinding::matrix::Matrix;
+pub use motion::MotionConfig;
 
 /// A track's state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
@@ -399,8 +401,8 @@ impl Tracker {
             for &ti in &self.rows {
                 let t = &self.tracks[ti];
                 let pred = t.center();
-                // The image-overlap cue: only against the box of this camera's frame just
-                // before.
+                // The image-overlap cue: against the track's last box from this camera, moved
+                // with the view; without a view, only the box of this camera's frame just before.
                 let last_box = t.box_px.filter(|_| t.box_source == source).and_then(|b| {
                     match (view, t.box_anchor) {
                         (Some(v), Some(a)) => v.moved_box(&b, a, pred),

@@ -266,8 +266,8 @@ mod tests {
     }
 
     /// Centres of an object at `speed` m/s along x, 10 Hz for `n` frames, each off by a
-    /// deterministic +-`jitter` m (alternating, and a slow wobble): mean speed
-    /// of the track over its last 2 s and its final probability of moving.
+    /// deterministic +-`jitter` m (alternating, and a slow wobble): the track's mean speed and
+    /// mean velocity error over its last 2 s, and its final probability of moving.
     fn run(c: &MotionConfig, speed: f64, jitter: f64, n: u32) -> (f64, f64, f64) {
         let dt = 0.1;
         let r = 0.25f64.powi(2);

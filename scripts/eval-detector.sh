@@ -6,6 +6,8 @@
 #
 #   scripts/eval-detector.sh [MODEL.onnx]      # default models/hdf3d-yolo11n-seg.onnx
 #
+# HDF3D_BIN=path/to/hdf3d uses a binary already built instead of a release build.
+#
 # Writes .cache/eval-detector/{FAMILY}-{plain,random}/ (the sets, once) and
 # .cache/eval-detector/{FAMILY}-{plain,random}-{model,gt}.json, and prints one table.
 set -euo pipefail
@@ -14,8 +16,11 @@ cd "$root"
 model="${1:-models/hdf3d-yolo11n-seg.onnx}"
 out="$root/.cache/eval-detector"
 mkdir -p "$out"
-cargo build --release --quiet
-bin="$root/target/release/hdf3d"
+bin="${HDF3D_BIN:-}"
+if [ -z "$bin" ]; then
+    cargo build --release --quiet --bin hdf3d
+    bin="$root/target/release/hdf3d"
+fi
 ORT_DYLIB_PATH="$(scripts/fetch-ort.sh)"
 export ORT_DYLIB_PATH
 

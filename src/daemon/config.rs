@@ -1107,6 +1107,23 @@ source = { type = "recorded", dataset = "data" }
     }
 
     #[test]
+    fn the_tracking_table_reaches_the_tracker_with_its_defaults() {
+        let c = DaemonConfig::from_toml(MINIMAL).unwrap();
+        let t = c.cameras[0].tracking.tracker().unwrap();
+        assert_eq!((t.max_lost_s, t.standing_model), (3.0, true));
+        let off = MINIMAL.replacen(
+            "camera = \"front\"",
+            "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0 }",
+            1,
+        );
+        let c = DaemonConfig::from_toml(&off).unwrap();
+        let t = c.cameras[0].tracking.tracker().unwrap();
+        assert_eq!((t.max_lost_s, t.standing_model), (1.0, false));
+        let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
+        assert!(e.to_string().contains("standing_model"), "{e}");
+    }
+
+    #[test]
     fn the_onnxruntime_library_reaches_the_detector() {
         assert_eq!(
             DaemonConfig::from_toml(MINIMAL)

@@ -411,6 +411,30 @@ fn mark_cut_ends(
     }
 }
 
+/// Marks the far end (from the camera, at the origin) of whichever of the axes `a = (cos t,
+/// sin t)` (span `sa`) and `b`, 90 degrees on (`sb`), lies nearer the line of sight to the
+/// bird's-eye points `bev` as cut off.
+fn mark_far_end_hidden(sa: &mut Span, sb: &mut Span, bev: &[[f64; 2]], (s, c): (f64, f64)) {
+    let n = bev.len() as f64;
+    let (mx, my) = bev
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+    let (along_a, along_b) = (mx * c + my * s, -mx * s + my * c);
+    if !(along_a.is_finite() && along_b.is_finite()) || along_a.hypot(along_b) < 1e-6 {
+        return;
+    }
+    let (sp, along) = if along_a.abs() >= along_b.abs() {
+        (sa, along_a)
+    } else {
+        (sb, along_b)
+    };
+    if along > 0.0 {
+        sp.open_hi = true;
+    } else {
+        sp.open_lo = true;
+    }
+}
+
 /// Fits the amodal box to camera-frame points `points` (`[x, y, z]`) under `gravity`, with the
 /// class's `prior` when there is one (else every extent is measured). `cut[i]` says that point
 /// `i` lies where the object is cut off on its image-right (`1`) or image-left (`-1`) side (the
@@ -488,6 +512,11 @@ pub fn fit(
             }
         }
     };
+    // Which extents are whole: seen nearly end-on, an object's far part hides behind its near
+    // part (or a load on it), so along the axis nearer the line of sight only the near end is
+    // known. Marked after the length axis is chosen: it says how far an extent may be grown,
+    // not which side it is.
+    mark_far_end_hidden(&mut sa, &mut sb, &scratch.bev, (s, c));
     // The length axis at `yaw`, the width axis 90 degrees on from it (so that `(length, width)`
     // turn like `(e1, e2)`): when `b` is the length, the width runs along -a.
     let (len_span, wid_span, yaw) = if a_is_length {
@@ -497,7 +526,9 @@ pub fn fit(
     };
     let mut assumed = Assumed::default();
     let extent = |sp: Span, range: Option<[f64; 3]>, flag: &mut bool| match range {
-        Some([lo, typ, _]) if sp.len() < lo || (!sp.whole() && sp.len() < typ) => {
+        Some([lo, typ, _])
+            if sp.len() < lo || (!sp.whole() && sp.len() < typ - OPEN_TOLERANCE_M) =>
+        {
             *flag = true;
             sp.grown(typ.max(sp.len()))
         }

@@ -277,6 +277,34 @@ fn an_occluded_object_keeps_its_visible_faces_and_the_prior_fills_the_rest() {
 }
 
 #[test]
+fn an_object_seen_end_on_is_grown_behind_what_hides_its_far_part() {
+    // A pallet seen end-on from above, a load standing on its far 0.3 m: 0.9 m of its 1.2 m
+    // length is seen, more than the class's shortest, and no image border or occluder beside
+    // it says it is cut off. Its far end is the one the line of sight cannot reach.
+    let cam = Cam { h: 1.2, pitch: 0.3 };
+    let pallet = Solid {
+        x: 0.0,
+        y: 3.0,
+        yaw: std::f64::consts::FRAC_PI_2,
+        size: [1.2, 0.8, 0.144],
+    };
+    let load = Solid {
+        x: 0.0,
+        y: 3.45,
+        yaw: 0.0,
+        size: [0.8, 0.3, 0.75],
+    };
+    let p = estimate(&cam, &[pallet, load], &prior("pallet"));
+    let (c, axis) = truth(&cam, &pallet);
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    assert!(p.assumed.length && !p.assumed.width, "{:?}", p.assumed);
+    assert!((p.size_m[0] - 1.2).abs() < 1e-9, "{p:?}");
+    assert!((p.size_m[2] - 0.8).abs() < 0.05, "{p:?}");
+    // Grown away from the camera, under the load: the centre is the pallet's.
+    assert!(dist(p.center_m, c) < 0.05, "{p:?} vs {c:?}");
+}
+
+#[test]
 fn an_object_cut_off_by_the_image_border_gets_its_prior_length() {
     // A forklift whose front half is out of the image on the right.
     let cam = Cam { h: 1.0, pitch: 0.1 };

@@ -342,6 +342,11 @@ pub struct TrackingConfig {
     /// A track unseen this long is removed, seconds, in (0, 3600]. Default 3.
     #[serde(default = "default_max_lost")]
     pub max_lost_s: f64,
+    /// Keep a tentative track that is missed for `max_lost_s` (unpublished while unseen), so
+    /// that an object seen once or twice and then hidden keeps its id. False: a tentative track
+    /// missed once is removed. Default true.
+    #[serde(default = "default_true")]
+    pub keep_tentative: bool,
     /// Weigh a standing model of each object against its moving one (the published velocity
     /// is near zero while the object stands). False: one constant-velocity filter. Default
     /// true.
@@ -356,6 +361,7 @@ impl Default for TrackingConfig {
             gate_m: default_gate(),
             confirm_hits: default_confirm(),
             max_lost_s: default_max_lost(),
+            keep_tentative: true,
             standing_model: true,
         }
     }
@@ -368,6 +374,7 @@ impl TrackingConfig {
             gate_m: self.gate_m,
             confirm_hits: self.confirm_hits,
             max_lost_s: self.max_lost_s,
+            keep_tentative: self.keep_tentative,
             standing_model: self.standing_model,
             ..Default::default()
         })
@@ -1110,15 +1117,22 @@ source = { type = "recorded", dataset = "data" }
     fn the_tracking_table_reaches_the_tracker_with_its_defaults() {
         let c = DaemonConfig::from_toml(MINIMAL).unwrap();
         let t = c.cameras[0].tracking.tracker().unwrap();
-        assert_eq!((t.max_lost_s, t.standing_model), (3.0, true));
+        assert_eq!(
+            (t.max_lost_s, t.standing_model, t.keep_tentative),
+            (3.0, true, true)
+        );
         let off = MINIMAL.replacen(
             "camera = \"front\"",
-            "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0 }",
+            "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0, \
+             keep_tentative = false }",
             1,
         );
         let c = DaemonConfig::from_toml(&off).unwrap();
         let t = c.cameras[0].tracking.tracker().unwrap();
-        assert_eq!((t.max_lost_s, t.standing_model), (1.0, false));
+        assert_eq!(
+            (t.max_lost_s, t.standing_model, t.keep_tentative),
+            (1.0, false, false)
+        );
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");
     }

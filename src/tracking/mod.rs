@@ -11,7 +11,8 @@
 //! `pathfinding`). The update is
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
 //! track little or not at all. Tracks are [`TrackState::Tentative`] until seen
-//! [`TrackerConfig::confirm_hits`] times, then [`TrackState::Confirmed`], [`TrackState::Lost`]
+//! [`TrackerConfig::confirm_hits`] times (kept, unpublished, while unseen:
+//! [`TrackerConfig::keep_tentative`]), then [`TrackState::Confirmed`], [`TrackState::Lost`]
 //! while unseen (still predicted and matched), and removed after
 //! [`TrackerConfig::max_lost_s`]. Ids count from 1 and are never reused within a tracker's life.
 //!
@@ -45,13 +46,14 @@ pub use motion::MotionConfig;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum TrackState {
-    /// Seen fewer than `confirm_hits` times in a row.
+    /// Seen fewer than `confirm_hits` times (in a row without `keep_tentative`).
     Tentative,
     /// Seen often enough, and in this frame.
     Confirmed,
     /// Confirmed once, not seen in this frame (predicted).
     Lost,
-    /// Gone: not seen for `max_lost_s` (or a tentative track missed once).
+    /// Gone: not seen for `max_lost_s` (or, without `keep_tentative`, a tentative track missed
+    /// once).
     Removed,
 }
 
@@ -64,6 +66,11 @@ pub struct TrackerConfig {
     pub confirm_hits: u32,
     /// A confirmed track unseen this long is removed, seconds.
     pub max_lost_s: f64,
+    /// A tentative track that is missed is kept (unpublished while unseen) for `max_lost_s` as
+    /// a confirmed one is, and confirmed once seen `confirm_hits` times in all: an object seen
+    /// in a frame or two, then hidden or too small for a box for a while, keeps its id when it
+    /// comes back. False: removed when missed once (SORT's rule), confirmed by hits in a row.
+    pub keep_tentative: bool,
     /// White-acceleration process noise, m/s^2 (how quickly objects change speed).
     pub accel_noise: f64,
     /// Measurement noise of a centre: `base + per_m * range` metres (standard deviation).
@@ -116,6 +123,7 @@ impl Default for TrackerConfig {
             gate_m: 1.5,
             confirm_hits: 3,
             max_lost_s: 3.0,
+            keep_tentative: true,
             accel_noise: 0.3,
             meas_noise_base_m: 0.15,
             meas_noise_per_m: 0.05,
@@ -549,7 +557,8 @@ impl Tracker {
             let state = match t.state {
                 _ if stale => TrackState::Removed,
                 _ if t.seen_now != 0 => t.state,
-                TrackState::Tentative => TrackState::Removed,
+                TrackState::Tentative if !c.keep_tentative => TrackState::Removed,
+                TrackState::Tentative => TrackState::Tentative,
                 _ => TrackState::Lost,
             };
             if state != t.state {

@@ -141,13 +141,45 @@ fn a_lost_track_is_removed_after_max_lost_and_ids_are_never_reused() {
             .any(|e| e.state == TrackState::Removed && e.id == 1);
     }
     assert!(removed && t.is_empty());
-    // A spurious detection is a tentative track, removed when missed; ids go on counting.
+    // A spurious detection is a tentative track, removed after 1 s unseen; ids go on counting.
     t.update(40 * DT_NS, &[det(3, [0.0, 0.0, 1.0])], &mut out, &mut ev);
     assert_eq!((out[0].id, out[0].confirmed), (2, false));
-    t.update(41 * DT_NS, &[], &mut out, &mut ev);
+    for k in 41..=50u64 {
+        t.update(k * DT_NS, &[], &mut out, &mut ev);
+        assert!(ev.is_empty(), "frame {k}: {ev:?}");
+    }
+    t.update(51 * DT_NS, &[], &mut out, &mut ev);
     assert_eq!(ev[0].state, TrackState::Removed);
-    t.update(42 * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
+    t.update(52 * DT_NS, &[det(1, [2.0, 0.0, 3.0])], &mut out, &mut ev);
     assert_eq!(out[0].id, 3);
+}
+
+#[test]
+fn a_tentative_track_missed_keeps_its_id_and_without_keep_tentative_is_removed_at_once() {
+    // Seen twice, hidden for 0.8 s, seen again: the same id, confirmed on its third sighting.
+    let run = |keep_tentative: bool| {
+        let mut t = Tracker::new(TrackerConfig {
+            keep_tentative,
+            ..Default::default()
+        });
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        let mut seen = Vec::new();
+        let d = [det(2, [1.0, 0.0, 4.0])];
+        for k in 0..12u64 {
+            let dets: &[Measurement] = if [0, 1, 10, 11].contains(&k) { &d } else { &[] };
+            t.update(k * DT_NS, dets, &mut out, &mut ev);
+            if let Some(info) = out.first() {
+                seen.push((info.id, info.confirmed));
+            }
+        }
+        (seen, t.len())
+    };
+    let (kept, alive) = run(true);
+    assert_eq!(kept, [(1, false), (1, false), (1, true), (1, true)]);
+    assert_eq!(alive, 1);
+    let (removed, alive) = run(false);
+    assert_eq!(removed, [(1, false), (1, false), (2, false), (2, false)]);
+    assert_eq!(alive, 1);
 }
 
 #[test]

@@ -1,13 +1,16 @@
 //! The tracker's cost per frame: 30 tracks of 5 classes moving at up to 1.5 m/s, each seen in
 //! every frame with centimetre jitter (prediction, per-class optimal assignment, updates), and
 //! 30 tracks with a third of them unseen each frame (lost and re-found), and 30 tracks of one
-//! class (one 30 x 60 assignment instead of five small ones). Issue 13 asks for at most 50 us per
-//! frame for 30 tracks.
+//! class (one 30 x 60 assignment instead of five small ones), and the first case with the
+//! camera's view, as the daemon passes it (each track's last 2D box moved to where its predicted
+//! centre projects before the overlap cue). Issue 13 asks for at most 50 us per frame for 30
+//! tracks.
 //!
 //! `cargo bench --bench tracking`
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hdf3d::tracking::{Measurement, Tracker, TrackerConfig};
+use hdf3d::geometry::{Intrinsics, Rigid};
+use hdf3d::tracking::{Measurement, Tracker, TrackerConfig, View};
 
 fn scene(k: u64, n: usize, skip_every: usize, classes: usize) -> Vec<Measurement> {
     let t = k as f64 * 0.1;
@@ -42,10 +45,21 @@ fn scene(k: u64, n: usize, skip_every: usize, classes: usize) -> Vec<Measurement
 
 fn tracker(c: &mut Criterion) {
     let mut group = c.benchmark_group("tracking");
-    for (name, skip, classes) in [
-        ("30_tracks_all_seen", 0, 5),
-        ("30_tracks_a_third_unseen", 3, 5),
-        ("30_tracks_one_class", 0, 1),
+    // A VGA camera at the tracking frame's origin.
+    let vga = View {
+        camera_from_tracking: Rigid::IDENTITY,
+        intrinsics: Intrinsics {
+            fx: 525.0,
+            fy: 525.0,
+            cx: 319.5,
+            cy: 239.5,
+        },
+    };
+    for (name, skip, classes, view) in [
+        ("30_tracks_all_seen", 0, 5, None),
+        ("30_tracks_a_third_unseen", 3, 5, None),
+        ("30_tracks_one_class", 0, 1, None),
+        ("30_tracks_all_seen_with_view", 0, 5, Some(&vga)),
     ] {
         let frames: Vec<Vec<Measurement>> =
             (0..2000).map(|k| scene(k, 30, skip, classes)).collect();
@@ -53,14 +67,14 @@ fn tracker(c: &mut Criterion) {
         let (mut out, mut ev) = (Vec::new(), Vec::new());
         // Warm: the tracks exist and are confirmed.
         for (k, f) in frames.iter().enumerate().take(10) {
-            t.update(k as u64 * 100_000_000, f, &mut out, &mut ev);
+            t.update_from(0, k as u64 * 100_000_000, view, f, &mut out, &mut ev);
         }
         let mut k = 10u64;
         group.bench_function(name, |b| {
             b.iter(|| {
                 let f = &frames[(k % 2000) as usize];
                 // Time runs on; every 200 s the objects jump back to their start (new tracks).
-                t.update(k * 100_000_000, f, &mut out, &mut ev);
+                t.update_from(0, k * 100_000_000, view, f, &mut out, &mut ev);
                 k += 1;
                 out.len()
             })

@@ -64,7 +64,8 @@ pub struct TrackerConfig {
     pub gate_m: f64,
     /// Detections in a row that confirm a track.
     pub confirm_hits: u32,
-    /// A confirmed track unseen this long is removed, seconds.
+    /// A track unseen this long is removed, seconds (a tentative one at its first miss
+    /// without `keep_tentative`).
     pub max_lost_s: f64,
     /// A tentative track that is missed is kept (unpublished while unseen) for `max_lost_s` as
     /// a confirmed one is, and confirmed once seen `confirm_hits` times in all: an object seen

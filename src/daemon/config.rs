@@ -336,7 +336,7 @@ pub struct TrackingConfig {
     /// (0, 100]. Default 1.5.
     #[serde(default = "default_gate")]
     pub gate_m: f64,
-    /// Detections in a row that confirm a track, 1..=100. Default 3.
+    /// Detections that confirm a track (in a row without `keep_tentative`), 1..=100. Default 3.
     #[serde(default = "default_confirm")]
     pub confirm_hits: u32,
     /// A track unseen this long is removed, seconds, in (0, 3600]. Default 3.

@@ -62,7 +62,7 @@ pub enum TrackState {
 pub struct TrackerConfig {
     /// A detection farther than this from a track's predicted centre is not its, metres.
     pub gate_m: f64,
-    /// Detections in a row that confirm a track.
+    /// Detections that confirm a track (in a row without `keep_tentative`).
     pub confirm_hits: u32,
     /// A track unseen this long is removed, seconds (a tentative one at its first miss
     /// without `keep_tentative`).

@@ -347,6 +347,12 @@ pub struct TrackingConfig {
     /// missed once is removed. Default true.
     #[serde(default = "default_true")]
     pub keep_tentative: bool,
+    /// A second association for the detections and tracks the first left over, within this
+    /// many of the track's footprint diagonals (length and width) when that is wider than
+    /// `gate_m`: a forklift cut off at the image's border keeps its id though its centre
+    /// jumped. In [0, 10]; 0 turns it off. Default 0.5.
+    #[serde(default = "default_reacquire")]
+    pub reacquire_diag: f64,
     /// Weigh a standing model of each object against its moving one (the published velocity
     /// is near zero while the object stands). False: one constant-velocity filter. Default
     /// true.
@@ -362,6 +368,7 @@ impl Default for TrackingConfig {
             confirm_hits: default_confirm(),
             max_lost_s: default_max_lost(),
             keep_tentative: true,
+            reacquire_diag: default_reacquire(),
             standing_model: true,
         }
     }
@@ -375,6 +382,7 @@ impl TrackingConfig {
             confirm_hits: self.confirm_hits,
             max_lost_s: self.max_lost_s,
             keep_tentative: self.keep_tentative,
+            reacquire_diag: self.reacquire_diag,
             standing_model: self.standing_model,
             ..Default::default()
         })
@@ -388,7 +396,14 @@ impl TrackingConfig {
                 format!("must be in 1..=100, got {}", self.confirm_hits),
             ));
         }
-        check_positive(key("tracking.max_lost_s"), self.max_lost_s, 3600.0)
+        check_positive(key("tracking.max_lost_s"), self.max_lost_s, 3600.0)?;
+        if !(self.reacquire_diag.is_finite() && (0.0..=10.0).contains(&self.reacquire_diag)) {
+            return Err(invalid(
+                key("tracking.reacquire_diag"),
+                format!("must be in [0, 10], got {}", self.reacquire_diag),
+            ));
+        }
+        Ok(())
     }
 }
 
@@ -418,6 +433,10 @@ fn default_confirm() -> u32 {
 
 fn default_max_lost() -> f64 {
     3.0
+}
+
+fn default_reacquire() -> f64 {
+    0.5
 }
 
 /// A detector input size: `640` (square) or `[width, height]`.
@@ -1118,23 +1137,43 @@ source = { type = "recorded", dataset = "data" }
         let c = DaemonConfig::from_toml(MINIMAL).unwrap();
         let t = c.cameras[0].tracking.tracker().unwrap();
         assert_eq!(
-            (t.max_lost_s, t.standing_model, t.keep_tentative),
-            (3.0, true, true)
+            (
+                t.max_lost_s,
+                t.standing_model,
+                t.keep_tentative,
+                t.reacquire_diag
+            ),
+            (3.0, true, true, 0.5)
         );
         let off = MINIMAL.replacen(
             "camera = \"front\"",
             "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0, \
-             keep_tentative = false }",
+             keep_tentative = false, reacquire_diag = 0.0 }",
             1,
         );
         let c = DaemonConfig::from_toml(&off).unwrap();
         let t = c.cameras[0].tracking.tracker().unwrap();
         assert_eq!(
-            (t.max_lost_s, t.standing_model, t.keep_tentative),
-            (1.0, false, false)
+            (
+                t.max_lost_s,
+                t.standing_model,
+                t.keep_tentative,
+                t.reacquire_diag
+            ),
+            (1.0, false, false, 0.0)
         );
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");
+        for bad in ["-0.5", "11.0", "nan"] {
+            let e = DaemonConfig::from_toml(
+                &off.replace("reacquire_diag = 0.0", &format!("reacquire_diag = {bad}")),
+            )
+            .unwrap_err();
+            assert!(
+                e.to_string().contains("tracking.reacquire_diag"),
+                "{bad}: {e}"
+            );
+        }
     }
 
     #[test]

@@ -72,6 +72,13 @@ pub struct TrackerConfig {
     /// in a frame or two, then hidden or too small for a box for a while, keeps its id when it
     /// comes back. False: removed when missed once (SORT's rule), confirmed by hits in a row.
     pub keep_tentative: bool,
+    /// A second association for what the first (within `gate_m`) left over: a detection and a
+    /// track of its class are matched within this many of the track's footprint diagonals
+    /// (length and width), when that is more than `gate_m` (at most [`MAX_GATE_M`]). A long
+    /// object's amodal centre jumps when what is seen of it changes (cut off at the image's
+    /// border, its far end hidden, its length axis flipped), and it should keep its id; the
+    /// second pass never takes a detection or a track that the first matched. 0: off.
+    pub reacquire_diag: f64,
     /// White-acceleration process noise, m/s^2 (how quickly objects change speed).
     pub accel_noise: f64,
     /// Measurement noise of a centre: `base + per_m * range` metres (standard deviation).
@@ -125,6 +132,7 @@ impl Default for TrackerConfig {
             confirm_hits: 3,
             max_lost_s: 3.0,
             keep_tentative: true,
+            reacquire_diag: 0.5,
             accel_noise: 0.3,
             meas_noise_base_m: 0.15,
             meas_noise_per_m: 0.05,
@@ -284,17 +292,132 @@ pub struct Tracker {
     rows: Vec<usize>,
     cols: Vec<usize>,
     costs: Vec<i64>,
+    /// Scratch: each row's gate, metres.
+    gates: Vec<f64>,
     matched: Vec<bool>,
 }
 
 /// Costs are integer micrometres for the optimal assignment.
 const COST_SCALE: f64 = 1e6;
+/// The widest association gate, metres (whatever size a detection reports).
+pub const MAX_GATE_M: f64 = 100.0;
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
 }
 
 impl Tracker {
+    /// The first association's gate, metres.
+    fn narrow_gate(&self) -> f64 {
+        self.config.gate_m.min(MAX_GATE_M)
+    }
+
+    /// The association gate of track `ti` in `stage`, metres: the first's, and in the second
+    /// the larger of that and `reacquire_diag` of the track's footprint diagonals.
+    fn gate_of(&self, ti: usize, stage: usize) -> f64 {
+        let gate = self.narrow_gate();
+        if stage == 0 {
+            return gate;
+        }
+        let s = self.tracks[ti].size_m;
+        let wide = self.config.reacquire_diag * s[0].hypot(s[2]);
+        if wide.is_finite() {
+            gate.max(wide.min(MAX_GATE_M))
+        } else {
+            gate
+        }
+    }
+
+    /// One optimal assignment of class `class`'s tracks to its detections: in stage 0 all of
+    /// them, in stage 1 those stage 0 left unmatched (the tracks whose gate stage 1 widens).
+    /// Fills `assigned` and `self.matched`.
+    fn assign_class(
+        &mut self,
+        class: u32,
+        stage: usize,
+        (source, update, view): (u8, u64, Option<&View>),
+        detections: &[Measurement],
+        assigned: &mut [Option<usize>],
+    ) {
+        let c = self.config;
+        // The second pass reads only the tracks whose gate it widens (a pair within `gate_m`
+        // that the first pass left is no better matched by a second one).
+        let narrow = self.narrow_gate();
+        let mut rows = std::mem::take(&mut self.rows);
+        rows.clear();
+        rows.extend((0..self.tracks.len()).filter(|&i| {
+            self.tracks[i].class_id == class
+                && (stage == 0 || (!self.matched[i] && self.gate_of(i, stage) > narrow))
+        }));
+        self.rows = rows;
+        self.cols.clear();
+        self.cols.extend(
+            (0..detections.len()).filter(|&j| {
+                detections[j].class_id == class && (stage == 0 || assigned[j].is_none())
+            }),
+        );
+        if self.rows.is_empty() || (stage > 0 && self.cols.is_empty()) {
+            return;
+        }
+        let (nr, nd) = (self.rows.len(), self.cols.len());
+        let nc = nd + nr;
+        // Per class: tracks x (detections + one "unmatched" column per track).
+        self.gates.clear();
+        for r in 0..nr {
+            let g = self.gate_of(self.rows[r], stage);
+            self.gates.push(g);
+        }
+        let widest = self.gates.iter().copied().fold(0.0, f64::max);
+        let never = 4 * (widest * COST_SCALE) as i64 + 1;
+        self.costs.clear();
+        for (r, &ti) in self.rows.iter().enumerate() {
+            let t = &self.tracks[ti];
+            let g_m = self.gates[r];
+            let pred = t.center();
+            // The image-overlap cue: against the track's last box from this camera, moved
+            // with the view; without a view, only the box of this camera's frame just before.
+            let last_box = t.box_px.filter(|_| t.box_source == source).and_then(|b| {
+                match (view, t.box_anchor) {
+                    (Some(v), Some(a)) => v.moved_box(&b, a, pred),
+                    _ => (t.box_update + 1 == update).then_some(b),
+                }
+            });
+            for &dj in &self.cols {
+                let d = dist(pred, detections[dj].center_m);
+                let iou = match (&last_box, &detections[dj].box_px) {
+                    (Some(a), Some(b)) => xyxy_iou(a, b),
+                    _ => 0.0,
+                };
+                let near = d.is_finite() && d <= g_m;
+                // Beyond the gate and the overlap: worse than leaving both unmatched.
+                let cost = if near || iou >= c.iou_gate {
+                    (d.min(g_m) * (1.0 - iou) * COST_SCALE) as i64
+                } else {
+                    never
+                };
+                self.costs.push(cost);
+            }
+            for k in 0..nr {
+                self.costs.push(if k == r {
+                    (g_m * COST_SCALE) as i64
+                } else {
+                    never
+                });
+            }
+        }
+        let Ok(m) = Matrix::from_vec(nr, nc, self.costs.clone()) else {
+            return;
+        };
+        let (_, cols) = kuhn_munkres_min(&m);
+        for (r, &col) in cols.iter().enumerate() {
+            if col < nd && self.costs[r * nc + col] <= (self.gates[r] * COST_SCALE) as i64 {
+                let (ti, dj) = (self.rows[r], self.cols[col]);
+                assigned[dj] = Some(ti);
+                self.matched[ti] = true;
+            }
+        }
+    }
+
     pub fn new(config: TrackerConfig) -> Self {
         Self {
             config,
@@ -305,6 +428,7 @@ impl Tracker {
             rows: Vec::new(),
             cols: Vec::new(),
             costs: Vec::new(),
+            gates: Vec::new(),
             matched: Vec::new(),
         }
     }
@@ -393,64 +517,18 @@ impl Tracker {
         let mut classes: Vec<u32> = detections.iter().map(|d| d.class_id).collect();
         classes.sort_unstable();
         classes.dedup();
-        let gate = (c.gate_m * COST_SCALE) as i64;
-        for class in classes {
-            self.rows.clear();
-            self.rows
-                .extend((0..self.tracks.len()).filter(|&i| self.tracks[i].class_id == class));
-            self.cols.clear();
-            self.cols
-                .extend((0..detections.len()).filter(|&j| detections[j].class_id == class));
-            if self.rows.is_empty() {
-                continue;
-            }
-            let (nr, nd) = (self.rows.len(), self.cols.len());
-            let nc = nd + nr;
-            self.costs.clear();
-            for &ti in &self.rows {
-                let t = &self.tracks[ti];
-                let pred = t.center();
-                // The image-overlap cue: against the track's last box from this camera, moved
-                // with the view; without a view, only the box of this camera's frame just before.
-                let last_box = t.box_px.filter(|_| t.box_source == source).and_then(|b| {
-                    match (view, t.box_anchor) {
-                        (Some(v), Some(a)) => v.moved_box(&b, a, pred),
-                        _ => (t.box_update + 1 == update).then_some(b),
-                    }
-                });
-                for &dj in &self.cols {
-                    let d = dist(pred, detections[dj].center_m);
-                    let iou = match (&last_box, &detections[dj].box_px) {
-                        (Some(a), Some(b)) => xyxy_iou(a, b),
-                        _ => 0.0,
-                    };
-                    let near = d.is_finite() && d <= c.gate_m;
-                    // Beyond the gate and the overlap: worse than leaving both unmatched.
-                    let cost = if near || iou >= c.iou_gate {
-                        (d.min(c.gate_m) * (1.0 - iou) * COST_SCALE) as i64
-                    } else {
-                        4 * gate + 1
-                    };
-                    self.costs.push(cost);
-                }
-                for k in 0..nr {
-                    self.costs.push(if self.rows[k] == ti {
-                        gate
-                    } else {
-                        4 * gate + 1
-                    });
-                }
-            }
-            let Ok(m) = Matrix::from_vec(nr, nc, self.costs.clone()) else {
-                continue;
-            };
-            let (_, cols) = kuhn_munkres_min(&m);
-            for (r, &col) in cols.iter().enumerate() {
-                if col < nd && self.costs[r * nc + col] <= gate {
-                    let (ti, dj) = (self.rows[r], self.cols[col]);
-                    assigned[dj] = Some(ti);
-                    self.matched[ti] = true;
-                }
+        // Stage 0 matches within `gate_m`; stage 1 (with `reacquire_diag`) matches what stage 0
+        // left over, within a gate as large as the track's own footprint allows.
+        let stages = if c.reacquire_diag > 0.0 { 2 } else { 1 };
+        for stage in 0..stages {
+            for &class in &classes {
+                self.assign_class(
+                    class,
+                    stage,
+                    (source, update, view),
+                    detections,
+                    &mut assigned,
+                );
             }
         }
         // Updates, then births.

@@ -621,3 +621,68 @@ fn a_moved_box_follows_the_projection_and_scales_with_depth() {
         None
     );
 }
+
+/// A forklift's detection (3.2 m x 1.15 m footprint: 1.7 m is half its diagonal) at `c`.
+fn forklift(c: [f64; 3]) -> Measurement {
+    Measurement {
+        size_m: [3.2, 2.2, 1.15],
+        ..det(0, c)
+    }
+}
+
+/// The ids a track seen standing at the origin for 10 frames, then one frame at `jump`, gets
+/// under `config` (with `also` beside the jumped one in that frame).
+fn ids_after_a_jump(
+    config: TrackerConfig,
+    make: fn([f64; 3]) -> Measurement,
+    jump: [f64; 3],
+    also: &[Measurement],
+) -> (u32, Vec<u32>) {
+    let mut t = Tracker::new(config);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    for k in 0..10u64 {
+        t.update(k * DT_NS, &[make([0.0, 0.0, 6.0])], &mut out, &mut ev);
+    }
+    let first = out[0].id;
+    let mut frame = vec![make(jump)];
+    frame.extend_from_slice(also);
+    t.update(10 * DT_NS, &frame, &mut out, &mut ev);
+    (first, out.iter().map(|i| i.id).collect())
+}
+
+#[test]
+fn a_long_object_whose_centre_jumps_past_the_gate_keeps_its_id() {
+    // 1.65 m: past the 1.5 m gate, within half the forklift's footprint diagonal.
+    let jump = [1.65, 0.0, 6.0];
+    let (first, now) = ids_after_a_jump(TrackerConfig::default(), forklift, jump, &[]);
+    assert_eq!(now, vec![first]);
+    // Without the second association it is a new track, as it is for a pallet (whose
+    // diagonal does not widen the gate) with it.
+    let off = TrackerConfig {
+        reacquire_diag: 0.0,
+        ..TrackerConfig::default()
+    };
+    let (first, now) = ids_after_a_jump(off, forklift, jump, &[]);
+    assert_ne!(now, vec![first]);
+    let pallet = |c| det(1, c);
+    let (first, now) = ids_after_a_jump(TrackerConfig::default(), pallet, jump, &[]);
+    assert_ne!(now, vec![first]);
+    // Past the widened gate too: a new track.
+    let (first, now) = ids_after_a_jump(TrackerConfig::default(), forklift, [1.9, 0.0, 6.0], &[]);
+    assert_ne!(now, vec![first]);
+}
+
+#[test]
+fn the_second_association_takes_only_what_the_first_left() {
+    // The forklift is seen where it stood and, in the same frame, another one 1.65 m from it:
+    // the first keeps the track, the second is a new one, not a steal of it.
+    let (first, now) = ids_after_a_jump(
+        TrackerConfig::default(),
+        forklift,
+        [1.65, 0.0, 6.0],
+        &[forklift([0.05, 0.0, 6.0])],
+    );
+    assert_eq!(now[1], first);
+    assert_ne!(now[0], first);
+    assert_ne!(now[0], now[1]);
+}

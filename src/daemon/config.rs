@@ -347,6 +347,11 @@ pub struct TrackingConfig {
     /// missed once is removed. Default true.
     #[serde(default = "default_true")]
     pub keep_tentative: bool,
+    /// The association's gate for a track is at most this many of its footprint diagonals
+    /// (length and width; no less than 0.3 m): among a stack of KLTs a centre `gate_m` away is
+    /// a neighbour's. In [0, 10]; 0 gives every track `gate_m`. Default 1.0.
+    #[serde(default = "default_size_gate")]
+    pub size_gate_diag: f64,
     /// A second association for the detections and tracks the first left over, within this
     /// many of the track's footprint diagonals (length and width) when that is wider than
     /// `gate_m`: a forklift cut off at the image's border keeps its id though its centre
@@ -368,6 +373,7 @@ impl Default for TrackingConfig {
             confirm_hits: default_confirm(),
             max_lost_s: default_max_lost(),
             keep_tentative: true,
+            size_gate_diag: default_size_gate(),
             reacquire_diag: default_reacquire(),
             standing_model: true,
         }
@@ -382,6 +388,7 @@ impl TrackingConfig {
             confirm_hits: self.confirm_hits,
             max_lost_s: self.max_lost_s,
             keep_tentative: self.keep_tentative,
+            size_gate_diag: self.size_gate_diag,
             reacquire_diag: self.reacquire_diag,
             standing_model: self.standing_model,
             ..Default::default()
@@ -397,11 +404,16 @@ impl TrackingConfig {
             ));
         }
         check_positive(key("tracking.max_lost_s"), self.max_lost_s, 3600.0)?;
-        if !(self.reacquire_diag.is_finite() && (0.0..=10.0).contains(&self.reacquire_diag)) {
-            return Err(invalid(
-                key("tracking.reacquire_diag"),
-                format!("must be in [0, 10], got {}", self.reacquire_diag),
-            ));
+        for (name, value) in [
+            ("tracking.size_gate_diag", self.size_gate_diag),
+            ("tracking.reacquire_diag", self.reacquire_diag),
+        ] {
+            if !(value.is_finite() && (0.0..=10.0).contains(&value)) {
+                return Err(invalid(
+                    key(name),
+                    format!("must be in [0, 10], got {value}"),
+                ));
+            }
         }
         Ok(())
     }
@@ -437,6 +449,10 @@ fn default_max_lost() -> f64 {
 
 fn default_reacquire() -> f64 {
     0.5
+}
+
+fn default_size_gate() -> f64 {
+    1.0
 }
 
 /// A detector input size: `640` (square) or `[width, height]`.
@@ -1148,7 +1164,7 @@ source = { type = "recorded", dataset = "data" }
         let off = MINIMAL.replacen(
             "camera = \"front\"",
             "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0, \
-             keep_tentative = false, reacquire_diag = 0.0 }",
+             keep_tentative = false, reacquire_diag = 0.0, size_gate_diag = 0.0 }",
             1,
         );
         let c = DaemonConfig::from_toml(&off).unwrap();
@@ -1164,15 +1180,17 @@ source = { type = "recorded", dataset = "data" }
         );
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");
-        for bad in ["-0.5", "11.0", "nan"] {
-            let e = DaemonConfig::from_toml(
-                &off.replace("reacquire_diag = 0.0", &format!("reacquire_diag = {bad}")),
-            )
-            .unwrap_err();
-            assert!(
-                e.to_string().contains("tracking.reacquire_diag"),
-                "{bad}: {e}"
-            );
+        for key in ["reacquire_diag", "size_gate_diag"] {
+            for bad in ["-0.5", "11.0", "nan"] {
+                let e = DaemonConfig::from_toml(
+                    &off.replace(&format!("{key} = 0.0"), &format!("{key} = {bad}")),
+                )
+                .unwrap_err();
+                assert!(
+                    e.to_string().contains(&format!("tracking.{key}")),
+                    "{key} = {bad}: {e}"
+                );
+            }
         }
     }
 

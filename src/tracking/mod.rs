@@ -60,7 +60,9 @@ pub enum TrackState {
 /// Tracker parameters.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackerConfig {
-    /// A detection farther than this from a track's predicted centre is not its, metres.
+    /// A detection farther than this from a track's predicted centre is not its, metres (nearer
+    /// for a small object, [`TrackerConfig::size_gate_diag`]; farther for what is left over,
+    /// [`TrackerConfig::reacquire_diag`]).
     pub gate_m: f64,
     /// Detections that confirm a track (in a row without `keep_tentative`).
     pub confirm_hits: u32,
@@ -72,6 +74,11 @@ pub struct TrackerConfig {
     /// in a frame or two, then hidden or too small for a box for a while, keeps its id when it
     /// comes back. False: removed when missed once (SORT's rule), confirmed by hits in a row.
     pub keep_tentative: bool,
+    /// The first association's gate for a track is at most this many of its footprint
+    /// diagonals (length and width; no less than [`MIN_GATE_M`]): among a stack of KLTs, a
+    /// centre `gate_m` away is a neighbour's, and taking it swaps the two ids. 0: `gate_m`
+    /// for every track.
+    pub size_gate_diag: f64,
     /// A second association for what the first (within `gate_m`) left over: a detection and a
     /// track of its class are matched within this many of the track's footprint diagonals
     /// (length and width), when that is more than `gate_m` (at most [`MAX_GATE_M`]). A long
@@ -132,6 +139,7 @@ impl Default for TrackerConfig {
             confirm_hits: 3,
             max_lost_s: 3.0,
             keep_tentative: true,
+            size_gate_diag: 1.0,
             reacquire_diag: 0.5,
             accel_noise: 0.3,
             meas_noise_base_m: 0.15,
@@ -301,6 +309,9 @@ pub struct Tracker {
 const COST_SCALE: f64 = 1e6;
 /// The widest association gate, metres (whatever size a detection reports).
 pub const MAX_GATE_M: f64 = 100.0;
+/// The narrowest association gate `size_gate_diag` gives, metres (a KLT's centre is no
+/// steadier than this from frame to frame).
+pub const MIN_GATE_M: f64 = 0.3;
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
     ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
@@ -312,19 +323,25 @@ impl Tracker {
         self.config.gate_m.min(MAX_GATE_M)
     }
 
-    /// The association gate of track `ti` in `stage`, metres: the first's, and in the second
-    /// the larger of that and `reacquire_diag` of the track's footprint diagonals.
+    /// The association gate of track `ti` in `stage`, metres: in the first `gate_m`, or less
+    /// for a small object (`size_gate_diag`), in the second the larger of `gate_m` and
+    /// `reacquire_diag` of the track's footprint diagonals.
     fn gate_of(&self, ti: usize, stage: usize) -> f64 {
+        let c = &self.config;
         let gate = self.narrow_gate();
-        if stage == 0 {
+        let s = self.tracks[ti].size_m;
+        let diag = s[0].hypot(s[2]);
+        if !diag.is_finite() {
             return gate;
         }
-        let s = self.tracks[ti].size_m;
-        let wide = self.config.reacquire_diag * s[0].hypot(s[2]);
-        if wide.is_finite() {
-            gate.max(wide.min(MAX_GATE_M))
+        if stage == 0 {
+            if c.size_gate_diag > 0.0 {
+                gate.min((c.size_gate_diag * diag).max(MIN_GATE_M))
+            } else {
+                gate
+            }
         } else {
-            gate
+            gate.max((c.reacquire_diag * diag).min(MAX_GATE_M))
         }
     }
 

@@ -686,3 +686,31 @@ fn the_second_association_takes_only_what_the_first_left() {
     assert_ne!(now[0], first);
     assert_ne!(now[0], now[1]);
 }
+
+/// A KLT's detection (0.6 m x 0.4 m footprint, 0.72 m diagonal) at `c`.
+fn klt(c: [f64; 3]) -> Measurement {
+    Measurement {
+        size_m: [0.6, 0.28, 0.4],
+        ..det(3, c)
+    }
+}
+
+#[test]
+fn a_small_objects_gate_is_its_size() {
+    // 1.0 m: within gate_m, but more than the KLT's diagonal: among a stack of KLTs that is a
+    // neighbour's centre, so it starts a track of its own.
+    let jump = [1.0, 0.0, 6.0];
+    let (first, now) = ids_after_a_jump(TrackerConfig::default(), klt, jump, &[]);
+    assert_ne!(now, vec![first]);
+    let off = TrackerConfig {
+        size_gate_diag: 0.0,
+        ..TrackerConfig::default()
+    };
+    let (first, now) = ids_after_a_jump(off, klt, jump, &[]);
+    assert_eq!(now, vec![first]);
+    // Within its diagonal it keeps its id; a forklift's gate stays gate_m.
+    let (first, now) = ids_after_a_jump(TrackerConfig::default(), klt, [0.6, 0.0, 6.0], &[]);
+    assert_eq!(now, vec![first]);
+    let (first, now) = ids_after_a_jump(TrackerConfig::default(), forklift, [1.4, 0.0, 6.0], &[]);
+    assert_eq!(now, vec![first]);
+}

@@ -4,7 +4,8 @@
 # --tracks` on ground-truth boxes with the daemon's pose and depth gate (`--pose amodal
 # --depth-gate floor`; DEPTH_GATE=off for the figures without the gate). Writes
 # .cache/tracks/FAMILY-SENSOR/ and their eval JSON. HDF3D_BIN=path/to/hdf3d uses a binary
-# already built instead of a release build.
+# already built instead of a release build. SEED=22 SCENES=6 OUT=.cache/tracks2 gives the
+# second, larger sets the README's association figures pool with these.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="${HDF3D_BIN:-}"
@@ -13,13 +14,15 @@ if [ -z "$bin" ]; then
     bin=target/release/hdf3d
 fi
 gate="${DEPTH_GATE:-floor}"
-out=.cache/tracks
+out="${OUT:-.cache/tracks}"
+seed="${SEED:-21}"
+scenes="${SCENES:-3}"
 mkdir -p "$out"
 for family in aisle staging; do
     for sensor in ideal kinect stereo; do
         set_dir="$out/$family-$sensor"
         [ -d "$set_dir" ] || "$bin" synth --out "$set_dir" --family "$family" --sensor "$sensor" \
-            --scenes 3 --images 60 --movers 3 --seed 21
+            --scenes "$scenes" --images 60 --movers 3 --seed "$seed"
         "$bin" eval --dataset "$set_dir" --boxes gt --pose amodal --depth-gate "$gate" --tracks \
             --json "$out/$family-$sensor-gate-$gate.json" | sed -n '/^Tracks:/,$p' | tail -1 |
             sed "s/^Overall/$family $sensor/"

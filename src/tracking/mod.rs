@@ -8,7 +8,9 @@
 //! their 2D box with the track's last box moved to where its predicted centre now projects
 //! ([`View`]; without one, the box of the frame before) ([`TrackerConfig::iou_gate`]: a 3D
 //! estimate that jumped keeps its track), with an optimal assignment (Kuhn-Munkres,
-//! `pathfinding`). The update is
+//! `pathfinding`); a small object's gate is its footprint diagonal
+//! ([`TrackerConfig::size_gate_diag`]), and what that assignment leaves over goes to a second
+//! one within a large object's wider gate ([`TrackerConfig::reacquire_diag`]). The update is
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
 //! track little or not at all. Tracks are [`TrackState::Tentative`] until seen
 //! [`TrackerConfig::confirm_hits`] times (kept, unpublished, while unseen:

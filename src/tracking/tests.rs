@@ -650,26 +650,28 @@ fn ids_after_a_jump(
     (first, out.iter().map(|i| i.id).collect())
 }
 
+/// Whether a track seen standing for 10 frames keeps its id when its object's next centre is
+/// at `jump` (no other detection in that frame).
+fn keeps_its_id(config: TrackerConfig, make: fn([f64; 3]) -> Measurement, jump: [f64; 3]) -> bool {
+    let (first, now) = ids_after_a_jump(config, make, jump, &[]);
+    now == vec![first]
+}
+
 #[test]
 fn a_long_object_whose_centre_jumps_past_the_gate_keeps_its_id() {
     // 1.65 m: past the 1.5 m gate, within half the forklift's footprint diagonal.
     let jump = [1.65, 0.0, 6.0];
-    let (first, now) = ids_after_a_jump(TrackerConfig::default(), forklift, jump, &[]);
-    assert_eq!(now, vec![first]);
+    let on = TrackerConfig::default();
+    assert!(keeps_its_id(on, forklift, jump));
     // Without the second association it is a new track, as it is for a pallet (whose
-    // diagonal does not widen the gate) with it.
+    // diagonal does not widen the gate) with it, and for a forklift past the widened gate.
     let off = TrackerConfig {
         reacquire_diag: 0.0,
-        ..TrackerConfig::default()
+        ..on
     };
-    let (first, now) = ids_after_a_jump(off, forklift, jump, &[]);
-    assert_ne!(now, vec![first]);
-    let pallet = |c| det(1, c);
-    let (first, now) = ids_after_a_jump(TrackerConfig::default(), pallet, jump, &[]);
-    assert_ne!(now, vec![first]);
-    // Past the widened gate too: a new track.
-    let (first, now) = ids_after_a_jump(TrackerConfig::default(), forklift, [1.9, 0.0, 6.0], &[]);
-    assert_ne!(now, vec![first]);
+    assert!(!keeps_its_id(off, forklift, jump));
+    assert!(!keeps_its_id(on, |c| det(1, c), jump));
+    assert!(!keeps_its_id(on, forklift, [1.9, 0.0, 6.0]));
 }
 
 #[test]
@@ -698,19 +700,15 @@ fn klt(c: [f64; 3]) -> Measurement {
 #[test]
 fn a_small_objects_gate_is_its_size() {
     // 1.0 m: within gate_m, but more than the KLT's diagonal: among a stack of KLTs that is a
-    // neighbour's centre, so it starts a track of its own.
-    let jump = [1.0, 0.0, 6.0];
-    let (first, now) = ids_after_a_jump(TrackerConfig::default(), klt, jump, &[]);
-    assert_ne!(now, vec![first]);
+    // neighbour's centre, so it starts a track of its own (with `gate_m` for every track it
+    // does not). Within its diagonal it keeps its id; a forklift's gate stays `gate_m`.
+    let on = TrackerConfig::default();
     let off = TrackerConfig {
         size_gate_diag: 0.0,
-        ..TrackerConfig::default()
+        ..on
     };
-    let (first, now) = ids_after_a_jump(off, klt, jump, &[]);
-    assert_eq!(now, vec![first]);
-    // Within its diagonal it keeps its id; a forklift's gate stays gate_m.
-    let (first, now) = ids_after_a_jump(TrackerConfig::default(), klt, [0.6, 0.0, 6.0], &[]);
-    assert_eq!(now, vec![first]);
-    let (first, now) = ids_after_a_jump(TrackerConfig::default(), forklift, [1.4, 0.0, 6.0], &[]);
-    assert_eq!(now, vec![first]);
+    assert!(!keeps_its_id(on, klt, [1.0, 0.0, 6.0]));
+    assert!(keeps_its_id(off, klt, [1.0, 0.0, 6.0]));
+    assert!(keeps_its_id(on, klt, [0.6, 0.0, 6.0]));
+    assert!(keeps_its_id(on, forklift, [1.4, 0.0, 6.0]));
 }

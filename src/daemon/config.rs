@@ -1157,9 +1157,10 @@ source = { type = "recorded", dataset = "data" }
                 t.max_lost_s,
                 t.standing_model,
                 t.keep_tentative,
-                t.reacquire_diag
+                t.reacquire_diag,
+                t.size_gate_diag
             ),
-            (3.0, true, true, 0.5)
+            (3.0, true, true, 0.5, 1.0)
         );
         let off = MINIMAL.replacen(
             "camera = \"front\"",
@@ -1174,9 +1175,10 @@ source = { type = "recorded", dataset = "data" }
                 t.max_lost_s,
                 t.standing_model,
                 t.keep_tentative,
-                t.reacquire_diag
+                t.reacquire_diag,
+                t.size_gate_diag
             ),
-            (1.0, false, false, 0.0)
+            (1.0, false, false, 0.0, 0.0)
         );
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");

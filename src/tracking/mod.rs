@@ -311,8 +311,8 @@ pub struct Tracker {
 const COST_SCALE: f64 = 1e6;
 /// The widest association gate, metres (whatever size a detection reports).
 pub const MAX_GATE_M: f64 = 100.0;
-/// The narrowest association gate `size_gate_diag` gives, metres (a KLT's centre is no
-/// steadier than this from frame to frame).
+/// The narrowest association gate `size_gate_diag` gives, metres (whatever size a detection
+/// reports).
 pub const MIN_GATE_M: f64 = 0.3;
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -536,8 +536,9 @@ impl Tracker {
         let mut classes: Vec<u32> = detections.iter().map(|d| d.class_id).collect();
         classes.sort_unstable();
         classes.dedup();
-        // Stage 0 matches within `gate_m`; stage 1 (with `reacquire_diag`) matches what stage 0
-        // left over, within a gate as large as the track's own footprint allows.
+        // Stage 0 matches within `gate_m` (a small object's diagonal, `size_gate_diag`); stage 1
+        // (with `reacquire_diag`) matches what stage 0 left over, within a gate as large as a
+        // large object's own footprint allows.
         let stages = if c.reacquire_diag > 0.0 { 2 } else { 1 };
         for stage in 0..stages {
             for &class in &classes {

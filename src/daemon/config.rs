@@ -1150,36 +1150,26 @@ source = { type = "recorded", dataset = "data" }
 
     #[test]
     fn the_tracking_table_reaches_the_tracker_with_its_defaults() {
-        let c = DaemonConfig::from_toml(MINIMAL).unwrap();
-        let t = c.cameras[0].tracking.tracker().unwrap();
-        assert_eq!(
+        // The tracker's share of the table, as the tracker sees it.
+        let fields = |toml: &str| {
+            let c = DaemonConfig::from_toml(toml).unwrap();
+            let t = c.cameras[0].tracking.tracker().unwrap();
             (
                 t.max_lost_s,
                 t.standing_model,
                 t.keep_tentative,
                 t.reacquire_diag,
-                t.size_gate_diag
-            ),
-            (3.0, true, true, 0.5, 1.0)
-        );
+                t.size_gate_diag,
+            )
+        };
+        assert_eq!(fields(MINIMAL), (3.0, true, true, 0.5, 1.0));
         let off = MINIMAL.replacen(
             "camera = \"front\"",
             "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0, \
              keep_tentative = false, reacquire_diag = 0.0, size_gate_diag = 0.0 }",
             1,
         );
-        let c = DaemonConfig::from_toml(&off).unwrap();
-        let t = c.cameras[0].tracking.tracker().unwrap();
-        assert_eq!(
-            (
-                t.max_lost_s,
-                t.standing_model,
-                t.keep_tentative,
-                t.reacquire_diag,
-                t.size_gate_diag
-            ),
-            (1.0, false, false, 0.0, 0.0)
-        );
+        assert_eq!(fields(&off), (1.0, false, false, 0.0, 0.0));
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");
         for key in ["reacquire_diag", "size_gate_diag"] {

@@ -237,15 +237,17 @@ fn bench(c: &mut Criterion) {
             },
         ),
     ] {
-        // Amodal three times: with the camera's mounting as its floor (the pose alone), the same
-        // with the depth gate (the daemon's default), and with floor removal off, when it fits a
-        // RANSAC floor on each frame for its up.
-        for (mode, mounted, gate) in [
-            (PoseMode::Paper, false, DepthGate::Off),
-            (PoseMode::Oriented, false, DepthGate::Off),
-            (PoseMode::Amodal, true, DepthGate::Off),
-            (PoseMode::Amodal, true, DepthGate::Floor),
-            (PoseMode::Amodal, false, DepthGate::Off),
+        // Amodal four times: with the camera's mounting as its floor (the pose alone), the same
+        // without the free-space check (`_nofs`), the same with the depth gate (the daemon's
+        // default), and with floor removal off, when it fits a RANSAC floor on each frame for
+        // its up.
+        for (mode, mounted, gate, free_space) in [
+            (PoseMode::Paper, false, DepthGate::Off, true),
+            (PoseMode::Oriented, false, DepthGate::Off, true),
+            (PoseMode::Amodal, true, DepthGate::Off, true),
+            (PoseMode::Amodal, true, DepthGate::Off, false),
+            (PoseMode::Amodal, true, DepthGate::Floor, true),
+            (PoseMode::Amodal, false, DepthGate::Off, true),
         ] {
             let floor = if mounted {
                 hdf3d::perception::FloorSettings {
@@ -262,6 +264,7 @@ fn bench(c: &mut Criterion) {
                 min_points: 2,
                 floor,
                 depth_gate: gate,
+                free_space,
                 ..Settings::default()
             };
             let config = Compiled::new(settings, &names).expect("valid settings");
@@ -275,7 +278,8 @@ fn bench(c: &mut Criterion) {
             } else {
                 ""
             };
-            let label = format!("{name}_{mode:?}{ransac}{gated}").to_lowercase();
+            let checked = if free_space { "" } else { "_nofs" };
+            let label = format!("{name}_{mode:?}{ransac}{gated}{checked}").to_lowercase();
             for (kind, frame) in [("", &raw_frame), (" f32", &metric_frame)] {
                 c.bench_function(&format!("filter+pose 200x150 {label}{kind}"), |b| {
                     b.iter(|| {

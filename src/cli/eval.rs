@@ -188,6 +188,11 @@ pub struct Args {
     /// gate's limits. Needs --pose amodal and --roi mask.
     #[arg(long = "mask-depth", value_enum, default_value_t = MaskDepthArg::Region)]
     pub mask_depth: MaskDepthArg,
+    /// Whether the amodal pose checks how far a box's assumed extents reach against what the
+    /// camera sees through (ours; `free_space` in the daemon's settings, on there too). Only
+    /// with --pose amodal; `false` grows every assumed extent to the class's typical one.
+    #[arg(long = "free-space", default_value_t = true, action = clap::ArgAction::Set)]
+    pub free_space: bool,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]
     pub floor_margin: f64,
@@ -385,6 +390,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         settings.mask_depth = MaskDepth::Grown;
     }
+    settings.free_space = args.free_space;
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
     let known: Vec<&str> = dataset

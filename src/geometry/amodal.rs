@@ -16,7 +16,8 @@
 //!    unseen because it points away from the camera), grown away from the camera from the
 //!    visible faces. The bottom sits on the floor for classes that stand on it (and for any
 //!    object whose lowest point is near the floor), the top is the highest point seen (or the
-//!    typical height above the bottom when less is seen).
+//!    typical height above the bottom when less is seen). With the depth image at hand,
+//!    [`super::free_space`] may grow an assumed extent less far ([`Growth`], [`Spans`]).
 //! 4. **Honest output.** [`Assumed`] says which extents came from the prior.
 //!
 //! Points are sampled on a pixel grid (at most [`MAX_POINTS`] a box), so the cost is bounded
@@ -448,6 +449,18 @@ pub fn fit(
     prior: Option<&SizePrior>,
     scratch: &mut Scratch,
 ) -> Option<FloorBox> {
+    fit_spans(points, cut, gravity, prior, scratch).map(|f| f.reading(Growth::default()))
+}
+
+/// [`fit`]'s measurements before the assumed extents are grown: the length and width spans,
+/// the yaw and the height. [`Spans::reading`] makes the box, grown one way or another.
+pub fn fit_spans(
+    points: &[[f64; 3]],
+    cut: &[i8],
+    gravity: &Gravity,
+    prior: Option<&SizePrior>,
+    scratch: &mut Scratch,
+) -> Option<Spans> {
     let (e1, e2) = gravity.axes()?;
     let up = gravity.up;
     let offset = gravity.offset_m.unwrap_or(0.0);
@@ -517,25 +530,13 @@ pub fn fit(
     // known. Marked after the length axis is chosen: it says how far an extent may be grown,
     // not which side it is.
     mark_far_end_hidden(&mut sa, &mut sb, &scratch.bev, (s, c));
-    // The length axis at `yaw`, the width axis 90 degrees on from it (so that `(length, width)`
-    // turn like `(e1, e2)`): when `b` is the length, the width runs along -a.
-    let (len_span, wid_span, yaw) = if a_is_length {
+    // The length axis at `yaw`, the width axis 90 degrees on from it (so that `(length,
+    // width)` turn like `(e1, e2)`): when `b` is the length, the width runs along -a.
+    let (length, width, yaw) = if a_is_length {
         (sa, sb, theta)
     } else {
         (sb, sa.flipped(), theta + std::f64::consts::FRAC_PI_2)
     };
-    let mut assumed = Assumed::default();
-    let extent = |sp: Span, range: Option<[f64; 3]>, flag: &mut bool| match range {
-        Some([lo, typ, _])
-            if sp.len() < lo || (!sp.whole() && sp.len() < typ - OPEN_TOLERANCE_M) =>
-        {
-            *flag = true;
-            sp.grown(typ.max(sp.len()))
-        }
-        _ => (sp.lo, sp.hi),
-    };
-    let (l0, l1) = extent(len_span, prior.map(|p| p.length_m), &mut assumed.length);
-    let (w0, w1) = extent(wid_span, prior.map(|p| p.width_m), &mut assumed.width);
     // Height.
     let (h_lo, h_hi) = (
         quantile(&mut scratch.h, 0.01),
@@ -551,21 +552,116 @@ pub fn fit(
         h_lo
     };
     let mut top = h_hi.max(bottom);
+    let mut height_assumed = false;
     if let Some(pr) = prior {
         if top - bottom < pr.height_m[0] {
-            assumed.height = true;
+            height_assumed = true;
             top = bottom + pr.height_m[1];
         }
     }
-    // Back from the length / width axes to (e1, e2).
-    let (lc, wc) = ((l0 + l1) / 2.0, (w0 + w1) / 2.0);
-    let (sy, cy) = yaw.sin_cos();
-    let center = [lc * cy - wc * sy, lc * sy + wc * cy, (bottom + top) / 2.0];
-    Some(FloorBox {
-        center,
-        size: [l1 - l0, top - bottom, w1 - w0],
-        yaw_rad: super::oriented::normalize_half_turn(yaw),
-        assumed,
+    Some(Spans {
+        length,
+        width,
+        yaw,
+        bottom,
+        top,
+        height_assumed,
+        length_range: prior.map(|p| p.length_m),
+        width_range: prior.map(|p| p.width_m),
+    })
+}
+
+/// How far the assumed horizontal extents of a [`Spans::reading`] are grown. The default is
+/// [`fit`]'s: to the class's typical extent. A shorter one is grown only halfway from the
+/// class's smallest to its typical (never shorter than measured): the middle of what the prior
+/// allows below the typical.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Growth {
+    pub shorter_length: bool,
+    pub shorter_width: bool,
+}
+
+/// The measured part of an amodal fit, in the floor frame of its [`Gravity`]; see
+/// [`fit_spans`].
+#[derive(Debug, Clone, Copy)]
+pub struct Spans {
+    length: Span,
+    width: Span,
+    yaw: f64,
+    bottom: f64,
+    top: f64,
+    height_assumed: bool,
+    length_range: Option<[f64; 3]>,
+    width_range: Option<[f64; 3]>,
+}
+
+impl Spans {
+    /// Whether the length and the width are assumed (grown from the prior) in the default
+    /// reading: the readings of other [`Growth`]s differ only along those.
+    pub fn grows(&self) -> (bool, bool) {
+        (
+            grows(self.length, self.length_range),
+            grows(self.width, self.width_range),
+        )
+    }
+
+    /// The box of the spans as measured, nothing grown.
+    pub fn measured(&self) -> FloorBox {
+        self.make(
+            (self.length.lo, self.length.hi),
+            (self.width.lo, self.width.hi),
+            Assumed::default(),
+        )
+    }
+
+    /// The whole box, its assumed extents grown as `growth` says.
+    pub fn reading(&self, growth: Growth) -> FloorBox {
+        let mut assumed = Assumed::default();
+        let extent = |sp: Span, range: Option<[f64; 3]>, shorter: bool, flag: &mut bool| match range
+        {
+            Some([lo, typ, _]) if grows(sp, range) => {
+                *flag = true;
+                let target = if shorter { (lo + typ) / 2.0 } else { typ };
+                sp.grown(target.max(sp.len()))
+            }
+            _ => (sp.lo, sp.hi),
+        };
+        let l = extent(
+            self.length,
+            self.length_range,
+            growth.shorter_length,
+            &mut assumed.length,
+        );
+        let w = extent(
+            self.width,
+            self.width_range,
+            growth.shorter_width,
+            &mut assumed.width,
+        );
+        self.make(l, w, assumed)
+    }
+
+    fn make(&self, (l0, l1): (f64, f64), (w0, w1): (f64, f64), mut assumed: Assumed) -> FloorBox {
+        assumed.height = self.height_assumed;
+        let (top, bottom) = (self.top, self.bottom);
+        // Back from the length / width axes to (e1, e2).
+        let (lc, wc) = ((l0 + l1) / 2.0, (w0 + w1) / 2.0);
+        let (sy, cy) = self.yaw.sin_cos();
+        let center = [lc * cy - wc * sy, lc * sy + wc * cy, (bottom + top) / 2.0];
+        FloorBox {
+            center,
+            size: [l1 - l0, top - bottom, w1 - w0],
+            yaw_rad: super::oriented::normalize_half_turn(self.yaw),
+            assumed,
+        }
+    }
+}
+
+/// Whether span `sp` is grown to its class's `range`: shorter than the smallest, or cut off
+/// and shorter than the typical.
+fn grows(sp: Span, range: Option<[f64; 3]>) -> bool {
+    range.is_some_and(|[lo, typ, _]| {
+        sp.len() < lo || (!sp.whole() && sp.len() < typ - OPEN_TOLERANCE_M)
     })
 }
 

@@ -149,6 +149,7 @@ fn estimate(cam: &Cam, solids: &[Solid], prior: &SizePrior) -> Pose3D {
     let ctx = AmodalContext {
         gravity: Gravity::from_floor(&cam.floor()),
         prior: Some(prior),
+        free_space: false,
     };
     PoseEstimator::new()
         .estimate_with(
@@ -339,6 +340,7 @@ fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_orien
     let ctx = AmodalContext {
         gravity: Gravity::from_floor(&cam.floor()),
         prior: None,
+        free_space: false,
     };
     let p = est
         .estimate_with(

@@ -29,6 +29,7 @@ pub use mounting::Mounting;
 
 pub mod amodal;
 pub mod floor;
+pub mod free_space;
 pub mod gate;
 pub mod mounting;
 pub(crate) mod oriented;
@@ -479,6 +480,9 @@ pub struct PoseEstimator {
 pub struct AmodalContext<'a> {
     pub gravity: Gravity,
     pub prior: Option<&'a SizePrior>,
+    /// Whether the assumed part of the box is placed by what the camera sees through
+    /// ([`free_space`]); with a prior only.
+    pub free_space: bool,
 }
 
 impl Default for AmodalContext<'_> {
@@ -486,6 +490,7 @@ impl Default for AmodalContext<'_> {
         Self {
             gravity: Gravity::CAMERA,
             prior: None,
+            free_space: false,
         }
     }
 }
@@ -710,13 +715,18 @@ impl PoseEstimator {
                 open.push(i8::from(right) - i8::from(left));
             }
         });
-        let fitted = amodal::fit(
+        let spans = amodal::fit_spans(
             &self.points,
             &self.open,
             &ctx.gravity,
             ctx.prior,
             &mut self.amodal,
         )?;
+        let fitted = if ctx.free_space && ctx.prior.is_some() {
+            free_space::choose(view, k, &ctx.gravity, &spans)?
+        } else {
+            spans.reading(amodal::Growth::default())
+        };
         Some(Pose3D {
             center_m: amodal::to_camera(&ctx.gravity, fitted.center)?,
             size_m: fitted.size,

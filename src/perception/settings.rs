@@ -79,6 +79,14 @@ pub struct Settings {
     /// prior; the 2D kept mask stays the filter's.
     #[serde(default)]
     pub mask_depth: MaskDepth,
+    /// Whether the amodal pose checks how far a box's assumed extents reach against what the
+    /// camera sees through (ours; `true`, the default): an extent grown to the class's typical
+    /// one whose grown part the depth image sees through (beyond the object's own see-through
+    /// share) is grown only halfway from the class's smallest ([`crate::geometry::free_space`]).
+    /// Only with `pose = "amodal"` and a size prior; the yaw, the measured part and the
+    /// direction of growth do not change. `false` grows every assumed extent to the typical one.
+    #[serde(default = "default_free_space")]
+    pub free_space: bool,
     /// The frame the daemon publishes this camera's detections in: `camera`, `base` or `map`
     /// ([`CoordinateFrame`]). Unset, the camera's `output_frame` in the config file; the daemon
     /// fills it in from there, so a remote change (`output_frame=base`) and `config get` see the
@@ -111,6 +119,13 @@ pub enum MaskDepth {
     Region,
     /// The kept range grown over the mask's dense readings.
     Grown,
+}
+
+/// The free-space check: on, as it improves the centre error and 3D IoU on both synthetic
+/// scene families and every sensor model, with masks and with boxes, and leaves the tracks as
+/// they were (README, "3D boxes").
+fn default_free_space() -> bool {
+    true
 }
 
 /// The daemon's depth gate: on, as it helps with boxes on both synthetic scene families and
@@ -273,6 +288,7 @@ impl Default for Settings {
             roi: RoiMode::default(),
             depth_gate: default_depth_gate(),
             mask_depth: MaskDepth::Region,
+            free_space: default_free_space(),
             output_frame: None,
         }
     }

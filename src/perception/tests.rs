@@ -810,3 +810,47 @@ fn a_grown_mask_gives_the_amodal_pose_the_whole_visible_object() {
         .unwrap_err();
     assert!(e.to_string().contains("mask_depth"), "{e}");
 }
+
+#[test]
+fn the_free_space_check_shortens_an_assumed_extent_the_camera_sees_past() {
+    // The tiny frame's pallet is a 0.4 m face at 2 m before a wall at 4 m, taken for its width
+    // side (its length, 1.2 m, hidden behind it). The width is assumed, grown sideways to the
+    // typical 0.8 m, where the camera sees the wall beyond the box; the check grows it only
+    // halfway from the smallest (0.6 m) instead. The length, hidden, stays the typical.
+    let settings = |free_space, pose| Settings {
+        free_space,
+        pose,
+        default: HdfParams {
+            resolution: 10.0,
+            ..Default::default()
+        },
+        ..Settings::default()
+    };
+    assert!(Settings::default().free_space);
+    let frame = tiny_frame();
+    let dets = [det(1, pallet_box())];
+    let off = run(&frame, &dets, settings(false, PoseMode::Amodal));
+    let on = run(&frame, &dets, settings(true, PoseMode::Amodal));
+    let (a, b) = (&off[0].pose, &on[0].pose);
+    assert!(a.assumed.width && b.assumed.width, "{a:?} {b:?}");
+    assert!((a.size_m[2] - 0.8).abs() < 1e-6, "{a:?}");
+    assert!((b.size_m[2] - 0.7).abs() < 1e-6, "{b:?}");
+    assert_eq!(
+        (a.yaw_rad, a.size_m[0], a.size_m[1], a.assumed),
+        (b.yaw_rad, b.size_m[0], b.size_m[1], b.assumed)
+    );
+    // Paper and oriented mode are as they were.
+    for pose in [PoseMode::Paper, PoseMode::Oriented] {
+        let a = run(&frame, &dets, settings(false, pose));
+        let b = run(&frame, &dets, settings(true, pose));
+        assert_eq!(a[0].pose, b[0].pose, "{pose:?}");
+    }
+    // Changeable remotely; a bad value is refused naming the field.
+    let change = change_from_pairs(&["free_space=false"]).unwrap();
+    let s = Settings::default().apply_change(&change, None).unwrap();
+    assert!(!s.free_space);
+    let e = s
+        .apply_change(&serde_json::json!({"free_space": "sometimes"}), None)
+        .unwrap_err();
+    assert!(e.to_string().contains("free_space"), "{e}");
+}

@@ -1,0 +1,201 @@
+//! The free-space check of the amodal pose (ours, `free_space = true`): how far the box's
+//! assumed part reaches, from what the camera sees through.
+//!
+//! The amodal fit grows an extent it could not measure to the class's typical one, towards the
+//! end where the object is cut off or away from the camera ([`super::amodal`]). A box that
+//! claims space the camera sees through (its pixels read a depth beyond the box) is too large
+//! there: a solid object would hide what lies behind it. So the box is sampled on a grid of
+//! points inside it, each projected into the depth image, and a sample is *seen through* when
+//! its pixel reads farther than it by more than the sensor's noise. Each grown extent (the
+//! length, the width, or both) is also read grown less far ([`Growth`]: halfway from the
+//! class's smallest to its typical), and the reading seen through least is kept.
+//!
+//! Objects are not solid (a forklift's mast, a stillage's mesh, a pallet's fork pockets), so a
+//! reading is scored by how much more its grown part is seen through than the measured part
+//! (the object's own see-through share), and a reading replaces the default only when it is
+//! better by a margin that grows with that share. The yaw, the measured part and the direction
+//! of growth never change.
+//!
+//! Samples outside the image, behind the camera or on pixels without a reading count as not
+//! seen through.
+//! The cost is bounded: [`SAMPLES`] projections a reading, at most five readings a box (the
+//! measured part, the default and three shorter ones), none when nothing is grown. Pure: no
+//! I/O.
+
+use super::amodal::{FloorBox, Growth, Spans};
+use super::{Gravity, Intrinsics};
+use crate::image::{DepthView, Pixel};
+
+/// Samples along the length and width of a box (each), and along its height.
+const GRID: usize = 10;
+const GRID_HEIGHT: usize = 3;
+/// Samples a reading's box is read at.
+pub const SAMPLES: usize = GRID * GRID * GRID_HEIGHT;
+/// A sample is seen through when its pixel reads beyond it by more than this, metres, or
+/// [`NOISE_SHARE`] of its depth when more (the sensors' noise grows with depth).
+const SEEN_THROUGH_M: f64 = 0.05;
+const NOISE_SHARE: f64 = 0.03;
+/// A reading replaces the default one when its score is lower by this, times `1 +
+/// POROUS_WEIGHT x` the measured part's see-through share.
+const MARGIN: f64 = 0.02;
+const POROUS_WEIGHT: f64 = 10.0;
+/// Samples nearer the camera than this are not read, metres.
+const MIN_DEPTH_M: f64 = 0.1;
+
+/// What the camera sees of one box's [`SAMPLES`] samples. A sample that says nothing counts as
+/// not seen through: a box mostly out of sight scores little either way.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+struct Seen {
+    /// Samples seen through.
+    through: usize,
+    /// Samples outside the measured part.
+    outside: usize,
+    /// Of those, seen through.
+    outside_through: usize,
+}
+
+/// `n` of `of`, 0 when `of` is.
+fn share(n: usize, of: usize) -> f64 {
+    if of == 0 {
+        0.0
+    } else {
+        n as f64 / of as f64
+    }
+}
+
+/// The floor frame of a [`Gravity`], ready to take floor coordinates to the camera's.
+struct Frame {
+    e1: [f64; 3],
+    e2: [f64; 3],
+    up: [f64; 3],
+    offset: f64,
+}
+
+impl Frame {
+    fn new(g: &Gravity) -> Option<Self> {
+        let (e1, e2) = g.axes()?;
+        Some(Self {
+            e1,
+            e2,
+            up: g.up,
+            offset: g.offset_m.unwrap_or(0.0),
+        })
+    }
+
+    fn to_camera(&self, f: [f64; 3]) -> [f64; 3] {
+        let h = f[2] - self.offset;
+        std::array::from_fn(|i| f[0] * self.e1[i] + f[1] * self.e2[i] + h * self.up[i])
+    }
+}
+
+/// Reads box `b`'s samples in `view`; `core` (the measured part) tells the samples outside it.
+fn seen<P: Pixel>(
+    view: &DepthView<'_, P>,
+    k: &Intrinsics,
+    frame: &Frame,
+    b: &FloorBox,
+    core: Option<&FloorBox>,
+) -> Seen {
+    let (sy, cy) = b.yaw_rad.sin_cos();
+    let inside_core = |f: [f64; 3]| {
+        core.is_none_or(|c| {
+            let (s, co) = c.yaw_rad.sin_cos();
+            let (dx, dy) = (f[0] - c.center[0], f[1] - c.center[1]);
+            let (l, w) = (dx * co + dy * s, -dx * s + dy * co);
+            l.abs() <= c.size[0] / 2.0 + 1e-6 && w.abs() <= c.size[2] / 2.0 + 1e-6
+        })
+    };
+    let cell = |i: usize, n: usize, size: f64| ((i as f64 + 0.5) / n as f64 - 0.5) * size;
+    let mut out = Seen::default();
+    for i in 0..GRID {
+        let dl = cell(i, GRID, b.size[0]);
+        for j in 0..GRID {
+            let dw = cell(j, GRID, b.size[2]);
+            let f = [
+                b.center[0] + dl * cy - dw * sy,
+                b.center[1] + dl * sy + dw * cy,
+                0.0,
+            ];
+            let outside = !inside_core(f);
+            for h in 0..GRID_HEIGHT {
+                let c =
+                    frame.to_camera([f[0], f[1], b.center[2] + cell(h, GRID_HEIGHT, b.size[1])]);
+                let through = seen_through(view, k, c);
+                out.through += usize::from(through);
+                out.outside += usize::from(outside);
+                out.outside_through += usize::from(outside && through);
+            }
+        }
+    }
+    out
+}
+
+/// Whether camera-frame point `c` is seen through; `false` when its pixel says nothing.
+#[inline]
+fn seen_through<P: Pixel>(view: &DepthView<'_, P>, k: &Intrinsics, c: [f64; 3]) -> bool {
+    seen_beyond(view, k, c).unwrap_or(false)
+}
+
+fn seen_beyond<P: Pixel>(view: &DepthView<'_, P>, k: &Intrinsics, c: [f64; 3]) -> Option<bool> {
+    if c[2].is_nan() || c[2] < MIN_DEPTH_M {
+        return None;
+    }
+    let u = k.fx * c[0] / c[2] + k.cx;
+    let v = k.fy * c[1] / c[2] + k.cy;
+    // Also false for NaN.
+    if !(u >= 0.0 && v >= 0.0 && u < view.width as f64 && v < view.height as f64) {
+        return None;
+    }
+    let key = view.data.get(v as usize * view.width + u as usize)?.key();
+    if key == P::NO_READING {
+        return None;
+    }
+    Some(view.metres(key) > c[2] + SEEN_THROUGH_M.max(NOISE_SHARE * c[2]))
+}
+
+/// The reading of `spans` whose assumed part the camera sees through least (module doc); the
+/// default reading when nothing is grown, or none is better by the margin. `None` when the
+/// gravity has no heading.
+pub fn choose<P: Pixel>(
+    view: &DepthView<'_, P>,
+    k: &Intrinsics,
+    gravity: &Gravity,
+    spans: &Spans,
+) -> Option<FloorBox> {
+    let default = spans.reading(Growth::default());
+    let (grows_length, grows_width) = spans.grows();
+    if !(grows_length || grows_width) {
+        return Some(default);
+    }
+    let frame = Frame::new(gravity)?;
+    let core = spans.measured();
+    let own = seen(view, k, &frame, &core, None);
+    let porous = share(own.through, SAMPLES);
+    let margin = MARGIN * (1.0 + POROUS_WEIGHT * porous);
+    // How much more the part outside the measured one is seen through than the object itself,
+    // times its share of the box.
+    let score = |b: &FloorBox| {
+        let s = seen(view, k, &frame, b, Some(&core));
+        (share(s.outside_through, s.outside) - porous).max(0.0) * share(s.outside, SAMPLES)
+    };
+    let mut best = (score(&default), default);
+    let beat = best.0 - margin;
+    for (shorter_length, shorter_width) in [(true, false), (false, true), (true, true)] {
+        if (shorter_length && !grows_length) || (shorter_width && !grows_width) {
+            continue;
+        }
+        let b = spans.reading(Growth {
+            shorter_length,
+            shorter_width,
+        });
+        let s = score(&b);
+        if s < beat && s < best.0 {
+            best = (s, b);
+        }
+    }
+    Some(best.1)
+}
+
+#[cfg(test)]
+#[path = "free_space_tests.rs"]
+mod tests;

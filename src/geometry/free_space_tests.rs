@@ -1,0 +1,176 @@
+use super::*;
+use crate::geometry::amodal::{self, Scratch, SizePrior};
+
+const K: Intrinsics = Intrinsics {
+    fx: 400.0,
+    fy: 400.0,
+    cx: 320.0,
+    cy: 240.0,
+};
+
+/// A level camera 1 m above the floor: up is camera -Y, the floor 1 m below.
+const LEVEL: Gravity = Gravity {
+    up: [0.0, -1.0, 0.0],
+    offset_m: Some(1.0),
+};
+
+fn prior() -> SizePrior {
+    SizePrior {
+        length_m: [0.8, 1.2, 1.25],
+        width_m: [0.6, 0.8, 1.05],
+        height_m: [0.5, 0.6, 0.7],
+        on_floor: false,
+    }
+}
+
+/// A depth image (millimetres) where every pixel reads `far_m`, except those whose ray hits the
+/// solid box `[x0, x1] x [y0, y1] x [z0, z1]` (camera frame) first.
+fn scene(far_m: f64, solid: [[f64; 2]; 3]) -> Vec<u16> {
+    let mut d = vec![0u16; 640 * 480];
+    for v in 0..480 {
+        for u in 0..640 {
+            let ray = [
+                (u as f64 + 0.5 - K.cx) / K.fx,
+                (v as f64 + 0.5 - K.cy) / K.fy,
+            ];
+            // The nearest z at which the ray is inside the box (slab test on x and y).
+            let mut lo = solid[2][0];
+            let mut hi = solid[2][1];
+            for a in 0..2 {
+                if ray[a].abs() < 1e-12 {
+                    if !(solid[a][0] <= 0.0 && 0.0 <= solid[a][1]) {
+                        hi = -1.0;
+                    }
+                    continue;
+                }
+                let (t0, t1) = (solid[a][0] / ray[a], solid[a][1] / ray[a]);
+                lo = lo.max(t0.min(t1));
+                hi = hi.min(t0.max(t1));
+            }
+            let z = if lo <= hi { lo } else { far_m };
+            d[v * 640 + u] = (z * 1000.0).round() as u16;
+        }
+    }
+    d
+}
+
+/// The points of the solid's face nearest the camera (z = z0) inside the image, with no cut.
+fn front_face(solid: [[f64; 2]; 3]) -> Vec<[f64; 3]> {
+    let mut pts = Vec::new();
+    let z = solid[2][0];
+    for i in 0..=20 {
+        for j in 0..=10 {
+            let x = solid[0][0] + (solid[0][1] - solid[0][0]) * i as f64 / 20.0;
+            let y = solid[1][0] + (solid[1][1] - solid[1][0]) * j as f64 / 10.0;
+            pts.push([x, y, z]);
+        }
+    }
+    pts
+}
+
+fn choose_on(depth: &[u16], pts: &[[f64; 3]]) -> (FloorBox, FloorBox) {
+    choose_with(depth, pts, &LEVEL, &prior())
+}
+
+/// The default reading of the fit of `pts` and the one [`choose`] keeps.
+fn choose_with(
+    depth: &[u16],
+    pts: &[[f64; 3]],
+    gravity: &Gravity,
+    pr: &SizePrior,
+) -> (FloorBox, FloorBox) {
+    let cut = vec![0i8; pts.len()];
+    let spans = amodal::fit_spans(pts, &cut, gravity, Some(pr), &mut Scratch::default()).unwrap();
+    let view = DepthView {
+        width: 640,
+        height: 480,
+        data: depth,
+        scale: 1.0,
+    };
+    (
+        spans.reading(Growth::default()),
+        choose(&view, &K, gravity, &spans).unwrap(),
+    )
+}
+
+#[test]
+fn a_lone_face_in_front_of_a_wall_keeps_the_typical_depth_behind_it() {
+    // A 1.2 m face, 0.6 m high, at 4 m, its unseen depth hidden: whatever is behind it, the
+    // camera cannot see there. The default reading (0.8 m behind the face) stays.
+    let solid = [[-0.6, 0.6], [0.4, 1.0], [4.0, 4.8]];
+    let depth = scene(9.0, solid);
+    let (default, chosen) = choose_on(&depth, &front_face(solid));
+    assert_eq!(default, chosen);
+    assert!((chosen.size[2] - 0.8).abs() < 0.02, "{chosen:?}");
+}
+
+#[test]
+fn a_low_object_shallower_than_the_typical_is_not_grown_into_the_free_space_behind_it() {
+    // A half-pallet-like slab, 1.2 m wide, 0.15 m high and only 0.6 m deep, on the floor 0.8 m
+    // below the camera. Only its front face is kept, so its depth is unknown; grown to the
+    // typical 0.8 m the box would claim 0.2 m behind it that the camera sees through (over the
+    // slab, to the far wall); grown halfway from the smallest to the typical (0.7 m) it claims
+    // only what the slab itself hides.
+    let solid = [[-0.6, 0.6], [0.65, 0.8], [2.0, 2.6]];
+    let depth = scene(12.0, solid);
+    let gravity = Gravity {
+        up: [0.0, -1.0, 0.0],
+        offset_m: Some(0.8),
+    };
+    let pr = SizePrior {
+        height_m: [0.1, 0.15, 0.2],
+        ..prior()
+    };
+    let (default, chosen) = choose_with(&depth, &front_face(solid), &gravity, &pr);
+    assert!((default.size[2] - 0.8).abs() < 0.02, "{default:?}");
+    assert!((chosen.size[2] - 0.7).abs() < 0.02, "{chosen:?}");
+    assert_eq!(chosen.yaw_rad, default.yaw_rad);
+    assert_eq!(chosen.size[0], default.size[0]);
+    assert_eq!(chosen.assumed, default.assumed);
+}
+
+#[test]
+fn a_box_seen_whole_is_left_as_it_is() {
+    // A slab of the typical 1.2 x 0.8 m seen with its top: both extents are measured (the one
+    // along the line of sight, whose far end may hide, at least the typical), nothing is grown,
+    // so the image is not even read (here it has no readings at all).
+    let solid = [[-0.6, 0.6], [0.65, 0.8], [2.0, 2.8]];
+    let mut pts = front_face(solid);
+    for i in 0..=20 {
+        for j in 0..=10 {
+            let x = -0.6 + 1.2 * i as f64 / 20.0;
+            pts.push([x, 0.65, 2.0 + 0.8 * j as f64 / 10.0]);
+        }
+    }
+    let gravity = Gravity {
+        up: [0.0, -1.0, 0.0],
+        offset_m: Some(0.8),
+    };
+    let pr = SizePrior {
+        height_m: [0.1, 0.15, 0.2],
+        ..prior()
+    };
+    let (default, chosen) = choose_with(&vec![0u16; 640 * 480], &pts, &gravity, &pr);
+    assert_eq!(default.assumed.bits() & 0b101, 0, "{default:?}");
+    assert_eq!(default, chosen);
+}
+
+#[test]
+fn samples_off_the_image_or_without_a_reading_say_nothing() {
+    let depth = vec![0u16; 640 * 480];
+    let view = DepthView {
+        width: 640,
+        height: 480,
+        data: &depth[..],
+        scale: 1.0,
+    };
+    for c in [
+        [0.0, 0.0, 2.0],
+        [100.0, 0.0, 2.0],
+        [0.0, 0.0, -2.0],
+        [f64::NAN, 0.0, 2.0],
+        [0.0, f64::INFINITY, 2.0],
+    ] {
+        assert!(!seen_through(&view, &K, c), "{c:?}");
+    }
+}

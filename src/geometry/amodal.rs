@@ -453,7 +453,7 @@ pub fn fit(
 }
 
 /// [`fit`]'s measurements before the assumed extents are grown: the length and width spans,
-/// the yaw and the height. [`Spans::reading`] makes the box, grown one way or another.
+/// the yaw and the height. [`Spans::reading`] makes the box, grown as far as a [`Growth`] says.
 pub fn fit_spans(
     points: &[[f64; 3]],
     cut: &[i8],

@@ -104,6 +104,19 @@ fn a_lone_face_in_front_of_a_wall_keeps_the_typical_depth_behind_it() {
     assert!((chosen.size[2] - 0.8).abs() < 0.02, "{chosen:?}");
 }
 
+/// A level camera 0.8 m above the floor, and the prior of a 0.15 m high slab.
+fn slab_on_floor() -> (Gravity, SizePrior) {
+    let gravity = Gravity {
+        up: [0.0, -1.0, 0.0],
+        offset_m: Some(0.8),
+    };
+    let pr = SizePrior {
+        height_m: [0.1, 0.15, 0.2],
+        ..prior()
+    };
+    (gravity, pr)
+}
+
 #[test]
 fn a_low_object_shallower_than_the_typical_is_not_grown_into_the_free_space_behind_it() {
     // A half-pallet-like slab, 1.2 m wide, 0.15 m high and only 0.6 m deep, on the floor 0.8 m
@@ -113,14 +126,7 @@ fn a_low_object_shallower_than_the_typical_is_not_grown_into_the_free_space_behi
     // only what the slab itself hides.
     let solid = [[-0.6, 0.6], [0.65, 0.8], [2.0, 2.6]];
     let depth = scene(12.0, solid);
-    let gravity = Gravity {
-        up: [0.0, -1.0, 0.0],
-        offset_m: Some(0.8),
-    };
-    let pr = SizePrior {
-        height_m: [0.1, 0.15, 0.2],
-        ..prior()
-    };
+    let (gravity, pr) = slab_on_floor();
     let (default, chosen) = choose_with(&depth, &front_face(solid), &gravity, &pr);
     assert!((default.size[2] - 0.8).abs() < 0.02, "{default:?}");
     assert!((chosen.size[2] - 0.7).abs() < 0.02, "{chosen:?}");
@@ -142,14 +148,7 @@ fn a_box_seen_whole_is_left_as_it_is() {
             pts.push([x, 0.65, 2.0 + 0.8 * j as f64 / 10.0]);
         }
     }
-    let gravity = Gravity {
-        up: [0.0, -1.0, 0.0],
-        offset_m: Some(0.8),
-    };
-    let pr = SizePrior {
-        height_m: [0.1, 0.15, 0.2],
-        ..prior()
-    };
+    let (gravity, pr) = slab_on_floor();
     let (default, chosen) = choose_with(&vec![0u16; 640 * 480], &pts, &gravity, &pr);
     assert_eq!(default.assumed.bits() & 0b101, 0, "{default:?}");
     assert_eq!(default, chosen);

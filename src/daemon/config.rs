@@ -358,6 +358,12 @@ pub struct TrackingConfig {
     /// jumped. In [0, 10]; 0 turns it off. Default 0.5.
     #[serde(default = "default_reacquire")]
     pub reacquire_diag: f64,
+    /// The association's distance counts the vertical difference of two centres this many
+    /// times: an amodal centre's height is measured while its horizontal position moves with
+    /// what is assumed, and stacked objects are neighbours along up. In [1, 10]; 1 is the
+    /// plain 3D distance. Default 2.0.
+    #[serde(default = "default_vertical_weight")]
+    pub vertical_weight: f64,
     /// Weigh a standing model of each object against its moving one (the published velocity
     /// is near zero while the object stands). False: one constant-velocity filter. Default
     /// true.
@@ -375,6 +381,7 @@ impl Default for TrackingConfig {
             keep_tentative: true,
             size_gate_diag: default_size_gate(),
             reacquire_diag: default_reacquire(),
+            vertical_weight: default_vertical_weight(),
             standing_model: true,
         }
     }
@@ -390,6 +397,7 @@ impl TrackingConfig {
             keep_tentative: self.keep_tentative,
             size_gate_diag: self.size_gate_diag,
             reacquire_diag: self.reacquire_diag,
+            vertical_weight: self.vertical_weight,
             standing_model: self.standing_model,
             ..Default::default()
         })
@@ -414,6 +422,13 @@ impl TrackingConfig {
                     format!("must be in [0, 10], got {value}"),
                 ));
             }
+        }
+        let w = self.vertical_weight;
+        if !(w.is_finite() && (1.0..=10.0).contains(&w)) {
+            return Err(invalid(
+                key("tracking.vertical_weight"),
+                format!("must be in [1, 10], got {}", Shown(w)),
+            ));
         }
         Ok(())
     }
@@ -453,6 +468,10 @@ fn default_reacquire() -> f64 {
 
 fn default_size_gate() -> f64 {
     1.0
+}
+
+fn default_vertical_weight() -> f64 {
+    2.0
 }
 
 /// A detector input size: `640` (square) or `[width, height]`.
@@ -1160,22 +1179,31 @@ source = { type = "recorded", dataset = "data" }
                 t.keep_tentative,
                 t.reacquire_diag,
                 t.size_gate_diag,
+                t.vertical_weight,
             )
         };
-        assert_eq!(fields(MINIMAL), (3.0, true, true, 0.5, 1.0));
+        assert_eq!(fields(MINIMAL), (3.0, true, true, 0.5, 1.0, 2.0));
         let off = MINIMAL.replacen(
             "camera = \"front\"",
             "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0, \
-             keep_tentative = false, reacquire_diag = 0.0, size_gate_diag = 0.0 }",
+             keep_tentative = false, reacquire_diag = 0.0, size_gate_diag = 0.0, \
+             vertical_weight = 1.0 }",
             1,
         );
-        assert_eq!(fields(&off), (1.0, false, false, 0.0, 0.0));
+        assert_eq!(fields(&off), (1.0, false, false, 0.0, 0.0, 1.0));
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");
-        for key in ["reacquire_diag", "size_gate_diag"] {
-            for bad in ["-0.5", "11.0", "nan"] {
+        for (key, good) in [
+            ("reacquire_diag", "0.0"),
+            ("size_gate_diag", "0.0"),
+            ("vertical_weight", "1.0"),
+        ] {
+            for bad in ["-0.5", "0.5", "11.0", "nan"] {
+                if key != "vertical_weight" && bad == "0.5" {
+                    continue;
+                }
                 let e = DaemonConfig::from_toml(
-                    &off.replace(&format!("{key} = 0.0"), &format!("{key} = {bad}")),
+                    &off.replace(&format!("{key} = {good}"), &format!("{key} = {bad}")),
                 )
                 .unwrap_err();
                 assert!(

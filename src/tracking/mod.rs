@@ -4,7 +4,8 @@
 //! centre is a standing and a moving Kalman model weighed against each other (`motion`: an
 //! interacting multiple model, [`TrackerConfig::standing_model`]), its yaw smoothed modulo 180
 //! degrees (a box's length axis has no front) and its size smoothed. Detections are associated
-//! per class by 3D distance from each track's predicted centre, gated, and by the overlap of
+//! per class by 3D distance from each track's predicted centre (its vertical part weighed more,
+//! [`TrackerConfig::vertical_weight`]), gated, and by the overlap of
 //! their 2D box with the track's last box moved to where its predicted centre now projects
 //! ([`View`]; without one, the box of the frame before) ([`TrackerConfig::iou_gate`]: a 3D
 //! estimate that jumped keeps its track), with an optimal assignment (Kuhn-Munkres,
@@ -88,6 +89,13 @@ pub struct TrackerConfig {
     /// border, its far end hidden, its length axis flipped), and it should keep its id; the
     /// second pass never takes a detection or a track that the first matched. 0: off.
     pub reacquire_diag: f64,
+    /// The association's distance (cost and gates) counts the vertical difference of two
+    /// centres (along the tracking frame's up, +Z) this many times. An amodal centre's height
+    /// is measured (from the points and the floor) while its horizontal position moves with
+    /// what is assumed of the object, and stacked objects (a tower of KLTs, racked pallets)
+    /// are neighbours along up: a neighbour above is then farther than one beside. 1: the
+    /// plain 3D distance.
+    pub vertical_weight: f64,
     /// White-acceleration process noise, m/s^2 (how quickly objects change speed).
     pub accel_noise: f64,
     /// Measurement noise of a centre: `base + per_m * range` metres (standard deviation).
@@ -143,6 +151,7 @@ impl Default for TrackerConfig {
             keep_tentative: true,
             size_gate_diag: 1.0,
             reacquire_diag: 0.5,
+            vertical_weight: 2.0,
             accel_noise: 0.3,
             meas_noise_base_m: 0.15,
             meas_noise_per_m: 0.05,
@@ -316,7 +325,12 @@ pub const MAX_GATE_M: f64 = 100.0;
 pub const MIN_GATE_M: f64 = 0.3;
 
 fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
-    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    weighted_dist(a, b, 1.0)
+}
+
+/// The distance of `a` and `b` with the vertical (Z) difference counted `vertical` times.
+fn weighted_dist(a: [f64; 3], b: [f64; 3], vertical: f64) -> f64 {
+    ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (vertical * (a[2] - b[2])).powi(2)).sqrt()
 }
 
 impl Tracker {
@@ -402,7 +416,7 @@ impl Tracker {
                 }
             });
             for &dj in &self.cols {
-                let d = dist(pred, detections[dj].center_m);
+                let d = weighted_dist(pred, detections[dj].center_m, c.vertical_weight);
                 let iou = match (&last_box, &detections[dj].box_px) {
                     (Some(a), Some(b)) => xyxy_iou(a, b),
                     _ => 0.0,

@@ -712,3 +712,21 @@ fn a_small_objects_gate_is_its_size() {
     assert!(keeps_its_id(on, klt, [0.6, 0.0, 6.0]));
     assert!(keeps_its_id(on, forklift, [1.4, 0.0, 6.0]));
 }
+
+#[test]
+fn a_centre_above_a_track_is_farther_than_one_beside_it() {
+    // A KLT's next centre 0.36 m higher and 0.2 m aside (0.41 m away, within its 0.72 m gate):
+    // in a tower of KLTs that is the one on top of it, so it starts a track of its own. With
+    // the plain distance it takes this track's id. A centre 0.6 m aside (what is assumed of
+    // the box changed) keeps the id.
+    let on = TrackerConfig::default();
+    assert_eq!(on.vertical_weight, 2.0);
+    let plain = TrackerConfig {
+        vertical_weight: 1.0,
+        ..on
+    };
+    let above = [0.2, 0.0, 6.36];
+    assert!(!keeps_its_id(on, klt, above));
+    assert!(keeps_its_id(plain, klt, above));
+    assert!(keeps_its_id(on, klt, [0.6, 0.0, 6.0]));
+}

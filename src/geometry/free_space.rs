@@ -18,6 +18,7 @@
 //!
 //! Samples outside the image, behind the camera or on pixels without a reading count as not
 //! seen through.
+//!
 //! The cost is bounded: [`SAMPLES`] projections a reading, at most five readings a box (the
 //! measured part, the default and three shorter ones), none when nothing is grown. Pure: no
 //! I/O.

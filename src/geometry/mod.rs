@@ -480,8 +480,8 @@ pub struct PoseEstimator {
 pub struct AmodalContext<'a> {
     pub gravity: Gravity,
     pub prior: Option<&'a SizePrior>,
-    /// Whether the assumed part of the box is placed by what the camera sees through
-    /// ([`free_space`]); with a prior only.
+    /// Whether how far the box's assumed extents reach is checked against what the camera
+    /// sees through ([`free_space`]); with a prior only.
     pub free_space: bool,
 }
 

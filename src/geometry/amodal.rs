@@ -678,14 +678,34 @@ pub struct Scratch {
 
 /// The camera-frame point of floor-frame coordinates `(along e1, along e2, height)`.
 pub fn to_camera(gravity: &Gravity, f: [f64; 3]) -> Option<[f64; 3]> {
-    let (e1, e2) = gravity.axes()?;
-    let h = f[2] - gravity.offset_m.unwrap_or(0.0);
-    let u = gravity.up;
-    Some([
-        f[0] * e1[0] + f[1] * e2[0] + h * u[0],
-        f[0] * e1[1] + f[1] * e2[1] + h * u[1],
-        f[0] * e1[2] + f[1] * e2[2] + h * u[2],
-    ])
+    Some(FloorFrame::new(gravity)?.to_camera(f))
+}
+
+/// The floor frame of a [`Gravity`], its axes found once, for many [`FloorFrame::to_camera`]s.
+pub(crate) struct FloorFrame {
+    e1: [f64; 3],
+    e2: [f64; 3],
+    up: [f64; 3],
+    offset: f64,
+}
+
+impl FloorFrame {
+    /// `None` when the gravity has no heading ([`Gravity::axes`]).
+    pub(crate) fn new(g: &Gravity) -> Option<Self> {
+        let (e1, e2) = g.axes()?;
+        Some(Self {
+            e1,
+            e2,
+            up: g.up,
+            offset: g.offset_m.unwrap_or(0.0),
+        })
+    }
+
+    /// The camera-frame point of floor-frame coordinates `(along e1, along e2, height)`.
+    pub(crate) fn to_camera(&self, f: [f64; 3]) -> [f64; 3] {
+        let h = f[2] - self.offset;
+        std::array::from_fn(|i| f[0] * self.e1[i] + f[1] * self.e2[i] + h * self.up[i])
+    }
 }
 
 /// The camera-frame direction of yaw `yaw` (from `e1` towards `e2`) in `gravity`'s floor frame.

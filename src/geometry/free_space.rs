@@ -23,7 +23,7 @@
 //! measured part, the default and three shorter ones), none when nothing is grown. Pure: no
 //! I/O.
 
-use super::amodal::{FloorBox, Growth, Spans};
+use super::amodal::{FloorBox, FloorFrame, Growth, Spans};
 use super::{Gravity, Intrinsics};
 use crate::image::{DepthView, Pixel};
 
@@ -64,43 +64,18 @@ fn share(n: usize, of: usize) -> f64 {
     }
 }
 
-/// The floor frame of a [`Gravity`], ready to take floor coordinates to the camera's.
-struct Frame {
-    e1: [f64; 3],
-    e2: [f64; 3],
-    up: [f64; 3],
-    offset: f64,
-}
-
-impl Frame {
-    fn new(g: &Gravity) -> Option<Self> {
-        let (e1, e2) = g.axes()?;
-        Some(Self {
-            e1,
-            e2,
-            up: g.up,
-            offset: g.offset_m.unwrap_or(0.0),
-        })
-    }
-
-    fn to_camera(&self, f: [f64; 3]) -> [f64; 3] {
-        let h = f[2] - self.offset;
-        std::array::from_fn(|i| f[0] * self.e1[i] + f[1] * self.e2[i] + h * self.up[i])
-    }
-}
-
 /// Reads box `b`'s samples in `view`; `core` (the measured part) tells the samples outside it.
 fn seen<P: Pixel>(
     view: &DepthView<'_, P>,
     k: &Intrinsics,
-    frame: &Frame,
+    frame: &FloorFrame,
     b: &FloorBox,
     core: Option<&FloorBox>,
 ) -> Seen {
     let (sy, cy) = b.yaw_rad.sin_cos();
+    let core = core.map(|c| (c, c.yaw_rad.sin_cos()));
     let inside_core = |f: [f64; 3]| {
-        core.is_none_or(|c| {
-            let (s, co) = c.yaw_rad.sin_cos();
+        core.is_none_or(|(c, (s, co))| {
             let (dx, dy) = (f[0] - c.center[0], f[1] - c.center[1]);
             let (l, w) = (dx * co + dy * s, -dx * s + dy * co);
             l.abs() <= c.size[0] / 2.0 + 1e-6 && w.abs() <= c.size[2] / 2.0 + 1e-6
@@ -168,7 +143,7 @@ pub fn choose<P: Pixel>(
     if !(grows_length || grows_width) {
         return Some(default);
     }
-    let frame = Frame::new(gravity)?;
+    let frame = FloorFrame::new(gravity)?;
     let core = spans.measured();
     let own = seen(view, k, &frame, &core, None);
     let porous = share(own.through, SAMPLES);

@@ -412,23 +412,17 @@ impl TrackingConfig {
             ));
         }
         check_positive(key("tracking.max_lost_s"), self.max_lost_s, 3600.0)?;
-        for (name, value) in [
-            ("tracking.size_gate_diag", self.size_gate_diag),
-            ("tracking.reacquire_diag", self.reacquire_diag),
+        for (name, value, lo) in [
+            ("tracking.size_gate_diag", self.size_gate_diag, 0.0),
+            ("tracking.reacquire_diag", self.reacquire_diag, 0.0),
+            ("tracking.vertical_weight", self.vertical_weight, 1.0),
         ] {
-            if !(value.is_finite() && (0.0..=10.0).contains(&value)) {
+            if !(value.is_finite() && (lo..=10.0).contains(&value)) {
                 return Err(invalid(
                     key(name),
-                    format!("must be in [0, 10], got {value}"),
+                    format!("must be in [{lo}, 10], got {}", Shown(value)),
                 ));
             }
-        }
-        let w = self.vertical_weight;
-        if !(w.is_finite() && (1.0..=10.0).contains(&w)) {
-            return Err(invalid(
-                key("tracking.vertical_weight"),
-                format!("must be in [1, 10], got {}", Shown(w)),
-            ));
         }
         Ok(())
     }
@@ -1193,15 +1187,12 @@ source = { type = "recorded", dataset = "data" }
         assert_eq!(fields(&off), (1.0, false, false, 0.0, 0.0, 1.0));
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");
-        for (key, good) in [
-            ("reacquire_diag", "0.0"),
-            ("size_gate_diag", "0.0"),
-            ("vertical_weight", "1.0"),
+        for (key, good, bads) in [
+            ("reacquire_diag", "0.0", &["-0.5", "11.0", "nan"][..]),
+            ("size_gate_diag", "0.0", &["-0.5", "11.0", "nan"]),
+            ("vertical_weight", "1.0", &["-0.5", "0.5", "11.0", "nan"]),
         ] {
-            for bad in ["-0.5", "0.5", "11.0", "nan"] {
-                if key != "vertical_weight" && bad == "0.5" {
-                    continue;
-                }
+            for bad in bads {
                 let e = DaemonConfig::from_toml(
                     &off.replace(&format!("{key} = {good}"), &format!("{key} = {bad}")),
                 )

@@ -193,6 +193,11 @@ pub struct Args {
     /// with --pose amodal; `false` grows every assumed extent to the class's typical one.
     #[arg(long = "free-space", default_value_t = true, action = clap::ArgAction::Set)]
     pub free_space: bool,
+    /// Whether the amodal pose narrows a measured extent longer than the class's largest to
+    /// it, keeping the densest stretch that holds the points' median (ours; `trim_to_prior` in
+    /// the daemon's settings, on there too). Only with --pose amodal.
+    #[arg(long = "trim-to-prior", default_value_t = true, action = clap::ArgAction::Set)]
+    pub trim_to_prior: bool,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]
     pub floor_margin: f64,
@@ -391,6 +396,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         settings.mask_depth = MaskDepth::Grown;
     }
     settings.free_space = args.free_space;
+    settings.trim_to_prior = args.trim_to_prior;
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
     let known: Vec<&str> = dataset

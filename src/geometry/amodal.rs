@@ -14,7 +14,9 @@
 //! 3. **The whole object.** Each horizontal extent is the measured one where it is at least the
 //!    class's smallest, else the class's typical extent (cut off: occluded, out of the image, or
 //!    unseen because it points away from the camera), grown away from the camera from the
-//!    visible faces. The bottom sits on the floor for classes that stand on it (and for any
+//!    visible faces. A measured extent longer than the class's largest is narrowed to it (the
+//!    points beyond are a neighbour's, read with the object): to the densest stretch of that
+//!    length holding the points' median. The bottom sits on the floor for classes that stand on it (and for any
 //!    object whose lowest point is near the floor), the top is the highest point seen (or the
 //!    typical height above the bottom when less is seen). With the depth image at hand,
 //!    [`super::free_space`] may grow an assumed extent less far ([`Growth`], [`Spans`]).
@@ -436,6 +438,57 @@ fn mark_far_end_hidden(sa: &mut Span, sb: &mut Span, bev: &[[f64; 2]], (s, c): (
     }
 }
 
+/// Narrows span `sp` of `coords` to `largest` when it is longer: to the stretch of that length
+/// that holds the median coordinate and, of those, the most points (of every n-th, at most
+/// [`YAW_POINTS`]). An end moved in is not cut off (the extent is then the class's largest,
+/// which nothing grows). `sorted` is scratch.
+fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec<f64>) {
+    if !(sp.len() > largest && largest > 0.0) {
+        return;
+    }
+    // A thinned copy (as the yaw search's) places the stretch well enough, and sorts in a few
+    // microseconds.
+    let every = coords.len().div_ceil(YAW_POINTS).max(1);
+    sorted.clear();
+    sorted.extend(
+        coords
+            .iter()
+            .step_by(every)
+            .copied()
+            .filter(|v| v.is_finite()),
+    );
+    sorted.sort_unstable_by(f64::total_cmp);
+    let Some(&median) = sorted.get(sorted.len() / 2) else {
+        return;
+    };
+    // Each window starts at a point; `j` is one past its last point.
+    let (mut best, mut start, mut j) = (0, median - largest, 0);
+    for (i, &x) in sorted.iter().enumerate() {
+        if x > median {
+            break;
+        }
+        while j < sorted.len() && sorted[j] <= x + largest {
+            j += 1;
+        }
+        if x + largest >= median && j - i > best {
+            best = j - i;
+            start = x;
+        }
+    }
+    let (lo, hi) = (start.max(sp.lo), (start + largest).min(sp.hi));
+    if hi <= lo {
+        return;
+    }
+    if lo > sp.lo {
+        sp.open_lo = false;
+    }
+    if hi < sp.hi {
+        sp.open_hi = false;
+    }
+    sp.lo = lo;
+    sp.hi = hi;
+}
+
 /// Fits the amodal box to camera-frame points `points` (`[x, y, z]`) under `gravity`, with the
 /// class's `prior` when there is one (else every extent is measured). `cut[i]` says that point
 /// `i` lies where the object is cut off on its image-right (`1`) or image-left (`-1`) side (the
@@ -449,16 +502,19 @@ pub fn fit(
     prior: Option<&SizePrior>,
     scratch: &mut Scratch,
 ) -> Option<FloorBox> {
-    fit_spans(points, cut, gravity, prior, scratch).map(|f| f.reading(Growth::default()))
+    fit_spans(points, cut, gravity, prior, true, scratch).map(|f| f.reading(Growth::default()))
 }
 
 /// [`fit`]'s measurements before the assumed extents are grown: the length and width spans,
 /// the yaw and the height. [`Spans::reading`] makes the box, grown as far as a [`Growth`] says.
+/// With `trim` (and a prior), a span longer than the class's largest is narrowed to it
+/// ([`fit`] trims).
 pub fn fit_spans(
     points: &[[f64; 3]],
     cut: &[i8],
     gravity: &Gravity,
     prior: Option<&SizePrior>,
+    trim: bool,
     scratch: &mut Scratch,
 ) -> Option<Spans> {
     let (e1, e2) = gravity.axes()?;
@@ -530,6 +586,19 @@ pub fn fit_spans(
     // known. Marked after the length axis is chosen: it says how far an extent may be grown,
     // not which side it is.
     mark_far_end_hidden(&mut sa, &mut sb, &scratch.bev, (s, c));
+    // No object of the class is longer (or wider) than its largest: points beyond that along
+    // an axis belong to a neighbour inside the same region (a box read by its depth, a
+    // neighbour at the same depth), and the extent keeps the densest stretch of that length
+    // holding the points' median.
+    if let Some(pr) = prior.filter(|_| trim) {
+        let (max_a, max_b) = if a_is_length {
+            (pr.length_m[2], pr.width_m[2])
+        } else {
+            (pr.width_m[2], pr.length_m[2])
+        };
+        trim_to_largest(&mut sa, &scratch.a, max_a, &mut scratch.sorted);
+        trim_to_largest(&mut sb, &scratch.b, max_b, &mut scratch.sorted);
+    }
     // The length axis at `yaw`, the width axis 90 degrees on from it (so that `(length,
     // width)` turn like `(e1, e2)`): when `b` is the length, the width runs along -a.
     let (length, width, yaw) = if a_is_length {

@@ -1,5 +1,6 @@
 //! Known answers for the amodal pose: boxes standing on a floor, ray-cast into a depth image
-//! (one face, two faces, occluded, cut off at the image border, a pitched camera), estimated
+//! (one face, two faces, occluded, cut off at the image border, a pitched camera, a neighbour
+//! read with the object), estimated
 //! through [`PoseEstimator::estimate_with`] as the perception core calls it.
 
 use super::*;
@@ -150,6 +151,7 @@ fn estimate(cam: &Cam, solids: &[Solid], prior: &SizePrior) -> Pose3D {
         gravity: Gravity::from_floor(&cam.floor()),
         prior: Some(prior),
         free_space: false,
+        trim_to_prior: true,
     };
     PoseEstimator::new()
         .estimate_with(
@@ -341,6 +343,7 @@ fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_orien
         gravity: Gravity::from_floor(&cam.floor()),
         prior: None,
         free_space: false,
+        trim_to_prior: false,
     };
     let p = est
         .estimate_with(
@@ -382,4 +385,81 @@ fn assumed_bits_round_trip() {
     for bits in 0..8 {
         assert_eq!(Assumed::from_bits(bits).bits(), bits);
     }
+}
+
+/// The pose from `bbox` read whole (a detector's box, no mask), every depth kept.
+fn estimate_box(
+    cam: &Cam,
+    depth: &DepthImage,
+    bbox: PixelBox,
+    prior: &SizePrior,
+    trim: bool,
+) -> Pose3D {
+    let ctx = AmodalContext {
+        gravity: Gravity::from_floor(&cam.floor()),
+        prior: Some(prior),
+        free_space: false,
+        trim_to_prior: trim,
+    };
+    PoseEstimator::new()
+        .estimate_with(
+            depth,
+            &Roi::boxed(bbox),
+            &DepthRange::ALL,
+            &K,
+            PoseMode::Amodal,
+            &ctx,
+        )
+        .expect("a pose")
+}
+
+#[test]
+fn a_neighbour_read_with_the_object_is_trimmed_off_at_the_class_largest() {
+    // A pallet truck side-on (1.6 m along the image, its face 4 m away) and, 0.3 m to its right
+    // at the same depth, a stillage of which a loose 2D box around the truck takes a part: the
+    // points then span ~2.5 m, longer than any pallet truck (2.0 m).
+    let cam = Cam { h: 1.0, pitch: 0.1 };
+    let truck = Solid {
+        x: -0.5,
+        y: 4.3,
+        yaw: 0.0,
+        size: [1.6, 0.56, 1.3],
+    };
+    let stillage = Solid {
+        x: 1.2,
+        y: 4.4,
+        yaw: 0.0,
+        size: [1.2, 0.8, 0.97],
+    };
+    let (depth, bbox) = render(&cam, &[truck, stillage]);
+    let b = bbox.expect("the truck is in view");
+    // The box reaches 100 px (~1 m) into the stillage.
+    let loose = PixelBox {
+        x2: (b.x2 + 100).min(639),
+        ..b
+    };
+    let pr = prior("pallet_truck");
+    let (c, axis) = truth(&cam, &truck);
+    let kept = estimate_box(&cam, &depth, loose, &pr, false);
+    assert!(
+        kept.size_m[0] > 2.2,
+        "the neighbour's points widen it: {kept:?}"
+    );
+    let p = estimate_box(&cam, &depth, loose, &pr, true);
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    assert!(
+        p.size_m[0] <= 2.0 + 1e-9 && p.size_m[0] > 1.55,
+        "narrowed to at most the largest: {p:?}"
+    );
+    assert!(!p.assumed.length, "{:?}", p.assumed);
+    // The stretch kept is the truck's end of it: the centre moves towards the truck's.
+    assert!(
+        dist(p.center_m, c) < 0.5 * dist(kept.center_m, c),
+        "{p:?} vs {c:?} (untrimmed {kept:?})"
+    );
+    // Without a neighbour nothing is trimmed.
+    let (alone, tb) = render(&cam, &[truck]);
+    let a = estimate_box(&cam, &alone, tb.unwrap(), &pr, true);
+    let a0 = estimate_box(&cam, &alone, tb.unwrap(), &pr, false);
+    assert_eq!(a, a0);
 }

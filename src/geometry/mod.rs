@@ -483,6 +483,9 @@ pub struct AmodalContext<'a> {
     /// Whether how far the box's assumed extents reach is checked against what the camera
     /// sees through ([`free_space`]); with a prior only.
     pub free_space: bool,
+    /// Whether a measured extent longer than the class's largest is narrowed to it
+    /// ([`amodal::fit_spans`]'s `trim`); with a prior only.
+    pub trim_to_prior: bool,
 }
 
 impl Default for AmodalContext<'_> {
@@ -491,6 +494,7 @@ impl Default for AmodalContext<'_> {
             gravity: Gravity::CAMERA,
             prior: None,
             free_space: false,
+            trim_to_prior: false,
         }
     }
 }
@@ -720,6 +724,7 @@ impl PoseEstimator {
             &self.open,
             &ctx.gravity,
             ctx.prior,
+            ctx.trim_to_prior,
             &mut self.amodal,
         )?;
         let fitted = if ctx.free_space && ctx.prior.is_some() {

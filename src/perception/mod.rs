@@ -5,8 +5,8 @@
 //! region (box, or the detection's mask) -> floor left out (listed classes; with the depth gate's
 //! `floor_out` every box read whole) -> HDF -> depth gate (when on) -> height window (listed
 //! classes) -> a mask's kept range grown along depth (`mask_depth = "grown"`, amodal pose,
-//! [`grow`], within the gate's limits) -> pose (amodal: with the free-space check,
-//! `free_space`) -> minimum points.
+//! [`grow`], within the gate's limits) -> pose (amodal: extents trimmed to the class's largest,
+//! `trim_to_prior`, and the free-space check, `free_space`) -> minimum points.
 //!
 //! Owns: [`Settings`] (the one configuration type, [`settings`]), [`Compiled`] (those settings
 //! turned into tables indexed by class id whenever they change, so the per-box path does no
@@ -385,6 +385,7 @@ impl Perception {
                         .map_or(Gravity::CAMERA, |p| Gravity::from_floor(&p)),
                     prior: plan.prior.as_ref(),
                     free_space: s.free_space,
+                    trim_to_prior: s.trim_to_prior,
                 }
             } else {
                 AmodalContext::default()

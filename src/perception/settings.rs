@@ -87,6 +87,14 @@ pub struct Settings {
     /// direction of growth do not change. `false` grows every assumed extent to the typical one.
     #[serde(default = "default_free_space")]
     pub free_space: bool,
+    /// Whether the amodal pose narrows a measured extent longer than the class's largest to it
+    /// (ours; `true`, the default): the points beyond belong to a neighbour read with the
+    /// object (a box read by its depth; a neighbour at the same depth), and the extent keeps
+    /// the densest stretch of the class's largest length that holds the points' median
+    /// ([`crate::geometry::amodal::fit_spans`]). Only with `pose = "amodal"` and a size prior.
+    /// `false` keeps every measured extent as measured.
+    #[serde(default = "default_trim_to_prior")]
+    pub trim_to_prior: bool,
     /// The frame the daemon publishes this camera's detections in: `camera`, `base` or `map`
     /// ([`CoordinateFrame`]). Unset, the camera's `output_frame` in the config file; the daemon
     /// fills it in from there, so a remote change (`output_frame=base`) and `config get` see the
@@ -125,6 +133,14 @@ pub enum MaskDepth {
 /// scene families and every sensor model, with masks and with boxes, and leaves the tracks as
 /// they were (README, "3D boxes").
 fn default_free_space() -> bool {
+    true
+}
+
+/// Narrowing an extent to the class's largest: on, as it improves the centre error and 3D IoU
+/// with boxes on both synthetic scene families (ideal and ZED2-like; Kinect-like within
+/// 0.006 m), leaves masked detections as they were and lowers the id switches (README, "3D
+/// boxes").
+fn default_trim_to_prior() -> bool {
     true
 }
 
@@ -289,6 +305,7 @@ impl Default for Settings {
             depth_gate: default_depth_gate(),
             mask_depth: MaskDepth::Region,
             free_space: default_free_space(),
+            trim_to_prior: default_trim_to_prior(),
             output_frame: None,
         }
     }

@@ -854,3 +854,34 @@ fn the_free_space_check_shortens_an_assumed_extent_the_camera_sees_past() {
         .unwrap_err();
     assert!(e.to_string().contains("free_space"), "{e}");
 }
+
+#[test]
+fn trimming_to_the_class_largest_is_a_setting_that_leaves_other_modes_and_small_boxes_alone() {
+    // The known answer (a neighbour read with the object) is in `geometry::amodal`'s tests;
+    // here: the setting's default, its remote change, and that it touches nothing else.
+    assert!(Settings::default().trim_to_prior);
+    let settings = |trim_to_prior, pose| Settings {
+        trim_to_prior,
+        pose,
+        default: HdfParams {
+            resolution: 10.0,
+            ..Default::default()
+        },
+        ..Settings::default()
+    };
+    let frame = tiny_frame();
+    let dets = [det(1, pallet_box())];
+    // The tiny frame's pallet face (0.4 m) is within the class's sizes: nothing to trim.
+    for pose in [PoseMode::Paper, PoseMode::Oriented, PoseMode::Amodal] {
+        let a = run(&frame, &dets, settings(false, pose));
+        let b = run(&frame, &dets, settings(true, pose));
+        assert_eq!(a[0].pose, b[0].pose, "{pose:?}");
+    }
+    let change = change_from_pairs(&["trim_to_prior=false"]).unwrap();
+    let s = Settings::default().apply_change(&change, None).unwrap();
+    assert!(!s.trim_to_prior);
+    let e = s
+        .apply_change(&serde_json::json!({"trim_to_prior": 2}), None)
+        .unwrap_err();
+    assert!(e.to_string().contains("trim_to_prior"), "{e}");
+}

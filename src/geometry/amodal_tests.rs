@@ -452,9 +452,15 @@ fn a_neighbour_read_with_the_object_is_trimmed_off_at_the_class_largest() {
         "narrowed to at most the largest: {p:?}"
     );
     assert!(!p.assumed.length, "{:?}", p.assumed);
-    // The stretch kept is the truck's end of it: the centre moves towards the truck's.
+    // The stretch kept (the class's largest, 2.0 m) holds the whole truck, x in [-1.3, 0.3]
+    // (camera X is the world's here), to 0.1 m, and so reaches less far into the stillage.
+    let half = 0.5 * p.size_m[0];
     assert!(
-        dist(p.center_m, c) < 0.5 * dist(kept.center_m, c),
+        p.center_m[0] - half < -1.3 + 0.1 && p.center_m[0] + half > 0.3 - 0.1,
+        "{p:?} vs {c:?}"
+    );
+    assert!(
+        dist(p.center_m, c) < dist(kept.center_m, c) - 0.15,
         "{p:?} vs {c:?} (untrimmed {kept:?})"
     );
     // Without a neighbour nothing is trimmed.

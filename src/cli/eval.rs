@@ -194,8 +194,9 @@ pub struct Args {
     #[arg(long = "free-space", default_value_t = true, action = clap::ArgAction::Set)]
     pub free_space: bool,
     /// Whether the amodal pose narrows a measured extent longer than the class's largest to
-    /// it, keeping the densest stretch that holds the points' median (ours; `trim_to_prior` in
-    /// the daemon's settings, on there too). Only with --pose amodal.
+    /// it, keeping the densest stretch that holds the points' median, and fits the box again
+    /// there (ours; `trim_to_prior` in the daemon's settings, on there too). Only with --pose
+    /// amodal.
     #[arg(long = "trim-to-prior", default_value_t = true, action = clap::ArgAction::Set)]
     pub trim_to_prior: bool,
     /// Pixels within this many metres of the floor plane are left out (with --floor).

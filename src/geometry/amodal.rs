@@ -16,7 +16,8 @@
 //!    unseen because it points away from the camera), grown away from the camera from the
 //!    visible faces. A measured extent longer than the class's largest is narrowed to it (the
 //!    points beyond are a neighbour's, read with the object): to the densest stretch of that
-//!    length holding the points' median. The bottom sits on the floor for classes that stand on it (and for any
+//!    length holding the points' median, and the box, yaw included, is fitted again to the
+//!    points within it. The bottom sits on the floor for classes that stand on it (and for any
 //!    object whose lowest point is near the floor), the top is the highest point seen (or the
 //!    typical height above the bottom when less is seen). With the depth image at hand,
 //!    [`super::free_space`] may grow an assumed extent less far ([`Growth`], [`Spans`]).
@@ -35,6 +36,10 @@ pub const MAX_POINTS: usize = 1024;
 const YAW_POINTS: usize = 256;
 /// An object whose lowest point is within this of the floor stands on it, metres.
 const ON_FLOOR_M: f64 = 0.20;
+/// A trimmed box is fitted again to the points within this of its trimmed extents, metres.
+const REFIT_TOLERANCE_M: f64 = 0.02;
+/// ... when at least this many points are left there (else the first fit stands).
+const REFIT_MIN_POINTS: usize = 10;
 /// A nearer pixel next to a kept one is an occluder when it is nearer by this much, metres.
 pub const OCCLUDER_GAP_M: f64 = 0.05;
 /// A cut-off point this close to an end of a measured span makes that end cut off, metres (or
@@ -329,7 +334,7 @@ fn misfit(m: f64, whole: bool, range: [f64; 3]) -> f64 {
 }
 
 /// A measured interval along one axis, and whether each end is where the object is cut off.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Span {
     lo: f64,
     hi: f64,
@@ -507,7 +512,8 @@ pub fn fit(
 
 /// [`fit`]'s measurements before the assumed extents are grown: the length and width spans,
 /// the yaw and the height. [`Spans::reading`] makes the box, grown as far as a [`Growth`] says.
-/// With `trim` (and a prior), a span longer than the class's largest is narrowed to it
+/// With `trim` (and a prior), a span longer than the class's largest is narrowed to it, and the
+/// box (yaw included) fitted once more, untrimmed, to the points within the narrowed spans
 /// ([`fit`] trims).
 pub fn fit_spans(
     points: &[[f64; 3]],
@@ -589,15 +595,41 @@ pub fn fit_spans(
     // No object of the class is longer (or wider) than its largest: points beyond that along
     // an axis belong to a neighbour inside the same region (a box read by its depth, a
     // neighbour at the same depth), and the extent keeps the densest stretch of that length
-    // holding the points' median.
+    // holding the points' median, where the box is fitted again.
     if let Some(pr) = prior.filter(|_| trim) {
         let (max_a, max_b) = if a_is_length {
             (pr.length_m[2], pr.width_m[2])
         } else {
             (pr.width_m[2], pr.length_m[2])
         };
+        let (whole_a, whole_b) = (sa, sb);
         trim_to_largest(&mut sa, &scratch.a, max_a, &mut scratch.sorted);
         trim_to_largest(&mut sb, &scratch.b, max_b, &mut scratch.sorted);
+        // The yaw was fitted to the neighbour's points too: fit again, once, to the points
+        // within the stretches kept.
+        if sa != whole_a || sb != whole_b {
+            let mut kept = std::mem::take(&mut scratch.kept);
+            let mut kept_cut = std::mem::take(&mut scratch.kept_cut);
+            kept.clear();
+            kept_cut.clear();
+            let within = |x: f64, sp: &Span| {
+                x >= sp.lo - REFIT_TOLERANCE_M && x <= sp.hi + REFIT_TOLERANCE_M
+            };
+            for (i, (&p, &k)) in points.iter().zip(cut).enumerate() {
+                if within(scratch.a[i], &sa) && within(scratch.b[i], &sb) {
+                    kept.push(p);
+                    kept_cut.push(k);
+                }
+            }
+            let refit = (kept.len() >= REFIT_MIN_POINTS)
+                .then(|| fit_spans(&kept, &kept_cut, gravity, prior, false, scratch))
+                .flatten();
+            scratch.kept = kept;
+            scratch.kept_cut = kept_cut;
+            if refit.is_some() {
+                return refit;
+            }
+        }
     }
     // The length axis at `yaw`, the width axis 90 degrees on from it (so that `(length,
     // width)` turn like `(e1, e2)`): when `b` is the length, the width runs along -a.
@@ -737,6 +769,9 @@ fn grows(sp: Span, range: Option<[f64; 3]>) -> bool {
 /// The buffers of [`fit`], reused between boxes.
 #[derive(Debug, Default, Clone)]
 pub struct Scratch {
+    /// The points (and their cut-off marks) within a trimmed box, for its second fit.
+    kept: Vec<[f64; 3]>,
+    kept_cut: Vec<i8>,
     bev: Vec<[f64; 2]>,
     thin: Vec<[f64; 2]>,
     h: Vec<f64>,

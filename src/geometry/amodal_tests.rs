@@ -469,3 +469,42 @@ fn a_neighbour_read_with_the_object_is_trimmed_off_at_the_class_largest() {
     let a0 = estimate_box(&cam, &alone, tb.unwrap(), &pr, false);
     assert_eq!(a, a0);
 }
+
+#[test]
+fn a_trimmed_box_gets_its_yaw_from_its_own_points() {
+    // A pallet truck turned 20 degrees, and a stillage square to the camera beside it at the
+    // same depth, both in a loose 2D box: the first yaw fit reads both objects' faces; once
+    // the length is trimmed to the class's largest, the box is fitted again to the truck's.
+    let cam = Cam { h: 1.0, pitch: 0.1 };
+    let truck = Solid {
+        x: -0.6,
+        y: 4.3,
+        yaw: 20f64.to_radians(),
+        size: [1.6, 0.56, 1.3],
+    };
+    let stillage = Solid {
+        x: 1.3,
+        y: 4.5,
+        yaw: 0.0,
+        size: [1.2, 0.8, 0.97],
+    };
+    let (depth, bbox) = render(&cam, &[truck, stillage]);
+    let b = bbox.expect("the truck is in view");
+    let loose = PixelBox {
+        x2: (b.x2 + 110).min(639),
+        ..b
+    };
+    let pr = prior("pallet_truck");
+    let (_, axis) = truth(&cam, &truck);
+    let kept = estimate_box(&cam, &depth, loose, &pr, false);
+    let p = estimate_box(&cam, &depth, loose, &pr, true);
+    let (e0, e1) = (
+        axis_error_deg(kept.length_axis(), axis),
+        axis_error_deg(p.length_axis(), axis),
+    );
+    assert!(e1 < 3.0, "yaw error {e1} deg: {p:?}");
+    assert!(
+        e0 > e1 + 3.0,
+        "untrimmed {e0} deg, trimmed {e1} deg: {kept:?}"
+    );
+}

@@ -90,7 +90,8 @@ pub struct Settings {
     /// Whether the amodal pose narrows a measured extent longer than the class's largest to it
     /// (ours; `true`, the default): the points beyond belong to a neighbour read with the
     /// object (a box read by its depth; a neighbour at the same depth), and the extent keeps
-    /// the densest stretch of the class's largest length that holds the points' median
+    /// the densest stretch of the class's largest length that holds the points' median; the
+    /// box, yaw included, is then fitted again to the points within it
     /// ([`crate::geometry::amodal::fit_spans`]). Only with `pose = "amodal"` and a size prior.
     /// `false` keeps every measured extent as measured.
     #[serde(default = "default_trim_to_prior")]
@@ -136,10 +137,11 @@ fn default_free_space() -> bool {
     true
 }
 
-/// Narrowing an extent to the class's largest: on, as it improves the centre error and 3D IoU
-/// with boxes on both synthetic scene families (ideal and ZED2-like; Kinect-like within
-/// 0.006 m), leaves masked detections as they were and lowers the id switches (README, "3D
-/// boxes").
+/// Narrowing an extent to the class's largest: on, as it improves the centre error, yaw and 3D
+/// IoU with ground-truth boxes on both synthetic scene families (ideal; ZED2-like and
+/// Kinect-like mixed, within 0.006 m and 0.4 deg), and every row of the shipped model's boxes
+/// and masks (centre and 3D IoU), leaves ground-truth masks nearly as they were and lowers the
+/// id switches in all (README, "3D boxes").
 fn default_trim_to_prior() -> bool {
     true
 }

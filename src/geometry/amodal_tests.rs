@@ -147,22 +147,7 @@ fn estimate(cam: &Cam, solids: &[Solid], prior: &SizePrior) -> Pose3D {
             mask.push(if own { 255 } else { 0 });
         }
     }
-    let ctx = AmodalContext {
-        gravity: Gravity::from_floor(&cam.floor()),
-        prior: Some(prior),
-        free_space: false,
-        trim_to_prior: true,
-    };
-    PoseEstimator::new()
-        .estimate_with(
-            &depth,
-            &Roi::masked(b, &mask),
-            &DepthRange::ALL,
-            &K,
-            PoseMode::Amodal,
-            &ctx,
-        )
-        .expect("a pose")
+    estimate_roi(cam, &depth, &Roi::masked(b, &mask), prior, true)
 }
 
 /// The true box's centre (camera frame) and its length axis direction.
@@ -395,6 +380,12 @@ fn estimate_box(
     prior: &SizePrior,
     trim: bool,
 ) -> Pose3D {
+    estimate_roi(cam, depth, &Roi::boxed(bbox), prior, trim)
+}
+
+/// The amodal pose from `roi`, every depth kept, the floor known, with or without the trim to
+/// the class's largest.
+fn estimate_roi(cam: &Cam, depth: &DepthImage, roi: &Roi, prior: &SizePrior, trim: bool) -> Pose3D {
     let ctx = AmodalContext {
         gravity: Gravity::from_floor(&cam.floor()),
         prior: Some(prior),
@@ -402,42 +393,49 @@ fn estimate_box(
         trim_to_prior: trim,
     };
     PoseEstimator::new()
-        .estimate_with(
-            depth,
-            &Roi::boxed(bbox),
-            &DepthRange::ALL,
-            &K,
-            PoseMode::Amodal,
-            &ctx,
-        )
+        .estimate_with(depth, roi, &DepthRange::ALL, &K, PoseMode::Amodal, &ctx)
         .expect("a pose")
+}
+
+/// A pallet truck (1.6 x 0.56 x 1.3 m, at `truck_x`, y 4.3, turned `yaw`) and a stillage square
+/// to the camera beside it at `stillage`, seen by a camera 1 m high pitched 0.1 rad; and the
+/// truck's 2D box widened `reach_px` to the right, into the stillage (a loose detector box).
+/// Returns the camera, the truck, the depth image and the loose box.
+fn truck_beside_stillage(
+    truck_x: f64,
+    yaw: f64,
+    stillage: [f64; 2],
+    reach_px: usize,
+) -> (Cam, Solid, DepthImage, PixelBox) {
+    let cam = Cam { h: 1.0, pitch: 0.1 };
+    let truck = Solid {
+        x: truck_x,
+        y: 4.3,
+        yaw,
+        size: [1.6, 0.56, 1.3],
+    };
+    let beside = Solid {
+        x: stillage[0],
+        y: stillage[1],
+        yaw: 0.0,
+        size: [1.2, 0.8, 0.97],
+    };
+    let (depth, bbox) = render(&cam, &[truck, beside]);
+    let b = bbox.expect("the truck is in view");
+    let loose = PixelBox {
+        x2: (b.x2 + reach_px).min(639),
+        ..b
+    };
+    (cam, truck, depth, loose)
 }
 
 #[test]
 fn a_neighbour_read_with_the_object_is_trimmed_off_at_the_class_largest() {
     // A pallet truck side-on (1.6 m along the image, its face 4 m away) and, 0.3 m to its right
     // at the same depth, a stillage of which a loose 2D box around the truck takes a part: the
-    // points then span ~2.5 m, longer than any pallet truck (2.0 m).
-    let cam = Cam { h: 1.0, pitch: 0.1 };
-    let truck = Solid {
-        x: -0.5,
-        y: 4.3,
-        yaw: 0.0,
-        size: [1.6, 0.56, 1.3],
-    };
-    let stillage = Solid {
-        x: 1.2,
-        y: 4.4,
-        yaw: 0.0,
-        size: [1.2, 0.8, 0.97],
-    };
-    let (depth, bbox) = render(&cam, &[truck, stillage]);
-    let b = bbox.expect("the truck is in view");
-    // The box reaches 100 px (~1 m) into the stillage.
-    let loose = PixelBox {
-        x2: (b.x2 + 100).min(639),
-        ..b
-    };
+    // points then span ~2.5 m, longer than any pallet truck (2.0 m). The box reaches 100 px
+    // (~1 m) into the stillage.
+    let (cam, truck, depth, loose) = truck_beside_stillage(-0.5, 0.0, [1.2, 4.4], 100);
     let pr = prior("pallet_truck");
     let (c, axis) = truth(&cam, &truck);
     let kept = estimate_box(&cam, &depth, loose, &pr, false);
@@ -475,25 +473,8 @@ fn a_trimmed_box_gets_its_yaw_from_its_own_points() {
     // A pallet truck turned 20 degrees, and a stillage square to the camera beside it at the
     // same depth, both in a loose 2D box: the first yaw fit reads both objects' faces; once
     // the length is trimmed to the class's largest, the box is fitted again to the truck's.
-    let cam = Cam { h: 1.0, pitch: 0.1 };
-    let truck = Solid {
-        x: -0.6,
-        y: 4.3,
-        yaw: 20f64.to_radians(),
-        size: [1.6, 0.56, 1.3],
-    };
-    let stillage = Solid {
-        x: 1.3,
-        y: 4.5,
-        yaw: 0.0,
-        size: [1.2, 0.8, 0.97],
-    };
-    let (depth, bbox) = render(&cam, &[truck, stillage]);
-    let b = bbox.expect("the truck is in view");
-    let loose = PixelBox {
-        x2: (b.x2 + 110).min(639),
-        ..b
-    };
+    let (cam, truck, depth, loose) =
+        truck_beside_stillage(-0.6, 20f64.to_radians(), [1.3, 4.5], 110);
     let pr = prior("pallet_truck");
     let (_, axis) = truth(&cam, &truck);
     let kept = estimate_box(&cam, &depth, loose, &pr, false);

@@ -484,7 +484,7 @@ pub struct AmodalContext<'a> {
     /// sees through ([`free_space`]); with a prior only.
     pub free_space: bool,
     /// Whether a measured extent longer than the class's largest is narrowed to it
-    /// ([`amodal::fit_spans`]'s `trim`); with a prior only.
+    /// and the box fitted again there ([`amodal::fit_spans`]'s `trim`); with a prior only.
     pub trim_to_prior: bool,
 }
 

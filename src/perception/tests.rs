@@ -840,19 +840,48 @@ fn the_free_space_check_shortens_an_assumed_extent_the_camera_sees_past() {
         (b.yaw_rad, b.size_m[0], b.size_m[1], b.assumed)
     );
     // Paper and oriented mode are as they were.
-    for pose in [PoseMode::Paper, PoseMode::Oriented] {
-        let a = run(&frame, &dets, settings(false, pose));
-        let b = run(&frame, &dets, settings(true, pose));
+    assert_same_poses(
+        &frame,
+        &dets,
+        &[PoseMode::Paper, PoseMode::Oriented],
+        settings,
+    );
+    bool_setting_changes_remotely("free_space", serde_json::json!("sometimes"), |s| {
+        s.free_space
+    });
+}
+
+/// The poses of `dets` in `frame` are the same with the setting `settings` makes off and on, in
+/// each of `poses`.
+fn assert_same_poses(
+    frame: &CameraFrame,
+    dets: &[Detection2D],
+    poses: &[PoseMode],
+    settings: impl Fn(bool, PoseMode) -> Settings,
+) {
+    for &pose in poses {
+        let a = run(frame, dets, settings(false, pose));
+        let b = run(frame, dets, settings(true, pose));
         assert_eq!(a[0].pose, b[0].pose, "{pose:?}");
     }
-    // Changeable remotely; a bad value is refused naming the field.
-    let change = change_from_pairs(&["free_space=false"]).unwrap();
+}
+
+/// Boolean setting `key` is changeable remotely (`key=false` takes), and `bad` is refused
+/// naming the field.
+fn bool_setting_changes_remotely(
+    key: &str,
+    bad: serde_json::Value,
+    get: impl Fn(&Settings) -> bool,
+) {
+    let change = change_from_pairs(&[&format!("{key}=false")]).unwrap();
     let s = Settings::default().apply_change(&change, None).unwrap();
-    assert!(!s.free_space);
+    assert!(!get(&s), "{key}");
+    let mut v = serde_json::Map::new();
+    v.insert(key.to_string(), bad);
     let e = s
-        .apply_change(&serde_json::json!({"free_space": "sometimes"}), None)
+        .apply_change(&serde_json::Value::Object(v), None)
         .unwrap_err();
-    assert!(e.to_string().contains("free_space"), "{e}");
+    assert!(e.to_string().contains(key), "{e}");
 }
 
 #[test]
@@ -872,16 +901,7 @@ fn trimming_to_the_class_largest_is_a_setting_that_leaves_other_modes_and_small_
     let frame = tiny_frame();
     let dets = [det(1, pallet_box())];
     // The tiny frame's pallet face (0.4 m) is within the class's sizes: nothing to trim.
-    for pose in [PoseMode::Paper, PoseMode::Oriented, PoseMode::Amodal] {
-        let a = run(&frame, &dets, settings(false, pose));
-        let b = run(&frame, &dets, settings(true, pose));
-        assert_eq!(a[0].pose, b[0].pose, "{pose:?}");
-    }
-    let change = change_from_pairs(&["trim_to_prior=false"]).unwrap();
-    let s = Settings::default().apply_change(&change, None).unwrap();
-    assert!(!s.trim_to_prior);
-    let e = s
-        .apply_change(&serde_json::json!({"trim_to_prior": 2}), None)
-        .unwrap_err();
-    assert!(e.to_string().contains("trim_to_prior"), "{e}");
+    let poses = [PoseMode::Paper, PoseMode::Oriented, PoseMode::Amodal];
+    assert_same_poses(&frame, &dets, &poses, settings);
+    bool_setting_changes_remotely("trim_to_prior", serde_json::json!(2), |s| s.trim_to_prior);
 }

@@ -334,7 +334,7 @@ fn misfit(m: f64, whole: bool, range: [f64; 3]) -> f64 {
 }
 
 /// A measured interval along one axis, and whether each end is where the object is cut off.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy)]
 struct Span {
     lo: f64,
     hi: f64,
@@ -446,10 +446,10 @@ fn mark_far_end_hidden(sa: &mut Span, sb: &mut Span, bev: &[[f64; 2]], (s, c): (
 /// Narrows span `sp` of `coords` to `largest` when it is longer: to the stretch of that length
 /// that holds the median coordinate and, of those, the most points (of every n-th, at most
 /// [`YAW_POINTS`]). An end moved in is not cut off (the extent is then the class's largest,
-/// which nothing grows). `sorted` is scratch.
-fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec<f64>) {
+/// which nothing grows). `sorted` is scratch. Whether it narrowed the span.
+fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec<f64>) -> bool {
     if !(sp.len() > largest && largest > 0.0) {
-        return;
+        return false;
     }
     // A thinned copy (as the yaw search's) places the stretch well enough, and sorts in a few
     // microseconds.
@@ -464,7 +464,7 @@ fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec
     );
     sorted.sort_unstable_by(f64::total_cmp);
     let Some(&median) = sorted.get(sorted.len() / 2) else {
-        return;
+        return false;
     };
     // Each window starts at a point; `j` is one past its last point.
     let (mut best, mut start, mut j) = (0, median - largest, 0);
@@ -482,7 +482,7 @@ fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec
     }
     let (lo, hi) = (start.max(sp.lo), (start + largest).min(sp.hi));
     if hi <= lo {
-        return;
+        return false;
     }
     if lo > sp.lo {
         sp.open_lo = false;
@@ -492,6 +492,7 @@ fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec
     }
     sp.lo = lo;
     sp.hi = hi;
+    true
 }
 
 /// Fits the amodal box to camera-frame points `points` (`[x, y, z]`) under `gravity`, with the
@@ -602,12 +603,11 @@ pub fn fit_spans(
         } else {
             (pr.width_m[2], pr.length_m[2])
         };
-        let (whole_a, whole_b) = (sa, sb);
-        trim_to_largest(&mut sa, &scratch.a, max_a, &mut scratch.sorted);
-        trim_to_largest(&mut sb, &scratch.b, max_b, &mut scratch.sorted);
+        let trimmed_a = trim_to_largest(&mut sa, &scratch.a, max_a, &mut scratch.sorted);
+        let trimmed_b = trim_to_largest(&mut sb, &scratch.b, max_b, &mut scratch.sorted);
         // The yaw was fitted to the neighbour's points too: fit again, once, to the points
         // within the stretches kept.
-        if sa != whole_a || sb != whole_b {
+        if trimmed_a || trimmed_b {
             let mut kept = std::mem::take(&mut scratch.kept);
             let mut kept_cut = std::mem::take(&mut scratch.kept_cut);
             kept.clear();

@@ -12,12 +12,12 @@
 //!    by the visible extents and the class's size prior (a lone face is as long as one of the
 //!    class's sides).
 //! 3. **The whole object.** Each horizontal extent is the measured one where it is at least the
-//!    class's smallest, else the class's typical extent (cut off: occluded, out of the image, or
-//!    unseen because it points away from the camera), grown away from the camera from the
-//!    visible faces. A measured extent longer than the class's largest is narrowed to it (the
-//!    points beyond are a neighbour's, read with the object): to the densest stretch of that
-//!    length holding the points' median, and the box, yaw included, is fitted again to the
-//!    points within it. The bottom sits on the floor for classes that stand on it (and for any
+//!    class's smallest (within 10 %: the robust span reads a little short), else the class's
+//!    typical extent (cut off: occluded, out of the image, or unseen because it points away
+//!    from the camera), grown away from the camera from the visible faces. A measured extent
+//!    longer than the class's largest is narrowed to it (the points beyond are a neighbour's,
+//!    read with the object): to the densest stretch of that length holding the points' median,
+//!    and the box, yaw included, is fitted again to the points within it. The bottom sits on the floor for classes that stand on it (and for any
 //!    object whose lowest point is near the floor), the top is the highest point seen (or the
 //!    typical height above the bottom when less is seen). With the depth image at hand,
 //!    [`super::free_space`] may grow an assumed extent less far ([`Growth`], [`Spans`]).
@@ -325,13 +325,19 @@ fn face_is_length(m: f64, open: bool, prior: &SizePrior) -> bool {
 fn misfit(m: f64, whole: bool, range: [f64; 3]) -> f64 {
     let [lo, _, hi] = range;
     if m > hi * 1.1 {
-        2.0 + (m - hi) / hi
-    } else if whole && m < lo * 0.9 {
+        IMPOSSIBLE + (m - hi) / hi
+    } else if whole && m < lo * SHORT_SHARE {
         (lo - m) / lo
     } else {
         0.0
     }
 }
+
+/// [`misfit`] of an extent longer than its range allows (every other misfit is less).
+const IMPOSSIBLE: f64 = 2.0;
+/// A span seen whole is the object's extent down to this share of the class's smallest: the
+/// robust span (2 % to 98 % of the points) reads a few percent short of the object's.
+const SHORT_SHARE: f64 = 0.9;
 
 /// A measured interval along one axis, and whether each end is where the object is cut off.
 #[derive(Debug, Clone, Copy)]
@@ -758,11 +764,11 @@ impl Spans {
     }
 }
 
-/// Whether span `sp` is grown to its class's `range`: shorter than the smallest, or cut off
-/// and shorter than the typical.
+/// Whether span `sp` is grown to its class's `range`: shorter than the smallest (by more than
+/// [`SHORT_SHARE`] allows), or cut off and shorter than the typical.
 fn grows(sp: Span, range: Option<[f64; 3]>) -> bool {
     range.is_some_and(|[lo, typ, _]| {
-        sp.len() < lo || (!sp.whole() && sp.len() < typ - OPEN_TOLERANCE_M)
+        sp.len() < SHORT_SHARE * lo || (!sp.whole() && sp.len() < typ - OPEN_TOLERANCE_M)
     })
 }
 

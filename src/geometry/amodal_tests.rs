@@ -201,6 +201,30 @@ fn two_faces_at_a_corner_give_the_whole_box() {
 }
 
 #[test]
+fn a_side_seen_whole_at_the_class_smallest_is_measured_not_grown() {
+    // A half pallet (800 x 600: the class's smallest length and width) seen at a corner with
+    // its top, its 0.8 m length across the line of sight. The robust extent reads a few
+    // percent short of 0.8 m: it is the object's, not part of a longer one's to grow to the
+    // typical 1.2 m. (Its width, along the line of sight, has a far end that may hide, and is
+    // grown to the typical 0.8 m.)
+    let cam = Cam {
+        h: 1.2,
+        pitch: 0.15,
+    };
+    let half = Solid {
+        x: 0.3,
+        y: 3.5,
+        yaw: 0.3,
+        size: [0.8, 0.6, 0.144],
+    };
+    let p = estimate(&cam, &[half], &prior("pallet"));
+    let (_, axis) = truth(&cam, &half);
+    assert!(!p.assumed.length, "{p:?}");
+    assert!((p.size_m[0] - 0.8).abs() < 0.05, "{p:?}");
+    assert!(axis_error_deg(p.length_axis(), axis) < 2.0, "{p:?}");
+}
+
+#[test]
 fn one_face_is_extended_away_from_the_camera_by_the_prior() {
     // A stillage face-on, the camera below its top: only its 1.2 m front face is seen.
     let cam = Cam { h: 0.5, pitch: 0.0 };

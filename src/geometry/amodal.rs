@@ -10,7 +10,8 @@
 //!    L-shape fitting: one face, or two faces meeting at a corner, or a top surface), searched
 //!    coarse to fine over a quarter turn. Which of the two axes is the object's length is decided
 //!    by the visible extents and the class's size prior (a lone face is as long as one of the
-//!    class's sides).
+//!    class's sides); when the prior allows either, [`super::free_space`] may turn the box a
+//!    quarter ([`Spans::swappable`]).
 //! 3. **The whole object.** Each horizontal extent is the measured one where it is at least the
 //!    class's smallest (within 10 %: the robust span reads a little short), else the class's
 //!    typical extent (cut off: occluded, out of the image, or unseen because it points away
@@ -594,6 +595,16 @@ pub fn fit_spans(
             }
         }
     };
+    // Whether the other axis could be the length too (no extent longer than the class allows
+    // that way): then what the camera sees through may decide ([`Spans::swapped`]).
+    let swappable = prior.is_some_and(|pr| {
+        let ((ml, wl), (mw, ww)) = if a_is_length {
+            ((mb, sb.whole()), (ma, sa.whole()))
+        } else {
+            ((ma, sa.whole()), (mb, sb.whole()))
+        };
+        misfit(ml, wl, pr.length_m) + misfit(mw, ww, pr.width_m) < IMPOSSIBLE
+    });
     // Which extents are whole: seen nearly end-on, an object's far part hides behind its near
     // part (or a load on it), so along the axis nearer the line of sight only the near end is
     // known. Marked after the length axis is chosen: it says how far an extent may be grown,
@@ -673,6 +684,7 @@ pub fn fit_spans(
         bottom,
         top,
         height_assumed,
+        swappable,
         length_range: prior.map(|p| p.length_m),
         width_range: prior.map(|p| p.width_m),
     })
@@ -698,6 +710,7 @@ pub struct Spans {
     bottom: f64,
     top: f64,
     height_assumed: bool,
+    swappable: bool,
     length_range: Option<[f64; 3]>,
     width_range: Option<[f64; 3]>,
 }
@@ -710,6 +723,23 @@ impl Spans {
             grows(self.length, self.length_range),
             grows(self.width, self.width_range),
         )
+    }
+
+    /// Whether the other horizontal axis fits the class's prior as the length too: the fit
+    /// chose by the extents alone.
+    pub fn swappable(&self) -> bool {
+        self.swappable
+    }
+
+    /// The same measurements with the other horizontal axis taken for the length (the yaw a
+    /// quarter turn on).
+    pub fn swapped(&self) -> Self {
+        Self {
+            length: self.width,
+            width: self.length.flipped(),
+            yaw: self.yaw + std::f64::consts::FRAC_PI_2,
+            ..*self
+        }
     }
 
     /// The box of the spans as measured, nothing grown.

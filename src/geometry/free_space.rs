@@ -10,18 +10,26 @@
 //! length, the width, or both) is also read grown less far ([`Growth`]: halfway from the
 //! class's smallest to its typical), and the reading seen through least is kept.
 //!
+//! When the class's prior lets either horizontal axis be the object's length (a face of a
+//! near-square pallet, a partial view), the fit's choice rests on the extents alone; the
+//! readings with the other axis taken for the length are scored alike, and the best of them
+//! replaces the fit's when clearly better ([`Spans::swapped`]): a box grown sideways into
+//! space the camera sees through is turned so that its assumed part lies where the camera
+//! cannot see.
+//!
 //! Objects are not solid (a forklift's mast, a stillage's mesh, a pallet's fork pockets), so a
 //! reading is scored by how much more its grown part is seen through than the measured part
 //! (the object's own see-through share), and a reading replaces the default only when it is
-//! better by a margin that grows with that share. The yaw, the measured part and the direction
-//! of growth never change.
+//! better by a margin that grows with that share (the other axis's, by at least
+//! [`SWAP_MARGIN`]). The measured part never changes; the direction of growth and the yaw only
+//! with the other axis.
 //!
 //! Samples outside the image, behind the camera or on pixels without a reading count as not
 //! seen through.
 //!
 //! The cost is bounded: [`SAMPLES`] projections a reading, at most five readings a box (the
-//! measured part, the default and three shorter ones), none when nothing is grown. Pure: no
-//! I/O.
+//! measured part, the default and three shorter ones), twice that when the other axis is
+//! read too, none when nothing is grown. Pure: no I/O.
 
 use super::amodal::{FloorBox, FloorFrame, Growth, Spans};
 use super::{Gravity, Intrinsics};
@@ -40,6 +48,10 @@ const NOISE_SHARE: f64 = 0.03;
 /// POROUS_WEIGHT x` the measured part's see-through share.
 const MARGIN: f64 = 0.02;
 const POROUS_WEIGHT: f64 = 10.0;
+/// The other axis's reading replaces a box's only when its score is lower by at least this
+/// (a share of the box's samples): it turns the yaw a quarter, so it takes clear evidence. An
+/// open-topped crate's inside is seen through, too.
+const SWAP_MARGIN: f64 = 0.1;
 /// Samples nearer the camera than this are not read, metres.
 const MIN_DEPTH_M: f64 = 0.1;
 
@@ -130,28 +142,56 @@ fn seen_beyond<P: Pixel>(view: &DepthView<'_, P>, k: &Intrinsics, c: [f64; 3]) -
 }
 
 /// The reading of `spans` whose assumed part the camera sees through least (module doc); the
-/// default reading when nothing is grown, or none is better by the margin. `None` when the
-/// gravity has no heading.
+/// default reading when nothing is grown, or none is better by the margin. When the other
+/// horizontal axis could be the length too ([`Spans::swappable`]), its readings are scored
+/// alike and its best replaces this one's when better by the margin: the yaw turns a quarter.
+/// `None` when the gravity has no heading.
 pub fn choose<P: Pixel>(
     view: &DepthView<'_, P>,
     k: &Intrinsics,
     gravity: &Gravity,
     spans: &Spans,
 ) -> Option<FloorBox> {
+    let (grows_length, grows_width) = spans.grows();
+    if !(grows_length || grows_width) {
+        // Nothing assumed: nothing to check, and no reading of the other axis can beat a
+        // score of 0.
+        return Some(spans.reading(Growth::default()));
+    }
+    let frame = FloorFrame::new(gravity)?;
+    let (score, best, margin) = best_reading(view, k, &frame, spans);
+    if !spans.swappable() {
+        return Some(best);
+    }
+    let (other_score, other, _) = best_reading(view, k, &frame, &spans.swapped());
+    Some(if other_score < score - margin.max(SWAP_MARGIN) {
+        other
+    } else {
+        best
+    })
+}
+
+/// The best reading of `spans` (see [`choose`]), its score and the margin another must beat
+/// it by.
+fn best_reading<P: Pixel>(
+    view: &DepthView<'_, P>,
+    k: &Intrinsics,
+    frame: &FloorFrame,
+    spans: &Spans,
+) -> (f64, FloorBox, f64) {
     let default = spans.reading(Growth::default());
     let (grows_length, grows_width) = spans.grows();
     if !(grows_length || grows_width) {
-        return Some(default);
+        return (0.0, default, 0.0);
     }
-    let frame = FloorFrame::new(gravity)?;
     let core = spans.measured();
-    let own = seen(view, k, &frame, &core, None);
+    let own = seen(view, k, frame, &core, None);
     let porous = share(own.through, SAMPLES);
     let margin = MARGIN * (1.0 + POROUS_WEIGHT * porous);
     // How much more the part outside the measured one is seen through than the object itself,
     // times its share of the box.
     let score = |b: &FloorBox| {
-        let s = seen(view, k, &frame, b, Some(&core));
+        let s = seen(view, k, frame, b, Some(&core));
         (share(s.outside_through, s.outside) - porous).max(0.0) * share(s.outside, SAMPLES)
     };
     let mut best = (score(&default), default);
@@ -169,7 +209,7 @@ pub fn choose<P: Pixel>(
             best = (s, b);
         }
     }
-    Some(best.1)
+    (best.0, best.1, margin)
 }
 
 #[cfg(test)]

@@ -174,3 +174,50 @@ fn samples_off_the_image_or_without_a_reading_say_nothing() {
         assert!(!seen_through(&view, &K, c), "{c:?}");
     }
 }
+
+#[test]
+fn a_box_grown_sideways_into_free_space_is_turned_to_grow_where_the_camera_cannot_see() {
+    // A pallet-truck-like object, 0.7 m across and 1.7 m deep, 1.3 m high on the floor 1 m
+    // below a level camera (so its top is not seen), to the right of the line of sight. Its
+    // front face is seen whole and the first 0.55 m of its left side; a neighbour hides the
+    // rest. By the extents alone the 0.7 m across is the length (it is the nearer to the
+    // class's smallest length), grown to the typical 1.6 m sideways, where the camera sees the
+    // far wall; taken for the width, the length grows along the line of sight, behind the
+    // object's own front face, where the camera cannot see.
+    let gravity = LEVEL;
+    let pr = SizePrior {
+        length_m: [1.15, 1.6, 2.0],
+        width_m: [0.5, 0.56, 0.75],
+        height_m: [1.15, 1.3, 1.4],
+        on_floor: true,
+    };
+    let object = [[0.5, 1.2], [-0.3, 1.0], [3.0, 4.7]];
+    let neighbour = [[0.1, 0.45], [-0.3, 1.0], [3.6, 4.7]];
+    let depth: Vec<u16> = scene(12.0, object)
+        .iter()
+        .zip(scene(12.0, neighbour))
+        .map(|(&a, b)| a.min(b))
+        .collect();
+    let mut pts = front_face(object);
+    for i in 0..=11 {
+        for j in 0..=10 {
+            let y = -0.3 + 1.3 * j as f64 / 10.0;
+            pts.push([0.5, y, 3.0 + 0.55 * i as f64 / 11.0]);
+        }
+    }
+    let (default, chosen) = choose_with(&depth, &pts, &gravity, &pr);
+    // The default: its length across the image (yaw 0), assumed.
+    assert!(default.yaw_rad.abs() < 0.05, "{default:?}");
+    assert!(default.assumed.length, "{default:?}");
+    // Chosen: the length along the line of sight (yaw a quarter turn on), its far part behind
+    // the front face, the measured 0.7 m across kept as the width.
+    let quarter = std::f64::consts::FRAC_PI_2;
+    assert!((chosen.yaw_rad.abs() - quarter).abs() < 0.05, "{chosen:?}");
+    assert!(chosen.size[0] >= 1.15, "{chosen:?}");
+    assert!((chosen.size[2] - 0.67).abs() < 0.05, "{chosen:?}");
+    assert!(chosen.center[1] > 3.0 + 0.55, "{chosen:?}");
+    assert!(
+        chosen.center[0] > 0.5 && chosen.center[0] < 1.2,
+        "{chosen:?}"
+    );
+}

@@ -18,10 +18,11 @@
 //!    from the camera), grown away from the camera from the visible faces. A measured extent
 //!    longer than the class's largest is narrowed to it (the points beyond are a neighbour's,
 //!    read with the object): to the densest stretch of that length holding the points' median,
-//!    and the box, yaw included, is fitted again to the points within it. The bottom sits on the floor for classes that stand on it (and for any
-//!    object whose lowest point is near the floor), the top is the highest point seen (or the
-//!    typical height above the bottom when less is seen). With the depth image at hand,
-//!    [`super::free_space`] may grow an assumed extent less far ([`Growth`], [`Spans`]).
+//!    and the box, yaw included, is fitted again to the points within it. The bottom sits on
+//!    the floor for classes that stand on it (and for any object whose lowest point is near the
+//!    floor), the top is the highest point seen (or the typical height above the bottom when
+//!    less is seen). With the depth image at hand, [`super::free_space`] may grow an assumed
+//!    extent less far ([`Growth`], [`Spans`]).
 //! 4. **Honest output.** [`Assumed`] says which extents came from the prior.
 //!
 //! Points are sampled on a pixel grid (at most [`MAX_POINTS`] a box), so the cost is bounded

@@ -54,6 +54,7 @@ fn tracker(c: &mut Criterion) {
             cx: 319.5,
             cy: 239.5,
         },
+        image_px: Some([640.0, 480.0]),
     };
     for (name, skip, classes, view) in [
         ("30_tracks_all_seen", 0, 5, None),

@@ -301,6 +301,7 @@ impl FrameProcessor {
                 in_map,
                 source: 0,
                 intrinsics: frame.intrinsics,
+                image_px: Some([frame.depth.width, frame.depth.height]),
             };
             t.track(frame.capture_time_ns, tf, &mut self.out);
         }

@@ -410,6 +410,7 @@ impl TrackEval {
             in_map,
             source: 0,
             intrinsics: Some(gf.intrinsics),
+            image_px: Some([gf.frame.depth.width, gf.frame.depth.height]),
         };
         self.tracker.track_detections(time_ns, &frame, detections);
         self.gts.clear();

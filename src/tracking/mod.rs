@@ -6,8 +6,9 @@
 //! degrees (a box's length axis has no front) and its size smoothed. Detections are associated
 //! per class by 3D distance from each track's predicted centre (its vertical part weighed more,
 //! [`TrackerConfig::vertical_weight`]), gated, and by the overlap of
-//! their 2D box with the track's last box moved to where its predicted centre now projects
-//! ([`View`]; without one, the box of the frame before) ([`TrackerConfig::iou_gate`]: a 3D
+//! their 2D box with the track's last box moved to where its predicted centre now projects,
+//! clipped to the image as a detection's box is ([`View`]; without one, the box of the frame
+//! before) ([`TrackerConfig::iou_gate`]: a 3D
 //! estimate that jumped keeps its track), with an optimal assignment (Kuhn-Munkres,
 //! `pathfinding`); a small object's gate is its footprint diagonal
 //! ([`TrackerConfig::size_gate_diag`]), and what that assignment leaves over goes to a second
@@ -193,6 +194,11 @@ pub struct Measurement {
 pub struct View {
     pub camera_from_tracking: Rigid,
     pub intrinsics: Intrinsics,
+    /// The image's `[width, height]`, pixels. A box moved past the image's edge is clipped to
+    /// it: a detection's box is, and an object coming back at the border (cut off by it) is
+    /// then compared with the part of its track's box that can still be seen. `None`: not
+    /// clipped.
+    pub image_px: Option<[f64; 2]>,
 }
 
 /// Nearer than this a centre does not move a box (it is at or behind the camera), metres.
@@ -210,17 +216,32 @@ impl View {
     }
 
     /// `b`, whose track's centre was at `from` (`(u, v, depth)` in its frame), moved to where
-    /// the track's centre `now` projects in this view; `None` when it no longer projects.
+    /// the track's centre `now` projects in this view, clipped to the image when its size is
+    /// known; `None` when it no longer projects, or lies outside the image.
     fn moved_box(&self, b: &[f64; 4], from: [f64; 3], now: [f64; 3]) -> Option<[f64; 4]> {
         let to = self.anchor(now)?;
         let s = from[2] / to[2];
-        let moved = [
+        let mut moved = [
             to[0] + s * (b[0] - from[0]),
             to[1] + s * (b[1] - from[1]),
             to[0] + s * (b[2] - from[0]),
             to[1] + s * (b[3] - from[1]),
         ];
-        moved.iter().all(|v| v.is_finite()).then_some(moved)
+        if !moved.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if let Some([w, h]) = self.image_px {
+            moved = [
+                moved[0].max(0.0),
+                moved[1].max(0.0),
+                moved[2].min(w),
+                moved[3].min(h),
+            ];
+            if !(moved[0] < moved[2] && moved[1] < moved[3]) {
+                return None;
+            }
+        }
+        Some(moved)
     }
 }
 
@@ -701,6 +722,9 @@ pub struct TrackingFrame {
     /// The camera's intrinsics, for the 2D-box cue's [`View`] (without them the cue compares
     /// boxes where they were).
     pub intrinsics: Option<Intrinsics>,
+    /// The image's `[width, height]`, pixels, when known: a track's box moved with the view is
+    /// clipped to it, as the detections' boxes are ([`View::image_px`]).
+    pub image_px: Option<[usize; 2]>,
 }
 
 /// A camera's tracker fed by its processed frames: detections (in the camera frame) become
@@ -772,6 +796,7 @@ impl FrameTracker {
             .map(|intrinsics| View {
                 camera_from_tracking: t.inverse(),
                 intrinsics,
+                image_px: frame.image_px.map(|[w, h]| [w as f64, h as f64]),
             });
         self.tracker.update_from(
             frame.source,

@@ -271,6 +271,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
             in_map: true,
             source: 0,
             intrinsics: None,
+            image_px: None,
         };
         in_map.track(k * DT_NS, &map, &mut f);
         v_map = f.detections[0].track.unwrap().velocity_mps;
@@ -281,6 +282,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
             in_map: false,
             source: 0,
             intrinsics: None,
+            image_px: None,
         };
         in_base.track(k * DT_NS, &base, &mut f);
         v_base = f.detections[0].track.unwrap().velocity_mps;
@@ -295,6 +297,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
         in_map: false,
         source: 0,
         intrinsics: None,
+        image_px: None,
     };
     in_map.track(20 * DT_NS, &base, &mut f);
     assert_eq!(f.detections[0].track.unwrap().id, 2);
@@ -571,6 +574,7 @@ fn driving_past(view: bool) -> Vec<u32> {
         let v = View {
             camera_from_tracking,
             intrinsics: k,
+            image_px: None,
         };
         t.update_from(0, f * DT_NS, view.then_some(&v), &[m], &mut out, &mut ev);
         ids.push(out[0].id);
@@ -598,6 +602,7 @@ fn a_moved_box_follows_the_projection_and_scales_with_depth() {
             ..Rigid::IDENTITY
         },
         intrinsics: k,
+        image_px: None,
     };
     let from = [370.0, 240.0, 4.0];
     let b = v
@@ -620,6 +625,90 @@ fn a_moved_box_follows_the_projection_and_scales_with_depth() {
         v.moved_box(&[0.0, 0.0, 1.0, 1.0], from, [0.0, 0.0, 0.5]),
         None
     );
+}
+
+#[test]
+fn a_moved_box_is_clipped_to_the_image_as_detections_are() {
+    let v = View {
+        camera_from_tracking: Rigid::IDENTITY,
+        intrinsics: VGA,
+        image_px: Some([640.0, 480.0]),
+    };
+    // A centre 3 m ahead on the optical axis: the box moves to (320, 240).
+    let from = [100.0, 100.0, 3.0];
+    let now = [0.0, 0.0, 3.0];
+    let b = v.moved_box(&[80.0, 90.0, 120.0, 110.0], from, now).unwrap();
+    assert_eq!(b, [300.0, 230.0, 340.0, 250.0]);
+    // Centred on the left edge: clipped there; wholly past it: none.
+    let left = [-1.92, 0.0, 3.0];
+    let b = v
+        .moved_box(&[80.0, 90.0, 120.0, 110.0], from, left)
+        .unwrap();
+    assert_eq!(b, [0.0, 230.0, 20.0, 250.0]);
+    assert_eq!(
+        v.moved_box(&[80.0, 90.0, 120.0, 110.0], from, [-2.2, 0.0, 3.0]),
+        None
+    );
+}
+
+/// Two KLT-sized objects side by side, 0.35 m apart, 3 m ahead, seen for five frames; then
+/// neither for three; then the camera has moved on and the first comes back at the image's
+/// left border, cut off by it: its box clipped there, its amodal centre 0.25 m off towards the
+/// second (grown past the border). The ids it gets in the last frame, and the first's id.
+fn back_at_the_border(image_px: Option<[f64; 2]>) -> (u32, u32) {
+    let k = VGA;
+    let (a, b) = ([0.0, 0.0, 3.0], [-0.35, 0.0, 3.0]);
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    let seen = |c: [f64; 3], cam_x: f64, centre: [f64; 3]| {
+        let (u, v) = k.project([c[0] - cam_x, c[1], c[2]]).unwrap();
+        let half = 0.5 * 0.4 * k.fx / c[2];
+        let mut m = Measurement {
+            size_m: [0.4, 0.3, 0.3],
+            camera_m: [cam_x, 0.0, 0.0],
+            ..det(3, centre)
+        };
+        m.box_px = Some([
+            (u - half).max(0.0),
+            v - half,
+            (u + half).min(640.0),
+            v + half,
+        ]);
+        m
+    };
+    let view = |cam_x: f64| View {
+        camera_from_tracking: Rigid {
+            t_m: [-cam_x, 0.0, 0.0],
+            ..Rigid::IDENTITY
+        },
+        intrinsics: k,
+        image_px,
+    };
+    let mut first = 0;
+    for f in 0..5u64 {
+        let dets = [seen(a, 0.0, a), seen(b, 0.0, b)];
+        t.update_from(0, f * DT_NS, Some(&view(0.0)), &dets, &mut out, &mut ev);
+        first = out[0].id;
+    }
+    for f in 5..8u64 {
+        t.update_from(0, f * DT_NS, Some(&view(0.0)), &[], &mut out, &mut ev);
+    }
+    // The camera 1.92 m to the right: the first's centre projects onto the left border (the
+    // second's box lies wholly past it, unseen).
+    let cam_x = 1.92;
+    let back = seen(a, cam_x, [a[0] - 0.25, a[1], a[2]]);
+    t.update_from(0, 8 * DT_NS, Some(&view(cam_x)), &[back], &mut out, &mut ev);
+    (out[0].id, first)
+}
+
+#[test]
+fn an_object_back_at_the_image_border_keeps_its_id_beside_a_neighbours_track() {
+    let (id, first) = back_at_the_border(Some([640.0, 480.0]));
+    assert_eq!(id, first);
+    // Unclipped, the first's track box reaches past the border and overlaps the clipped
+    // detection by only half: the neighbour's nearer centre takes it.
+    let (id, first) = back_at_the_border(None);
+    assert_ne!(id, first);
 }
 
 /// A forklift's detection (3.2 m x 1.15 m footprint: 1.7 m is half its diagonal) at `c`.

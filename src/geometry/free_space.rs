@@ -159,11 +159,16 @@ pub fn choose<P: Pixel>(
         return Some(spans.reading(Growth::default()));
     }
     let frame = FloorFrame::new(gravity)?;
-    let (score, best, margin) = best_reading(view, k, &frame, spans);
+    // The object's own see-through share, from its measured part: the same rectangle (and the
+    // same samples) whichever axis is the length.
+    let own = seen(view, k, &frame, &spans.measured(), None);
+    let porous = share(own.through, SAMPLES);
+    let margin = MARGIN * (1.0 + POROUS_WEIGHT * porous);
+    let (score, best) = best_reading(view, k, &frame, spans, porous, margin);
     if !spans.swappable() {
         return Some(best);
     }
-    let (other_score, other, _) = best_reading(view, k, &frame, &spans.swapped());
+    let (other_score, other) = best_reading(view, k, &frame, &spans.swapped(), porous, margin);
     Some(if other_score < score - margin.max(SWAP_MARGIN) {
         other
     } else {
@@ -171,23 +176,23 @@ pub fn choose<P: Pixel>(
     })
 }
 
-/// The best reading of `spans` (see [`choose`]), its score and the margin another must beat
-/// it by.
+/// The best reading of `spans` (see [`choose`]) and its score, for an object whose measured
+/// part is seen through `porous` of its samples: another reading replaces the default one when
+/// better by `margin`.
 fn best_reading<P: Pixel>(
     view: &DepthView<'_, P>,
     k: &Intrinsics,
     frame: &FloorFrame,
     spans: &Spans,
-) -> (f64, FloorBox, f64) {
+    porous: f64,
+    margin: f64,
+) -> (f64, FloorBox) {
     let default = spans.reading(Growth::default());
     let (grows_length, grows_width) = spans.grows();
     if !(grows_length || grows_width) {
-        return (0.0, default, 0.0);
+        return (0.0, default);
     }
     let core = spans.measured();
-    let own = seen(view, k, frame, &core, None);
-    let porous = share(own.through, SAMPLES);
-    let margin = MARGIN * (1.0 + POROUS_WEIGHT * porous);
     // How much more the part outside the measured one is seen through than the object itself,
     // times its share of the box.
     let score = |b: &FloorBox| {
@@ -209,7 +214,7 @@ fn best_reading<P: Pixel>(
             best = (s, b);
         }
     }
-    (best.0, best.1, margin)
+    best
 }
 
 #[cfg(test)]

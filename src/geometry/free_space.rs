@@ -28,7 +28,7 @@
 //! seen through.
 //!
 //! The cost is bounded: [`SAMPLES`] projections a reading, at most five readings a box (the
-//! measured part, the default and three shorter ones), twice that when the other axis is
+//! measured part, the default and three shorter ones), up to four more when the other axis is
 //! read too, none when nothing is grown. Pure: no I/O.
 
 use super::amodal::{FloorBox, FloorFrame, Growth, Spans};

@@ -5,12 +5,11 @@
 //! interacting multiple model, [`TrackerConfig::standing_model`]), its yaw smoothed modulo 180
 //! degrees (a box's length axis has no front) and its size smoothed. Detections are associated
 //! per class by 3D distance from each track's predicted centre (its vertical part weighed more,
-//! [`TrackerConfig::vertical_weight`]), gated, and by the overlap of
-//! their 2D box with the track's last box moved to where its predicted centre now projects,
-//! clipped to the image as a detection's box is ([`View`]; without one, the box of the frame
-//! before) ([`TrackerConfig::iou_gate`]: a 3D
-//! estimate that jumped keeps its track), with an optimal assignment (Kuhn-Munkres,
-//! `pathfinding`); a small object's gate is its footprint diagonal
+//! [`TrackerConfig::vertical_weight`]), gated, and by the overlap of their 2D box with the
+//! track's last box moved to where its predicted centre now projects, clipped to the image as
+//! a detection's box is ([`View`]; without one, the box of the frame before)
+//! ([`TrackerConfig::iou_gate`]: a 3D estimate that jumped keeps its track), with an optimal
+//! assignment (Kuhn-Munkres, `pathfinding`); a small object's gate is its footprint diagonal
 //! ([`TrackerConfig::size_gate_diag`]), and what that assignment leaves over goes to a second
 //! one within a large object's wider gate ([`TrackerConfig::reacquire_diag`]). The update is
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a

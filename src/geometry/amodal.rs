@@ -574,6 +574,15 @@ pub fn fit_spans(
         (s, c),
     );
     let (ma, mb) = (sa.len(), sb.len());
+    // How badly the spans fit the prior with `a` (else `b`) taken for the length.
+    let cost = |pr: &SizePrior, a_len: bool| {
+        let ((ml, wl), (mw, ww)) = if a_len {
+            ((ma, sa.whole()), (mb, sb.whole()))
+        } else {
+            ((mb, sb.whole()), (ma, sa.whole()))
+        };
+        misfit(ml, wl, pr.length_m) + misfit(mw, ww, pr.width_m)
+    };
     // Which axis is the length.
     let a_is_length = match prior {
         None => ma >= mb,
@@ -584,10 +593,7 @@ pub fn fit_spans(
             } else if mb < thin && ma >= thin {
                 face_is_length(ma, !sa.whole(), pr)
             } else {
-                let cost_a =
-                    misfit(ma, sa.whole(), pr.length_m) + misfit(mb, sb.whole(), pr.width_m);
-                let cost_b =
-                    misfit(mb, sb.whole(), pr.length_m) + misfit(ma, sa.whole(), pr.width_m);
+                let (cost_a, cost_b) = (cost(pr, true), cost(pr, false));
                 if (cost_a - cost_b).abs() > 1e-9 {
                     cost_a < cost_b
                 } else {
@@ -598,14 +604,7 @@ pub fn fit_spans(
     };
     // Whether the other axis could be the length too (no extent longer than the class allows
     // that way): then what the camera sees through may decide ([`Spans::swapped`]).
-    let swappable = prior.is_some_and(|pr| {
-        let ((ml, wl), (mw, ww)) = if a_is_length {
-            ((mb, sb.whole()), (ma, sa.whole()))
-        } else {
-            ((ma, sa.whole()), (mb, sb.whole()))
-        };
-        misfit(ml, wl, pr.length_m) + misfit(mw, ww, pr.width_m) < IMPOSSIBLE
-    });
+    let swappable = prior.is_some_and(|pr| cost(pr, !a_is_length) < IMPOSSIBLE);
     // Which extents are whole: seen nearly end-on, an object's far part hides behind its near
     // part (or a load on it), so along the axis nearer the line of sight only the near end is
     // known. Marked after the length axis is chosen: it says how far an extent may be grown,

@@ -83,8 +83,10 @@ pub struct Settings {
     /// camera sees through (ours; `true`, the default): an extent grown to the class's typical
     /// one whose grown part the depth image sees through (beyond the object's own see-through
     /// share) is grown only halfway from the class's smallest ([`crate::geometry::free_space`]).
-    /// Only with `pose = "amodal"` and a size prior; the yaw, the measured part and the
-    /// direction of growth do not change. `false` grows every assumed extent to the typical one.
+    /// When the prior lets either horizontal axis be the length, the box may also be turned a
+    /// quarter, the other axis taken for the length, when its assumed part is then seen through
+    /// clearly less. Only with `pose = "amodal"` and a size prior; the measured part does not
+    /// change. `false` grows every assumed extent to the typical one.
     #[serde(default = "default_free_space")]
     pub free_space: bool,
     /// Whether the amodal pose narrows a measured extent longer than the class's largest to it

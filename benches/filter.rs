@@ -237,17 +237,18 @@ fn bench(c: &mut Criterion) {
             },
         ),
     ] {
-        // Amodal four times: with the camera's mounting as its floor (the pose alone), the same
+        // Amodal five times: with the camera's mounting as its floor (the pose alone), the same
         // without the free-space check (`_nofs`), the same with the depth gate (the daemon's
-        // default), and with floor removal off, when it fits a RANSAC floor on each frame for
-        // its up.
-        for (mode, mounted, gate, free_space) in [
-            (PoseMode::Paper, false, DepthGate::Off, true),
-            (PoseMode::Oriented, false, DepthGate::Off, true),
-            (PoseMode::Amodal, true, DepthGate::Off, true),
-            (PoseMode::Amodal, true, DepthGate::Off, false),
-            (PoseMode::Amodal, true, DepthGate::Floor, true),
-            (PoseMode::Amodal, false, DepthGate::Off, true),
+        // default), that without one length axis a stack (`_noalign`), and with floor removal
+        // off, when it fits a RANSAC floor on each frame for its up.
+        for (mode, mounted, gate, free_space, align_stacks) in [
+            (PoseMode::Paper, false, DepthGate::Off, true, true),
+            (PoseMode::Oriented, false, DepthGate::Off, true, true),
+            (PoseMode::Amodal, true, DepthGate::Off, true, true),
+            (PoseMode::Amodal, true, DepthGate::Off, false, true),
+            (PoseMode::Amodal, true, DepthGate::Floor, true, true),
+            (PoseMode::Amodal, true, DepthGate::Floor, true, false),
+            (PoseMode::Amodal, false, DepthGate::Off, true, true),
         ] {
             let floor = if mounted {
                 hdf3d::perception::FloorSettings {
@@ -265,6 +266,7 @@ fn bench(c: &mut Criterion) {
                 floor,
                 depth_gate: gate,
                 free_space,
+                align_stacks,
                 ..Settings::default()
             };
             let config = Compiled::new(settings, &names).expect("valid settings");
@@ -279,7 +281,8 @@ fn bench(c: &mut Criterion) {
                 ""
             };
             let checked = if free_space { "" } else { "_nofs" };
-            let label = format!("{name}_{mode:?}{ransac}{gated}{checked}").to_lowercase();
+            let aligned = if align_stacks { "" } else { "_noalign" };
+            let label = format!("{name}_{mode:?}{ransac}{gated}{checked}{aligned}").to_lowercase();
             for (kind, frame) in [("", &raw_frame), (" f32", &metric_frame)] {
                 c.bench_function(&format!("filter+pose 200x150 {label}{kind}"), |b| {
                     b.iter(|| {

@@ -199,6 +199,11 @@ pub struct Args {
     /// amodal.
     #[arg(long = "trim-to-prior", default_value_t = true, action = clap::ArgAction::Set)]
     pub trim_to_prior: bool,
+    /// Whether the amodal pose turns a box a quarter to its stack's top box, of its class,
+    /// when their length axes disagree (ours; `align_stacks` in the daemon's settings, on there
+    /// too). Only with --pose amodal.
+    #[arg(long = "align-stacks", default_value_t = true, action = clap::ArgAction::Set)]
+    pub align_stacks: bool,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]
     pub floor_margin: f64,
@@ -398,6 +403,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     settings.free_space = args.free_space;
     settings.trim_to_prior = args.trim_to_prior;
+    settings.align_stacks = args.align_stacks;
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
     let known: Vec<&str> = dataset

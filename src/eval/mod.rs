@@ -409,7 +409,23 @@ impl InstanceResult {
         } else {
             0.0
         };
-        let pose = b.pose.filter(|_| b.published);
+        let mut r = InstanceResult {
+            gt_idx: entry.gt_idx,
+            decision: b.decision,
+            kept_pixels: kept,
+            overlap_pixels: overlap,
+            iou,
+            pose: None,
+            dist_error_m: None,
+            yaw_error_deg: None,
+            iou_3d: None,
+        };
+        r.set_pose(entry, b.pose.filter(|_| b.published), frame);
+        r
+    }
+
+    /// Scores `pose` (the published one) against `entry`'s centre, yaw and box.
+    fn set_pose(&mut self, entry: &GtEntry<'_>, pose: Option<Pose3D>, frame: &Gravity) {
         let dist_error_m = pose.map(|p| {
             let d: f64 = (0..3)
                 .map(|a| (p.center_m[a] - entry.centre_m[a]).powi(2))
@@ -428,17 +444,10 @@ impl InstanceResult {
             )),
             _ => None,
         };
-        InstanceResult {
-            gt_idx: entry.gt_idx,
-            decision: b.decision,
-            kept_pixels: kept,
-            overlap_pixels: overlap,
-            iou,
-            pose,
-            dist_error_m: dist_error_m.filter(|d| d.is_finite()),
-            yaw_error_deg: yaw_error_deg.filter(|d| d.is_finite()),
-            iou_3d,
-        }
+        self.pose = pose;
+        self.dist_error_m = dist_error_m.filter(|d| d.is_finite());
+        self.yaw_error_deg = yaw_error_deg.filter(|d| d.is_finite());
+        self.iou_3d = iou_3d;
     }
 }
 
@@ -501,6 +510,8 @@ pub struct Scorer {
     out: Vec<Detection3D>,
     /// The image-sized kept mask of a box, for `--dump-masks`.
     mask: Vec<u8>,
+    /// The frame's scored boxes (detection index, result), until the stack pass is done.
+    scored: Vec<(usize, InstanceResult)>,
     pub timing: TimingAccumulator,
     /// Frames where floor removal was asked for but no plane was found.
     pub frames_without_floor: usize,
@@ -562,6 +573,8 @@ impl Scorer {
         let mut scoring = std::time::Duration::ZERO;
         let mut dump_err = None;
         let mask = &mut self.mask;
+        let scored = &mut self.scored;
+        scored.clear();
         let t0 = std::time::Instant::now();
         let report = self
             .core
@@ -578,7 +591,7 @@ impl Scorer {
                     dump_err = dump_mask(dir, gf, entry.gt_idx, mask).err();
                 }
                 scoring += t.elapsed();
-                on_box(b.index, r);
+                scored.push((b.index, r));
             })
             .map_err(|e| EvalError::Frame {
                 scene_id: gf.scene_id,
@@ -586,6 +599,17 @@ impl Scorer {
                 error: e,
             })?;
         let core = t0.elapsed().saturating_sub(scoring);
+        // The boxes the stack pass turned after they were scored: their pose scored again.
+        for &(index, pose) in self.core.restacked() {
+            let entry = target(index).and_then(|i| gf.instances.get(i));
+            let r = self.scored.iter_mut().find(|(i, _)| *i == index);
+            if let (Some(entry), Some((_, r))) = (entry, r) {
+                r.set_pose(entry, Some(pose), &floor_frame);
+            }
+        }
+        for (index, r) in self.scored.drain(..) {
+            on_box(index, r);
+        }
         self.timing.add(&report, core.as_secs_f64() * 1e6);
         self.frames_without_floor += usize::from(report.no_floor);
         if let Some(e) = dump_err {

@@ -742,6 +742,15 @@ impl Spans {
         }
     }
 
+    /// The same measurements with the length axis settled: not [`Self::swappable`] (a second
+    /// look chose it, [`super::stack`]).
+    pub fn settled(&self) -> Self {
+        Self {
+            swappable: false,
+            ..*self
+        }
+    }
+
     /// The box of the spans as measured, nothing grown.
     pub fn measured(&self) -> FloorBox {
         self.make(
@@ -861,4 +870,4 @@ pub fn yaw_direction(gravity: &Gravity, yaw: f64) -> Option<[f64; 3]> {
 
 #[cfg(test)]
 #[path = "amodal_tests.rs"]
-mod tests;
+pub(crate) mod tests;

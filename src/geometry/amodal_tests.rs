@@ -8,27 +8,29 @@ use crate::geometry::floor::FloorPlane;
 use crate::geometry::{AmodalContext, Intrinsics, Pose3D, PoseEstimator, PoseMode};
 use crate::image::{DepthImage, DepthRange, PixelBox, Roi};
 
-const K: Intrinsics = Intrinsics {
+pub(crate) const K: Intrinsics = Intrinsics {
     fx: 400.0,
     fy: 400.0,
     cx: 320.0,
     cy: 240.0,
 };
 
-/// A box standing on the floor, world frame (Z up, floor Z = 0): centre on the floor, yaw
-/// about Z from +X, size [length, width, height].
+/// A box, world frame (Z up, floor Z = 0): centre of its bottom at `(x, y, z0)`, yaw about Z
+/// from +X, size [length, width, height].
 #[derive(Clone, Copy)]
-struct Solid {
-    x: f64,
-    y: f64,
-    yaw: f64,
-    size: [f64; 3],
+pub(crate) struct Solid {
+    pub(crate) x: f64,
+    pub(crate) y: f64,
+    pub(crate) yaw: f64,
+    pub(crate) size: [f64; 3],
+    /// The height of its bottom above the floor (0: standing on it).
+    pub(crate) z0: f64,
 }
 
 /// A camera at height `h` looking along world +Y, pitched down by `pitch`: world-to-camera.
-struct Cam {
-    h: f64,
-    pitch: f64,
+pub(crate) struct Cam {
+    pub(crate) h: f64,
+    pub(crate) pitch: f64,
 }
 
 impl Cam {
@@ -50,7 +52,7 @@ impl Cam {
         self.rot([p[0], p[1], p[2] - self.h])
     }
 
-    fn floor(&self) -> FloorPlane {
+    pub(crate) fn floor(&self) -> FloorPlane {
         FloorPlane::from_height_pitch(self.h, self.pitch).unwrap()
     }
 }
@@ -71,7 +73,7 @@ fn hit(o: [f64; 3], d: [f64; 3], s: &Solid) -> Option<f64> {
     let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
     for a in 0..3 {
         let (lo, hi) = if a == 2 {
-            (0.0, s.size[2])
+            (s.z0, s.z0 + s.size[2])
         } else {
             (-half[a], half[a])
         };
@@ -92,7 +94,7 @@ fn hit(o: [f64; 3], d: [f64; 3], s: &Solid) -> Option<f64> {
 }
 
 /// Renders `solids` (the first is the target); returns the depth and the target's pixel box.
-fn render(cam: &Cam, solids: &[Solid]) -> (DepthImage, Option<PixelBox>) {
+pub(crate) fn render(cam: &Cam, solids: &[Solid]) -> (DepthImage, Option<PixelBox>) {
     let (w, h) = (640, 480);
     let mut target: Option<PixelBox> = None;
     let mut z = vec![0f32; w * h];
@@ -135,24 +137,30 @@ fn render(cam: &Cam, solids: &[Solid]) -> (DepthImage, Option<PixelBox>) {
 fn estimate(cam: &Cam, solids: &[Solid], prior: &SizePrior) -> Pose3D {
     let (depth, bbox) = render(cam, solids);
     let b = bbox.expect("the target is in view");
-    // The target's own pixels: those whose depth is the target's ray hit.
+    let mask = own_mask(cam, &depth, b, &solids[0]);
+    estimate_roi(cam, &depth, &Roi::masked(b, &mask), prior, true)
+}
+
+/// The box-local mask of `solid`'s own pixels in box `b` of `depth` (rendered by [`render`]):
+/// those whose depth is its ray hit. A perfect segmenter's.
+pub(crate) fn own_mask(cam: &Cam, depth: &DepthImage, b: PixelBox, solid: &Solid) -> Vec<u8> {
     let o = [0.0, 0.0, cam.h];
     let mut mask = Vec::with_capacity(b.area());
     for v in b.y1..=b.y2 {
         for u in b.x1..=b.x2 {
             let dc = [(u as f64 - K.cx) / K.fx, (v as f64 - K.cy) / K.fy, 1.0];
-            let t = hit(o, cam.unrot(dc), &solids[0]);
-            let zt = depth.metres_at_index(v * 640 + u);
+            let t = hit(o, cam.unrot(dc), solid);
+            let zt = depth.metres_at_index(v * depth.width + u);
             let own = t.is_some_and(|t| ((t * dc[2]) as f32 as f64 - zt).abs() < 1e-6);
             mask.push(if own { 255 } else { 0 });
         }
     }
-    estimate_roi(cam, &depth, &Roi::masked(b, &mask), prior, true)
+    mask
 }
 
 /// The true box's centre (camera frame) and its length axis direction.
-fn truth(cam: &Cam, s: &Solid) -> ([f64; 3], [f64; 3]) {
-    let c = cam.to_cam([s.x, s.y, s.size[2] / 2.0]);
+pub(crate) fn truth(cam: &Cam, s: &Solid) -> ([f64; 3], [f64; 3]) {
+    let c = cam.to_cam([s.x, s.y, s.z0 + s.size[2] / 2.0]);
     let (sn, cs) = s.yaw.sin_cos();
     (c, cam.rot([cs, sn, 0.0]))
 }
@@ -162,7 +170,7 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 }
 
 /// The angle between two directions, folded to [0, 90] degrees.
-fn axis_error_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
+pub(crate) fn axis_error_deg(a: [f64; 3], b: [f64; 3]) -> f64 {
     let c = dot(a, b).abs() / (dot(a, a) * dot(b, b)).sqrt();
     c.min(1.0).acos().to_degrees()
 }
@@ -186,6 +194,7 @@ fn two_faces_at_a_corner_give_the_whole_box() {
         y: 4.0,
         yaw: 0.5,
         size: [1.2, 0.8, 0.144],
+        z0: 0.0,
     };
     let p = estimate(&cam, &[pallet], &prior("pallet"));
     let (c, axis) = truth(&cam, &pallet);
@@ -216,6 +225,7 @@ fn a_side_seen_whole_at_the_class_smallest_is_measured_not_grown() {
         y: 3.5,
         yaw: 0.3,
         size: [0.8, 0.6, 0.144],
+        z0: 0.0,
     };
     let p = estimate(&cam, &[half], &prior("pallet"));
     let (_, axis) = truth(&cam, &half);
@@ -233,6 +243,7 @@ fn one_face_is_extended_away_from_the_camera_by_the_prior() {
         y: 5.0,
         yaw: 0.0,
         size: [1.2, 0.8, 0.97],
+        z0: 0.0,
     };
     let p = estimate(&cam, &[stillage], &prior("stillage"));
     let (c, axis) = truth(&cam, &stillage);
@@ -256,6 +267,7 @@ fn a_short_face_is_the_width_side() {
         y: 5.0,
         yaw: std::f64::consts::FRAC_PI_2,
         size: [1.2, 0.8, 0.97],
+        z0: 0.0,
     };
     let p = estimate(&cam, &[stillage], &prior("stillage"));
     let (c, axis) = truth(&cam, &stillage);
@@ -273,12 +285,14 @@ fn an_occluded_object_keeps_its_visible_faces_and_the_prior_fills_the_rest() {
         y: 4.5,
         yaw: 0.25,
         size: [1.6, 0.56, 1.3],
+        z0: 0.0,
     };
     let tower = Solid {
         x: -0.35,
         y: 3.3,
         yaw: 0.0,
         size: [0.6, 0.4, 1.6],
+        z0: 0.0,
     };
     let p = estimate(&cam, &[truck, tower], &prior("pallet_truck"));
     let (c, axis) = truth(&cam, &truck);
@@ -299,12 +313,14 @@ fn an_object_seen_end_on_is_grown_behind_what_hides_its_far_part() {
         y: 3.0,
         yaw: std::f64::consts::FRAC_PI_2,
         size: [1.2, 0.8, 0.144],
+        z0: 0.0,
     };
     let load = Solid {
         x: 0.0,
         y: 3.45,
         yaw: 0.0,
         size: [0.8, 0.3, 0.75],
+        z0: 0.0,
     };
     let p = estimate(&cam, &[pallet, load], &prior("pallet"));
     let (c, axis) = truth(&cam, &pallet);
@@ -325,6 +341,7 @@ fn an_object_cut_off_by_the_image_border_gets_its_prior_length() {
         y: 4.0,
         yaw: 0.0,
         size: [3.2, 1.15, 2.2],
+        z0: 0.0,
     };
     let p = estimate(&cam, &[forklift], &prior("forklift"));
     let (_, axis) = truth(&cam, &forklift);
@@ -344,6 +361,7 @@ fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_orien
         y: 3.0,
         yaw: 0.3,
         size: [0.6, 0.4, 0.28],
+        z0: 0.0,
     };
     let (depth, bbox) = render(&cam, &[klt]);
     let roi = Roi::boxed(bbox.unwrap());
@@ -437,12 +455,14 @@ fn truck_beside_stillage(
         y: 4.3,
         yaw,
         size: [1.6, 0.56, 1.3],
+        z0: 0.0,
     };
     let beside = Solid {
         x: stillage[0],
         y: stillage[1],
         yaw: 0.0,
         size: [1.2, 0.8, 0.97],
+        z0: 0.0,
     };
     let (depth, bbox) = render(&cam, &[truck, beside]);
     let b = bbox.expect("the truck is in view");

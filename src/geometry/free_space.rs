@@ -144,19 +144,19 @@ fn seen_beyond<P: Pixel>(view: &DepthView<'_, P>, k: &Intrinsics, c: [f64; 3]) -
 /// The reading of `spans` whose assumed part the camera sees through least (module doc); the
 /// default reading when nothing is grown, or none is better by the margin. When the other
 /// horizontal axis could be the length too ([`Spans::swappable`]), its readings are scored
-/// alike and its best replaces this one's when better by the margin: the yaw turns a quarter.
-/// `None` when the gravity has no heading.
+/// alike and its best replaces this one's when better by the margin: the yaw turns a quarter,
+/// and the second value says so. `None` when the gravity has no heading.
 pub fn choose<P: Pixel>(
     view: &DepthView<'_, P>,
     k: &Intrinsics,
     gravity: &Gravity,
     spans: &Spans,
-) -> Option<FloorBox> {
+) -> Option<(FloorBox, bool)> {
     let (grows_length, grows_width) = spans.grows();
     if !(grows_length || grows_width) {
         // Nothing assumed: nothing to check, and no reading of the other axis can beat a
         // score of 0.
-        return Some(spans.reading(Growth::default()));
+        return Some((spans.reading(Growth::default()), false));
     }
     let frame = FloorFrame::new(gravity)?;
     // The object's own see-through share, from its measured part: the same rectangle (and the
@@ -166,13 +166,13 @@ pub fn choose<P: Pixel>(
     let margin = MARGIN * (1.0 + POROUS_WEIGHT * porous);
     let (score, best) = best_reading(view, k, &frame, spans, porous, margin);
     if !spans.swappable() {
-        return Some(best);
+        return Some((best, false));
     }
     let (other_score, other) = best_reading(view, k, &frame, &spans.swapped(), porous, margin);
     Some(if other_score < score - margin.max(SWAP_MARGIN) {
-        other
+        (other, true)
     } else {
-        best
+        (best, false)
     })
 }
 

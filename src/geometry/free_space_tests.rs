@@ -90,7 +90,7 @@ fn choose_with(
     };
     (
         spans.reading(Growth::default()),
-        choose(&view, &K, gravity, &spans).unwrap(),
+        choose(&view, &K, gravity, &spans).unwrap().0,
     )
 }
 

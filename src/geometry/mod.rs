@@ -12,7 +12,8 @@
 //!
 //! and the floor plane and floor mask of the floor-removal option ([`floor`], ours, off by
 //! default), the depth gate from where a box's bottom edge meets the floor ([`gate`], ours, off
-//! by default), the height window for stacked objects ([`stack`], ours, off by default), rigid
+//! by default), stacked objects ([`stack`], ours: the height window, off by default, and one
+//! length axis a stack for the amodal pose, on by default), rigid
 //! transforms between frames ([`Rigid`], [`CoordinateFrame`]) and the camera's mounting on the
 //! robot ([`mounting`]: camera -> base, and the floor it implies).
 //!
@@ -472,6 +473,55 @@ pub struct PoseEstimator {
     points: Vec<[f64; 3]>,
     open: Vec<i8>,
     amodal: amodal::Scratch,
+    /// The last estimate's amodal fit, when it was an amodal one.
+    last_amodal: Option<AmodalFit>,
+}
+
+/// What an amodal estimate measured and chose, for a second look at the frame's boxes together
+/// ([`stack`]): the spans, the box published (floor frame) and whether the free-space check
+/// turned it a quarter from the spans' own choice of length axis.
+#[derive(Debug, Clone, Copy)]
+pub struct AmodalFit {
+    pub spans: amodal::Spans,
+    pub fitted: amodal::FloorBox,
+    pub turned: bool,
+    pub gravity: Gravity,
+}
+
+impl AmodalFit {
+    /// Whether the box may be turned a quarter: back to the spans' own choice when the
+    /// free-space check turned it, else when the prior lets the other axis be the length.
+    pub fn can_turn(&self) -> bool {
+        self.turned || self.spans.swappable()
+    }
+
+    /// The spans with the length along the horizontal axis the published box took for its
+    /// width, settled ([`amodal::Spans::settled`]): the free-space check may still choose how
+    /// far they grow, not turn them back.
+    pub fn turned_spans(&self) -> amodal::Spans {
+        if self.turned {
+            self.spans.settled()
+        } else {
+            self.spans.swapped().settled()
+        }
+    }
+}
+
+/// The camera-frame pose of an amodal floor-frame box read from `points` kept points.
+pub(crate) fn amodal_pose3d(
+    gravity: &Gravity,
+    fitted: &amodal::FloorBox,
+    points: usize,
+) -> Option<Pose3D> {
+    Some(Pose3D {
+        center_m: amodal::to_camera(gravity, fitted.center)?,
+        size_m: fitted.size,
+        yaw_rad: fitted.yaw_rad,
+        points,
+        up: gravity.up,
+        assumed: fitted.assumed,
+        mode: PoseMode::Amodal,
+    })
 }
 
 /// What the amodal pose needs beyond the kept pixels: the up direction (and floor) and the
@@ -638,6 +688,7 @@ impl PoseEstimator {
         mode: PoseMode,
         amodal: &AmodalContext<'_>,
     ) -> Option<Pose3D> {
+        self.last_amodal = None;
         if !intrinsics.is_valid() || roi.check(depth.width, depth.height).is_err() {
             return None;
         }
@@ -727,20 +778,24 @@ impl PoseEstimator {
             ctx.trim_to_prior,
             &mut self.amodal,
         )?;
-        let fitted = if ctx.free_space && ctx.prior.is_some() {
+        let (fitted, turned) = if ctx.free_space && ctx.prior.is_some() {
             free_space::choose(view, k, &ctx.gravity, &spans)?
         } else {
-            spans.reading(amodal::Growth::default())
+            (spans.reading(amodal::Growth::default()), false)
         };
-        Some(Pose3D {
-            center_m: amodal::to_camera(&ctx.gravity, fitted.center)?,
-            size_m: fitted.size,
-            yaw_rad: fitted.yaw_rad,
-            points,
-            up: ctx.gravity.up,
-            assumed: fitted.assumed,
-            mode: PoseMode::Amodal,
-        })
+        let pose = amodal_pose3d(&ctx.gravity, &fitted, points)?;
+        self.last_amodal = Some(AmodalFit {
+            spans,
+            fitted,
+            turned,
+            gravity: ctx.gravity,
+        });
+        Some(pose)
+    }
+
+    /// The last estimate's amodal fit: `None` when it was not an amodal one, or made no box.
+    pub fn last_amodal(&self) -> Option<&AmodalFit> {
+        self.last_amodal.as_ref()
     }
 
     /// Ours: yaw and the X-Z extents from the minimum-area rectangle of the kept points seen

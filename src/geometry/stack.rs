@@ -1,11 +1,35 @@
-//! Stacked objects (ours, off unless asked for): the HDF keeps every surface at the object's
-//! depth, so a box around one pallet of a stack keeps the pallets above and below it too (the
-//! paper's Fig. 14). [`HeightWindow`] narrows the kept pixels to the band of camera-frame
-//! height (`Y`) of a class's known height that holds the most of them: the object the box was
-//! drawn around covers most of its box, its neighbours only the box's edges.
+//! Stacked objects. Two things, both ours:
+//!
+//! - **The height window** (off unless asked for): the HDF keeps every surface at the object's
+//!   depth, so a box around one pallet of a stack keeps the pallets above and below it too (the
+//!   paper's Fig. 14). [`HeightWindow`] narrows the kept pixels to the band of camera-frame
+//!   height (`Y`) of a class's known height that holds the most of them: the object the box was
+//!   drawn around covers most of its box, its neighbours only the box's edges.
+//! - **One length axis a stack** (`align_stacks`, on by default with the amodal pose): objects
+//!   of one class stacked on each other share their footprint (pallets on pallets, crates on
+//!   crates), but the camera sees it best on the top one, whose top face it sees from above; of
+//!   the ones below it sees a front face, whose length the class's prior often cannot place (a
+//!   0.8 m face is a EUR pallet's width or a half pallet's length). [`Stacks::misaligned`]
+//!   finds, among a frame's amodal boxes, those stacked under a box of their class whose length
+//!   axis is a quarter turn from theirs; the perception core turns them
+//!   ([`turn`]), the free-space check choosing again how far their assumed part grows.
 
-use super::Intrinsics;
-use crate::image::{with_depth_view, DepthImage, DepthRange, Roi};
+use super::amodal::FloorBox;
+use super::oriented::normalize_half_turn;
+use super::{free_space, AmodalFit, Intrinsics};
+use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, Roi};
+
+/// Two boxes are stacked when their centres lie within this share of the narrower footprint's
+/// shorter side of each other, seen from above (a footprint read from a partial view is off by
+/// part of a side; a neighbouring stack is a side away).
+const STACK_REACH: f64 = 0.7;
+/// ... and the upper one's centre lies at least this share of the lower box's height above the
+/// lower one's (less is side by side) and at most this share of the taller one's (more is a gap:
+/// a rack's shelf, not a stack).
+const STACK_RISE_MIN: f64 = 0.5;
+const STACK_RISE_MAX: f64 = 1.5;
+/// A frame's boxes beyond this many are not looked at together (the cost is quadratic).
+pub const MAX_STACKED_BOXES: usize = 512;
 
 /// Reusable state of the height window: the kept pixels' heights and the box-local mask.
 #[derive(Debug, Default, Clone)]
@@ -79,6 +103,111 @@ impl HeightWindow {
     }
 }
 
+/// One amodal box of a frame for [`Stacks::misaligned`]: its class and its box in the frame's
+/// floor frame (the one gravity of the frame), and whether it may be turned.
+#[derive(Debug, Clone, Copy)]
+pub struct Placed {
+    pub class_id: u32,
+    pub floor_box: FloorBox,
+    pub can_turn: bool,
+}
+
+/// Reusable state of [`Stacks::misaligned`].
+#[derive(Debug, Default, Clone)]
+pub struct Stacks {
+    parent: Vec<usize>,
+    /// The top box of each stack, by root.
+    top: Vec<usize>,
+}
+
+impl Stacks {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The indices (ascending) of the boxes of `boxes` to turn a quarter, into `out` (cleared
+    /// first): those that may be turned whose stack's top box (the one whose top is highest;
+    /// the first on ties) has its length axis more than 45 degrees from theirs. A stack is the
+    /// boxes of one class linked by being on each other ([`on_each_other`]). Nothing when there
+    /// are more than [`MAX_STACKED_BOXES`].
+    pub fn misaligned(&mut self, boxes: &[Placed], out: &mut Vec<usize>) {
+        out.clear();
+        let n = boxes.len();
+        if !(2..=MAX_STACKED_BOXES).contains(&n) {
+            return;
+        }
+        self.parent.clear();
+        self.parent.extend(0..n);
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (&boxes[i], &boxes[j]);
+                if a.class_id == b.class_id && on_each_other(&a.floor_box, &b.floor_box) {
+                    let (ri, rj) = (root(&self.parent, i), root(&self.parent, j));
+                    self.parent[ri.max(rj)] = ri.min(rj);
+                }
+            }
+        }
+        let top_of = |f: &FloorBox| f.center[2] + f.size[1] / 2.0;
+        self.top.clear();
+        self.top.extend(0..n);
+        for i in 0..n {
+            let r = root(&self.parent, i);
+            if top_of(&boxes[i].floor_box) > top_of(&boxes[self.top[r]].floor_box) {
+                self.top[r] = i;
+            }
+        }
+        for (i, b) in boxes.iter().enumerate() {
+            let top = &boxes[self.top[root(&self.parent, i)]].floor_box;
+            let off = normalize_half_turn(b.floor_box.yaw_rad - top.yaw_rad).abs();
+            if b.can_turn && off > std::f64::consts::FRAC_PI_4 {
+                out.push(i);
+            }
+        }
+    }
+}
+
+/// The root of `i` in the union-find forest `parent` (each link points to a lower index).
+fn root(parent: &[usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        i = parent[i];
+    }
+    i
+}
+
+/// Whether floor-frame boxes `a` and `b` lie on each other: their centres close seen from
+/// above ([`STACK_REACH`]), one above the other by about a box's height ([`STACK_RISE_MIN`],
+/// [`STACK_RISE_MAX`]).
+pub fn on_each_other(a: &FloorBox, b: &FloorBox) -> bool {
+    let foot = |f: &FloorBox| f.size[0].min(f.size[2]);
+    let apart = (a.center[0] - b.center[0]).hypot(a.center[1] - b.center[1]);
+    let (lower, upper) = if a.center[2] <= b.center[2] {
+        (a, b)
+    } else {
+        (b, a)
+    };
+    let rise = upper.center[2] - lower.center[2];
+    apart < STACK_REACH * foot(a).min(foot(b))
+        && rise >= STACK_RISE_MIN * lower.size[1]
+        && rise <= STACK_RISE_MAX * a.size[1].max(b.size[1])
+}
+
+/// The box of `fit` turned a quarter ([`AmodalFit::turned_spans`]): with `free_space`, read
+/// as the free-space check reads it (how far the assumed part grows), else grown to the
+/// class's typical extents. `None` when the gravity has no heading.
+pub fn turn<P: Pixel>(
+    view: &DepthView<'_, P>,
+    k: &Intrinsics,
+    fit: &AmodalFit,
+    free_space: bool,
+) -> Option<FloorBox> {
+    let spans = fit.turned_spans();
+    if free_space {
+        free_space::choose(view, k, &fit.gravity, &spans).map(|(b, _)| b)
+    } else {
+        Some(spans.reading(super::amodal::Growth::default()))
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -103,6 +232,77 @@ pub(crate) mod tests {
             y2: 57,
         };
         (depth, k, bbox)
+    }
+
+    /// A floor-frame box centred at `(x, y)`, its bottom `z0` above the floor.
+    fn placed(class_id: u32, x: f64, y: f64, z0: f64, size: [f64; 3], yaw: f64) -> Placed {
+        Placed {
+            class_id,
+            floor_box: FloorBox {
+                center: [x, y, z0 + size[1] / 2.0],
+                size,
+                yaw_rad: yaw,
+                assumed: Default::default(),
+            },
+            can_turn: true,
+        }
+    }
+
+    #[test]
+    fn a_box_a_quarter_turn_from_its_stacks_top_is_turned() {
+        use std::f64::consts::FRAC_PI_2;
+        let eur = [1.2, 0.144, 0.8];
+        let h = 0.144;
+        let mut boxes = vec![
+            // A stack of three (its footprint read a little off on each), the top one at yaw
+            // 0.1: the middle one a quarter turn off, the bottom one 30 degrees off.
+            placed(1, 0.0, 4.0, 0.0, eur, 0.1 + 30f64.to_radians()),
+            placed(1, 0.2, 4.1, h, eur, 0.1 + FRAC_PI_2),
+            placed(1, 0.1, 3.9, 2.0 * h, eur, 0.1),
+            // Beside the stack, on the floor, turned: another stack.
+            placed(1, 1.3, 4.0, 0.0, eur, FRAC_PI_2),
+            // On top of the stack but of another class: its own stack.
+            placed(3, 0.1, 4.0, 3.0 * h, [0.6, 0.28, 0.4], FRAC_PI_2),
+            // A pallet above the stack with a gap (a rack's shelf): not on it.
+            placed(1, 0.0, 4.0, 1.0, eur, FRAC_PI_2),
+        ];
+        let mut stacks = Stacks::new();
+        let mut out = vec![99];
+        stacks.misaligned(&boxes, &mut out);
+        assert_eq!(out, vec![1]);
+        // A box the prior lets be only one way round stays.
+        boxes[1].can_turn = false;
+        stacks.misaligned(&boxes, &mut out);
+        assert!(out.is_empty());
+        // The top decides: with the middle two swapped, the turned one on top, the bottom one
+        // (60 degrees off it) and the one below it (a quarter off) are turned.
+        boxes[1].can_turn = true;
+        boxes[1].floor_box.center[2] += h;
+        boxes[2].floor_box.center[2] -= h;
+        stacks.misaligned(&boxes, &mut out);
+        assert_eq!(out, vec![0, 2]);
+        // Within 45 degrees of the top: left alone.
+        boxes[0].floor_box.yaw_rad = 0.1 + FRAC_PI_2 - 40f64.to_radians();
+        stacks.misaligned(&boxes, &mut out);
+        assert_eq!(out, vec![2]);
+        // Too many boxes to look at together: none.
+        let many = vec![boxes[0]; MAX_STACKED_BOXES + 1];
+        stacks.misaligned(&many, &mut out);
+        assert!(out.is_empty());
+    }
+
+    #[test]
+    fn boxes_are_on_each_other_one_height_apart_and_close_seen_from_above() {
+        let b = |x: f64, z0: f64| placed(0, x, 0.0, z0, [1.2, 0.144, 0.8], 0.0).floor_box;
+        // The narrower footprint's shorter side is 0.8 m: within 0.56 m, seen from above.
+        assert!(on_each_other(&b(0.0, 0.0), &b(0.5, 0.144)));
+        assert!(!on_each_other(&b(0.0, 0.0), &b(0.6, 0.144)));
+        // One above the other: at least half the lower's height, at most 1.5 times the taller's.
+        assert!(!on_each_other(&b(0.0, 0.0), &b(0.0, 0.05)));
+        assert!(on_each_other(&b(0.0, 0.0), &b(0.0, 0.2)));
+        assert!(!on_each_other(&b(0.0, 0.0), &b(0.0, 0.25)));
+        // Either order.
+        assert!(on_each_other(&b(0.0, 0.144), &b(0.1, 0.0)));
     }
 
     #[test]

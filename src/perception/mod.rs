@@ -6,7 +6,9 @@
 //! `floor_out` every box read whole) -> HDF -> depth gate (when on) -> height window (listed
 //! classes) -> a mask's kept range grown along depth (`mask_depth = "grown"`, amodal pose,
 //! [`grow`], within the gate's limits) -> pose (amodal: extents trimmed to the class's largest,
-//! `trim_to_prior`, and the free-space check, `free_space`) -> minimum points.
+//! `trim_to_prior`, and the free-space check, `free_space`) -> minimum points; then, once the
+//! frame's boxes are all posed, one length axis a stack (amodal pose, `align_stacks`,
+//! [`crate::geometry::stack`]).
 //!
 //! Owns: [`Settings`] (the one configuration type, [`settings`]), [`Compiled`] (those settings
 //! turned into tables indexed by class id whenever they change, so the per-box path does no
@@ -20,9 +22,10 @@ use crate::detections::{Detection2D, Detection3D};
 use crate::frame::CameraFrame;
 use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacParams};
 use crate::geometry::gate;
-use crate::geometry::stack::HeightWindow;
+use crate::geometry::stack::{self, HeightWindow, Placed, Stacks};
 use crate::geometry::{
-    AmodalContext, Gravity, Intrinsics, Pose3D, PoseEstimator, PoseMode, SizePrior,
+    amodal_pose3d, AmodalContext, AmodalFit, Gravity, Intrinsics, Pose3D, PoseEstimator, PoseMode,
+    SizePrior,
 };
 use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
 use crate::image::{with_depth_view, DepthImage, DepthRange, PixelBox, Roi};
@@ -297,6 +300,23 @@ pub struct Perception {
     /// A box's region when the floor is left out of it: box-local, non-zero = read.
     region: Vec<u8>,
     growth: grow::Growth,
+    /// The frame's published amodal boxes, for one length axis a stack.
+    fits: Vec<Fitted>,
+    placed: Vec<Placed>,
+    stacks: Stacks,
+    turns: Vec<usize>,
+    /// The frame's boxes turned to their stack: (detection index, new pose).
+    restacked: Vec<(usize, Pose3D)>,
+}
+
+/// One published amodal box of the frame: its detection, its place in the output and its fit.
+#[derive(Debug, Clone, Copy)]
+struct Fitted {
+    index: usize,
+    out: usize,
+    class_id: u32,
+    fit: AmodalFit,
+    points: usize,
 }
 
 impl Perception {
@@ -315,9 +335,16 @@ impl Perception {
         self.process_with(frame, detections, config, out, |_| {})
     }
 
+    /// The boxes of the last frame that one length axis a stack turned (`align_stacks`): their
+    /// detection index and the pose published instead of the one [`BoxResult::pose`] gave.
+    pub fn restacked(&self) -> &[(usize, Pose3D)] {
+        &self.restacked
+    }
+
     /// [`Perception::process`], calling `inspect` on every filtered box (evaluation scores the
-    /// kept pixels there). The frame is checked whole before any box is filtered: on error
-    /// `out` is empty.
+    /// kept pixels there) as soon as it is posed: a box that the stack pass then turns is in
+    /// [`Perception::restacked`]. The frame is checked whole before any box is filtered: on
+    /// error `out` is empty.
     pub fn process_with(
         &mut self,
         frame: &CameraFrame,
@@ -327,6 +354,8 @@ impl Perception {
         mut inspect: impl FnMut(&BoxResult<'_>),
     ) -> Result<FrameReport, PerceptionError> {
         out.clear();
+        self.fits.clear();
+        self.restacked.clear();
         let k = check_frame(frame, detections, config)?;
         let s = &config.settings;
         let depth = &frame.depth;
@@ -414,6 +443,15 @@ impl Perception {
             report.pose_us += (t2 - t1).as_secs_f64() * 1e6;
             let published = pose.is_some_and(|p| p.points >= min_points);
             if let (true, Some(pose)) = (published, pose) {
+                if let (true, Some(fit)) = (amodal && s.align_stacks, self.pose.last_amodal()) {
+                    self.fits.push(Fitted {
+                        index,
+                        out: out.len(),
+                        class_id: d.class_id,
+                        fit: *fit,
+                        points: pose.points,
+                    });
+                }
                 out.push(Detection3D {
                     class_id: d.class_id,
                     score: d.score,
@@ -431,7 +469,42 @@ impl Perception {
                 roi,
             });
         }
+        if self.fits.len() > 1 {
+            let t = Instant::now();
+            self.align_stacks(depth, &k, s.free_space, out);
+            report.pose_us += t.elapsed().as_secs_f64() * 1e6;
+        }
         Ok(report)
+    }
+
+    /// One length axis a stack: turns the frame's boxes that lie a quarter turn from their
+    /// stack's top box ([`Stacks::misaligned`]) in `out`, and lists them in `restacked`.
+    fn align_stacks(
+        &mut self,
+        depth: &DepthImage,
+        k: &Intrinsics,
+        free_space: bool,
+        out: &mut [Detection3D],
+    ) {
+        self.placed.clear();
+        self.placed.extend(self.fits.iter().map(|f| Placed {
+            class_id: f.class_id,
+            floor_box: f.fit.fitted,
+            can_turn: f.fit.can_turn(),
+        }));
+        self.stacks.misaligned(&self.placed, &mut self.turns);
+        for &i in &self.turns {
+            let f = &self.fits[i];
+            let turned = with_depth_view!(depth, |view| stack::turn(&view, k, &f.fit, free_space));
+            let Some(pose) = turned.and_then(|b| amodal_pose3d(&f.fit.gravity, &b, f.points))
+            else {
+                continue;
+            };
+            if let Some(d) = out.get_mut(f.out) {
+                d.pose = pose;
+                self.restacked.push((f.index, pose));
+            }
+        }
     }
 }
 

@@ -98,6 +98,14 @@ pub struct Settings {
     /// `false` keeps every measured extent as measured.
     #[serde(default = "default_trim_to_prior")]
     pub trim_to_prior: bool,
+    /// Whether the amodal pose gives a stack one length axis (ours; `true`, the default): of
+    /// a frame's boxes of one class lying on each other, the top one's top face is seen from
+    /// above, the lower ones' front faces alone often cannot say which side is the length, so a
+    /// box a quarter turn from its stack's top box is turned to it, where its class's prior
+    /// allows ([`crate::geometry::stack`]). Only with `pose = "amodal"`. `false` leaves each
+    /// box as its own fit made it.
+    #[serde(default = "default_align_stacks")]
+    pub align_stacks: bool,
     /// The frame the daemon publishes this camera's detections in: `camera`, `base` or `map`
     /// ([`CoordinateFrame`]). Unset, the camera's `output_frame` in the config file; the daemon
     /// fills it in from there, so a remote change (`output_frame=base`) and `config get` see the
@@ -145,6 +153,12 @@ fn default_free_space() -> bool {
 /// and masks (centre and 3D IoU), leaves ground-truth masks nearly as they were and lowers the
 /// id switches in all (README, "3D boxes").
 fn default_trim_to_prior() -> bool {
+    true
+}
+
+/// One length axis a stack: on, as it lowers the yaw error with ground-truth masks and boxes
+/// on both synthetic scene families and every sensor model (README, "3D boxes").
+fn default_align_stacks() -> bool {
     true
 }
 
@@ -310,6 +324,7 @@ impl Default for Settings {
             mask_depth: MaskDepth::Region,
             free_space: default_free_space(),
             trim_to_prior: default_trim_to_prior(),
+            align_stacks: default_align_stacks(),
             output_frame: None,
         }
     }

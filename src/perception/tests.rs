@@ -7,6 +7,7 @@ use super::*;
 use crate::detections::BoxMask;
 use crate::detector::LOCO_CLASSES;
 use crate::frame::GroundTruthBox;
+use crate::geometry::amodal::tests::{axis_error_deg, own_mask, render, truth, Cam, Solid, K};
 use crate::geometry::PoseMode;
 use crate::image::RgbImage;
 
@@ -904,4 +905,119 @@ fn trimming_to_the_class_largest_is_a_setting_that_leaves_other_modes_and_small_
     let poses = [PoseMode::Paper, PoseMode::Oriented, PoseMode::Amodal];
     assert_same_poses(&frame, &dets, &poses, settings);
     bool_setting_changes_remotely("trim_to_prior", serde_json::json!(2), |s| s.trim_to_prior);
+}
+
+/// Pallet detections of each of `solids` rendered by `cam` into `depth`, each with its own
+/// pixels as mask.
+fn pallet_detections(cam: &Cam, depth: &DepthImage, solids: &[Solid]) -> Vec<Detection2D> {
+    let pallet = loco().iter().position(|c| c == "pallet").unwrap() as u32;
+    (0..solids.len())
+        .map(|i| {
+            // The renderer boxes its first solid.
+            let mut order = solids.to_vec();
+            order.swap(0, i);
+            let b = render(cam, &order).1.expect("in view");
+            Detection2D {
+                mask: Some(BoxMask {
+                    data: own_mask(cam, depth, b, &solids[i]),
+                }),
+                ..det(pallet, b)
+            }
+        })
+        .collect()
+}
+
+/// `solids` seen by `cam`: the frame (floor from the extrinsics) and their pallet detections.
+fn frame_of(cam: &Cam, solids: &[Solid]) -> (CameraFrame, Vec<Detection2D>) {
+    let (depth, _) = render(cam, solids);
+    let dets = pallet_detections(cam, &depth, solids);
+    let frame = CameraFrame {
+        intrinsics: Some(K),
+        depth,
+        floor_from_extrinsics: Some(cam.floor()),
+        ..tiny_frame()
+    };
+    (frame, dets)
+}
+
+#[test]
+fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
+    // A stack of two 800 x 600 half pallets, their length across the line of sight, 3.2 m
+    // before a camera 1.5 m up and pitched 20 degrees down. The lower pallet shows its 0.8 m
+    // front face alone (the upper one hides its top): as long as a EUR pallet's width, the
+    // face is taken for the width, and the length grown behind it. The upper one shows its
+    // top face too, 0.6 m deep: its length is seen.
+    let cam = Cam {
+        h: 1.5,
+        pitch: 20f64.to_radians(),
+    };
+    let lower = Solid {
+        x: 0.1,
+        y: 3.2,
+        yaw: 0.0,
+        size: [0.8, 0.6, 0.144],
+        z0: 0.0,
+    };
+    let upper = Solid { z0: 0.144, ..lower };
+    let (frame, dets) = frame_of(&cam, &[lower, upper]);
+    let settings = |align_stacks, pose| Settings {
+        align_stacks,
+        pose,
+        floor: FloorSettings {
+            mode: FloorMode::Extrinsics,
+            ..FloorSettings::default()
+        },
+        ..Settings::default()
+    };
+    assert!(Settings::default().align_stacks);
+    let off = run(&frame, &dets, settings(false, PoseMode::Amodal));
+    let on = run(&frame, &dets, settings(true, PoseMode::Amodal));
+    assert_eq!((off.len(), on.len()), (2, 2));
+    let yaw_err = |p: &Pose3D, s: &Solid| axis_error_deg(p.length_axis(), truth(&cam, s).1);
+    assert!(yaw_err(&off[1].pose, &upper) < 5.0, "{:?}", off[1].pose);
+    assert!(yaw_err(&off[0].pose, &lower) > 85.0, "{:?}", off[0].pose);
+    // Stacked, the lower one is turned to the upper one's axis and grown behind its face.
+    assert!(yaw_err(&on[0].pose, &lower) < 5.0, "{:?}", on[0].pose);
+    assert_eq!(on[1].pose, off[1].pose);
+    let centre = truth(&cam, &lower).0;
+    let miss = |p: &Pose3D| {
+        (0..3)
+            .map(|a| (p.center_m[a] - centre[a]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    assert!(miss(&on[0].pose) < 0.15, "{:?} vs {centre:?}", on[0].pose);
+    assert!(miss(&on[0].pose) < miss(&off[0].pose));
+    // Its length is the face's; its width, hidden, is grown from the class's sizes.
+    let size = on[0].pose.size_m;
+    assert!(
+        (size[0] - 0.8).abs() < 0.05 && !on[0].pose.assumed.length,
+        "{size:?}"
+    );
+    assert!(
+        (0.6..=0.801).contains(&size[2]) && on[0].pose.assumed.width,
+        "{size:?}"
+    );
+    // The same two pallets side by side, on the floor: not a stack, nothing turned.
+    let beside = Solid {
+        x: 1.4,
+        z0: 0.0,
+        ..upper
+    };
+    let (f, d) = frame_of(&cam, &[lower, beside]);
+    let poses = |align| {
+        run(&f, &d, settings(align, PoseMode::Amodal))
+            .iter()
+            .map(|d| d.pose)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(poses(false), poses(true));
+    // Paper and oriented mode are as they were.
+    assert_same_poses(
+        &frame,
+        &dets,
+        &[PoseMode::Paper, PoseMode::Oriented],
+        settings,
+    );
+    bool_setting_changes_remotely("align_stacks", serde_json::json!("yes"), |s| s.align_stacks);
 }

@@ -142,7 +142,7 @@ impl Stacks {
             for j in i + 1..n {
                 let (a, b) = (&boxes[i], &boxes[j]);
                 if a.class_id == b.class_id && on_each_other(&a.floor_box, &b.floor_box) {
-                    let (ri, rj) = (root(&self.parent, i), root(&self.parent, j));
+                    let (ri, rj) = (root(&mut self.parent, i), root(&mut self.parent, j));
                     self.parent[ri.max(rj)] = ri.min(rj);
                 }
             }
@@ -151,13 +151,13 @@ impl Stacks {
         self.top.clear();
         self.top.extend(0..n);
         for i in 0..n {
-            let r = root(&self.parent, i);
+            let r = root(&mut self.parent, i);
             if top_of(&boxes[i].floor_box) > top_of(&boxes[self.top[r]].floor_box) {
                 self.top[r] = i;
             }
         }
         for (i, b) in boxes.iter().enumerate() {
-            let top = &boxes[self.top[root(&self.parent, i)]].floor_box;
+            let top = &boxes[self.top[root(&mut self.parent, i)]].floor_box;
             let off = normalize_half_turn(b.floor_box.yaw_rad - top.yaw_rad).abs();
             if b.can_turn && off > std::f64::consts::FRAC_PI_4 {
                 out.push(i);
@@ -166,9 +166,11 @@ impl Stacks {
     }
 }
 
-/// The root of `i` in the union-find forest `parent` (each link points to a lower index).
-fn root(parent: &[usize], mut i: usize) -> usize {
+/// The root of `i` in the union-find forest `parent` (each link points to a lower index),
+/// halving the path on the way.
+fn root(parent: &mut [usize], mut i: usize) -> usize {
     while parent[i] != i {
+        parent[i] = parent[parent[i]];
         i = parent[i];
     }
     i

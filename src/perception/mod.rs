@@ -316,7 +316,6 @@ struct Fitted {
     out: usize,
     class_id: u32,
     fit: AmodalFit,
-    points: usize,
 }
 
 impl Perception {
@@ -449,7 +448,6 @@ impl Perception {
                         out: out.len(),
                         class_id: d.class_id,
                         fit: *fit,
-                        points: pose.points,
                     });
                 }
                 out.push(Detection3D {
@@ -495,12 +493,13 @@ impl Perception {
         self.stacks.misaligned(&self.placed, &mut self.turns);
         for &i in &self.turns {
             let f = &self.fits[i];
-            let turned = with_depth_view!(depth, |view| stack::turn(&view, k, &f.fit, free_space));
-            let Some(pose) = turned.and_then(|b| amodal_pose3d(&f.fit.gravity, &b, f.points))
-            else {
+            let Some(d) = out.get_mut(f.out) else {
                 continue;
             };
-            if let Some(d) = out.get_mut(f.out) {
+            let turned = with_depth_view!(depth, |view| stack::turn(&view, k, &f.fit, free_space));
+            if let Some(pose) =
+                turned.and_then(|b| amodal_pose3d(&f.fit.gravity, &b, d.pose.points))
+            {
                 d.pose = pose;
                 self.restacked.push((f.index, pose));
             }

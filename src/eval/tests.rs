@@ -550,3 +550,70 @@ fn the_daemon_and_eval_give_identical_detections() {
     assert!(compared >= 10, "{compared}");
     assert!(results.iter().any(|(_, r)| r.pose.is_some()));
 }
+
+#[test]
+fn eval_scores_the_pose_published_after_the_stack_pass() {
+    // A generated staging recording (ideal depth): pallet and KLT stacks, some of whose boxes
+    // the stack pass turns after the inspection hook has seen them. Eval must score the pose
+    // the core publishes, not the one it first made.
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    crate::synth::dataset::write_family_dataset(
+        &crate::synth::dataset::SynthConfig {
+            out: root.to_path_buf(),
+            scenes: 2,
+            images_per_scene: 3,
+            seed: 11,
+            sensor: crate::synth::sensor::SensorKind::Ideal,
+            width: 320,
+            height: 240,
+            labels: crate::synth::dataset::LabelPolicy::default_for(320, 240),
+            motion: Default::default(),
+        },
+        crate::synth::scene::Family::Staging,
+    )
+    .unwrap();
+    let ds = Dataset::open(root).unwrap();
+    let cfg = EvalConfig {
+        selection: Selection::default(),
+        settings: Settings {
+            pose: PoseMode::Amodal,
+            depth_gate: crate::perception::DepthGate::Floor,
+            min_score: 0.0,
+            min_points: 2,
+            ..Settings::default()
+        },
+        ransac: RansacParams::default(),
+        dump_masks: None,
+    };
+    assert!(cfg.settings.align_stacks);
+    let compiled = cfg.compile(&gt_class_table(&ds)).unwrap();
+    let mut scorer = Scorer::new();
+    let (mut scored, mut turned) = (0, 0);
+    for_each_gt_frame(&ds, &cfg.selection, |gf| {
+        scorer.gt_detections(gf, &compiled, None)?;
+        let dets = scorer.detections_mut().clone();
+        let mut results = Vec::new();
+        let out = scorer.run(gf, &compiled, Some, None, |i, r| results.push((i, r)))?;
+        let out = out.to_vec();
+        for (i, r) in &results {
+            let Some(pose) = r.pose else { continue };
+            // A published detection of this box has the pose scored.
+            assert!(
+                out.iter()
+                    .any(|d| d.bbox == dets[*i].bbox && d.pose == pose),
+                "{:?}: {pose:?} is not published",
+                dets[*i].bbox
+            );
+            scored += 1;
+        }
+        turned += scorer.core.restacked().len();
+        Ok(())
+    })
+    .unwrap();
+    assert!(scored >= 20, "{scored}");
+    assert!(
+        turned >= 1,
+        "no box was turned: the test would not see the stack pass"
+    );
+}

@@ -500,6 +500,12 @@ impl Perception {
             if let Some(pose) =
                 turned.and_then(|b| amodal_pose3d(&f.fit.gravity, &b, d.pose.points))
             {
+                tracing::trace!(
+                    detection = f.index,
+                    yaw_from = d.pose.yaw_rad,
+                    yaw_to = pose.yaw_rad,
+                    "turned to its stack's top box"
+                );
                 d.pose = pose;
                 self.restacked.push((f.index, pose));
             }

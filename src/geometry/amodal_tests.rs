@@ -27,6 +27,19 @@ pub(crate) struct Solid {
     pub(crate) z0: f64,
 }
 
+impl Solid {
+    /// A box standing on the floor.
+    pub(crate) fn standing(x: f64, y: f64, yaw: f64, size: [f64; 3]) -> Self {
+        Self {
+            x,
+            y,
+            yaw,
+            size,
+            z0: 0.0,
+        }
+    }
+}
+
 /// A camera at height `h` looking along world +Y, pitched down by `pitch`: world-to-camera.
 pub(crate) struct Cam {
     pub(crate) h: f64,
@@ -189,13 +202,7 @@ fn two_faces_at_a_corner_give_the_whole_box() {
         h: 1.2,
         pitch: 0.15,
     };
-    let pallet = Solid {
-        x: 0.4,
-        y: 4.0,
-        yaw: 0.5,
-        size: [1.2, 0.8, 0.144],
-        z0: 0.0,
-    };
+    let pallet = Solid::standing(0.4, 4.0, 0.5, [1.2, 0.8, 0.144]);
     let p = estimate(&cam, &[pallet], &prior("pallet"));
     let (c, axis) = truth(&cam, &pallet);
     assert!(dist(p.center_m, c) < 0.05, "{p:?} vs {c:?}");
@@ -220,13 +227,7 @@ fn a_side_seen_whole_at_the_class_smallest_is_measured_not_grown() {
         h: 1.2,
         pitch: 0.15,
     };
-    let half = Solid {
-        x: 0.3,
-        y: 3.5,
-        yaw: 0.3,
-        size: [0.8, 0.6, 0.144],
-        z0: 0.0,
-    };
+    let half = Solid::standing(0.3, 3.5, 0.3, [0.8, 0.6, 0.144]);
     let p = estimate(&cam, &[half], &prior("pallet"));
     let (_, axis) = truth(&cam, &half);
     assert!(!p.assumed.length, "{p:?}");
@@ -238,13 +239,7 @@ fn a_side_seen_whole_at_the_class_smallest_is_measured_not_grown() {
 fn one_face_is_extended_away_from_the_camera_by_the_prior() {
     // A stillage face-on, the camera below its top: only its 1.2 m front face is seen.
     let cam = Cam { h: 0.5, pitch: 0.0 };
-    let stillage = Solid {
-        x: -0.2,
-        y: 5.0,
-        yaw: 0.0,
-        size: [1.2, 0.8, 0.97],
-        z0: 0.0,
-    };
+    let stillage = Solid::standing(-0.2, 5.0, 0.0, [1.2, 0.8, 0.97]);
     let p = estimate(&cam, &[stillage], &prior("stillage"));
     let (c, axis) = truth(&cam, &stillage);
     assert!(axis_error_deg(p.length_axis(), axis) < 2.0, "{p:?}");
@@ -262,13 +257,7 @@ fn one_face_is_extended_away_from_the_camera_by_the_prior() {
 fn a_short_face_is_the_width_side() {
     // The same stillage turned 90 degrees: the visible face is its 0.8 m side.
     let cam = Cam { h: 0.5, pitch: 0.0 };
-    let stillage = Solid {
-        x: 0.1,
-        y: 5.0,
-        yaw: std::f64::consts::FRAC_PI_2,
-        size: [1.2, 0.8, 0.97],
-        z0: 0.0,
-    };
+    let stillage = Solid::standing(0.1, 5.0, std::f64::consts::FRAC_PI_2, [1.2, 0.8, 0.97]);
     let p = estimate(&cam, &[stillage], &prior("stillage"));
     let (c, axis) = truth(&cam, &stillage);
     assert!(axis_error_deg(p.length_axis(), axis) < 2.0, "{p:?}");
@@ -280,20 +269,8 @@ fn a_short_face_is_the_width_side() {
 fn an_occluded_object_keeps_its_visible_faces_and_the_prior_fills_the_rest() {
     // A pallet truck behind a KLT tower that hides its near end.
     let cam = Cam { h: 1.4, pitch: 0.2 };
-    let truck = Solid {
-        x: 0.0,
-        y: 4.5,
-        yaw: 0.25,
-        size: [1.6, 0.56, 1.3],
-        z0: 0.0,
-    };
-    let tower = Solid {
-        x: -0.35,
-        y: 3.3,
-        yaw: 0.0,
-        size: [0.6, 0.4, 1.6],
-        z0: 0.0,
-    };
+    let truck = Solid::standing(0.0, 4.5, 0.25, [1.6, 0.56, 1.3]);
+    let tower = Solid::standing(-0.35, 3.3, 0.0, [0.6, 0.4, 1.6]);
     let p = estimate(&cam, &[truck, tower], &prior("pallet_truck"));
     let (c, axis) = truth(&cam, &truck);
     assert!(axis_error_deg(p.length_axis(), axis) < 5.0, "{p:?}");
@@ -308,20 +285,8 @@ fn an_object_seen_end_on_is_grown_behind_what_hides_its_far_part() {
     // length is seen, more than the class's shortest, and no image border or occluder beside
     // it says it is cut off. Its far end is the one the line of sight cannot reach.
     let cam = Cam { h: 1.2, pitch: 0.3 };
-    let pallet = Solid {
-        x: 0.0,
-        y: 3.0,
-        yaw: std::f64::consts::FRAC_PI_2,
-        size: [1.2, 0.8, 0.144],
-        z0: 0.0,
-    };
-    let load = Solid {
-        x: 0.0,
-        y: 3.45,
-        yaw: 0.0,
-        size: [0.8, 0.3, 0.75],
-        z0: 0.0,
-    };
+    let pallet = Solid::standing(0.0, 3.0, std::f64::consts::FRAC_PI_2, [1.2, 0.8, 0.144]);
+    let load = Solid::standing(0.0, 3.45, 0.0, [0.8, 0.3, 0.75]);
     let p = estimate(&cam, &[pallet, load], &prior("pallet"));
     let (c, axis) = truth(&cam, &pallet);
     assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
@@ -336,13 +301,7 @@ fn an_object_seen_end_on_is_grown_behind_what_hides_its_far_part() {
 fn an_object_cut_off_by_the_image_border_gets_its_prior_length() {
     // A forklift whose front half is out of the image on the right.
     let cam = Cam { h: 1.0, pitch: 0.1 };
-    let forklift = Solid {
-        x: 3.4,
-        y: 4.0,
-        yaw: 0.0,
-        size: [3.2, 1.15, 2.2],
-        z0: 0.0,
-    };
+    let forklift = Solid::standing(3.4, 4.0, 0.0, [3.2, 1.15, 2.2]);
     let p = estimate(&cam, &[forklift], &prior("forklift"));
     let (_, axis) = truth(&cam, &forklift);
     assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
@@ -356,13 +315,7 @@ fn an_object_cut_off_by_the_image_border_gets_its_prior_length() {
 #[test]
 fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_oriented_yaw() {
     let cam = Cam { h: 1.0, pitch: 0.0 };
-    let klt = Solid {
-        x: 0.2,
-        y: 3.0,
-        yaw: 0.3,
-        size: [0.6, 0.4, 0.28],
-        z0: 0.0,
-    };
+    let klt = Solid::standing(0.2, 3.0, 0.3, [0.6, 0.4, 0.28]);
     let (depth, bbox) = render(&cam, &[klt]);
     let roi = Roi::boxed(bbox.unwrap());
     let mut est = PoseEstimator::new();
@@ -450,20 +403,8 @@ fn truck_beside_stillage(
     reach_px: usize,
 ) -> (Cam, Solid, DepthImage, PixelBox) {
     let cam = Cam { h: 1.0, pitch: 0.1 };
-    let truck = Solid {
-        x: truck_x,
-        y: 4.3,
-        yaw,
-        size: [1.6, 0.56, 1.3],
-        z0: 0.0,
-    };
-    let beside = Solid {
-        x: stillage[0],
-        y: stillage[1],
-        yaw: 0.0,
-        size: [1.2, 0.8, 0.97],
-        z0: 0.0,
-    };
+    let truck = Solid::standing(truck_x, 4.3, yaw, [1.6, 0.56, 1.3]);
+    let beside = Solid::standing(stillage[0], stillage[1], 0.0, [1.2, 0.8, 0.97]);
     let (depth, bbox) = render(&cam, &[truck, beside]);
     let b = bbox.expect("the truck is in view");
     let loose = PixelBox {

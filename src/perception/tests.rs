@@ -951,13 +951,7 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
         h: 1.5,
         pitch: 20f64.to_radians(),
     };
-    let lower = Solid {
-        x: 0.1,
-        y: 3.2,
-        yaw: 0.0,
-        size: [0.8, 0.6, 0.144],
-        z0: 0.0,
-    };
+    let lower = Solid::standing(0.1, 3.2, 0.0, [0.8, 0.6, 0.144]);
     let upper = Solid { z0: 0.144, ..lower };
     let (frame, dets) = frame_of(&cam, &[lower, upper]);
     let settings = |align_stacks, pose| Settings {

@@ -237,18 +237,20 @@ fn bench(c: &mut Criterion) {
             },
         ),
     ] {
-        // Amodal five times: with the camera's mounting as its floor (the pose alone), the same
+        // Amodal six times: with the camera's mounting as its floor (the pose alone), the same
         // without the free-space check (`_nofs`), the same with the depth gate (the daemon's
-        // default), that without one length axis a stack (`_noalign`), and with floor removal
-        // off, when it fits a RANSAC floor on each frame for its up.
-        for (mode, mounted, gate, free_space, align_stacks) in [
-            (PoseMode::Paper, false, DepthGate::Off, true, true),
-            (PoseMode::Oriented, false, DepthGate::Off, true, true),
-            (PoseMode::Amodal, true, DepthGate::Off, true, true),
-            (PoseMode::Amodal, true, DepthGate::Off, false, true),
-            (PoseMode::Amodal, true, DepthGate::Floor, true, true),
-            (PoseMode::Amodal, true, DepthGate::Floor, true, false),
-            (PoseMode::Amodal, false, DepthGate::Off, true, true),
+        // default), that without one length axis a stack (`_noalign`), that with the frame
+        // check (`_frame`), and with floor removal off, when it fits a RANSAC floor on each
+        // frame for its up.
+        for (mode, mounted, gate, free_space, align_stacks, frame_check) in [
+            (PoseMode::Paper, false, DepthGate::Off, true, true, false),
+            (PoseMode::Oriented, false, DepthGate::Off, true, true, false),
+            (PoseMode::Amodal, true, DepthGate::Off, true, true, false),
+            (PoseMode::Amodal, true, DepthGate::Off, false, true, false),
+            (PoseMode::Amodal, true, DepthGate::Floor, true, true, false),
+            (PoseMode::Amodal, true, DepthGate::Floor, true, false, false),
+            (PoseMode::Amodal, true, DepthGate::Floor, true, true, true),
+            (PoseMode::Amodal, false, DepthGate::Off, true, true, false),
         ] {
             let floor = if mounted {
                 hdf3d::perception::FloorSettings {
@@ -267,6 +269,7 @@ fn bench(c: &mut Criterion) {
                 depth_gate: gate,
                 free_space,
                 align_stacks,
+                frame_check,
                 ..Settings::default()
             };
             let config = Compiled::new(settings, &names).expect("valid settings");
@@ -282,7 +285,9 @@ fn bench(c: &mut Criterion) {
             };
             let checked = if free_space { "" } else { "_nofs" };
             let aligned = if align_stacks { "" } else { "_noalign" };
-            let label = format!("{name}_{mode:?}{ransac}{gated}{checked}{aligned}").to_lowercase();
+            let framed = if frame_check { "_frame" } else { "" };
+            let label =
+                format!("{name}_{mode:?}{ransac}{gated}{checked}{aligned}{framed}").to_lowercase();
             for (kind, frame) in [("", &raw_frame), (" f32", &metric_frame)] {
                 c.bench_function(&format!("filter+pose 200x150 {label}{kind}"), |b| {
                     b.iter(|| {

@@ -204,6 +204,11 @@ pub struct Args {
     /// too). Only with --pose amodal.
     #[arg(long = "align-stacks", default_value_t = true, action = clap::ArgAction::Set)]
     pub align_stacks: bool,
+    /// Whether a box read whole keeps a depth region that reaches all four sides of the box,
+    /// when the filter's misses one (ours; `frame_check` in the daemon's settings, off there
+    /// too). Not with --roi mask and a mask, nor with --pose paper.
+    #[arg(long = "frame-check", default_value_t = false, action = clap::ArgAction::Set)]
+    pub frame_check: bool,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]
     pub floor_margin: f64,
@@ -404,6 +409,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     settings.free_space = args.free_space;
     settings.trim_to_prior = args.trim_to_prior;
     settings.align_stacks = args.align_stacks;
+    settings.frame_check = args.frame_check;
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;
     let known: Vec<&str> = dataset

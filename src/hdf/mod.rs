@@ -571,19 +571,7 @@ impl HdfFilter {
             return decision;
         }
         let skip_far = params.ignore_bg && edges[bins - 1] < hi;
-        let within = |r: &PeakRegion| -> f64 {
-            (r.left..=r.right)
-                .map(|i| {
-                    let (a, b) = (edges[i], edges[i + 1]);
-                    let overlap = (b.min(hi) - a.max(lo)).max(0.0);
-                    if b > a {
-                        self.hist[i] as f64 * overlap / (b - a)
-                    } else {
-                        0.0
-                    }
-                })
-                .sum()
-        };
+        let within = |r: &PeakRegion| self.within(r, lo, hi);
         let pick = |skip: bool| {
             let mut best: Option<(f64, PeakRegion)> = None;
             for r in self
@@ -618,6 +606,98 @@ impl HdfFilter {
             chosen,
             lower_m,
             upper_m,
+        }
+    }
+
+    /// How many of region `r`'s pixels lie within `lo..hi`: each bin's count times the share
+    /// of it inside (edges of the last run).
+    fn within(&self, r: &PeakRegion, lo: f64, hi: f64) -> f64 {
+        let edges = &self.edges;
+        (r.left..=r.right)
+            .map(
+                |i| match (edges.get(i), edges.get(i + 1), self.hist.get(i)) {
+                    (Some(&a), Some(&b), Some(&n)) if b > a => {
+                        n as f64 * (b.min(hi) - a.max(lo)).max(0.0) / (b - a)
+                    }
+                    _ => 0.0,
+                },
+            )
+            .sum()
+    }
+
+    /// The last [`HdfFilter::run`]'s decision, made to be a region that reaches every side of
+    /// its box (ours; not the paper's; the perception core's `frame_check`). A detector draws
+    /// a box around its object's visible pixels, so the object's depths are found along all
+    /// four sides of the box. An occluder in front, or what is seen past a thin object, may
+    /// hold more pixels and still miss a side. `frames(range)` says whether the depths in
+    /// `range` reach every side.
+    ///
+    /// A chosen region that frames its box is kept as it is. Otherwise, of the regions that do
+    /// (each clipped to `limits`, the depth gate's, when it is on), the one with the most
+    /// pixels within the limits is chosen (on ties the first in the run's order). `ignore_bg` passes over the regions reaching the farthest bin, as
+    /// [`HdfFilter::limit`] does. `decision` is returned unchanged when it is not a region, is
+    /// not the last run's, or when no other region frames the box.
+    pub fn framing(
+        &self,
+        decision: HdfDecision,
+        limits: Option<DepthRange>,
+        params: &HdfParams,
+        frames: impl Fn(DepthRange) -> bool,
+    ) -> HdfDecision {
+        let HdfDecision::Region {
+            bins,
+            valid,
+            regions,
+            lower_m,
+            upper_m,
+            ..
+        } = decision
+        else {
+            return decision;
+        };
+        let edges = &self.edges;
+        if bins != self.hist.len() || edges.len() != bins + 1 {
+            return decision;
+        }
+        if frames(DepthRange {
+            lo_m: lower_m,
+            hi_m: upper_m,
+        }) {
+            return decision;
+        }
+        let (lo, hi) = limits.map_or((f64::NEG_INFINITY, f64::INFINITY), |l| (l.lo_m, l.hi_m));
+        let skip_far = params.ignore_bg && edges[bins - 1] < hi;
+        let mut best: Option<(f64, PeakRegion, DepthRange)> = None;
+        for r in self
+            .regions
+            .iter()
+            .filter(|r| !(skip_far && r.right == bins - 1))
+        {
+            let range = DepthRange {
+                lo_m: edges[r.left].max(lo),
+                hi_m: edges[r.right].min(hi),
+            };
+            let n = self.within(r, lo, hi);
+            if range.lo_m.partial_cmp(&range.hi_m) != Some(std::cmp::Ordering::Less)
+                || n <= 0.0
+                || !frames(range)
+            {
+                continue;
+            }
+            if best.is_none_or(|(m, ..)| n > m) {
+                best = Some((n, *r, range));
+            }
+        }
+        let Some((_, chosen, range)) = best else {
+            return decision;
+        };
+        HdfDecision::Region {
+            bins,
+            valid,
+            regions,
+            chosen,
+            lower_m: range.lo_m,
+            upper_m: range.hi_m,
         }
     }
 

@@ -768,3 +768,42 @@ fn limit_picks_the_largest_region_within_the_limits_and_clips_it() {
     assert_eq!(f.limit(flat, none, &p), flat);
     assert_eq!(f.limit(HdfDecision::Empty, none, &p), HdfDecision::Empty);
 }
+
+/// `frame_check`'s re-decision (ours): the paper's regions, the largest that frames its box.
+#[test]
+fn framing_keeps_a_framing_region_and_else_takes_the_largest_that_frames() {
+    let mut f = HdfFilter::new();
+    // Edges 0.5, 1.5, ..., 8.5: an occluder in bin 1 (most pixels), the object in bin 3, more
+    // of what lies behind in bin 6.
+    let v = with_unit_edges(rep(2.0, 90).chain(rep(4.0, 40)).chain(rep(7.0, 60)));
+    let p = params(1.0, 5.0, false);
+    // Which of the three depths a decision keeps.
+    let keeps = |d: &HdfDecision| [2.0, 4.0, 7.0].map(|z| d.keeps(z));
+    let d = f.run_values(&v, &p);
+    assert_eq!(keeps(&d), [true, false, false]);
+    // Only the object's depths reach every side of the box.
+    let object = |r: DepthRange| r.keeps(4.0) && !r.keeps(2.0);
+    assert_eq!(keeps(&f.framing(d, None, &p, object)), [false, true, false]);
+    // Both the object and what lies behind frame it: the one with more pixels is kept...
+    let not_occluder = |r: DepthRange| !r.keeps(2.0);
+    assert_eq!(
+        keeps(&f.framing(d, None, &p, not_occluder)),
+        [false, false, true]
+    );
+    // ... unless the depth gate's limits cut what lies behind off.
+    let limits = DepthRange {
+        lo_m: DepthRange::ALL.lo_m,
+        hi_m: 6.0,
+    };
+    let g = f.framing(d, Some(limits), &p, not_occluder);
+    assert_eq!(keeps(&g), [false, true, false], "{g:?} {d:?}");
+    // A region that frames its box is kept; none that does, or no region: unchanged.
+    assert_eq!(f.framing(d, None, &p, |_| true), d);
+    assert_eq!(f.framing(d, None, &p, |_| false), d);
+    let flat = f.run_values(&[0.8, 0.9, 1.0], &p);
+    assert_eq!(f.framing(flat, None, &p, object), flat);
+    assert_eq!(
+        f.framing(HdfDecision::Empty, None, &p, object),
+        HdfDecision::Empty
+    );
+}

@@ -3,7 +3,8 @@
 //! `hdf3d sweep` and the benches all run this one chain per box:
 //!
 //! region (box, or the detection's mask) -> floor left out (listed classes; with the depth gate's
-//! `floor_out` every box read whole) -> HDF -> depth gate (when on) -> height window (listed
+//! `floor_out` every box read whole) -> HDF -> depth gate (when on) -> a box read whole kept to a
+//! region that reaches its four sides (`frame_check`, [`framing`]) -> height window (listed
 //! classes) -> a mask's kept range grown along depth (`mask_depth = "grown"`, amodal pose,
 //! [`grow`], within the gate's limits) -> pose (amodal: extents trimmed to the class's largest,
 //! `trim_to_prior`, and the free-space check, `free_space`) -> minimum points; then, once the
@@ -30,6 +31,7 @@ use crate::geometry::{
 use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
 use crate::image::{with_depth_view, DepthImage, DepthRange, PixelBox, Roi};
 
+pub mod framing;
 pub mod grow;
 pub mod settings;
 
@@ -300,6 +302,8 @@ pub struct Perception {
     /// A box's region when the floor is left out of it: box-local, non-zero = read.
     region: Vec<u8>,
     growth: grow::Growth,
+    /// The readings along a box's sides, for `frame_check`.
+    sides: framing::Sides,
     /// The frame's published amodal boxes, for one length axis a stack.
     fits: Vec<Fitted>,
     placed: Vec<Placed>,
@@ -397,6 +401,13 @@ impl Perception {
                 if let Some(range) = limits {
                     decision = self.filter.limit(decision, range, &plan.params);
                 }
+            }
+            if s.checks_frames() && own_mask.is_none() {
+                self.sides.read(depth, &roi);
+                let sides = &self.sides;
+                decision = self
+                    .filter
+                    .framing(decision, limits, &plan.params, |r| sides.frames(r));
             }
             let kept = decision.kept_range();
             if let (Some(h), Some(range)) = (plan.window_m, kept) {

@@ -106,6 +106,17 @@ pub struct Settings {
     /// box as its own fit made it.
     #[serde(default = "default_align_stacks")]
     pub align_stacks: bool,
+    /// Whether a box read whole keeps a depth region that reaches all four sides of the box
+    /// (ours; `false`, the default): a detector draws its box around the object's visible
+    /// pixels, so the object's depths are found along every side of it, while an occluder in
+    /// front of it, or what is seen past a thin object, may hold more pixels and miss a side.
+    /// When the filter's region misses a side, the region with the most pixels among those that
+    /// reach every side is kept instead ([`crate::hdf::HdfFilter::framing`], within the depth
+    /// gate's limits when it is on). Not with a detection's own mask, nor in paper mode. Off by
+    /// default: it helps boxes drawn tight (ground-truth boxes) and hurts the shipped model's
+    /// looser ones (README, "3D boxes").
+    #[serde(default)]
+    pub frame_check: bool,
     /// The frame the daemon publishes this camera's detections in: `camera`, `base` or `map`
     /// ([`CoordinateFrame`]). Unset, the camera's `output_frame` in the config file; the daemon
     /// fills it in from there, so a remote change (`output_frame=base`) and `config get` see the
@@ -325,6 +336,7 @@ impl Default for Settings {
             free_space: default_free_space(),
             trim_to_prior: default_trim_to_prior(),
             align_stacks: default_align_stacks(),
+            frame_check: false,
             output_frame: None,
         }
     }
@@ -368,6 +380,11 @@ impl Settings {
     /// decision are the paper's).
     pub fn gates(&self) -> bool {
         self.depth_gate != DepthGate::Off && self.pose != PoseMode::Paper
+    }
+
+    /// Whether a box read whole must be framed by its region: asked for, and not in paper mode.
+    pub fn checks_frames(&self) -> bool {
+        self.frame_check && self.pose != PoseMode::Paper
     }
 
     /// Whether the amodal pose reads masks grown along depth: asked for, in amodal mode.

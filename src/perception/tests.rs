@@ -1015,3 +1015,85 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
     );
     bool_setting_changes_remotely("align_stacks", serde_json::json!("yes"), |s| s.align_stacks);
 }
+
+#[test]
+fn a_box_read_whole_keeps_the_region_that_frames_it_with_frame_check() {
+    // A 36 x 24 box on an object at 6 m (a stillage), with a wall at 12 m seen through a gap
+    // in it and a post at 3 m before its middle, from the image's top to its bottom: the post
+    // holds most of the box, but only the object's depths (and the wall's, the farthest)
+    // reach the box's left and right sides.
+    let b = PixelBox {
+        x1: 2,
+        y1: 3,
+        x2: 37,
+        y2: 26,
+    };
+    let depth = DepthImage::metres_from_fn(40, 30, |u, v| {
+        if (10..30).contains(&u) {
+            3.0
+        } else if (b.x1..=b.x2).contains(&u) && (b.y1..=b.y2).contains(&v) && !(5..7).contains(&u) {
+            6.0
+        } else {
+            12.0
+        }
+    });
+    let class = loco().iter().position(|c| c == "stillage").unwrap() as u32;
+    let frame = CameraFrame {
+        depth,
+        ..tiny_frame()
+    };
+    // (The tiny frame's 50 px focal length puts a stillage filling this box within 3 m: the
+    // depth gate would cut everything off.)
+    let settings = |frame_check, pose| Settings {
+        frame_check,
+        pose,
+        default: HdfParams {
+            resolution: 10.0,
+            ..HdfParams::default()
+        },
+        depth_gate: DepthGate::Off,
+        ..Settings::default()
+    };
+    assert!(!Settings::default().frame_check);
+    let boxed = [det(class, b)];
+    let kept = |check, pose, dets: &[Detection2D]| {
+        let mut ranges = Vec::new();
+        Perception::new()
+            .process_with(
+                &frame,
+                dets,
+                &compiled(settings(check, pose)),
+                &mut Vec::new(),
+                |r| ranges.push(r.decision.kept_range()),
+            )
+            .unwrap();
+        ranges
+    };
+    let range = |check, pose| kept(check, pose, &boxed)[0].expect("a region");
+    // Without the check the post is kept; with it, the object, in the oriented and amodal
+    // poses.
+    for pose in [PoseMode::Oriented, PoseMode::Amodal] {
+        let (off, on) = (range(false, pose), range(true, pose));
+        assert!(off.keeps(3.0) && !off.keeps(6.0), "{off:?}");
+        assert!(on.keeps(6.0) && !on.keeps(3.0) && !on.keeps(12.0), "{on:?}");
+    }
+    // Paper mode is the paper's; a detection's own mask is read as it is.
+    assert_eq!(range(true, PoseMode::Paper), range(false, PoseMode::Paper));
+    let mut masked = det(class, b);
+    masked.mask = Some(BoxMask {
+        data: vec![255; b.area()],
+    });
+    let masked = [masked];
+    assert_eq!(
+        kept(true, PoseMode::Amodal, &masked),
+        kept(false, PoseMode::Amodal, &masked)
+    );
+    // Changed remotely, and refused with a value that is not a boolean.
+    let change = change_from_pairs(&["frame_check=true"]).unwrap();
+    let s = Settings::default().apply_change(&change, None).unwrap();
+    assert!(s.frame_check);
+    let e = s
+        .apply_change(&serde_json::json!({"frame_check": 1}), None)
+        .unwrap_err();
+    assert!(e.to_string().contains("frame_check"), "{e}");
+}

@@ -634,9 +634,10 @@ impl HdfFilter {
     ///
     /// A chosen region that frames its box is kept as it is. Otherwise, of the regions that do
     /// (each clipped to `limits`, the depth gate's, when it is on), the one with the most
-    /// pixels within the limits is chosen (on ties the first in the run's order). `ignore_bg` passes over the regions reaching the farthest bin, as
-    /// [`HdfFilter::limit`] does. `decision` is returned unchanged when it is not a region, is
-    /// not the last run's, or when no other region frames the box.
+    /// pixels within the limits is chosen (on ties the first in the run's order). `ignore_bg`
+    /// passes over the regions reaching the farthest bin, as [`HdfFilter::limit`] does.
+    /// `decision` is returned unchanged when it is not a region, is not the last run's, or
+    /// when no other region frames the box.
     pub fn framing(
         &self,
         decision: HdfDecision,

@@ -548,23 +548,12 @@ impl HdfFilter {
         limits: DepthRange,
         params: &HdfParams,
     ) -> HdfDecision {
-        let HdfDecision::Region {
-            bins,
-            valid,
-            regions,
-            lower_m,
-            upper_m,
-            ..
-        } = decision
-        else {
+        let Some((bins, valid, regions, lower_m, upper_m)) = self.own_region(decision) else {
             return decision;
         };
         let (lo, hi) = (limits.lo_m, limits.hi_m);
         let edges = &self.edges;
-        if bins != self.hist.len()
-            || edges.len() != bins + 1
-            || lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less)
-        {
+        if lo.partial_cmp(&hi) != Some(std::cmp::Ordering::Less) {
             return decision;
         }
         if lo <= lower_m && upper_m <= hi {
@@ -609,6 +598,23 @@ impl HdfFilter {
         }
     }
 
+    /// `decision`'s bins, valid pixels, regions and bounds when it is a region of the last run.
+    fn own_region(&self, decision: HdfDecision) -> Option<(usize, usize, usize, f64, f64)> {
+        match decision {
+            HdfDecision::Region {
+                bins,
+                valid,
+                regions,
+                lower_m,
+                upper_m,
+                ..
+            } if bins == self.hist.len() && self.edges.len() == bins + 1 => {
+                Some((bins, valid, regions, lower_m, upper_m))
+            }
+            _ => None,
+        }
+    }
+
     /// How many of region `r`'s pixels lie within `lo..hi`: each bin's count times the share
     /// of it inside (edges of the last run).
     fn within(&self, r: &PeakRegion, lo: f64, hi: f64) -> f64 {
@@ -645,21 +651,10 @@ impl HdfFilter {
         params: &HdfParams,
         frames: impl Fn(DepthRange) -> bool,
     ) -> HdfDecision {
-        let HdfDecision::Region {
-            bins,
-            valid,
-            regions,
-            lower_m,
-            upper_m,
-            ..
-        } = decision
-        else {
+        let Some((bins, valid, regions, lower_m, upper_m)) = self.own_region(decision) else {
             return decision;
         };
         let edges = &self.edges;
-        if bins != self.hist.len() || edges.len() != bins + 1 {
-            return decision;
-        }
         if frames(DepthRange {
             lo_m: lower_m,
             hi_m: upper_m,

@@ -93,31 +93,20 @@ mod tests {
         DepthRange { lo_m, hi_m }
     }
 
+    /// The region of the whole box with inclusive corners `(x1, y1)`, `(x2, y2)`.
+    fn boxed(x1: usize, y1: usize, x2: usize, y2: usize) -> Roi<'static> {
+        Roi::boxed(PixelBox { x1, y1, x2, y2 })
+    }
+
     #[test]
     fn an_occluder_in_front_misses_the_top_and_the_object_behind_frames_the_box() {
         let depth = scene(2.0, 8.0);
         let mut s = Sides::default();
-        s.read(
-            &depth,
-            &Roi::boxed(PixelBox {
-                x1: 5,
-                y1: 5,
-                x2: 34,
-                y2: 27,
-            }),
-        );
+        s.read(&depth, &boxed(5, 5, 34, 27));
         assert!(!s.frames(range(1.5, 2.5)));
         assert!(s.frames(range(7.5, 8.5)));
         // A box drawn around the block alone: the block frames it.
-        s.read(
-            &depth,
-            &Roi::boxed(PixelBox {
-                x1: 10,
-                y1: 18,
-                x2: 29,
-                y2: 27,
-            }),
-        );
+        s.read(&depth, &boxed(10, 18, 29, 27));
         assert!(s.frames(range(1.5, 2.5)));
         assert!(!s.frames(range(7.5, 8.5)));
     }
@@ -133,7 +122,7 @@ mod tests {
             x2: 19,
             y2: 19,
         };
-        s.read(&depth, &Roi::boxed(b));
+        s.read(&depth, &boxed(0, 0, 19, 19));
         assert!(s.frames(range(2.5, 3.5)));
         // A mask that leaves out the bottom rows: the bottom band has no readings left either.
         let mask: Vec<u8> = (0..400).map(|i| u8::from(i / 20 < 18) * 255).collect();
@@ -141,15 +130,7 @@ mod tests {
         assert!(s.frames(range(2.5, 3.5)));
         assert!(!s.frames(range(5.0, 6.0)));
         // A box that does not fit the image reads nothing: every range frames it.
-        s.read(
-            &depth,
-            &Roi::boxed(PixelBox {
-                x1: 0,
-                y1: 0,
-                x2: 25,
-                y2: 5,
-            }),
-        );
+        s.read(&depth, &boxed(0, 0, 25, 5));
         assert!(s.frames(range(5.0, 6.0)));
     }
 }

@@ -122,7 +122,7 @@ mod tests {
             x2: 19,
             y2: 19,
         };
-        s.read(&depth, &boxed(0, 0, 19, 19));
+        s.read(&depth, &Roi::boxed(b));
         assert!(s.frames(range(2.5, 3.5)));
         // A mask that leaves out the bottom rows: the bottom band has no readings left either.
         let mask: Vec<u8> = (0..400).map(|i| u8::from(i / 20 < 18) * 255).collect();

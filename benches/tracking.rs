@@ -3,8 +3,9 @@
 //! 30 tracks with a third of them unseen each frame (lost and re-found), and 30 tracks of one
 //! class (one 30 x 60 assignment instead of five small ones), and the first case with the
 //! camera's view, as the daemon passes it (each track's last 2D box moved to where its predicted
-//! centre projects before the overlap cue). Issue 13 asks for at most 50 us per frame for 30
-//! tracks.
+//! centre projects before the overlap cue), and the first case with the fitted velocity
+//! (`velocity_fit`: a line through each track's last 16 centres). Issue 13 asks for at most 50
+//! us per frame for 30 tracks.
 //!
 //! `cargo bench --bench tracking`
 
@@ -56,15 +57,19 @@ fn tracker(c: &mut Criterion) {
         },
         image_px: Some([640.0, 480.0]),
     };
-    for (name, skip, classes, view) in [
-        ("30_tracks_all_seen", 0, 5, None),
-        ("30_tracks_a_third_unseen", 3, 5, None),
-        ("30_tracks_one_class", 0, 1, None),
-        ("30_tracks_all_seen_with_view", 0, 5, Some(&vga)),
+    for (name, skip, classes, view, velocity_fit) in [
+        ("30_tracks_all_seen", 0, 5, None, false),
+        ("30_tracks_a_third_unseen", 3, 5, None, false),
+        ("30_tracks_one_class", 0, 1, None, false),
+        ("30_tracks_all_seen_with_view", 0, 5, Some(&vga), false),
+        ("30_tracks_all_seen_velocity_fit", 0, 5, None, true),
     ] {
         let frames: Vec<Vec<Measurement>> =
             (0..2000).map(|k| scene(k, 30, skip, classes)).collect();
-        let mut t = Tracker::new(TrackerConfig::default());
+        let mut t = Tracker::new(TrackerConfig {
+            velocity_fit,
+            ..Default::default()
+        });
         let (mut out, mut ev) = (Vec::new(), Vec::new());
         // Warm: the tracks exist and are confirmed.
         for (k, f) in frames.iter().enumerate().take(10) {

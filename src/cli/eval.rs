@@ -241,6 +241,15 @@ pub struct Args {
     /// With --tracks: the frame rate of a recording without `time_s` (image id / fps).
     #[arg(long, requires = "tracks")]
     pub fps: Option<f64>,
+    /// With --tracks: publish the velocity of a line fitted through each track's recent
+    /// centres where one holds them (`tracking.velocity_fit` in the daemon, off there too).
+    #[arg(
+        long = "velocity-fit",
+        default_value_t = false,
+        action = clap::ArgAction::Set,
+        requires = "tracks"
+    )]
+    pub velocity_fit: bool,
     #[command(flatten)]
     pub model_options: crate::cli::detect::ModelOptions,
 }
@@ -481,9 +490,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let tracks = args.tracks.then(|| {
-        let tracker = crate::daemon::config::TrackingConfig::default()
-            .tracker()
-            .unwrap_or_default();
+        let tracker = crate::daemon::config::TrackingConfig {
+            velocity_fit: args.velocity_fit,
+            ..Default::default()
+        }
+        .tracker()
+        .unwrap_or_default();
         TrackEval::new(
             tracker,
             args.fps,

@@ -369,6 +369,12 @@ pub struct TrackingConfig {
     /// true.
     #[serde(default = "default_true")]
     pub standing_model: bool,
+    /// Publish the velocity of a line fitted through each track's recent centres (one offset
+    /// per run of one pose shape) where such a line holds them, the motion filter's otherwise:
+    /// a mover's velocity is closer and found sooner, a standing object's a little noisier.
+    /// Default false.
+    #[serde(default)]
+    pub velocity_fit: bool,
 }
 
 impl Default for TrackingConfig {
@@ -383,6 +389,7 @@ impl Default for TrackingConfig {
             reacquire_diag: default_reacquire(),
             vertical_weight: default_vertical_weight(),
             standing_model: true,
+            velocity_fit: false,
         }
     }
 }
@@ -399,6 +406,7 @@ impl TrackingConfig {
             reacquire_diag: self.reacquire_diag,
             vertical_weight: self.vertical_weight,
             standing_model: self.standing_model,
+            velocity_fit: self.velocity_fit,
             ..Default::default()
         })
     }
@@ -1174,17 +1182,18 @@ source = { type = "recorded", dataset = "data" }
                 t.reacquire_diag,
                 t.size_gate_diag,
                 t.vertical_weight,
+                t.velocity_fit,
             )
         };
-        assert_eq!(fields(MINIMAL), (3.0, true, true, 0.5, 1.0, 2.0));
+        assert_eq!(fields(MINIMAL), (3.0, true, true, 0.5, 1.0, 2.0, false));
         let off = MINIMAL.replacen(
             "camera = \"front\"",
             "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0, \
              keep_tentative = false, reacquire_diag = 0.0, size_gate_diag = 0.0, \
-             vertical_weight = 1.0 }",
+             vertical_weight = 1.0, velocity_fit = true }",
             1,
         );
-        assert_eq!(fields(&off), (1.0, false, false, 0.0, 0.0, 1.0));
+        assert_eq!(fields(&off), (1.0, false, false, 0.0, 0.0, 1.0, true));
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");
         for (key, good, bads) in [

@@ -13,7 +13,9 @@
 //! ([`TrackerConfig::size_gate_diag`]), and what that assignment leaves over goes to a second
 //! one within a large object's wider gate ([`TrackerConfig::reacquire_diag`]). The update is
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
-//! track little or not at all. Tracks are [`TrackState::Tentative`] until seen
+//! track little or not at all. The published velocity is the models' mixture, or with
+//! [`TrackerConfig::velocity_fit`] that of a line through the track's recent centres (`fit`)
+//! where one holds them. Tracks are [`TrackState::Tentative`] until seen
 //! [`TrackerConfig::confirm_hits`] times (kept, unpublished, while unseen:
 //! [`TrackerConfig::keep_tentative`]), then [`TrackState::Confirmed`], [`TrackState::Lost`]
 //! while unseen (still predicted and matched), and removed after
@@ -39,9 +41,11 @@ use pathfinding::kuhn_munkres::kuhn_munkres_min;
 use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
 use crate::geometry::{Intrinsics, Rigid};
 use crate::image::xyxy_iou;
+use fit::VelocityFit;
 use motion::Kinematics;
 use pathfinding::matrix::Matrix;
 
+mod fit;
 mod motion;
 pub use motion::MotionConfig;
 
@@ -126,6 +130,12 @@ pub struct TrackerConfig {
     pub standing_drift_mps: f64,
     /// A new track's probability of moving.
     pub initial_moving_prob: f64,
+    /// Publish the velocity of a line fitted through the track's recent centres, one offset
+    /// per run of one pose shape ([`fit`]), where such a line holds them; the motion filter's
+    /// velocity otherwise. Faster to see an object start moving and closer to a mover's speed,
+    /// a little noisier on standing objects. The motion filter (positions, association) is the
+    /// same either way.
+    pub velocity_fit: bool,
 }
 
 impl TrackerConfig {
@@ -164,6 +174,7 @@ impl Default for TrackerConfig {
             switch_rate_hz: 0.1,
             standing_drift_mps: 0.05,
             initial_moving_prob: 0.5,
+            velocity_fit: false,
         }
     }
 }
@@ -285,6 +296,10 @@ struct Track {
     /// The cameras whose latest frame matched it, and those that ever did (bit per source).
     seen_now: u64,
     seen_ever: u64,
+    /// Its recent centres, and the velocity fitted through them at its last update, with
+    /// `velocity_fit`.
+    fit: VelocityFit,
+    fit_velocity: Option<[f64; 3]>,
 }
 
 impl Track {
@@ -296,7 +311,7 @@ impl Track {
         TrackInfo {
             id: self.id,
             confirmed: self.state == TrackState::Confirmed,
-            velocity_mps: self.motion.velocity(),
+            velocity_mps: self.fit_velocity.unwrap_or_else(|| self.motion.velocity()),
             age_frames: self.age_frames,
             center_m: self.center(),
             yaw_rad: 0.5 * self.yaw2[1].atan2(self.yaw2[0]),
@@ -662,12 +677,19 @@ impl Tracker {
                         box_anchor: None,
                         seen_now: bit,
                         seen_ever: bit,
+                        fit: VelocityFit::default(),
+                        fit_velocity: None,
                     });
                     self.matched.push(true);
                     self.tracks.len() - 1
                 }
             };
             let t = &mut self.tracks[ti];
+            if c.velocity_fit {
+                t.fit
+                    .push(time_ns as f64 * 1e-9, z, det.yaw_rad, det.size_m);
+                t.fit_velocity = t.fit.velocity(range);
+            }
             if let (Some(v), true) = (view, t.box_px.is_some() && t.box_update == update) {
                 t.box_anchor = v.anchor(t.center());
             }

@@ -819,3 +819,61 @@ fn a_centre_above_a_track_is_farther_than_one_beside_it() {
     assert!(keeps_its_id(plain, klt, above));
     assert!(keeps_its_id(on, klt, [0.6, 0.0, 6.0]));
 }
+
+/// A pallet truck at 6 Hz standing 2 s, then driving 1.4 m/s along x, its centre jittering
+/// 1 cm and, every fourth frame, its pose a quarter turn round with the centre 0.5 m aside (an
+/// amodal pose whose length axis flipped). Per frame: the track's id, centre and published
+/// velocity.
+fn start_with_flips(velocity_fit: bool) -> Vec<(u32, [f64; 3], [f64; 3])> {
+    let mut t = Tracker::new(TrackerConfig {
+        velocity_fit,
+        ..Default::default()
+    });
+    let mut noise = Noise(5);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    let dt = 1.0 / 6.0;
+    (0..36u64)
+        .map(|k| {
+            let s = k as f64 * dt;
+            let flipped = k % 4 == 3;
+            let x = 4.0 + 1.4 * (s - 2.0).max(0.0);
+            let mut m = det(2, [x + noise.normal(0.01), noise.normal(0.01), 0.6]);
+            m.camera_m = [0.0, -5.0, 1.0];
+            m.size_m = [1.6, 1.3, 0.6];
+            if flipped {
+                m.center_m[1] += 0.5;
+                m.yaw_rad += std::f64::consts::FRAC_PI_2;
+            }
+            t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+            (out[0].id, out[0].center_m, out[0].velocity_mps)
+        })
+        .collect()
+}
+
+#[test]
+fn the_fitted_velocity_reads_a_start_through_pose_flips_sooner_and_changes_nothing_else() {
+    let (fit, filter) = (start_with_flips(true), start_with_flips(false));
+    let err = |v: [f64; 3], k: usize| {
+        let truth = if k > 12 { 1.4 } else { 0.0 };
+        ((v[0] - truth).powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt()
+    };
+    for (k, (a, b)) in fit.iter().zip(&filter).enumerate() {
+        assert_eq!(
+            (a.0, a.1),
+            (b.0, b.1),
+            "frame {k}: the same track and centre"
+        );
+        if k <= 12 {
+            assert!(err(a.2, k) < 0.05, "frame {k} standing: {:?}", a.2);
+        }
+    }
+    // Over the 2 s after the start the fit's mean error is a fraction of the filter's, and
+    // from the fifth frame after it every fitted velocity is within 0.25 m/s.
+    let mean =
+        |r: &[(u32, [f64; 3], [f64; 3])]| (13..25).map(|k| err(r[k].2, k)).sum::<f64>() / 12.0;
+    let (m_fit, m_filter) = (mean(&fit), mean(&filter));
+    assert!(m_fit < 0.5 * m_filter, "{m_fit} vs {m_filter}");
+    for (k, a) in fit.iter().enumerate().skip(17) {
+        assert!(err(a.2, k) < 0.25, "frame {k}: {:?}", a.2);
+    }
+}

@@ -1,0 +1,311 @@
+//! A track's published velocity from a line through its recent centres
+//! ([`super::TrackerConfig::velocity_fit`]).
+//!
+//! The motion filter ([`super::motion`]) must assume a large measurement noise, because an
+//! amodal centre jumps by a good part of the object's size when its pose flips (the yaw by a
+//! quarter turn, a measured extent taken for the prior or back): that noise makes it slow to see
+//! an object start moving. Between such flips the centre moves smoothly. [`VelocityFit`] keeps
+//! the last centres (at most [`MAX_POINTS`], within [`SPAN_S`]) with the pose's shape (yaw
+//! modulo 180 degrees, size) and numbers each run of one shape: a line with one velocity and an
+//! offset per run is fitted through the longest recent stretch whose centres all lie within a
+//! tolerance of it ([`TOL_BASE_M`] + [`TOL_PER_M`] per metre of range). A flip changes the
+//! offset, not the velocity, and an object that starts moving leaves the standing stretch
+//! behind within a few frames. The fitted velocity is shrunk towards zero by its significance
+//! (a noise of at least [`NOISE_FLOOR_M`]), so that a standing object's few consistent centres
+//! do not read as motion. Without a consistent stretch of three centres there is no fit, and
+//! the motion filter's velocity is published.
+//!
+//! Pure arithmetic on a fixed-size buffer; no allocation.
+
+/// The most centres kept.
+pub(super) const MAX_POINTS: usize = 16;
+/// Centres older than this (seconds before the newest) are dropped.
+pub(super) const SPAN_S: f64 = 1.6;
+/// The fit's tolerance: every centre within `TOL_BASE_M + TOL_PER_M * range` of its line.
+pub(super) const TOL_BASE_M: f64 = 0.05;
+pub(super) const TOL_PER_M: f64 = 0.005;
+/// The least measurement noise assumed when weighing a fitted velocity, metres.
+pub(super) const NOISE_FLOOR_M: f64 = 0.03;
+/// The significance weight's `k`: a fitted velocity `v` with standard deviation `sigma_v` per
+/// axis is kept at `w = |v|^2 / (|v|^2 + 3 (k sigma_v)^2)` of its length (halved at `k sigma_v`
+/// along each axis).
+const SIGNIFICANCE: f64 = 2.0;
+/// A pose whose yaw (modulo 180 degrees) moved more than this, radians, or any extent more
+/// than [`SHAPE_SIZE_M`], starts a new run: its centre's offset from the object differs.
+const SHAPE_YAW_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
+const SHAPE_SIZE_M: f64 = 0.1;
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Point {
+    t_s: f64,
+    p: [f64; 3],
+    run: u32,
+}
+
+/// A track's recent centres and the runs of one pose shape they fall in.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct VelocityFit {
+    points: [Point; MAX_POINTS],
+    len: usize,
+    run: u32,
+    /// The newest pose's yaw and size.
+    shape: Option<(f64, [f64; 3])>,
+}
+
+impl Default for VelocityFit {
+    fn default() -> Self {
+        Self {
+            points: [Point {
+                t_s: 0.0,
+                p: [0.0; 3],
+                run: 0,
+            }; MAX_POINTS],
+            len: 0,
+            run: 0,
+            shape: None,
+        }
+    }
+}
+
+/// Whether two poses' yaws (modulo 180 degrees) and sizes differ enough that their centres sit
+/// differently on the object. Non-finite values always differ.
+fn reshaped(a: (f64, [f64; 3]), b: (f64, [f64; 3])) -> bool {
+    let half = std::f64::consts::FRAC_PI_2;
+    let dyaw = ((b.0 - a.0 + half).rem_euclid(std::f64::consts::PI) - half).abs();
+    let dsize = a.1.iter().zip(&b.1).map(|(x, y)| (x - y).abs());
+    // NaN compares false: `!(d <= limit)` treats it as changed.
+    !(dyaw <= SHAPE_YAW_RAD) || dsize.into_iter().any(|d| !(d <= SHAPE_SIZE_M))
+}
+
+impl VelocityFit {
+    /// Takes a centre `p` measured at `t_s` seconds with its pose's yaw and size. A centre
+    /// that is not finite, or older than the newest, starts the buffer afresh (after it, for
+    /// a finite one).
+    pub(super) fn push(&mut self, t_s: f64, p: [f64; 3], yaw_rad: f64, size_m: [f64; 3]) {
+        let newest = self.len.checked_sub(1).map(|i| self.points[i].t_s);
+        if !(t_s.is_finite() && p.iter().all(|v| v.is_finite())) || newest.is_some_and(|n| t_s < n)
+        {
+            self.len = 0;
+            self.shape = None;
+            if !(t_s.is_finite() && p.iter().all(|v| v.is_finite())) {
+                return;
+            }
+        }
+        let shape = (yaw_rad, size_m);
+        if self.shape.is_some_and(|s| reshaped(s, shape)) {
+            self.run = self.run.wrapping_add(1);
+        }
+        self.shape = Some(shape);
+        let keep_from = self.points[..self.len]
+            .iter()
+            .position(|q| t_s - q.t_s <= SPAN_S)
+            .unwrap_or(self.len);
+        let drop = keep_from.max((self.len + 1).saturating_sub(MAX_POINTS));
+        self.points.copy_within(drop..self.len, 0);
+        self.len -= drop;
+        self.points[self.len] = Point {
+            t_s,
+            p,
+            run: self.run,
+        };
+        self.len += 1;
+    }
+
+    /// The velocity of the longest recent stretch (at least three centres, one degree of
+    /// freedom beyond its runs' offsets) whose centres all lie within `TOL_BASE_M + TOL_PER_M *
+    /// range_m` of the fitted line, shrunk by its significance; `None` without one.
+    pub(super) fn velocity(&self, range_m: f64) -> Option<[f64; 3]> {
+        let range = if range_m.is_finite() {
+            range_m.max(0.0)
+        } else {
+            0.0
+        };
+        let tol = TOL_BASE_M + TOL_PER_M * range;
+        let pts = &self.points[..self.len];
+        (3..=pts.len()).rev().find_map(|n| {
+            let (v, s) = fit(&pts[pts.len() - n..], tol)?;
+            let sigma_v = NOISE_FLOOR_M / s.sqrt();
+            let n2: f64 = v.iter().map(|x| x * x).sum();
+            let w = n2 / (n2 + 3.0 * (SIGNIFICANCE * sigma_v).powi(2));
+            w.is_finite().then(|| v.map(|x| x * w))
+        })
+    }
+}
+
+/// The runs of `pts` (consecutive points of one run number): `(start, end)` index ranges.
+fn runs(pts: &[Point]) -> impl Iterator<Item = (usize, usize)> + '_ {
+    let mut start = 0;
+    (1..=pts.len()).filter_map(move |i| {
+        (i == pts.len() || pts[i].run != pts[start].run).then(|| {
+            let r = (start, i);
+            start = i;
+            r
+        })
+    })
+}
+
+/// One velocity and one offset per run through `pts`: the velocity and `sum (t - mean_run
+/// t)^2`, when there is at least one degree of freedom, the times spread, and every point lies
+/// within `tol` (3D distance) of its run's line.
+fn fit(pts: &[Point], tol: f64) -> Option<([f64; 3], f64)> {
+    let mean = |r: &[Point]| {
+        let n = r.len() as f64;
+        let t = r.iter().map(|q| q.t_s).sum::<f64>() / n;
+        let p: [f64; 3] = std::array::from_fn(|i| r.iter().map(|q| q.p[i]).sum::<f64>() / n);
+        (t, p)
+    };
+    let (mut s, mut num, mut count) = (0.0, [0.0; 3], 0usize);
+    for (a, b) in runs(pts) {
+        count += 1;
+        let (tm, pm) = mean(&pts[a..b]);
+        for q in &pts[a..b] {
+            let dt = q.t_s - tm;
+            s += dt * dt;
+            for i in 0..3 {
+                num[i] += dt * (q.p[i] - pm[i]);
+            }
+        }
+    }
+    if pts.len() < count + 2 || !(s > 1e-9) {
+        return None;
+    }
+    let v = num.map(|x| x / s);
+    for (a, b) in runs(pts) {
+        let (tm, pm) = mean(&pts[a..b]);
+        for q in &pts[a..b] {
+            let dt = q.t_s - tm;
+            let r2: f64 = (0..3).map(|i| (q.p[i] - pm[i] - v[i] * dt).powi(2)).sum();
+            if !(r2 <= tol * tol) {
+                return None;
+            }
+        }
+    }
+    Some((v, s))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SHAPE: (f64, [f64; 3]) = (0.3, [1.2, 0.144, 0.8]);
+
+    fn feed(f: &mut VelocityFit, t: f64, p: [f64; 3], shape: (f64, [f64; 3])) {
+        f.push(t, p, shape.0, shape.1);
+    }
+
+    #[test]
+    fn a_steady_mover_reads_its_speed_and_a_standing_object_zero() {
+        let (mut moving, mut standing) = (VelocityFit::default(), VelocityFit::default());
+        for k in 0..12 {
+            let t = f64::from(k) * 0.1;
+            // +-1 cm of alternating noise.
+            let e = if k % 2 == 0 { 0.01 } else { -0.01 };
+            feed(&mut moving, t, [1.5 * t + e, 2.0, 0.5], SHAPE);
+            feed(&mut standing, t, [3.0 + e, 2.0 - e, 0.5], SHAPE);
+        }
+        let v = moving.velocity(5.0).unwrap();
+        assert!((v[0] - 1.5).abs() < 0.05 && v[1].abs() < 0.01, "{v:?}");
+        let s = standing.velocity(5.0).unwrap();
+        assert!(s.iter().all(|x| x.abs() < 0.01), "{s:?}");
+    }
+
+    #[test]
+    fn a_flip_moves_the_offset_not_the_velocity() {
+        // Moving at 1 m/s along x; from the 6th frame on the centre sits 0.4 m farther along
+        // y, with the yaw a quarter turn round: one run, then another.
+        let mut f = VelocityFit::default();
+        let turned = (SHAPE.0 + std::f64::consts::FRAC_PI_2, SHAPE.1);
+        for k in 0..10 {
+            let t = f64::from(k) * 0.2;
+            let (dy, shape) = if k >= 6 { (0.4, turned) } else { (0.0, SHAPE) };
+            feed(&mut f, t, [t, dy, 0.5], shape);
+        }
+        // The significance weight keeps 0.98 of a clean 1 m/s over these nine centres.
+        let v = f.velocity(5.0).unwrap();
+        assert!((v[0] - 0.982).abs() < 0.001 && v[1].abs() < 1e-9, "{v:?}");
+        // The same jump without the pose's change is not a line: the fit falls back to the
+        // stretch after it.
+        let mut g = VelocityFit::default();
+        for k in 0..10 {
+            let t = f64::from(k) * 0.2;
+            let dy = if k >= 6 { 0.4 } else { 0.0 };
+            feed(&mut g, t, [t, dy, 0.5], SHAPE);
+        }
+        // Four centres, 0.95 of it.
+        let w = g.velocity(5.0).unwrap();
+        assert!((w[0] - 0.949).abs() < 0.001 && w[1].abs() < 1e-9, "{w:?}");
+        assert_eq!(f.len, 9, "{SPAN_S} s at 5 Hz");
+    }
+
+    #[test]
+    fn a_start_is_seen_within_a_few_frames() {
+        // Standing for a second at 10 Hz, then 1.2 m/s along y: the stretch that fits a line
+        // takes in a few standing centres near the start (they lie within the tolerance of it),
+        // so the fit leans low for a few frames, then reads the speed.
+        let mut f = VelocityFit::default();
+        for k in 0..20 {
+            let t = f64::from(k) * 0.1;
+            let y = if k > 10 { 1.2 * (t - 1.0) } else { 0.0 };
+            feed(&mut f, t, [4.0, y, 0.5], SHAPE);
+            let Some(v) = f.velocity(4.0) else {
+                assert!(k < 2, "{k}: three centres make a line");
+                continue;
+            };
+            match k {
+                ..=10 => assert!(v[1].abs() < 1e-9, "{k}: {v:?}"),
+                13 => assert!(v[1] > 0.6, "{k}: {v:?}"),
+                16.. => assert!((v[1] - 1.2).abs() < 0.15, "{k}: {v:?}"),
+                _ => {}
+            }
+            assert!(v[0].abs() < 1e-9 && v[2].abs() < 1e-9, "{k}: {v:?}");
+        }
+    }
+
+    #[test]
+    fn noise_beyond_the_tolerance_gives_no_fit() {
+        let mut f = VelocityFit::default();
+        for k in 0..10 {
+            let t = f64::from(k) * 0.1;
+            let e = if k % 2 == 0 { 0.3 } else { -0.3 };
+            feed(&mut f, t, [e, 0.0, 0.5], SHAPE);
+        }
+        assert_eq!(f.velocity(5.0), None);
+        // Two centres are no line.
+        let mut g = VelocityFit::default();
+        feed(&mut g, 0.0, [0.0; 3], SHAPE);
+        feed(&mut g, 0.1, [0.1, 0.0, 0.0], SHAPE);
+        assert_eq!(g.velocity(5.0), None);
+    }
+
+    #[test]
+    fn the_buffer_is_bounded_and_starts_afresh_on_bad_input() {
+        let mut f = VelocityFit::default();
+        for k in 0..100 {
+            feed(&mut f, f64::from(k) * 0.01, [0.0; 3], SHAPE);
+        }
+        assert_eq!(f.len, MAX_POINTS);
+        assert_eq!(f.points[MAX_POINTS - 1].t_s, 0.99);
+        feed(&mut f, 0.5, [0.0; 3], SHAPE);
+        assert_eq!(f.len, 1, "time went back");
+        feed(&mut f, 0.6, [f64::NAN, 0.0, 0.0], SHAPE);
+        assert_eq!(f.len, 0);
+        feed(&mut f, f64::INFINITY, [0.0; 3], SHAPE);
+        assert_eq!(f.len, 0);
+        for k in 0..5 {
+            feed(&mut f, f64::from(k), [0.0; 3], (f64::NAN, SHAPE.1));
+        }
+        // A NaN yaw changes shape every time: runs of one point, no fit.
+        assert_eq!(f.len, 2, "{SPAN_S} s at 1 Hz");
+        assert_eq!(f.velocity(5.0), None);
+        assert_eq!(f.velocity(f64::NAN), None);
+    }
+
+    #[test]
+    fn shapes_compare_yaw_modulo_a_half_turn() {
+        let pi = std::f64::consts::PI;
+        assert!(!reshaped(SHAPE, (SHAPE.0 + pi, SHAPE.1)));
+        assert!(!reshaped((0.02, SHAPE.1), (pi - 0.02, SHAPE.1)));
+        assert!(reshaped(SHAPE, (SHAPE.0 + 0.5, SHAPE.1)));
+        assert!(reshaped(SHAPE, (SHAPE.0, [1.2, 0.144, 0.95])));
+    }
+}

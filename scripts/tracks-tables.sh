@@ -5,7 +5,8 @@
 # --depth-gate floor`; DEPTH_GATE=off for the figures without the gate). Writes
 # .cache/tracks/FAMILY-SENSOR/ and their eval JSON. HDF3D_BIN=path/to/hdf3d uses a binary
 # already built instead of a release build. SEED=22 SCENES=6 OUT=.cache/tracks2 gives the
-# second, larger sets the README's association figures pool with these.
+# second, larger sets the README's association figures pool with these. VELOCITY_FIT=true
+# publishes the fitted velocity (`--velocity-fit`, README "Tracks", part five).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="${HDF3D_BIN:-}"
@@ -14,6 +15,9 @@ if [ -z "$bin" ]; then
     bin=target/release/hdf3d
 fi
 gate="${DEPTH_GATE:-floor}"
+velocity_fit="${VELOCITY_FIT:-false}"
+suffix=""
+[ "$velocity_fit" = true ] && suffix="-fit"
 out="${OUT:-.cache/tracks}"
 seed="${SEED:-21}"
 scenes="${SCENES:-3}"
@@ -24,7 +28,8 @@ for family in aisle staging; do
         [ -d "$set_dir" ] || "$bin" synth --out "$set_dir" --family "$family" --sensor "$sensor" \
             --scenes "$scenes" --images 60 --movers 3 --seed "$seed"
         "$bin" eval --dataset "$set_dir" --boxes gt --pose amodal --depth-gate "$gate" --tracks \
-            --json "$out/$family-$sensor-gate-$gate.json" | sed -n '/^Tracks:/,$p' | tail -1 |
+            --velocity-fit "$velocity_fit" \
+            --json "$out/$family-$sensor-gate-$gate$suffix.json" | sed -n '/^Tracks:/,$p' | tail -1 |
             sed "s/^Overall/$family $sensor/"
     done
 done

@@ -18,14 +18,14 @@
 //! Pure arithmetic on a fixed-size buffer; no allocation.
 
 /// The most centres kept.
-pub(super) const MAX_POINTS: usize = 16;
+const MAX_POINTS: usize = 16;
 /// Centres older than this (seconds before the newest) are dropped.
-pub(super) const SPAN_S: f64 = 1.6;
+const SPAN_S: f64 = 1.6;
 /// The fit's tolerance: every centre within `TOL_BASE_M + TOL_PER_M * range` of its line.
-pub(super) const TOL_BASE_M: f64 = 0.05;
-pub(super) const TOL_PER_M: f64 = 0.005;
+const TOL_BASE_M: f64 = 0.05;
+const TOL_PER_M: f64 = 0.005;
 /// The least measurement noise assumed when weighing a fitted velocity, metres.
-pub(super) const NOISE_FLOOR_M: f64 = 0.03;
+const NOISE_FLOOR_M: f64 = 0.03;
 /// The significance weight's `k`: a fitted velocity `v` with standard deviation `sigma_v` per
 /// axis is kept at `w = |v|^2 / (|v|^2 + 3 (k sigma_v)^2)` of its length (halved at `k sigma_v`
 /// along each axis).
@@ -82,14 +82,14 @@ impl VelocityFit {
     /// that is not finite, or older than the newest, starts the buffer afresh (after it, for
     /// a finite one).
     pub(super) fn push(&mut self, t_s: f64, p: [f64; 3], yaw_rad: f64, size_m: [f64; 3]) {
-        let newest = self.len.checked_sub(1).map(|i| self.points[i].t_s);
-        if !(t_s.is_finite() && p.iter().all(|v| v.is_finite())) || newest.is_some_and(|n| t_s < n)
-        {
+        let finite = t_s.is_finite() && p.iter().all(|v| v.is_finite());
+        let went_back = self.len > 0 && t_s < self.points[self.len - 1].t_s;
+        if !finite || went_back {
             self.len = 0;
             self.shape = None;
-            if !(t_s.is_finite() && p.iter().all(|v| v.is_finite())) {
-                return;
-            }
+        }
+        if !finite {
+            return;
         }
         let shape = (yaw_rad, size_m);
         if self.shape.is_some_and(|s| reshaped(s, shape)) {

@@ -72,9 +72,12 @@ impl Default for VelocityFit {
 fn reshaped(a: (f64, [f64; 3]), b: (f64, [f64; 3])) -> bool {
     let half = std::f64::consts::FRAC_PI_2;
     let dyaw = ((b.0 - a.0 + half).rem_euclid(std::f64::consts::PI) - half).abs();
-    let dsize = a.1.iter().zip(&b.1).map(|(x, y)| (x - y).abs());
-    // NaN compares false: `!(d <= limit)` treats it as changed.
-    !(dyaw <= SHAPE_YAW_RAD) || dsize.into_iter().any(|d| !(d <= SHAPE_SIZE_M))
+    let within = |d: f64, limit: f64| d.is_finite() && d <= limit;
+    !within(dyaw, SHAPE_YAW_RAD)
+        || a.1
+            .iter()
+            .zip(&b.1)
+            .any(|(x, y)| !within((x - y).abs(), SHAPE_SIZE_M))
 }
 
 impl VelocityFit {
@@ -136,11 +139,13 @@ impl VelocityFit {
 fn runs(pts: &[Point]) -> impl Iterator<Item = (usize, usize)> + '_ {
     let mut start = 0;
     (1..=pts.len()).filter_map(move |i| {
-        (i == pts.len() || pts[i].run != pts[start].run).then(|| {
+        if i == pts.len() || pts[i].run != pts[start].run {
             let r = (start, i);
             start = i;
-            r
-        })
+            Some(r)
+        } else {
+            None
+        }
     })
 }
 
@@ -166,7 +171,7 @@ fn fit(pts: &[Point], tol: f64) -> Option<([f64; 3], f64)> {
             }
         }
     }
-    if pts.len() < count + 2 || !(s > 1e-9) {
+    if pts.len() < count + 2 || !(s.is_finite() && s > 1e-9) {
         return None;
     }
     let v = num.map(|x| x / s);
@@ -175,7 +180,7 @@ fn fit(pts: &[Point], tol: f64) -> Option<([f64; 3], f64)> {
         for q in &pts[a..b] {
             let dt = q.t_s - tm;
             let r2: f64 = (0..3).map(|i| (q.p[i] - pm[i] - v[i] * dt).powi(2)).sum();
-            if !(r2 <= tol * tol) {
+            if !(r2.is_finite() && r2 <= tol * tol) {
                 return None;
             }
         }

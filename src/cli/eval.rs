@@ -9,7 +9,7 @@
 //!            [--pose paper|oriented|amodal] [--json OUT.json] [--dump-masks DIR]
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
 //!            [--per-instance OUT.csv] [--max-depth M] [--height-window CLASS=METRES,...]
-//!            [--min-score S] [--min-points N] [--timing] [--tracks [--fps F]]
+//!            [--min-score S] [--min-points N] [--timing] [--tracks [--fps F] [--velocity-fit B]]
 //!            [--depth-gate off|floor|floor-out]
 //! ```
 //!

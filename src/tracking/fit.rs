@@ -17,6 +17,8 @@
 //!
 //! Pure arithmetic on a fixed-size buffer; no allocation.
 
+use crate::geometry::oriented::normalize_half_turn;
+
 /// The most centres kept.
 const MAX_POINTS: usize = 16;
 /// Centres older than this (seconds before the newest) are dropped.
@@ -70,8 +72,7 @@ impl Default for VelocityFit {
 /// Whether two poses' yaws (modulo 180 degrees) and sizes differ enough that their centres sit
 /// differently on the object. Non-finite values always differ.
 fn reshaped(a: (f64, [f64; 3]), b: (f64, [f64; 3])) -> bool {
-    let half = std::f64::consts::FRAC_PI_2;
-    let dyaw = ((b.0 - a.0 + half).rem_euclid(std::f64::consts::PI) - half).abs();
+    let dyaw = normalize_half_turn(b.0 - a.0).abs();
     let within = |d: f64, limit: f64| d.is_finite() && d <= limit;
     !within(dyaw, SHAPE_YAW_RAD)
         || a.1
@@ -149,43 +150,37 @@ fn runs(pts: &[Point]) -> impl Iterator<Item = (usize, usize)> + '_ {
     })
 }
 
-/// One velocity and one offset per run through `pts`: the velocity and `sum (t - mean_run
-/// t)^2`, when there is at least one degree of freedom, the times spread, and every point lies
-/// within `tol` (3D distance) of its run's line.
+/// One velocity and one offset per run through `pts` (at most [`MAX_POINTS`]): the velocity
+/// and `sum (t - mean_run t)^2`, when there is at least one degree of freedom, the times
+/// spread, and every point lies within `tol` (3D distance) of its run's line.
 fn fit(pts: &[Point], tol: f64) -> Option<([f64; 3], f64)> {
-    let mean = |r: &[Point]| {
-        let n = r.len() as f64;
-        let t = r.iter().map(|q| q.t_s).sum::<f64>() / n;
-        let p: [f64; 3] = std::array::from_fn(|i| r.iter().map(|q| q.p[i]).sum::<f64>() / n);
-        (t, p)
-    };
-    let (mut s, mut num, mut count) = (0.0, [0.0; 3], 0usize);
+    // Each point's time and centre about its run's means: the offsets drop out.
+    let mut centred = [(0.0, [0.0; 3]); MAX_POINTS];
+    let centred = &mut centred[..pts.len()];
+    let mut count = 0usize;
     for (a, b) in runs(pts) {
         count += 1;
-        let (tm, pm) = mean(&pts[a..b]);
-        for q in &pts[a..b] {
-            let dt = q.t_s - tm;
-            s += dt * dt;
-            for i in 0..3 {
-                num[i] += dt * (q.p[i] - pm[i]);
-            }
+        let r = &pts[a..b];
+        let n = r.len() as f64;
+        let tm = r.iter().map(|q| q.t_s).sum::<f64>() / n;
+        let pm: [f64; 3] = std::array::from_fn(|i| r.iter().map(|q| q.p[i]).sum::<f64>() / n);
+        for (c, q) in centred[a..b].iter_mut().zip(r) {
+            *c = (q.t_s - tm, std::array::from_fn(|i| q.p[i] - pm[i]));
         }
     }
+    let s: f64 = centred.iter().map(|(dt, _)| dt * dt).sum();
     if pts.len() < count + 2 || !(s.is_finite() && s > 1e-9) {
         return None;
     }
-    let v = num.map(|x| x / s);
-    for (a, b) in runs(pts) {
-        let (tm, pm) = mean(&pts[a..b]);
-        for q in &pts[a..b] {
-            let dt = q.t_s - tm;
-            let r2: f64 = (0..3).map(|i| (q.p[i] - pm[i] - v[i] * dt).powi(2)).sum();
-            if !(r2.is_finite() && r2 <= tol * tol) {
-                return None;
-            }
-        }
-    }
-    Some((v, s))
+    let v: [f64; 3] =
+        std::array::from_fn(|i| centred.iter().map(|(dt, dp)| dt * dp[i]).sum::<f64>() / s);
+    centred
+        .iter()
+        .all(|(dt, dp)| {
+            let r2: f64 = (0..3).map(|i| (dp[i] - v[i] * dt).powi(2)).sum();
+            r2.is_finite() && r2 <= tol * tol
+        })
+        .then_some((v, s))
 }
 
 #[cfg(test)]

@@ -15,7 +15,10 @@
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
 //! track little or not at all. The published velocity is the models' mixture, or with
 //! [`TrackerConfig::velocity_fit`] that of a line through the track's recent centres (`fit`)
-//! where one holds them. Tracks are [`TrackState::Tentative`] until seen
+//! where one holds them. With [`TrackerConfig::hold_length_axis`] a track holds its object's
+//! length axis across frames (`axis`): a frame whose size prior allows either horizontal axis
+//! and that chose the other one is turned a quarter to the track's, before the track takes it.
+//! Tracks are [`TrackState::Tentative`] until seen
 //! [`TrackerConfig::confirm_hits`] times (kept, unpublished, while unseen:
 //! [`TrackerConfig::keep_tentative`]), then [`TrackState::Confirmed`], [`TrackState::Lost`]
 //! while unseen (still predicted and matched), and removed after
@@ -39,14 +42,17 @@
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
 
 use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
-use crate::geometry::{Intrinsics, Rigid};
+use crate::geometry::{Intrinsics, Pose3D, Rigid};
 use crate::image::xyxy_iou;
+use axis::AxisVote;
 use fit::VelocityFit;
 use motion::Kinematics;
 use pathfinding::matrix::Matrix;
 
+mod axis;
 mod fit;
 mod motion;
+pub use axis::{LengthAxes, LengthAxis, NoAxes};
 pub use motion::MotionConfig;
 
 /// A track's state.
@@ -136,6 +142,12 @@ pub struct TrackerConfig {
     /// a little noisier on standing objects. The motion filter (positions, association) is the
     /// same either way.
     pub velocity_fit: bool,
+    /// Hold each track's length axis across frames ([`axis`]): a detection whose size prior
+    /// allows either horizontal axis to be the length ([`LengthAxis::Open`]) and that chose the
+    /// other one than its track holds is turned a quarter (through [`LengthAxes::turn`]) before
+    /// the track takes it. A track holds the axis of its last settled detection (the prior rules
+    /// the other out), else the one most of its open detections chose.
+    pub hold_length_axis: bool,
 }
 
 impl TrackerConfig {
@@ -175,6 +187,7 @@ impl Default for TrackerConfig {
             standing_drift_mps: 0.05,
             initial_moving_prob: 0.5,
             velocity_fit: false,
+            hold_length_axis: false,
         }
     }
 }
@@ -193,6 +206,8 @@ pub struct Measurement {
     /// The detection's 2D box `[x1, y1, x2, y2]`, pixels, when it has one (the association's
     /// image-overlap cue, between frames of one camera).
     pub box_px: Option<[f64; 4]>,
+    /// What its own frame says of which horizontal axis is its length (its yaw's).
+    pub axis: LengthAxis,
 }
 
 /// The camera a frame was taken with, in the tracking frame: with it, the 2D-box cue compares
@@ -300,6 +315,8 @@ struct Track {
     /// `velocity_fit`.
     fit: VelocityFit,
     fit_velocity: Option<[f64; 3]>,
+    /// Its length axis, with `hold_length_axis`.
+    axis: AxisVote,
 }
 
 impl Track {
@@ -550,6 +567,31 @@ impl Tracker {
         out: &mut Vec<TrackInfo>,
         events: &mut Vec<TrackEvent>,
     ) {
+        self.update_turning(
+            source,
+            time_ns,
+            view,
+            detections,
+            &mut |_| None,
+            out,
+            events,
+        );
+    }
+
+    /// [`Tracker::update_from`], where with `hold_length_axis` a matched detection that is a
+    /// quarter off its track's length axis is replaced by `turn(index)` (the same detection
+    /// turned a quarter, when it can be) before the track takes it.
+    #[allow(clippy::too_many_arguments)]
+    pub fn update_turning(
+        &mut self,
+        source: u8,
+        time_ns: u64,
+        view: Option<&View>,
+        detections: &[Measurement],
+        turn: &mut dyn FnMut(usize) -> Option<Measurement>,
+        out: &mut Vec<TrackInfo>,
+        events: &mut Vec<TrackEvent>,
+    ) {
         out.clear();
         out.resize(detections.len(), TrackInfo::default());
         events.clear();
@@ -601,7 +643,18 @@ impl Tracker {
             }
         }
         // Updates, then births.
-        for (j, det) in detections.iter().enumerate() {
+        for (j, own) in detections.iter().enumerate() {
+            // The detection turned to its track's length axis, when it holds one.
+            let turned = match assigned[j] {
+                Some(ti)
+                    if c.hold_length_axis
+                        && self.tracks[ti].axis.wants_turn(own.yaw_rad, own.axis) =>
+                {
+                    turn(j).filter(|m| m.class_id == own.class_id)
+                }
+                _ => None,
+            };
+            let det = turned.as_ref().unwrap_or(own);
             let z = det.center_m;
             let range = dist(det.center_m, det.camera_m);
             let sigma = c.meas_noise_base_m
@@ -679,12 +732,16 @@ impl Tracker {
                         seen_ever: bit,
                         fit: VelocityFit::default(),
                         fit_velocity: None,
+                        axis: AxisVote::default(),
                     });
                     self.matched.push(true);
                     self.tracks.len() - 1
                 }
             };
             let t = &mut self.tracks[ti];
+            if c.hold_length_axis {
+                t.axis.push(own.yaw_rad, det.yaw_rad, own.axis, c.smoothing);
+            }
             if c.velocity_fit {
                 t.fit
                     .push(time_ns as f64 * 1e-9, z, det.yaw_rad, det.size_m);
@@ -748,6 +805,21 @@ pub struct TrackingFrame {
     pub image_px: Option<[usize; 2]>,
 }
 
+/// Detection `d` with pose `pose` as the tracker takes it in the tracking frame `t` (from the
+/// camera).
+fn measurement(t: &Rigid, d: &Detection3D, pose: &Pose3D, axis: LengthAxis) -> Measurement {
+    let ax = t.rotate(pose.length_axis());
+    Measurement {
+        class_id: d.class_id,
+        center_m: t.apply(pose.center_m),
+        camera_m: t.t_m,
+        yaw_rad: ax[1].atan2(ax[0]),
+        size_m: pose.size_m,
+        box_px: Some(d.bbox.edges()),
+        axis,
+    }
+}
+
 /// A camera's tracker fed by its processed frames: detections (in the camera frame) become
 /// measurements in the tracking frame ([`TrackingFrame`]: the map when the robot's pose or the
 /// recording's extrinsics are known, else the robot's base; up is its +Z), and each detection
@@ -763,6 +835,9 @@ pub struct FrameTracker {
     /// map and the base.
     last_in_map: Option<bool>,
     cleared: Vec<TrackEvent>,
+    /// The detections of the last frame turned to their track's length axis, with their new
+    /// pose.
+    turned: Vec<(usize, Pose3D)>,
 }
 
 impl FrameTracker {
@@ -774,6 +849,7 @@ impl FrameTracker {
             events: Vec::new(),
             last_in_map: None,
             cleared: Vec::new(),
+            turned: Vec::new(),
         }
     }
 
@@ -781,6 +857,24 @@ impl FrameTracker {
     /// one's `track` (its velocity along the tracking frame's axes).
     pub fn track(&mut self, time_ns: u64, frame: &TrackingFrame, out: &mut DetectionFrame) {
         self.track_detections(time_ns, frame, &mut out.detections);
+    }
+
+    /// [`FrameTracker::track`] with the detections' length axis evidence
+    /// ([`FrameTracker::track_detections_with`]).
+    pub fn track_with(
+        &mut self,
+        time_ns: u64,
+        frame: &TrackingFrame,
+        out: &mut DetectionFrame,
+        axes: &mut dyn LengthAxes,
+    ) {
+        self.track_detections_with(time_ns, frame, &mut out.detections, axes);
+    }
+
+    /// The detections of the last frame that were turned to their track's length axis: their
+    /// index and the pose they now have.
+    pub fn turned(&self) -> &[(usize, Pose3D)] {
+        &self.turned
     }
 
     /// Like [`FrameTracker::track`], on a slice of camera-frame detections.
@@ -792,6 +886,19 @@ impl FrameTracker {
         frame: &TrackingFrame,
         detections: &mut [Detection3D],
     ) {
+        self.track_detections_with(time_ns, frame, detections, &mut NoAxes);
+    }
+
+    /// [`FrameTracker::track_detections`] with each detection's length axis evidence from
+    /// `axes`: with [`TrackerConfig::hold_length_axis`], a detection turned to its track's
+    /// length axis gets the turned pose ([`LengthAxes::turn`]).
+    pub fn track_detections_with(
+        &mut self,
+        time_ns: u64,
+        frame: &TrackingFrame,
+        detections: &mut [Detection3D],
+        axes: &mut dyn LengthAxes,
+    ) {
         self.cleared.clear();
         if self.last_in_map.is_some_and(|m| m != frame.in_map) {
             self.tracker.clear(&mut self.cleared);
@@ -799,17 +906,9 @@ impl FrameTracker {
         self.last_in_map = Some(frame.in_map);
         let t = &frame.from_camera;
         self.measurements.clear();
-        for d in detections.iter() {
-            let p = &d.pose;
-            let ax = t.rotate(p.length_axis());
-            self.measurements.push(Measurement {
-                class_id: d.class_id,
-                center_m: t.apply(p.center_m),
-                camera_m: t.t_m,
-                yaw_rad: ax[1].atan2(ax[0]),
-                size_m: p.size_m,
-                box_px: Some(d.bbox.edges()),
-            });
+        for (i, d) in detections.iter().enumerate() {
+            self.measurements
+                .push(measurement(t, d, &d.pose, axes.axis(i)));
         }
         let view = frame
             .intrinsics
@@ -819,14 +918,28 @@ impl FrameTracker {
                 intrinsics,
                 image_px: frame.image_px.map(|[w, h]| [w as f64, h as f64]),
             });
-        self.tracker.update_from(
+        self.turned.clear();
+        let turned = &mut self.turned;
+        let dets: &[Detection3D] = detections;
+        self.tracker.update_turning(
             frame.source,
             time_ns,
             view.as_ref(),
             &self.measurements,
+            &mut |j| {
+                let d = dets.get(j)?;
+                let pose = axes.turn(j)?;
+                turned.push((j, pose));
+                Some(measurement(t, d, &pose, axes.axis(j)))
+            },
             &mut self.infos,
             &mut self.events,
         );
+        for &(j, pose) in &self.turned {
+            if let Some(d) = detections.get_mut(j) {
+                d.pose = pose;
+            }
+        }
         self.events.append(&mut self.cleared);
         for (d, info) in detections.iter_mut().zip(&self.infos) {
             d.track = (info.id != 0).then_some(DetectionTrack {

@@ -26,6 +26,7 @@ fn det(class_id: u32, c: [f64; 3]) -> Measurement {
         yaw_rad: 0.3,
         size_m: [1.2, 0.8, 0.15],
         box_px: None,
+        axis: LengthAxis::Unknown,
     }
 }
 
@@ -310,6 +311,7 @@ fn in_the_map_a_moving_robots_standing_object_stands_still() {
 fn boxed(c: [f64; 3], b: [f64; 4]) -> Measurement {
     Measurement {
         box_px: Some(b),
+        axis: LengthAxis::Unknown,
         ..det(1, c)
     }
 }
@@ -876,4 +878,163 @@ fn the_fitted_velocity_reads_a_start_through_pose_flips_sooner_and_changes_nothi
     for (k, a) in fit.iter().enumerate().skip(17) {
         assert!(err(a.2, k) < 0.25, "frame {k}: {:?}", a.2);
     }
+}
+
+/// A pallet seen with `yaw` as its length axis (its measured footprint follows it), with
+/// `axis` evidence.
+fn pallet_at(yaw_deg: f64, axis: LengthAxis) -> Measurement {
+    let quarter = (yaw_deg.rem_euclid(180.0) - 90.0).abs() < 45.0;
+    Measurement {
+        yaw_rad: yaw_deg.to_radians(),
+        size_m: if quarter {
+            [0.8, 0.15, 1.2]
+        } else {
+            [1.2, 0.15, 0.8]
+        },
+        axis,
+        ..det(1, [3.0, 0.5, 0.0])
+    }
+}
+
+#[test]
+fn a_track_holds_its_length_axis_and_turns_an_open_detection_to_it() {
+    let open = LengthAxis::Open { turnable: true };
+    let hold = TrackerConfig {
+        hold_length_axis: true,
+        ..TrackerConfig::default()
+    };
+    assert!(!TrackerConfig::default().hold_length_axis);
+    let run = |config: TrackerConfig, frames: &[Measurement]| {
+        let mut t = Tracker::new(config);
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        let mut calls = Vec::new();
+        for (k, m) in frames.iter().enumerate() {
+            t.update_turning(
+                0,
+                k as u64 * DT_NS,
+                None,
+                std::slice::from_ref(m),
+                &mut |j| {
+                    calls.push(k);
+                    // The same detection turned a quarter.
+                    Some(Measurement {
+                        axis: LengthAxis::Open { turnable: false },
+                        ..pallet_at(frames[k].yaw_rad.to_degrees() + 90.0, open)
+                    })
+                    .filter(|_| j == 0)
+                },
+                &mut out,
+                &mut ev,
+            );
+            assert_eq!(out[0].id, 1);
+        }
+        (calls, out[0])
+    };
+    // Settled at 0 degrees, then open frames at 91 degrees: each is turned, and the track's
+    // footprint stays the settled one's.
+    let frames = [
+        pallet_at(0.0, LengthAxis::Settled),
+        pallet_at(91.0, open),
+        pallet_at(91.0, open),
+        pallet_at(1.0, open),
+        pallet_at(91.0, open),
+    ];
+    let (calls, info) = run(hold, &frames);
+    assert_eq!(calls, [1, 2, 4]);
+    assert!((info.size_m[0] - 1.2).abs() < 1e-9, "{:?}", info.size_m);
+    // Without the setting (or boxes that cannot turn), nothing is turned.
+    let (calls, info) = run(TrackerConfig::default(), &frames);
+    assert!(calls.is_empty());
+    assert!(info.size_m[0] < 1.1, "{:?}", info.size_m);
+    let fixed = frames.map(|m| Measurement {
+        axis: match m.axis {
+            LengthAxis::Open { .. } => LengthAxis::Open { turnable: false },
+            a => a,
+        },
+        ..m
+    });
+    assert!(run(hold, &fixed).0.is_empty());
+    // A frame whose orientation is 30 degrees off the track's (its faces misread) is not.
+    let stray = [pallet_at(0.0, LengthAxis::Settled), pallet_at(120.0, open)];
+    assert!(run(hold, &stray).0.is_empty());
+    // Open frames alone: the axis that leads is held. The first frame leads by one, so the
+    // second is turned to it; then they tie (nothing held), and the third leads again, so the
+    // fourth is turned.
+    let votes = [
+        pallet_at(0.0, open),
+        pallet_at(90.0, open),
+        pallet_at(0.0, open),
+        pallet_at(90.0, open),
+        pallet_at(90.0, open),
+        pallet_at(90.0, open),
+        pallet_at(0.0, open),
+    ];
+    // Frame 4 (a tie before it) puts 90 degrees ahead and frame 5 agrees: frame 6 is turned.
+    assert_eq!(run(hold, &votes).0, [1, 3, 6]);
+    // Unknown evidence (not an amodal box) neither votes nor turns.
+    let unknown = [
+        pallet_at(0.0, LengthAxis::Unknown),
+        pallet_at(90.0, LengthAxis::Unknown),
+    ];
+    assert!(run(hold, &unknown).0.is_empty());
+}
+
+/// Length axes of a frame's detections for [`FrameTracker::track_with`]: every detection open,
+/// turned by a quarter about the camera's up with its footprint swapped.
+struct QuarterTurns {
+    poses: Vec<crate::geometry::Pose3D>,
+}
+
+impl LengthAxes for QuarterTurns {
+    fn axis(&self, _: usize) -> LengthAxis {
+        LengthAxis::Open { turnable: true }
+    }
+
+    fn turn(&mut self, i: usize) -> Option<Pose3D> {
+        let p = self.poses.get(i)?;
+        Some(Pose3D {
+            yaw_rad: p.yaw_rad + std::f64::consts::FRAC_PI_2,
+            size_m: [p.size_m[2], p.size_m[1], p.size_m[0]],
+            ..*p
+        })
+    }
+}
+
+#[test]
+fn a_frame_trackers_turned_detections_get_their_turned_pose() {
+    use crate::geometry::Mounting;
+    let base = TrackingFrame {
+        from_camera: Mounting::default().base_from_optical(),
+        in_map: false,
+        source: 0,
+        intrinsics: None,
+        image_px: None,
+    };
+    let mut t = FrameTracker::new(TrackerConfig {
+        hold_length_axis: true,
+        ..TrackerConfig::default()
+    });
+    let first = seen(&base.from_camera, [4.0, 0.0, 0.07]);
+    let mut f = first.clone();
+    t.track(0, &base, &mut f);
+    let mut axes = QuarterTurns {
+        poses: vec![first.detections[0].pose],
+    };
+    t.track_with(DT_NS, &base, &mut f, &mut axes);
+    // `track` gives no evidence; this frame is the first vote (for its own axis).
+    assert!(t.turned().is_empty());
+    // Seen turned a quarter twice, by open frames: the first is turned back; the second
+    // (a tie, one vote each, no axis held) is not.
+    let mut quarter = first.clone();
+    quarter.detections[0].pose = axes.turn(0).unwrap();
+    axes.poses = vec![quarter.detections[0].pose];
+    let mut f = quarter.clone();
+    t.track_with(2 * DT_NS, &base, &mut f, &mut axes);
+    assert_eq!(t.turned().len(), 1);
+    assert_eq!(f.detections[0].pose, axes.turn(0).unwrap());
+    assert!((f.detections[0].pose.size_m[0] - 1.2).abs() < 1e-9);
+    let mut f = quarter.clone();
+    t.track_with(3 * DT_NS, &base, &mut f, &mut axes);
+    assert!(t.turned().is_empty());
+    assert_eq!(f.detections[0].pose, quarter.detections[0].pose);
 }

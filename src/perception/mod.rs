@@ -30,6 +30,7 @@ use crate::geometry::{
 };
 use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
 use crate::image::{with_depth_view, DepthImage, DepthRange, PixelBox, Roi};
+use crate::tracking::{LengthAxes, LengthAxis};
 
 pub mod framing;
 pub mod grow;
@@ -304,13 +305,15 @@ pub struct Perception {
     growth: grow::Growth,
     /// The readings along a box's sides, for `frame_check`.
     sides: framing::Sides,
-    /// The frame's published amodal boxes, for one length axis a stack.
+    /// The frame's published amodal boxes, for one length axis a stack and a track.
     fits: Vec<Fitted>,
     placed: Vec<Placed>,
     stacks: Stacks,
     turns: Vec<usize>,
     /// The frame's boxes turned to their stack: (detection index, new pose).
     restacked: Vec<(usize, Pose3D)>,
+    /// The frame's boxes turned to their track's length axis: (detection index, new pose).
+    track_turned: Vec<(usize, Pose3D)>,
 }
 
 /// One published amodal box of the frame: its detection, its place in the output and its fit.
@@ -320,6 +323,13 @@ struct Fitted {
     out: usize,
     class_id: u32,
     fit: AmodalFit,
+    /// Its kept points.
+    points: usize,
+    /// Turned once already (to its stack, or to its track): not turned again.
+    turned: bool,
+    /// Read through the detection's mask (else its whole box: what else lies at the object's
+    /// depth was read with it).
+    masked: bool,
 }
 
 impl Perception {
@@ -344,6 +354,27 @@ impl Perception {
         &self.restacked
     }
 
+    /// The boxes of the last frame that the tracker turned to their track's length axis
+    /// ([`Perception::length_axes`]): their detection index and their new pose.
+    pub fn track_turned(&self) -> &[(usize, Pose3D)] {
+        &self.track_turned
+    }
+
+    /// The last frame's 3D detections' length axes for the tracker, and their boxes turned a
+    /// quarter ([`LengthAxes`]); `frame` and `config` must be the ones it was processed with.
+    /// A detection is indexed by its place in the output.
+    pub fn length_axes<'a>(
+        &'a mut self,
+        frame: &'a CameraFrame,
+        config: &Compiled,
+    ) -> FrameAxes<'a> {
+        FrameAxes {
+            free_space: config.settings.free_space,
+            core: self,
+            frame,
+        }
+    }
+
     /// [`Perception::process`], calling `inspect` on every filtered box (evaluation scores the
     /// kept pixels there) as soon as it is posed: a box that the stack pass then turns is in
     /// [`Perception::restacked`]. The frame is checked whole before any box is filtered: on
@@ -359,6 +390,7 @@ impl Perception {
         out.clear();
         self.fits.clear();
         self.restacked.clear();
+        self.track_turned.clear();
         let k = check_frame(frame, detections, config)?;
         let s = &config.settings;
         let depth = &frame.depth;
@@ -453,12 +485,15 @@ impl Perception {
             report.pose_us += (t2 - t1).as_secs_f64() * 1e6;
             let published = pose.is_some_and(|p| p.points >= min_points);
             if let (true, Some(pose)) = (published, pose) {
-                if let (true, Some(fit)) = (amodal && s.align_stacks, self.pose.last_amodal()) {
+                if let (true, Some(fit)) = (amodal, self.pose.last_amodal()) {
                     self.fits.push(Fitted {
                         index,
                         out: out.len(),
                         class_id: d.class_id,
                         fit: *fit,
+                        points: pose.points,
+                        turned: false,
+                        masked: own_mask.is_some(),
                     });
                 }
                 out.push(Detection3D {
@@ -478,7 +513,7 @@ impl Perception {
                 roi,
             });
         }
-        if self.fits.len() > 1 {
+        if s.align_stacks && self.fits.len() > 1 {
             let t = Instant::now();
             self.align_stacks(depth, &k, s.free_space, out);
             report.pose_us += t.elapsed().as_secs_f64() * 1e6;
@@ -503,7 +538,7 @@ impl Perception {
         }));
         self.stacks.misaligned(&self.placed, &mut self.turns);
         for &i in &self.turns {
-            let f = &self.fits[i];
+            let f = &mut self.fits[i];
             let Some(d) = out.get_mut(f.out) else {
                 continue;
             };
@@ -518,9 +553,57 @@ impl Perception {
                     "turned to its stack's top box"
                 );
                 d.pose = pose;
+                f.turned = true;
                 self.restacked.push((f.index, pose));
             }
         }
+    }
+}
+
+/// A processed frame's amodal boxes as the tracker reads them ([`Perception::length_axes`]): a
+/// box is settled when its class's size prior rules out the other length axis, else open, and
+/// turnable unless it was turned already (to its stack).
+pub struct FrameAxes<'a> {
+    core: &'a mut Perception,
+    frame: &'a CameraFrame,
+    free_space: bool,
+}
+
+impl FrameAxes<'_> {
+    fn fitted(&self, out: usize) -> Option<usize> {
+        self.core.fits.iter().position(|f| f.out == out)
+    }
+}
+
+impl LengthAxes for FrameAxes<'_> {
+    fn axis(&self, i: usize) -> LengthAxis {
+        match self.fitted(i).map(|f| &self.core.fits[f]) {
+            None => LengthAxis::Unknown,
+            // A box read whole holds what else lies at the object's depth (the floor, a load,
+            // a neighbour), and its faces and extents are as often theirs: no evidence.
+            Some(f) if !f.masked => LengthAxis::Unknown,
+            Some(f) if !f.fit.can_turn() => LengthAxis::Settled,
+            Some(f) => LengthAxis::Open {
+                turnable: !f.turned,
+            },
+        }
+    }
+
+    fn turn(&mut self, i: usize) -> Option<Pose3D> {
+        let fi = self.fitted(i)?;
+        let k = self.frame.intrinsics.filter(Intrinsics::is_valid)?;
+        let f = self.core.fits[fi];
+        if f.turned || !f.fit.can_turn() {
+            return None;
+        }
+        let depth = &self.frame.depth;
+        let free_space = self.free_space;
+        let turned = with_depth_view!(depth, |view| stack::turn(&view, &k, &f.fit, free_space));
+        let pose = turned.and_then(|b| amodal_pose3d(&f.fit.gravity, &b, f.points))?;
+        self.core.fits[fi].turned = true;
+        self.core.track_turned.push((f.index, pose));
+        tracing::trace!(detection = f.index, "turned to its track's length axis");
+        Some(pose)
     }
 }
 

@@ -1097,3 +1097,83 @@ fn a_box_read_whole_keeps_the_region_that_frames_it_with_frame_check() {
         .unwrap_err();
     assert!(e.to_string().contains("frame_check"), "{e}");
 }
+
+#[test]
+fn the_tracker_reads_each_amodal_boxes_length_axis_and_may_turn_an_open_one() {
+    // The stack of two half pallets of the test above, not aligned as a stack: the lower one
+    // shows its 0.8 m front alone, which the class's sizes allow as either side (open), and
+    // is taken for the width (wrong). A EUR pallet beside them shows its 1.2 m front: no
+    // pallet is that wide (settled).
+    let cam = Cam {
+        h: 1.5,
+        pitch: 20f64.to_radians(),
+    };
+    let lower = Solid::standing(0.1, 3.2, 0.0, [0.8, 0.6, 0.144]);
+    let upper = Solid { z0: 0.144, ..lower };
+    let eur = Solid::standing(-1.6, 3.4, 0.0, [1.2, 0.8, 0.144]);
+    let (frame, dets) = frame_of(&cam, &[lower, upper, eur]);
+    let config = compiled(Settings {
+        align_stacks: false,
+        floor: FloorSettings {
+            mode: FloorMode::Extrinsics,
+            ..FloorSettings::default()
+        },
+        ..Settings::default()
+    });
+    let mut core = Perception::new();
+    let mut out = Vec::new();
+    core.process(&frame, &dets, &config, &mut out).unwrap();
+    assert_eq!(out.len(), 3);
+    let yaw_err = |p: &Pose3D, s: &Solid| axis_error_deg(p.length_axis(), truth(&cam, s).1);
+    assert!(yaw_err(&out[0].pose, &lower) > 85.0, "{:?}", out[0].pose);
+    assert!(yaw_err(&out[2].pose, &eur) < 5.0, "{:?}", out[2].pose);
+    let mut axes = core.length_axes(&frame, &config);
+    let open = LengthAxis::Open { turnable: true };
+    assert_eq!(axes.axis(0), open);
+    assert_eq!(axes.axis(2), LengthAxis::Settled);
+    assert_eq!(axes.axis(3), LengthAxis::Unknown, "no such detection");
+    assert!(axes.turn(2).is_none(), "a settled box is not turned");
+    // Turned, the lower pallet's length is its face, and its centre behind it.
+    let turned = axes.turn(0).expect("an open box turns");
+    assert!(yaw_err(&turned, &lower) < 5.0, "{turned:?}");
+    let centre = truth(&cam, &lower).0;
+    let miss = |p: &Pose3D| {
+        (0..3)
+            .map(|a| (p.center_m[a] - centre[a]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    assert!(
+        miss(&turned) < miss(&out[0].pose),
+        "{turned:?} vs {centre:?}"
+    );
+    // Once: then it is no longer turnable.
+    assert_eq!(axes.axis(0), LengthAxis::Open { turnable: false });
+    assert!(axes.turn(0).is_none());
+    assert_eq!(core.track_turned(), &[(0, turned)]);
+    // The next frame starts afresh.
+    core.process(&frame, &dets, &config, &mut out).unwrap();
+    assert!(core.track_turned().is_empty());
+    assert_eq!(core.length_axes(&frame, &config).axis(0), open);
+    // A box read whole (no mask) gives no evidence, nor does any other pose mode.
+    let unmasked: Vec<Detection2D> = dets
+        .iter()
+        .map(|d| Detection2D {
+            mask: None,
+            ..d.clone()
+        })
+        .collect();
+    core.process(&frame, &unmasked, &config, &mut out).unwrap();
+    assert_eq!(
+        core.length_axes(&frame, &config).axis(0),
+        LengthAxis::Unknown
+    );
+    let paper = compiled(Settings {
+        pose: PoseMode::Paper,
+        ..config.settings.clone()
+    });
+    core.process(&frame, &dets, &paper, &mut out).unwrap();
+    let mut axes = core.length_axes(&frame, &paper);
+    assert_eq!(axes.axis(0), LengthAxis::Unknown);
+    assert!(axes.turn(0).is_none());
+}

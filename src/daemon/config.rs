@@ -375,6 +375,13 @@ pub struct TrackingConfig {
     /// Default false.
     #[serde(default)]
     pub velocity_fit: bool,
+    /// Hold each track's length axis across frames: a detection whose class's size prior
+    /// allows either horizontal axis to be the length, and that chose the other one than its
+    /// track holds, is turned a quarter to it (amodal pose). A track holds the axis of its
+    /// last detection that the prior settles, else the one most of its detections chose.
+    /// Default true.
+    #[serde(default = "default_true")]
+    pub hold_length_axis: bool,
 }
 
 impl Default for TrackingConfig {
@@ -390,6 +397,7 @@ impl Default for TrackingConfig {
             vertical_weight: default_vertical_weight(),
             standing_model: true,
             velocity_fit: false,
+            hold_length_axis: true,
         }
     }
 }
@@ -407,6 +415,7 @@ impl TrackingConfig {
             vertical_weight: self.vertical_weight,
             standing_model: self.standing_model,
             velocity_fit: self.velocity_fit,
+            hold_length_axis: self.hold_length_axis,
             ..Default::default()
         })
     }
@@ -1183,17 +1192,24 @@ source = { type = "recorded", dataset = "data" }
                 t.size_gate_diag,
                 t.vertical_weight,
                 t.velocity_fit,
+                t.hold_length_axis,
             )
         };
-        assert_eq!(fields(MINIMAL), (3.0, true, true, 0.5, 1.0, 2.0, false));
+        assert_eq!(
+            fields(MINIMAL),
+            (3.0, true, true, 0.5, 1.0, 2.0, false, true)
+        );
         let off = MINIMAL.replacen(
             "camera = \"front\"",
             "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0, \
              keep_tentative = false, reacquire_diag = 0.0, size_gate_diag = 0.0, \
-             vertical_weight = 1.0, velocity_fit = true }",
+             vertical_weight = 1.0, velocity_fit = true, hold_length_axis = false }",
             1,
         );
-        assert_eq!(fields(&off), (1.0, false, false, 0.0, 0.0, 1.0, true));
+        assert_eq!(
+            fields(&off),
+            (1.0, false, false, 0.0, 0.0, 1.0, true, false)
+        );
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");
         for (key, good, bads) in [

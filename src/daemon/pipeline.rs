@@ -22,7 +22,7 @@ use crate::frame::CameraFrame;
 use crate::perception::{Compiled, Perception, PerceptionError};
 use crate::pose::{express, FrameTransforms};
 use crate::source::{unix_now_ns, FrameSource, SourceError};
-use crate::tracking::{FrameTracker, TrackerConfig, TrackingFrame, MAX_SOURCES};
+use crate::tracking::{FrameTracker, LengthAxes, TrackerConfig, TrackingFrame, MAX_SOURCES};
 use crate::transport::CameraId;
 use crate::wire::FrameEncoder;
 
@@ -212,9 +212,16 @@ impl CameraTracker {
             .collect()
     }
 
-    fn track(&mut self, time_ns: u64, frame: TrackingFrame, out: &mut DetectionFrame) {
+    /// Tracks `out`, with its detections' length axes from `axes` (the perception core's).
+    fn track(
+        &mut self,
+        time_ns: u64,
+        frame: TrackingFrame,
+        out: &mut DetectionFrame,
+        axes: &mut dyn LengthAxes,
+    ) {
         match self {
-            CameraTracker::Own(t) => t.track(time_ns, &frame, out),
+            CameraTracker::Own(t) => t.track_with(time_ns, &frame, out, axes),
             CameraTracker::Robot { tracker, source } => {
                 let frame = TrackingFrame {
                     source: *source,
@@ -222,7 +229,7 @@ impl CameraTracker {
                 };
                 // The tracks stay usable even if a thread panicked while holding the lock.
                 let mut t = tracker.lock().unwrap_or_else(|p| p.into_inner());
-                t.track(time_ns, &frame, out);
+                t.track_with(time_ns, &frame, out, axes);
             }
         }
     }
@@ -303,7 +310,8 @@ impl FrameProcessor {
                 intrinsics: frame.intrinsics,
                 image_px: Some([frame.depth.width, frame.depth.height]),
             };
-            t.track(frame.capture_time_ns, tf, &mut self.out);
+            let mut axes = self.core.length_axes(frame, config);
+            t.track(frame.capture_time_ns, tf, &mut self.out, &mut axes);
         }
         let wanted = config.settings().output_frame.unwrap_or(self.frames.wanted);
         let (out_frame, out_from_camera) = transforms.output(wanted);

@@ -154,6 +154,7 @@ fn detector_boxes_masks_and_ap() {
         &config(),
         Some(&mut det as &mut dyn Detector),
         RoiSource::Box,
+        None,
         |_, _| Ok(()),
     )
     .unwrap();
@@ -190,6 +191,7 @@ fn detector_boxes_masks_and_ap() {
         &config(),
         Some(&mut det as &mut dyn Detector),
         RoiSource::Mask,
+        None,
         |_, _| Ok(()),
     )
     .unwrap();
@@ -203,9 +205,14 @@ fn detector_boxes_masks_and_ap() {
     assert_eq!(f.per_class["pallet"].empty_masks, 1);
 
     // Oracle segmenter: ground-truth boxes narrowed by the ground-truth masks.
-    let (r, _) = evaluate_detected(&ds, &config(), None, RoiSource::GroundTruthMask, |_, _| {
-        Ok(())
-    })
+    let (r, _) = evaluate_detected(
+        &ds,
+        &config(),
+        None,
+        RoiSource::GroundTruthMask,
+        None,
+        |_, _| Ok(()),
+    )
     .unwrap();
     assert!(r.box_ap50.is_none() && r.mask_ap50.is_none());
     assert_eq!(r.filter.overall.mean_iou, 1.0);

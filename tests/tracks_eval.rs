@@ -176,3 +176,72 @@ fn eval_tracks_refuses_a_recording_without_instance_ids_or_times() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("inst_id"), "{err}");
 }
+
+#[test]
+fn holding_each_tracks_length_axis_turns_mask_read_boxes_and_leaves_whole_box_reads_alone() {
+    let run = |dataset: &Path, roi: &str, hold: &str| {
+        let json = dataset.join(format!("eval-{roi}-{hold}.json"));
+        let args = [
+            "eval",
+            "--dataset",
+            dataset.to_str().unwrap(),
+            "--boxes",
+            "gt",
+            "--roi",
+            roi,
+            "--pose",
+            "amodal",
+            "--tracks",
+            "--hold-length-axis",
+            hold,
+            "--json",
+            json.to_str().unwrap(),
+        ];
+        ok(&hdf3d(&args), "eval --tracks --hold-length-axis");
+        let v = read_json(&json);
+        // Read through masks, the report is the detected one's (the filter's figures under
+        // `filter`).
+        let o = match v.get("filter") {
+            Some(f) => &f["overall"],
+            None => &v["overall"],
+        };
+        let f = |k: &str| o[k].as_f64().unwrap_or_else(|| panic!("{k}: {o}"));
+        (
+            f("yaw_error_deg"),
+            f("iou_3d"),
+            v["tracks"]["idf1"].as_f64().unwrap(),
+        )
+    };
+    for family in ["aisle", "staging"] {
+        let dir = tempfile::tempdir().unwrap();
+        synth(dir.path(), family, "ideal");
+        // Read through masks, the boxes whose prior allows either length axis are turned to
+        // their track's: the yaw error falls, the 3D IoU does not.
+        let (off, on) = (
+            run(dir.path(), "mask", "false"),
+            run(dir.path(), "mask", "true"),
+        );
+        assert!(on.0 < off.0 - 1.0, "{family}: yaw {off:?} -> {on:?}");
+        assert!(on.1 >= off.1, "{family}: 3D IoU {off:?} -> {on:?}");
+        // Boxes read whole give no evidence: nothing changes.
+        assert_eq!(
+            run(dir.path(), "box", "false"),
+            run(dir.path(), "box", "true"),
+            "{family}"
+        );
+    }
+    // Without --tracks the flag is refused.
+    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bop_small");
+    let out = hdf3d(&[
+        "eval",
+        "--dataset",
+        fixture.to_str().unwrap(),
+        "--boxes",
+        "gt",
+        "--hold-length-axis",
+        "true",
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--tracks"), "{err}");
+}

@@ -9,7 +9,8 @@
 //!            [--pose paper|oriented|amodal] [--json OUT.json] [--dump-masks DIR]
 //!            [--floor none|extrinsics|ransac [--floor-margin 0.03] [--floor-classes A,B]]
 //!            [--per-instance OUT.csv] [--max-depth M] [--height-window CLASS=METRES,...]
-//!            [--min-score S] [--min-points N] [--timing] [--tracks [--fps F] [--velocity-fit B]]
+//!            [--min-score S] [--min-points N] [--timing] [--tracks [--fps F] [--velocity-fit B]
+//!            [--hold-length-axis B]]
 //!            [--depth-gate off|floor|floor-out]
 //! ```
 //!
@@ -250,6 +251,17 @@ pub struct Args {
         requires = "tracks"
     )]
     pub velocity_fit: bool,
+    /// With --tracks: hold each track's length axis across frames, turning a detection whose
+    /// size prior allows either axis to its track's (`tracking.hold_length_axis` in the daemon,
+    /// on there too). The filter and pose figures are then those of the boxes the daemon
+    /// publishes, turned ones included.
+    #[arg(
+        long = "hold-length-axis",
+        default_value_t = true,
+        action = clap::ArgAction::Set,
+        requires = "tracks"
+    )]
+    pub hold_length_axis: bool,
     #[command(flatten)]
     pub model_options: crate::cli::detect::ModelOptions,
 }
@@ -492,6 +504,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let tracks = args.tracks.then(|| {
         let tracker = crate::daemon::config::TrackingConfig {
             velocity_fit: args.velocity_fit,
+            hold_length_axis: args.hold_length_axis,
             ..Default::default()
         }
         .tracker()
@@ -510,20 +523,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => None,
     };
     let mut tracks = tracks;
-    let class_names = eval::gt_class_table(&dataset);
-    let (report, stats, timing) = eval::evaluate(&dataset, &config, |gf, results, dets| {
-        if let Some(t) = tracks.as_mut() {
-            t.frame(gf, dets, &class_names)?;
-        }
-        if let Some(rows) = rows.as_mut() {
-            rows.write_frame(gf, results)
-                .map_err(|e| eval::EvalError::Output {
-                    path: rows.path.clone(),
-                    reason: e.to_string(),
-                })?;
-        }
-        Ok(())
-    })?;
+    let (report, stats, timing) =
+        eval::evaluate(&dataset, &config, tracks.as_mut(), |gf, results, _| {
+            if let Some(rows) = rows.as_mut() {
+                rows.write_frame(gf, results)
+                    .map_err(|e| eval::EvalError::Output {
+                        path: rows.path.clone(),
+                        reason: e.to_string(),
+                    })?;
+            }
+            Ok(())
+        })?;
     if let Some(rows) = rows {
         rows.finish()?;
     }
@@ -658,18 +668,11 @@ fn run_detected(
         (BoxSource::Model, RoiArg::Box) => RoiSource::Box,
         (BoxSource::Model, RoiArg::Mask) => RoiSource::Mask,
     };
-    let class_names = match &detector {
-        Some(d) => crate::detector::Detector::class_names(d).to_vec(),
-        None => eval::gt_class_table(dataset),
-    };
     let det = detector
         .as_mut()
         .map(|d| d as &mut dyn crate::detector::Detector);
     let (report, stats) =
-        evaluate_detected(dataset, config, det, roi, |gf, dets| match &mut tracks {
-            Some(t) => t.frame(gf, dets, &class_names),
-            None => Ok(()),
-        })?;
+        evaluate_detected(dataset, config, det, roi, tracks.as_mut(), |_, _| Ok(()))?;
     println!(
         "{} scenes, {} frames, {} instances, regions {:?}: {} detections, {} matched no instance, \
          {} instances missed",

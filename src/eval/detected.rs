@@ -128,6 +128,7 @@ pub fn evaluate_detected(
     config: &EvalConfig,
     mut detector: Option<&mut dyn Detector>,
     roi: RoiSource,
+    mut tracks: Option<&mut super::tracks::TrackEval>,
     mut on_frame: impl FnMut(&GtFrame<'_>, &mut [Detection3D]) -> Result<(), EvalError>,
 ) -> Result<(DetectedReport, WalkStats), EvalError> {
     if (roi == RoiSource::GroundTruthMask) != detector.is_none() {
@@ -139,10 +140,11 @@ pub fn evaluate_detected(
         .as_ref()
         .map(|d| d.class_names().to_vec())
         .unwrap_or_default();
-    let compiled = match detector {
-        Some(_) => config.compile(&names)?,
-        None => config.compile(&super::gt_class_table(dataset))?,
+    let class_names = match detector {
+        Some(_) => names.clone(),
+        None => super::gt_class_table(dataset),
     };
+    let compiled = config.compile(&class_names)?;
     let mut box_ap = ApAccumulator::new(names.len(), AP_IOU, MAX_DETECTIONS_PER_IMAGE);
     let mut mask_ap = ApAccumulator::new(names.len(), AP_IOU, MAX_DETECTIONS_PER_IMAGE);
     let mut any_mask = false;
@@ -172,11 +174,14 @@ pub fn evaluate_detected(
                 }
             }
             scorer.gt_detections(gf, &compiled, Some(&crops[..gf.instances.len()]))?;
-            let dets = scorer.run(gf, &compiled, Some, None, |i, r| results[i] = r)?;
+            scorer.run(gf, &compiled, Some, None, |i, r| results[i] = r)?;
+            if let Some(t) = tracks.as_deref_mut() {
+                scorer.track(gf, &compiled, t, &class_names, Some, &mut results)?;
+            }
             for (entry, r) in gf.instances.iter().zip(&results) {
                 acc.add(entry.class_name, r);
             }
-            return on_frame(gf, dets);
+            return on_frame(gf, scorer.detections());
         };
         let dets = scorer.detections_mut();
         det.detect(gf.frame, dets)
@@ -213,7 +218,7 @@ pub fn evaluate_detected(
                 d.mask = None;
             }
         }
-        let dets = scorer.run(
+        scorer.run(
             gf,
             &compiled,
             |d| instance_of[d],
@@ -224,7 +229,17 @@ pub fn evaluate_detected(
                 }
             },
         )?;
-        on_frame(gf, dets)?;
+        if let Some(t) = tracks.as_deref_mut() {
+            scorer.track(
+                gf,
+                &compiled,
+                t,
+                &class_names,
+                |d| instance_of.get(d).copied().flatten(),
+                &mut results,
+            )?;
+        }
+        on_frame(gf, scorer.detections())?;
         let scored: Vec<bool> = {
             let mut s = vec![false; gf.instances.len()];
             for i in instance_of.iter().flatten() {

@@ -636,6 +636,41 @@ impl Scorer {
         );
         self.run(gf, config, Some, dump, |i, r| results[i] = r)
     }
+
+    /// Tracks the 3D detections of the frame [`Scorer::run`] just processed with `tracks`
+    /// (class ids into `class_names`), and scores the boxes the tracker turned to their track's
+    /// length axis again: `results[target(detection)]` (`hold_length_axis`).
+    pub fn track(
+        &mut self,
+        gf: &GtFrame<'_>,
+        config: &Compiled,
+        tracks: &mut tracks::TrackEval,
+        class_names: &[String],
+        target: impl Fn(usize) -> Option<usize>,
+        results: &mut [InstanceResult],
+    ) -> Result<(), EvalError> {
+        let mut axes = self.core.length_axes(gf.frame, config);
+        tracks.frame(gf, &mut self.out, class_names, &mut axes)?;
+        let floor_frame = gf
+            .frame
+            .floor_from_extrinsics
+            .as_ref()
+            .map_or(Gravity::CAMERA, Gravity::from_floor);
+        for &(index, pose) in self.core.track_turned() {
+            let Some(i) = target(index) else {
+                continue;
+            };
+            if let (Some(entry), Some(r)) = (gf.instances.get(i), results.get_mut(i)) {
+                r.set_pose(entry, Some(pose), &floor_frame);
+            }
+        }
+        Ok(())
+    }
+
+    /// The 3D detections of the last frame run.
+    pub fn detections(&mut self) -> &mut [Detection3D] {
+        &mut self.out
+    }
 }
 
 /// What `hdf3d eval` runs.
@@ -710,13 +745,15 @@ impl ClassAccumulators {
 pub fn evaluate(
     dataset: &Dataset,
     config: &EvalConfig,
+    mut tracks: Option<&mut tracks::TrackEval>,
     mut on_frame: impl FnMut(
         &GtFrame<'_>,
         &[InstanceResult],
         &mut [Detection3D],
     ) -> Result<(), EvalError>,
 ) -> Result<(EvalReport, WalkStats, Timing), EvalError> {
-    let compiled = config.compile(&gt_class_table(dataset))?;
+    let class_names = gt_class_table(dataset);
+    let compiled = config.compile(&class_names)?;
     let floor_mode = config.settings.floor.mode;
     let mut scorer = Scorer::new();
     let mut acc = ClassAccumulators::default();
@@ -728,8 +765,10 @@ pub fn evaluate(
                 im_id: gf.im_id,
             });
         }
-        let dets =
-            scorer.score_gt_boxes(gf, &compiled, config.dump_masks.as_deref(), &mut results)?;
+        scorer.score_gt_boxes(gf, &compiled, config.dump_masks.as_deref(), &mut results)?;
+        if let Some(t) = tracks.as_deref_mut() {
+            scorer.track(gf, &compiled, t, &class_names, Some, &mut results)?;
+        }
         for (entry, r) in gf.instances.iter().zip(&results) {
             tracing::trace!(
                 scene = gf.scene_id,
@@ -740,7 +779,7 @@ pub fn evaluate(
             );
             acc.add(entry.class_name, r);
         }
-        on_frame(gf, &results, dets)
+        on_frame(gf, &results, scorer.detections())
     })?;
     stats.frames_without_floor = scorer.frames_without_floor;
     if stats.instances == 0 {

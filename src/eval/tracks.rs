@@ -35,7 +35,7 @@ use crate::detections::Detection3D;
 use crate::geometry::Rigid;
 use crate::image::PixelBox;
 use crate::pose::FrameTransforms;
-use crate::tracking::{FrameTracker, TrackerConfig, TrackingFrame};
+use crate::tracking::{FrameTracker, LengthAxes, TrackerConfig, TrackingFrame};
 
 /// The box IoU at which a hypothesis and an instance correspond.
 pub const MATCH_IOU: f64 = 0.5;
@@ -386,6 +386,7 @@ impl TrackEval {
         gf: &GtFrame<'_>,
         detections: &mut [Detection3D],
         class_names: &[String],
+        axes: &mut dyn LengthAxes,
     ) -> Result<(), EvalError> {
         if self.scene != Some(gf.scene_id) {
             if self.scene.is_some() {
@@ -412,7 +413,8 @@ impl TrackEval {
             intrinsics: Some(gf.intrinsics),
             image_px: Some([gf.frame.depth.width, gf.frame.depth.height]),
         };
-        self.tracker.track_detections(time_ns, &frame, detections);
+        self.tracker
+            .track_detections_with(time_ns, &frame, detections, axes);
         self.gts.clear();
         for e in gf.instances {
             let inst_id = e.inst_id.ok_or(EvalError::NoInstanceIds {

@@ -150,31 +150,26 @@ fn eval_tracks_scores_ground_truth_boxes_on_both_families_and_every_sensor() {
 
 #[test]
 fn eval_tracks_refuses_a_recording_without_instance_ids_or_times() {
+    refused_on_the_fixture(&["--tracks"], &["time_s", "inst_id"]);
+    refused_on_the_fixture(&["--tracks", "--fps", "10"], &["inst_id"]);
+}
+
+/// `hdf3d eval --boxes gt` with `args` on the committed fixture (no instance ids, no times)
+/// fails, its error naming one of `names`.
+fn refused_on_the_fixture(args: &[&str], names: &[&str]) {
     let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bop_small");
-    let out = hdf3d(&[
+    let mut all = vec![
         "eval",
         "--dataset",
         fixture.to_str().unwrap(),
         "--boxes",
         "gt",
-        "--tracks",
-    ]);
-    assert!(!out.status.success());
+    ];
+    all.extend_from_slice(args);
+    let out = hdf3d(&all);
+    assert!(!out.status.success(), "{args:?}");
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("time_s") || err.contains("inst_id"), "{err}");
-    let out = hdf3d(&[
-        "eval",
-        "--dataset",
-        fixture.to_str().unwrap(),
-        "--boxes",
-        "gt",
-        "--tracks",
-        "--fps",
-        "10",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("inst_id"), "{err}");
+    assert!(names.iter().any(|n| err.contains(n)), "{args:?}: {err}");
 }
 
 #[test]
@@ -231,17 +226,5 @@ fn holding_each_tracks_length_axis_turns_mask_read_boxes_and_leaves_whole_box_re
         );
     }
     // Without --tracks the flag is refused.
-    let fixture = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/bop_small");
-    let out = hdf3d(&[
-        "eval",
-        "--dataset",
-        fixture.to_str().unwrap(),
-        "--boxes",
-        "gt",
-        "--hold-length-axis",
-        "true",
-    ]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--tracks"), "{err}");
+    refused_on_the_fixture(&["--hold-length-axis", "true"], &["--tracks"]);
 }

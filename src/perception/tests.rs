@@ -940,6 +940,26 @@ fn frame_of(cam: &Cam, solids: &[Solid]) -> (CameraFrame, Vec<Detection2D>) {
     (frame, dets)
 }
 
+/// How far `p`'s centre is from `centre`, metres.
+fn centre_miss(p: &Pose3D, centre: [f64; 3]) -> f64 {
+    (0..3)
+        .map(|a| (p.center_m[a] - centre[a]).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// A stack of two 800 x 600 half pallets, their length across the line of sight, 3.2 m before
+/// a camera 1.5 m up and pitched 20 degrees down: the camera, the lower and the upper pallet.
+fn half_pallet_stack() -> (Cam, Solid, Solid) {
+    let cam = Cam {
+        h: 1.5,
+        pitch: 20f64.to_radians(),
+    };
+    let lower = Solid::standing(0.1, 3.2, 0.0, [0.8, 0.6, 0.144]);
+    let upper = Solid { z0: 0.144, ..lower };
+    (cam, lower, upper)
+}
+
 #[test]
 fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
     // A stack of two 800 x 600 half pallets, their length across the line of sight, 3.2 m
@@ -947,12 +967,7 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
     // front face alone (the upper one hides its top): as long as a EUR pallet's width, the
     // face is taken for the width, and the length grown behind it. The upper one shows its
     // top face too, 0.6 m deep: its length is seen.
-    let cam = Cam {
-        h: 1.5,
-        pitch: 20f64.to_radians(),
-    };
-    let lower = Solid::standing(0.1, 3.2, 0.0, [0.8, 0.6, 0.144]);
-    let upper = Solid { z0: 0.144, ..lower };
+    let (cam, lower, upper) = half_pallet_stack();
     let (frame, dets) = frame_of(&cam, &[lower, upper]);
     let settings = |align_stacks, pose| Settings {
         align_stacks,
@@ -974,12 +989,7 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
     assert!(yaw_err(&on[0].pose, &lower) < 5.0, "{:?}", on[0].pose);
     assert_eq!(on[1].pose, off[1].pose);
     let centre = truth(&cam, &lower).0;
-    let miss = |p: &Pose3D| {
-        (0..3)
-            .map(|a| (p.center_m[a] - centre[a]).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    };
+    let miss = |p: &Pose3D| centre_miss(p, centre);
     assert!(miss(&on[0].pose) < 0.15, "{:?} vs {centre:?}", on[0].pose);
     assert!(miss(&on[0].pose) < miss(&off[0].pose));
     // Its length is the face's; its width, hidden, is grown from the class's sizes.
@@ -1104,12 +1114,7 @@ fn the_tracker_reads_each_amodal_boxes_length_axis_and_may_turn_an_open_one() {
     // shows its 0.8 m front alone, which the class's sizes allow as either side (open), and
     // is taken for the width (wrong). A EUR pallet beside them shows its 1.2 m front: no
     // pallet is that wide (settled).
-    let cam = Cam {
-        h: 1.5,
-        pitch: 20f64.to_radians(),
-    };
-    let lower = Solid::standing(0.1, 3.2, 0.0, [0.8, 0.6, 0.144]);
-    let upper = Solid { z0: 0.144, ..lower };
+    let (cam, lower, upper) = half_pallet_stack();
     let eur = Solid::standing(-1.6, 3.4, 0.0, [1.2, 0.8, 0.144]);
     let (frame, dets) = frame_of(&cam, &[lower, upper, eur]);
     let config = compiled(Settings {
@@ -1137,12 +1142,7 @@ fn the_tracker_reads_each_amodal_boxes_length_axis_and_may_turn_an_open_one() {
     let turned = axes.turn(0).expect("an open box turns");
     assert!(yaw_err(&turned, &lower) < 5.0, "{turned:?}");
     let centre = truth(&cam, &lower).0;
-    let miss = |p: &Pose3D| {
-        (0..3)
-            .map(|a| (p.center_m[a] - centre[a]).powi(2))
-            .sum::<f64>()
-            .sqrt()
-    };
+    let miss = |p: &Pose3D| centre_miss(p, centre);
     assert!(
         miss(&turned) < miss(&out[0].pose),
         "{turned:?} vs {centre:?}"

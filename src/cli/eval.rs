@@ -524,7 +524,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     };
     let mut tracks = tracks;
     let (report, stats, timing) =
-        eval::evaluate(&dataset, &config, tracks.as_mut(), |gf, results, _| {
+        eval::evaluate(&dataset, &config, tracks.as_mut(), |gf, results| {
             if let Some(rows) = rows.as_mut() {
                 rows.write_frame(gf, results)
                     .map_err(|e| eval::EvalError::Output {
@@ -671,8 +671,7 @@ fn run_detected(
     let det = detector
         .as_mut()
         .map(|d| d as &mut dyn crate::detector::Detector);
-    let (report, stats) =
-        evaluate_detected(dataset, config, det, roi, tracks.as_mut(), |_, _| Ok(()))?;
+    let (report, stats) = evaluate_detected(dataset, config, det, roi, tracks.as_mut())?;
     println!(
         "{} scenes, {} frames, {} instances, regions {:?}: {} detections, {} matched no instance, \
          {} instances missed",

@@ -23,10 +23,9 @@ use serde::Serialize;
 
 use super::ap::{greedy_match, ApAccumulator};
 use super::{
-    for_each_gt_frame, ClassAccumulators, EvalConfig, EvalError, EvalReport, GtFrame,
-    InstanceResult, Scorer, Timing, WalkStats,
+    for_each_gt_frame, ClassAccumulators, EvalConfig, EvalError, EvalReport, InstanceResult,
+    Scorer, Timing, WalkStats,
 };
-use crate::detections::Detection3D;
 use crate::detector::{Detection2D, Detector};
 use crate::image::PixelBox;
 use crate::recording::Dataset;
@@ -121,15 +120,14 @@ pub fn mask_iou(det: &Detection2D, gt_mask: &[u8], gt_pixels: u64, width: usize)
 
 /// Evaluates the filter on `detector`'s regions (`roi` = [`RoiSource::Box`] or
 /// [`RoiSource::Mask`]), or with `detector = None` and [`RoiSource::GroundTruthMask`] on the
-/// ground-truth masks. `on_frame` sees every frame and the 3D detections the daemon would
-/// publish (for extra metrics); pass `|_, _| Ok(())` when none are needed.
+/// ground-truth masks; with `tracks`, the frames' 3D detections are tracked as the daemon
+/// tracks them, and the boxes its tracker turns are scored as published.
 pub fn evaluate_detected(
     dataset: &Dataset,
     config: &EvalConfig,
     mut detector: Option<&mut dyn Detector>,
     roi: RoiSource,
     mut tracks: Option<&mut super::tracks::TrackEval>,
-    mut on_frame: impl FnMut(&GtFrame<'_>, &mut [Detection3D]) -> Result<(), EvalError>,
 ) -> Result<(DetectedReport, WalkStats), EvalError> {
     if (roi == RoiSource::GroundTruthMask) != detector.is_none() {
         return Err(EvalError::Detector(
@@ -181,7 +179,7 @@ pub fn evaluate_detected(
             for (entry, r) in gf.instances.iter().zip(&results) {
                 acc.add(entry.class_name, r);
             }
-            return on_frame(gf, scorer.detections());
+            return Ok(());
         };
         let dets = scorer.detections_mut();
         det.detect(gf.frame, dets)
@@ -239,7 +237,6 @@ pub fn evaluate_detected(
                 &mut results,
             )?;
         }
-        on_frame(gf, scorer.detections())?;
         let scored: Vec<bool> = {
             let mut s = vec![false; gf.instances.len()];
             for i in instance_of.iter().flatten() {

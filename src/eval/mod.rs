@@ -666,11 +666,6 @@ impl Scorer {
         }
         Ok(())
     }
-
-    /// The 3D detections of the last frame run.
-    pub fn detections(&mut self) -> &mut [Detection3D] {
-        &mut self.out
-    }
 }
 
 /// What `hdf3d eval` runs.
@@ -739,18 +734,15 @@ impl ClassAccumulators {
     }
 }
 
-/// Runs the evaluation on ground-truth boxes. `on_frame` sees every frame, its instances'
-/// results (in `GTIDX` order) and the 3D detections the daemon would publish (for extra
-/// metrics); pass `|_, _, _| Ok(())` when none are needed.
+/// Runs the evaluation on ground-truth boxes; with `tracks`, the frames' 3D detections are
+/// tracked as the daemon tracks them, and the boxes its tracker turns are scored as published.
+/// `on_frame` sees every frame and its instances' results (in `GTIDX` order); pass
+/// `|_, _| Ok(())` when nothing more is needed.
 pub fn evaluate(
     dataset: &Dataset,
     config: &EvalConfig,
     mut tracks: Option<&mut tracks::TrackEval>,
-    mut on_frame: impl FnMut(
-        &GtFrame<'_>,
-        &[InstanceResult],
-        &mut [Detection3D],
-    ) -> Result<(), EvalError>,
+    mut on_frame: impl FnMut(&GtFrame<'_>, &[InstanceResult]) -> Result<(), EvalError>,
 ) -> Result<(EvalReport, WalkStats, Timing), EvalError> {
     let class_names = gt_class_table(dataset);
     let compiled = config.compile(&class_names)?;
@@ -779,7 +771,7 @@ pub fn evaluate(
             );
             acc.add(entry.class_name, r);
         }
-        on_frame(gf, &results, scorer.detections())
+        on_frame(gf, &results)
     })?;
     stats.frames_without_floor = scorer.frames_without_floor;
     if stats.instances == 0 {

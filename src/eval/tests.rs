@@ -130,7 +130,7 @@ fn scores_a_separable_object() {
     let ds = Dataset::open(dir.path()).unwrap();
     let mut frames = 0;
     for params in crate::eval::sweep::paper_grid() {
-        let (report, stats, _) = evaluate(&ds, &config(params), None, |gf, results, _| {
+        let (report, stats, _) = evaluate(&ds, &config(params), None, |gf, results| {
             frames += 1;
             assert_eq!((gf.scene_id, gf.im_id, results.len()), (1, 4, 1));
             Ok(())
@@ -159,7 +159,7 @@ fn dumps_masks_where_the_contract_says() {
     let out = tempfile::tempdir().unwrap();
     let mut cfg = config(HdfParams::default());
     cfg.dump_masks = Some(out.path().to_path_buf());
-    evaluate(&ds, &cfg, None, |_, _, _| Ok(())).unwrap();
+    evaluate(&ds, &cfg, None, |_, _| Ok(())).unwrap();
     let img = image::open(out.path().join("000001/000004_000000.png"))
         .unwrap()
         .into_luma8();
@@ -174,7 +174,7 @@ fn missing_ground_truth_is_an_error() {
     let dir = tempfile::tempdir().unwrap();
     write_dataset(dir.path(), false);
     let ds = Dataset::open(dir.path()).unwrap();
-    let e = evaluate(&ds, &config(HdfParams::default()), None, |_, _, _| Ok(())).unwrap_err();
+    let e = evaluate(&ds, &config(HdfParams::default()), None, |_, _| Ok(())).unwrap_err();
     assert!(
         matches!(&e, EvalError::NoGroundTruth { path } if path.ends_with("scene_gt.json")),
         "{e}"
@@ -192,7 +192,7 @@ fn selection_errors() {
     let mut cfg = config(HdfParams::default());
     cfg.selection.scenes = Some(vec![2]);
     assert!(matches!(
-        evaluate(&ds, &cfg, None, |_, _, _| Ok(())),
+        evaluate(&ds, &cfg, None, |_, _| Ok(())),
         Err(EvalError::NoSuchScene { scene_id: 2, .. })
     ));
     cfg.selection = Selection {
@@ -200,13 +200,13 @@ fn selection_errors() {
         ..Selection::default()
     };
     assert!(matches!(
-        evaluate(&ds, &cfg, None, |_, _, _| Ok(())),
+        evaluate(&ds, &cfg, None, |_, _| Ok(())),
         Err(EvalError::Recording(RecordingError::MissingFile { .. }))
     ));
     let mut bad = config(HdfParams::default());
     bad.settings.default.resolution = 0.0;
     assert!(matches!(
-        evaluate(&ds, &bad, None, |_, _, _| Ok(())),
+        evaluate(&ds, &bad, None, |_, _| Ok(())),
         Err(EvalError::Settings(e)) if e.field == "default.resolution"
     ));
 }
@@ -222,7 +222,7 @@ fn a_selected_scene_without_images_is_an_error_naming_it() {
         std::fs::write(empty.join(file), "{}").unwrap();
     }
     let ds = Dataset::open(dir.path()).unwrap();
-    let e = evaluate(&ds, &config(HdfParams::default()), None, |_, _, _| Ok(())).unwrap_err();
+    let e = evaluate(&ds, &config(HdfParams::default()), None, |_, _| Ok(())).unwrap_err();
     assert!(
         matches!(&e, EvalError::EmptyScene { dir } if *dir == empty),
         "{e}"
@@ -234,7 +234,7 @@ fn a_selected_scene_without_images_is_an_error_naming_it() {
     // Scene 1 alone still evaluates.
     let mut cfg = config(HdfParams::default());
     cfg.selection.scenes = Some(vec![1]);
-    evaluate(&ds, &cfg, None, |_, _, _| Ok(())).unwrap();
+    evaluate(&ds, &cfg, None, |_, _| Ok(())).unwrap();
 }
 
 #[test]
@@ -362,7 +362,7 @@ fn floor_removal_separates_an_object_from_the_floor() {
     write_floor_dataset(dir.path(), true);
     let ds = Dataset::open(dir.path()).unwrap();
     let run = |mode| {
-        let (r, s, _) = evaluate(&ds, &floor_config(mode), None, |_, _, _| Ok(())).unwrap();
+        let (r, s, _) = evaluate(&ds, &floor_config(mode), None, |_, _| Ok(())).unwrap();
         (r, s)
     };
 
@@ -383,7 +383,7 @@ fn floor_removal_separates_an_object_from_the_floor() {
     // RANSAC finds the same floor on the depth alone (every pixel sampled: the image is tiny).
     let mut cfg = floor_config(FloorMode::Ransac);
     cfg.ransac.stride = 1;
-    let (ransac, stats, _) = evaluate(&ds, &cfg, None, |_, _, _| Ok(())).unwrap();
+    let (ransac, stats, _) = evaluate(&ds, &cfg, None, |_, _| Ok(())).unwrap();
     assert_eq!(stats.frames_without_floor, 0);
     let m = &ransac.per_class["pallet_truck"];
     assert!(m.mean_iou > 0.9, "{m:?}");
@@ -395,12 +395,9 @@ fn floor_removal_needs_a_plane() {
     let dir = tempfile::tempdir().unwrap();
     write_floor_dataset(dir.path(), false);
     let ds = Dataset::open(dir.path()).unwrap();
-    let err = evaluate(
-        &ds,
-        &floor_config(FloorMode::Extrinsics),
-        None,
-        |_, _, _| Ok(()),
-    )
+    let err = evaluate(&ds, &floor_config(FloorMode::Extrinsics), None, |_, _| {
+        Ok(())
+    })
     .unwrap_err();
     assert!(
         matches!(
@@ -417,18 +414,17 @@ fn floor_removal_needs_a_plane() {
     let dir = tempfile::tempdir().unwrap();
     write_dataset(dir.path(), true);
     let ds = Dataset::open(dir.path()).unwrap();
-    let (paper, _, _) =
-        evaluate(&ds, &config(HdfParams::default()), None, |_, _, _| Ok(())).unwrap();
+    let (paper, _, _) = evaluate(&ds, &config(HdfParams::default()), None, |_, _| Ok(())).unwrap();
     let mut strict = floor_config(FloorMode::Ransac);
     strict.ransac.min_inlier_share = 1.0;
     strict.settings.floor.classes = vec!["pallet".into()];
-    let (ransac, stats, _) = evaluate(&ds, &strict, None, |_, _, _| Ok(())).unwrap();
+    let (ransac, stats, _) = evaluate(&ds, &strict, None, |_, _| Ok(())).unwrap();
     assert_eq!(stats.frames_without_floor, 1);
     assert_eq!(paper, ransac);
     let mut bad = floor_config(FloorMode::Ransac);
     bad.settings.floor.margin_m = f64::NAN;
     assert!(matches!(
-        evaluate(&ds, &bad, None, |_, _, _| Ok(())),
+        evaluate(&ds, &bad, None, |_, _| Ok(())),
         Err(EvalError::Settings(e)) if e.field == "floor.margin_m"
     ));
 }
@@ -456,13 +452,13 @@ fn max_depth_leaves_out_farther_instances() {
     let mut cfg = config(HdfParams::default());
     cfg.selection.max_depth_m = Some(2.2);
     assert!(matches!(
-        evaluate(&ds, &cfg, None, |_, _, _| Ok(())),
+        evaluate(&ds, &cfg, None, |_, _| Ok(())),
         Err(EvalError::NoneWithinDepth { beyond: 1, .. })
     ));
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
         cfg.selection.max_depth_m = Some(bad);
         assert!(matches!(
-            evaluate(&ds, &cfg, None, |_, _, _| Ok(())),
+            evaluate(&ds, &cfg, None, |_, _| Ok(())),
             Err(EvalError::MaxDepth(_))
         ));
     }

@@ -21,18 +21,7 @@
 #
 # Prints Markdown tables; each run's JSON stays in OUT_DIR/amodal-runs.
 set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
-out="${1:-$root/.cache/synth-families}"
-if [ ! -f "$out/staging-stereo/classes.json" ]; then
-  "$root/scripts/synth-families.sh" "$out" >/dev/null
-fi
-bin="${HDF3D_BIN:-}"
-if [ -z "$bin" ]; then
-  cargo build --quiet --release --bin hdf3d --manifest-path "$root/Cargo.toml"
-  bin="$root/target/release/hdf3d"
-fi
-runs="$out/amodal-runs"
-mkdir -p "$runs"
+. "$(dirname "$0")/families-env.sh" amodal-runs "$@"
 
 jobs=()
 for family in aisle staging; do

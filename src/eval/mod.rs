@@ -517,6 +517,15 @@ pub struct Scorer {
     pub frames_without_floor: usize,
 }
 
+/// The frame yaw and 3D IoU are scored in: the recording's floor (from its extrinsics), else
+/// the camera's.
+fn floor_frame(gf: &GtFrame<'_>) -> Gravity {
+    gf.frame
+        .floor_from_extrinsics
+        .as_ref()
+        .map_or(Gravity::CAMERA, Gravity::from_floor)
+}
+
 impl Scorer {
     pub fn new() -> Self {
         Self::default()
@@ -565,11 +574,7 @@ impl Scorer {
         mut on_box: impl FnMut(usize, InstanceResult),
     ) -> Result<&mut [Detection3D], EvalError> {
         let width = gf.frame.depth.width;
-        let floor_frame = gf
-            .frame
-            .floor_from_extrinsics
-            .as_ref()
-            .map_or(Gravity::CAMERA, Gravity::from_floor);
+        let floor_frame = floor_frame(gf);
         let mut scoring = std::time::Duration::ZERO;
         let mut dump_err = None;
         let mask = &mut self.mask;
@@ -651,11 +656,7 @@ impl Scorer {
     ) -> Result<(), EvalError> {
         let mut axes = self.core.length_axes(gf.frame, config);
         tracks.frame(gf, &mut self.out, class_names, &mut axes)?;
-        let floor_frame = gf
-            .frame
-            .floor_from_extrinsics
-            .as_ref()
-            .map_or(Gravity::CAMERA, Gravity::from_floor);
+        let floor_frame = floor_frame(gf);
         for &(index, pose) in self.core.track_turned() {
             let Some(i) = target(index) else {
                 continue;

@@ -332,6 +332,15 @@ struct Fitted {
     masked: bool,
 }
 
+impl Fitted {
+    /// The box turned a quarter (its other horizontal axis taken for the length), its assumed
+    /// part grown again (with the free-space check when `free_space`); `None` when it cannot be.
+    fn turn(&self, depth: &DepthImage, k: &Intrinsics, free_space: bool) -> Option<Pose3D> {
+        let turned = with_depth_view!(depth, |view| stack::turn(&view, k, &self.fit, free_space));
+        turned.and_then(|b| amodal_pose3d(&self.fit.gravity, &b, self.points))
+    }
+}
+
 impl Perception {
     pub fn new() -> Self {
         Self::default()
@@ -542,10 +551,7 @@ impl Perception {
             let Some(d) = out.get_mut(f.out) else {
                 continue;
             };
-            let turned = with_depth_view!(depth, |view| stack::turn(&view, k, &f.fit, free_space));
-            if let Some(pose) =
-                turned.and_then(|b| amodal_pose3d(&f.fit.gravity, &b, d.pose.points))
-            {
+            if let Some(pose) = f.turn(depth, k, free_space) {
                 tracing::trace!(
                     detection = f.index,
                     yaw_from = d.pose.yaw_rad,
@@ -596,10 +602,7 @@ impl LengthAxes for FrameAxes<'_> {
         if f.turned || !f.fit.can_turn() {
             return None;
         }
-        let depth = &self.frame.depth;
-        let free_space = self.free_space;
-        let turned = with_depth_view!(depth, |view| stack::turn(&view, &k, &f.fit, free_space));
-        let pose = turned.and_then(|b| amodal_pose3d(&f.fit.gravity, &b, f.points))?;
+        let pose = f.turn(&self.frame.depth, &k, self.free_space)?;
         self.core.fits[fi].turned = true;
         self.core.track_turned.push((f.index, pose));
         tracing::trace!(detection = f.index, "turned to its track's length axis");

@@ -20,7 +20,7 @@
 //! Pure arithmetic; no allocation.
 
 use crate::geometry::oriented::normalize_half_turn;
-use std::f64::consts::FRAC_PI_2;
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
 /// What a detection's own frame says of which horizontal axis is its length.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -100,9 +100,9 @@ impl Default for AxisVote {
 /// `a - b` folded into `(-pi/4, pi/4]`: the orientation difference modulo a quarter turn.
 fn quarter_diff(a: f64, b: f64) -> f64 {
     let d = normalize_half_turn(a - b);
-    if d > FRAC_PI_2 / 2.0 {
+    if d > FRAC_PI_4 {
         d - FRAC_PI_2
-    } else if d <= -FRAC_PI_2 / 2.0 {
+    } else if d <= -FRAC_PI_4 {
         d + FRAC_PI_2
     } else {
         d
@@ -110,6 +110,12 @@ fn quarter_diff(a: f64, b: f64) -> f64 {
 }
 
 impl AxisVote {
+    /// Whether a length axis at `yaw` is the other one than the track's (more than 45 degrees
+    /// from it, modulo a half turn).
+    fn is_other_axis(&self, yaw: f64) -> bool {
+        normalize_half_turn(yaw - self.yaw).abs() > FRAC_PI_4
+    }
+
     /// Whether a frame whose length axis is at `yaw` should be turned a quarter: the track
     /// holds an axis (settled, or leading by [`LEAD`]) and `yaw` is more than 45 degrees from
     /// it. Only open frames are turned.
@@ -119,7 +125,7 @@ impl AxisVote {
             && held
             && yaw.is_finite()
             && quarter_diff(yaw, self.yaw).abs() <= CONSISTENT_RAD
-            && normalize_half_turn(yaw - self.yaw).abs() > FRAC_PI_2 / 2.0
+            && self.is_other_axis(yaw)
     }
 
     /// Takes a frame whose own choice of length axis was at `chosen` (before any turn) with
@@ -148,7 +154,7 @@ impl AxisVote {
         self.strays = 0;
         // The open frame's vote, by its own choice.
         if !self.settled {
-            if normalize_half_turn(chosen - self.yaw).abs() > FRAC_PI_2 / 2.0 {
+            if self.is_other_axis(chosen) {
                 self.lead -= 1;
                 if self.lead < 0 {
                     // The other axis now leads.

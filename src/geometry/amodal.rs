@@ -22,7 +22,9 @@
 //!    the floor for classes that stand on it (and for any object whose lowest point is near the
 //!    floor), the top is the highest point seen (or the typical height above the bottom when
 //!    less is seen). With the depth image at hand, [`super::free_space`] may grow an assumed
-//!    extent less far ([`Growth`], [`Spans`]).
+//!    extent less far ([`Growth`], [`Spans`]). A class with forks ([`SizePrior::forks_m`]: a
+//!    forklift's, thin and low, which the points miss) reaches that far past a seen end of its
+//!    length that holds its mast (the end's points tall, the other end's low).
 //! 4. **Honest output.** [`Assumed`] says which extents came from the prior.
 //!
 //! Points are sampled on a pixel grid (at most [`MAX_POINTS`] a box), so the cost is bounded
@@ -103,6 +105,13 @@ pub struct SizePrior {
     /// on it when their lowest point is near it, and may be stacked or racked.
     #[serde(default)]
     pub on_floor: bool,
+    /// How far the class's forks reach beyond its mast, metres (counterbalance forklifts; 0:
+    /// none). The forks lie low and are thin (a few centimetres): a depth camera or a
+    /// segmentation mask misses most of them, and the filter keeps the body. The length
+    /// ranges include them. When a box's points show a mast at a seen end of its length (that
+    /// end the class's tallest part, the other end low), the box reaches this much past it.
+    #[serde(default)]
+    pub forks_m: f64,
 }
 
 impl SizePrior {
@@ -137,6 +146,16 @@ impl SizePrior {
                 ));
             }
         }
+        if !(self.forks_m.is_finite() && 0.0 <= self.forks_m && self.forks_m < self.length_m[2]) {
+            return Err((
+                "forks_m",
+                format!(
+                    "must be at least 0 and less than the largest length ({} m), got {}",
+                    crate::num::Shown(self.length_m[2]),
+                    crate::num::Shown(self.forks_m)
+                ),
+            ));
+        }
         Ok(())
     }
 }
@@ -146,18 +165,22 @@ impl SizePrior {
 /// 600 x 400 x 280; hand pallet trucks (forks 800-1150 mm, 1.2-2.0 m long with the handle
 /// upright, 520-720 mm wide, 1.2-1.35 m high); mesh and steel stillages (1000-1300 x
 /// 800-1000 x 800-1200); counterbalance forklifts with their forks (2.2-3.8 m long, 0.9-1.4 m
-/// wide, 2.0-2.5 m to the overhead guard).
+/// wide, 2.0-2.5 m to the overhead guard; forks 0.8-1.2 m, 1.1 m taken beyond a seen mast).
 pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
     let p = |length_m, width_m, height_m, on_floor| SizePrior {
         length_m,
         width_m,
         height_m,
         on_floor,
+        forks_m: 0.0,
     };
     vec![
         (
             "forklift",
-            p([2.2, 3.2, 3.8], [0.9, 1.15, 1.4], [1.9, 2.2, 2.5], true),
+            SizePrior {
+                forks_m: FORKLIFT_FORKS_M,
+                ..p([2.2, 3.2, 3.8], [0.9, 1.15, 1.4], [1.9, 2.2, 2.5], true)
+            },
         ),
         (
             "pallet",
@@ -182,6 +205,9 @@ pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
         ),
     ]
 }
+
+/// The forklift's default [`SizePrior::forks_m`]: the usual 1000-1200 mm forks.
+const FORKLIFT_FORKS_M: f64 = 1.1;
 
 /// Which extents of an amodal box were assumed from the class's prior instead of measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -656,9 +682,11 @@ pub fn fit_spans(
         (sb, sa.flipped(), theta + std::f64::consts::FRAC_PI_2)
     };
     // Height.
+    // (On a copy: the heights stay in the points' order for [`mast_end`].)
+    scratch.sorted.clone_from(&scratch.h);
     let (h_lo, h_hi) = (
-        quantile(&mut scratch.h, 0.01),
-        quantile(&mut scratch.h, 0.99),
+        quantile(&mut scratch.sorted, 0.01),
+        quantile(&mut scratch.sorted, 0.99),
     );
     let floor_known = gravity.offset_m.is_some();
     // Near the floor: within ON_FLOOR_M, and less than half the class's typical height (a
@@ -677,6 +705,21 @@ pub fn fit_spans(
             top = bottom + pr.height_m[1];
         }
     }
+    let length_coords = if a_is_length { &scratch.a } else { &scratch.b };
+    let forks = prior
+        .filter(|pr| pr.forks_m > 0.0)
+        .and_then(|pr| {
+            let (coords, h) = (length_coords, &scratch.h);
+            mast_end(
+                &length,
+                (coords, h),
+                bottom,
+                pr.height_m[1],
+                &mut scratch.zone,
+            )
+            .map(|hi| if hi { pr.forks_m } else { -pr.forks_m })
+        })
+        .unwrap_or(0.0);
     Some(Spans {
         length,
         width,
@@ -685,9 +728,65 @@ pub fn fit_spans(
         top,
         height_assumed,
         swappable,
+        forks,
         length_range: prior.map(|p| p.length_m),
         width_range: prior.map(|p| p.width_m),
     })
+}
+
+/// The stretch at each end of a length span whose points say how tall that end is, metres.
+const END_ZONE_M: f64 = 0.3;
+/// An end whose points reach this share of the class's typical height holds the mast ...
+const MAST_SHARE: f64 = 0.75;
+/// ... when the other end is not seen, or its points stay below this share (a counterweight).
+const LOW_SHARE: f64 = 0.6;
+/// Points an end's stretch needs for its height to count.
+const END_MIN_POINTS: usize = 5;
+
+/// Which end of span `length` (of the points' coordinates `coords` along it, their heights
+/// `h`) holds a mast: `Some(true)` the high end, `Some(false)` the low one. A seen (not cut
+/// off) end whose points reach [`MAST_SHARE`] of `typical_height` above `bottom` while the
+/// other end is cut off or stays below [`LOW_SHARE`] of it. `None` when neither end is seen,
+/// both or neither are tall, or an end has too few points to say. `zone` is scratch.
+fn mast_end(
+    length: &Span,
+    (coords, h): (&[f64], &[f64]),
+    bottom: f64,
+    typical_height: f64,
+    zone: &mut Vec<f64>,
+) -> Option<bool> {
+    // The 95th percentile of the heights above `bottom` within the end's stretch.
+    let mut end_top = |hi: bool| {
+        zone.clear();
+        zone.extend(
+            coords
+                .iter()
+                .zip(h)
+                .filter(|(&x, _)| {
+                    if hi {
+                        x >= length.hi - END_ZONE_M && x <= length.hi
+                    } else {
+                        x <= length.lo + END_ZONE_M && x >= length.lo
+                    }
+                })
+                .map(|(_, &z)| z - bottom),
+        );
+        (zone.len() >= END_MIN_POINTS).then(|| quantile(zone, 0.95))
+    };
+    let tall = MAST_SHARE * typical_height;
+    let low = LOW_SHARE * typical_height;
+    let top_lo = if length.open_lo { None } else { end_top(false) };
+    let top_hi = if length.open_hi { None } else { end_top(true) };
+    let mast = |this: Option<f64>, other_open: bool, other: Option<f64>| {
+        this.is_some_and(|t| t >= tall) && (other_open || other.is_some_and(|o| o < low))
+    };
+    if mast(top_hi, length.open_lo, top_lo) {
+        Some(true)
+    } else if mast(top_lo, length.open_hi, top_hi) {
+        Some(false)
+    } else {
+        None
+    }
 }
 
 /// How far the assumed horizontal extents of a [`Spans::reading`] are grown. The default is
@@ -711,6 +810,10 @@ pub struct Spans {
     top: f64,
     height_assumed: bool,
     swappable: bool,
+    /// How far the box reaches past its length's measured span for the class's forks
+    /// ([`SizePrior::forks_m`]): beyond its high end when positive, its low end when negative;
+    /// 0 when no mast was seen.
+    forks: f64,
     length_range: Option<[f64; 3]>,
     width_range: Option<[f64; 3]>,
 }
@@ -720,9 +823,25 @@ impl Spans {
     /// reading: the readings of other [`Growth`]s differ only along those.
     pub fn grows(&self) -> (bool, bool) {
         (
-            grows(self.length, self.length_range),
+            grows(self.length_with_forks(), self.length_range),
             grows(self.width, self.width_range),
         )
+    }
+
+    /// The length span reaching past the mast by the forks (no longer than the class's
+    /// largest), with the measured span's cut-off ends.
+    fn length_with_forks(&self) -> Span {
+        let mut sp = self.length;
+        let room = self
+            .length_range
+            .map_or(f64::INFINITY, |[_, _, hi]| (hi - sp.len()).max(0.0));
+        let reach = self.forks.abs().min(room);
+        if self.forks > 0.0 {
+            sp.hi += reach;
+        } else {
+            sp.lo -= reach;
+        }
+        sp
     }
 
     /// Whether the other horizontal axis fits the class's prior as the length too: the fit
@@ -738,6 +857,17 @@ impl Spans {
             length: self.width,
             width: self.length.flipped(),
             yaw: self.yaw + std::f64::consts::FRAC_PI_2,
+            // The mast was seen at an end of the other axis.
+            forks: 0.0,
+            ..*self
+        }
+    }
+
+    /// The same measurements without the class's forks: the box ends where its points do
+    /// ([`SizePrior::forks_m`]).
+    pub fn without_forks(&self) -> Self {
+        Self {
+            forks: 0.0,
             ..*self
         }
     }
@@ -760,9 +890,14 @@ impl Spans {
         )
     }
 
-    /// The whole box, its assumed extents grown as `growth` says.
+    /// The whole box, its assumed extents grown as `growth` says (and past a seen mast by the
+    /// class's forks, which makes the length assumed).
     pub fn reading(&self, growth: Growth) -> FloorBox {
-        let mut assumed = Assumed::default();
+        let length = self.length_with_forks();
+        let mut assumed = Assumed {
+            length: length.len() > self.length.len(),
+            ..Assumed::default()
+        };
         let extent = |sp: Span, range: Option<[f64; 3]>, shorter: bool, flag: &mut bool| match range
         {
             Some([lo, typ, _]) if grows(sp, range) => {
@@ -773,7 +908,7 @@ impl Spans {
             _ => (sp.lo, sp.hi),
         };
         let l = extent(
-            self.length,
+            length,
             self.length_range,
             growth.shorter_length,
             &mut assumed.length,
@@ -823,6 +958,8 @@ pub struct Scratch {
     a: Vec<f64>,
     b: Vec<f64>,
     sorted: Vec<f64>,
+    /// The heights of an end's stretch ([`mast_end`]).
+    zone: Vec<f64>,
 }
 
 /// The camera-frame point of floor-frame coordinates `(along e1, along e2, height)`.

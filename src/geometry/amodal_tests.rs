@@ -106,6 +106,20 @@ fn hit(o: [f64; 3], d: [f64; 3], s: &Solid) -> Option<f64> {
     (t0 <= t1 && t0 > 0.0).then_some(t0)
 }
 
+/// Grows pixel box `b` (none yet: `None`) to hold pixel `(u, v)`.
+fn include(b: &mut Option<PixelBox>, u: usize, v: usize) {
+    let b = b.get_or_insert(PixelBox {
+        x1: u,
+        y1: v,
+        x2: u,
+        y2: v,
+    });
+    b.x1 = b.x1.min(u);
+    b.y1 = b.y1.min(v);
+    b.x2 = b.x2.max(u);
+    b.y2 = b.y2.max(v);
+}
+
 /// Renders `solids` (the first is the target); returns the depth and the target's pixel box.
 pub(crate) fn render(cam: &Cam, solids: &[Solid]) -> (DepthImage, Option<PixelBox>) {
     let (w, h) = (640, 480);
@@ -125,16 +139,7 @@ pub(crate) fn render(cam: &Cam, solids: &[Solid]) -> (DepthImage, Option<PixelBo
                 // Planar depth: the camera-frame Z of the hit.
                 z[v * w + u] = (t * dc[2]) as f32;
                 if i == 0 {
-                    let b = target.get_or_insert(PixelBox {
-                        x1: u,
-                        y1: v,
-                        x2: u,
-                        y2: v,
-                    });
-                    b.x1 = b.x1.min(u);
-                    b.y1 = b.y1.min(v);
-                    b.x2 = b.x2.max(u);
-                    b.y2 = b.y2.max(v);
+                    include(&mut target, u, v);
                 }
             }
         }
@@ -358,6 +363,12 @@ fn priors_are_validated() {
     assert_eq!(p.validate().unwrap_err().0, "length_m");
     p.length_m = [0.8, 1.2, f64::NAN];
     assert!(p.validate().is_err());
+    let mut f = prior("forklift");
+    assert!(f.forks_m > 0.0);
+    for bad in [-0.1, f64::NAN, f.length_m[2]] {
+        f.forks_m = bad;
+        assert_eq!(f.validate().unwrap_err().0, "forks_m", "{bad}");
+    }
 }
 
 #[test]
@@ -473,4 +484,124 @@ fn a_trimmed_box_gets_its_yaw_from_its_own_points() {
         e0 > e1 + 3.0,
         "untrimmed {e0} deg, trimmed {e1} deg: {kept:?}"
     );
+}
+
+/// A counterbalance forklift of `parts` (each `[x0, x1], [y0, y1], [z0, z1]` in its own frame:
+/// X towards the fork tips, the carriage face at X = 0, Z up) at `(x, y)` turned `yaw`, as
+/// standing solids; the forks themselves (thin, low: what a sensor and a mask miss) are not
+/// among them. Returns the parts and the whole box, forks included, as a [`Solid`].
+fn forklift_parts(x: f64, y: f64, yaw: f64, forks_m: f64) -> (Vec<Solid>, Solid) {
+    // Counterweight and body, overhead guard roof, mast.
+    let local: [([f64; 2], [f64; 2], [f64; 2]); 3] = [
+        ([-2.1, -0.2], [-0.55, 0.55], [0.0, 1.05]),
+        ([-1.5, -0.5], [-0.5, 0.5], [2.05, 2.15]),
+        ([-0.2, 0.0], [-0.45, 0.45], [0.0, 2.2]),
+    ];
+    let (s, c) = yaw.sin_cos();
+    let place = |lx: f64, ly: f64| (x + lx * c - ly * s, y + lx * s + ly * c);
+    // The whole box runs from the counterweight's back (-2.1) to the fork tips.
+    let mid = (-2.1 + forks_m) / 2.0;
+    let parts = local
+        .iter()
+        .map(|&([x0, x1], [y0, y1], [z0, z1])| {
+            let (px, py) = place((x0 + x1) / 2.0 - mid, (y0 + y1) / 2.0);
+            Solid {
+                x: px,
+                y: py,
+                yaw,
+                size: [x1 - x0, y1 - y0, z1 - z0],
+                z0,
+            }
+        })
+        .collect();
+    (parts, Solid::standing(x, y, yaw, [2.1 + forks_m, 1.1, 2.2]))
+}
+
+/// [`estimate`] of a target made of several solids (all of `parts`) with their own pixels as
+/// the mask.
+fn estimate_parts(cam: &Cam, parts: &[Solid], prior: &SizePrior) -> Pose3D {
+    let (depth, _) = render(cam, parts);
+    let full = PixelBox {
+        x1: 0,
+        y1: 0,
+        x2: depth.width - 1,
+        y2: depth.height - 1,
+    };
+    let masks: Vec<Vec<u8>> = parts
+        .iter()
+        .map(|s| own_mask(cam, &depth, full, s))
+        .collect();
+    let own = |i: usize| masks.iter().any(|m| m[i] != 0);
+    let mut b: Option<PixelBox> = None;
+    for v in 0..depth.height {
+        for u in 0..depth.width {
+            if own(v * depth.width + u) {
+                include(&mut b, u, v);
+            }
+        }
+    }
+    let b = b.expect("the target is in view");
+    let mut mask = Vec::with_capacity(b.area());
+    for v in b.y1..=b.y2 {
+        for u in b.x1..=b.x2 {
+            mask.push(if own(v * depth.width + u) { 255 } else { 0 });
+        }
+    }
+    estimate_roi(cam, &depth, &Roi::masked(b, &mask), prior, true)
+}
+
+#[test]
+fn a_forklift_seen_from_the_side_reaches_past_its_mast_by_its_forks() {
+    // Body 2.1 m and 1.2 m forks the camera does not see, the mast at the +X end.
+    let cam = Cam { h: 1.6, pitch: 0.2 };
+    let (parts, whole) = forklift_parts(0.0, 7.0, 0.0, 1.2);
+    let (c, axis) = truth(&cam, &whole);
+    let p = estimate_parts(&cam, &parts, &prior("forklift"));
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    // 2.1 m measured and the prior's 1.1 m of forks: 3.2 m of the true 3.3.
+    assert!((p.size_m[0] - 3.2).abs() < 0.08, "{p:?}");
+    assert!(p.assumed.length, "{:?}", p.assumed);
+    assert!(dist(p.center_m, c) < 0.1, "{p:?} vs {c:?}");
+    // Without the forks the box is the body's, its centre half the forks behind.
+    let bare = SizePrior {
+        forks_m: 0.0,
+        ..prior("forklift")
+    };
+    let q = estimate_parts(&cam, &parts, &bare);
+    assert!(
+        !q.assumed.length && (q.size_m[0] - 2.1).abs() < 0.08,
+        "{q:?}"
+    );
+    assert!(dist(q.center_m, c) > 0.5, "{q:?} vs {c:?}");
+    // Turned end for end, the box reaches the other way.
+    let (parts, whole) = forklift_parts(0.0, 7.0, std::f64::consts::PI, 1.2);
+    let (c, _) = truth(&cam, &whole);
+    let p = estimate_parts(&cam, &parts, &prior("forklift"));
+    assert!(dist(p.center_m, c) < 0.1, "{p:?} vs {c:?}");
+}
+
+#[test]
+fn a_forklift_facing_the_camera_reaches_towards_it_and_one_facing_away_does_not() {
+    let cam = Cam { h: 1.6, pitch: 0.2 };
+    // Forks towards the camera (-Y): the mast is the near end, the rest hidden behind it. The
+    // box reaches the prior's forks towards the camera and its typical 3.2 m from their tips.
+    let (parts, whole) = forklift_parts(0.3, 7.0, -std::f64::consts::FRAC_PI_2, 1.2);
+    let (c, axis) = truth(&cam, &whole);
+    let p = estimate_parts(&cam, &parts, &prior("forklift"));
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    assert!(
+        p.assumed.length && (p.size_m[0] - 3.2).abs() < 1e-9,
+        "{p:?}"
+    );
+    assert!(dist(p.center_m, c) < 0.15, "{p:?} vs {c:?}");
+    // The counterweight towards the camera: no mast at the near end, the box grown away from
+    // the camera over the forks.
+    let (parts, whole) = forklift_parts(0.3, 7.0, std::f64::consts::FRAC_PI_2, 1.2);
+    let (c, _) = truth(&cam, &whole);
+    let p = estimate_parts(&cam, &parts, &prior("forklift"));
+    assert!(
+        p.assumed.length && (p.size_m[0] - 3.2).abs() < 1e-9,
+        "{p:?}"
+    );
+    assert!(dist(p.center_m, c) < 0.15, "{p:?} vs {c:?}");
 }

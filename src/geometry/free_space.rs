@@ -166,19 +166,22 @@ pub fn choose<P: Pixel>(
     let margin = MARGIN * (1.0 + POROUS_WEIGHT * porous);
     let (score, best) = best_reading(view, k, &frame, spans, porous, margin);
     if !spans.swappable() {
-        return Some((best, false));
+        return Some((spans.reading(best), false));
     }
-    let (other_score, other) = best_reading(view, k, &frame, &spans.swapped(), porous, margin);
+    let swapped = spans.swapped();
+    let (other_score, other) = best_reading(view, k, &frame, &swapped, porous, margin);
     Some(if other_score < score - margin.max(SWAP_MARGIN) {
-        (other, true)
+        (swapped.reading(other), true)
     } else {
-        (best, false)
+        (spans.reading(best), false)
     })
 }
 
-/// The best reading of `spans` (see [`choose`]) and its score, for an object whose measured
-/// part is seen through `porous` of its samples: another reading replaces the default one when
-/// better by `margin`.
+/// The growth of the best reading of `spans` (see [`choose`]) and its score, for an object
+/// whose measured part is seen through `porous` of its samples: another reading replaces the
+/// default one when better by `margin`. Readings are scored without the class's forks
+/// ([`Spans::without_forks`]): the camera sees past thin forks, as it does not past the
+/// object's body, and every reading reaches past the mast alike.
 fn best_reading<P: Pixel>(
     view: &DepthView<'_, P>,
     k: &Intrinsics,
@@ -186,12 +189,13 @@ fn best_reading<P: Pixel>(
     spans: &Spans,
     porous: f64,
     margin: f64,
-) -> (f64, FloorBox) {
-    let default = spans.reading(Growth::default());
+) -> (f64, Growth) {
     let (grows_length, grows_width) = spans.grows();
     if !(grows_length || grows_width) {
-        return (0.0, default);
+        return (0.0, Growth::default());
     }
+    let plain = spans.without_forks();
+    let default = plain.reading(Growth::default());
     let core = spans.measured();
     // How much more the part outside the measured one is seen through than the object itself,
     // times its share of the box.
@@ -199,19 +203,19 @@ fn best_reading<P: Pixel>(
         let s = seen(view, k, frame, b, Some(&core));
         (share(s.outside_through, s.outside) - porous).max(0.0) * share(s.outside, SAMPLES)
     };
-    let mut best = (score(&default), default);
+    let mut best = (score(&default), Growth::default());
     let beat = best.0 - margin;
     for (shorter_length, shorter_width) in [(true, false), (false, true), (true, true)] {
         if (shorter_length && !grows_length) || (shorter_width && !grows_width) {
             continue;
         }
-        let b = spans.reading(Growth {
+        let growth = Growth {
             shorter_length,
             shorter_width,
-        });
-        let s = score(&b);
+        };
+        let s = score(&plain.reading(growth));
         if s < beat && s < best.0 {
-            best = (s, b);
+            best = (s, growth);
         }
     }
     best

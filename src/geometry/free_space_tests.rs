@@ -20,6 +20,7 @@ fn prior() -> SizePrior {
         width_m: [0.6, 0.8, 1.05],
         height_m: [0.5, 0.6, 0.7],
         on_floor: false,
+        forks_m: 0.0,
     }
 }
 
@@ -190,6 +191,7 @@ fn a_box_grown_sideways_into_free_space_is_turned_to_grow_where_the_camera_canno
         width_m: [0.5, 0.56, 0.75],
         height_m: [1.15, 1.3, 1.4],
         on_floor: true,
+        forks_m: 0.0,
     };
     let object = [[0.5, 1.2], [-0.3, 1.0], [3.0, 4.7]];
     let neighbour = [[0.1, 0.45], [-0.3, 1.0], [3.6, 4.7]];

@@ -681,12 +681,16 @@ pub fn fit_spans(
     } else {
         (sb, sa.flipped(), theta + std::f64::consts::FRAC_PI_2)
     };
+    // How tall the length's ends are, for a class with forks: read before the height
+    // quantiles reorder the heights.
+    let ends = prior.filter(|pr| pr.forks_m > 0.0).map(|_| {
+        let coords = if a_is_length { &scratch.a } else { &scratch.b };
+        end_tops(&length, (coords, &scratch.h), &mut scratch.zone)
+    });
     // Height.
-    // (On a copy: the heights stay in the points' order for [`mast_end`].)
-    scratch.sorted.clone_from(&scratch.h);
     let (h_lo, h_hi) = (
-        quantile(&mut scratch.sorted, 0.01),
-        quantile(&mut scratch.sorted, 0.99),
+        quantile(&mut scratch.h, 0.01),
+        quantile(&mut scratch.h, 0.99),
     );
     let floor_known = gravity.offset_m.is_some();
     // Near the floor: within ON_FLOOR_M, and less than half the class's typical height (a
@@ -705,21 +709,11 @@ pub fn fit_spans(
             top = bottom + pr.height_m[1];
         }
     }
-    let length_coords = if a_is_length { &scratch.a } else { &scratch.b };
-    let forks = prior
-        .filter(|pr| pr.forks_m > 0.0)
-        .and_then(|pr| {
-            let (coords, h) = (length_coords, &scratch.h);
-            mast_end(
-                &length,
-                (coords, h),
-                bottom,
-                pr.height_m[1],
-                &mut scratch.zone,
-            )
-            .map(|hi| if hi { pr.forks_m } else { -pr.forks_m })
-        })
-        .unwrap_or(0.0);
+    let forks = match (prior, ends) {
+        (Some(pr), Some(tops)) => mast_end(&length, tops, bottom, pr.height_m[1])
+            .map_or(0.0, |hi| if hi { pr.forks_m } else { -pr.forks_m }),
+        _ => 0.0,
+    };
     Some(Spans {
         length,
         width,
@@ -743,40 +737,53 @@ const LOW_SHARE: f64 = 0.6;
 /// Points an end's stretch needs for its height to count.
 const END_MIN_POINTS: usize = 5;
 
-/// Which end of span `length` (of the points' coordinates `coords` along it, their heights
-/// `h`) holds a mast: `Some(true)` the high end, `Some(false)` the low one. A seen (not cut
-/// off) end whose points reach [`MAST_SHARE`] of `typical_height` above `bottom` while the
-/// other end is cut off or stays below [`LOW_SHARE`] of it. `None` when neither end is seen,
-/// both or neither are tall, or an end has too few points to say. `zone` is scratch.
-fn mast_end(
+/// The heights (95th percentile) of the points within [`END_ZONE_M`] of each seen (not cut
+/// off) end of span `length`, `(low end, high end)`, of the points' coordinates `coords` along
+/// it and their heights `h`; `None` for an end cut off or with fewer than [`END_MIN_POINTS`].
+/// `zone` is scratch.
+fn end_tops(
     length: &Span,
     (coords, h): (&[f64], &[f64]),
-    bottom: f64,
-    typical_height: f64,
     zone: &mut Vec<f64>,
-) -> Option<bool> {
-    // The 95th percentile of the heights above `bottom` within the end's stretch.
-    let mut end_top = |hi: bool| {
+) -> (Option<f64>, Option<f64>) {
+    let mut top = |from: f64, to: f64| {
         zone.clear();
         zone.extend(
             coords
                 .iter()
                 .zip(h)
-                .filter(|(&x, _)| {
-                    if hi {
-                        x >= length.hi - END_ZONE_M && x <= length.hi
-                    } else {
-                        x <= length.lo + END_ZONE_M && x >= length.lo
-                    }
-                })
-                .map(|(_, &z)| z - bottom),
+                .filter(|(&x, _)| from <= x && x <= to)
+                .map(|(_, &z)| z),
         );
         (zone.len() >= END_MIN_POINTS).then(|| quantile(zone, 0.95))
     };
+    let lo = if length.open_lo {
+        None
+    } else {
+        top(length.lo, length.lo + END_ZONE_M)
+    };
+    let hi = if length.open_hi {
+        None
+    } else {
+        top(length.hi - END_ZONE_M, length.hi)
+    };
+    (lo, hi)
+}
+
+/// Which end of span `length` holds a mast, from its ends' heights `(top_lo, top_hi)`
+/// ([`end_tops`]): `Some(true)` the high end, `Some(false)` the low one. A seen end whose
+/// points reach [`MAST_SHARE`] of `typical_height` above `bottom` while the other end is cut
+/// off or stays below [`LOW_SHARE`] of it. `None` when neither end is seen, both or neither are
+/// tall, or an end has too few points to say.
+fn mast_end(
+    length: &Span,
+    (top_lo, top_hi): (Option<f64>, Option<f64>),
+    bottom: f64,
+    typical_height: f64,
+) -> Option<bool> {
+    let (top_lo, top_hi) = (top_lo.map(|t| t - bottom), top_hi.map(|t| t - bottom));
     let tall = MAST_SHARE * typical_height;
     let low = LOW_SHARE * typical_height;
-    let top_lo = if length.open_lo { None } else { end_top(false) };
-    let top_hi = if length.open_hi { None } else { end_top(true) };
     let mast = |this: Option<f64>, other_open: bool, other: Option<f64>| {
         this.is_some_and(|t| t >= tall) && (other_open || other.is_some_and(|o| o < low))
     };
@@ -958,7 +965,7 @@ pub struct Scratch {
     a: Vec<f64>,
     b: Vec<f64>,
     sorted: Vec<f64>,
-    /// The heights of an end's stretch ([`mast_end`]).
+    /// The heights of an end's stretch ([`end_tops`]).
     zone: Vec<f64>,
 }
 

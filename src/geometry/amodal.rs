@@ -9,9 +9,11 @@
 //!    rectangle orientation whose edges the points hug closest (the closeness criterion of
 //!    L-shape fitting: one face, or two faces meeting at a corner, or a top surface), searched
 //!    coarse to fine over a quarter turn. Which of the two axes is the object's length is decided
-//!    by the visible extents and the class's size prior (a lone face is as long as one of the
-//!    class's sides); when the prior allows either, [`super::free_space`] may turn the box a
-//!    quarter ([`Spans::swappable`]).
+//!    by the class's standard footprints when the visible sides fit one clearly better one way
+//!    round ([`SizePrior::footprints_m`], a mask's points only), else by the visible extents
+//!    and the class's size ranges (a lone face is as long as one of the class's sides); when
+//!    the prior allows either, [`super::free_space`] may turn the box a quarter
+//!    ([`Spans::swappable`]).
 //! 3. **The whole object.** Each horizontal extent is the measured one where it is at least the
 //!    class's smallest (within 10 %: the robust span reads a little short), else the class's
 //!    typical extent (cut off: occluded, out of the image, or unseen because it points away
@@ -112,6 +114,74 @@ pub struct SizePrior {
     /// end the class's tallest part, the other end low), the box reaches this much past it.
     #[serde(default)]
     pub forks_m: f64,
+    /// The class's standard footprints, `[length, width]` metres (EUR / EUR 2 / half pallets,
+    /// the VDA KLT sizes; empty: none, the ranges alone). When the visible extents fit one of
+    /// them clearly better one way round than the other, that decides which horizontal axis is
+    /// the length (a 0.97 m front is a EUR 2 pallet's width, not a length no pallet has).
+    #[serde(default)]
+    pub footprints_m: Footprints,
+}
+
+/// Standard footprints a [`SizePrior`] holds at most.
+pub const MAX_FOOTPRINTS: usize = 8;
+
+/// A class's standard footprints, `[length, width]` metres: at most [`MAX_FOOTPRINTS`], held
+/// inline (a prior stays `Copy`, and a config cannot make it allocate).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Footprints {
+    items: [[f64; 2]; MAX_FOOTPRINTS],
+    len: usize,
+}
+
+impl Footprints {
+    /// `None` when there are more than [`MAX_FOOTPRINTS`].
+    pub fn new(items: &[[f64; 2]]) -> Option<Self> {
+        let mut f = Self::default();
+        f.items.get_mut(..items.len())?.copy_from_slice(items);
+        f.len = items.len();
+        Some(f)
+    }
+
+    pub fn as_slice(&self) -> &[[f64; 2]] {
+        &self.items[..self.len]
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+}
+
+impl Serialize for Footprints {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.collect_seq(self.as_slice())
+    }
+}
+
+impl<'de> Deserialize<'de> for Footprints {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Seq;
+        impl<'de> serde::de::Visitor<'de> for Seq {
+            type Value = Footprints;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(f, "at most {MAX_FOOTPRINTS} [length, width] pairs")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Footprints, A::Error> {
+                let mut f = Footprints::default();
+                while let Some(item) = seq.next_element::<[f64; 2]>()? {
+                    let Some(slot) = f.items.get_mut(f.len) else {
+                        return Err(serde::de::Error::invalid_length(f.len + 1, &self));
+                    };
+                    *slot = item;
+                    f.len += 1;
+                }
+                Ok(f)
+            }
+        }
+        d.deserialize_seq(Seq)
+    }
 }
 
 impl SizePrior {
@@ -156,6 +226,20 @@ impl SizePrior {
                 ),
             ));
         }
+        for &[l, w] in self.footprints_m.as_slice() {
+            let within = |v: f64, r: [f64; 3]| v.is_finite() && r[0] <= v && v <= r[2];
+            if !(within(l, self.length_m) && within(w, self.width_m) && w <= l) {
+                return Err((
+                    "footprints_m",
+                    format!(
+                        "each must be [length, width] with width <= length, within length_m \
+                         and width_m, got [{}, {}]",
+                        crate::num::Shown(l),
+                        crate::num::Shown(w)
+                    ),
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -173,7 +257,10 @@ pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
         height_m,
         on_floor,
         forks_m: 0.0,
+        footprints_m: Footprints::default(),
     };
+    // Fewer than MAX_FOOTPRINTS: never the empty default.
+    let standard = |items: &[[f64; 2]]| Footprints::new(items).unwrap_or_default();
     vec![
         (
             "forklift",
@@ -184,7 +271,10 @@ pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
         ),
         (
             "pallet",
-            p([0.8, 1.2, 1.25], [0.6, 0.8, 1.05], [0.1, 0.144, 0.2], false),
+            SizePrior {
+                footprints_m: standard(&[[1.2, 0.8], [1.2, 1.0], [0.8, 0.6]]),
+                ..p([0.8, 1.2, 1.25], [0.6, 0.8, 1.05], [0.1, 0.144, 0.2], false)
+            },
         ),
         (
             "pallet_truck",
@@ -192,12 +282,15 @@ pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
         ),
         (
             "small_load_carrier",
-            p(
-                [0.3, 0.6, 0.65],
-                [0.2, 0.4, 0.45],
-                [0.12, 0.28, 0.43],
-                false,
-            ),
+            SizePrior {
+                footprints_m: standard(&[[0.6, 0.4], [0.4, 0.3], [0.3, 0.2]]),
+                ..p(
+                    [0.3, 0.6, 0.65],
+                    [0.2, 0.4, 0.45],
+                    [0.12, 0.28, 0.43],
+                    false,
+                )
+            },
         ),
         (
             "stillage",
@@ -453,29 +546,84 @@ fn mark_cut_ends(
     }
 }
 
-/// Marks the far end (from the camera, at the origin) of whichever of the axes `a = (cos t,
-/// sin t)` (span `sa`) and `b`, 90 degrees on (`sb`), lies nearer the line of sight to the
-/// bird's-eye points `bev` as cut off.
-fn mark_far_end_hidden(sa: &mut Span, sb: &mut Span, bev: &[[f64; 2]], (s, c): (f64, f64)) {
+/// Which of the axes `a = (cos t, sin t)` and `b`, 90 degrees on, lies nearer the line of
+/// sight from the camera (at the origin) to the bird's-eye points `bev` (`true`: `a`), and
+/// whether the points lie towards that axis's positive end. `None` for points around the
+/// camera.
+fn line_of_sight(bev: &[[f64; 2]], (s, c): (f64, f64)) -> Option<(bool, bool)> {
     let n = bev.len() as f64;
     let (mx, my) = bev
         .iter()
         .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
     let (along_a, along_b) = (mx * c + my * s, -mx * s + my * c);
     if !(along_a.is_finite() && along_b.is_finite()) || along_a.hypot(along_b) < 1e-6 {
-        return;
+        return None;
     }
-    let (sp, along) = if along_a.abs() >= along_b.abs() {
-        (sa, along_a)
+    Some(if along_a.abs() >= along_b.abs() {
+        (true, along_a > 0.0)
     } else {
-        (sb, along_b)
+        (false, along_b > 0.0)
+    })
+}
+
+/// Marks the far end (from the camera) of whichever of spans `sa` and `sb` runs nearer the
+/// line of sight ([`line_of_sight`]) as cut off.
+fn mark_far_end_hidden(sa: &mut Span, sb: &mut Span, los: Option<(bool, bool)>) {
+    let Some((along_a, positive)) = los else {
+        return;
     };
-    if along > 0.0 {
+    let sp = if along_a { sa } else { sb };
+    if positive {
         sp.open_hi = true;
     } else {
         sp.open_lo = true;
     }
 }
+
+/// Which horizontal axis is the length by the class's standard footprints ([`SizePrior::
+/// footprints_m`]): `Some(true)` for `a`. Each axis is `(measured extent, exact)`; an exact
+/// one (seen whole, across the line of sight) should match its footprint side in ratio, any
+/// other is at least what is seen (its far end or a cut-off end may hide more) and counts only
+/// when longer. Nothing is longer than its side allows (10 % and 2 cm: the misfit's margin).
+/// `None` without footprints, or when the best fits either way round are within
+/// [`FOOTPRINT_MARGIN`] of each other.
+fn footprint_says_a(pr: &SizePrior, a: (f64, bool), b: (f64, bool)) -> Option<bool> {
+    let misfit = |(m, exact): (f64, bool), side: f64| {
+        if m > side * 1.1 + 0.02 {
+            return f64::INFINITY;
+        }
+        let r = (m.max(1e-3) / side).ln();
+        if r >= 0.0 {
+            r
+        } else if exact {
+            -r
+        } else {
+            0.0
+        }
+    };
+    let best = |a_len: bool| {
+        pr.footprints_m
+            .as_slice()
+            .iter()
+            .map(|&[l, w]| {
+                if a_len {
+                    misfit(a, l) + misfit(b, w)
+                } else {
+                    misfit(b, l) + misfit(a, w)
+                }
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let (cost_a, cost_b) = (best(true), best(false));
+    if cost_a.is_infinite() && cost_b.is_infinite() {
+        return None;
+    }
+    ((cost_a - cost_b).abs() > FOOTPRINT_MARGIN).then_some(cost_a < cost_b)
+}
+
+/// How much better (in summed log-ratio) one way round must fit a standard footprint to decide
+/// the length axis: the robust spans read a few percent short, so closer fits say nothing.
+const FOOTPRINT_MARGIN: f64 = 0.05;
 
 /// Narrows span `sp` of `coords` to `largest` when it is longer: to the stretch of that length
 /// that holds the median coordinate and, of those, the most points (of every n-th, at most
@@ -558,6 +706,21 @@ pub fn fit_spans(
     trim: bool,
     scratch: &mut Scratch,
 ) -> Option<Spans> {
+    fit_spans_trimmed(points, cut, gravity, prior, trim, None, scratch)
+}
+
+/// [`fit_spans`]; `trimmed`, for the refit after trimming, is the first fit's axis `a` (its
+/// direction) and whether each of its axes was trimmed: an extent along a trimmed axis is the
+/// class's largest, not a measurement, and says nothing to the standard footprints.
+fn fit_spans_trimmed(
+    points: &[[f64; 3]],
+    cut: &[i8],
+    gravity: &Gravity,
+    prior: Option<&SizePrior>,
+    trim: bool,
+    trimmed: Option<(f64, bool, bool)>,
+    scratch: &mut Scratch,
+) -> Option<Spans> {
     let (e1, e2) = gravity.axes()?;
     let up = gravity.up;
     let offset = gravity.offset_m.unwrap_or(0.0);
@@ -609,10 +772,30 @@ pub fn fit_spans(
         };
         misfit(ml, wl, pr.length_m) + misfit(mw, ww, pr.width_m)
     };
-    // Which axis is the length.
-    let a_is_length = match prior {
-        None => ma >= mb,
-        Some(pr) => {
+    // Which axis is the length: by the class's standard footprints when they tell, else by
+    // the ranges.
+    let los = line_of_sight(&scratch.bev, (s, c));
+    let (cap_a, cap_b) = trimmed.map_or((false, false), |(first_a, ta, tb)| {
+        if (2.0 * (theta - first_a)).cos() >= 0.0 {
+            (ta, tb)
+        } else {
+            (tb, ta)
+        }
+    });
+    let across = |axis_a: bool| {
+        los.is_none_or(|(along_a, _)| along_a != axis_a) && !(if axis_a { cap_a } else { cap_b })
+    };
+    let by_footprint = prior.and_then(|pr| {
+        footprint_says_a(
+            pr,
+            (ma, sa.whole() && across(true)),
+            (mb, sb.whole() && across(false)),
+        )
+    });
+    let a_is_length = match (prior, by_footprint) {
+        (_, Some(a)) => a,
+        (None, None) => ma >= mb,
+        (Some(pr), None) => {
             let thin = 0.5 * pr.width_m[1];
             if ma < thin && mb >= thin {
                 !face_is_length(mb, !sb.whole(), pr)
@@ -634,8 +817,9 @@ pub fn fit_spans(
     // Which extents are whole: seen nearly end-on, an object's far part hides behind its near
     // part (or a load on it), so along the axis nearer the line of sight only the near end is
     // known. Marked after the length axis is chosen: it says how far an extent may be grown,
-    // not which side it is.
-    mark_far_end_hidden(&mut sa, &mut sb, &scratch.bev, (s, c));
+    // not which side it is (the footprints, above, read such an extent as at least what is
+    // seen; the ranges as measured).
+    mark_far_end_hidden(&mut sa, &mut sb, los);
     // No object of the class is longer (or wider) than its largest: points beyond that along
     // an axis belong to a neighbour inside the same region (a box read by its depth, a
     // neighbour at the same depth), and the extent keeps the densest stretch of that length
@@ -665,7 +849,10 @@ pub fn fit_spans(
                 }
             }
             let refit = (kept.len() >= REFIT_MIN_POINTS)
-                .then(|| fit_spans(&kept, &kept_cut, gravity, prior, false, scratch))
+                .then(|| {
+                    let first = Some((theta, trimmed_a, trimmed_b));
+                    fit_spans_trimmed(&kept, &kept_cut, gravity, prior, false, first, scratch)
+                })
                 .flatten();
             scratch.kept = kept;
             scratch.kept_cut = kept_cut;

@@ -329,6 +329,7 @@ fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_orien
         prior: None,
         free_space: false,
         trim_to_prior: false,
+        footprints: false,
     };
     let p = est
         .estimate_with(
@@ -351,6 +352,73 @@ fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_orien
         (p.yaw_rad - (-0.3)).abs() < 0.04 || (p.yaw_rad - 0.3).abs() < 0.04,
         "{p:?}"
     );
+}
+
+#[test]
+fn a_eur2_pallets_front_is_its_width_by_the_standard_footprints() {
+    // A EUR 2 pallet (1200 x 1000) seen end-on, its 1.0 m side across the image, a load on
+    // its far half: the camera sees the front and the near 0.6 m of the deck. By the ranges
+    // alone the 1.0 m front is a length (0.6 m is too short for any length, long enough for a
+    // width); no pallet is 1.0 m long, and a 1.0 m side is the EUR 2 pallet's width.
+    let cam = Cam {
+        h: 1.2,
+        pitch: 0.15,
+    };
+    let yaw = std::f64::consts::FRAC_PI_2;
+    let pallet = Solid::standing(0.2, 5.0, yaw, [1.2, 1.0, 0.144]);
+    let load = Solid {
+        y: 5.3,
+        size: [0.6, 1.0, 0.8],
+        z0: 0.144,
+        ..pallet
+    };
+    let (c, axis) = truth(&cam, &pallet);
+    let p = estimate(&cam, &[pallet, load], &prior("pallet"));
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    assert!(
+        (p.size_m[2] - 1.0).abs() < 0.05 && !p.assumed.width,
+        "{p:?}"
+    );
+    assert!((p.size_m[0] - 1.2).abs() < 0.05, "{p:?}");
+    assert!(dist(p.center_m, c) < 0.1, "{p:?} vs {c:?}");
+    // Without the footprints the ranges choose, and turn the box a quarter.
+    let bare = SizePrior {
+        footprints_m: Footprints::default(),
+        ..prior("pallet")
+    };
+    let q = estimate(&cam, &[pallet, load], &bare);
+    assert!(axis_error_deg(q.length_axis(), axis) > 80.0, "{q:?}");
+}
+
+#[test]
+fn footprints_are_bounded_and_validated() {
+    let mut p = prior("pallet");
+    assert_eq!(p.footprints_m.as_slice().len(), 3);
+    let json = serde_json::to_value(p).unwrap();
+    assert_eq!(json["footprints_m"][1], serde_json::json!([1.2, 1.0]));
+    assert_eq!(serde_json::from_value::<SizePrior>(json).unwrap(), p);
+    // More than the inline capacity is refused while parsing, not stored.
+    let many = serde_json::json!({
+        "length_m": [0.8, 1.2, 1.25], "width_m": [0.6, 0.8, 1.05], "height_m": [0.1, 0.144, 0.2],
+        "footprints_m": vec![[1.2, 0.8]; MAX_FOOTPRINTS + 1],
+    });
+    let err = serde_json::from_value::<SizePrior>(many)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("at most 8"), "{err}");
+    // None: a class judged by its ranges (written as an empty list, so a remote change can
+    // set some).
+    let bare = prior("forklift");
+    assert!(bare.footprints_m.is_empty());
+    assert_eq!(
+        serde_json::to_value(bare).unwrap()["footprints_m"],
+        serde_json::json!([])
+    );
+    for bad in [[0.8, 1.0], [1.3, 0.8], [1.2, 0.5], [f64::NAN, 0.8]] {
+        p.footprints_m = Footprints::new(&[[1.2, 0.8], bad]).unwrap();
+        assert_eq!(p.validate().unwrap_err().0, "footprints_m", "{bad:?}");
+    }
+    assert!(Footprints::new(&[[1.2, 0.8]; MAX_FOOTPRINTS + 1]).is_none());
 }
 
 #[test]
@@ -397,6 +465,8 @@ fn estimate_roi(cam: &Cam, depth: &DepthImage, roi: &Roi, prior: &SizePrior, tri
         prior: Some(prior),
         free_space: false,
         trim_to_prior: trim,
+        // A mask's points (a segmenter's, not a box's region) may be matched to footprints.
+        footprints: roi.mask.is_some(),
     };
     PoseEstimator::new()
         .estimate_with(depth, roi, &DepthRange::ALL, &K, PoseMode::Amodal, &ctx)

@@ -536,6 +536,10 @@ pub struct AmodalContext<'a> {
     /// Whether a measured extent longer than the class's largest is narrowed to it
     /// and the box fitted again there ([`amodal::fit_spans`]'s `trim`); with a prior only.
     pub trim_to_prior: bool,
+    /// Whether the prior's standard footprints ([`SizePrior::footprints_m`]) may choose the
+    /// length axis: for a mask's points only. A box's region holds neighbours and background
+    /// read at the object's depth, so its extents are no side of the object.
+    pub footprints: bool,
 }
 
 impl Default for AmodalContext<'_> {
@@ -545,6 +549,7 @@ impl Default for AmodalContext<'_> {
             prior: None,
             free_space: false,
             trim_to_prior: false,
+            footprints: false,
         }
     }
 }
@@ -770,11 +775,19 @@ impl PoseEstimator {
                 open.push(i8::from(right) - i8::from(left));
             }
         });
+        let prior = ctx.prior.map(|p| SizePrior {
+            footprints_m: if ctx.footprints {
+                p.footprints_m
+            } else {
+                amodal::Footprints::default()
+            },
+            ..*p
+        });
         let spans = amodal::fit_spans(
             &self.points,
             &self.open,
             &ctx.gravity,
-            ctx.prior,
+            prior.as_ref(),
             ctx.trim_to_prior,
             &mut self.amodal,
         )?;

@@ -907,6 +907,60 @@ fn trimming_to_the_class_largest_is_a_setting_that_leaves_other_modes_and_small_
     bool_setting_changes_remotely("trim_to_prior", serde_json::json!(2), |s| s.trim_to_prior);
 }
 
+#[test]
+fn a_masks_sides_are_matched_to_the_standard_footprints_which_change_remotely() {
+    // The known answer of `geometry::amodal`'s tests, through the perception core: a EUR 2
+    // pallet (1200 x 1000) end-on, a load on its far half; its 1.0 m front is its width.
+    let cam = Cam {
+        h: 1.2,
+        pitch: 0.15,
+    };
+    let pallet = Solid::standing(0.2, 5.0, std::f64::consts::FRAC_PI_2, [1.2, 1.0, 0.144]);
+    let load = Solid {
+        y: 5.3,
+        size: [0.6, 1.0, 0.8],
+        z0: 0.144,
+        ..pallet
+    };
+    let (frame, dets) = frame_of(&cam, &[pallet, load]);
+    let (_, axis) = truth(&cam, &pallet);
+    let s = Settings::default();
+    assert_eq!((s.pose, s.roi), (PoseMode::Amodal, settings::RoiMode::Mask));
+    let out = run(&frame, &dets[..1], s.clone());
+    assert!(
+        axis_error_deg(out[0].pose.length_axis(), axis) < 3.0,
+        "{:?}",
+        out[0].pose
+    );
+    // Without the pallet's footprints (a remote change) the ranges choose: a quarter turn.
+    let bare = s
+        .apply_change(
+            &serde_json::json!({"sizes": {"pallet": {"footprints_m": []}}}),
+            None,
+        )
+        .unwrap();
+    assert!(bare.sizes["pallet"].footprints_m.is_empty());
+    let out = run(&frame, &dets[..1], bare);
+    assert!(
+        axis_error_deg(out[0].pose.length_axis(), axis) > 80.0,
+        "{:?}",
+        out[0].pose
+    );
+    // A class without footprints is given some; a bad or an overlong list is refused whole.
+    let change = serde_json::json!({"sizes": {"forklift": {"footprints_m": [[3.2, 1.2]]}}});
+    let given = s.apply_change(&change, None).unwrap();
+    assert_eq!(
+        given.sizes["forklift"].footprints_m.as_slice(),
+        &[[3.2, 1.2]]
+    );
+    let bad = serde_json::json!({"sizes": {"pallet": {"footprints_m": [[1.2, 0.8], [0.8, 1.0]]}}});
+    let e = s.apply_change(&bad, None).unwrap_err();
+    assert!(e.to_string().contains("sizes.pallet.footprints_m"), "{e}");
+    let long = serde_json::json!({"sizes": {"pallet": {"footprints_m": vec![[1.2, 0.8]; 9]}}});
+    let e = s.apply_change(&long, None).unwrap_err();
+    assert!(e.to_string().contains("at most 8"), "{e}");
+}
+
 /// Pallet detections of each of `solids` rendered by `cam` into `depth`, each with its own
 /// pixels as mask.
 fn pallet_detections(cam: &Cam, depth: &DepthImage, solids: &[Solid]) -> Vec<Detection2D> {

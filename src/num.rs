@@ -1,6 +1,8 @@
 //! Values in messages: [`Shown`] prints a number as `{}` does, except that extreme magnitudes
 //! come out in scientific notation, so that an error about `fx = 1e-300` reads `1e-300`, not a
-//! 300-digit decimal; [`json_kind`] names the kind of a JSON value ("a number", "an object").
+//! 300-digit decimal; [`json_kind`] names the kind of a JSON value ("a number", "an object");
+//! [`exact_array`] reads a fixed-length array of numbers from a config and refuses any other
+//! length.
 
 use std::fmt;
 
@@ -33,6 +35,39 @@ impl fmt::Display for Shown {
             write!(f, "{v:e}")
         }
     }
+}
+
+/// Deserializes a `[f64; N]` from a sequence of exactly `N` numbers (`#[serde(deserialize_with
+/// = "crate::num::exact_array")]`). Serde's own arrays read the first `N` elements and leave
+/// the rest to the format, and the `toml` crate does not check them: `length_m = [0.8, 1.2,
+/// 1.25, 9]` would load as its first three, the fourth dropped without a word.
+pub fn exact_array<'de, D, const N: usize>(d: D) -> Result<[f64; N], D::Error>
+where
+    D: serde::Deserializer<'de>,
+{
+    use serde::de::{Error, IgnoredAny, SeqAccess, Visitor};
+    struct Exact<const N: usize>;
+    impl<'de, const N: usize> Visitor<'de> for Exact<N> {
+        type Value = [f64; N];
+        fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+            write!(f, "an array of {N} numbers")
+        }
+        fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<[f64; N], A::Error> {
+            let mut out = [0.0; N];
+            for (i, slot) in out.iter_mut().enumerate() {
+                *slot = seq
+                    .next_element()?
+                    .ok_or_else(|| Error::invalid_length(i, &self))?;
+            }
+            if seq.next_element::<IgnoredAny>()?.is_some() {
+                return Err(Error::custom(format!(
+                    "more than {N} numbers, expected an array of {N} numbers"
+                )));
+            }
+            Ok(out)
+        }
+    }
+    d.deserialize_seq(Exact::<N>)
 }
 
 #[cfg(test)]

@@ -1355,6 +1355,68 @@ source = { type = "recorded", dataset = "data" }
     }
 
     #[test]
+    fn a_size_prior_with_footprints_is_read_from_toml_and_checked() {
+        let prior = "[cameras.settings.sizes.pallet]\nlength_m = [1.2, 1.2, 1.2]\n\
+                     width_m = [0.8, 0.8, 1.0]\nheight_m = [0.14, 0.144, 0.16]\n";
+        let text = format!("{MINIMAL}{prior}footprints_m = [[1.2, 0.8], [1.2, 1.0]]\n");
+        let c = DaemonConfig::from_toml(&text).unwrap();
+        let p = &c.cameras[0].settings.sizes["pallet"];
+        assert_eq!(p.footprints_m.as_slice(), &[[1.2, 0.8], [1.2, 1.0]]);
+        // Left out: none (the other keys left out: false and 0).
+        let c = DaemonConfig::from_toml(&format!("{MINIMAL}{prior}")).unwrap();
+        assert!(c.cameras[0].settings.sizes["pallet"]
+            .footprints_m
+            .is_empty());
+        for (bad, what) in [
+            ("[[0.8, 0.6]]", "footprints_m"),
+            ("[[1.2, 0.8, 0.1]]", "more than 2 numbers"),
+            ("[[1.2]]", "invalid length 1"),
+            (
+                "[[1.2, 0.8], [1.2, 0.8], [1.2, 0.8], [1.2, 0.8], [1.2, 0.8], [1.2, 0.8], \
+              [1.2, 0.8], [1.2, 0.8], [1.2, 0.8]]",
+                "at most 8",
+            ),
+        ] {
+            let text = format!("{MINIMAL}{prior}footprints_m = {bad}\n");
+            let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+            assert!(e.contains(what), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn a_fixed_length_array_of_another_length_is_refused_not_cut() {
+        // The `toml` crate leaves a fixed array's extra elements unread: without
+        // `num::exact_array` the 9 below would be dropped and the config loaded.
+        let prior = "[cameras.settings.sizes.pallet]\nlength_m = [1.2, 1.2, 1.2, 9]\n\
+                     width_m = [0.8, 0.8, 1.0]\nheight_m = [0.14, 0.144, 0.16]\n";
+        let e = DaemonConfig::from_toml(&format!("{MINIMAL}{prior}")).unwrap_err();
+        let e = e.to_string();
+        assert!(
+            e.contains("more than 3 numbers") && e.contains("length_m"),
+            "{e}"
+        );
+        for (bad, what) in [
+            (
+                "translation_m = [0.0, 0.0, 1.0, 2.0]",
+                "more than 3 numbers",
+            ),
+            ("translation_m = [0.0, 1.0]", "invalid length 2"),
+            ("rpy_deg = [0.0, 5.0, 0.0, 1.0]", "more than 3 numbers"),
+        ] {
+            let text = format!("{MINIMAL}[cameras.settings.mounting]\n{bad}\n");
+            let e = DaemonConfig::from_toml(&text).unwrap_err().to_string();
+            assert!(e.contains(what), "{bad}: {e}");
+        }
+        let good = format!("{MINIMAL}[cameras.settings.mounting]\nrpy_deg = [0.0, 5.0, 0.0]\n");
+        let c = DaemonConfig::from_toml(&good).unwrap();
+        assert_eq!(c.cameras[0].settings.mounting.rpy_deg, [0.0, 5.0, 0.0]);
+        // A remote change (JSON) says the same.
+        let change = serde_json::json!({"mounting": {"rpy_deg": [0.0, 5.0, 0.0, 1.0]}});
+        let e = Settings::default().apply_change(&change, None).unwrap_err();
+        assert!(e.to_string().contains("mounting"), "{e}");
+    }
+
+    #[test]
     fn unknown_and_invalid_keys_are_named() {
         let e = DaemonConfig::from_toml(&format!("{MINIMAL}colour = 3\n")).unwrap_err();
         assert!(e.to_string().contains("colour"), "{e}");

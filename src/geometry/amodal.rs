@@ -100,8 +100,11 @@ impl Gravity {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SizePrior {
+    #[serde(deserialize_with = "crate::num::exact_array")]
     pub length_m: [f64; 3],
+    #[serde(deserialize_with = "crate::num::exact_array")]
     pub width_m: [f64; 3],
+    #[serde(deserialize_with = "crate::num::exact_array")]
     pub height_m: [f64; 3],
     /// Whether the object always stands on the floor (forklifts, pallet trucks); others stand
     /// on it when their lowest point is near it, and may be stacked or racked.
@@ -169,8 +172,11 @@ impl<'de> Deserialize<'de> for Footprints {
                 self,
                 mut seq: A,
             ) -> Result<Footprints, A::Error> {
+                /// One `[length, width]`, of exactly two numbers.
+                #[derive(Deserialize)]
+                struct Pair(#[serde(deserialize_with = "crate::num::exact_array")] [f64; 2]);
                 let mut f = Footprints::default();
-                while let Some(item) = seq.next_element::<[f64; 2]>()? {
+                while let Some(Pair(item)) = seq.next_element::<Pair>()? {
                     let Some(slot) = f.items.get_mut(f.len) else {
                         return Err(serde::de::Error::invalid_length(f.len + 1, &self));
                     };

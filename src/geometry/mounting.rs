@@ -35,12 +35,15 @@ pub const MAX_OFFSET_M: f64 = 100.0;
 pub struct Mounting {
     /// The camera's position `[x, y, z]` in the base frame, metres: `z` is its height above the
     /// floor, in (0, 100]; `x` and `y` within +-100. Default `[0, 0, 1]`.
-    #[serde(default = "default_translation")]
+    #[serde(
+        default = "default_translation",
+        deserialize_with = "crate::num::exact_array"
+    )]
     pub translation_m: [f64; 3],
     /// The camera body's `[roll, pitch, yaw]` relative to the base, degrees (fixed axes X, Y,
     /// Z; pitch positive = looking down): roll and yaw in [-180, 180], pitch in (-90, 90).
     /// Default level, looking forward: `[0, 0, 0]`.
-    #[serde(default)]
+    #[serde(default, deserialize_with = "crate::num::exact_array")]
     pub rpy_deg: [f64; 3],
 }
 

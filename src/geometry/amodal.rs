@@ -239,7 +239,8 @@ impl SizePrior {
                     "footprints_m",
                     format!(
                         "each must be [length, width] with width <= length, within length_m \
-                         and width_m, got [{}, {}]",
+                         and width_m (ranges narrowed past a footprint need footprints_m \
+                         changed with them), got [{}, {}]",
                         crate::num::Shown(l),
                         crate::num::Shown(w)
                     ),

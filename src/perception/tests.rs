@@ -959,6 +959,16 @@ fn a_masks_sides_are_matched_to_the_standard_footprints_which_change_remotely() 
     let long = serde_json::json!({"sizes": {"pallet": {"footprints_m": vec![[1.2, 0.8]; 9]}}});
     let e = s.apply_change(&long, None).unwrap_err();
     assert!(e.to_string().contains("at most 8"), "{e}");
+    // Ranges narrowed past a default footprint (the half pallet's 0.8 m length) are refused
+    // naming the footprints, which then change with them in one go.
+    let eur = serde_json::json!({"sizes": {"pallet": {"length_m": [1.2, 1.2, 1.2]}}});
+    let e = s.apply_change(&eur, None).unwrap_err();
+    assert!(e.to_string().contains("sizes.pallet.footprints_m"), "{e}");
+    let eur = serde_json::json!({"sizes": {"pallet": {
+        "length_m": [1.2, 1.2, 1.2], "footprints_m": [[1.2, 0.8], [1.2, 1.0]],
+    }}});
+    let only_eur = s.apply_change(&eur, None).unwrap();
+    assert_eq!(only_eur.sizes["pallet"].footprints_m.as_slice().len(), 2);
 }
 
 /// Pallet detections of each of `solids` rendered by `cam` into `depth`, each with its own

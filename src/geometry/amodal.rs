@@ -591,7 +591,8 @@ fn mark_far_end_hidden(sa: &mut Span, sb: &mut Span, los: Option<(bool, bool)>) 
 /// footprints_m`]): `Some(true)` for `a`. Each axis is `(measured extent, exact)`; an exact
 /// one (seen whole, across the line of sight) should match its footprint side in ratio, any
 /// other is at least what is seen (its far end or a cut-off end may hide more) and counts only
-/// when longer. Nothing is longer than its side allows (10 % and 2 cm: the misfit's margin).
+/// when longer. Nothing is longer than its side by more than 10 % (the misfit's margin) and
+/// 2 cm.
 /// `None` without footprints, or when the best fits either way round are within
 /// [`FOOTPRINT_MARGIN`] of each other.
 fn footprint_says_a(pr: &SizePrior, a: (f64, bool), b: (f64, bool)) -> Option<bool> {
@@ -789,16 +790,11 @@ fn fit_spans_trimmed(
             (tb, ta)
         }
     });
-    let across = |axis_a: bool| {
-        los.is_none_or(|(along_a, _)| along_a != axis_a) && !(if axis_a { cap_a } else { cap_b })
-    };
-    let by_footprint = prior.and_then(|pr| {
-        footprint_says_a(
-            pr,
-            (ma, sa.whole() && across(true)),
-            (mb, sb.whole() && across(false)),
-        )
-    });
+    // Exact: seen whole, across the line of sight, and not trimmed to the class's largest.
+    let along = |axis_a: bool| los.is_some_and(|(along_a, _)| along_a == axis_a);
+    let exact_a = sa.whole() && !along(true) && !cap_a;
+    let exact_b = sb.whole() && !along(false) && !cap_b;
+    let by_footprint = prior.and_then(|pr| footprint_says_a(pr, (ma, exact_a), (mb, exact_b)));
     let a_is_length = match (prior, by_footprint) {
         (_, Some(a)) => a,
         (None, None) => ma >= mb,

@@ -4,7 +4,8 @@
 //! class (one 30 x 60 assignment instead of five small ones), and the first case with the
 //! camera's view, as the daemon passes it (each track's last 2D box moved to where its predicted
 //! centre projects before the overlap cue), and the first case with the fitted velocity
-//! (`velocity_fit`: a line through each track's last 16 centres), and the first case with each
+//! (`velocity_fit`, the daemon's default: a line through each track's last 16 surface points;
+//! the other cases turn it off), and the first case with each
 //! track's length axis held (`hold_length_axis`: every detection's prior allows either axis,
 //! and half of them take the other one every other frame, so are turned back to their track's).
 //! Issue 13 asks for at most 50 us per frame for 30 tracks.
@@ -27,13 +28,14 @@ fn scene(k: u64, n: usize, skip_every: usize, classes: usize, open: bool) -> Vec
             let j = ((k as usize * 31 + i * 17) % 7) as f64 * 0.005;
             // With open axes, half the objects take the other axis every other frame.
             let quarter = open && i % 2 == 0 && k % 2 == 1;
+            let center_m = [
+                2.0 * lane - 30.0 + speed * t + j,
+                0.0,
+                3.0 + (i % 4) as f64 + j,
+            ];
             Measurement {
                 class_id: (i % classes) as u32,
-                center_m: [
-                    2.0 * lane - 30.0 + speed * t + j,
-                    0.0,
-                    3.0 + (i % 4) as f64 + j,
-                ],
+                center_m,
                 camera_m: [0.0; 3],
                 yaw_rad: 0.1 * lane + if quarter { FRAC_PI_2 } else { 0.0 },
                 // Length, height, width; a pallet's with open axes.
@@ -54,6 +56,9 @@ fn scene(k: u64, n: usize, skip_every: usize, classes: usize, open: bool) -> Vec
                 } else {
                     LengthAxis::Unknown
                 },
+                surface_m: center_m,
+                points: 2000,
+                cut_by_image: false,
             }
         })
         .collect()

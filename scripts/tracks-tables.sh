@@ -5,8 +5,9 @@
 # --depth-gate floor`; DEPTH_GATE=off for the figures without the gate). Writes
 # .cache/tracks/FAMILY-SENSOR/ and their eval JSON. HDF3D_BIN=path/to/hdf3d uses a binary
 # already built instead of a release build. SEED=22 SCENES=6 OUT=.cache/tracks2 gives the
-# second, larger sets the README's association figures pool with these. VELOCITY_FIT=true
-# publishes the fitted velocity (`--velocity-fit`, README "Tracks", part five).
+# second, larger sets the README's association figures pool with these. VELOCITY_FIT=false
+# publishes the motion filter's velocity instead of the fitted one (`--velocity-fit`, on by
+# default as in the daemon; README "Tracks", parts five and six).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="${HDF3D_BIN:-}"
@@ -15,9 +16,9 @@ if [ -z "$bin" ]; then
     bin=target/release/hdf3d
 fi
 gate="${DEPTH_GATE:-floor}"
-velocity_fit="${VELOCITY_FIT:-false}"
+velocity_fit="${VELOCITY_FIT:-true}"
 suffix=""
-[ "$velocity_fit" = true ] && suffix="-fit"
+[ "$velocity_fit" = false ] && suffix="-nofit"
 out="${OUT:-.cache/tracks}"
 seed="${SEED:-21}"
 scenes="${SCENES:-3}"

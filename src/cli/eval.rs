@@ -243,10 +243,11 @@ pub struct Args {
     #[arg(long, requires = "tracks")]
     pub fps: Option<f64>,
     /// With --tracks: publish the velocity of a line fitted through each track's recent
-    /// centres where one holds them (`tracking.velocity_fit` in the daemon, off there too).
+    /// surface points where one holds them (`tracking.velocity_fit` in the daemon, on there
+    /// too).
     #[arg(
         long = "velocity-fit",
-        default_value_t = false,
+        default_value_t = true,
         action = clap::ArgAction::Set,
         requires = "tracks"
     )]

@@ -369,11 +369,11 @@ pub struct TrackingConfig {
     /// true.
     #[serde(default = "default_true")]
     pub standing_model: bool,
-    /// Publish the velocity of a line fitted through each track's recent centres (one offset
-    /// per run of one pose shape) where such a line holds them, the motion filter's otherwise:
-    /// a mover's velocity is closer and found sooner, a standing object's a little noisier.
-    /// Default false.
-    #[serde(default)]
+    /// Publish the velocity of a line fitted through each track's recent surface points (the
+    /// kept points' median, one offset per run of one view) where such a line holds them and
+    /// the object is likely enough to move, the motion filter's otherwise: a mover's velocity
+    /// is closer and found sooner, some standing objects' a little noisier. Default true.
+    #[serde(default = "default_true")]
     pub velocity_fit: bool,
     /// Hold each track's length axis across frames: a detection whose class's size prior
     /// allows either horizontal axis to be the length, and that chose the other one than its
@@ -396,7 +396,7 @@ impl Default for TrackingConfig {
             reacquire_diag: default_reacquire(),
             vertical_weight: default_vertical_weight(),
             standing_model: true,
-            velocity_fit: false,
+            velocity_fit: true,
             hold_length_axis: true,
         }
     }
@@ -1197,18 +1197,18 @@ source = { type = "recorded", dataset = "data" }
         };
         assert_eq!(
             fields(MINIMAL),
-            (3.0, true, true, 0.5, 1.0, 2.0, false, true)
+            (3.0, true, true, 0.5, 1.0, 2.0, true, true)
         );
         let off = MINIMAL.replacen(
             "camera = \"front\"",
             "camera = \"front\"\ntracking = { standing_model = false, max_lost_s = 1.0, \
              keep_tentative = false, reacquire_diag = 0.0, size_gate_diag = 0.0, \
-             vertical_weight = 1.0, velocity_fit = true, hold_length_axis = false }",
+             vertical_weight = 1.0, velocity_fit = false, hold_length_axis = false }",
             1,
         );
         assert_eq!(
             fields(&off),
-            (1.0, false, false, 0.0, 0.0, 1.0, true, false)
+            (1.0, false, false, 0.0, 0.0, 1.0, false, false)
         );
         let e = DaemonConfig::from_toml(&off.replace("false", "\"no\"")).unwrap_err();
         assert!(e.to_string().contains("standing_model"), "{e}");

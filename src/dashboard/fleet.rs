@@ -245,6 +245,7 @@ mod tests {
                 },
                 pose: Pose3D {
                     center_m: [1.0, 0.0, f64::NAN],
+                    surface_m: [1.0, 0.0, f64::NAN],
                     size_m: [1.2, 0.2, 0.8],
                     yaw_rad: 0.1,
                     points: 5,

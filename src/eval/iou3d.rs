@@ -132,6 +132,7 @@ mod tests {
     fn pose(center: [f64; 3], size: [f64; 3], yaw: f64, mode: PoseMode) -> Pose3D {
         Pose3D {
             center_m: center,
+            surface_m: center,
             size_m: size,
             yaw_rad: yaw,
             points: 1,

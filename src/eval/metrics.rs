@@ -115,6 +115,7 @@ mod tests {
             iou,
             pose: dist.map(|_| Pose3D {
                 center_m: [0.0; 3],
+                surface_m: [0.0; 3],
                 size_m: [0.0; 3],
                 yaw_rad: 0.0,
                 points: 1,

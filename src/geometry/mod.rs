@@ -360,6 +360,12 @@ pub struct Pose3D {
     pub assumed: Assumed,
     /// The mode that made it.
     pub mode: PoseMode,
+    /// A point of the visible surface the estimate was read from, in the pose's frame: in
+    /// amodal mode the per-axis median of the kept points the fit read, which does not move
+    /// when the box's yaw or assumed extents change between frames (what a track's fitted
+    /// velocity follows, [`crate::tracking::TrackerConfig::velocity_fit`]); in paper and
+    /// oriented mode, and on a pose decoded from the wire, the box centre.
+    pub surface_m: [f64; 3],
 }
 
 impl Pose3D {
@@ -407,7 +413,8 @@ impl Pose3D {
     /// This camera-frame pose in a Z-up frame (base or map), `frame_from_camera`: the centre
     /// transformed, the yaw that of the length axis about the frame's +Z (from +X towards +Y;
     /// a length axis along Z, which a gravity-aligned box never has, gives yaw 0), up +Z;
-    /// size, points, assumed extents and mode kept (size stays `[length, height, width]`).
+    /// the surface point transformed; size, points, assumed extents and mode kept (size stays
+    /// `[length, height, width]`).
     pub fn in_frame(&self, frame_from_camera: &Rigid) -> Pose3D {
         let ax = frame_from_camera.rotate(self.length_axis());
         let yaw = if ax[0].hypot(ax[1]) > 1e-9 {
@@ -417,6 +424,7 @@ impl Pose3D {
         };
         Pose3D {
             center_m: frame_from_camera.apply(self.center_m),
+            surface_m: frame_from_camera.apply(self.surface_m),
             yaw_rad: yaw,
             up: FRAME_UP,
             ..*self
@@ -473,6 +481,8 @@ pub struct PoseEstimator {
     points: Vec<[f64; 3]>,
     open: Vec<i8>,
     amodal: amodal::Scratch,
+    /// One coordinate of `points`, for their median.
+    median: Vec<f64>,
     /// The last estimate's amodal fit, when it was an amodal one.
     last_amodal: Option<AmodalFit>,
 }
@@ -486,6 +496,8 @@ pub struct AmodalFit {
     pub fitted: amodal::FloorBox,
     pub turned: bool,
     pub gravity: Gravity,
+    /// The kept points' per-axis median, camera frame ([`Pose3D::surface_m`]).
+    pub surface_m: [f64; 3],
 }
 
 impl AmodalFit {
@@ -507,13 +519,16 @@ impl AmodalFit {
     }
 }
 
-/// The camera-frame pose of an amodal floor-frame box read from `points` kept points.
+/// The camera-frame pose of an amodal floor-frame box read from `points` kept points whose
+/// per-axis median is `surface_m` (camera frame).
 pub(crate) fn amodal_pose3d(
     gravity: &Gravity,
     fitted: &amodal::FloorBox,
     points: usize,
+    surface_m: [f64; 3],
 ) -> Option<Pose3D> {
     Some(Pose3D {
+        surface_m,
         center_m: amodal::to_camera(gravity, fitted.center)?,
         size_m: fitted.size,
         yaw_rad: fitted.yaw_rad,
@@ -796,12 +811,14 @@ impl PoseEstimator {
         } else {
             (spans.reading(amodal::Growth::default()), false)
         };
-        let pose = amodal_pose3d(&ctx.gravity, &fitted, points)?;
+        let surface_m = median_point(&self.points, &ctx.gravity, &mut self.median);
+        let pose = amodal_pose3d(&ctx.gravity, &fitted, points, surface_m)?;
         self.last_amodal = Some(AmodalFit {
             spans,
             fitted,
             turned,
             gravity: ctx.gravity,
+            surface_m,
         });
         Some(pose)
     }
@@ -833,8 +850,10 @@ impl PoseEstimator {
             }
         }
         let rect = oriented::min_area_rect(&mut self.xz, &mut self.hull);
+        let center_m = [rect.center[0], (min_y + max_y) / 2.0, rect.center[1]];
         Pose3D {
-            center_m: [rect.center[0], (min_y + max_y) / 2.0, rect.center[1]],
+            center_m,
+            surface_m: center_m,
             size_m: [rect.length, max_y - min_y, rect.width],
             yaw_rad: rect.yaw_rad,
             points,
@@ -843,6 +862,31 @@ impl PoseEstimator {
             mode: PoseMode::Oriented,
         }
     }
+}
+
+/// The median of `points` (camera frame) along each axis of the floor frame of `gravity`
+/// (along `e1`, along `e2`, up: a box's horizontal position apart from its height), the upper
+/// one of an even count, back in the camera frame; along the camera's own axes when the
+/// gravity gives no floor axes. `scratch` holds one axis's values. The origin for no points.
+fn median_point(points: &[[f64; 3]], gravity: &Gravity, scratch: &mut Vec<f64>) -> [f64; 3] {
+    const CAMERA_AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let axes = gravity
+        .axes()
+        .map_or(CAMERA_AXES, |(e1, e2)| [e1, e2, gravity.up]);
+    let mut out = [0.0; 3];
+    for a in axes {
+        scratch.clear();
+        scratch.extend(points.iter().map(|p| amodal::dot(*p, a)));
+        let mid = scratch.len() / 2;
+        if scratch.is_empty() {
+            return [0.0; 3];
+        }
+        let m = *scratch.select_nth_unstable_by(mid, f64::total_cmp).1;
+        for (o, x) in out.iter_mut().zip(a) {
+            *o += m * x;
+        }
+    }
+    out
 }
 
 /// The key of image pixel `(u, v)` when the region keeps it: inside the box and its mask, with
@@ -954,12 +998,14 @@ fn paper_pose<P: Pixel>(
         }
     }
     let (x1, z1) = point_i.map_or((min_x, min_z), |(_, _, z)| (min_x, z));
+    let center_m = [
+        (min_xn / k.fx + max_xn / k.fx) / 2.0,
+        (min_y + max_y) / 2.0,
+        (min_z + max_z) / 2.0,
+    ];
     Pose3D {
-        center_m: [
-            (min_xn / k.fx + max_xn / k.fx) / 2.0,
-            (min_y + max_y) / 2.0,
-            (min_z + max_z) / 2.0,
-        ],
+        center_m,
+        surface_m: center_m,
         size_m: [max_xn / k.fx - min_xn / k.fx, max_y - min_y, max_z - min_z],
         yaw_rad: (min_z - z1).atan2(x2 - x1),
         points,

@@ -141,6 +141,7 @@ mod tests {
         let yaw: f64 = 0.4;
         let pose = Pose3D {
             center_m: [0.5, 0.2, 3.0],
+            surface_m: [0.5, 0.2, 3.0],
             size_m: [1.2, 0.144, 0.8],
             yaw_rad: yaw,
             points: 100,
@@ -175,6 +176,7 @@ mod tests {
     fn a_paper_box_is_camera_aligned() {
         let pose = Pose3D {
             center_m: [0.0, 0.0, 2.0],
+            surface_m: [0.0, 0.0, 2.0],
             size_m: [1.0, 2.0, 3.0],
             yaw_rad: 0.3,
             points: 10,
@@ -194,6 +196,7 @@ mod tests {
         for mode in [PoseMode::Paper, PoseMode::Oriented, PoseMode::Amodal] {
             let pose = Pose3D {
                 center_m: [3.0, 1.0, 0.4],
+                surface_m: [3.0, 1.0, 0.4],
                 size_m: [1.2, 0.8, 0.5],
                 yaw_rad: std::f64::consts::FRAC_PI_2,
                 points: 10,

@@ -1,23 +1,25 @@
-//! A track's published velocity from a line through its recent centres
+//! A track's published velocity from a line through its detections' recent surface points
 //! ([`super::TrackerConfig::velocity_fit`]).
 //!
 //! The motion filter ([`super::motion`]) must assume a large measurement noise, because an
 //! amodal centre jumps by a good part of the object's size when its pose flips (the yaw by a
 //! quarter turn, a measured extent taken for the prior or back): that noise makes it slow to see
-//! an object start moving. Between such flips the centre moves smoothly. [`VelocityFit`] keeps
-//! the last centres (at most [`MAX_POINTS`], within [`SPAN_S`]) with the pose's shape (yaw
-//! modulo 180 degrees, size) and numbers each run of one shape: a line with one velocity and an
-//! offset per run is fitted through the longest recent stretch whose centres all lie within a
-//! tolerance of it ([`TOL_BASE_M`] + [`TOL_PER_M`] per metre of range). A flip changes the
-//! offset, not the velocity, and an object that starts moving leaves the standing stretch
-//! behind within a few frames. The fitted velocity is shrunk towards zero by its significance
-//! (a noise of at least [`NOISE_FLOOR_M`]), so that a standing object's few consistent centres
-//! do not read as motion. Without a consistent stretch of three centres there is no fit, and
-//! the motion filter's velocity is published.
+//! an object start moving. The visible surface does not flip: [`VelocityFit`] keeps the last
+//! surface points ([`crate::geometry::Pose3D::surface_m`], the kept points' median; at most
+//! [`MAX_POINTS`], within [`SPAN_S`]) and numbers each run of one view of the object. A new run
+//! starts when the number of kept points changes by more than [`VIEW_POINTS_RATIO`] either way
+//! (more or less of the object came into view, and the median moved along it) or another
+//! camera sees it; a detection whose 2D box reaches the image's border (the object cut off by
+//! it, its visible part sliding as it comes into view) starts the buffer afresh and is not
+//! kept. A line with one velocity and an offset per run is fitted through the longest recent
+//! stretch whose points all lie within a tolerance of it ([`TOL_BASE_M`] + [`TOL_PER_M`] per
+//! metre of range); an object that starts moving leaves the standing stretch behind within a
+//! few frames. The fitted velocity is shrunk towards zero by its significance (a noise of at
+//! least [`NOISE_FLOOR_M`]), so that a standing object's few consistent points do not read as
+//! motion. Without a consistent stretch of three points there is no fit, and the motion
+//! filter's velocity is published.
 //!
 //! Pure arithmetic on a fixed-size buffer; no allocation.
-
-use crate::geometry::oriented::normalize_half_turn;
 
 /// The most centres kept.
 const MAX_POINTS: usize = 16;
@@ -32,10 +34,9 @@ const NOISE_FLOOR_M: f64 = 0.03;
 /// axis is kept at `w = |v|^2 / (|v|^2 + 3 (k sigma_v)^2)` of its length (halved at `k sigma_v`
 /// along each axis).
 const SIGNIFICANCE: f64 = 2.0;
-/// A pose whose yaw (modulo 180 degrees) moved more than this, radians, or any extent more
-/// than [`SHAPE_SIZE_M`], starts a new run: its centre's offset from the object differs.
-const SHAPE_YAW_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
-const SHAPE_SIZE_M: f64 = 0.1;
+/// A detection with more than this many times the kept points of the one before, or fewer
+/// than its share, starts a new run: its surface point sits elsewhere on the object.
+const VIEW_POINTS_RATIO: f64 = 1.5;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Point {
@@ -44,14 +45,14 @@ struct Point {
     run: u32,
 }
 
-/// A track's recent centres and the runs of one pose shape they fall in.
+/// A track's recent surface points and the runs of one view they fall in.
 #[derive(Debug, Clone, PartialEq)]
 pub(super) struct VelocityFit {
     points: [Point; MAX_POINTS],
     len: usize,
     run: u32,
-    /// The newest pose's yaw and size.
-    shape: Option<(f64, [f64; 3])>,
+    /// The newest detection's kept points and camera.
+    view: Option<(usize, u8)>,
 }
 
 impl Default for VelocityFit {
@@ -64,42 +65,36 @@ impl Default for VelocityFit {
             }; MAX_POINTS],
             len: 0,
             run: 0,
-            shape: None,
+            view: None,
         }
     }
 }
 
-/// Whether two poses' yaws (modulo 180 degrees) and sizes differ enough that their centres sit
-/// differently on the object. Non-finite values always differ.
-fn reshaped(a: (f64, [f64; 3]), b: (f64, [f64; 3])) -> bool {
-    let dyaw = normalize_half_turn(b.0 - a.0).abs();
-    let within = |d: f64, limit: f64| d.is_finite() && d <= limit;
-    !within(dyaw, SHAPE_YAW_RAD)
-        || a.1
-            .iter()
-            .zip(&b.1)
-            .any(|(x, y)| !within((x - y).abs(), SHAPE_SIZE_M))
+/// Whether two detections (kept points, camera) see the object differently enough that their
+/// surface points sit elsewhere on it.
+fn new_view(a: (usize, u8), b: (usize, u8)) -> bool {
+    let (na, nb) = (a.0 as f64, b.0 as f64);
+    a.1 != b.1 || nb > na * VIEW_POINTS_RATIO || nb * VIEW_POINTS_RATIO < na
 }
 
 impl VelocityFit {
-    /// Takes a centre `p` measured at `t_s` seconds with its pose's yaw and size. A centre
-    /// that is not finite, or older than the newest, starts the buffer afresh (after it, for
-    /// a finite one).
-    pub(super) fn push(&mut self, t_s: f64, p: [f64; 3], yaw_rad: f64, size_m: [f64; 3]) {
+    /// Takes a surface point `p` measured at `t_s` seconds from `points` kept points by camera
+    /// `source`. A point that is not finite, or older than the newest, starts the buffer afresh
+    /// (after it, for a finite one).
+    pub(super) fn push(&mut self, t_s: f64, p: [f64; 3], points: usize, source: u8) {
         let finite = t_s.is_finite() && p.iter().all(|v| v.is_finite());
         let went_back = self.len > 0 && t_s < self.points[self.len - 1].t_s;
         if !finite || went_back {
-            self.len = 0;
-            self.shape = None;
+            self.clear();
         }
         if !finite {
             return;
         }
-        let shape = (yaw_rad, size_m);
-        if self.shape.is_some_and(|s| reshaped(s, shape)) {
+        let view = (points, source);
+        if self.view.is_some_and(|v| new_view(v, view)) {
             self.run = self.run.wrapping_add(1);
         }
-        self.shape = Some(shape);
+        self.view = Some(view);
         let keep_from = self.points[..self.len]
             .iter()
             .position(|q| t_s - q.t_s <= SPAN_S)
@@ -115,8 +110,14 @@ impl VelocityFit {
         self.len += 1;
     }
 
-    /// The velocity of the longest recent stretch (at least three centres, one degree of
-    /// freedom beyond its runs' offsets) whose centres all lie within `TOL_BASE_M + TOL_PER_M *
+    /// Forgets every point (the object's view is not to be trusted: cut off by the image).
+    pub(super) fn clear(&mut self) {
+        self.len = 0;
+        self.view = None;
+    }
+
+    /// The velocity of the longest recent stretch (at least three points, one degree of
+    /// freedom beyond its runs' offsets) whose points all lie within `TOL_BASE_M + TOL_PER_M *
     /// range_m` of the fitted line, shrunk by its significance; `None` without one.
     pub(super) fn velocity(&self, range_m: f64) -> Option<[f64; 3]> {
         let range = if range_m.is_finite() {
@@ -187,10 +188,11 @@ fn fit(pts: &[Point], tol: f64) -> Option<([f64; 3], f64)> {
 mod tests {
     use super::*;
 
-    const SHAPE: (f64, [f64; 3]) = (0.3, [1.2, 0.144, 0.8]);
+    /// A detection's kept points and camera, the same view frame after frame.
+    const VIEW: (usize, u8) = (5000, 0);
 
-    fn feed(f: &mut VelocityFit, t: f64, p: [f64; 3], shape: (f64, [f64; 3])) {
-        f.push(t, p, shape.0, shape.1);
+    fn feed(f: &mut VelocityFit, t: f64, p: [f64; 3], view: (usize, u8)) {
+        f.push(t, p, view.0, view.1);
     }
 
     #[test]
@@ -200,55 +202,83 @@ mod tests {
             let t = f64::from(k) * 0.1;
             // +-1 cm of alternating noise.
             let e = if k % 2 == 0 { 0.01 } else { -0.01 };
-            feed(&mut moving, t, [1.5 * t + e, 2.0, 0.5], SHAPE);
-            feed(&mut standing, t, [3.0 + e, 2.0 - e, 0.5], SHAPE);
+            feed(&mut moving, t, [1.5 * t + e, 2.0, 0.5], VIEW);
+            feed(&mut standing, t, [3.0 + e, 2.0 - e, 0.5], VIEW);
         }
         let v = moving.velocity(5.0).unwrap();
-        assert!((v[0] - 1.5).abs() < 0.05 && v[1].abs() < 0.01, "{v:?}");
+        assert!((v[0] - 1.5).abs() < 0.05 && v[1].abs() < 1e-9, "{v:?}");
         let s = standing.velocity(5.0).unwrap();
         assert!(s.iter().all(|x| x.abs() < 0.01), "{s:?}");
     }
 
     #[test]
-    fn a_flip_moves_the_offset_not_the_velocity() {
-        // Moving at 1 m/s along x; from the 6th frame on the centre sits 0.4 m farther along
-        // y, with the yaw a quarter turn round: one run, then another.
+    fn a_new_view_moves_the_offset_not_the_velocity() {
+        // Moving at 1 m/s along x; from the 6th frame on twice the points are seen (more of
+        // the object came into view) and the surface point sits 0.4 m farther along y: one
+        // run, then another.
         let mut f = VelocityFit::default();
-        let turned = (SHAPE.0 + std::f64::consts::FRAC_PI_2, SHAPE.1);
         for k in 0..10 {
             let t = f64::from(k) * 0.2;
-            let (dy, shape) = if k >= 6 { (0.4, turned) } else { (0.0, SHAPE) };
-            feed(&mut f, t, [t, dy, 0.5], shape);
+            let (dy, view) = if k >= 6 {
+                (0.4, (2 * VIEW.0, 0))
+            } else {
+                (0.0, VIEW)
+            };
+            feed(&mut f, t, [t, dy, 0.5], view);
         }
-        // The significance weight keeps 0.98 of a clean 1 m/s over these nine centres.
+        // The significance weight keeps 0.98 of a clean 1 m/s over these nine points.
         let v = f.velocity(5.0).unwrap();
         assert!((v[0] - 0.982).abs() < 0.001 && v[1].abs() < 1e-9, "{v:?}");
-        // The same jump without the pose's change is not a line: the fit falls back to the
-        // stretch after it.
+        // The same jump in the same view is not a line: the fit falls back to the stretch
+        // after it.
         let mut g = VelocityFit::default();
         for k in 0..10 {
             let t = f64::from(k) * 0.2;
             let dy = if k >= 6 { 0.4 } else { 0.0 };
-            feed(&mut g, t, [t, dy, 0.5], SHAPE);
+            feed(&mut g, t, [t, dy, 0.5], VIEW);
         }
-        // Four centres, 0.95 of it.
+        // Four points, 0.95 of it.
         let w = g.velocity(5.0).unwrap();
         assert!((w[0] - 0.949).abs() < 0.001 && w[1].abs() < 1e-9, "{w:?}");
         assert_eq!(f.len, 9, "{SPAN_S} s at 5 Hz");
+        // Another camera's view is a new run too, and so are a few points less.
+        let mut h = VelocityFit::default();
+        for k in 0..10 {
+            let t = f64::from(k) * 0.2;
+            let (dy, view) = match k {
+                ..=3 => (0.0, VIEW),
+                4..=6 => (0.4, (VIEW.0, 1)),
+                _ => (-0.3, (VIEW.0 / 2, 1)),
+            };
+            feed(&mut h, t, [t, dy, 0.5], view);
+        }
+        let v = h.velocity(5.0).unwrap();
+        assert!((v[0] - 1.0).abs() < 0.05 && v[1].abs() < 1e-9, "{v:?}");
+    }
+
+    #[test]
+    fn views_differ_past_the_ratio_either_way_or_by_camera() {
+        assert!(!new_view(VIEW, (7000, 0)));
+        assert!(!new_view(VIEW, (3400, 0)));
+        assert!(new_view(VIEW, (7600, 0)));
+        assert!(new_view(VIEW, (3300, 0)));
+        assert!(new_view(VIEW, (VIEW.0, 1)));
+        assert!(new_view((0, 0), (1, 0)));
+        assert!(!new_view((0, 0), (0, 0)));
     }
 
     #[test]
     fn a_start_is_seen_within_a_few_frames() {
         // Standing for a second at 10 Hz, then 1.2 m/s along y: the stretch that fits a line
-        // takes in a few standing centres near the start (they lie within the tolerance of it),
+        // takes in a few standing points near the start (they lie within the tolerance of it),
         // so the fit leans low for a few frames, then reads the speed.
         let mut f = VelocityFit::default();
         for k in 0..20 {
             let t = f64::from(k) * 0.1;
             let y = if k > 10 { 1.2 * (t - 1.0) } else { 0.0 };
-            feed(&mut f, t, [4.0, y, 0.5], SHAPE);
+            feed(&mut f, t, [4.0, y, 0.5], VIEW);
             let Some(v) = f.velocity(4.0) else {
-                assert!(k < 2, "{k}: three centres make a line");
+                assert!(k < 2, "{k}: three points make a line");
                 continue;
             };
             match k {
@@ -267,45 +297,46 @@ mod tests {
         for k in 0..10 {
             let t = f64::from(k) * 0.1;
             let e = if k % 2 == 0 { 0.3 } else { -0.3 };
-            feed(&mut f, t, [e, 0.0, 0.5], SHAPE);
+            feed(&mut f, t, [e, 0.0, 0.5], VIEW);
         }
         assert_eq!(f.velocity(5.0), None);
-        // Two centres are no line.
+        // Two points are no line.
         let mut g = VelocityFit::default();
-        feed(&mut g, 0.0, [0.0; 3], SHAPE);
-        feed(&mut g, 0.1, [0.1, 0.0, 0.0], SHAPE);
+        feed(&mut g, 0.0, [0.0; 3], VIEW);
+        feed(&mut g, 0.1, [0.1, 0.0, 0.0], VIEW);
         assert_eq!(g.velocity(5.0), None);
     }
 
     #[test]
-    fn the_buffer_is_bounded_and_starts_afresh_on_bad_input() {
+    fn the_buffer_is_bounded_and_starts_afresh_on_bad_input_or_a_clear() {
         let mut f = VelocityFit::default();
         for k in 0..100 {
-            feed(&mut f, f64::from(k) * 0.01, [0.0; 3], SHAPE);
+            feed(&mut f, f64::from(k) * 0.01, [0.0; 3], VIEW);
         }
         assert_eq!(f.len, MAX_POINTS);
         assert_eq!(f.points[MAX_POINTS - 1].t_s, 0.99);
-        feed(&mut f, 0.5, [0.0; 3], SHAPE);
+        feed(&mut f, 0.5, [0.0; 3], VIEW);
         assert_eq!(f.len, 1, "time went back");
-        feed(&mut f, 0.6, [f64::NAN, 0.0, 0.0], SHAPE);
+        feed(&mut f, 0.6, [f64::NAN, 0.0, 0.0], VIEW);
         assert_eq!(f.len, 0);
-        feed(&mut f, f64::INFINITY, [0.0; 3], SHAPE);
+        feed(&mut f, f64::INFINITY, [0.0; 3], VIEW);
         assert_eq!(f.len, 0);
         for k in 0..5 {
-            feed(&mut f, f64::from(k), [0.0; 3], (f64::NAN, SHAPE.1));
+            // Kept points doubling every frame: runs of one point, no fit.
+            feed(&mut f, f64::from(k) * 0.1, [0.0; 3], (1 << k, 0));
         }
-        // A NaN yaw changes shape every time: runs of one point, no fit.
-        assert_eq!(f.len, 2, "{SPAN_S} s at 1 Hz");
+        assert_eq!(f.len, 5);
         assert_eq!(f.velocity(5.0), None);
-        assert_eq!(f.velocity(f64::NAN), None);
-    }
-
-    #[test]
-    fn shapes_compare_yaw_modulo_a_half_turn() {
-        let pi = std::f64::consts::PI;
-        assert!(!reshaped(SHAPE, (SHAPE.0 + pi, SHAPE.1)));
-        assert!(!reshaped((0.02, SHAPE.1), (pi - 0.02, SHAPE.1)));
-        assert!(reshaped(SHAPE, (SHAPE.0 + 0.5, SHAPE.1)));
-        assert!(reshaped(SHAPE, (SHAPE.0, [1.2, 0.144, 0.95])));
+        for k in 5..10 {
+            feed(&mut f, f64::from(k) * 0.1, [0.0; 3], (16, 0));
+        }
+        assert_eq!(f.velocity(5.0), Some([0.0; 3]));
+        assert_eq!(
+            f.velocity(f64::NAN),
+            Some([0.0; 3]),
+            "a range not known: the base tolerance"
+        );
+        f.clear();
+        assert_eq!((f.len, f.velocity(5.0)), (0, None));
     }
 }

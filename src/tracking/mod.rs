@@ -14,8 +14,9 @@
 //! one within a large object's wider gate ([`TrackerConfig::reacquire_diag`]). The update is
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
 //! track little or not at all. The published velocity is the models' mixture, or with
-//! [`TrackerConfig::velocity_fit`] that of a line through the track's recent centres (`fit`)
-//! where one holds them. With [`TrackerConfig::hold_length_axis`] a track holds its object's
+//! [`TrackerConfig::velocity_fit`] (the default) that of a line through the track's recent
+//! surface points (`fit`: the kept points' median, which does not flip with the box) where one
+//! holds them and the object is likely enough to move. With [`TrackerConfig::hold_length_axis`] a track holds its object's
 //! length axis across frames (`axis`): a frame whose size prior allows either horizontal axis
 //! and that chose the other one is turned a quarter to the track's, before the track takes it.
 //! Tracks are [`TrackState::Tentative`] until seen
@@ -136,11 +137,12 @@ pub struct TrackerConfig {
     pub standing_drift_mps: f64,
     /// A new track's probability of moving.
     pub initial_moving_prob: f64,
-    /// Publish the velocity of a line fitted through the track's recent centres, one offset
-    /// per run of one pose shape ([`fit`]), where such a line holds them; the motion filter's
-    /// velocity otherwise. Faster to see an object start moving and closer to a mover's speed,
-    /// a little noisier on standing objects. The motion filter (positions, association) is the
-    /// same either way.
+    /// Publish the velocity of a line fitted through the track's recent surface points
+    /// ([`Measurement::surface_m`]), one offset per run of one view ([`fit`]), where such a
+    /// line holds them and the motion filter gives the object at least
+    /// [`FIT_MIN_MOVING_PROB`] of moving; the motion filter's velocity otherwise. Faster to see
+    /// an object start moving and closer to a mover's speed, a little noisier on some standing
+    /// objects. The motion filter (positions, association) is the same either way.
     pub velocity_fit: bool,
     /// Hold each track's length axis across frames ([`axis`]): a detection whose size prior
     /// allows either horizontal axis to be the length ([`LengthAxis::Open`]) and that chose the
@@ -186,11 +188,18 @@ impl Default for TrackerConfig {
             switch_rate_hz: 0.1,
             standing_drift_mps: 0.05,
             initial_moving_prob: 0.5,
-            velocity_fit: false,
+            velocity_fit: true,
             hold_length_axis: false,
         }
     }
 }
+
+/// With [`TrackerConfig::velocity_fit`], the least probability of moving (the motion filter's
+/// models weighed) at which the fitted velocity is published: below it the object is taken to
+/// stand, and the filter's velocity (near zero) is. A standing object's surface point slides
+/// as the camera drives past and its view changes; a mover passes this within a frame or two
+/// of its start.
+pub const FIT_MIN_MOVING_PROB: f64 = 0.2;
 
 /// One detection as the tracker takes it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -208,6 +217,12 @@ pub struct Measurement {
     pub box_px: Option<[f64; 4]>,
     /// What its own frame says of which horizontal axis is its length (its yaw's).
     pub axis: LengthAxis,
+    /// A point of its visible surface in the tracking frame ([`Pose3D::surface_m`]), the
+    /// number of kept points it was read from, and whether its 2D box reaches the image's
+    /// border (the object cut off by it): what [`TrackerConfig::velocity_fit`] fits.
+    pub surface_m: [f64; 3],
+    pub points: usize,
+    pub cut_by_image: bool,
 }
 
 /// The camera a frame was taken with, in the tracking frame: with it, the 2D-box cue compares
@@ -743,9 +758,16 @@ impl Tracker {
                 t.axis.push(own.yaw_rad, det.yaw_rad, own.axis, c.smoothing);
             }
             if c.velocity_fit {
-                t.fit
-                    .push(time_ns as f64 * 1e-9, z, det.yaw_rad, det.size_m);
-                t.fit_velocity = t.fit.velocity(range);
+                if det.cut_by_image {
+                    t.fit.clear();
+                } else {
+                    t.fit
+                        .push(time_ns as f64 * 1e-9, det.surface_m, det.points, source);
+                }
+                t.fit_velocity = t
+                    .fit
+                    .velocity(range)
+                    .filter(|_| t.motion.p_moving() >= FIT_MIN_MOVING_PROB);
             }
             if let (Some(v), true) = (view, t.box_px.is_some() && t.box_update == update) {
                 t.box_anchor = v.anchor(t.center());
@@ -805,10 +827,26 @@ pub struct TrackingFrame {
     pub image_px: Option<[usize; 2]>,
 }
 
+/// A 2D box this close to the image's border, pixels, reaches it.
+const BORDER_PX: usize = 2;
+
 /// Detection `d` with pose `pose` as the tracker takes it in the tracking frame `t` (from the
-/// camera).
-fn measurement(t: &Rigid, d: &Detection3D, pose: &Pose3D, axis: LengthAxis) -> Measurement {
+/// camera), in an image of `image_px` (`[width, height]`; `None`: not known, never cut by it).
+fn measurement(
+    t: &Rigid,
+    d: &Detection3D,
+    pose: &Pose3D,
+    axis: LengthAxis,
+    image_px: Option<[usize; 2]>,
+) -> Measurement {
     let ax = t.rotate(pose.length_axis());
+    let b = &d.bbox;
+    let cut_by_image = image_px.is_some_and(|[w, h]| {
+        b.x1 <= BORDER_PX
+            || b.y1 <= BORDER_PX
+            || b.x2 + BORDER_PX + 1 >= w
+            || b.y2 + BORDER_PX + 1 >= h
+    });
     Measurement {
         class_id: d.class_id,
         center_m: t.apply(pose.center_m),
@@ -817,6 +855,9 @@ fn measurement(t: &Rigid, d: &Detection3D, pose: &Pose3D, axis: LengthAxis) -> M
         size_m: pose.size_m,
         box_px: Some(d.bbox.edges()),
         axis,
+        surface_m: t.apply(pose.surface_m),
+        points: pose.points,
+        cut_by_image,
     }
 }
 
@@ -908,7 +949,7 @@ impl FrameTracker {
         self.measurements.clear();
         for (i, d) in detections.iter().enumerate() {
             self.measurements
-                .push(measurement(t, d, &d.pose, axes.axis(i)));
+                .push(measurement(t, d, &d.pose, axes.axis(i), frame.image_px));
         }
         let view = frame
             .intrinsics
@@ -920,6 +961,7 @@ impl FrameTracker {
             });
         self.turned.clear();
         let turned = &mut self.turned;
+        let image_px = frame.image_px;
         let dets: &[Detection3D] = detections;
         self.tracker.update_turning(
             frame.source,
@@ -930,7 +972,7 @@ impl FrameTracker {
                 let d = dets.get(j)?;
                 let pose = axes.turn(j)?;
                 turned.push((j, pose));
-                Some(measurement(t, d, &pose, axes.axis(j)))
+                Some(measurement(t, d, &pose, axes.axis(j), image_px))
             },
             &mut self.infos,
             &mut self.events,

@@ -168,7 +168,6 @@ impl Kinematics {
     }
 
     /// The probability that the object moves (1 with the moving model alone).
-    #[cfg(test)]
     pub(super) fn p_moving(&self) -> f64 {
         self.p_moving
     }

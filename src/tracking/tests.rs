@@ -27,6 +27,9 @@ fn det(class_id: u32, c: [f64; 3]) -> Measurement {
         size_m: [1.2, 0.8, 0.15],
         box_px: None,
         axis: LengthAxis::Unknown,
+        surface_m: c,
+        points: 1000,
+        cut_by_image: false,
     }
 }
 
@@ -241,6 +244,7 @@ fn seen(map_from_camera: &crate::geometry::Rigid, map_point: [f64; 3]) -> Detect
             },
             pose: crate::geometry::Pose3D {
                 center_m: c,
+                surface_m: c,
                 size_m: [1.2, 0.15, 0.8],
                 yaw_rad: 0.0,
                 points: 100,
@@ -370,32 +374,53 @@ fn the_2d_cue_needs_the_previous_frames_box_and_enough_overlap() {
     assert_eq!(out[0].id, 2);
 }
 
-#[test]
-fn a_forklift_that_stands_then_drives_off_keeps_its_id_and_gets_its_speed() {
-    let mut t = Tracker::new(TrackerConfig::default());
+/// A forklift at 6 Hz standing 2 s, then driving 2 m/s at once (the worst case for the speed
+/// prior and the outlier rejection), its centre jittering 15 cm and its surface point
+/// `surface_jitter`, with a box that follows it, tracked under `config`. Per frame: the
+/// track's id and published velocity.
+fn forklift_drives_off(config: TrackerConfig, surface_jitter: f64) -> Vec<(u32, [f64; 3])> {
+    let mut t = Tracker::new(config);
     let mut noise = Noise(11);
     let (mut out, mut ev) = (Vec::new(), Vec::new());
-    // 6 Hz, 2 s standing, then 2 m/s at once (the worst case for the speed prior and the
-    // outlier rejection), with 15 cm of jitter and a box that follows it.
     let dt = 1.0 / 6.0;
-    for k in 0..42u64 {
-        let s = k as f64 * dt;
-        let x = 4.0 + 2.0 * (s - 2.0).max(0.0);
-        let c = [
-            x + noise.normal(0.15),
-            noise.normal(0.15),
-            5.0 + noise.normal(0.15),
-        ];
-        let u = 100.0 + 40.0 * (x - 4.0);
-        let m = boxed(c, [u, 80.0, u + 120.0, 160.0]);
-        t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
-        assert_eq!(out[0].id, 1, "frame {k}");
-    }
-    let v = out[0].velocity_mps;
-    assert!(
-        (v[0] - 2.0).abs() < 0.3 && v[1].abs() < 0.3 && v[2].abs() < 0.3,
-        "{v:?}"
+    (0..42u64)
+        .map(|k| {
+            let s = k as f64 * dt;
+            let x = 4.0 + 2.0 * (s - 2.0).max(0.0);
+            let truth = [x, 0.0, 5.0];
+            let c = truth.map(|v| v + noise.normal(0.15));
+            let u = 100.0 + 40.0 * (x - 4.0);
+            let mut m = boxed(c, [u, 80.0, u + 120.0, 160.0]);
+            m.surface_m = truth.map(|v| v + noise.normal(surface_jitter));
+            t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+            (out[0].id, out[0].velocity_mps)
+        })
+        .collect()
+}
+
+#[test]
+fn a_forklift_that_stands_then_drives_off_keeps_its_id_and_gets_its_speed() {
+    let near =
+        |v: [f64; 3], tol: f64| (v[0] - 2.0).abs() < tol && v[1].abs() < tol && v[2].abs() < tol;
+    // The motion filter alone.
+    let filter = forklift_drives_off(
+        TrackerConfig {
+            velocity_fit: false,
+            ..Default::default()
+        },
+        0.15,
     );
+    assert!(filter.iter().all(|(id, _)| *id == 1), "{filter:?}");
+    let v = filter[41].1;
+    assert!(near(v, 0.3), "{v:?}");
+    // The fitted velocity, from surface points jittering 2 cm: the same id, and the speed
+    // within 0.1 m/s from 1 s after the start, while the filter's is still off by more.
+    let fit = forklift_drives_off(TrackerConfig::default(), 0.02);
+    assert!(fit.iter().all(|(id, _)| *id == 1), "{fit:?}");
+    for (k, (_, v)) in fit.iter().enumerate().skip(18) {
+        assert!(near(*v, 0.1), "frame {k}: {v:?}");
+    }
+    assert!(!near(filter[18].1, 0.1), "{:?}", filter[18].1);
 }
 
 /// Frames from cameras 0 and 1 of one robot, alternating, 50 ms apart.
@@ -824,8 +849,8 @@ fn a_centre_above_a_track_is_farther_than_one_beside_it() {
 
 /// A pallet truck at 6 Hz standing 2 s, then driving 1.4 m/s along x, its centre jittering
 /// 1 cm and, every fourth frame, its pose a quarter turn round with the centre 0.5 m aside (an
-/// amodal pose whose length axis flipped). Per frame: the track's id, centre and published
-/// velocity.
+/// amodal pose whose length axis flipped; its surface point, read from the same points, does
+/// not move with it). Per frame: the track's id, centre and published velocity.
 fn start_with_flips(velocity_fit: bool) -> Vec<(u32, [f64; 3], [f64; 3])> {
     let mut t = Tracker::new(TrackerConfig {
         velocity_fit,
@@ -869,14 +894,17 @@ fn the_fitted_velocity_reads_a_start_through_pose_flips_sooner_and_changes_nothi
             assert!(err(a.2, k) < 0.05, "frame {k} standing: {:?}", a.2);
         }
     }
-    // Over the 2 s after the start the fit's mean error is a fraction of the filter's, and
-    // from the fifth frame after it every fitted velocity is within 0.25 m/s.
-    let mean =
-        |r: &[(u32, [f64; 3], [f64; 3])]| (13..25).map(|k| err(r[k].2, k)).sum::<f64>() / 12.0;
-    let (m_fit, m_filter) = (mean(&fit), mean(&filter));
-    assert!(m_fit < 0.5 * m_filter, "{m_fit} vs {m_filter}");
-    for (k, a) in fit.iter().enumerate().skip(17) {
-        assert!(err(a.2, k) < 0.25, "frame {k}: {:?}", a.2);
+    // For the first four frames after the start the filter gives the object less than
+    // FIT_MIN_MOVING_PROB of moving, and the filter's velocity is published; from then on the
+    // fitted one, within 0.05 m/s, while the filter's is still more than 0.4 m/s off.
+    for k in 13..17 {
+        assert_eq!(fit[k].2, filter[k].2, "frame {k}");
+    }
+    for (k, (a, b)) in fit.iter().zip(&filter).enumerate().skip(17) {
+        assert!(err(a.2, k) < 0.05, "frame {k}: {:?}", a.2);
+        if k <= 22 {
+            assert!(err(b.2, k) > 0.4, "frame {k}: {:?}", b.2);
+        }
     }
 }
 
@@ -1037,4 +1065,114 @@ fn a_frame_trackers_turned_detections_get_their_turned_pose() {
     t.track_with(3 * DT_NS, &base, &mut f, &mut axes);
     assert!(t.turned().is_empty());
     assert_eq!(f.detections[0].pose, quarter.detections[0].pose);
+}
+
+/// A pallet truck at 6 Hz driving 1.5 m/s along x from its first frame, its centre and
+/// surface point exact; from frame `cut_from` on its box reaches the image's border. Per
+/// frame: the published velocity, with and without `velocity_fit`.
+fn truck_into_the_border(cut_from: u64) -> Vec<([f64; 3], [f64; 3])> {
+    let run = |velocity_fit: bool| {
+        let mut t = Tracker::new(TrackerConfig {
+            velocity_fit,
+            ..Default::default()
+        });
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        (0..24u64)
+            .map(|k| {
+                let s = k as f64 / 6.0;
+                let mut m = det(2, [4.0 + 1.5 * s, 0.0, 0.6]);
+                m.cut_by_image = k >= cut_from;
+                t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+                out[0].velocity_mps
+            })
+            .collect::<Vec<_>>()
+    };
+    run(true).into_iter().zip(run(false)).collect()
+}
+
+#[test]
+fn a_detection_cut_off_by_the_image_publishes_the_filters_velocity() {
+    let v = truck_into_the_border(8);
+    // Before the cut the fit reads the speed; the filter (whose speed prior starts a new track
+    // standing give or take 0.5 m/s) has not caught up yet.
+    let (fit, filter) = v[7];
+    assert!((fit[0] - 1.5).abs() < 0.01, "{fit:?}");
+    assert!((filter[0] - 1.5).abs() > 0.3, "{filter:?}");
+    // From the cut on the fitted points are forgotten: the filter's velocity is published.
+    for (k, (fit, filter)) in v.iter().enumerate().skip(8) {
+        assert_eq!(fit, filter, "frame {k}");
+    }
+    // Never cut: the fit goes on.
+    let (fit, filter) = truck_into_the_border(u64::MAX)[12];
+    assert!(
+        (fit[0] - 1.5).abs() < 0.01 && fit != filter,
+        "{fit:?} {filter:?}"
+    );
+}
+
+#[test]
+fn a_standing_objects_sliding_surface_point_is_not_published_as_motion() {
+    // A pallet standing still (its centre jittering 1 cm) whose surface point slides 0.3 m/s
+    // along it, as when the robot drives past and the view turns: a line holds the points.
+    // A new track may move (a probability of 0.5), and for its first second the fit is
+    // published; then the filter gives it less than FIT_MIN_MOVING_PROB of moving, and its
+    // velocity (near zero) is.
+    let mut t = Tracker::new(TrackerConfig::default());
+    let mut noise = Noise(3);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    for k in 0..30u64 {
+        let s = k as f64 / 6.0;
+        let mut m = det(1, [5.0 + noise.normal(0.01), noise.normal(0.01), 0.07]);
+        m.surface_m = [5.0 + 0.3 * s, 0.0, 0.07];
+        t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+        let v = out[0].velocity_mps;
+        if k >= 7 {
+            assert!(v.iter().all(|x| x.abs() < 0.01), "frame {k}: {v:?}");
+        } else if k >= 3 {
+            assert!(v[0] > 0.15, "frame {k}: the fit, {v:?}");
+        }
+    }
+}
+
+#[test]
+fn a_box_at_the_images_border_is_cut_off_by_it() {
+    let mut f = seen(&crate::geometry::Rigid::IDENTITY, [0.0, 0.0, 4.0]);
+    let d = &mut f.detections[0];
+    let image = Some([640, 480]);
+    let cut = |d: &crate::detections::Detection3D, image: Option<[usize; 2]>| {
+        measurement(
+            &crate::geometry::Rigid::IDENTITY,
+            d,
+            &d.pose,
+            LengthAxis::Unknown,
+            image,
+        )
+        .cut_by_image
+    };
+    for (b, at_border) in [
+        ([3, 3, 636, 476], false),
+        ([2, 100, 300, 200], true),
+        ([100, 2, 300, 200], true),
+        ([100, 100, 637, 200], true),
+        ([100, 100, 300, 477], true),
+        ([0, 0, 639, 479], true),
+    ] {
+        d.bbox = crate::image::PixelBox {
+            x1: b[0],
+            y1: b[1],
+            x2: b[2],
+            y2: b[3],
+        };
+        assert_eq!(cut(d, image), at_border, "{b:?}");
+        assert!(!cut(d, None), "no image size: never cut");
+    }
+    // The surface point and the points reach the tracker with it.
+    let m = measurement(
+        &crate::geometry::Rigid::IDENTITY,
+        d,
+        &d.pose,
+        LengthAxis::Unknown,
+        image,
+    );
+    assert_eq!((m.surface_m, m.points), (d.pose.surface_m, d.pose.points));
 }

@@ -389,6 +389,7 @@ pub fn detection_from_wire(w: &v1::Detection3D, up: [f64; 3]) -> Result<Detectio
         },
         pose: Pose3D {
             center_m: center.map(|v| f64::from(v) / 1000.0),
+            surface_m: center.map(|v| f64::from(v) / 1000.0),
             size_m: size.map(|v| f64::from(v) / 1000.0),
             yaw_rad: f64::from(w.yaw_mrad) / 1000.0,
             points: w.point_count as usize,

@@ -864,19 +864,39 @@ impl PoseEstimator {
     }
 }
 
+/// Points nearer the floor than this, plus [`SURFACE_FLOOR_PER_M`] per metre of their depth,
+/// are left out of the surface point ([`median_point`]): a box read whole keeps the floor
+/// around a low object (a pallet truck's forks) at its depth, and that floor does not move with
+/// the object. The share per metre allows for depth noise growing with range.
+const SURFACE_FLOOR_M: f64 = 0.05;
+const SURFACE_FLOOR_PER_M: f64 = 0.01;
+
 /// The median of `points` (camera frame) along each axis of the floor frame of `gravity`
 /// (along `e1`, along `e2`, up: a box's horizontal position apart from its height), the upper
 /// one of an even count, back in the camera frame; along the camera's own axes when the
-/// gravity gives no floor axes. `scratch` holds one axis's values. The origin for no points.
+/// gravity gives no floor axes. With the floor known, of the points clear of it
+/// ([`SURFACE_FLOOR_M`]), or all of them when none is. `scratch` holds one axis's values. The
+/// origin for no points.
 fn median_point(points: &[[f64; 3]], gravity: &Gravity, scratch: &mut Vec<f64>) -> [f64; 3] {
     const CAMERA_AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     let axes = gravity
         .axes()
         .map_or(CAMERA_AXES, |(e1, e2)| [e1, e2, gravity.up]);
+    let clear = |p: &[f64; 3]| {
+        gravity.offset_m.is_none_or(|off| {
+            amodal::dot(*p, gravity.up) + off > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2]
+        })
+    };
+    let any_clear = points.iter().any(clear);
     let mut out = [0.0; 3];
     for a in axes {
         scratch.clear();
-        scratch.extend(points.iter().map(|p| amodal::dot(*p, a)));
+        scratch.extend(
+            points
+                .iter()
+                .filter(|p| !any_clear || clear(p))
+                .map(|p| amodal::dot(*p, a)),
+        );
         let mid = scratch.len() / 2;
         if scratch.is_empty() {
             return [0.0; 3];

@@ -409,3 +409,41 @@ mod rigid {
         assert!(close(&r, &Rigid::IDENTITY));
     }
 }
+
+#[test]
+fn the_surface_point_is_the_median_of_the_points_clear_of_the_floor() {
+    // A level camera 1 m up (camera Y down: the floor at Y = 1). A vertical face 4 m ahead,
+    // 0.5 m wide and from 0.2 m to 1.2 m above the floor, and twice as many floor points
+    // around its foot, 3.5-4.5 m ahead: a box read whole keeps them at the face's depth.
+    let g = Gravity {
+        up: CAMERA_UP,
+        offset_m: Some(1.0),
+    };
+    let mut pts = Vec::new();
+    for i in 0..20 {
+        for j in 0..20 {
+            let (a, b) = (f64::from(i) / 19.0, f64::from(j) / 19.0);
+            pts.push([-0.25 + 0.5 * a, 1.0 - (0.2 + b), 4.0]);
+            for k in 0..2 {
+                let d = 3.5 + f64::from(2 * j + k) / 39.0;
+                pts.push([-1.0 + a * 0.8, 1.0, d]);
+            }
+        }
+    }
+    let mut scratch = Vec::new();
+    let s = median_point(&pts, &g, &mut scratch);
+    // The face's middle: x 0, 0.7 m above the floor, 4 m ahead (the upper of an even count).
+    assert!(
+        s[0].abs() < 0.02 && (s[1] + 0.7 - 1.0).abs() < 0.03,
+        "{s:?}"
+    );
+    assert!((s[2] - 4.0).abs() < 1e-9, "{s:?}");
+    // Without the floor known every point counts, and the floor pulls it down and aside.
+    let s = median_point(&pts, &Gravity::CAMERA, &mut scratch);
+    assert!((s[1] - 1.0).abs() < 1e-9 && s[0] < -0.2, "{s:?}");
+    // Only floor points: all of them, not none.
+    let floor: Vec<[f64; 3]> = pts.iter().copied().filter(|p| p[1] == 1.0).collect();
+    let s = median_point(&floor, &g, &mut scratch);
+    assert!((s[1] - 1.0).abs() < 1e-9, "{s:?}");
+    assert_eq!(median_point(&[], &g, &mut scratch), [0.0; 3]);
+}

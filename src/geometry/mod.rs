@@ -481,8 +481,8 @@ pub struct PoseEstimator {
     points: Vec<[f64; 3]>,
     open: Vec<i8>,
     amodal: amodal::Scratch,
-    /// One coordinate of `points`, for their median.
-    median: Vec<f64>,
+    /// The coordinates of `points` along each floor axis, for their median.
+    median: [Vec<f64>; 3],
     /// The last estimate's amodal fit, when it was an amodal one.
     last_amodal: Option<AmodalFit>,
 }
@@ -875,33 +875,42 @@ const SURFACE_FLOOR_PER_M: f64 = 0.01;
 /// (along `e1`, along `e2`, up: a box's horizontal position apart from its height), the upper
 /// one of an even count, back in the camera frame; along the camera's own axes when the
 /// gravity gives no floor axes. With the floor known, of the points clear of it
-/// ([`SURFACE_FLOOR_M`]), or all of them when none is. `scratch` holds one axis's values. The
+/// ([`SURFACE_FLOOR_M`]), or all of them when none is. `scratch` holds each axis's values. The
 /// origin for no points.
-fn median_point(points: &[[f64; 3]], gravity: &Gravity, scratch: &mut Vec<f64>) -> [f64; 3] {
+fn median_point(points: &[[f64; 3]], gravity: &Gravity, scratch: &mut [Vec<f64>; 3]) -> [f64; 3] {
     const CAMERA_AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
     let axes = gravity
         .axes()
         .map_or(CAMERA_AXES, |(e1, e2)| [e1, e2, gravity.up]);
-    let clear = |p: &[f64; 3]| {
-        gravity.offset_m.is_none_or(|off| {
-            amodal::dot(*p, gravity.up) + off > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2]
-        })
+    // Each point's coordinates along the axes, those clear of the floor (all of them when the
+    // floor is not known, or when none is).
+    let fill = |scratch: &mut [Vec<f64>; 3], only_clear: bool| {
+        for s in scratch.iter_mut() {
+            s.clear();
+        }
+        for p in points {
+            let c = axes.map(|a| amodal::dot(*p, a));
+            let clear = gravity.offset_m.is_none_or(|off| {
+                amodal::dot(*p, gravity.up) + off > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2]
+            });
+            if clear || !only_clear {
+                for (s, v) in scratch.iter_mut().zip(c) {
+                    s.push(v);
+                }
+            }
+        }
     };
-    let any_clear = points.iter().any(clear);
+    fill(scratch, true);
+    if scratch[0].is_empty() {
+        fill(scratch, false);
+    }
     let mut out = [0.0; 3];
-    for a in axes {
-        scratch.clear();
-        scratch.extend(
-            points
-                .iter()
-                .filter(|p| !any_clear || clear(p))
-                .map(|p| amodal::dot(*p, a)),
-        );
-        let mid = scratch.len() / 2;
-        if scratch.is_empty() {
+    for (a, s) in axes.iter().zip(scratch.iter_mut()) {
+        let mid = s.len() / 2;
+        if s.is_empty() {
             return [0.0; 3];
         }
-        let m = *scratch.select_nth_unstable_by(mid, f64::total_cmp).1;
+        let m = *s.select_nth_unstable_by(mid, f64::total_cmp).1;
         for (o, x) in out.iter_mut().zip(a) {
             *o += m * x;
         }

@@ -430,7 +430,7 @@ fn the_surface_point_is_the_median_of_the_points_clear_of_the_floor() {
             }
         }
     }
-    let mut scratch = Vec::new();
+    let mut scratch = Default::default();
     let s = median_point(&pts, &g, &mut scratch);
     // The face's middle: x 0, 0.7 m above the floor, 4 m ahead (the upper of an even count).
     assert!(

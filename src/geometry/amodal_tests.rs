@@ -257,14 +257,15 @@ fn one_face_is_extended_away_from_the_camera_by_the_prior() {
     // The face is at y = 4.6; the box grows 0.8 m behind it.
     assert!(dist(p.center_m, c) < 0.05, "{p:?} vs {c:?}");
     // The surface point is the face's middle, not the box's (camera frame, Y down: 0.2 m
-    // left, 4.6 m ahead, 0.485 m above the floor with the camera 0.5 m up; within 4 cm of that
-    // height, as the points next to the floor are not kept).
+    // left, 4.6 m ahead), and, as the points within 5 cm + 1 cm per metre of the floor are left
+    // out of it, halfway between 0.096 m and the face's top at 0.97 m (the camera 0.5 m up).
     let s = p.surface_m;
     assert!(
         (s[0] + 0.2).abs() < 0.02 && (s[2] - 4.6).abs() < 0.02,
         "{s:?}"
     );
-    assert!((s[1] - (0.5 - 0.485)).abs() < 0.04, "{s:?}");
+    let clear = 0.05 + 0.01 * 4.6;
+    assert!((s[1] - (0.5 - (clear + 0.97) / 2.0)).abs() < 0.02, "{s:?}");
 }
 
 #[test]

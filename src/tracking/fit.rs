@@ -21,11 +21,11 @@
 //!
 //! Pure arithmetic on a fixed-size buffer; no allocation.
 
-/// The most centres kept.
+/// The most surface points kept.
 const MAX_POINTS: usize = 16;
-/// Centres older than this (seconds before the newest) are dropped.
+/// Points older than this (seconds before the newest) are dropped.
 const SPAN_S: f64 = 1.6;
-/// The fit's tolerance: every centre within `TOL_BASE_M + TOL_PER_M * range` of its line.
+/// The fit's tolerance: every point within `TOL_BASE_M + TOL_PER_M * range` of its line.
 const TOL_BASE_M: f64 = 0.05;
 const TOL_PER_M: f64 = 0.005;
 /// The least measurement noise assumed when weighing a fitted velocity, metres.

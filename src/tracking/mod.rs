@@ -16,9 +16,10 @@
 //! track little or not at all. The published velocity is the models' mixture, or with
 //! [`TrackerConfig::velocity_fit`] (the default) that of a line through the track's recent
 //! surface points (`fit`: the kept points' median, which does not flip with the box) where one
-//! holds them and the object is likely enough to move. With [`TrackerConfig::hold_length_axis`] a track holds its object's
-//! length axis across frames (`axis`): a frame whose size prior allows either horizontal axis
-//! and that chose the other one is turned a quarter to the track's, before the track takes it.
+//! holds them and the object is likely enough to move. With
+//! [`TrackerConfig::hold_length_axis`] a track holds its object's length axis across frames
+//! (`axis`): a frame whose size prior allows either horizontal axis and that chose the other
+//! one is turned a quarter to the track's, before the track takes it.
 //! Tracks are [`TrackState::Tentative`] until seen
 //! [`TrackerConfig::confirm_hits`] times (kept, unpublished, while unseen:
 //! [`TrackerConfig::keep_tentative`]), then [`TrackState::Confirmed`], [`TrackState::Lost`]
@@ -197,8 +198,8 @@ impl Default for TrackerConfig {
 /// With [`TrackerConfig::velocity_fit`], the least probability of moving (the motion filter's
 /// models weighed) at which the fitted velocity is published: below it the object is taken to
 /// stand, and the filter's velocity (near zero) is. A standing object's surface point slides
-/// as the camera drives past and its view changes; a mover passes this within a frame or two
-/// of its start.
+/// as the camera drives past and its view changes; a mover passes this within a few frames of
+/// its start.
 pub const FIT_MIN_MOVING_PROB: f64 = 0.2;
 
 /// One detection as the tracker takes it.
@@ -844,8 +845,8 @@ fn measurement(
     let cut_by_image = image_px.is_some_and(|[w, h]| {
         b.x1 <= BORDER_PX
             || b.y1 <= BORDER_PX
-            || b.x2 + BORDER_PX + 1 >= w
-            || b.y2 + BORDER_PX + 1 >= h
+            || b.x2.saturating_add(BORDER_PX + 1) >= w
+            || b.y2.saturating_add(BORDER_PX + 1) >= h
     });
     Measurement {
         class_id: d.class_id,

@@ -1176,3 +1176,29 @@ fn a_box_at_the_images_border_is_cut_off_by_it() {
     );
     assert_eq!((m.surface_m, m.points), (d.pose.surface_m, d.pose.points));
 }
+
+#[test]
+fn two_cameras_in_turn_give_the_filters_velocity_not_a_line_through_both_views() {
+    // One robot's two cameras see a pallet truck driving 1.5 m/s in alternate frames, their
+    // surface points 0.3 m apart (each sees another side). Every change of camera starts a
+    // run, so no line holds three points of one view: the filter's velocity is published,
+    // never one from the step between the views.
+    let run = |velocity_fit: bool| {
+        let mut t = Tracker::new(TrackerConfig {
+            velocity_fit,
+            ..Default::default()
+        });
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        (0..40u64)
+            .map(|k| {
+                let s = k as f64 * 0.05;
+                let source = (k % 2) as u8;
+                let mut m = det(2, [4.0 + 1.5 * s, 0.0, 0.6]);
+                m.surface_m[1] += 0.3 * f64::from(source);
+                t.update_from(source, (s * 1e9) as u64, None, &[m], &mut out, &mut ev);
+                (out[0].id, out[0].velocity_mps)
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(run(true), run(false));
+}

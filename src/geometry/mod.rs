@@ -361,8 +361,9 @@ pub struct Pose3D {
     /// The mode that made it.
     pub mode: PoseMode,
     /// A point of the visible surface the estimate was read from, in the pose's frame: in
-    /// amodal mode the per-axis median of the kept points the fit read, which does not move
-    /// when the box's yaw or assumed extents change between frames (what a track's fitted
+    /// amodal mode the median of the kept points the fit read, those clear of the floor, along
+    /// the floor frame's axes (`median_point`), which does not move when the box's yaw or
+    /// assumed extents change between frames (what a track's fitted
     /// velocity follows, [`crate::tracking::TrackerConfig::velocity_fit`]); in paper and
     /// oriented mode, and on a pose decoded from the wire, the box centre.
     pub surface_m: [f64; 3],
@@ -496,7 +497,7 @@ pub struct AmodalFit {
     pub fitted: amodal::FloorBox,
     pub turned: bool,
     pub gravity: Gravity,
-    /// The kept points' per-axis median, camera frame ([`Pose3D::surface_m`]).
+    /// The surface point, camera frame ([`Pose3D::surface_m`]).
     pub surface_m: [f64; 3],
 }
 
@@ -520,7 +521,7 @@ impl AmodalFit {
 }
 
 /// The camera-frame pose of an amodal floor-frame box read from `points` kept points whose
-/// per-axis median is `surface_m` (camera frame).
+/// surface point ([`Pose3D::surface_m`]) is `surface_m` (camera frame).
 pub(crate) fn amodal_pose3d(
     gravity: &Gravity,
     fitted: &amodal::FloorBox,

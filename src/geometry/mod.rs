@@ -363,9 +363,9 @@ pub struct Pose3D {
     /// A point of the visible surface the estimate was read from, in the pose's frame: in
     /// amodal mode the median of the kept points the fit read, those clear of the floor, along
     /// the floor frame's axes (`median_point`), which does not move when the box's yaw or
-    /// assumed extents change between frames (what a track's fitted
-    /// velocity follows, [`crate::tracking::TrackerConfig::velocity_fit`]); in paper and
-    /// oriented mode, and on a pose decoded from the wire, the box centre.
+    /// assumed extents change between frames (what a track's fitted velocity follows,
+    /// [`crate::tracking::TrackerConfig::velocity_fit`]); in paper and oriented mode, and on a
+    /// pose decoded from the wire, the box centre.
     pub surface_m: [f64; 3],
 }
 

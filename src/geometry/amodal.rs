@@ -729,14 +729,14 @@ fn fit_spans_trimmed(
     trimmed: Option<(f64, bool, bool)>,
     scratch: &mut Scratch,
 ) -> Option<Spans> {
-    let (e1, e2) = gravity.axes()?;
-    let up = gravity.up;
-    let offset = gravity.offset_m.unwrap_or(0.0);
+    let frame = FloorFrame::new(gravity)?;
+    let (e1, e2) = (frame.e1, frame.e2);
     scratch.bev.clear();
     scratch.h.clear();
     for &p in points {
-        scratch.bev.push([dot(p, e1), dot(p, e2)]);
-        scratch.h.push(dot(p, up) + offset);
+        let [x, y, h] = frame.to_floor(p);
+        scratch.bev.push([x, y]);
+        scratch.h.push(h);
     }
     if scratch.bev.is_empty() || cut.len() != points.len() {
         return None;
@@ -1182,6 +1182,16 @@ impl FloorFrame {
             up: g.up,
             offset: g.offset_m.unwrap_or(0.0),
         })
+    }
+
+    /// The floor-frame coordinates `(along e1, along e2, height)` of camera-frame point `p`
+    /// (the height above the floor when it is known, else along up from the camera).
+    pub(crate) fn to_floor(&self, p: [f64; 3]) -> [f64; 3] {
+        [
+            dot(p, self.e1),
+            dot(p, self.e2),
+            dot(p, self.up) + self.offset,
+        ]
     }
 
     /// The camera-frame point of floor-frame coordinates `(along e1, along e2, height)`.

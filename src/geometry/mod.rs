@@ -812,7 +812,7 @@ impl PoseEstimator {
         } else {
             (spans.reading(amodal::Growth::default()), false)
         };
-        let surface_m = median_point(&self.points, &ctx.gravity, &mut self.median);
+        let surface_m = median_point(&self.points, &ctx.gravity, &mut self.median)?;
         let pose = amodal_pose3d(&ctx.gravity, &fitted, points, surface_m)?;
         self.last_amodal = Some(AmodalFit {
             spans,
@@ -874,28 +874,28 @@ const SURFACE_FLOOR_PER_M: f64 = 0.01;
 
 /// The median of `points` (camera frame) along each axis of the floor frame of `gravity`
 /// (along `e1`, along `e2`, up: a box's horizontal position apart from its height), the upper
-/// one of an even count, back in the camera frame; along the camera's own axes when the
-/// gravity gives no floor axes. With the floor known, of the points clear of it
-/// ([`SURFACE_FLOOR_M`]), or all of them when none is. `scratch` holds each axis's values. The
-/// origin for no points.
-fn median_point(points: &[[f64; 3]], gravity: &Gravity, scratch: &mut [Vec<f64>; 3]) -> [f64; 3] {
-    const CAMERA_AXES: [[f64; 3]; 3] = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    let axes = gravity
-        .axes()
-        .map_or(CAMERA_AXES, |(e1, e2)| [e1, e2, gravity.up]);
-    // Each point's coordinates along the axes, those clear of the floor (all of them when the
+/// one of an even count, back in the camera frame. With the floor known, of the points clear
+/// of it ([`SURFACE_FLOOR_M`]), or all of them when none is. `scratch` holds each axis's
+/// values. `None` when the gravity has no floor axes ([`Gravity::axes`]: no amodal fit then
+/// either) or there are no points.
+fn median_point(
+    points: &[[f64; 3]],
+    gravity: &Gravity,
+    scratch: &mut [Vec<f64>; 3],
+) -> Option<[f64; 3]> {
+    let frame = amodal::FloorFrame::new(gravity)?;
+    let floor_known = gravity.offset_m.is_some();
+    // Each point's floor-frame coordinates, of those clear of the floor (all of them when the
     // floor is not known, or when none is).
     let fill = |scratch: &mut [Vec<f64>; 3], only_clear: bool| {
         for s in scratch.iter_mut() {
             s.clear();
         }
         for p in points {
-            let c = axes.map(|a| amodal::dot(*p, a));
-            let clear = gravity.offset_m.is_none_or(|off| {
-                amodal::dot(*p, gravity.up) + off > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2]
-            });
+            let f = frame.to_floor(*p);
+            let clear = !floor_known || f[2] > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2];
             if clear || !only_clear {
-                for (s, v) in scratch.iter_mut().zip(c) {
+                for (s, v) in scratch.iter_mut().zip(f) {
                     s.push(v);
                 }
             }
@@ -905,18 +905,15 @@ fn median_point(points: &[[f64; 3]], gravity: &Gravity, scratch: &mut [Vec<f64>;
     if scratch[0].is_empty() {
         fill(scratch, false);
     }
-    let mut out = [0.0; 3];
-    for (a, s) in axes.iter().zip(scratch.iter_mut()) {
+    let mut median = [0.0; 3];
+    for (m, s) in median.iter_mut().zip(scratch.iter_mut()) {
         let mid = s.len() / 2;
         if s.is_empty() {
-            return [0.0; 3];
+            return None;
         }
-        let m = *s.select_nth_unstable_by(mid, f64::total_cmp).1;
-        for (o, x) in out.iter_mut().zip(a) {
-            *o += m * x;
-        }
+        *m = *s.select_nth_unstable_by(mid, f64::total_cmp).1;
     }
-    out
+    Some(frame.to_camera(median))
 }
 
 /// The key of image pixel `(u, v)` when the region keeps it: inside the box and its mask, with

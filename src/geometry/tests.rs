@@ -431,7 +431,7 @@ fn the_surface_point_is_the_median_of_the_points_clear_of_the_floor() {
         }
     }
     let mut scratch = Default::default();
-    let s = median_point(&pts, &g, &mut scratch);
+    let s = median_point(&pts, &g, &mut scratch).unwrap();
     // The face's middle: x 0, 0.7 m above the floor, 4 m ahead (the upper of an even count).
     assert!(
         s[0].abs() < 0.02 && (s[1] + 0.7 - 1.0).abs() < 0.03,
@@ -439,11 +439,11 @@ fn the_surface_point_is_the_median_of_the_points_clear_of_the_floor() {
     );
     assert!((s[2] - 4.0).abs() < 1e-9, "{s:?}");
     // Without the floor known every point counts, and the floor pulls it down and aside.
-    let s = median_point(&pts, &Gravity::CAMERA, &mut scratch);
+    let s = median_point(&pts, &Gravity::CAMERA, &mut scratch).unwrap();
     assert!((s[1] - 1.0).abs() < 1e-9 && s[0] < -0.2, "{s:?}");
     // Only floor points: all of them, not none.
     let floor: Vec<[f64; 3]> = pts.iter().copied().filter(|p| p[1] == 1.0).collect();
-    let s = median_point(&floor, &g, &mut scratch);
+    let s = median_point(&floor, &g, &mut scratch).unwrap();
     assert!((s[1] - 1.0).abs() < 1e-9, "{s:?}");
-    assert_eq!(median_point(&[], &g, &mut scratch), [0.0; 3]);
+    assert_eq!(median_point(&[], &g, &mut scratch), None);
 }

@@ -435,13 +435,13 @@ fn fit_orientation(pts: &[[f64; 2]]) -> f64 {
 fn face_is_length(m: f64, open: bool, prior: &SizePrior) -> bool {
     let [l_lo, l_typ, _] = prior.length_m;
     let [_, w_typ, w_hi] = prior.width_m;
-    if m > w_hi * 1.1 {
+    if m > w_hi * LONG_SHARE {
         return true;
     }
     if open {
         return true;
     }
-    if m < l_lo * 0.9 {
+    if m < l_lo * SHORT_SHARE {
         return false;
     }
     (m / l_typ).ln().abs() < (m / w_typ).ln().abs()
@@ -452,7 +452,7 @@ fn face_is_length(m: f64, open: bool, prior: &SizePrior) -> bool {
 /// the smallest.
 fn misfit(m: f64, whole: bool, range: [f64; 3]) -> f64 {
     let [lo, _, hi] = range;
-    if m > hi * 1.1 {
+    if m > hi * LONG_SHARE {
         IMPOSSIBLE + (m - hi) / hi
     } else if whole && m < lo * SHORT_SHARE {
         (lo - m) / lo
@@ -466,6 +466,9 @@ const IMPOSSIBLE: f64 = 2.0;
 /// A span seen whole is the object's extent down to this share of the class's smallest: the
 /// robust span (2 % to 98 % of the points) reads a few percent short of the object's.
 const SHORT_SHARE: f64 = 0.9;
+/// No span is the object's extent past this share of the class's largest (or of a standard
+/// footprint's side): longer, it holds a neighbour's points or the floor's.
+const LONG_SHARE: f64 = 1.1;
 
 /// A measured interval along one axis, and whether each end is where the object is cut off.
 #[derive(Debug, Clone, Copy)]
@@ -591,13 +594,13 @@ fn mark_far_end_hidden(sa: &mut Span, sb: &mut Span, los: Option<(bool, bool)>) 
 /// footprints_m`]): `Some(true)` for `a`. Each axis is `(measured extent, exact)`; an exact
 /// one (seen whole, across the line of sight) should match its footprint side in ratio, any
 /// other is at least what is seen (its far end or a cut-off end may hide more) and counts only
-/// when longer. Nothing is longer than its side by more than 10 % (the misfit's margin) and
-/// 2 cm.
+/// when longer. Nothing is longer than its side by more than [`LONG_SHARE`] (the misfit's
+/// margin) and 2 cm.
 /// `None` without footprints, or when the best fits either way round are within
 /// [`FOOTPRINT_MARGIN`] of each other.
 fn footprint_says_a(pr: &SizePrior, a: (f64, bool), b: (f64, bool)) -> Option<bool> {
     let misfit = |(m, exact): (f64, bool), side: f64| {
-        if m > side * 1.1 + 0.02 {
+        if m > side * LONG_SHARE + 0.02 {
             return f64::INFINITY;
         }
         let r = (m.max(1e-3) / side).ln();

@@ -962,7 +962,6 @@ impl FrameTracker {
             });
         self.turned.clear();
         let turned = &mut self.turned;
-        let image_px = frame.image_px;
         let dets: &[Detection3D] = detections;
         self.tracker.update_turning(
             frame.source,
@@ -973,7 +972,7 @@ impl FrameTracker {
                 let d = dets.get(j)?;
                 let pose = axes.turn(j)?;
                 turned.push((j, pose));
-                Some(measurement(t, d, &pose, axes.axis(j), image_px))
+                Some(measurement(t, d, &pose, axes.axis(j), frame.image_px))
             },
             &mut self.infos,
             &mut self.events,

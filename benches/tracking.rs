@@ -57,6 +57,7 @@ fn scene(k: u64, n: usize, skip_every: usize, classes: usize, open: bool) -> Vec
                     LengthAxis::Unknown
                 },
                 surface_m: center_m,
+                surface: hdf3d::geometry::SurfacePoint::Median,
                 points: 2000,
                 cut_by_image: false,
             }

@@ -246,6 +246,7 @@ mod tests {
                 pose: Pose3D {
                     center_m: [1.0, 0.0, f64::NAN],
                     surface_m: [1.0, 0.0, f64::NAN],
+                    surface: crate::geometry::SurfacePoint::Median,
                     size_m: [1.2, 0.2, 0.8],
                     yaw_rad: 0.1,
                     points: 5,

@@ -133,6 +133,7 @@ mod tests {
         Pose3D {
             center_m: center,
             surface_m: center,
+            surface: crate::geometry::SurfacePoint::Median,
             size_m: size,
             yaw_rad: yaw,
             points: 1,

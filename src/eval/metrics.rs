@@ -116,6 +116,7 @@ mod tests {
             pose: dist.map(|_| Pose3D {
                 center_m: [0.0; 3],
                 surface_m: [0.0; 3],
+                surface: crate::geometry::SurfacePoint::Median,
                 size_m: [0.0; 3],
                 yaw_rad: 0.0,
                 points: 1,

@@ -5,7 +5,7 @@
 
 use super::*;
 use crate::geometry::floor::FloorPlane;
-use crate::geometry::{AmodalContext, Intrinsics, Pose3D, PoseEstimator, PoseMode};
+use crate::geometry::{AmodalContext, Intrinsics, Pose3D, PoseEstimator, PoseMode, SurfacePoint};
 use crate::image::{DepthImage, DepthRange, PixelBox, Roi};
 
 pub(crate) const K: Intrinsics = Intrinsics {
@@ -266,6 +266,42 @@ fn one_face_is_extended_away_from_the_camera_by_the_prior() {
     );
     let clear = 0.05 + 0.01 * 4.6;
     assert!((s[1] - (0.5 - (clear + 0.97) / 2.0)).abs() < 0.02, "{s:?}");
+    assert_eq!(p.surface, SurfacePoint::Median);
+}
+
+#[test]
+fn a_face_cut_off_by_the_images_right_border_gives_its_left_edge() {
+    // The same stillage, moved right until the image's right border cuts its front face (at
+    // x = 0.7975 z = 3.67 m on the face, 4.6 m ahead). The median of what is seen would slide
+    // along the face as it moves; the surface point is its left silhouette instead, which
+    // moves with it. Right of the camera, the stillage shows its left side too, so that
+    // silhouette is the side's far edge (x = 2.8, 5.4 m ahead), and the left 5 % of the
+    // points lie along the side just before it. 0.3 m further right, the point is 0.3 m
+    // further right, and 8 cm deeper (the side is seen more obliquely). Its height stays the
+    // median's.
+    let cam = Cam { h: 0.5, pitch: 0.0 };
+    let edge = |x: f64| {
+        let stillage = Solid::standing(x, 5.0, 0.0, [1.2, 0.8, 0.97]);
+        let p = estimate(&cam, &[stillage], &prior("stillage"));
+        assert_eq!(p.surface, SurfacePoint::LeftEdge, "{p:?}");
+        p.surface_m
+    };
+    let (a, b) = (edge(3.4), edge(3.7));
+    assert!(
+        (a[0] - 2.8).abs() < 0.01 && a[2] > 5.2 && a[2] < 5.4,
+        "{a:?}"
+    );
+    assert!(
+        (b[0] - a[0] - 0.3).abs() < 0.01 && (b[2] - a[2]).abs() < 0.1,
+        "{a:?} {b:?}"
+    );
+    let clear = 0.05 + 0.01 * 4.6;
+    assert!((a[1] - (0.5 - (clear + 0.97) / 2.0)).abs() < 0.02, "{a:?}");
+    // Mirrored at the left border, the right edge.
+    let stillage = Solid::standing(-3.4, 5.0, 0.0, [1.2, 0.8, 0.97]);
+    let p = estimate(&cam, &[stillage], &prior("stillage"));
+    assert_eq!(p.surface, SurfacePoint::RightEdge, "{p:?}");
+    assert!((p.surface_m[0] + 2.8).abs() < 0.02, "{p:?}");
 }
 
 #[test]

@@ -365,8 +365,27 @@ pub struct Pose3D {
     /// the floor frame's axes (`median_point`), which does not move when the box's yaw or
     /// assumed extents change between frames (what a track's fitted velocity follows,
     /// [`crate::tracking::TrackerConfig::velocity_fit`]); in paper and oriented mode, and on a
-    /// pose decoded from the wire, the box centre.
+    /// pose decoded from the wire, the box centre. When the 2D box reaches the image's left or
+    /// right border and not the other, the silhouette on the side still in view instead
+    /// ([`Self::surface`], `edge_point`): the median slides along an object that comes into
+    /// or leaves the image, while its far side's edge moves with it.
     pub surface_m: [f64; 3],
+    /// Which point of the visible surface [`Self::surface_m`] is.
+    #[serde(default)]
+    pub surface: SurfacePoint,
+}
+
+/// Which point of the visible surface a pose's [`Pose3D::surface_m`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SurfacePoint {
+    /// The kept points' median (amodal mode), or the box centre.
+    #[default]
+    Median,
+    /// The visible surface's left silhouette in the image (the box reaches the right border).
+    LeftEdge,
+    /// Its right silhouette (the box reaches the left border).
+    RightEdge,
 }
 
 impl Pose3D {
@@ -484,6 +503,8 @@ pub struct PoseEstimator {
     amodal: amodal::Scratch,
     /// The coordinates of `points` along each floor axis, for their median.
     median: [Vec<f64>; 3],
+    /// Points with their image column's tangent, for an edge's median (`edge_point`).
+    edge: Vec<(f64, [f64; 3])>,
     /// The last estimate's amodal fit, when it was an amodal one.
     last_amodal: Option<AmodalFit>,
 }
@@ -497,8 +518,9 @@ pub struct AmodalFit {
     pub fitted: amodal::FloorBox,
     pub turned: bool,
     pub gravity: Gravity,
-    /// The surface point, camera frame ([`Pose3D::surface_m`]).
+    /// The surface point, camera frame ([`Pose3D::surface_m`]), and which one it is.
     pub surface_m: [f64; 3],
+    pub surface: SurfacePoint,
 }
 
 impl AmodalFit {
@@ -521,15 +543,16 @@ impl AmodalFit {
 }
 
 /// The camera-frame pose of an amodal floor-frame box read from `points` kept points whose
-/// surface point ([`Pose3D::surface_m`]) is `surface_m` (camera frame).
+/// surface point ([`Pose3D::surface_m`], camera frame) and its kind are `surface`.
 pub(crate) fn amodal_pose3d(
     gravity: &Gravity,
     fitted: &amodal::FloorBox,
     points: usize,
-    surface_m: [f64; 3],
+    (surface_m, surface): ([f64; 3], SurfacePoint),
 ) -> Option<Pose3D> {
     Some(Pose3D {
         surface_m,
+        surface,
         center_m: amodal::to_camera(gravity, fitted.center)?,
         size_m: fitted.size,
         yaw_rad: fitted.yaw_rad,
@@ -812,14 +835,34 @@ impl PoseEstimator {
         } else {
             (spans.reading(amodal::Growth::default()), false)
         };
-        let surface_m = median_point(&self.points, &ctx.gravity, &mut self.median)?;
-        let pose = amodal_pose3d(&ctx.gravity, &fitted, points, surface_m)?;
+        let (at_left, at_right) = (
+            b.x1 <= IMAGE_BORDER_PX,
+            b.x2.saturating_add(IMAGE_BORDER_PX + 1) >= w,
+        );
+        let surface = match (at_left, at_right) {
+            (true, false) => SurfacePoint::RightEdge,
+            (false, true) => SurfacePoint::LeftEdge,
+            _ => SurfacePoint::Median,
+        };
+        let surface_m = if surface == SurfacePoint::Median {
+            median_point(&self.points, &ctx.gravity, &mut self.median)?
+        } else {
+            edge_point(
+                &self.points,
+                &ctx.gravity,
+                surface == SurfacePoint::RightEdge,
+                &mut self.edge,
+                &mut self.median,
+            )?
+        };
+        let pose = amodal_pose3d(&ctx.gravity, &fitted, points, (surface_m, surface))?;
         self.last_amodal = Some(AmodalFit {
             spans,
             fitted,
             turned,
             gravity: ctx.gravity,
             surface_m,
+            surface,
         });
         Some(pose)
     }
@@ -855,6 +898,7 @@ impl PoseEstimator {
         Pose3D {
             center_m,
             surface_m: center_m,
+            surface: SurfacePoint::Median,
             size_m: [rect.length, max_y - min_y, rect.width],
             yaw_rad: rect.yaw_rad,
             points,
@@ -905,6 +949,12 @@ fn median_point(
     if scratch[0].is_empty() {
         fill(scratch, false);
     }
+    floor_median(scratch).map(|m| frame.to_camera(m))
+}
+
+/// The median of each floor-frame axis's values in `scratch` (the upper one of an even count);
+/// `None` when there are none.
+fn floor_median(scratch: &mut [Vec<f64>; 3]) -> Option<[f64; 3]> {
     let mut median = [0.0; 3];
     for (m, s) in median.iter_mut().zip(scratch.iter_mut()) {
         let mid = s.len() / 2;
@@ -913,7 +963,58 @@ fn median_point(
         }
         *m = *s.select_nth_unstable_by(mid, f64::total_cmp).1;
     }
-    Some(frame.to_camera(median))
+    Some(median)
+}
+
+/// A 2D box this close to the image's left or right border (pixels) holds an object cut off
+/// by it: its surface point is the silhouette on the other side ([`SurfacePoint`]).
+pub const IMAGE_BORDER_PX: usize = 2;
+
+/// The share of the points (those clear of the floor, at least one) nearest the silhouette
+/// whose median is an edge's surface point (`edge_point`).
+const EDGE_SHARE: f64 = 0.05;
+
+/// The surface point on the visible surface's right silhouette in the image (`right`; else its
+/// left one): the median ([`median_point`]) of the [`EDGE_SHARE`] of `points` (camera frame)
+/// whose image column lies farthest that way, of those clear of the floor when it is known.
+/// `scratch` holds the points with their column's tangent, `medians` each axis's values.
+fn edge_point(
+    points: &[[f64; 3]],
+    gravity: &Gravity,
+    right: bool,
+    scratch: &mut Vec<(f64, [f64; 3])>,
+    medians: &mut [Vec<f64>; 3],
+) -> Option<[f64; 3]> {
+    let frame = amodal::FloorFrame::new(gravity)?;
+    let whole = median_point(points, gravity, medians)?;
+    let floor_known = gravity.offset_m.is_some();
+    let sign = if right { -1.0 } else { 1.0 };
+    scratch.clear();
+    for p in points {
+        let clear =
+            !floor_known || frame.to_floor(*p)[2] > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2];
+        if clear && p[2] > 0.0 {
+            // Ascending key: the edge's points first.
+            scratch.push((sign * p[0] / p[2], *p));
+        }
+    }
+    if scratch.is_empty() {
+        return Some(whole);
+    }
+    let n = ((scratch.len() as f64 * EDGE_SHARE).ceil() as usize).clamp(1, scratch.len());
+    if n < scratch.len() {
+        scratch.select_nth_unstable_by(n - 1, |a, b| a.0.total_cmp(&b.0));
+    }
+    for s in medians.iter_mut() {
+        s.clear();
+    }
+    for (_, p) in &scratch[..n] {
+        for (s, v) in medians.iter_mut().zip(frame.to_floor(*p)) {
+            s.push(v);
+        }
+    }
+    let [e1, e2, _] = floor_median(medians)?;
+    Some(frame.to_camera([e1, e2, frame.to_floor(whole)[2]]))
 }
 
 /// The key of image pixel `(u, v)` when the region keeps it: inside the box and its mask, with
@@ -1033,6 +1134,7 @@ fn paper_pose<P: Pixel>(
     Pose3D {
         center_m,
         surface_m: center_m,
+        surface: SurfacePoint::Median,
         size_m: [max_xn / k.fx - min_xn / k.fx, max_y - min_y, max_z - min_z],
         yaw_rad: (min_z - z1).atan2(x2 - x1),
         points,

@@ -304,6 +304,7 @@ fn naive_paper_pose(
     (points > 0).then(|| Pose3D {
         center_m: [0, 1, 2].map(|a| (min[a] + max[a]) / 2.0),
         surface_m: [0, 1, 2].map(|a| (min[a] + max[a]) / 2.0),
+        surface: crate::geometry::SurfacePoint::Median,
         size_m: [0, 1, 2].map(|a| max[a] - min[a]),
         yaw_rad: (close[1] - left[1]).atan2(close[0] - left[0]),
         points,

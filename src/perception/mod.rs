@@ -337,7 +337,14 @@ impl Fitted {
     /// part grown again (with the free-space check when `free_space`); `None` when it cannot be.
     fn turn(&self, depth: &DepthImage, k: &Intrinsics, free_space: bool) -> Option<Pose3D> {
         let turned = with_depth_view!(depth, |view| stack::turn(&view, k, &self.fit, free_space));
-        turned.and_then(|b| amodal_pose3d(&self.fit.gravity, &b, self.points, self.fit.surface_m))
+        turned.and_then(|b| {
+            amodal_pose3d(
+                &self.fit.gravity,
+                &b,
+                self.points,
+                (self.fit.surface_m, self.fit.surface),
+            )
+        })
     }
 }
 

@@ -123,6 +123,7 @@ fn detection(center: [f64; 3], yaw: f64, mode: PoseMode) -> Detection3D {
         pose: Pose3D {
             center_m: center,
             surface_m: center,
+            surface: crate::geometry::SurfacePoint::Median,
             size_m: [1.2, 0.15, 0.8],
             yaw_rad: yaw,
             points: 100,

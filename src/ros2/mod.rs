@@ -142,6 +142,7 @@ mod tests {
         let pose = Pose3D {
             center_m: [0.5, 0.2, 3.0],
             surface_m: [0.5, 0.2, 3.0],
+            surface: crate::geometry::SurfacePoint::Median,
             size_m: [1.2, 0.144, 0.8],
             yaw_rad: yaw,
             points: 100,
@@ -177,6 +178,7 @@ mod tests {
         let pose = Pose3D {
             center_m: [0.0, 0.0, 2.0],
             surface_m: [0.0, 0.0, 2.0],
+            surface: crate::geometry::SurfacePoint::Median,
             size_m: [1.0, 2.0, 3.0],
             yaw_rad: 0.3,
             points: 10,
@@ -197,6 +199,7 @@ mod tests {
             let pose = Pose3D {
                 center_m: [3.0, 1.0, 0.4],
                 surface_m: [3.0, 1.0, 0.4],
+                surface: crate::geometry::SurfacePoint::Median,
                 size_m: [1.2, 0.8, 0.5],
                 yaw_rad: std::f64::consts::FRAC_PI_2,
                 points: 10,

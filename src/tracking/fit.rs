@@ -5,12 +5,15 @@
 //! amodal centre jumps by a good part of the object's size when its pose flips (the yaw by a
 //! quarter turn, a measured extent taken for the prior or back): that noise makes it slow to see
 //! an object start moving. The visible surface does not flip: [`VelocityFit`] keeps the last
-//! surface points ([`crate::geometry::Pose3D::surface_m`], the kept points' median; at most
+//! surface points ([`crate::geometry::Pose3D::surface_m`]: the kept points' median, or, for a
+//! box at the image's left or right border, the silhouette on the side still in view; at most
 //! [`MAX_POINTS`], within [`SPAN_S`]) and numbers each run of one view of the object. A new run
-//! starts when the number of kept points changes by more than [`VIEW_POINTS_RATIO`] either way
-//! (more or less of the object came into view, and the median moved along it) or another
-//! camera sees it; a detection whose 2D box reaches the image's border (the object cut off by
-//! it, its visible part sliding as it comes into view) starts the buffer afresh and is not
+//! starts when the kind of surface point changes, when another camera sees the object, or,
+//! for a median, when the number of kept points changes by more than [`VIEW_POINTS_RATIO`]
+//! either way (more or less of the object came into view, and the median moved along it; an
+//! edge stays where it is on the object). A detection whose 2D box reaches the image's top or
+//! bottom, or whose surface point is a median at its left or right border (the object cut off
+//! by it, its visible part sliding as it comes into view), starts the buffer afresh and is not
 //! kept. A line with one velocity and an offset per run is fitted through the longest recent
 //! stretch whose points all lie within a tolerance of it ([`TOL_BASE_M`] + [`TOL_PER_M`] per
 //! metre of range); an object that starts moving leaves the standing stretch behind within a
@@ -20,6 +23,8 @@
 //! filter's velocity is published.
 //!
 //! Pure arithmetic on a fixed-size buffer; no allocation.
+
+use crate::geometry::SurfacePoint;
 
 /// The most surface points kept.
 const MAX_POINTS: usize = 16;
@@ -51,8 +56,8 @@ pub(super) struct VelocityFit {
     points: [Point; MAX_POINTS],
     len: usize,
     run: u32,
-    /// The newest detection's kept points and camera.
-    view: Option<(usize, u8)>,
+    /// The newest detection's view.
+    view: Option<View>,
 }
 
 impl Default for VelocityFit {
@@ -70,18 +75,32 @@ impl Default for VelocityFit {
     }
 }
 
-/// Whether two detections (kept points, camera) see the object differently enough that their
-/// surface points sit elsewhere on it.
-fn new_view(a: (usize, u8), b: (usize, u8)) -> bool {
+/// A detection's view of its object: its kept points, which surface point it gave, and its
+/// camera.
+type View = (usize, SurfacePoint, u8);
+
+/// Whether two detections see the object differently enough that their surface points sit
+/// elsewhere on it: another camera, another kind of surface point, or for a median another
+/// number of kept points (an edge stays where it is as more of the object comes into view).
+fn new_view(a: View, b: View) -> bool {
     let (na, nb) = (a.0 as f64, b.0 as f64);
-    a.1 != b.1 || nb > na * VIEW_POINTS_RATIO || nb * VIEW_POINTS_RATIO < na
+    a.1 != b.1
+        || a.2 != b.2
+        || (b.1 == SurfacePoint::Median
+            && (nb > na * VIEW_POINTS_RATIO || nb * VIEW_POINTS_RATIO < na))
 }
 
 impl VelocityFit {
-    /// Takes a surface point `p` measured at `t_s` seconds from `points` kept points by camera
-    /// `source`. A point that is not finite, or older than the newest, starts the buffer afresh
-    /// (after it, for a finite one).
-    pub(super) fn push(&mut self, t_s: f64, p: [f64; 3], points: usize, source: u8) {
+    /// Takes a surface point `p` of kind `surface` measured at `t_s` seconds from `points` kept
+    /// points by camera `source`. A point that is not finite, or older than the newest, starts
+    /// the buffer afresh (after it, for a finite one).
+    pub(super) fn push(
+        &mut self,
+        t_s: f64,
+        p: [f64; 3],
+        (points, surface): (usize, SurfacePoint),
+        source: u8,
+    ) {
         let finite = t_s.is_finite() && p.iter().all(|v| v.is_finite());
         let went_back = self.len > 0 && t_s < self.points[self.len - 1].t_s;
         if !finite || went_back {
@@ -90,7 +109,7 @@ impl VelocityFit {
         if !finite {
             return;
         }
-        let view = (points, source);
+        let view = (points, surface, source);
         if self.view.is_some_and(|v| new_view(v, view)) {
             self.run = self.run.wrapping_add(1);
         }
@@ -188,11 +207,12 @@ fn fit(pts: &[Point], tol: f64) -> Option<([f64; 3], f64)> {
 mod tests {
     use super::*;
 
-    /// A detection's kept points and camera, the same view frame after frame.
-    const VIEW: (usize, u8) = (5000, 0);
+    const MEDIAN: SurfacePoint = SurfacePoint::Median;
+    /// A detection's kept points, surface point and camera, the same view frame after frame.
+    const VIEW: View = (5000, MEDIAN, 0);
 
-    fn feed(f: &mut VelocityFit, t: f64, p: [f64; 3], view: (usize, u8)) {
-        f.push(t, p, view.0, view.1);
+    fn feed(f: &mut VelocityFit, t: f64, p: [f64; 3], view: View) {
+        f.push(t, p, (view.0, view.1), view.2);
     }
 
     #[test]
@@ -220,7 +240,7 @@ mod tests {
         for k in 0..10 {
             let t = f64::from(k) * 0.2;
             let (dy, view) = if k >= 6 {
-                (0.4, (2 * VIEW.0, 0))
+                (0.4, (2 * VIEW.0, MEDIAN, 0))
             } else {
                 (0.0, VIEW)
             };
@@ -247,8 +267,8 @@ mod tests {
             let t = f64::from(k) * 0.2;
             let (dy, view) = match k {
                 ..=3 => (0.0, VIEW),
-                4..=6 => (0.4, (VIEW.0, 1)),
-                _ => (-0.3, (VIEW.0 / 2, 1)),
+                4..=6 => (0.4, (VIEW.0, MEDIAN, 1)),
+                _ => (-0.3, (VIEW.0 / 2, MEDIAN, 1)),
             };
             feed(&mut h, t, [t, dy, 0.5], view);
         }
@@ -257,14 +277,25 @@ mod tests {
     }
 
     #[test]
-    fn views_differ_past_the_ratio_either_way_or_by_camera() {
-        assert!(!new_view(VIEW, (7000, 0)));
-        assert!(!new_view(VIEW, (3400, 0)));
-        assert!(new_view(VIEW, (7600, 0)));
-        assert!(new_view(VIEW, (3300, 0)));
-        assert!(new_view(VIEW, (VIEW.0, 1)));
-        assert!(new_view((0, 0), (1, 0)));
-        assert!(!new_view((0, 0), (0, 0)));
+    fn views_differ_past_the_ratio_either_way_or_by_camera_or_kind() {
+        assert!(!new_view(VIEW, (7000, MEDIAN, 0)));
+        assert!(!new_view(VIEW, (3400, MEDIAN, 0)));
+        assert!(new_view(VIEW, (7600, MEDIAN, 0)));
+        assert!(new_view(VIEW, (3300, MEDIAN, 0)));
+        assert!(new_view(VIEW, (VIEW.0, MEDIAN, 1)));
+        assert!(new_view((0, MEDIAN, 0), (1, MEDIAN, 0)));
+        assert!(!new_view((0, MEDIAN, 0), (0, MEDIAN, 0)));
+        // Another kind of surface point is another view; an edge stays one view however many
+        // points come into sight, and a change of camera still starts a run.
+        let edge = SurfacePoint::LeftEdge;
+        assert!(new_view(VIEW, (VIEW.0, edge, 0)));
+        assert!(new_view(
+            (VIEW.0, edge, 0),
+            (VIEW.0, SurfacePoint::RightEdge, 0)
+        ));
+        assert!(!new_view((500, edge, 0), (5000, edge, 0)));
+        assert!(!new_view((5000, edge, 0), (500, edge, 0)));
+        assert!(new_view((500, edge, 0), (500, edge, 1)));
     }
 
     #[test]
@@ -323,12 +354,12 @@ mod tests {
         assert_eq!(f.len, 0);
         for k in 0..5 {
             // Kept points doubling every frame: runs of one point, no fit.
-            feed(&mut f, f64::from(k) * 0.1, [0.0; 3], (1 << k, 0));
+            feed(&mut f, f64::from(k) * 0.1, [0.0; 3], (1 << k, MEDIAN, 0));
         }
         assert_eq!(f.len, 5);
         assert_eq!(f.velocity(5.0), None);
         for k in 5..10 {
-            feed(&mut f, f64::from(k) * 0.1, [0.0; 3], (16, 0));
+            feed(&mut f, f64::from(k) * 0.1, [0.0; 3], (16, MEDIAN, 0));
         }
         assert_eq!(f.velocity(5.0), Some([0.0; 3]));
         assert_eq!(

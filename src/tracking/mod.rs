@@ -44,7 +44,7 @@
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
 
 use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
-use crate::geometry::{Intrinsics, Pose3D, Rigid};
+use crate::geometry::{Intrinsics, Pose3D, Rigid, SurfacePoint, IMAGE_BORDER_PX};
 use crate::image::xyxy_iou;
 use axis::AxisVote;
 use fit::VelocityFit;
@@ -218,10 +218,13 @@ pub struct Measurement {
     pub box_px: Option<[f64; 4]>,
     /// What its own frame says of which horizontal axis is its length (its yaw's).
     pub axis: LengthAxis,
-    /// A point of its visible surface in the tracking frame ([`Pose3D::surface_m`]), the
-    /// number of kept points it was read from, and whether its 2D box reaches the image's
-    /// border (the object cut off by it): what [`TrackerConfig::velocity_fit`] fits.
+    /// A point of its visible surface in the tracking frame ([`Pose3D::surface_m`]) and which
+    /// one it is ([`Pose3D::surface`]), the number of kept points it was read from, and
+    /// whether the image cuts the object off so that the point slides along it (its 2D box
+    /// reaches the image's top or bottom, or its left or right border with a median for its
+    /// surface point): what [`TrackerConfig::velocity_fit`] fits.
     pub surface_m: [f64; 3],
+    pub surface: SurfacePoint,
     pub points: usize,
     pub cut_by_image: bool,
 }
@@ -762,8 +765,12 @@ impl Tracker {
                 if det.cut_by_image {
                     t.fit.clear();
                 } else {
-                    t.fit
-                        .push(time_ns as f64 * 1e-9, det.surface_m, det.points, source);
+                    t.fit.push(
+                        time_ns as f64 * 1e-9,
+                        det.surface_m,
+                        (det.points, det.surface),
+                        source,
+                    );
                 }
                 t.fit_velocity = t
                     .fit
@@ -828,9 +835,6 @@ pub struct TrackingFrame {
     pub image_px: Option<[usize; 2]>,
 }
 
-/// A 2D box this close to the image's border, pixels, reaches it.
-const BORDER_PX: usize = 2;
-
 /// Detection `d` with pose `pose` as the tracker takes it in the tracking frame `t` (from the
 /// camera), in an image of `image_px` (`[width, height]`; `None`: not known, never cut by it).
 fn measurement(
@@ -842,11 +846,14 @@ fn measurement(
 ) -> Measurement {
     let ax = t.rotate(pose.length_axis());
     let b = &d.bbox;
+    // A surface point on the silhouette away from a left or right border moves with the
+    // object ([`SurfacePoint`]); a median, or a box cut above or below, does not.
+    let sideways_ok = pose.surface != SurfacePoint::Median;
     let cut_by_image = image_px.is_some_and(|[w, h]| {
-        b.x1 <= BORDER_PX
-            || b.y1 <= BORDER_PX
-            || b.x2.saturating_add(BORDER_PX + 1) >= w
-            || b.y2.saturating_add(BORDER_PX + 1) >= h
+        b.y1 <= IMAGE_BORDER_PX
+            || b.y2.saturating_add(IMAGE_BORDER_PX + 1) >= h
+            || (!sideways_ok
+                && (b.x1 <= IMAGE_BORDER_PX || b.x2.saturating_add(IMAGE_BORDER_PX + 1) >= w))
     });
     Measurement {
         class_id: d.class_id,
@@ -857,6 +864,7 @@ fn measurement(
         box_px: Some(d.bbox.edges()),
         axis,
         surface_m: t.apply(pose.surface_m),
+        surface: pose.surface,
         points: pose.points,
         cut_by_image,
     }

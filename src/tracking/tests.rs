@@ -28,6 +28,7 @@ fn det(class_id: u32, c: [f64; 3]) -> Measurement {
         box_px: None,
         axis: LengthAxis::Unknown,
         surface_m: c,
+        surface: SurfacePoint::Median,
         points: 1000,
         cut_by_image: false,
     }
@@ -245,6 +246,7 @@ fn seen(map_from_camera: &crate::geometry::Rigid, map_point: [f64; 3]) -> Detect
             pose: crate::geometry::Pose3D {
                 center_m: c,
                 surface_m: c,
+                surface: crate::geometry::SurfacePoint::Median,
                 size_m: [1.2, 0.15, 0.8],
                 yaw_rad: 0.0,
                 points: 100,
@@ -1163,9 +1165,16 @@ fn a_box_at_the_images_border_is_cut_off_by_it() {
             x2: b[2],
             y2: b[3],
         };
+        d.pose.surface = SurfacePoint::Median;
         assert_eq!(cut(d, image), at_border, "{b:?}");
         assert!(!cut(d, None), "no image size: never cut");
+        // A surface point on the silhouette away from a left or right border is the object's
+        // own (geometry chose it for a box at one of those borders): only a cut above or below
+        // still counts.
+        d.pose.surface = SurfacePoint::LeftEdge;
+        assert_eq!(cut(d, image), b[1] <= 2 || b[3] >= 477, "{b:?}");
     }
+    d.pose.surface = SurfacePoint::Median;
     // The surface point and the points reach the tracker with it.
     let m = measurement(
         &crate::geometry::Rigid::IDENTITY,
@@ -1174,7 +1183,42 @@ fn a_box_at_the_images_border_is_cut_off_by_it() {
         LengthAxis::Unknown,
         image,
     );
-    assert_eq!((m.surface_m, m.points), (d.pose.surface_m, d.pose.points));
+    assert_eq!(
+        (m.surface_m, m.surface, m.points),
+        (d.pose.surface_m, d.pose.surface, d.pose.points)
+    );
+}
+
+#[test]
+fn a_mover_coming_in_at_the_border_is_fitted_through_its_edge() {
+    // A forklift at 6 Hz driving 1.2 m/s along x into the image from its left border: for its
+    // first 12 frames the box reaches that border and the surface point is the silhouette
+    // still in view (its front, moving with it), then the whole is in view and the median of
+    // its visible side (half a metre behind, which the run's own offset absorbs) is. From
+    // the fifth frame on, the fitted velocity reads the speed, through the change of kind.
+    let mut t = Tracker::new(TrackerConfig::default());
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    for k in 0..24u64 {
+        let s = k as f64 / 6.0;
+        let front = 2.0 + 1.2 * s;
+        let mut m = det(4, [front - 1.6, 6.0, 1.1]);
+        if k < 12 {
+            m.surface = SurfacePoint::RightEdge;
+            m.surface_m = [front, 5.4, 1.0];
+            // The kept points grow as the forklift comes into view: no new run for an edge.
+            m.points = 200 + 300 * k as usize;
+        } else {
+            m.surface_m = [front - 0.5, 5.4, 1.0];
+        }
+        t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+        let v = out[0].velocity_mps;
+        if k >= 4 {
+            assert!(
+                (v[0] - 1.2).abs() < 0.05 && v[1].abs() < 0.01,
+                "frame {k}: {v:?}"
+            );
+        }
+    }
 }
 
 #[test]

@@ -396,6 +396,7 @@ mod tests {
                     pose: Pose3D {
                         center_m: [0.5, -0.2, 3.0 + i as f64],
                         surface_m: [0.5, -0.2, 3.0 + i as f64],
+                        surface: crate::geometry::SurfacePoint::Median,
                         size_m: [1.2, 0.15, 0.8],
                         yaw_rad: std::f64::consts::FRAC_PI_2,
                         points: 100,

@@ -11,7 +11,7 @@ use prost::Message;
 use crate::detections::{Detection3D, DetectionFrame};
 use crate::frame::CameraImage;
 use crate::geometry::{
-    Assumed, CoordinateFrame, Intrinsics, Pose3D, PoseMode, CAMERA_UP, FRAME_UP,
+    Assumed, CoordinateFrame, Intrinsics, Pose3D, PoseMode, SurfacePoint, CAMERA_UP, FRAME_UP,
 };
 use crate::image::PixelBox;
 use crate::pose::{PoseError, RobotPose};
@@ -390,6 +390,7 @@ pub fn detection_from_wire(w: &v1::Detection3D, up: [f64; 3]) -> Result<Detectio
         pose: Pose3D {
             center_m: center.map(|v| f64::from(v) / 1000.0),
             surface_m: center.map(|v| f64::from(v) / 1000.0),
+            surface: SurfacePoint::Median,
             size_m: size.map(|v| f64::from(v) / 1000.0),
             yaw_rad: f64::from(w.yaw_mrad) / 1000.0,
             points: w.point_count as usize,

@@ -15,6 +15,7 @@ fn detection(center_m: [f64; 3], size_m: [f64; 3], yaw_rad: f64) -> Detection3D 
         pose: Pose3D {
             center_m,
             surface_m: center_m,
+            surface: crate::geometry::SurfacePoint::Median,
             size_m,
             yaw_rad,
             points: 1234,
@@ -40,6 +41,7 @@ fn the_largest_detection_takes_exactly_the_bound() {
         pose: Pose3D {
             center_m: [-1048.575; 3],
             surface_m: [-1048.575; 3],
+            surface: crate::geometry::SurfacePoint::Median,
             size_m: [2097.151; 3],
             yaw_rad: -std::f64::consts::PI,
             points: usize::MAX,
@@ -279,6 +281,7 @@ fn arb_detection() -> impl Strategy<Value = Detection3D> {
                 pose: Pose3D {
                     center_m,
                     surface_m: center_m,
+                    surface: crate::geometry::SurfacePoint::Median,
                     size_m,
                     yaw_rad,
                     points,

@@ -966,8 +966,10 @@ fn floor_median(scratch: &mut [Vec<f64>; 3]) -> Option<[f64; 3]> {
     Some(median)
 }
 
-/// A 2D box this close to the image's left or right border (pixels) holds an object cut off
-/// by it: its surface point is the silhouette on the other side ([`SurfacePoint`]).
+/// A 2D box this close to the image's border (pixels) reaches it: the object is cut off
+/// there. At the left or right border (and not both), its surface point is the silhouette on
+/// the other side ([`SurfacePoint`]); the tracker reads the same margin for the top and bottom
+/// ([`crate::tracking::Measurement::cut_by_image`]).
 pub const IMAGE_BORDER_PX: usize = 2;
 
 /// The share of the points (those clear of the floor, at least one) nearest the silhouette
@@ -975,9 +977,11 @@ pub const IMAGE_BORDER_PX: usize = 2;
 const EDGE_SHARE: f64 = 0.05;
 
 /// The surface point on the visible surface's right silhouette in the image (`right`; else its
-/// left one): the median ([`median_point`]) of the [`EDGE_SHARE`] of `points` (camera frame)
-/// whose image column lies farthest that way, of those clear of the floor when it is known.
-/// `scratch` holds the points with their column's tangent, `medians` each axis's values.
+/// left one): along the floor frame's horizontal axes, the median of the [`EDGE_SHARE`] of
+/// `points` (camera frame) whose image column lies farthest that way, of those clear of the
+/// floor when it is known; its height, the whole median's ([`median_point`]: the strip's own
+/// height changes as more of the object comes into view). `scratch` holds the points with
+/// their column's tangent, `medians` each axis's values. `None` as for [`median_point`].
 fn edge_point(
     points: &[[f64; 3]],
     gravity: &Gravity,

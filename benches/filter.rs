@@ -16,7 +16,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use hdf3d::detections::Detection2D;
 use hdf3d::detector::LOCO_CLASSES;
 use hdf3d::frame::CameraFrame;
-use hdf3d::geometry::{Intrinsics, PoseMode};
+use hdf3d::geometry::{Intrinsics, PoseMode, SurfacePoint};
 use hdf3d::hdf::HdfParams;
 use hdf3d::image::{DepthImage, PixelBox};
 use hdf3d::perception::{Compiled, DepthGate, Perception, Settings};
@@ -306,6 +306,40 @@ fn bench(c: &mut Criterion) {
                         })
                     },
                 );
+            }
+            // The daemon's default, the crop moved to the image's left border (its surface
+            // point the silhouette on the right, `geometry::SurfacePoint`) against the same
+            // crop 3 px in (the median): what reading the edge costs.
+            if label == "r1_p5_bg_amodal_gate" {
+                for (place, x1, surface) in [
+                    ("at the left border", 0, SurfacePoint::RightEdge),
+                    ("3 px in", 3, SurfacePoint::Median),
+                ] {
+                    let moved = detections(&[PixelBox {
+                        x1,
+                        x2: x1 + crop.width() - 1,
+                        ..crop
+                    }]);
+                    core.process(&raw_frame, &moved, &config, &mut out)
+                        .expect("a valid frame");
+                    assert_eq!(
+                        out.first().map(|d| d.pose.surface),
+                        Some(surface),
+                        "{place}"
+                    );
+                    c.bench_function(&format!("filter+pose 200x150 {place} {label}"), |b| {
+                        b.iter(|| {
+                            core.process(
+                                black_box(&raw_frame),
+                                black_box(&moved),
+                                &config,
+                                &mut out,
+                            )
+                            .expect("a valid frame");
+                            black_box(out.len())
+                        })
+                    });
+                }
             }
         }
     }

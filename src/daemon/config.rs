@@ -370,7 +370,8 @@ pub struct TrackingConfig {
     #[serde(default = "default_true")]
     pub standing_model: bool,
     /// Publish the velocity of a line fitted through each track's recent surface points (the
-    /// kept points' median, one offset per run of one view) where such a line holds them and
+    /// kept points' median, or the silhouette away from a side border of the image; one offset
+    /// per run of one view) where such a line holds them and
     /// the object is likely enough to move, the motion filter's otherwise: a mover's velocity
     /// is closer and found sooner, some standing objects' a little noisier. Default true.
     #[serde(default = "default_true")]

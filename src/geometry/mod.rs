@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use std::ops::RangeInclusive;
 
-use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, Roi};
+use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, PixelBox, Roi};
 
 pub use amodal::{Assumed, Gravity, SizePrior, CAMERA_UP};
 pub use mounting::Mounting;
@@ -835,10 +835,7 @@ impl PoseEstimator {
         } else {
             (spans.reading(amodal::Growth::default()), false)
         };
-        let (at_left, at_right) = (
-            b.x1 <= IMAGE_BORDER_PX,
-            b.x2.saturating_add(IMAGE_BORDER_PX + 1) >= w,
-        );
+        let [at_left, _, at_right, _] = borders_reached(&b, w, view.height);
         let surface = match (at_left, at_right) {
             (true, false) => SurfacePoint::RightEdge,
             (false, true) => SurfacePoint::LeftEdge,
@@ -916,6 +913,12 @@ impl PoseEstimator {
 const SURFACE_FLOOR_M: f64 = 0.05;
 const SURFACE_FLOOR_PER_M: f64 = 0.01;
 
+/// Whether camera-frame point `p`, at floor-frame coordinates `f`, is clear of the floor
+/// ([`SURFACE_FLOOR_M`]): every point is when the floor is not known.
+fn clear_of_floor(floor_known: bool, p: [f64; 3], f: [f64; 3]) -> bool {
+    !floor_known || f[2] > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2]
+}
+
 /// The median of `points` (camera frame) along each axis of the floor frame of `gravity`
 /// (along `e1`, along `e2`, up: a box's horizontal position apart from its height), the upper
 /// one of an even count, back in the camera frame. With the floor known, of the points clear
@@ -937,8 +940,7 @@ fn median_point(
         }
         for p in points {
             let f = frame.to_floor(*p);
-            let clear = !floor_known || f[2] > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2];
-            if clear || !only_clear {
+            if !only_clear || clear_of_floor(floor_known, *p, f) {
                 for (s, v) in scratch.iter_mut().zip(f) {
                     s.push(v);
                 }
@@ -972,6 +974,17 @@ fn floor_median(scratch: &mut [Vec<f64>; 3]) -> Option<[f64; 3]> {
 /// ([`crate::tracking::Measurement::cut_by_image`]).
 pub const IMAGE_BORDER_PX: usize = 2;
 
+/// Which borders of a `width` x `height` image box `b` reaches (within [`IMAGE_BORDER_PX`]):
+/// `[left, top, right, bottom]`.
+pub fn borders_reached(b: &PixelBox, width: usize, height: usize) -> [bool; 4] {
+    [
+        b.x1 <= IMAGE_BORDER_PX,
+        b.y1 <= IMAGE_BORDER_PX,
+        b.x2.saturating_add(IMAGE_BORDER_PX + 1) >= width,
+        b.y2.saturating_add(IMAGE_BORDER_PX + 1) >= height,
+    ]
+}
+
 /// The share of the points (those clear of the floor, at least one) nearest the silhouette
 /// whose median is an edge's surface point (`edge_point`).
 const EDGE_SHARE: f64 = 0.05;
@@ -995,9 +1008,7 @@ fn edge_point(
     let sign = if right { -1.0 } else { 1.0 };
     scratch.clear();
     for p in points {
-        let clear =
-            !floor_known || frame.to_floor(*p)[2] > SURFACE_FLOOR_M + SURFACE_FLOOR_PER_M * p[2];
-        if clear && p[2] > 0.0 {
+        if p[2] > 0.0 && clear_of_floor(floor_known, *p, frame.to_floor(*p)) {
             // Ascending key: the edge's points first.
             scratch.push((sign * p[0] / p[2], *p));
         }

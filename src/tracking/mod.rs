@@ -15,8 +15,9 @@
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
 //! track little or not at all. The published velocity is the models' mixture, or with
 //! [`TrackerConfig::velocity_fit`] (the default) that of a line through the track's recent
-//! surface points (`fit`: the kept points' median, which does not flip with the box) where one
-//! holds them and the object is likely enough to move. With
+//! surface points (`fit`: the kept points' median, or the silhouette away from a side border
+//! of the image, which does not flip with the box) where one holds them and the object is
+//! likely enough to move. With
 //! [`TrackerConfig::hold_length_axis`] a track holds its object's length axis across frames
 //! (`axis`): a frame whose size prior allows either horizontal axis and that chose the other
 //! one is turned a quarter to the track's, before the track takes it.
@@ -44,7 +45,7 @@
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
 
 use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
-use crate::geometry::{Intrinsics, Pose3D, Rigid, SurfacePoint, IMAGE_BORDER_PX};
+use crate::geometry::{borders_reached, Intrinsics, Pose3D, Rigid, SurfacePoint};
 use crate::image::xyxy_iou;
 use axis::AxisVote;
 use fit::VelocityFit;
@@ -850,10 +851,8 @@ fn measurement(
     // object ([`SurfacePoint`]); a median, or a box cut above or below, does not.
     let sideways_ok = pose.surface != SurfacePoint::Median;
     let cut_by_image = image_px.is_some_and(|[w, h]| {
-        b.y1 <= IMAGE_BORDER_PX
-            || b.y2.saturating_add(IMAGE_BORDER_PX + 1) >= h
-            || (!sideways_ok
-                && (b.x1 <= IMAGE_BORDER_PX || b.x2.saturating_add(IMAGE_BORDER_PX + 1) >= w))
+        let [left, top, right, bottom] = borders_reached(b, w, h);
+        top || bottom || (!sideways_ok && (left || right))
     });
     Measurement {
         class_id: d.class_id,

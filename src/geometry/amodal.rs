@@ -8,7 +8,9 @@
 //! 2. **Yaw from the visible faces.** The kept points seen from above are fitted with the
 //!    rectangle orientation whose edges the points hug closest (the closeness criterion of
 //!    L-shape fitting: one face, or two faces meeting at a corner, or a top surface), searched
-//!    coarse to fine over a quarter turn. Which of the two axes is the object's length is decided
+//!    coarse to fine over a quarter turn. A box's region (not a mask's: [`FitOptions::box_read`])
+//!    holds neighbours, floor and background at the object's depth, outermost; its rectangle's
+//!    sides lie past the outermost 2 % of the points each way. Which of the two axes is the object's length is decided
 //!    by the class's standard footprints when the visible sides fit one clearly better one way
 //!    round ([`SizePrior::footprints_m`], a mask's points only), else by the visible extents
 //!    and the class's size ranges (a lone face is as long as one of the class's sides); when
@@ -54,6 +56,12 @@ const OPEN_TOLERANCE_M: f64 = 0.05;
 /// The closeness criterion's floor on a point's distance to an edge, metres: points nearer
 /// than the sensor's noise count alike.
 const CLOSENESS_FLOOR_M: f64 = 0.03;
+/// A box's region ([`FitOptions::box_read`]): the share of its points along each side of a
+/// rectangle the yaw search fits past (neighbours, floor and background the region kept at the
+/// object's depth lie outermost), as the extents are read between the 2 % and 98 % quantiles.
+const EDGE_OUTLIER_SHARE: f64 = 0.02;
+/// The most points fitted past at each side ([`YAW_POINTS`] times the share, rounded, is 5).
+const MAX_EDGE_OUTLIERS: usize = 7;
 
 /// The up direction and, when known, the floor: a camera-frame point `p` is
 /// `up . p + offset_m` above the floor.
@@ -372,43 +380,108 @@ fn quantile(values: &mut [f64], q: f64) -> f64 {
     *v
 }
 
+/// The `k + 1` least and greatest values seen along one axis (`k` at most
+/// [`MAX_EDGE_OUTLIERS`]): the last of each is where that side lies past the `k` outermost.
+#[derive(Debug, Clone, Copy)]
+struct Sides {
+    /// Ascending.
+    lo: [f64; MAX_EDGE_OUTLIERS + 1],
+    /// Descending.
+    hi: [f64; MAX_EDGE_OUTLIERS + 1],
+    /// `k + 1`.
+    n: usize,
+}
+
+impl Sides {
+    fn new(k: usize) -> Self {
+        Self {
+            lo: [f64::INFINITY; MAX_EDGE_OUTLIERS + 1],
+            hi: [f64::NEG_INFINITY; MAX_EDGE_OUTLIERS + 1],
+            n: k.min(MAX_EDGE_OUTLIERS) + 1,
+        }
+    }
+
+    /// `(low side, high side)`: infinite while at most `k` values are in.
+    fn sides(&self) -> (f64, f64) {
+        (self.lo[self.n - 1], self.hi[self.n - 1])
+    }
+
+    /// Takes `x`, which lies beyond a side (callers test [`Sides::sides`] first: most values
+    /// lie between them).
+    fn push(&mut self, x: f64) {
+        let n = self.n;
+        if x < self.lo[n - 1] {
+            let mut i = n - 1;
+            while i > 0 && self.lo[i - 1] > x {
+                self.lo[i] = self.lo[i - 1];
+                i -= 1;
+            }
+            self.lo[i] = x;
+        }
+        if x > self.hi[n - 1] {
+            let mut i = n - 1;
+            while i > 0 && self.hi[i - 1] < x {
+                self.hi[i] = self.hi[i - 1];
+                i -= 1;
+            }
+            self.hi[i] = x;
+        }
+    }
+}
+
+/// A stride that visits each of `0..m` once (taken modulo `m`: coprime with it), near the
+/// golden section of `m`, so that consecutive visits lie far apart.
+fn scattering_stride(m: usize) -> usize {
+    let gcd = |mut a: usize, mut b: usize| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    let start = ((m as f64 * 0.618) as usize).max(1);
+    (start..start + m).find(|&s| gcd(s, m) == 1).unwrap_or(1)
+}
+
 /// The closeness score of orientation `theta` for bird's-eye points `pts`: each point scores
-/// the inverse of its distance to the nearer of the rectangle edges it is between (higher is a
-/// better fit).
-fn closeness(pts: &[[f64; 2]], theta: f64) -> f64 {
+/// the inverse of its distance to the nearer of the rectangle's edges (higher is a better
+/// fit). The rectangle's sides lie past the `outliers` outermost points along each side; with
+/// none, every point is between them.
+fn closeness(pts: &[[f64; 2]], theta: f64, outliers: usize) -> f64 {
     let (s, c) = theta.sin_cos();
-    let (mut lo1, mut hi1, mut lo2, mut hi2) = (
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    );
+    let (mut s1, mut s2) = (Sides::new(outliers), Sides::new(outliers));
+    let ((mut lo1, mut hi1), (mut lo2, mut hi2)) = (s1.sides(), s2.sides());
     for p in pts {
         let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
-        lo1 = lo1.min(c1);
-        hi1 = hi1.max(c1);
-        lo2 = lo2.min(c2);
-        hi2 = hi2.max(c2);
+        if c1 < lo1 || c1 > hi1 {
+            s1.push(c1);
+            (lo1, hi1) = s1.sides();
+        }
+        if c2 < lo2 || c2 > hi2 {
+            s2.push(c2);
+            (lo2, hi2) = s2.sides();
+        }
     }
     let mut score = 0.0;
     for p in pts {
         let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
-        let d1 = (hi1 - c1).min(c1 - lo1);
-        let d2 = (hi2 - c2).min(c2 - lo2);
+        // A point past a side is as far from it as it lies beyond.
+        let d1 = (hi1 - c1).abs().min((c1 - lo1).abs());
+        let d2 = (hi2 - c2).abs().min((c2 - lo2).abs());
         score += 1.0 / d1.min(d2).max(CLOSENESS_FLOOR_M);
     }
     score
 }
 
 /// The orientation in `[0, pi/2)` whose rectangle the points hug closest: 3-degree steps, then
-/// half-degree steps around the best.
-fn fit_orientation(pts: &[[f64; 2]]) -> f64 {
+/// half-degree steps around the best. The rectangle lies past the `outliers` outermost points
+/// along each side ([`closeness`]).
+fn fit_orientation(pts: &[[f64; 2]], outliers: usize) -> f64 {
     let quarter = std::f64::consts::FRAC_PI_2;
     let step = 3f64.to_radians();
     let mut best = (f64::NEG_INFINITY, 0.0);
     for i in 0..30 {
         let t = f64::from(i) * step;
-        let s = closeness(pts, t);
+        let s = closeness(pts, t, outliers);
         if s > best.0 {
             best = (s, t);
         }
@@ -420,7 +493,7 @@ fn fit_orientation(pts: &[[f64; 2]]) -> f64 {
             continue;
         }
         let t = centre + f64::from(i) * fine;
-        let s = closeness(pts, t);
+        let s = closeness(pts, t, outliers);
         if s > best.0 {
             best = (s, t);
         }
@@ -701,23 +774,39 @@ pub fn fit(
     prior: Option<&SizePrior>,
     scratch: &mut Scratch,
 ) -> Option<FloorBox> {
-    fit_spans(points, cut, gravity, prior, true, scratch).map(|f| f.reading(Growth::default()))
+    let options = FitOptions {
+        trim: true,
+        box_read: false,
+    };
+    fit_spans(points, cut, gravity, prior, options, scratch).map(|f| f.reading(Growth::default()))
+}
+
+/// How [`fit_spans`] reads its points.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct FitOptions {
+    /// With a prior, a span longer than the class's largest is narrowed to it, and the box
+    /// (yaw included) fitted once more, untrimmed, to the points within the narrowed spans.
+    pub trim: bool,
+    /// The points are a box's region, not a mask's: the neighbours, floor and background it
+    /// kept at the object's depth lie outermost, so the yaw search fits the rectangle past the
+    /// outermost [`EDGE_OUTLIER_SHARE`] of the points along each side. A mask's points are the
+    /// object's, every one of them up to its sides.
+    pub box_read: bool,
 }
 
 /// [`fit`]'s measurements before the assumed extents are grown: the length and width spans,
 /// the yaw and the height. [`Spans::reading`] makes the box, grown as far as a [`Growth`] says.
-/// With `trim` (and a prior), a span longer than the class's largest is narrowed to it, and the
-/// box (yaw included) fitted once more, untrimmed, to the points within the narrowed spans
-/// ([`fit`] trims).
+/// `options` say whether to trim to the class's largest and whether the points are a box's
+/// region ([`fit`] trims, and reads a mask's points).
 pub fn fit_spans(
     points: &[[f64; 3]],
     cut: &[i8],
     gravity: &Gravity,
     prior: Option<&SizePrior>,
-    trim: bool,
+    options: FitOptions,
     scratch: &mut Scratch,
 ) -> Option<Spans> {
-    fit_spans_trimmed(points, cut, gravity, prior, trim, None, scratch)
+    fit_spans_trimmed(points, cut, gravity, prior, options, None, scratch)
 }
 
 /// [`fit_spans`]; `trimmed`, for the refit after trimming, is the first fit's axis `a` (its
@@ -728,7 +817,7 @@ fn fit_spans_trimmed(
     cut: &[i8],
     gravity: &Gravity,
     prior: Option<&SizePrior>,
-    trim: bool,
+    options: FitOptions,
     trimmed: Option<(f64, bool, bool)>,
     scratch: &mut Scratch,
 ) -> Option<Spans> {
@@ -746,11 +835,26 @@ fn fit_spans_trimmed(
     }
     // Yaw: the orientation search on a thinned copy.
     let every = scratch.bev.len().div_ceil(YAW_POINTS).max(1);
+    let m = scratch.bev.len().div_ceil(every);
+    let outliers = if options.box_read {
+        ((m - 1) as f64 * EDGE_OUTLIER_SHARE).round() as usize
+    } else {
+        0
+    };
     scratch.thin.clear();
-    scratch
-        .thin
-        .extend(scratch.bev.iter().step_by(every).copied());
-    let theta = fit_orientation(&scratch.thin);
+    if outliers > 0 {
+        // In a scattered order: in the image's row order each point of a row is often the
+        // outermost so far along a direction, and [`Sides::push`] would take nearly every one.
+        let stride = scattering_stride(m);
+        scratch
+            .thin
+            .extend((0..m).map(|j| scratch.bev[(j * stride) % m * every]));
+    } else {
+        scratch
+            .thin
+            .extend(scratch.bev.iter().step_by(every).copied());
+    }
+    let theta = fit_orientation(&scratch.thin, outliers);
     // Robust extents along both axes, with their cut-off ends.
     let (s, c) = theta.sin_cos();
     scratch.a.clear();
@@ -830,7 +934,7 @@ fn fit_spans_trimmed(
     // an axis belong to a neighbour inside the same region (a box read by its depth, a
     // neighbour at the same depth), and the extent keeps the densest stretch of that length
     // holding the points' median, where the box is fitted again.
-    if let Some(pr) = prior.filter(|_| trim) {
+    if let Some(pr) = prior.filter(|_| options.trim) {
         let (max_a, max_b) = if a_is_length {
             (pr.length_m[2], pr.width_m[2])
         } else {
@@ -857,7 +961,11 @@ fn fit_spans_trimmed(
             let refit = (kept.len() >= REFIT_MIN_POINTS)
                 .then(|| {
                     let first = Some((theta, trimmed_a, trimmed_b));
-                    fit_spans_trimmed(&kept, &kept_cut, gravity, prior, false, first, scratch)
+                    let untrimmed = FitOptions {
+                        trim: false,
+                        ..options
+                    };
+                    fit_spans_trimmed(&kept, &kept_cut, gravity, prior, untrimmed, first, scratch)
                 })
                 .flatten();
             scratch.kept = kept;

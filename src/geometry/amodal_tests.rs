@@ -375,7 +375,7 @@ fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_orien
         prior: None,
         free_space: false,
         trim_to_prior: false,
-        footprints: false,
+        mask_read: false,
     };
     let p = est
         .estimate_with(
@@ -512,7 +512,7 @@ fn estimate_roi(cam: &Cam, depth: &DepthImage, roi: &Roi, prior: &SizePrior, tri
         free_space: false,
         trim_to_prior: trim,
         // A mask's points (a segmenter's, not a box's region) may be matched to footprints.
-        footprints: roi.mask.is_some(),
+        mask_read: roi.mask.is_some(),
     };
     PoseEstimator::new()
         .estimate_with(depth, roi, &DepthRange::ALL, &K, PoseMode::Amodal, &ctx)
@@ -586,7 +586,7 @@ fn a_trimmed_box_gets_its_yaw_from_its_own_points() {
     // same depth, both in a loose 2D box: the first yaw fit reads both objects' faces; once
     // the length is trimmed to the class's largest, the box is fitted again to the truck's.
     let (cam, truck, depth, loose) =
-        truck_beside_stillage(-0.6, 20f64.to_radians(), [1.3, 4.5], 110);
+        truck_beside_stillage(-0.6, 20f64.to_radians(), [1.2, 4.7], 110);
     let pr = prior("pallet_truck");
     let (_, axis) = truth(&cam, &truck);
     let kept = estimate_box(&cam, &depth, loose, &pr, false);
@@ -720,4 +720,60 @@ fn a_forklift_facing_the_camera_reaches_towards_it_and_one_facing_away_does_not(
         "{p:?}"
     );
     assert!(dist(p.center_m, c) < 0.15, "{p:?} vs {c:?}");
+}
+
+#[test]
+fn a_box_reads_faces_past_a_few_outermost_points_and_a_mask_up_to_them() {
+    // A stillage turned 25 degrees, and 0.5 m in front of its near corner a thin short post
+    // (3 cm, 0.3 m high) that its 2D box takes in at about the stillage's depth: a box's
+    // region holds the post's few points, a mask's would not. Read as a mask (the same pixels,
+    // all of them the object's) the yaw search fits the rectangle up to the post and turns it.
+    let cam = Cam { h: 1.0, pitch: 0.1 };
+    let stillage = Solid::standing(0.0, 4.5, 25f64.to_radians(), [1.2, 0.8, 0.97]);
+    let post = Solid::standing(-0.4, 3.7, 0.0, [0.03, 0.03, 0.3]);
+    let (_, axis) = truth(&cam, &stillage);
+    let pr = prior("stillage");
+    let (depth, bbox) = render(&cam, &[stillage, post]);
+    let b = bbox.expect("in view");
+    let all = vec![255u8; b.area()];
+    let error = |roi: &Roi| {
+        let p = estimate_roi(&cam, &depth, roi, &pr, true);
+        axis_error_deg(p.length_axis(), axis)
+    };
+    let (as_box, as_mask) = (error(&Roi::boxed(b)), error(&Roi::masked(b, &all)));
+    assert!(as_box < 2.5, "box read: {as_box} deg");
+    assert!(as_mask > 5.0, "mask read: {as_mask} deg");
+    // Without the post both read the faces alike.
+    let (alone, ab) = render(&cam, &[stillage]);
+    let ab = ab.expect("in view");
+    let all = vec![255u8; ab.area()];
+    let pose = |roi: &Roi| estimate_roi(&cam, &alone, roi, &pr, true);
+    let (pb, pm) = (pose(&Roi::boxed(ab)), pose(&Roi::masked(ab, &all)));
+    assert!(axis_error_deg(pb.length_axis(), axis) < 2.5, "{pb:?}");
+    assert!(axis_error_deg(pm.length_axis(), axis) < 2.5, "{pm:?}");
+}
+
+#[test]
+fn a_sides_edge_lies_past_its_k_outermost_values_and_the_scattered_order_visits_each_once() {
+    // 0..100 in a shuffled order.
+    let values: Vec<f64> = (0..100).map(|i| f64::from((i * 37) % 100)).collect();
+    for k in 0..=MAX_EDGE_OUTLIERS + 2 {
+        let mut sides = Sides::new(k);
+        assert_eq!(sides.sides(), (f64::INFINITY, f64::NEG_INFINITY));
+        for &v in &values {
+            let (lo, hi) = sides.sides();
+            if v < lo || v > hi {
+                sides.push(v);
+            }
+        }
+        // At most MAX_EDGE_OUTLIERS are passed.
+        let k = k.min(MAX_EDGE_OUTLIERS) as f64;
+        assert_eq!(sides.sides(), (k, 99.0 - k));
+    }
+    for m in 1..300 {
+        let stride = scattering_stride(m);
+        let mut seen = vec![false; m];
+        (0..m).for_each(|j| seen[(j * stride) % m] = true);
+        assert!(seen.iter().all(|&s| s), "{m}: {stride}");
+    }
 }

@@ -82,8 +82,19 @@ fn choose_with(
     pr: &SizePrior,
 ) -> (FloorBox, FloorBox) {
     let cut = vec![0i8; pts.len()];
-    let spans =
-        amodal::fit_spans(pts, &cut, gravity, Some(pr), true, &mut Scratch::default()).unwrap();
+    let options = amodal::FitOptions {
+        trim: true,
+        box_read: false,
+    };
+    let spans = amodal::fit_spans(
+        pts,
+        &cut,
+        gravity,
+        Some(pr),
+        options,
+        &mut Scratch::default(),
+    )
+    .unwrap();
     let view = DepthView {
         width: 640,
         height: 480,

@@ -575,10 +575,12 @@ pub struct AmodalContext<'a> {
     /// Whether a measured extent longer than the class's largest is narrowed to it
     /// and the box fitted again there ([`amodal::fit_spans`]'s `trim`); with a prior only.
     pub trim_to_prior: bool,
-    /// Whether the prior's standard footprints ([`SizePrior::footprints_m`]) may choose the
-    /// length axis: for a mask's points only. A box's region holds neighbours and background
-    /// read at the object's depth, so its extents are no side of the object.
-    pub footprints: bool,
+    /// Whether the points are a mask's (a segmenter's: the object's own) rather than a box's
+    /// region, which holds neighbours, floor and background read at the object's depth. Only
+    /// a mask's extents are sides of the object, for the prior's standard footprints
+    /// ([`SizePrior::footprints_m`]) to choose the length axis; a box's faces are fitted past
+    /// its outermost points ([`amodal::FitOptions::box_read`]).
+    pub mask_read: bool,
 }
 
 impl Default for AmodalContext<'_> {
@@ -588,7 +590,7 @@ impl Default for AmodalContext<'_> {
             prior: None,
             free_space: false,
             trim_to_prior: false,
-            footprints: false,
+            mask_read: false,
         }
     }
 }
@@ -815,7 +817,7 @@ impl PoseEstimator {
             }
         });
         let prior = ctx.prior.map(|p| SizePrior {
-            footprints_m: if ctx.footprints {
+            footprints_m: if ctx.mask_read {
                 p.footprints_m
             } else {
                 amodal::Footprints::default()
@@ -827,7 +829,10 @@ impl PoseEstimator {
             &self.open,
             &ctx.gravity,
             prior.as_ref(),
-            ctx.trim_to_prior,
+            amodal::FitOptions {
+                trim: ctx.trim_to_prior,
+                box_read: !ctx.mask_read,
+            },
             &mut self.amodal,
         )?;
         let (fitted, turned) = if ctx.free_space && ctx.prior.is_some() {

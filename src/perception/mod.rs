@@ -473,7 +473,7 @@ impl Perception {
                     prior: plan.prior.as_ref(),
                     free_space: s.free_space,
                     trim_to_prior: s.trim_to_prior,
-                    footprints: own_mask.is_some(),
+                    mask_read: own_mask.is_some(),
                 }
             } else {
                 AmodalContext::default()

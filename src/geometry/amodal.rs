@@ -8,10 +8,10 @@
 //! 2. **Yaw from the visible faces.** The kept points seen from above are fitted with the
 //!    rectangle orientation whose edges the points hug closest (the closeness criterion of
 //!    L-shape fitting: one face, or two faces meeting at a corner, or a top surface), searched
-//!    coarse to fine over a quarter turn. A box's region (not a mask's: [`FitOptions::box_read`])
-//!    holds neighbours, floor and background at the object's depth, outermost; its rectangle's
-//!    sides lie past the outermost 2 % of the points each way. Which of the two axes is the object's length is decided
-//!    by the class's standard footprints when the visible sides fit one clearly better one way
+//!    coarse to fine over a quarter turn. A box's region (not a mask's:
+//!    [`FitOptions::box_read`]) holds neighbours, floor and background at the object's depth,
+//!    outermost; its rectangle's sides lie past the outermost 2 % of the points each way. Which
+//!    of the two axes is the object's length is decided by the class's standard footprints when the visible sides fit one clearly better one way
 //!    round ([`SizePrior::footprints_m`], a mask's points only), else by the visible extents
 //!    and the class's size ranges (a lone face is as long as one of the class's sides); when
 //!    the prior allows either, [`super::free_space`] may turn the box a quarter
@@ -442,12 +442,25 @@ fn scattering_stride(m: usize) -> usize {
     (start..start + m).find(|&s| gcd(s, m) == 1).unwrap_or(1)
 }
 
-/// The closeness score of orientation `theta` for bird's-eye points `pts`: each point scores
-/// the inverse of its distance to the nearer of the rectangle's edges (higher is a better
-/// fit). The rectangle's sides lie past the `outliers` outermost points along each side; with
-/// none, every point is between them.
-fn closeness(pts: &[[f64; 2]], theta: f64, outliers: usize) -> f64 {
-    let (s, c) = theta.sin_cos();
+/// The sides `[lo, hi]` of the rectangle at orientation `(sin, cos)` along its first axis and
+/// its second, past the `outliers` outermost points `pts` along each side.
+fn rectangle(pts: &[[f64; 2]], (s, c): (f64, f64), outliers: usize) -> [f64; 4] {
+    if outliers == 0 {
+        let (mut lo1, mut hi1, mut lo2, mut hi2) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
+        for p in pts {
+            let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
+            lo1 = lo1.min(c1);
+            hi1 = hi1.max(c1);
+            lo2 = lo2.min(c2);
+            hi2 = hi2.max(c2);
+        }
+        return [lo1, hi1, lo2, hi2];
+    }
     let (mut s1, mut s2) = (Sides::new(outliers), Sides::new(outliers));
     let ((mut lo1, mut hi1), (mut lo2, mut hi2)) = (s1.sides(), s2.sides());
     for p in pts {
@@ -461,6 +474,16 @@ fn closeness(pts: &[[f64; 2]], theta: f64, outliers: usize) -> f64 {
             (lo2, hi2) = s2.sides();
         }
     }
+    [lo1, hi1, lo2, hi2]
+}
+
+/// The closeness score of orientation `theta` for bird's-eye points `pts`: each point scores
+/// the inverse of its distance to the nearer of the rectangle's edges (higher is a better
+/// fit). The rectangle's sides lie past the `outliers` outermost points along each side; with
+/// none, every point is between them.
+fn closeness(pts: &[[f64; 2]], theta: f64, outliers: usize) -> f64 {
+    let (s, c) = theta.sin_cos();
+    let [lo1, hi1, lo2, hi2] = rectangle(pts, (s, c), outliers);
     let mut score = 0.0;
     for p in pts {
         let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);

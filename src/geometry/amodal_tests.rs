@@ -724,9 +724,9 @@ fn a_forklift_facing_the_camera_reaches_towards_it_and_one_facing_away_does_not(
 
 #[test]
 fn a_box_reads_faces_past_a_few_outermost_points_and_a_mask_up_to_them() {
-    // A stillage turned 25 degrees, and 0.5 m in front of its near corner a thin short post
-    // (3 cm, 0.3 m high) that its 2D box takes in at about the stillage's depth: a box's
-    // region holds the post's few points, a mask's would not. Read as a mask (the same pixels,
+    // A stillage turned 25 degrees, and 0.2 m in front of its near corner a thin short post
+    // (3 cm, 0.3 m high) that its 2D box takes in: a box's region holds the post's few
+    // points, a mask's would not. Read as a mask (the same pixels,
     // all of them the object's) the yaw search fits the rectangle up to the post and turns it.
     let cam = Cam { h: 1.0, pitch: 0.1 };
     let stillage = Solid::standing(0.0, 4.5, 25f64.to_radians(), [1.2, 0.8, 0.97]);

@@ -812,8 +812,8 @@ pub struct FitOptions {
     pub trim: bool,
     /// The points are a box's region, not a mask's: the neighbours, floor and background it
     /// kept at the object's depth lie outermost, so the yaw search fits the rectangle past the
-    /// outermost [`EDGE_OUTLIER_SHARE`] of the points along each side. A mask's points are the
-    /// object's, every one of them up to its sides.
+    /// outermost 2 % of the points along each side. A mask's points are the object's, every
+    /// one of them up to its sides.
     pub box_read: bool,
 }
 

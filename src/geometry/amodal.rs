@@ -11,8 +11,9 @@
 //!    coarse to fine over a quarter turn. A box's region (not a mask's:
 //!    [`FitOptions::box_read`]) holds neighbours, floor and background at the object's depth,
 //!    outermost; its rectangle's sides lie past the outermost 2 % of the points each way. Which
-//!    of the two axes is the object's length is decided by the class's standard footprints when the visible sides fit one clearly better one way
-//!    round ([`SizePrior::footprints_m`], a mask's points only), else by the visible extents
+//!    of the two axes is the object's length is decided by the class's standard footprints
+//!    when the visible sides fit one clearly better one way round ([`SizePrior::footprints_m`],
+//!    a mask's points only), else by the visible extents
 //!    and the class's size ranges (a lone face is as long as one of the class's sides); when
 //!    the prior allows either, [`super::free_space`] may turn the box a quarter
 //!    ([`Spans::swappable`]).

@@ -388,6 +388,21 @@ fn eval_max_depth_and_floor_classes() {
         "grown",
     ]);
     assert_eq!(grown["overall"]["entries"], 4);
+    // The floor band kept in every read, and left out of masks too.
+    for band in ["keep", "all"] {
+        let (banded, _) = run_json(&[
+            "eval",
+            "--dataset",
+            d,
+            "--boxes",
+            "gt",
+            "--pose",
+            "amodal",
+            "--floor-band",
+            band,
+        ]);
+        assert_eq!(banded["overall"]["entries"], 4, "{band}");
+    }
     for (args, needle) in [
         (
             vec!["--depth-gate", "floor"],
@@ -401,6 +416,7 @@ fn eval_max_depth_and_floor_classes() {
             vec!["--mask-depth", "grown", "--pose", "amodal"],
             "--mask-depth grown needs --pose amodal and --roi mask",
         ),
+        (vec!["--floor-band", "floor"], "--floor-band"),
         (vec!["--max-depth=-1"], "max depth"),
         (vec!["--max-depth", "1"], "within --max-depth 1 m"),
         (

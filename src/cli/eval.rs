@@ -62,7 +62,8 @@ use crate::geometry::floor::RansacParams;
 use crate::geometry::PoseMode;
 use crate::hdf::HdfParams;
 use crate::perception::{
-    settings::default_floor_classes, DepthGate, FloorMode, FloorSettings, MaskDepth, Settings,
+    settings::default_floor_classes, DepthGate, FloorBand, FloorMode, FloorSettings, MaskDepth,
+    Settings,
 };
 use crate::recording::Dataset;
 
@@ -189,6 +190,13 @@ pub struct Args {
     /// gate's limits. Needs --pose amodal and --roi mask.
     #[arg(long = "mask-depth", value_enum, default_value_t = MaskDepthArg::Region)]
     pub mask_depth: MaskDepthArg,
+    /// Which reads the amodal pose leaves the floor band out of: the points within 2 cm of the
+    /// floor plane, plus 0.5 cm a metre of depth (ours; `floor_band` in the daemon's settings,
+    /// `boxes` there too): `boxes` a box read whole, `all` a mask's too, `keep` none. Only with
+    /// --pose amodal, and where the floor is known (--floor, or a RANSAC floor fitted for the
+    /// pose).
+    #[arg(long = "floor-band", value_enum, default_value_t = FloorBandArg::Boxes)]
+    pub floor_band: FloorBandArg,
     /// Whether the amodal pose checks how far a box's assumed extents reach against what the
     /// camera sees through (ours; `free_space` in the daemon's settings, on there too). Only
     /// with --pose amodal; `false` grows every assumed extent to the class's typical one.
@@ -281,6 +289,24 @@ impl From<DepthGateArg> for DepthGate {
             DepthGateArg::Off => DepthGate::Off,
             DepthGateArg::Floor => DepthGate::Floor,
             DepthGateArg::FloorOut => DepthGate::FloorOut,
+        }
+    }
+}
+
+/// Which reads the amodal pose leaves the floor band out of, as the command line names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum FloorBandArg {
+    Keep,
+    Boxes,
+    All,
+}
+
+impl From<FloorBandArg> for FloorBand {
+    fn from(a: FloorBandArg) -> Self {
+        match a {
+            FloorBandArg::Keep => FloorBand::Keep,
+            FloorBandArg::Boxes => FloorBand::Boxes,
+            FloorBandArg::All => FloorBand::All,
         }
     }
 }
@@ -428,6 +454,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         settings.mask_depth = MaskDepth::Grown;
     }
+    settings.floor_band = args.floor_band.into();
     settings.free_space = args.free_space;
     settings.trim_to_prior = args.trim_to_prior;
     settings.align_stacks = args.align_stacks;

@@ -5,7 +5,9 @@
 
 use super::*;
 use crate::geometry::floor::FloorPlane;
-use crate::geometry::{AmodalContext, Intrinsics, Pose3D, PoseEstimator, PoseMode, SurfacePoint};
+use crate::geometry::{
+    AmodalContext, Intrinsics, Pose3D, PoseEstimator, PoseMode, SurfacePoint, FLOOR_BAND_MIN_POINTS,
+};
 use crate::image::{DepthImage, DepthRange, PixelBox, Roi};
 
 pub(crate) const K: Intrinsics = Intrinsics {
@@ -376,6 +378,7 @@ fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_orien
         free_space: false,
         trim_to_prior: false,
         mask_read: false,
+        floor_band: false,
     };
     let p = est
         .estimate_with(
@@ -513,6 +516,8 @@ fn estimate_roi(cam: &Cam, depth: &DepthImage, roi: &Roi, prior: &SizePrior, tri
         trim_to_prior: trim,
         // A mask's points (a segmenter's, not a box's region) may be matched to footprints.
         mask_read: roi.mask.is_some(),
+        // No floor is rendered: nothing lies in the floor band.
+        floor_band: false,
     };
     PoseEstimator::new()
         .estimate_with(depth, roi, &DepthRange::ALL, &K, PoseMode::Amodal, &ctx)
@@ -776,4 +781,99 @@ fn a_sides_edge_lies_past_its_k_outermost_values_and_the_scattered_order_visits_
         (0..m).for_each(|j| seen[(j * stride) % m] = true);
         assert!(seen.iter().all(|&s| s), "{m}: {stride}");
     }
+}
+
+/// The floor as a solid: a slab whose top is the floor plane (Z = 0), wide enough to fill the
+/// view below the horizon.
+pub(crate) fn floor_slab() -> Solid {
+    Solid {
+        x: 0.0,
+        y: 10.0,
+        yaw: 0.0,
+        size: [40.0, 40.0, 0.01],
+        z0: -0.01,
+    }
+}
+
+/// The amodal pose of `roi` with the floor known, every depth kept, leaving the floor band out
+/// or not.
+fn estimate_banded(
+    cam: &Cam,
+    depth: &DepthImage,
+    roi: &Roi,
+    prior: &SizePrior,
+    band: bool,
+) -> Pose3D {
+    let ctx = AmodalContext {
+        gravity: Gravity::from_floor(&cam.floor()),
+        prior: Some(prior),
+        free_space: false,
+        trim_to_prior: true,
+        mask_read: roi.mask.is_some(),
+        floor_band: band,
+    };
+    PoseEstimator::new()
+        .estimate_with(depth, roi, &DepthRange::ALL, &K, PoseMode::Amodal, &ctx)
+        .expect("a pose")
+}
+
+#[test]
+fn a_box_read_leaves_the_floor_around_its_object_out() {
+    // A EUR pallet turned 30 degrees, 3.5 m ahead of a camera 1.5 m high pitched 0.35 rad,
+    // on a floor. Its 2D box holds the floor around it, in front, beside and behind, every
+    // depth of it kept: read with the floor the yaw search takes the floor's spread for faces;
+    // with the floor band left out only the pallet's points stay (its lowest 2 cm with the
+    // floor), and its faces give the yaw.
+    let cam = Cam {
+        h: 1.5,
+        pitch: 0.35,
+    };
+    let pallet = Solid::standing(0.3, 3.5, 30f64.to_radians(), [1.2, 0.8, 0.144]);
+    let (_, axis) = truth(&cam, &pallet);
+    let pr = prior("pallet");
+    let (depth, bbox) = render(&cam, &[pallet, floor_slab()]);
+    let b = bbox.expect("in view");
+    let read = |band| estimate_banded(&cam, &depth, &Roi::boxed(b), &pr, band);
+    let (with_floor, banded) = (read(false), read(true));
+    let (e_floor, e_band) = (
+        axis_error_deg(with_floor.length_axis(), axis),
+        axis_error_deg(banded.length_axis(), axis),
+    );
+    assert!(e_band < 2.0, "band left out: {e_band} deg, {banded:?}");
+    assert!(e_floor > 5.0, "floor read: {e_floor} deg, {with_floor:?}");
+    // Its whole box: 1.2 x 0.8 m, standing on the floor.
+    assert!((banded.size_m[0] - 1.2).abs() < 0.1, "{banded:?}");
+    assert!((banded.size_m[2] - 0.8).abs() < 0.1, "{banded:?}");
+    // The same pixels read as the pallet's own mask hold no floor: the band changes little.
+    let mask = own_mask(&cam, &depth, b, &pallet);
+    let masked = Roi::masked(b, &mask);
+    let (m_keep, m_band) = (
+        estimate_banded(&cam, &depth, &masked, &pr, false),
+        estimate_banded(&cam, &depth, &masked, &pr, true),
+    );
+    assert!(
+        axis_error_deg(m_keep.length_axis(), axis) < 2.0,
+        "{m_keep:?}"
+    );
+    assert!(
+        axis_error_deg(m_band.length_axis(), axis) < 2.0,
+        "{m_band:?}"
+    );
+}
+
+#[test]
+fn an_object_seen_only_within_the_floor_band_keeps_its_points() {
+    // A 1.5 cm plate on the floor (a pallet truck's lowered forks seen alone): every point of
+    // it is within the band, so none is left out and the pose is the one read with the band.
+    let cam = Cam { h: 1.0, pitch: 0.3 };
+    let plate = Solid::standing(0.0, 3.0, 0.2, [1.2, 0.6, 0.015]);
+    let pr = prior("pallet_truck");
+    let (depth, bbox) = render(&cam, &[plate]);
+    let roi = Roi::boxed(bbox.expect("in view"));
+    let (kept, banded) = (
+        estimate_banded(&cam, &depth, &roi, &pr, false),
+        estimate_banded(&cam, &depth, &roi, &pr, true),
+    );
+    assert_eq!(kept, banded);
+    assert!(kept.points > FLOOR_BAND_MIN_POINTS, "{kept:?}");
 }

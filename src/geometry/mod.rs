@@ -581,6 +581,12 @@ pub struct AmodalContext<'a> {
     /// ([`SizePrior::footprints_m`]) to choose the length axis; a box's faces are fitted past
     /// its outermost points ([`amodal::FitOptions::box_read`]).
     pub mask_read: bool,
+    /// Whether the points within the floor band (nearer the floor than [`FLOOR_BAND_M`] plus
+    /// [`FLOOR_BAND_PER_M`] a metre of depth) are left out of the fit: in a box's region they
+    /// are the floor around the object read at its depth, which the yaw search takes for a
+    /// face. With the floor known only; kept when fewer than [`FLOOR_BAND_MIN_POINTS`] would be
+    /// left.
+    pub floor_band: bool,
 }
 
 impl Default for AmodalContext<'_> {
@@ -591,9 +597,19 @@ impl Default for AmodalContext<'_> {
             free_space: false,
             trim_to_prior: false,
             mask_read: false,
+            floor_band: false,
         }
     }
 }
+
+/// The floor band's height above the floor plane ([`AmodalContext::floor_band`]), metres ...
+pub const FLOOR_BAND_M: f64 = 0.02;
+/// ... plus this much a metre of the point's depth (depth noise and the plane's error grow
+/// with range).
+pub const FLOOR_BAND_PER_M: f64 = 0.005;
+/// The floor band is left out only when at least this many points stay: an object seen only
+/// within it (a pallet truck's lowered forks) is its points.
+pub const FLOOR_BAND_MIN_POINTS: usize = 10;
 
 /// Per box row and column: the smallest and largest kept key (`MAX` / `0` where none is kept).
 #[derive(Debug, Default, Clone)]
@@ -816,6 +832,9 @@ impl PoseEstimator {
                 open.push(i8::from(right) - i8::from(left));
             }
         });
+        if ctx.floor_band {
+            leave_out_floor_band(pts, open, &ctx.gravity);
+        }
         let prior = ctx.prior.map(|p| SizePrior {
             footprints_m: if ctx.mask_read {
                 p.footprints_m
@@ -909,6 +928,31 @@ impl PoseEstimator {
             mode: PoseMode::Oriented,
         }
     }
+}
+
+/// Drops the points of `points` (camera frame) within the floor band of `gravity`'s floor
+/// ([`AmodalContext::floor_band`]) and their entries of `open`, in place, unless fewer than
+/// [`FLOOR_BAND_MIN_POINTS`] would stay. Nothing when the floor is not known.
+fn leave_out_floor_band(points: &mut Vec<[f64; 3]>, open: &mut Vec<i8>, gravity: &Gravity) {
+    let Some(offset) = gravity.offset_m else {
+        return;
+    };
+    let above = |p: &[f64; 3]| {
+        amodal::dot(*p, gravity.up) + offset >= FLOOR_BAND_M + FLOOR_BAND_PER_M * p[2]
+    };
+    if points.iter().filter(|p| above(p)).count() < FLOOR_BAND_MIN_POINTS {
+        return;
+    }
+    let mut kept = 0;
+    for i in 0..points.len() {
+        if above(&points[i]) {
+            points[kept] = points[i];
+            open[kept] = open[i];
+            kept += 1;
+        }
+    }
+    points.truncate(kept);
+    open.truncate(kept);
 }
 
 /// Points nearer the floor than this, plus [`SURFACE_FLOOR_PER_M`] per metre of their depth,

@@ -37,8 +37,8 @@ pub mod grow;
 pub mod settings;
 
 pub use settings::{
-    change_from_pairs, ChangeError, DepthGate, FloorMode, FloorSettings, MaskDepth, RoiMode,
-    Settings,
+    change_from_pairs, ChangeError, DepthGate, FloorBand, FloorMode, FloorSettings, MaskDepth,
+    RoiMode, Settings,
 };
 
 /// Why a frame could not be processed. Each names the frame (its sequence number).
@@ -474,6 +474,7 @@ impl Perception {
                     free_space: s.free_space,
                     trim_to_prior: s.trim_to_prior,
                     mask_read: own_mask.is_some(),
+                    floor_band: s.floor_band.leaves_out(own_mask.is_some()),
                 }
             } else {
                 AmodalContext::default()

@@ -80,6 +80,17 @@ pub struct Settings {
     /// prior; the 2D kept mask stays the filter's.
     #[serde(default)]
     pub mask_depth: MaskDepth,
+    /// Which reads the amodal pose leaves the floor band out of (ours): the points within
+    /// 2 cm of the floor plane, plus 0.5 cm a metre of depth ([`crate::geometry::FLOOR_BAND_M`]).
+    /// `boxes` (the default): a box read whole, whose region holds the floor around the object
+    /// at its depth, which the yaw search and the extents take for the object's; `all`: a
+    /// mask's too (better with a segmenter whose masks spill onto the floor, as the shipped
+    /// model's do; a perfect mask loses a pallet's bottom boards and a forklift's lowered forks);
+    /// `keep`: no read. Only with `pose = "amodal"` and the floor known (the plane of `floor`,
+    /// or a RANSAC floor fitted for the pose); kept when fewer than 10 points would stay. The
+    /// filter's decision and the 2D kept mask do not change.
+    #[serde(default)]
+    pub floor_band: FloorBand,
     /// Whether the amodal pose checks how far a box's assumed extents reach against what the
     /// camera sees through (ours; `true`, the default): an extent grown to the class's typical
     /// one whose grown part the depth image sees through (beyond the object's own see-through
@@ -150,6 +161,31 @@ pub enum MaskDepth {
     Region,
     /// The kept range grown over the mask's dense readings.
     Grown,
+}
+
+/// Which reads the amodal pose leaves the floor band out of, for [`Settings::floor_band`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FloorBand {
+    /// No read: every kept point.
+    Keep,
+    /// A box read whole (no mask): better boxes from ground-truth and model boxes on both
+    /// synthetic scene families and every sensor model (README, "3D boxes").
+    #[default]
+    Boxes,
+    /// A mask read too.
+    All,
+}
+
+impl FloorBand {
+    /// Whether a read, a mask's or a box's, leaves the band out.
+    pub fn leaves_out(self, mask_read: bool) -> bool {
+        match self {
+            Self::Keep => false,
+            Self::Boxes => !mask_read,
+            Self::All => true,
+        }
+    }
 }
 
 /// The free-space check: on, as it improves the centre error and 3D IoU on both synthetic
@@ -334,6 +370,7 @@ impl Default for Settings {
             roi: RoiMode::default(),
             depth_gate: default_depth_gate(),
             mask_depth: MaskDepth::Region,
+            floor_band: FloorBand::default(),
             free_space: default_free_space(),
             trim_to_prior: default_trim_to_prior(),
             align_stacks: default_align_stacks(),

@@ -7,7 +7,9 @@ use super::*;
 use crate::detections::BoxMask;
 use crate::detector::LOCO_CLASSES;
 use crate::frame::GroundTruthBox;
-use crate::geometry::amodal::tests::{axis_error_deg, own_mask, render, truth, Cam, Solid, K};
+use crate::geometry::amodal::tests::{
+    axis_error_deg, floor_slab, own_mask, render, truth, Cam, Solid, K,
+};
 use crate::geometry::PoseMode;
 use crate::image::RgbImage;
 
@@ -1240,4 +1242,99 @@ fn the_tracker_reads_each_amodal_boxes_length_axis_and_may_turn_an_open_one() {
     let mut axes = core.length_axes(&frame, &paper);
     assert_eq!(axes.axis(0), LengthAxis::Unknown);
     assert!(axes.turn(0).is_none());
+}
+
+#[test]
+fn the_floor_band_is_left_out_of_box_reads_by_default_and_of_masks_with_all() {
+    // The known answer (a box read's floor taken for faces) is in `geometry::amodal`'s tests;
+    // here the chain: a EUR pallet turned 30 degrees on a floor, its 2D box read whole and
+    // through its own mask, the floor from the extrinsics, the daemon's other defaults.
+    let cam = Cam {
+        h: 1.5,
+        pitch: 0.35,
+    };
+    let pallet = Solid::standing(0.3, 3.5, 30f64.to_radians(), [1.2, 0.8, 0.144]);
+    let (depth, b) = render(&cam, &[pallet, floor_slab()]);
+    let b = b.expect("in view");
+    let class = loco().iter().position(|c| c == "pallet").unwrap() as u32;
+    let boxed = det(class, b);
+    let masked = Detection2D {
+        mask: Some(BoxMask {
+            data: own_mask(&cam, &depth, b, &pallet),
+        }),
+        ..det(class, b)
+    };
+    let frame = CameraFrame {
+        intrinsics: Some(K),
+        depth,
+        floor_from_extrinsics: Some(cam.floor()),
+        ..tiny_frame()
+    };
+    let settings = |floor_band, roi, pose| Settings {
+        floor_band,
+        roi,
+        pose,
+        floor: FloorSettings {
+            mode: FloorMode::Extrinsics,
+            ..FloorSettings::default()
+        },
+        ..Settings::default()
+    };
+    assert_eq!(Settings::default().floor_band, FloorBand::Boxes);
+    let pose = |band, d: &Detection2D, roi| {
+        let out = run(
+            &frame,
+            std::slice::from_ref(d),
+            settings(band, roi, PoseMode::Amodal),
+        );
+        assert_eq!(out.len(), 1);
+        out[0].pose
+    };
+    let axis = truth(&cam, &pallet).1;
+    let err = |p: &Pose3D| axis_error_deg(p.length_axis(), axis);
+    let (keep, boxes) = (
+        pose(FloorBand::Keep, &boxed, RoiMode::Box),
+        pose(FloorBand::Boxes, &boxed, RoiMode::Box),
+    );
+    assert!(err(&boxes) < 2.0, "{boxes:?}");
+    assert!(err(&keep) > 5.0, "{keep:?}");
+    assert_eq!(pose(FloorBand::All, &boxed, RoiMode::Box), boxes);
+    // A mask read keeps its band with `boxes`, as with `keep`; `all` leaves it out.
+    let m_keep = pose(FloorBand::Keep, &masked, RoiMode::Mask);
+    assert_eq!(pose(FloorBand::Boxes, &masked, RoiMode::Mask), m_keep);
+    let m_all = pose(FloorBand::All, &masked, RoiMode::Mask);
+    assert_ne!(m_all, m_keep);
+    assert!(
+        err(&m_all) < 2.0 && err(&m_keep) < 2.0,
+        "{m_all:?} {m_keep:?}"
+    );
+    // Paper and oriented mode are as they were.
+    assert_same_poses(
+        &frame,
+        std::slice::from_ref(&boxed),
+        &[PoseMode::Paper, PoseMode::Oriented],
+        |on, pose| {
+            let band = if on { FloorBand::All } else { FloorBand::Keep };
+            settings(band, RoiMode::Box, pose)
+        },
+    );
+    // Changeable remotely; a bad value is refused naming the field.
+    let change = change_from_pairs(&["floor_band=all"]).unwrap();
+    let s = Settings::default().apply_change(&change, None).unwrap();
+    assert_eq!(s.floor_band, FloorBand::All);
+    let e = s
+        .apply_change(&serde_json::json!({"floor_band": "floor"}), None)
+        .unwrap_err();
+    assert!(e.to_string().contains("floor_band"), "{e}");
+    // Which reads each value leaves the band out of.
+    for (band, mask_read, out) in [
+        (FloorBand::Keep, false, false),
+        (FloorBand::Keep, true, false),
+        (FloorBand::Boxes, false, true),
+        (FloorBand::Boxes, true, false),
+        (FloorBand::All, false, true),
+        (FloorBand::All, true, true),
+    ] {
+        assert_eq!(band.leaves_out(mask_read), out, "{band:?} {mask_read}");
+    }
 }

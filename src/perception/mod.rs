@@ -6,8 +6,9 @@
 //! `floor_out` every box read whole) -> HDF -> depth gate (when on) -> a box read whole kept to a
 //! region that reaches its four sides (`frame_check`, [`framing`]) -> height window (listed
 //! classes) -> a mask's kept range grown along depth (`mask_depth = "grown"`, amodal pose,
-//! [`grow`], within the gate's limits) -> pose (amodal: extents trimmed to the class's largest,
-//! `trim_to_prior`, and the free-space check, `free_space`) -> minimum points; then, once the
+//! [`grow`], within the gate's limits) -> pose (amodal: the floor band left out of a box read,
+//! `floor_band`, extents trimmed to the class's largest, `trim_to_prior`, and the free-space
+//! check, `free_space`) -> minimum points; then, once the
 //! frame's boxes are all posed, one length axis a stack (amodal pose, `align_stacks`,
 //! [`crate::geometry::stack`]).
 //!

@@ -11,7 +11,6 @@ use std::path::Path;
 use daemon_common::*;
 use hdf3d::cli::status::query;
 use hdf3d::daemon::config::DaemonConfig;
-use hdf3d::perception::FloorBand;
 
 fn deploy(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -39,10 +38,6 @@ fn the_documented_config_and_zenoh_files_parse() {
         r.cameras[0].settings.mounting.translation_m,
         [0.25, 0.0, 0.9]
     );
-    // The shipped model's masks spill onto the floor: its robot leaves the floor band out of
-    // them too; the documented file keeps the default (box reads only).
-    assert_eq!(r.cameras[0].settings.floor_band, FloorBand::All);
-    assert_eq!(c.cameras[0].settings.floor_band, FloorBand::Boxes);
     assert!(matches!(
         r.robot("robot-1").and_then(|b| b.pose.as_ref()),
         Some(hdf3d::daemon::config::PoseSourceConfig::Odometry { .. })

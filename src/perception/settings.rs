@@ -84,9 +84,9 @@ pub struct Settings {
     /// 2 cm of the floor plane, plus 0.5 cm a metre of depth ([`crate::geometry::FLOOR_BAND_M`]).
     /// `boxes` (the default): a box read whole, whose region holds the floor around the object
     /// at its depth, which the yaw search and the extents take for the object's; `all`: a
-    /// mask's too (better with a segmenter whose masks spill onto the floor, as the shipped
-    /// model's do; a perfect mask loses a pallet's bottom boards and a forklift's lowered forks);
-    /// `keep`: no read. Only with `pose = "amodal"` and the floor known (the plane of `floor`,
+    /// mask's too (better boxes from a segmenter whose masks spill onto the floor, as the
+    /// shipped model's do, not better tracks on every set; a perfect mask loses a pallet's
+    /// bottom boards and a forklift's lowered forks); `keep`: no read. Only with `pose = "amodal"` and the floor known (the plane of `floor`,
     /// or a RANSAC floor fitted for the pose); kept when fewer than 10 points would stay. The
     /// filter's decision and the 2D kept mask do not change.
     #[serde(default)]

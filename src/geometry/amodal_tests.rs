@@ -507,8 +507,20 @@ fn estimate_box(
 }
 
 /// The amodal pose from `roi`, every depth kept, the floor known, with or without the trim to
-/// the class's largest.
+/// the class's largest, the floor band kept ([`estimate_read`]).
 fn estimate_roi(cam: &Cam, depth: &DepthImage, roi: &Roi, prior: &SizePrior, trim: bool) -> Pose3D {
+    estimate_read(cam, depth, roi, prior, (trim, false))
+}
+
+/// The amodal pose from `roi`, every depth kept, the floor known; `(trim, floor_band)`: with or
+/// without the trim to the class's largest, leaving the floor band out or not.
+fn estimate_read(
+    cam: &Cam,
+    depth: &DepthImage,
+    roi: &Roi,
+    prior: &SizePrior,
+    (trim, floor_band): (bool, bool),
+) -> Pose3D {
     let ctx = AmodalContext {
         gravity: Gravity::from_floor(&cam.floor()),
         prior: Some(prior),
@@ -516,8 +528,7 @@ fn estimate_roi(cam: &Cam, depth: &DepthImage, roi: &Roi, prior: &SizePrior, tri
         trim_to_prior: trim,
         // A mask's points (a segmenter's, not a box's region) may be matched to footprints.
         mask_read: roi.mask.is_some(),
-        // No floor is rendered: nothing lies in the floor band.
-        floor_band: false,
+        floor_band,
     };
     PoseEstimator::new()
         .estimate_with(depth, roi, &DepthRange::ALL, &K, PoseMode::Amodal, &ctx)
@@ -795,8 +806,18 @@ pub(crate) fn floor_slab() -> Solid {
     }
 }
 
-/// The amodal pose of `roi` with the floor known, every depth kept, leaving the floor band out
-/// or not.
+/// A EUR pallet turned 30 degrees, 3.5 m ahead of a camera 1.5 m high pitched 0.35 rad, on a
+/// floor ([`floor_slab`] to render with it): the camera and the pallet.
+pub(crate) fn pallet_on_floor() -> (Cam, Solid) {
+    let cam = Cam {
+        h: 1.5,
+        pitch: 0.35,
+    };
+    let pallet = Solid::standing(0.3, 3.5, 30f64.to_radians(), [1.2, 0.8, 0.144]);
+    (cam, pallet)
+}
+
+/// The amodal pose of `roi` trimmed to the class's largest, leaving the floor band out or not.
 fn estimate_banded(
     cam: &Cam,
     depth: &DepthImage,
@@ -804,17 +825,7 @@ fn estimate_banded(
     prior: &SizePrior,
     band: bool,
 ) -> Pose3D {
-    let ctx = AmodalContext {
-        gravity: Gravity::from_floor(&cam.floor()),
-        prior: Some(prior),
-        free_space: false,
-        trim_to_prior: true,
-        mask_read: roi.mask.is_some(),
-        floor_band: band,
-    };
-    PoseEstimator::new()
-        .estimate_with(depth, roi, &DepthRange::ALL, &K, PoseMode::Amodal, &ctx)
-        .expect("a pose")
+    estimate_read(cam, depth, roi, prior, (true, band))
 }
 
 #[test]
@@ -824,11 +835,7 @@ fn a_box_read_leaves_the_floor_around_its_object_out() {
     // depth of it kept: read with the floor the yaw search takes the floor's spread for faces;
     // with the floor band left out only the pallet's points stay (its lowest 2 cm with the
     // floor), and its faces give the yaw.
-    let cam = Cam {
-        h: 1.5,
-        pitch: 0.35,
-    };
-    let pallet = Solid::standing(0.3, 3.5, 30f64.to_radians(), [1.2, 0.8, 0.144]);
+    let (cam, pallet) = pallet_on_floor();
     let (_, axis) = truth(&cam, &pallet);
     let pr = prior("pallet");
     let (depth, bbox) = render(&cam, &[pallet, floor_slab()]);

@@ -8,7 +8,7 @@ use crate::detections::BoxMask;
 use crate::detector::LOCO_CLASSES;
 use crate::frame::GroundTruthBox;
 use crate::geometry::amodal::tests::{
-    axis_error_deg, floor_slab, own_mask, render, truth, Cam, Solid, K,
+    axis_error_deg, floor_slab, own_mask, pallet_on_floor, render, truth, Cam, Solid, K,
 };
 use crate::geometry::PoseMode;
 use crate::image::RgbImage;
@@ -997,13 +997,17 @@ fn pallet_detections(cam: &Cam, depth: &DepthImage, solids: &[Solid]) -> Vec<Det
 fn frame_of(cam: &Cam, solids: &[Solid]) -> (CameraFrame, Vec<Detection2D>) {
     let (depth, _) = render(cam, solids);
     let dets = pallet_detections(cam, &depth, solids);
-    let frame = CameraFrame {
+    (extrinsics_frame(cam, depth), dets)
+}
+
+/// The frame of `depth` rendered by `cam`, its floor from the extrinsics.
+fn extrinsics_frame(cam: &Cam, depth: DepthImage) -> CameraFrame {
+    CameraFrame {
         intrinsics: Some(K),
         depth,
         floor_from_extrinsics: Some(cam.floor()),
         ..tiny_frame()
-    };
-    (frame, dets)
+    }
 }
 
 /// How far `p`'s centre is from `centre`, metres.
@@ -1249,11 +1253,7 @@ fn the_floor_band_is_left_out_of_box_reads_by_default_and_of_masks_with_all() {
     // The known answer (a box read's floor taken for faces) is in `geometry::amodal`'s tests;
     // here the chain: a EUR pallet turned 30 degrees on a floor, its 2D box read whole and
     // through its own mask, the floor from the extrinsics, the daemon's other defaults.
-    let cam = Cam {
-        h: 1.5,
-        pitch: 0.35,
-    };
-    let pallet = Solid::standing(0.3, 3.5, 30f64.to_radians(), [1.2, 0.8, 0.144]);
+    let (cam, pallet) = pallet_on_floor();
     let (depth, b) = render(&cam, &[pallet, floor_slab()]);
     let b = b.expect("in view");
     let class = loco().iter().position(|c| c == "pallet").unwrap() as u32;
@@ -1264,12 +1264,7 @@ fn the_floor_band_is_left_out_of_box_reads_by_default_and_of_masks_with_all() {
         }),
         ..det(class, b)
     };
-    let frame = CameraFrame {
-        intrinsics: Some(K),
-        depth,
-        floor_from_extrinsics: Some(cam.floor()),
-        ..tiny_frame()
-    };
+    let frame = extrinsics_frame(&cam, depth);
     let settings = |floor_band, roi, pose| Settings {
         floor_band,
         roi,

@@ -403,6 +403,19 @@ fn eval_max_depth_and_floor_classes() {
         ]);
         assert_eq!(banded["overall"]["entries"], 4, "{band}");
     }
+    // Every read's points fitted, not trimmed in height to the class's largest.
+    let (untrimmed, _) = run_json(&[
+        "eval",
+        "--dataset",
+        d,
+        "--boxes",
+        "gt",
+        "--pose",
+        "amodal",
+        "--trim-height",
+        "false",
+    ]);
+    assert_eq!(untrimmed["overall"]["entries"], 4);
     for (args, needle) in [
         (
             vec!["--depth-gate", "floor"],
@@ -417,6 +430,7 @@ fn eval_max_depth_and_floor_classes() {
             "--mask-depth grown needs --pose amodal and --roi mask",
         ),
         (vec!["--floor-band", "floor"], "--floor-band"),
+        (vec!["--trim-height", "yes"], "--trim-height"),
         (vec!["--max-depth=-1"], "max depth"),
         (vec!["--max-depth", "1"], "within --max-depth 1 m"),
         (

@@ -208,6 +208,11 @@ pub struct Args {
     /// amodal.
     #[arg(long = "trim-to-prior", default_value_t = true, action = clap::ArgAction::Set)]
     pub trim_to_prior: bool,
+    /// Whether the amodal pose trims a read's points in height to the class's largest (plus
+    /// 2 cm), keeping the densest stretch that holds their median height, before its fit
+    /// (ours; `trim_height` in the daemon's settings, on there too). Only with --pose amodal.
+    #[arg(long = "trim-height", default_value_t = true, action = clap::ArgAction::Set)]
+    pub trim_height: bool,
     /// Whether the amodal pose turns a box a quarter to its stack's top box, of its class,
     /// when their length axes disagree (ours; `align_stacks` in the daemon's settings, on there
     /// too). Only with --pose amodal.
@@ -457,6 +462,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     settings.floor_band = args.floor_band.into();
     settings.free_space = args.free_space;
     settings.trim_to_prior = args.trim_to_prior;
+    settings.trim_height = args.trim_height;
     settings.align_stacks = args.align_stacks;
     settings.frame_check = args.frame_check;
     let dataset = Dataset::open(&args.dataset)

@@ -753,23 +753,9 @@ fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec
             .filter(|v| v.is_finite()),
     );
     sorted.sort_unstable_by(f64::total_cmp);
-    let Some(&median) = sorted.get(sorted.len() / 2) else {
+    let Some((start, _)) = densest_stretch(sorted, largest) else {
         return false;
     };
-    // Each window starts at a point; `j` is one past its last point.
-    let (mut best, mut start, mut j) = (0, median - largest, 0);
-    for (i, &x) in sorted.iter().enumerate() {
-        if x > median {
-            break;
-        }
-        while j < sorted.len() && sorted[j] <= x + largest {
-            j += 1;
-        }
-        if x + largest >= median && j - i > best {
-            best = j - i;
-            start = x;
-        }
-    }
     let (lo, hi) = (start.max(sp.lo), (start + largest).min(sp.hi));
     if hi <= lo {
         return false;
@@ -783,6 +769,28 @@ fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec
     sp.lo = lo;
     sp.hi = hi;
     true
+}
+
+/// Of the stretches `largest` long that hold the median of `sorted` (ascending, finite), the
+/// one holding the most of its values (the first on ties): where it starts, and how many it
+/// holds. `None` when `sorted` is empty.
+pub fn densest_stretch(sorted: &[f64], largest: f64) -> Option<(f64, usize)> {
+    let &median = sorted.get(sorted.len() / 2)?;
+    // Each window starts at a value; `j` is one past its last value.
+    let (mut best, mut start, mut j) = (0, median - largest, 0);
+    for (i, &x) in sorted.iter().enumerate() {
+        if x > median {
+            break;
+        }
+        while j < sorted.len() && sorted[j] <= x + largest {
+            j += 1;
+        }
+        if x + largest >= median && j - i > best {
+            best = j - i;
+            start = x;
+        }
+    }
+    Some((start, best))
 }
 
 /// Fits the amodal box to camera-frame points `points` (`[x, y, z]`) under `gravity`, with the

@@ -6,7 +6,8 @@
 use super::*;
 use crate::geometry::floor::FloorPlane;
 use crate::geometry::{
-    AmodalContext, Intrinsics, Pose3D, PoseEstimator, PoseMode, SurfacePoint, FLOOR_BAND_MIN_POINTS,
+    AmodalContext, Intrinsics, Pose3D, PoseEstimator, PoseMode, SurfacePoint,
+    FLOOR_BAND_MIN_POINTS, HEIGHT_TRIM_TOLERANCE_M,
 };
 use crate::image::{DepthImage, DepthRange, PixelBox, Roi};
 
@@ -379,6 +380,7 @@ fn without_a_prior_every_extent_is_measured_and_a_level_camera_matches_the_orien
         trim_to_prior: false,
         mask_read: false,
         floor_band: false,
+        trim_height: false,
     };
     let p = est
         .estimate_with(
@@ -509,17 +511,18 @@ fn estimate_box(
 /// The amodal pose from `roi`, every depth kept, the floor known, with or without the trim to
 /// the class's largest, the floor band kept ([`estimate_read`]).
 fn estimate_roi(cam: &Cam, depth: &DepthImage, roi: &Roi, prior: &SizePrior, trim: bool) -> Pose3D {
-    estimate_read(cam, depth, roi, prior, (trim, false))
+    estimate_read(cam, depth, roi, prior, (trim, false, trim))
 }
 
-/// The amodal pose from `roi`, every depth kept, the floor known; `(trim, floor_band)`: with or
-/// without the trim to the class's largest, leaving the floor band out or not.
+/// The amodal pose from `roi`, every depth kept, the floor known; `(trim, floor_band,
+/// trim_height)`: with or without the trim to the class's largest, leaving the floor band out
+/// or not, trimmed in height to the class's largest or not.
 fn estimate_read(
     cam: &Cam,
     depth: &DepthImage,
     roi: &Roi,
     prior: &SizePrior,
-    (trim, floor_band): (bool, bool),
+    (trim, floor_band, trim_height): (bool, bool, bool),
 ) -> Pose3D {
     let ctx = AmodalContext {
         gravity: Gravity::from_floor(&cam.floor()),
@@ -529,6 +532,7 @@ fn estimate_read(
         // A mask's points (a segmenter's, not a box's region) may be matched to footprints.
         mask_read: roi.mask.is_some(),
         floor_band,
+        trim_height,
     };
     PoseEstimator::new()
         .estimate_with(depth, roi, &DepthRange::ALL, &K, PoseMode::Amodal, &ctx)
@@ -825,7 +829,7 @@ fn estimate_banded(
     prior: &SizePrior,
     band: bool,
 ) -> Pose3D {
-    estimate_read(cam, depth, roi, prior, (true, band))
+    estimate_read(cam, depth, roi, prior, (true, band, true))
 }
 
 #[test]
@@ -883,4 +887,67 @@ fn an_object_seen_only_within_the_floor_band_keeps_its_points() {
     );
     assert_eq!(kept, banded);
     assert!(kept.points > FLOOR_BAND_MIN_POINTS, "{kept:?}");
+}
+
+/// A EUR pallet on a rack level 3 m up, its length into the rack (along X), the level's front
+/// beam (0.12 m tall, 6 m long along the aisle) under its aisle end; a camera 1.5 m high,
+/// pitched 0.05 rad up, looking down the aisle at it from 10 m: the camera, the pallet and the
+/// beam (to render with it).
+pub(crate) fn racked_pallet() -> (Cam, Solid, Solid) {
+    let cam = Cam {
+        h: 1.5,
+        pitch: -0.05,
+    };
+    let pallet = Solid {
+        z0: 3.0,
+        ..Solid::standing(3.0, 10.0, 1f64.to_radians(), [1.2, 0.8, 0.144])
+    };
+    let beam = Solid {
+        z0: 3.0 - 0.12,
+        ..Solid::standing(3.0 - 0.625, 10.0, 90f64.to_radians(), [6.0, 0.05, 0.12])
+    };
+    (cam, pallet, beam)
+}
+
+#[test]
+fn a_box_read_is_trimmed_to_its_class_height() {
+    // A racked pallet seen from down the aisle ([`racked_pallet`]). Below the pallet its 2D
+    // box sees the beam running towards the camera, every depth of it kept: the yaw search
+    // fits the beam's points with the pallet's. Trimmed to the pallet's largest height (0.2 m,
+    // plus 2 cm), only the beam's top stays, and the pallet's faces give the yaw.
+    let (cam, pallet, beam) = racked_pallet();
+    let (_, axis) = truth(&cam, &pallet);
+    let pr = prior("pallet");
+    let (depth, bbox) = render(&cam, &[pallet, beam]);
+    let roi = Roi::boxed(bbox.expect("in view"));
+    let read = |trim_height| estimate_read(&cam, &depth, &roi, &pr, (true, true, trim_height));
+    let (whole, trimmed) = (read(false), read(true));
+    let (e_whole, e_trim) = (
+        axis_error_deg(whole.length_axis(), axis),
+        axis_error_deg(trimmed.length_axis(), axis),
+    );
+    assert!(e_trim < 2.0, "trimmed: {e_trim} deg, {trimmed:?}");
+    assert!(e_whole > 5.0, "whole: {e_whole} deg, {whole:?}");
+    // Its whole footprint, 1.2 x 0.8 m; the height within the class's largest (the beam's top
+    // stays), where the whole read's is the pallet's and the beam's together.
+    assert!((trimmed.size_m[0] - 1.2).abs() < 0.05, "{trimmed:?}");
+    assert!((trimmed.size_m[2] - 0.8).abs() < 0.05, "{trimmed:?}");
+    assert!(
+        trimmed.size_m[1] <= pr.height_m[2] + HEIGHT_TRIM_TOLERANCE_M,
+        "{trimmed:?}"
+    );
+    assert!(whole.size_m[1] > 0.24, "{whole:?}");
+}
+
+#[test]
+fn a_read_within_its_class_height_is_not_trimmed() {
+    // A KLT of the class's typical size seen whole: every point is within the class's
+    // largest height, so the trim changes nothing.
+    let cam = Cam { h: 1.2, pitch: 0.3 };
+    let klt = Solid::standing(0.2, 3.0, 0.4, [0.6, 0.4, 0.28]);
+    let pr = prior("small_load_carrier");
+    let (depth, bbox) = render(&cam, &[klt, floor_slab()]);
+    let roi = Roi::boxed(bbox.expect("in view"));
+    let read = |trim_height| estimate_read(&cam, &depth, &roi, &pr, (true, true, trim_height));
+    assert_eq!(read(false), read(true));
 }

@@ -587,6 +587,10 @@ pub struct AmodalContext<'a> {
     /// face. With the floor known only; kept when fewer than [`FLOOR_BAND_MIN_POINTS`] would be
     /// left.
     pub floor_band: bool,
+    /// Whether the points are trimmed in height to the class's largest (plus
+    /// [`HEIGHT_TRIM_TOLERANCE_M`]) before the fit, keeping the densest stretch that holds
+    /// their median height ([`trim_height`]); with a prior only.
+    pub trim_height: bool,
 }
 
 impl Default for AmodalContext<'_> {
@@ -598,6 +602,7 @@ impl Default for AmodalContext<'_> {
             trim_to_prior: false,
             mask_read: false,
             floor_band: false,
+            trim_height: false,
         }
     }
 }
@@ -835,6 +840,10 @@ impl PoseEstimator {
         if ctx.floor_band {
             leave_out_floor_band(pts, open, &ctx.gravity);
         }
+        if let Some(pr) = ctx.prior.filter(|_| ctx.trim_height) {
+            let tallest = pr.height_m[2] + HEIGHT_TRIM_TOLERANCE_M;
+            trim_height(pts, open, &ctx.gravity, tallest, &mut self.median[0]);
+        }
         let prior = ctx.prior.map(|p| SizePrior {
             footprints_m: if ctx.mask_read {
                 p.footprints_m
@@ -930,6 +939,73 @@ impl PoseEstimator {
     }
 }
 
+/// A read's points are trimmed in height to the class's largest plus this, metres
+/// ([`trim_height`]): the allowance for the depth's noise and the fit's sampling.
+pub const HEIGHT_TRIM_TOLERANCE_M: f64 = 0.02;
+/// The height trim places its stretch on every n-th point, at most this many.
+const HEIGHT_TRIM_SAMPLES: usize = 256;
+
+/// Drops the points of `points` (camera frame) and their entries of `open`, in place, that lie
+/// outside the stretch `tallest` high along `gravity`'s up that holds their median height and,
+/// of those, the most of them ([`amodal::densest_stretch`], on every n-th point, at most
+/// [`HEIGHT_TRIM_SAMPLES`] of them), unless fewer than
+/// [`FLOOR_BAND_MIN_POINTS`] would stay. No object of a class is taller than its largest: what
+/// a read holds above or below that is something else read at the object's depth (the beam a
+/// racked pallet stands on, what is seen past its top, a stereo camera's smear of its edge),
+/// and the yaw search would take its points for a face. `sorted` is scratch.
+fn trim_height(
+    points: &mut Vec<[f64; 3]>,
+    open: &mut Vec<i8>,
+    gravity: &Gravity,
+    tallest: f64,
+    sorted: &mut Vec<f64>,
+) {
+    let height = |p: &[f64; 3]| amodal::dot(*p, gravity.up);
+    let (lo, hi) = points
+        .iter()
+        .map(height)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), h| {
+            (lo.min(h), hi.max(h))
+        });
+    if hi - lo <= tallest {
+        return;
+    }
+    // A thinned copy places the stretch well enough (as the extents' trim's does).
+    let every = points.len().div_ceil(HEIGHT_TRIM_SAMPLES).max(1);
+    sorted.clear();
+    sorted.extend(
+        points
+            .iter()
+            .step_by(every)
+            .map(height)
+            .filter(|h| h.is_finite()),
+    );
+    sorted.sort_unstable_by(f64::total_cmp);
+    let Some((start, _)) = amodal::densest_stretch(sorted, tallest) else {
+        return;
+    };
+    let within = |p: &[f64; 3]| (start..=start + tallest).contains(&height(p));
+    let held = points.iter().filter(|p| within(p)).count();
+    if held == points.len() || held < FLOOR_BAND_MIN_POINTS {
+        return;
+    }
+    keep_points(points, open, within);
+}
+
+/// Keeps the points of `points` (and their entries of `open`) that `keep` says, in order.
+fn keep_points(points: &mut Vec<[f64; 3]>, open: &mut Vec<i8>, keep: impl Fn(&[f64; 3]) -> bool) {
+    let mut kept = 0;
+    for i in 0..points.len() {
+        if keep(&points[i]) {
+            points[kept] = points[i];
+            open[kept] = open[i];
+            kept += 1;
+        }
+    }
+    points.truncate(kept);
+    open.truncate(kept);
+}
+
 /// Drops the points of `points` (camera frame) within the floor band of `gravity`'s floor
 /// ([`AmodalContext::floor_band`]) and their entries of `open`, in place, unless fewer than
 /// [`FLOOR_BAND_MIN_POINTS`] would stay. Nothing when the floor is not known.
@@ -943,16 +1019,7 @@ fn leave_out_floor_band(points: &mut Vec<[f64; 3]>, open: &mut Vec<i8>, gravity:
     if points.iter().filter(|p| above(p)).count() < FLOOR_BAND_MIN_POINTS {
         return;
     }
-    let mut kept = 0;
-    for i in 0..points.len() {
-        if above(&points[i]) {
-            points[kept] = points[i];
-            open[kept] = open[i];
-            kept += 1;
-        }
-    }
-    points.truncate(kept);
-    open.truncate(kept);
+    keep_points(points, open, above);
 }
 
 /// Points nearer the floor than this, plus [`SURFACE_FLOOR_PER_M`] per metre of their depth,

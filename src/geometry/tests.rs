@@ -448,3 +448,65 @@ fn the_surface_point_is_the_median_of_the_points_clear_of_the_floor() {
     assert!((s[1] - 1.0).abs() < 1e-9, "{s:?}");
     assert_eq!(median_point(&[], &g, &mut scratch), None);
 }
+
+#[test]
+fn the_height_trim_keeps_the_densest_stretch_of_the_class_height() {
+    // Up along camera -Y, the floor 1.5 m below. A pallet's points every 2 cm from 0 to 14 cm
+    // above the floor (8 rows of 20), a beam's below it from -12 to -2 cm (6 rows of 10), and a
+    // wall's above from 40 to 60 cm (11 rows of 5): trimmed to 0.225 m, the pallet and the
+    // beam's top 8 cm stay (a stretch from -8 to 14.5 cm).
+    let gravity = Gravity {
+        up: CAMERA_UP,
+        offset_m: Some(1.5),
+    };
+    let at = |h: f64, n: usize| (0..n).map(move |i| [i as f64 * 0.05, -(h - 1.5), 5.0]);
+    let rows = |from: i32, to: i32, n: usize| {
+        (from..=to)
+            .step_by(2)
+            .flat_map(move |cm| at(f64::from(cm) / 100.0, n))
+    };
+    let mut points: Vec<[f64; 3]> = rows(0, 14, 20)
+        .chain(rows(-12, -2, 10))
+        .chain(rows(40, 60, 5))
+        .collect();
+    let mut open: Vec<i8> = (0..points.len()).map(|i| (i % 3) as i8 - 1).collect();
+    let before: Vec<([f64; 3], i8)> = points.iter().copied().zip(open.iter().copied()).collect();
+    let mut sorted = Vec::new();
+    trim_height(&mut points, &mut open, &gravity, 0.225, &mut sorted);
+    let height = |p: &[f64; 3]| 1.5 - p[1];
+    let expected: Vec<([f64; 3], i8)> = before
+        .iter()
+        .copied()
+        .filter(|(p, _)| (-0.081..=0.141).contains(&height(p)))
+        .collect();
+    assert_eq!(points.len(), 8 * 20 + 4 * 10);
+    assert_eq!(
+        points
+            .iter()
+            .copied()
+            .zip(open.iter().copied())
+            .collect::<Vec<_>>(),
+        expected,
+        "the points kept, in order, with their cut-off marks"
+    );
+    // Every point within the class's height: nothing to trim.
+    let mut pallet: Vec<[f64; 3]> = rows(0, 14, 20).collect();
+    let mut open: Vec<i8> = vec![0; pallet.len()];
+    let copy = pallet.clone();
+    trim_height(&mut pallet, &mut open, &gravity, 0.22, &mut sorted);
+    assert_eq!(pallet, copy);
+    // Fewer than FLOOR_BAND_MIN_POINTS would stay: every point stays.
+    let mut few: Vec<[f64; 3]> = at(0.0, 5).chain(at(1.0, 4)).chain(at(2.0, 4)).collect();
+    let mut open: Vec<i8> = vec![0; few.len()];
+    let copy = few.clone();
+    trim_height(&mut few, &mut open, &gravity, 0.22, &mut sorted);
+    assert_eq!(few, copy);
+    // No points: nothing happens.
+    trim_height(
+        &mut Vec::new(),
+        &mut Vec::new(),
+        &gravity,
+        0.22,
+        &mut sorted,
+    );
+}

@@ -476,6 +476,7 @@ impl Perception {
                     trim_to_prior: s.trim_to_prior,
                     mask_read: own_mask.is_some(),
                     floor_band: s.floor_band.leaves_out(own_mask.is_some()),
+                    trim_height: s.trim_height,
                 }
             } else {
                 AmodalContext::default()

@@ -110,6 +110,15 @@ pub struct Settings {
     /// `false` keeps every measured extent as measured.
     #[serde(default = "default_trim_to_prior")]
     pub trim_to_prior: bool,
+    /// Whether the amodal pose trims a read's points in height to the class's largest before
+    /// its fit (ours; `true`, the default): no object of a class is taller, so the points above
+    /// or below the densest stretch of that height holding their median height are something
+    /// else read at the object's depth (the beam a racked pallet stands on, what is seen past
+    /// it, a stereo camera's smear of its edges), which the yaw search would take for a face
+    /// ([`crate::geometry::AmodalContext::trim_height`]). Only with `pose = "amodal"` and a
+    /// size prior. `false` fits every kept point.
+    #[serde(default = "default_trim_height")]
+    pub trim_height: bool,
     /// Whether the amodal pose gives a stack one length axis (ours; `true`, the default): of
     /// a frame's boxes of one class lying on each other, the top one's top face is seen from
     /// above, the lower ones' front faces alone often cannot say which side is the length, so a
@@ -201,6 +210,14 @@ fn default_free_space() -> bool {
 /// and masks (centre and 3D IoU), leaves ground-truth masks nearly as they were and lowers the
 /// id switches in all (README, "3D boxes").
 fn default_trim_to_prior() -> bool {
+    true
+}
+
+/// Trimming a read in height to the class's largest: on, as it lowers the yaw error and raises
+/// the 3D IoU with ground-truth boxes on both synthetic scene families, ideal and Kinect-like
+/// (ZED2-like: 3D IoU better, yaw within 0.3 deg), leaves ground-truth masks as they were and
+/// improves most rows of the shipped model's (README, "3D boxes").
+fn default_trim_height() -> bool {
     true
 }
 
@@ -373,6 +390,7 @@ impl Default for Settings {
             floor_band: FloorBand::default(),
             free_space: default_free_space(),
             trim_to_prior: default_trim_to_prior(),
+            trim_height: default_trim_height(),
             align_stacks: default_align_stacks(),
             frame_check: false,
             output_frame: None,

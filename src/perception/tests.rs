@@ -7,10 +7,12 @@ use super::*;
 use crate::detections::BoxMask;
 use crate::detector::LOCO_CLASSES;
 use crate::frame::GroundTruthBox;
+use crate::geometry::amodal::default_priors;
 use crate::geometry::amodal::tests::{
-    axis_error_deg, floor_slab, own_mask, pallet_on_floor, render, truth, Cam, Solid, K,
+    axis_error_deg, floor_slab, own_mask, pallet_on_floor, racked_pallet, render, truth, Cam,
+    Solid, K,
 };
-use crate::geometry::PoseMode;
+use crate::geometry::{PoseMode, HEIGHT_TRIM_TOLERANCE_M};
 use crate::image::RgbImage;
 
 pub(crate) fn loco() -> Vec<String> {
@@ -1332,4 +1334,48 @@ fn the_floor_band_is_left_out_of_box_reads_by_default_and_of_masks_with_all() {
     ] {
         assert_eq!(band.leaves_out(mask_read), out, "{band:?} {mask_read}");
     }
+}
+
+#[test]
+fn a_read_is_trimmed_to_its_class_height_by_default() {
+    // The known answer (a rack beam fitted with its pallet) is in `geometry::amodal`'s tests;
+    // here the chain: the racked pallet's 2D box read whole, the floor from the extrinsics,
+    // the daemon's other defaults (which choose the region and may turn the box).
+    let (cam, pallet, beam) = racked_pallet();
+    let (depth, b) = render(&cam, &[pallet, beam]);
+    let class = loco().iter().position(|c| c == "pallet").unwrap() as u32;
+    let dets = [det(class, b.expect("in view"))];
+    let frame = extrinsics_frame(&cam, depth);
+    let settings = |trim_height, pose| Settings {
+        trim_height,
+        pose,
+        floor: FloorSettings {
+            mode: FloorMode::Extrinsics,
+            ..FloorSettings::default()
+        },
+        ..Settings::default()
+    };
+    assert!(Settings::default().trim_height);
+    let pose = |trim| {
+        let out = run(&frame, &dets, settings(trim, PoseMode::Amodal));
+        assert_eq!(out.len(), 1);
+        out[0].pose
+    };
+    // The beam's lower part is left out: the box is no taller than the class's largest (plus
+    // the tolerance), where the whole read's holds the pallet and the beam together.
+    let (whole, trimmed) = (pose(false), pose(true));
+    let tallest = default_priors()
+        .into_iter()
+        .find(|(n, _)| *n == "pallet")
+        .map(|(_, p)| p.height_m[2])
+        .unwrap();
+    assert!(
+        trimmed.size_m[1] <= tallest + HEIGHT_TRIM_TOLERANCE_M,
+        "{trimmed:?}"
+    );
+    assert!(whole.size_m[1] > 0.24, "{whole:?}");
+    // Paper and oriented mode are as they were.
+    let others = [PoseMode::Paper, PoseMode::Oriented];
+    assert_same_poses(&frame, &dets, &others, settings);
+    bool_setting_changes_remotely("trim_height", serde_json::json!("yes"), |s| s.trim_height);
 }

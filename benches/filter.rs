@@ -239,18 +239,19 @@ fn bench(c: &mut Criterion) {
     ] {
         // Amodal six times: with the camera's mounting as its floor (the pose alone), the same
         // without the free-space check (`_nofs`), the same with the depth gate (the daemon's
-        // default), that without one length axis a stack (`_noalign`), that with the frame
-        // check (`_frame`), and with floor removal off, when it fits a RANSAC floor on each
-        // frame for its up.
+        // default), that without one length axis a stack (`_noalign`), that without the frame
+        // check (`_noframe`; every other row has it, as the daemon does: paper mode never
+        // checks), and with floor removal off, when it fits a RANSAC floor on each frame for
+        // its up.
         for (mode, mounted, gate, free_space, align_stacks, frame_check) in [
-            (PoseMode::Paper, false, DepthGate::Off, true, true, false),
-            (PoseMode::Oriented, false, DepthGate::Off, true, true, false),
-            (PoseMode::Amodal, true, DepthGate::Off, true, true, false),
-            (PoseMode::Amodal, true, DepthGate::Off, false, true, false),
-            (PoseMode::Amodal, true, DepthGate::Floor, true, true, false),
-            (PoseMode::Amodal, true, DepthGate::Floor, true, false, false),
+            (PoseMode::Paper, false, DepthGate::Off, true, true, true),
+            (PoseMode::Oriented, false, DepthGate::Off, true, true, true),
+            (PoseMode::Amodal, true, DepthGate::Off, true, true, true),
+            (PoseMode::Amodal, true, DepthGate::Off, false, true, true),
             (PoseMode::Amodal, true, DepthGate::Floor, true, true, true),
-            (PoseMode::Amodal, false, DepthGate::Off, true, true, false),
+            (PoseMode::Amodal, true, DepthGate::Floor, true, false, true),
+            (PoseMode::Amodal, true, DepthGate::Floor, true, true, false),
+            (PoseMode::Amodal, false, DepthGate::Off, true, true, true),
         ] {
             let floor = if mounted {
                 hdf3d::perception::FloorSettings {
@@ -285,7 +286,7 @@ fn bench(c: &mut Criterion) {
             };
             let checked = if free_space { "" } else { "_nofs" };
             let aligned = if align_stacks { "" } else { "_noalign" };
-            let framed = if frame_check { "_frame" } else { "" };
+            let framed = if frame_check { "" } else { "_noframe" };
             let label =
                 format!("{name}_{mode:?}{ransac}{gated}{checked}{aligned}{framed}").to_lowercase();
             for (kind, frame) in [("", &raw_frame), (" f32", &metric_frame)] {

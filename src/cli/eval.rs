@@ -219,9 +219,9 @@ pub struct Args {
     #[arg(long = "align-stacks", default_value_t = true, action = clap::ArgAction::Set)]
     pub align_stacks: bool,
     /// Whether a box read whole keeps a depth region that reaches all four sides of the box,
-    /// when the filter's misses one (ours; `frame_check` in the daemon's settings, off there
+    /// when the filter's misses one (ours; `frame_check` in the daemon's settings, on there
     /// too). Not with --roi mask and a mask, nor with --pose paper.
-    #[arg(long = "frame-check", default_value_t = false, action = clap::ArgAction::Set)]
+    #[arg(long = "frame-check", default_value_t = true, action = clap::ArgAction::Set)]
     pub frame_check: bool,
     /// Pixels within this many metres of the floor plane are left out (with --floor).
     #[arg(long = "floor-margin", default_value_t = 0.03)]

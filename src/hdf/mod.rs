@@ -145,6 +145,12 @@ impl HdfDecision {
     }
 }
 
+/// [`HdfFilter::framing`] passes over a region that frames its box but holds less than this
+/// share of the filter's own choice's pixels: a slice of the object, a flying pixel's band or a
+/// background sliver, not the object an occluder hid (ours; a region that small is seldom
+/// the object, and a stack's top box read from it turns every box below it).
+pub const FRAMING_MIN_SHARE: f64 = 0.25;
+
 /// Reusable filter state: the histogram, its edges and the candidate regions. Create one per
 /// worker and call [`HdfFilter::run`] for every box; after the first calls it does not allocate.
 #[derive(Debug, Default, Clone)]
@@ -639,7 +645,8 @@ impl HdfFilter {
     /// `range` reach every side.
     ///
     /// A chosen region that frames its box is kept as it is. Otherwise, of the regions that do
-    /// (each clipped to `limits`, the depth gate's, when it is on), the one with the most
+    /// (each clipped to `limits`, the depth gate's, when it is on) and hold at least
+    /// [`FRAMING_MIN_SHARE`] of the chosen one's pixels within its range, the one with the most
     /// pixels within the limits is chosen (on ties the first in the run's order). `ignore_bg`
     /// passes over the regions reaching the farthest bin, as [`HdfFilter::limit`] does.
     /// `decision` is returned unchanged when it is not a region, is not the last run's, or
@@ -662,6 +669,12 @@ impl HdfFilter {
             return decision;
         }
         let (lo, hi) = limits.map_or((f64::NEG_INFINITY, f64::INFINITY), |l| (l.lo_m, l.hi_m));
+        let least = match decision {
+            HdfDecision::Region { chosen, .. } => {
+                FRAMING_MIN_SHARE * self.within(&chosen, lower_m, upper_m)
+            }
+            _ => 0.0,
+        };
         let skip_far = params.ignore_bg && edges[bins - 1] < hi;
         let mut best: Option<(f64, PeakRegion, DepthRange)> = None;
         for r in self
@@ -676,6 +689,7 @@ impl HdfFilter {
             let n = self.within(r, lo, hi);
             if range.lo_m.partial_cmp(&range.hi_m) != Some(std::cmp::Ordering::Less)
                 || n <= 0.0
+                || n < least
                 || !frames(range)
             {
                 continue;

@@ -7,8 +7,14 @@
 use crate::image::{is_valid_depth, DepthImage, DepthRange, Roi};
 
 /// How far a side's band reaches into the box, as a share of the box's extent across that
-/// side (at least one pixel).
-pub const BAND_SHARE: f64 = 0.04;
+/// side (at least one pixel): wide, as a detector's box is often looser than its object by a
+/// few percent each way, and the object must still reach it; an occluder that covers more than
+/// this share's complement of the box across a side still misses that side.
+pub const BAND_SHARE: f64 = 0.3;
+/// The bands are read on a pixel grid coarse enough for at most this many pixels of the whole
+/// box (as the amodal pose reads its points), every side's band the grid's rows or columns
+/// within it.
+pub const MAX_GRID_PIXELS: usize = 1024;
 /// A range reaches a side when it holds at least this share of the side's band readings (and
 /// at least one of them). A band without readings (out of the sensor's range) counts as
 /// reached.
@@ -21,8 +27,9 @@ pub struct Sides {
 }
 
 impl Sides {
-    /// Reads the bands of `roi`'s box in `depth`, leaving out pixels outside `roi`'s mask and
-    /// pixels without a reading. Reads nothing when the region does not fit the image.
+    /// Reads the bands of `roi`'s box in `depth` on a grid of at most [`MAX_GRID_PIXELS`] of
+    /// the box, leaving out pixels outside `roi`'s mask and pixels without a reading. Reads
+    /// nothing when the region does not fit the image.
     pub fn read(&mut self, depth: &DepthImage, roi: &Roi<'_>) {
         for d in &mut self.depths {
             d.clear();
@@ -34,7 +41,11 @@ impl Sides {
         let (w, h) = (b.x2 - b.x1 + 1, b.y2 - b.y1 + 1);
         let across = |n: usize| ((BAND_SHARE * n as f64).round() as usize).clamp(1, n);
         let (bw, bh) = (across(w), across(h));
-        for v in b.y1..=b.y2 {
+        let stride = ((w * h) as f64 / MAX_GRID_PIXELS as f64)
+            .sqrt()
+            .ceil()
+            .max(1.0) as usize;
+        for v in (b.y1..=b.y2).step_by(stride) {
             let (top, bottom) = (v < b.y1 + bh, v + bh > b.y2);
             let mut take = |u: usize| {
                 let (left, right) = (u < b.x1 + bw, u + bw > b.x2);
@@ -52,13 +63,15 @@ impl Sides {
                 }
             };
             if top || bottom {
-                (b.x1..=b.x2).for_each(&mut take);
+                (b.x1..=b.x2).step_by(stride).for_each(&mut take);
             } else {
-                // Only the left and right bands (they overlap in a narrow box).
+                // Only the left and right bands (they overlap in a narrow box), on the grid's
+                // columns.
                 let left_end = (b.x1 + bw).min(b.x2 + 1);
                 let right_start = (b.x2 + 1 - bw).max(left_end);
                 (b.x1..left_end)
                     .chain(right_start..=b.x2)
+                    .filter(|u| (u - b.x1).is_multiple_of(stride))
                     .for_each(&mut take);
             }
         }

@@ -128,15 +128,16 @@ pub struct Settings {
     #[serde(default = "default_align_stacks")]
     pub align_stacks: bool,
     /// Whether a box read whole keeps a depth region that reaches all four sides of the box
-    /// (ours; `false`, the default): a detector draws its box around the object's visible
-    /// pixels, so the object's depths are found along every side of it, while an occluder in
+    /// (ours; `true`, the default): a detector draws its box around the object's visible
+    /// pixels, so the object's depths are found along every side of it (in a band of 30 % of
+    /// the box's extent, [`crate::perception::framing::BAND_SHARE`]), while an occluder in
     /// front of it, or what is seen past a thin object, may hold more pixels and miss a side.
     /// When the filter's region misses a side, the region with the most pixels among those that
-    /// reach every side is kept instead ([`crate::hdf::HdfFilter::framing`], within the depth
-    /// gate's limits when it is on). Not with a detection's own mask, nor in paper mode. Off by
-    /// default: it helps boxes drawn tight (ground-truth boxes) and hurts the shipped model's
-    /// looser ones (README, "3D boxes").
-    #[serde(default)]
+    /// reach every side and hold at least a quarter of the filter's region's pixels is kept
+    /// instead ([`crate::hdf::HdfFilter::framing`], within the depth gate's limits when it is
+    /// on). Not with a detection's own mask, nor in paper mode. `false` keeps the filter's
+    /// region.
+    #[serde(default = "default_frame_check")]
     pub frame_check: bool,
     /// The frame the daemon publishes this camera's detections in: `camera`, `base` or `map`
     /// ([`CoordinateFrame`]). Unset, the camera's `output_frame` in the config file; the daemon
@@ -218,6 +219,14 @@ fn default_trim_to_prior() -> bool {
 /// (ZED2-like: 3D IoU better, yaw within 0.3 deg), leaves ground-truth masks as they were and
 /// improves most rows of the shipped model's (README, "3D boxes").
 fn default_trim_height() -> bool {
+    true
+}
+
+/// The frame check: on, as with its bands at 30 % of the box and a quarter of the filter's
+/// region's pixels at least it lowers the centre error and raises the 3D IoU with ground-truth
+/// boxes on both synthetic scene families and every sensor model, and with the shipped model's
+/// boxes on every held-out set (README, "3D boxes").
+fn default_frame_check() -> bool {
     true
 }
 
@@ -392,7 +401,7 @@ impl Default for Settings {
             trim_to_prior: default_trim_to_prior(),
             trim_height: default_trim_height(),
             align_stacks: default_align_stacks(),
-            frame_check: false,
+            frame_check: default_frame_check(),
             output_frame: None,
         }
     }

@@ -1100,10 +1100,11 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
 
 #[test]
 fn a_box_read_whole_keeps_the_region_that_frames_it_with_frame_check() {
-    // A 36 x 24 box on an object at 6 m (a stillage), with a wall at 12 m seen through a gap
-    // in it and a post at 3 m before its middle, from the image's top to its bottom: the post
-    // holds most of the box, but only the object's depths (and the wall's, the farthest)
-    // reach the box's left and right sides.
+    // A 36 x 24 box on an object at 6 m (a stillage's mesh, every other pixel), with a wall at
+    // 12 m seen through it and a post at 3 m before the box's middle 14 columns, from the
+    // image's top to its bottom: the post holds the most pixels of one depth, but only the
+    // object's depths (and the wall's, the farthest) reach the box's left and right sides
+    // (bands of 30 % of its width, 11 columns).
     let b = PixelBox {
         x1: 2,
         y1: 3,
@@ -1111,9 +1112,9 @@ fn a_box_read_whole_keeps_the_region_that_frames_it_with_frame_check() {
         y2: 26,
     };
     let depth = DepthImage::metres_from_fn(40, 30, |u, v| {
-        if (10..30).contains(&u) {
+        if (13..27).contains(&u) {
             3.0
-        } else if (b.x1..=b.x2).contains(&u) && (b.y1..=b.y2).contains(&v) && !(5..7).contains(&u) {
+        } else if (b.x1..=b.x2).contains(&u) && (b.y1..=b.y2).contains(&v) && (u + v) % 2 == 0 {
             6.0
         } else {
             12.0
@@ -1136,7 +1137,7 @@ fn a_box_read_whole_keeps_the_region_that_frames_it_with_frame_check() {
         depth_gate: DepthGate::Off,
         ..Settings::default()
     };
-    assert!(!Settings::default().frame_check);
+    assert!(Settings::default().frame_check);
     let boxed = [det(class, b)];
     let kept = |check, pose, dets: &[Detection2D]| {
         let mut ranges = Vec::new();
@@ -1171,9 +1172,9 @@ fn a_box_read_whole_keeps_the_region_that_frames_it_with_frame_check() {
         kept(false, PoseMode::Amodal, &masked)
     );
     // Changed remotely, and refused with a value that is not a boolean.
-    let change = change_from_pairs(&["frame_check=true"]).unwrap();
+    let change = change_from_pairs(&["frame_check=false"]).unwrap();
     let s = Settings::default().apply_change(&change, None).unwrap();
-    assert!(s.frame_check);
+    assert!(!s.frame_check);
     let e = s
         .apply_change(&serde_json::json!({"frame_check": 1}), None)
         .unwrap_err();

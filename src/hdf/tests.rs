@@ -799,6 +799,13 @@ fn framing_keeps_a_framing_region_and_else_takes_the_largest_that_frames() {
     assert_eq!(keeps(&g), [false, true, false], "{g:?} {d:?}");
     // A region that frames its box is kept; none that does, or no region: unchanged.
     assert_eq!(f.framing(d, None, &p, |_| true), d);
+    assert_eq!(f.framing(d, None, &p, |_| false), d);
+    let flat = f.run_values(&[0.8, 0.9, 1.0], &p);
+    assert_eq!(f.framing(flat, None, &p, object), flat);
+    assert_eq!(
+        f.framing(HdfDecision::Empty, None, &p, object),
+        HdfDecision::Empty
+    );
     // A framing region with less than a quarter of the first choice's pixels is passed over:
     // 20 pixels of 90 (the object's) here, the 60 behind taken instead when they frame too.
     let small = with_unit_edges(rep(2.0, 90).chain(rep(4.0, 20)).chain(rep(7.0, 60)));
@@ -810,11 +817,4 @@ fn framing_keeps_a_framing_region_and_else_takes_the_largest_that_frames() {
         [false, false, true]
     );
     const { assert!(20.0 < FRAMING_MIN_SHARE * 90.0 && 60.0 >= FRAMING_MIN_SHARE * 90.0) };
-    assert_eq!(f.framing(d, None, &p, |_| false), d);
-    let flat = f.run_values(&[0.8, 0.9, 1.0], &p);
-    assert_eq!(f.framing(flat, None, &p, object), flat);
-    assert_eq!(
-        f.framing(HdfDecision::Empty, None, &p, object),
-        HdfDecision::Empty
-    );
 }

@@ -215,17 +215,18 @@ fn default_trim_to_prior() -> bool {
 }
 
 /// Trimming a read in height to the class's largest: on, as it lowers the yaw error and raises
-/// the 3D IoU with ground-truth boxes on both synthetic scene families, ideal and Kinect-like
-/// (ZED2-like: 3D IoU better, yaw within 0.3 deg), leaves ground-truth masks as they were and
-/// improves most rows of the shipped model's (README, "3D boxes").
+/// the 3D IoU with ground-truth boxes on both synthetic scene families and every sensor model
+/// (the centre error within 0.005 m), leaves ideal ground-truth masks as they were and improves
+/// six of the eight rows of the shipped model's (README, "3D boxes").
 fn default_trim_height() -> bool {
     true
 }
 
 /// The frame check: on, as with its bands at 30 % of the box and a quarter of the filter's
 /// region's pixels at least it lowers the centre error and raises the 3D IoU with ground-truth
-/// boxes on both synthetic scene families and every sensor model, and with the shipped model's
-/// boxes on every held-out set (README, "3D boxes").
+/// boxes on both synthetic scene families and every sensor model, and the shipped model's boxes
+/// on three held-out sets of four (the fourth the same), leaving masks as they are (README,
+/// "3D boxes").
 fn default_frame_check() -> bool {
     true
 }

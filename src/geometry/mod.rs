@@ -589,7 +589,7 @@ pub struct AmodalContext<'a> {
     pub floor_band: bool,
     /// Whether the points are trimmed in height to the class's largest (plus
     /// [`HEIGHT_TRIM_TOLERANCE_M`]) before the fit, keeping the densest stretch that holds
-    /// their median height ([`trim_height`]); with a prior only.
+    /// their median height ([`amodal::densest_stretch`]); with a prior only.
     pub trim_height: bool,
 }
 
@@ -940,7 +940,8 @@ impl PoseEstimator {
 }
 
 /// A read's points are trimmed in height to the class's largest plus this, metres
-/// ([`trim_height`]): the allowance for the depth's noise and the fit's sampling.
+/// ([`AmodalContext::trim_height`]): the allowance for the depth's noise and the fit's
+/// sampling.
 pub const HEIGHT_TRIM_TOLERANCE_M: f64 = 0.02;
 /// The height trim places its stretch on every n-th point, at most this many.
 const HEIGHT_TRIM_SAMPLES: usize = 256;

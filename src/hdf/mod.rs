@@ -648,7 +648,8 @@ impl HdfFilter {
     /// (each clipped to `limits`, the depth gate's, when it is on) and hold at least
     /// [`FRAMING_MIN_SHARE`] of the chosen one's pixels within its range, the one with the most
     /// pixels within the limits is chosen (on ties the first in the run's order). `ignore_bg`
-    /// passes over the regions reaching the farthest bin, as [`HdfFilter::limit`] does.
+    /// passes over the regions reaching the farthest bin, as [`HdfFilter::limit`] does: they
+    /// are chosen only when no other region frames the box.
     /// `decision` is returned unchanged when it is not a region, is not the last run's, or
     /// when no other region frames the box.
     pub fn framing(
@@ -676,28 +677,39 @@ impl HdfFilter {
             _ => 0.0,
         };
         let skip_far = params.ignore_bg && edges[bins - 1] < hi;
-        let mut best: Option<(f64, PeakRegion, DepthRange)> = None;
-        for r in self
-            .regions
-            .iter()
-            .filter(|r| !(skip_far && r.right == bins - 1))
-        {
-            let range = DepthRange {
-                lo_m: edges[r.left].max(lo),
-                hi_m: edges[r.right].min(hi),
-            };
-            let n = self.within(r, lo, hi);
-            if range.lo_m.partial_cmp(&range.hi_m) != Some(std::cmp::Ordering::Less)
-                || n <= 0.0
-                || n < least
-                || !frames(range)
+        let pick = |skip: bool| {
+            let mut best: Option<(f64, PeakRegion, DepthRange)> = None;
+            for r in self
+                .regions
+                .iter()
+                .filter(|r| !(skip && r.right == bins - 1))
             {
-                continue;
+                let range = DepthRange {
+                    lo_m: edges[r.left].max(lo),
+                    hi_m: edges[r.right].min(hi),
+                };
+                let n = self.within(r, lo, hi);
+                if range.lo_m.partial_cmp(&range.hi_m) != Some(std::cmp::Ordering::Less)
+                    || n <= 0.0
+                    || n < least
+                    || !frames(range)
+                {
+                    continue;
+                }
+                if best.is_none_or(|(m, ..)| n > m) {
+                    best = Some((n, *r, range));
+                }
             }
-            if best.is_none_or(|(m, ..)| n > m) {
-                best = Some((n, *r, range));
-            }
-        }
+            best
+        };
+        // As in paper mode and `limit`, the regions reaching the farthest bin are the last
+        // resort: an object seen against nothing farther (a mesh stillage before a wall at its
+        // own depth) reaches that bin.
+        let best = if skip_far {
+            pick(true).or_else(|| pick(false))
+        } else {
+            pick(false)
+        };
         let Some((_, chosen, range)) = best else {
             return decision;
         };

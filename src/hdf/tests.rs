@@ -818,3 +818,39 @@ fn framing_keeps_a_framing_region_and_else_takes_the_largest_that_frames() {
     );
     const { assert!(20.0 < FRAMING_MIN_SHARE * 90.0 && 60.0 >= FRAMING_MIN_SHARE * 90.0) };
 }
+
+/// `frame_check` with `ignore_bg`: the regions reaching the farthest bin are the last resort,
+/// as in `limit`.
+#[test]
+fn framing_takes_a_region_reaching_the_farthest_bin_only_when_no_other_frames() {
+    let mut f = HdfFilter::new();
+    // Edges 0.5, 1.5, ..., 8.5: an occluder in bin 1 (most pixels), something in bin 3, and the
+    // object in bin 6 with a wall behind it in the farthest bin, one run of bins (a mesh
+    // stillage before a wall at its own depth): its region reaches the farthest bin.
+    let v = with_unit_edges(
+        rep(2.0, 90)
+            .chain(rep(4.0, 40))
+            .chain(rep(7.0, 60))
+            .chain(rep(8.0, 20)),
+    );
+    let p = params(1.0, 5.0, true);
+    let keeps = |d: &HdfDecision| [2.0, 4.0, 7.0].map(|z| d.keeps(z));
+    let d = f.run_values(&v, &p);
+    assert_eq!(keeps(&d), [true, false, false]);
+    // Only the farthest region frames the box: it is taken.
+    let far = |r: DepthRange| r.keeps(7.0) && !r.keeps(2.0);
+    assert_eq!(keeps(&f.framing(d, None, &p, far)), [false, false, true]);
+    // Another region frames it too: that one is taken, though it holds fewer pixels.
+    let not_occluder = |r: DepthRange| !r.keeps(2.0);
+    assert_eq!(
+        keeps(&f.framing(d, None, &p, not_occluder)),
+        [false, true, false]
+    );
+    // Without ignore_bg the farthest is one region among the others: the largest frames.
+    let q = params(1.0, 5.0, false);
+    let d = f.run_values(&v, &q);
+    assert_eq!(
+        keeps(&f.framing(d, None, &q, not_occluder)),
+        [false, false, true]
+    );
+}

@@ -677,39 +677,29 @@ impl HdfFilter {
             _ => 0.0,
         };
         let skip_far = params.ignore_bg && edges[bins - 1] < hi;
-        let pick = |skip: bool| {
-            let mut best: Option<(f64, PeakRegion, DepthRange)> = None;
-            for r in self
-                .regions
-                .iter()
-                .filter(|r| !(skip && r.right == bins - 1))
-            {
-                let range = DepthRange {
-                    lo_m: edges[r.left].max(lo),
-                    hi_m: edges[r.right].min(hi),
-                };
-                let n = self.within(r, lo, hi);
-                if range.lo_m.partial_cmp(&range.hi_m) != Some(std::cmp::Ordering::Less)
-                    || n <= 0.0
-                    || n < least
-                    || !frames(range)
-                {
-                    continue;
-                }
-                if best.is_none_or(|(m, ..)| n > m) {
-                    best = Some((n, *r, range));
-                }
-            }
-            best
-        };
-        // As in paper mode and `limit`, the regions reaching the farthest bin are the last
+        // One pass: the best region that frames the box among those not reaching the farthest
+        // bin, and among those that do. As in paper mode and `limit`, the latter are the last
         // resort: an object seen against nothing farther (a mesh stillage before a wall at its
         // own depth) reaches that bin.
-        let best = if skip_far {
-            pick(true).or_else(|| pick(false))
-        } else {
-            pick(false)
-        };
+        let mut best: [Option<(f64, PeakRegion, DepthRange)>; 2] = [None, None];
+        for r in &self.regions {
+            let range = DepthRange {
+                lo_m: edges[r.left].max(lo),
+                hi_m: edges[r.right].min(hi),
+            };
+            let n = self.within(r, lo, hi);
+            let far = usize::from(skip_far && r.right == bins - 1);
+            if best[far].is_some_and(|(m, ..)| n <= m)
+                || range.lo_m.partial_cmp(&range.hi_m) != Some(std::cmp::Ordering::Less)
+                || n <= 0.0
+                || n < least
+                || !frames(range)
+            {
+                continue;
+            }
+            best[far] = Some((n, *r, range));
+        }
+        let best = best[0].or(best[1]);
         let Some((_, chosen, range)) = best else {
             return decision;
         };

@@ -985,16 +985,18 @@ fn trim_height(
     let Some((start, _)) = amodal::densest_stretch(sorted, tallest) else {
         return;
     };
-    let within = |p: &[f64; 3]| (start..=start + tallest).contains(&height(p));
-    let held = points.iter().filter(|p| within(p)).count();
+    keep_points(points, open, |p| {
+        (start..=start + tallest).contains(&height(p))
+    });
+}
+
+/// Keeps the points of `points` (and their entries of `open`) that `keep` says, in order,
+/// unless fewer than [`FLOOR_BAND_MIN_POINTS`] would stay: then every point stays.
+fn keep_points(points: &mut Vec<[f64; 3]>, open: &mut Vec<i8>, keep: impl Fn(&[f64; 3]) -> bool) {
+    let held = points.iter().filter(|p| keep(p)).count();
     if held == points.len() || held < FLOOR_BAND_MIN_POINTS {
         return;
     }
-    keep_points(points, open, within);
-}
-
-/// Keeps the points of `points` (and their entries of `open`) that `keep` says, in order.
-fn keep_points(points: &mut Vec<[f64; 3]>, open: &mut Vec<i8>, keep: impl Fn(&[f64; 3]) -> bool) {
     let mut kept = 0;
     for i in 0..points.len() {
         if keep(&points[i]) {
@@ -1014,13 +1016,9 @@ fn leave_out_floor_band(points: &mut Vec<[f64; 3]>, open: &mut Vec<i8>, gravity:
     let Some(offset) = gravity.offset_m else {
         return;
     };
-    let above = |p: &[f64; 3]| {
+    keep_points(points, open, |p| {
         amodal::dot(*p, gravity.up) + offset >= FLOOR_BAND_M + FLOOR_BAND_PER_M * p[2]
-    };
-    if points.iter().filter(|p| above(p)).count() < FLOOR_BAND_MIN_POINTS {
-        return;
-    }
-    keep_points(points, open, above);
+    });
 }
 
 /// Points nearer the floor than this, plus [`SURFACE_FLOOR_PER_M`] per metre of their depth,

@@ -7,7 +7,8 @@
 //! region that reaches its four sides (`frame_check`, [`framing`]) -> height window (listed
 //! classes) -> a mask's kept range grown along depth (`mask_depth = "grown"`, amodal pose,
 //! [`grow`], within the gate's limits) -> pose (amodal: the floor band left out of a box read,
-//! `floor_band`, extents trimmed to the class's largest, `trim_to_prior`, and the free-space
+//! `floor_band`, every read trimmed to the class's largest height, `trim_height`, extents
+//! trimmed to the class's largest, `trim_to_prior`, and the free-space
 //! check, `free_space`) -> minimum points; then, once the
 //! frame's boxes are all posed, one length axis a stack (amodal pose, `align_stacks`,
 //! [`crate::geometry::stack`]).

@@ -1012,6 +1012,17 @@ fn extrinsics_frame(cam: &Cam, depth: DepthImage) -> CameraFrame {
     }
 }
 
+/// The daemon's default settings with the floor from the extrinsics (for [`extrinsics_frame`]).
+fn extrinsics_settings() -> Settings {
+    Settings {
+        floor: FloorSettings {
+            mode: FloorMode::Extrinsics,
+            ..FloorSettings::default()
+        },
+        ..Settings::default()
+    }
+}
+
 /// How far `p`'s centre is from `centre`, metres.
 fn centre_miss(p: &Pose3D, centre: [f64; 3]) -> f64 {
     (0..3)
@@ -1044,11 +1055,7 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
     let settings = |align_stacks, pose| Settings {
         align_stacks,
         pose,
-        floor: FloorSettings {
-            mode: FloorMode::Extrinsics,
-            ..FloorSettings::default()
-        },
-        ..Settings::default()
+        ..extrinsics_settings()
     };
     assert!(Settings::default().align_stacks);
     let off = run(&frame, &dets, settings(false, PoseMode::Amodal));
@@ -1192,11 +1199,7 @@ fn the_tracker_reads_each_amodal_boxes_length_axis_and_may_turn_an_open_one() {
     let (frame, dets) = frame_of(&cam, &[lower, upper, eur]);
     let config = compiled(Settings {
         align_stacks: false,
-        floor: FloorSettings {
-            mode: FloorMode::Extrinsics,
-            ..FloorSettings::default()
-        },
-        ..Settings::default()
+        ..extrinsics_settings()
     });
     let mut core = Perception::new();
     let mut out = Vec::new();
@@ -1272,11 +1275,7 @@ fn the_floor_band_is_left_out_of_box_reads_by_default_and_of_masks_with_all() {
         floor_band,
         roi,
         pose,
-        floor: FloorSettings {
-            mode: FloorMode::Extrinsics,
-            ..FloorSettings::default()
-        },
-        ..Settings::default()
+        ..extrinsics_settings()
     };
     assert_eq!(Settings::default().floor_band, FloorBand::Boxes);
     let pose = |band, d: &Detection2D, roi| {
@@ -1350,11 +1349,7 @@ fn a_read_is_trimmed_to_its_class_height_by_default() {
     let settings = |trim_height, pose| Settings {
         trim_height,
         pose,
-        floor: FloorSettings {
-            mode: FloorMode::Extrinsics,
-            ..FloorSettings::default()
-        },
-        ..Settings::default()
+        ..extrinsics_settings()
     };
     assert!(Settings::default().trim_height);
     let pose = |trim| {

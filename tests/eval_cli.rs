@@ -360,62 +360,22 @@ fn eval_max_depth_and_floor_classes() {
         "pallet=50",
     ]);
     assert_eq!(wide["overall"], all["overall"]);
-    // The depth gate runs beside the amodal pose; paper mode is never gated.
-    let (gated, _) = run_json(&[
-        "eval",
-        "--dataset",
-        d,
-        "--boxes",
-        "gt",
-        "--pose",
-        "amodal",
-        "--depth-gate",
-        "floor",
-    ]);
-    assert_eq!(gated["overall"]["entries"], 4);
-    // A mask grown along depth: with the amodal pose and ground-truth masks.
-    let (grown, _) = run_json(&[
-        "eval",
-        "--dataset",
-        d,
-        "--boxes",
-        "gt",
-        "--roi",
-        "mask",
-        "--pose",
-        "amodal",
-        "--mask-depth",
-        "grown",
-    ]);
-    assert_eq!(grown["overall"]["entries"], 4);
-    // The floor band kept in every read, and left out of masks too.
-    for band in ["keep", "all"] {
-        let (banded, _) = run_json(&[
-            "eval",
-            "--dataset",
-            d,
-            "--boxes",
-            "gt",
-            "--pose",
-            "amodal",
-            "--floor-band",
-            band,
-        ]);
-        assert_eq!(banded["overall"]["entries"], 4, "{band}");
+    // Options of the amodal pose, each beside it: the depth gate (paper mode is never gated); a
+    // mask grown along depth (ground-truth masks); the floor band kept in every read, and left
+    // out of masks too; every read's points fitted, not trimmed in height to the class's
+    // largest.
+    for extra in [
+        &["--depth-gate", "floor"][..],
+        &["--roi", "mask", "--mask-depth", "grown"],
+        &["--floor-band", "keep"],
+        &["--floor-band", "all"],
+        &["--trim-height", "false"],
+    ] {
+        let mut args = vec!["eval", "--dataset", d, "--boxes", "gt", "--pose", "amodal"];
+        args.extend_from_slice(extra);
+        let (out, _) = run_json(&args);
+        assert_eq!(out["overall"]["entries"], 4, "{extra:?}");
     }
-    // Every read's points fitted, not trimmed in height to the class's largest.
-    let (untrimmed, _) = run_json(&[
-        "eval",
-        "--dataset",
-        d,
-        "--boxes",
-        "gt",
-        "--pose",
-        "amodal",
-        "--trim-height",
-        "false",
-    ]);
-    assert_eq!(untrimmed["overall"]["entries"], 4);
     for (args, needle) in [
         (
             vec!["--depth-gate", "floor"],

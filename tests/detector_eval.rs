@@ -155,6 +155,7 @@ fn detector_boxes_masks_and_ap() {
         Some(&mut det as &mut dyn Detector),
         RoiSource::Box,
         None,
+        |_, _| Ok(()),
     )
     .unwrap();
     assert_eq!(stats.instances, 3);
@@ -191,6 +192,7 @@ fn detector_boxes_masks_and_ap() {
         Some(&mut det as &mut dyn Detector),
         RoiSource::Mask,
         None,
+        |_, _| Ok(()),
     )
     .unwrap();
     let m = r.mask_ap50.as_ref().unwrap();
@@ -203,7 +205,15 @@ fn detector_boxes_masks_and_ap() {
     assert_eq!(f.per_class["pallet"].empty_masks, 1);
 
     // Oracle segmenter: ground-truth boxes narrowed by the ground-truth masks.
-    let (r, _) = evaluate_detected(&ds, &config(), None, RoiSource::GroundTruthMask, None).unwrap();
+    let (r, _) = evaluate_detected(
+        &ds,
+        &config(),
+        None,
+        RoiSource::GroundTruthMask,
+        None,
+        |_, _| Ok(()),
+    )
+    .unwrap();
     assert!(r.box_ap50.is_none() && r.mask_ap50.is_none());
     assert_eq!(r.filter.overall.mean_iou, 1.0);
     assert_eq!(r.filter.overall.entries, 3);

@@ -529,3 +529,40 @@ fn copy_dir(from: &Path, to: &Path) {
         }
     }
 }
+
+#[test]
+fn eval_writes_per_instance_rows_for_ground_truth_masks_too() {
+    let ds = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("rows.csv");
+    let out = hdf3d(&[
+        "eval",
+        "--dataset",
+        ds.to_str().unwrap(),
+        "--boxes",
+        "gt",
+        "--roi",
+        "mask",
+        "--per-instance",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    for r in &rows {
+        assert_eq!(r.len(), header.len());
+        let px = |name: &str| r[col(name)].parse::<u64>().unwrap();
+        // Read through the ground-truth mask: nothing outside it is kept.
+        assert!(px("kept_px") > 0, "{r:?}");
+        assert_eq!(px("overlap_px"), px("kept_px"), "{r:?}");
+        assert!(px("kept_px") <= px("mask_px"), "{r:?}");
+    }
+}

@@ -26,9 +26,11 @@
 //! `--max-depth M` (with `--boxes gt`) scores only the instances whose ground-truth centre is at
 //! most M metres away (planar Z): a sensor's working range (the Azure Kinect's is 5.5 m).
 //!
-//! `--per-instance` (with `--boxes gt --roi box`) writes one CSV row per scored instance: where it
-//! is, how far, how much of its box it covers, what the filter decided and how it scored, so
-//! that failures can be sorted and looked at (`--dump-masks` has the masks by the same ids).
+//! `--per-instance` writes one CSV row per ground-truth instance: where it is, how far, how much
+//! of its box it covers, what the filter decided and how it scored, so that failures can be
+//! sorted and looked at (`--dump-masks`, with `--boxes gt --roi box`, has the masks by the same
+//! ids). With `--boxes model`, an instance no detection matched has decision `empty`, nothing
+//! kept and no errors.
 //!
 //! `--floor` (ours, default none = paper mode) leaves the pixels within `--floor-margin` metres
 //! of the floor plane out of the filter and the pose of the `--floor-classes` (default, as in
@@ -549,28 +551,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             config.settings.mounting.base_from_optical(),
         )
     });
-    if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
-        return run_detected(&args, &dataset, &config, tracks);
-    }
     let mut rows = match &args.per_instance {
         Some(path) => Some(PerInstanceCsv::create(path)?),
         None => None,
     };
+    let mut on_frame =
+        |gf: &eval::GtFrame<'_>, results: &[eval::InstanceResult]| match rows.as_mut() {
+            Some(rows) => rows.write_frame(gf, results),
+            None => Ok(()),
+        };
+    if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
+        run_detected(&args, &dataset, &config, tracks, &mut on_frame)?;
+        return finish_rows(rows);
+    }
     let mut tracks = tracks;
     let (report, stats, timing) =
-        eval::evaluate(&dataset, &config, tracks.as_mut(), |gf, results| {
-            if let Some(rows) = rows.as_mut() {
-                rows.write_frame(gf, results)
-                    .map_err(|e| eval::EvalError::Output {
-                        path: rows.path.clone(),
-                        reason: e.to_string(),
-                    })?;
-            }
-            Ok(())
-        })?;
-    if let Some(rows) = rows {
-        rows.finish()?;
-    }
+        eval::evaluate(&dataset, &config, tracks.as_mut(), &mut on_frame)?;
+    finish_rows(rows)?;
     println!(
         "{} scenes, {} frames, {} instances ({} without visible pixels skipped), pose {:?}",
         stats.scenes, stats.frames, stats.instances, stats.skipped_invisible, config.settings.pose
@@ -603,6 +600,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     finish_run(&args, &report, timing, tracks)
 }
 
+/// Flushes the `--per-instance` CSV, when there is one.
+fn finish_rows(rows: Option<PerInstanceCsv>) -> anyhow::Result<()> {
+    rows.map_or(Ok(()), PerInstanceCsv::finish)
+}
+
 /// The `--per-instance` CSV writer.
 struct PerInstanceCsv {
     path: PathBuf,
@@ -626,6 +628,18 @@ impl PerInstanceCsv {
     }
 
     fn write_frame(
+        &mut self,
+        gf: &eval::GtFrame<'_>,
+        results: &[eval::InstanceResult],
+    ) -> Result<(), eval::EvalError> {
+        self.write_rows(gf, results)
+            .map_err(|e| eval::EvalError::Output {
+                path: self.path.clone(),
+                reason: e.to_string(),
+            })
+    }
+
+    fn write_rows(
         &mut self,
         gf: &eval::GtFrame<'_>,
         results: &[eval::InstanceResult],
@@ -679,11 +693,12 @@ fn run_detected(
     dataset: &Dataset,
     config: &EvalConfig,
     mut tracks: Option<TrackEval>,
+    on_frame: impl FnMut(&eval::GtFrame<'_>, &[eval::InstanceResult]) -> Result<(), eval::EvalError>,
 ) -> anyhow::Result<()> {
     use crate::detector::yolo::YoloDetector;
     use crate::eval::detected::{evaluate_detected, RoiSource};
-    if config.dump_masks.is_some() || args.per_instance.is_some() {
-        anyhow::bail!("--dump-masks and --per-instance work with --boxes gt --roi box only");
+    if config.dump_masks.is_some() {
+        anyhow::bail!("--dump-masks works with --boxes gt --roi box only");
     }
     let mut detector = match args.boxes {
         BoxSource::Model => {
@@ -705,7 +720,7 @@ fn run_detected(
     let det = detector
         .as_mut()
         .map(|d| d as &mut dyn crate::detector::Detector);
-    let (report, stats) = evaluate_detected(dataset, config, det, roi, tracks.as_mut())?;
+    let (report, stats) = evaluate_detected(dataset, config, det, roi, tracks.as_mut(), on_frame)?;
     println!(
         "{} scenes, {} frames, {} instances, regions {:?}: {} detections, {} matched no instance, \
          {} instances missed",

@@ -23,8 +23,8 @@ use serde::Serialize;
 
 use super::ap::{greedy_match, ApAccumulator};
 use super::{
-    for_each_gt_frame, ClassAccumulators, EvalConfig, EvalError, EvalReport, InstanceResult,
-    Scorer, Timing, WalkStats,
+    for_each_gt_frame, ClassAccumulators, EvalConfig, EvalError, EvalReport, GtFrame,
+    InstanceResult, Scorer, Timing, WalkStats,
 };
 use crate::detector::{Detection2D, Detector};
 use crate::image::PixelBox;
@@ -121,13 +121,16 @@ pub fn mask_iou(det: &Detection2D, gt_mask: &[u8], gt_pixels: u64, width: usize)
 /// Evaluates the filter on `detector`'s regions (`roi` = [`RoiSource::Box`] or
 /// [`RoiSource::Mask`]), or with `detector = None` and [`RoiSource::GroundTruthMask`] on the
 /// ground-truth masks; with `tracks`, the frames' 3D detections are tracked as the daemon
-/// tracks them, and the boxes its tracker turns are scored as published.
+/// tracks them, and the boxes its tracker turns are scored as published. `on_frame` sees each
+/// frame's ground truth and its instances' results (one per instance, in order; an instance no
+/// detection matched has [`InstanceResult::missed`]).
 pub fn evaluate_detected(
     dataset: &Dataset,
     config: &EvalConfig,
     mut detector: Option<&mut dyn Detector>,
     roi: RoiSource,
     mut tracks: Option<&mut super::tracks::TrackEval>,
+    mut on_frame: impl FnMut(&GtFrame<'_>, &[InstanceResult]) -> Result<(), EvalError>,
 ) -> Result<(DetectedReport, WalkStats), EvalError> {
     if (roi == RoiSource::GroundTruthMask) != detector.is_none() {
         return Err(EvalError::Detector(
@@ -179,7 +182,7 @@ pub fn evaluate_detected(
             for (entry, r) in gf.instances.iter().zip(&results) {
                 acc.add(entry.class_name, r);
             }
-            return Ok(());
+            return on_frame(gf, &results);
         };
         let dets = scorer.detections_mut();
         det.detect(gf.frame, dets)
@@ -248,7 +251,7 @@ pub fn evaluate_detected(
             n_missed += u64::from(!scored);
             acc.add(entry.class_name, r);
         }
-        Ok(())
+        on_frame(gf, &results)
     })?;
     if stats.instances == 0 {
         return Err(super::no_instances(dataset, &config.selection, &stats));

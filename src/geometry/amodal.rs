@@ -544,6 +544,94 @@ fn face_is_length(m: f64, open: bool, prior: &SizePrior) -> bool {
     (m / l_typ).ln().abs() < (m / w_typ).ln().abs()
 }
 
+/// What a span says of its object's extent along it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Extent {
+    /// Seen whole, across the line of sight: the extent, read a few percent short or long.
+    About(f64),
+    /// Cut off, or along the line of sight (its far end hidden): at least this.
+    AtLeast(f64),
+    /// Not a measurement (narrowed to the class's largest): says nothing.
+    Unknown,
+}
+
+/// How likely extent reading `e` is for an object whose extent along it lies in `range`
+/// (`[least, typical, largest]`), as a log-likelihood up to a term that is the same for every
+/// range: a spread normal on each side of the typical in log-extent (a split normal), the
+/// least and the largest [`RANGE_SIGMAS`] deviations out, widened by the robust spans' error
+/// ([`SPAN_LOG_SIGMA`]); its density at an [`Extent::About`], its share beyond an
+/// [`Extent::AtLeast`]. Its tails fall smoothly, so that of two readings past every range (a
+/// neighbour read with the object) the one nearer a range is the likelier.
+fn log_likelihood(e: Extent, [lo, typ, hi]: [f64; 3]) -> f64 {
+    let (lo, hi) = (lo.min(typ), hi.max(typ));
+    let m = match e {
+        Extent::About(m) | Extent::AtLeast(m) if m > 0.0 && lo > 0.0 => m,
+        _ => return 0.0,
+    };
+    let side = |r: f64| ((r / RANGE_SIGMAS).powi(2) + SPAN_LOG_SIGMA.powi(2)).sqrt();
+    let (s1, s2) = (side((typ / lo).ln()), side((hi / typ).ln()));
+    let x = (m / typ).ln();
+    let l = match e {
+        Extent::About(_) => {
+            let s = if x < 0.0 { s1 } else { s2 };
+            (2.0 / (s1 + s2)).ln() - 0.5 * (x / s).powi(2)
+        }
+        // Below the typical: all of the upper side, and the lower side's share past `x`.
+        _ if x < 0.0 => (1.0 - 2.0 * s1 / (s1 + s2) * upper_tail(-x / s1)).ln(),
+        _ => (2.0 * s2 / (s1 + s2)).ln() + ln_upper_tail(x / s2),
+    };
+    if l.is_finite() {
+        l
+    } else {
+        f64::MIN
+    }
+}
+
+/// `1 - Phi(z)` for `z >= 0`, the standard normal's upper tail (Abramowitz and Stegun 7.1.26:
+/// within 1.5e-7; far out, its shape rather than its exact value).
+fn upper_tail(z: f64) -> f64 {
+    ln_upper_tail(z).exp()
+}
+
+/// `ln(1 - Phi(z))` for `z >= 0`, without underflow far out in the tail.
+fn ln_upper_tail(z: f64) -> f64 {
+    let x = z.max(0.0) / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.327_591_1 * x);
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    (0.5 * poly).ln() - x * x
+}
+
+/// How many deviations of its side a class's least and largest extent lie from its typical
+/// ([`log_likelihood`]): under one, a spread wider than the range, as what a camera reads of
+/// an object often falls outside its class's range (a segmenter's mask bleeding onto what is
+/// behind, a neighbour at the same depth). Of 0.5, 0.7, 1, 1.5 and 2, 0.7 helped most on both
+/// scene families, with ground-truth regions and the shipped model's (README).
+const RANGE_SIGMAS: f64 = 0.7;
+/// The robust spans' error, in log-extent.
+const SPAN_LOG_SIGMA: f64 = 0.05;
+
+/// Which horizontal axis is the length by how likely its readings `a` and `b` are with either
+/// taken for the class's length and the other for its width ([`log_likelihood`]): `Some(true)` for
+/// `a`; `None` when neither way is more than [`LIKELIHOOD_RATIO`] times as likely.
+fn likelihood_says_a(pr: &SizePrior, a: Extent, b: Extent) -> Option<bool> {
+    let a_len = log_likelihood(a, pr.length_m) + log_likelihood(b, pr.width_m);
+    let b_len = log_likelihood(b, pr.length_m) + log_likelihood(a, pr.width_m);
+    let margin = LIKELIHOOD_RATIO.ln();
+    if a_len > b_len + margin {
+        Some(true)
+    } else if b_len > a_len + margin {
+        Some(false)
+    } else {
+        None
+    }
+}
+
+/// How many times as likely one way round must be for [`likelihood_says_a`] to decide.
+const LIKELIHOOD_RATIO: f64 = 2.0;
+
 /// How badly measured extent `m` fits `range` as the object's extent: a visible extent cannot
 /// be longer than the largest, and one seen whole (both ends closed) should not be shorter than
 /// the smallest.
@@ -920,7 +1008,9 @@ fn fit_spans_trimmed(
         misfit(ml, wl, pr.length_m) + misfit(mw, ww, pr.width_m)
     };
     // Which axis is the length: by the class's standard footprints when they tell, else by
-    // the ranges.
+    // how likely the extents are either way round under the ranges (an extent along the line
+    // of sight or cut off is at least what is seen), else, when neither way is clearly more
+    // likely, by the ranges' misfits (a thin extent: its lone face's).
     let los = line_of_sight(&scratch.bev, (s, c));
     let (cap_a, cap_b) = trimmed.map_or((false, false), |(first_a, ta, tb)| {
         if (2.0 * (theta - first_a)).cos() >= 0.0 {
@@ -934,7 +1024,21 @@ fn fit_spans_trimmed(
     let exact_a = sa.whole() && !along(true) && !cap_a;
     let exact_b = sb.whole() && !along(false) && !cap_b;
     let by_footprint = prior.and_then(|pr| footprint_says_a(pr, (ma, exact_a), (mb, exact_b)));
-    let a_is_length = match (prior, by_footprint) {
+    let reading = |m: f64, exact: bool, cap: bool| {
+        if cap {
+            Extent::Unknown
+        } else if exact {
+            Extent::About(m)
+        } else {
+            Extent::AtLeast(m)
+        }
+    };
+    let decided = by_footprint.or_else(|| {
+        prior.and_then(|pr| {
+            likelihood_says_a(pr, reading(ma, exact_a, cap_a), reading(mb, exact_b, cap_b))
+        })
+    });
+    let a_is_length = match (prior, decided) {
         (_, Some(a)) => a,
         (None, None) => ma >= mb,
         (Some(pr), None) => {

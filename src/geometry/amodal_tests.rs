@@ -951,3 +951,113 @@ fn a_read_within_its_class_height_is_not_trimmed() {
     let read = |trim_height| estimate_read(&cam, &depth, &roi, &pr, (true, true, trim_height));
     assert_eq!(read(false), read(true));
 }
+
+#[test]
+fn an_extent_along_the_line_of_sight_counts_as_at_least_what_is_seen() {
+    // A forklift's side seen nearly end-on past a nearer neighbour on its left: a strip 0.12
+    // m across (cut off where the neighbour hides it) and 1.4 m deep along the line of sight,
+    // 2.2 m high, the camera 1 m above the floor (below its top, so its far end hides). As a
+    // lone face, 1.4 m is nearer the class's typical width (1.15 m) than its length; along the
+    // line of sight it is at least 1.4 m, which few forklifts are wide and every one is long.
+    let gravity = Gravity {
+        up: [0.0, -1.0, 0.0],
+        offset_m: Some(1.0),
+    };
+    let (mut pts, mut cut) = (Vec::new(), Vec::new());
+    for i in 0..=6 {
+        for j in 0..=28 {
+            for k in 0..=11 {
+                let x = 0.5 + 0.12 * f64::from(i) / 6.0;
+                let y = 1.0 - 2.2 * f64::from(k) / 11.0;
+                pts.push([x, y, 4.0 + 1.4 * f64::from(j) / 28.0]);
+                // The neighbour is nearer, on the image-left of the leftmost column.
+                cut.push(if i == 0 { -1 } else { 0 });
+            }
+        }
+    }
+    let options = FitOptions {
+        trim: true,
+        box_read: false,
+    };
+    let fitted = fit_spans(
+        &pts,
+        &cut,
+        &gravity,
+        Some(&prior("forklift")),
+        options,
+        &mut Scratch::default(),
+    )
+    .unwrap()
+    .reading(Growth::default());
+    // The length along the optical axis laid flat (e2): a quarter turn from e1.
+    let quarter = std::f64::consts::FRAC_PI_2;
+    assert!((fitted.yaw_rad.abs() - quarter).abs() < 0.05, "{fitted:?}");
+    assert!(fitted.size[0] >= 2.2, "{fitted:?}");
+    assert!(fitted.size[2] <= 1.4, "{fitted:?}");
+}
+
+#[test]
+fn extent_likelihoods_peak_at_the_typical_and_fall_smoothly_past_the_range() {
+    let pallet = prior("pallet");
+    let forklift = prior("forklift");
+    let ll = log_likelihood;
+    // Seen whole: likeliest at the typical, less so either side.
+    let w = pallet.width_m;
+    assert!(ll(Extent::About(0.8), w) > ll(Extent::About(0.7), w));
+    assert!(ll(Extent::About(0.8), w) > ll(Extent::About(0.9), w));
+    // A 0.8 m face seen whole: a EUR pallet's width rather than a length.
+    assert!(ll(Extent::About(0.8), w) > ll(Extent::About(0.8), pallet.length_m));
+    // At least: certain below the range, falling through it, never rising.
+    let l = forklift.length_m;
+    assert!(ll(Extent::AtLeast(0.1), l).abs() < 1e-3);
+    let mut last = 0.0;
+    for i in 1..=80 {
+        let v = ll(Extent::AtLeast(0.1 * f64::from(i)), l);
+        assert!(v <= last + 1e-12 && v.is_finite(), "{i}: {v} after {last}");
+        last = v;
+    }
+    // Far past every range (a neighbour read with the object) the nearer range is the likelier,
+    // and nothing underflows.
+    let (len, wid) = (forklift.length_m, forklift.width_m);
+    assert!(ll(Extent::AtLeast(6.0), len) > ll(Extent::AtLeast(6.0), wid));
+    assert!(ll(Extent::AtLeast(60.0), wid).is_finite());
+    assert!(ll(Extent::About(60.0), wid).is_finite());
+    // Nothing measured, nothing said.
+    assert_eq!(ll(Extent::Unknown, len), 0.0);
+    assert_eq!(ll(Extent::About(0.0), len), 0.0);
+}
+
+#[test]
+fn the_likelihood_decides_the_length_axis_only_when_one_way_is_clearly_likelier() {
+    let forklift = prior("forklift");
+    // 1.4 m along the line of sight and a thin strip across: the length is along.
+    assert_eq!(
+        likelihood_says_a(&forklift, Extent::AtLeast(1.4), Extent::AtLeast(0.12)),
+        Some(true)
+    );
+    assert_eq!(
+        likelihood_says_a(&forklift, Extent::AtLeast(0.12), Extent::AtLeast(1.4)),
+        Some(false)
+    );
+    // A 1.1 m face seen whole and 0.3 m along the line of sight: the face is the width.
+    assert_eq!(
+        likelihood_says_a(&forklift, Extent::About(1.1), Extent::AtLeast(0.3)),
+        Some(false)
+    );
+    // Two thin extents, or nothing measured: no decision.
+    for (a, b) in [
+        (Extent::AtLeast(0.1), Extent::AtLeast(0.12)),
+        (Extent::Unknown, Extent::Unknown),
+    ] {
+        assert_eq!(likelihood_says_a(&forklift, a, b), None, "{a:?} {b:?}");
+    }
+    // Ranges alike either way round: never a decision.
+    let square = SizePrior {
+        width_m: forklift.length_m,
+        ..forklift
+    };
+    assert_eq!(
+        likelihood_says_a(&square, Extent::About(3.0), Extent::AtLeast(1.0)),
+        None
+    );
+}

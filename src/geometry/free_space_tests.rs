@@ -81,12 +81,17 @@ fn choose_with(
     gravity: &Gravity,
     pr: &SizePrior,
 ) -> (FloorBox, FloorBox) {
+    choose_spans(depth, &spans_of(pts, gravity, pr), gravity)
+}
+
+/// The amodal fit's spans of `pts` (none cut off), trimmed, read as a mask's.
+fn spans_of(pts: &[[f64; 3]], gravity: &Gravity, pr: &SizePrior) -> amodal::Spans {
     let cut = vec![0i8; pts.len()];
     let options = amodal::FitOptions {
         trim: true,
         box_read: false,
     };
-    let spans = amodal::fit_spans(
+    amodal::fit_spans(
         pts,
         &cut,
         gravity,
@@ -94,7 +99,11 @@ fn choose_with(
         options,
         &mut Scratch::default(),
     )
-    .unwrap();
+    .unwrap()
+}
+
+/// The default reading of `spans` and the one [`choose`] takes on the 640 x 480 `depth`.
+fn choose_spans(depth: &[u16], spans: &amodal::Spans, gravity: &Gravity) -> (FloorBox, FloorBox) {
     let view = DepthView {
         width: 640,
         height: 480,
@@ -103,7 +112,7 @@ fn choose_with(
     };
     (
         spans.reading(Growth::default()),
-        choose(&view, &K, gravity, &spans).unwrap().0,
+        choose(&view, &K, gravity, spans).unwrap().0,
     )
 }
 
@@ -193,10 +202,11 @@ fn a_box_grown_sideways_into_free_space_is_turned_to_grow_where_the_camera_canno
     // A pallet-truck-like object, 0.7 m across and 1.7 m deep, 1.3 m high on the floor 1 m
     // below a level camera (so its top is not seen), to the right of the line of sight. Its
     // front face is seen whole and the first 0.55 m of its left side; a neighbour hides the
-    // rest. By the extents alone the 0.7 m across is the length (it is the nearer to the
-    // class's smallest length), grown to the typical 1.6 m sideways, where the camera sees the
-    // far wall; taken for the width, the length grows along the line of sight, behind the
-    // object's own front face, where the camera cannot see.
+    // rest. Read with the 0.7 m across for the length (as the ranges' misfits alone read it:
+    // it is the nearer to the class's smallest length), the box grows to the typical 1.6 m
+    // sideways, where the camera sees the far wall; taken for the width, the length grows
+    // along the line of sight, behind the object's own front face, where the camera cannot
+    // see.
     let gravity = LEVEL;
     let pr = SizePrior {
         length_m: [1.15, 1.6, 2.0],
@@ -220,13 +230,21 @@ fn a_box_grown_sideways_into_free_space_is_turned_to_grow_where_the_camera_canno
             pts.push([0.5, y, 3.0 + 0.55 * i as f64 / 11.0]);
         }
     }
-    let (default, chosen) = choose_with(&depth, &pts, &gravity, &pr);
+    let quarter = std::f64::consts::FRAC_PI_2;
+    // The fit itself reads the length along the line of sight: a 0.7 m face seen whole is far
+    // likelier the class's width than its length, and the 0.55 m seen of the side is at least
+    // that much of either.
+    let spans = spans_of(&pts, &gravity, &pr);
+    let fitted = spans.reading(Growth::default());
+    assert!((fitted.yaw_rad.abs() - quarter).abs() < 0.05, "{fitted:?}");
+    assert!(spans.swappable());
+    // Turned the other way, the free-space check turns it back.
+    let (default, chosen) = choose_spans(&depth, &spans.swapped(), &gravity);
     // The default: its length across the image (yaw 0), assumed.
     assert!(default.yaw_rad.abs() < 0.05, "{default:?}");
     assert!(default.assumed.length, "{default:?}");
     // Chosen: the length along the line of sight (yaw a quarter turn on), its far part behind
     // the front face, the measured 0.7 m across kept as the width.
-    let quarter = std::f64::consts::FRAC_PI_2;
     assert!((chosen.yaw_rad.abs() - quarter).abs() < 0.05, "{chosen:?}");
     assert!(chosen.size[0] >= 1.15, "{chosen:?}");
     assert!((chosen.size[2] - 0.67).abs() < 0.05, "{chosen:?}");

@@ -59,7 +59,9 @@ use anyhow::Context;
 use std::collections::BTreeMap;
 
 use crate::eval::tracks::TrackEval;
-use crate::eval::{self, report, EvalConfig, Selection, Timing};
+use crate::eval::{
+    self, report, EvalConfig, EvalError, GtFrame, InstanceResult, Selection, Timing,
+};
 use crate::geometry::floor::RansacParams;
 use crate::geometry::PoseMode;
 use crate::hdf::HdfParams;
@@ -555,11 +557,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(path) => Some(PerInstanceCsv::create(path)?),
         None => None,
     };
-    let mut on_frame =
-        |gf: &eval::GtFrame<'_>, results: &[eval::InstanceResult]| match rows.as_mut() {
-            Some(rows) => rows.write_frame(gf, results),
-            None => Ok(()),
-        };
+    let mut on_frame = |gf: &GtFrame<'_>, results: &[InstanceResult]| match rows.as_mut() {
+        Some(rows) => rows.write_frame(gf, results),
+        None => Ok(()),
+    };
     if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
         run_detected(&args, &dataset, &config, tracks, &mut on_frame)?;
         return finish_rows(rows);
@@ -629,21 +630,16 @@ impl PerInstanceCsv {
 
     fn write_frame(
         &mut self,
-        gf: &eval::GtFrame<'_>,
-        results: &[eval::InstanceResult],
-    ) -> Result<(), eval::EvalError> {
-        self.write_rows(gf, results)
-            .map_err(|e| eval::EvalError::Output {
-                path: self.path.clone(),
-                reason: e.to_string(),
-            })
+        gf: &GtFrame<'_>,
+        results: &[InstanceResult],
+    ) -> Result<(), EvalError> {
+        self.write_rows(gf, results).map_err(|e| EvalError::Output {
+            path: self.path.clone(),
+            reason: e.to_string(),
+        })
     }
 
-    fn write_rows(
-        &mut self,
-        gf: &eval::GtFrame<'_>,
-        results: &[eval::InstanceResult],
-    ) -> std::io::Result<()> {
+    fn write_rows(&mut self, gf: &GtFrame<'_>, results: &[InstanceResult]) -> std::io::Result<()> {
         use crate::hdf::HdfDecision;
         use std::io::Write;
         let opt = |v: Option<f64>| v.map_or(String::new(), |v| format!("{v:.4}"));
@@ -693,7 +689,7 @@ fn run_detected(
     dataset: &Dataset,
     config: &EvalConfig,
     mut tracks: Option<TrackEval>,
-    on_frame: impl FnMut(&eval::GtFrame<'_>, &[eval::InstanceResult]) -> Result<(), eval::EvalError>,
+    on_frame: impl FnMut(&GtFrame<'_>, &[InstanceResult]) -> Result<(), EvalError>,
 ) -> anyhow::Result<()> {
     use crate::detector::yolo::YoloDetector;
     use crate::eval::detected::{evaluate_detected, RoiSource};

@@ -631,6 +631,11 @@ fn likelihood_says_a(pr: &SizePrior, a: Extent, b: Extent) -> Option<bool> {
 
 /// How many times as likely one way round must be for [`likelihood_says_a`] to decide.
 const LIKELIHOOD_RATIO: f64 = 2.0;
+/// The likelihood decides only when an extent measures at least this, metres: for an object
+/// read shorter both ways (a KLT), the ranges' misfits keep deciding. Measured: without it the
+/// KLTs' yaw was worse on both scene families and on a fresh seed of each, most with the
+/// Kinect-like and ZED2-like sensors (README).
+const LIKELIHOOD_MIN_EXTENT_M: f64 = 0.5;
 
 /// How badly measured extent `m` fits `range` as the object's extent: a visible extent cannot
 /// be longer than the largest, and one seen whole (both ends closed) should not be shorter than
@@ -1009,8 +1014,9 @@ fn fit_spans_trimmed(
     };
     // Which axis is the length: by the class's standard footprints when they tell, else by
     // how likely the extents are either way round under the ranges (an extent along the line
-    // of sight or cut off is at least what is seen), else, when neither way is clearly more
-    // likely, by the ranges' misfits (a thin extent: its lone face's).
+    // of sight or cut off is at least what is seen; an object half a metre or more one way),
+    // else, when neither way is clearly more likely, by the ranges' misfits (a thin extent:
+    // its lone face's).
     let los = line_of_sight(&scratch.bev, (s, c));
     let (cap_a, cap_b) = trimmed.map_or((false, false), |(first_a, ta, tb)| {
         if (2.0 * (theta - first_a)).cos() >= 0.0 {
@@ -1034,9 +1040,11 @@ fn fit_spans_trimmed(
         }
     };
     let decided = by_footprint.or_else(|| {
-        prior.and_then(|pr| {
-            likelihood_says_a(pr, reading(ma, exact_a, cap_a), reading(mb, exact_b, cap_b))
-        })
+        prior
+            .filter(|_| ma.max(mb) >= LIKELIHOOD_MIN_EXTENT_M)
+            .and_then(|pr| {
+                likelihood_says_a(pr, reading(ma, exact_a, cap_a), reading(mb, exact_b, cap_b))
+            })
     });
     let a_is_length = match (prior, decided) {
         (_, Some(a)) => a,

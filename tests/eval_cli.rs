@@ -566,3 +566,28 @@ fn eval_writes_per_instance_rows_for_ground_truth_masks_too() {
         assert!(px("kept_px") <= px("mask_px"), "{r:?}");
     }
 }
+
+#[test]
+fn eval_refuses_dumped_masks_of_a_mask_read_before_writing_anything() {
+    let ds = fixture();
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("rows.csv");
+    let masks = dir.path().join("masks");
+    let out = hdf3d(&[
+        "eval",
+        "--dataset",
+        ds.to_str().unwrap(),
+        "--boxes",
+        "gt",
+        "--roi",
+        "mask",
+        "--dump-masks",
+        masks.to_str().unwrap(),
+        "--per-instance",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--dump-masks"), "{err}");
+    assert!(!csv.exists(), "a CSV was written before the refusal");
+}

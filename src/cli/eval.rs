@@ -553,6 +553,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             config.settings.mounting.base_from_optical(),
         )
     });
+    let detected = args.boxes == BoxSource::Model || args.roi == RoiArg::Mask;
+    // Refused before any output is written.
+    if detected && config.dump_masks.is_some() {
+        anyhow::bail!("--dump-masks works with --boxes gt --roi box only");
+    }
     let mut rows = match &args.per_instance {
         Some(path) => Some(PerInstanceCsv::create(path)?),
         None => None,
@@ -561,7 +566,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         Some(rows) => rows.write_frame(gf, results),
         None => Ok(()),
     };
-    if args.boxes == BoxSource::Model || args.roi == RoiArg::Mask {
+    if detected {
         run_detected(&args, &dataset, &config, tracks, &mut on_frame)?;
         return finish_rows(rows);
     }
@@ -693,9 +698,6 @@ fn run_detected(
 ) -> anyhow::Result<()> {
     use crate::detector::yolo::YoloDetector;
     use crate::eval::detected::{evaluate_detected, RoiSource};
-    if config.dump_masks.is_some() {
-        anyhow::bail!("--dump-masks works with --boxes gt --roi box only");
-    }
     let mut detector = match args.boxes {
         BoxSource::Model => {
             let model = args

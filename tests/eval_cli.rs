@@ -285,35 +285,43 @@ fn sweep_covers_the_paper_grid() {
     );
 }
 
-#[test]
-fn eval_writes_one_csv_row_per_instance_with_the_dumped_masks_counts() {
+/// Runs `eval --boxes gt` on the fixture with `extra` and `--per-instance`: the CSV's header
+/// and rows, each row as long as the header.
+fn per_instance_rows(extra: &[&str]) -> (Vec<String>, Vec<Vec<String>>) {
     let ds = fixture();
     let dir = tempfile::tempdir().unwrap();
     let csv = dir.path().join("rows.csv");
-    let out = hdf3d(&[
-        "eval",
-        "--dataset",
-        ds.to_str().unwrap(),
-        "--boxes",
-        "gt",
-        "--per-instance",
-        csv.to_str().unwrap(),
-    ]);
-    assert!(out.status.success());
+    let mut args = vec!["eval", "--dataset", ds.to_str().unwrap(), "--boxes", "gt"];
+    args.extend_from_slice(extra);
+    args.extend(["--per-instance", csv.to_str().unwrap()]);
+    let out = hdf3d(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let text = std::fs::read_to_string(&csv).unwrap();
+    let split = |l: &str| l.split(',').map(String::from).collect::<Vec<_>>();
     let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let header = split(lines.next().unwrap());
+    let rows: Vec<Vec<String>> = lines.map(split).collect();
+    assert!(rows.iter().all(|r| r.len() == header.len()), "{text}");
+    (header, rows)
+}
+
+#[test]
+fn eval_writes_one_csv_row_per_instance_with_the_dumped_masks_counts() {
+    let (header, rows) = per_instance_rows(&[]);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     // The same instances and kept counts as the dumped masks of `eval_dumps_masks`.
     let kept: Vec<(&str, &str, &str, &str)> = rows
         .iter()
         .map(|r| {
             (
-                r[col("scene_id")],
-                r[col("im_id")],
-                r[col("gt_idx")],
-                r[col("kept_px")],
+                r[col("scene_id")].as_str(),
+                r[col("im_id")].as_str(),
+                r[col("gt_idx")].as_str(),
+                r[col("kept_px")].as_str(),
             )
         })
         .collect();
@@ -325,7 +333,6 @@ fn eval_writes_one_csv_row_per_instance_with_the_dumped_masks_counts() {
     ] {
         assert!(kept.contains(&want), "{want:?} not in {kept:?}");
     }
-    assert!(rows.iter().all(|r| r.len() == header.len()));
 }
 
 #[test]
@@ -532,31 +539,9 @@ fn copy_dir(from: &Path, to: &Path) {
 
 #[test]
 fn eval_writes_per_instance_rows_for_ground_truth_masks_too() {
-    let ds = fixture();
-    let dir = tempfile::tempdir().unwrap();
-    let csv = dir.path().join("rows.csv");
-    let out = hdf3d(&[
-        "eval",
-        "--dataset",
-        ds.to_str().unwrap(),
-        "--boxes",
-        "gt",
-        "--roi",
-        "mask",
-        "--per-instance",
-        csv.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = std::fs::read_to_string(&csv).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 4, "{text}");
+    let (header, rows) = per_instance_rows(&["--roi", "mask"]);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    assert_eq!(rows.len(), 4, "{rows:?}");
     for r in &rows {
         assert_eq!(r.len(), header.len());
         let px = |name: &str| r[col(name)].parse::<u64>().unwrap();

@@ -1359,10 +1359,13 @@ source = { type = "recorded", dataset = "data" }
     fn a_size_prior_with_footprints_is_read_from_toml_and_checked() {
         let prior = "[cameras.settings.sizes.pallet]\nlength_m = [1.2, 1.2, 1.2]\n\
                      width_m = [0.8, 0.8, 1.0]\nheight_m = [0.14, 0.144, 0.16]\n";
-        let text = format!("{MINIMAL}{prior}footprints_m = [[1.2, 0.8], [1.2, 1.0]]\n");
+        let text = format!("{MINIMAL}{prior}footprints_m = [[1.2, 0.8], [1.2, 1.0, 0.144]]\n");
         let c = DaemonConfig::from_toml(&text).unwrap();
         let p = &c.cameras[0].settings.sizes["pallet"];
         assert_eq!(p.footprints_m.as_slice(), &[[1.2, 0.8], [1.2, 1.0]]);
+        // A footprint's standard heights follow its sides.
+        assert!(p.footprints_m.heights(0).is_empty());
+        assert_eq!(p.footprints_m.heights(1), &[0.144]);
         // Left out: none (the other keys left out: false and 0).
         let c = DaemonConfig::from_toml(&format!("{MINIMAL}{prior}")).unwrap();
         assert!(c.cameras[0].settings.sizes["pallet"]
@@ -1370,7 +1373,11 @@ source = { type = "recorded", dataset = "data" }
             .is_empty());
         for (bad, what) in [
             ("[[0.8, 0.6]]", "footprints_m"),
-            ("[[1.2, 0.8, 0.1]]", "more than 2 numbers"),
+            ("[[1.2, 0.8, 0.1]]", "must lie within height_m"),
+            (
+                "[[1.2, 0.8, 0.14, 0.14, 0.15, 0.15, 0.16]]",
+                "at most 4 heights",
+            ),
             ("[[1.2]]", "invalid length 1"),
             (
                 "[[1.2, 0.8], [1.2, 0.8], [1.2, 0.8], [1.2, 0.8], [1.2, 0.8], [1.2, 0.8], \

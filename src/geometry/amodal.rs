@@ -127,26 +127,35 @@ pub struct SizePrior {
     #[serde(default)]
     pub forks_m: f64,
     /// The class's standard footprints, `[length, width]` metres (EUR / EUR 2 / half pallets,
-    /// the VDA KLT sizes; empty: none, the ranges alone). When the visible extents fit one of
-    /// them clearly better one way round than the other, that decides which horizontal axis is
-    /// the length (a 0.97 m front is a EUR 2 pallet's width, not a length no pallet has).
+    /// the VDA KLT sizes; empty: none, the ranges alone), each optionally followed by the
+    /// heights it comes in (`[0.4, 0.3, 0.147, 0.22, 0.28]`; none: any height). When the
+    /// visible extents fit one of them clearly better one way round than the other, that
+    /// decides which horizontal axis is the length (a 0.97 m front is a EUR 2 pallet's width,
+    /// not a length no pallet has). A footprint with heights counts only where the points'
+    /// height is within [`FOOTPRINT_HEIGHT_TOLERANCE_M`] of one of them.
     #[serde(default)]
     pub footprints_m: Footprints,
 }
 
 /// Standard footprints a [`SizePrior`] holds at most.
 pub const MAX_FOOTPRINTS: usize = 8;
+/// Standard heights a footprint lists at most.
+pub const MAX_FOOTPRINT_HEIGHTS: usize = 4;
 
-/// A class's standard footprints, `[length, width]` metres: at most [`MAX_FOOTPRINTS`], held
-/// inline (a prior stays `Copy`, and a config cannot make it allocate).
+/// A class's standard footprints, `[length, width]` metres, with the standard heights each
+/// comes in: at most [`MAX_FOOTPRINTS`] of [`MAX_FOOTPRINT_HEIGHTS`], held inline (a prior
+/// stays `Copy`, and a config cannot make it allocate).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Footprints {
     items: [[f64; 2]; MAX_FOOTPRINTS],
+    heights: [[f64; MAX_FOOTPRINT_HEIGHTS]; MAX_FOOTPRINTS],
+    /// How many of `heights[i]` footprint `i` lists (0: any height).
+    n_heights: [usize; MAX_FOOTPRINTS],
     len: usize,
 }
 
 impl Footprints {
-    /// `None` when there are more than [`MAX_FOOTPRINTS`].
+    /// Footprints of any height. `None` when there are more than [`MAX_FOOTPRINTS`].
     pub fn new(items: &[[f64; 2]]) -> Option<Self> {
         let mut f = Self::default();
         f.items.get_mut(..items.len())?.copy_from_slice(items);
@@ -154,43 +163,157 @@ impl Footprints {
         Some(f)
     }
 
+    /// Footprints each with its standard heights (empty: any height). `None` when there are
+    /// more than [`MAX_FOOTPRINTS`], or one lists more than [`MAX_FOOTPRINT_HEIGHTS`].
+    pub fn with_heights(items: &[([f64; 2], &[f64])]) -> Option<Self> {
+        let mut f = Self::default();
+        for &(side, heights) in items {
+            f.push(side, heights)?;
+        }
+        Some(f)
+    }
+
+    fn push(&mut self, side: [f64; 2], heights: &[f64]) -> Option<()> {
+        let i = self.len;
+        *self.items.get_mut(i)? = side;
+        self.heights[i]
+            .get_mut(..heights.len())?
+            .copy_from_slice(heights);
+        self.n_heights[i] = heights.len();
+        self.len += 1;
+        Some(())
+    }
+
     pub fn as_slice(&self) -> &[[f64; 2]] {
         &self.items[..self.len]
+    }
+
+    /// The standard heights footprint `i` comes in (empty: any height, or no such footprint).
+    pub fn heights(&self, i: usize) -> &[f64] {
+        match (self.heights.get(i), self.n_heights.get(i)) {
+            (Some(h), Some(&n)) if i < self.len => &h[..n],
+            _ => &[],
+        }
     }
 
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
+
+    /// Whether any footprint lists its heights.
+    pub fn lists_heights(&self) -> bool {
+        self.n_heights[..self.len].iter().any(|&n| n > 0)
+    }
+
+    /// The footprints that come in measured height `h` (within
+    /// [`FOOTPRINT_HEIGHT_TOLERANCE_M`] of one of their heights; one without heights always
+    /// does). `None` when that leaves out none of them, or all: then the height says nothing
+    /// (a face hidden in part, or a size the table lacks).
+    fn of_height(&self, h: f64) -> Option<Self> {
+        let mut kept = Self::default();
+        for (i, &side) in self.as_slice().iter().enumerate() {
+            let heights = self.heights(i);
+            if heights.is_empty()
+                || heights
+                    .iter()
+                    .any(|&x| (h - x).abs() <= FOOTPRINT_HEIGHT_TOLERANCE_M)
+            {
+                kept.push(side, heights)?;
+            }
+        }
+        (!kept.is_empty() && kept.len < self.len).then_some(kept)
+    }
 }
+
+/// A footprint's standard height matches a measured one this close, metres: half the least
+/// gap between the KLTs' standard heights (147, 220 and 280 mm), more than the robust height
+/// (1 % to 99 % of the points) is off by with ideal depth or the Kinect-like model's noise
+/// (within 2.5 cm for nine KLTs in ten, README).
+pub const FOOTPRINT_HEIGHT_TOLERANCE_M: f64 = 0.03;
 
 impl Serialize for Footprints {
     fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        s.collect_seq(self.as_slice())
+        use serde::ser::SerializeSeq;
+        let mut seq = s.serialize_seq(Some(self.len))?;
+        for (i, side) in self.as_slice().iter().enumerate() {
+            /// `[length, width, heights...]`.
+            struct Entry<'a>(&'a [f64; 2], &'a [f64]);
+            impl Serialize for Entry<'_> {
+                fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                    s.collect_seq(self.0.iter().chain(self.1))
+                }
+            }
+            seq.serialize_element(&Entry(side, self.heights(i)))?;
+        }
+        seq.end()
     }
 }
 
 impl<'de> Deserialize<'de> for Footprints {
     fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        /// One `[length, width]`, then at most [`MAX_FOOTPRINT_HEIGHTS`] heights.
+        struct Entry {
+            side: [f64; 2],
+            heights: [f64; MAX_FOOTPRINT_HEIGHTS],
+            n: usize,
+        }
+        impl<'de> Deserialize<'de> for Entry {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                struct Numbers;
+                impl<'de> serde::de::Visitor<'de> for Numbers {
+                    type Value = Entry;
+                    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                        write!(
+                            f,
+                            "[length, width] and at most {MAX_FOOTPRINT_HEIGHTS} heights"
+                        )
+                    }
+                    fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                        self,
+                        mut seq: A,
+                    ) -> Result<Entry, A::Error> {
+                        let mut e = Entry {
+                            side: [0.0; 2],
+                            heights: [0.0; MAX_FOOTPRINT_HEIGHTS],
+                            n: 0,
+                        };
+                        for (i, slot) in e.side.iter_mut().enumerate() {
+                            *slot = seq
+                                .next_element()?
+                                .ok_or_else(|| serde::de::Error::invalid_length(i, &self))?;
+                        }
+                        while let Some(h) = seq.next_element::<f64>()? {
+                            let Some(slot) = e.heights.get_mut(e.n) else {
+                                return Err(serde::de::Error::invalid_length(e.n + 3, &self));
+                            };
+                            *slot = h;
+                            e.n += 1;
+                        }
+                        Ok(e)
+                    }
+                }
+                d.deserialize_seq(Numbers)
+            }
+        }
         struct Seq;
         impl<'de> serde::de::Visitor<'de> for Seq {
             type Value = Footprints;
             fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                write!(f, "at most {MAX_FOOTPRINTS} [length, width] pairs")
+                write!(
+                    f,
+                    "at most {MAX_FOOTPRINTS} [length, width] pairs (each optionally followed \
+                     by its heights)"
+                )
             }
             fn visit_seq<A: serde::de::SeqAccess<'de>>(
                 self,
                 mut seq: A,
             ) -> Result<Footprints, A::Error> {
-                /// One `[length, width]`, of exactly two numbers.
-                #[derive(Deserialize)]
-                struct Pair(#[serde(deserialize_with = "crate::num::exact_array")] [f64; 2]);
                 let mut f = Footprints::default();
-                while let Some(Pair(item)) = seq.next_element::<Pair>()? {
-                    let Some(slot) = f.items.get_mut(f.len) else {
+                while let Some(e) = seq.next_element::<Entry>()? {
+                    if f.push(e.side, &e.heights[..e.n]).is_none() {
                         return Err(serde::de::Error::invalid_length(f.len + 1, &self));
-                    };
-                    *slot = item;
-                    f.len += 1;
+                    }
                 }
                 Ok(f)
             }
@@ -241,8 +364,25 @@ impl SizePrior {
                 ),
             ));
         }
-        for &[l, w] in self.footprints_m.as_slice() {
-            let within = |v: f64, r: [f64; 3]| v.is_finite() && r[0] <= v && v <= r[2];
+        let within = |v: f64, r: [f64; 3]| v.is_finite() && r[0] <= v && v <= r[2];
+        for (i, &[l, w]) in self.footprints_m.as_slice().iter().enumerate() {
+            if let Some(&h) = self
+                .footprints_m
+                .heights(i)
+                .iter()
+                .find(|&&h| !within(h, self.height_m))
+            {
+                return Err((
+                    "footprints_m",
+                    format!(
+                        "each height after [length, width] must lie within height_m, got {} for \
+                         [{}, {}]",
+                        crate::num::Shown(h),
+                        crate::num::Shown(l),
+                        crate::num::Shown(w)
+                    ),
+                ));
+            }
             if !(within(l, self.length_m) && within(w, self.width_m) && w <= l) {
                 return Err((
                     "footprints_m",
@@ -261,10 +401,10 @@ impl SizePrior {
 }
 
 /// The default size priors of the LOCO classes, from the standard objects: EUR / EUR2 / half
-/// pallets (1200 x 800, 1200 x 1000, 800 x 600, 144 mm high); VDA KLTs from 300 x 200 x 147 to
-/// 600 x 400 x 280; hand pallet trucks (forks 800-1150 mm, 1.2-2.0 m long with the handle
-/// upright, 520-720 mm wide, 1.2-1.35 m high); mesh and steel stillages (1000-1300 x
-/// 800-1000 x 800-1200); counterbalance forklifts with their forks (2.2-3.8 m long, 0.9-1.4 m
+/// pallets (1200 x 800, 1200 x 1000, 800 x 600, 144 mm high); KLTs 600 x 400 (147 and 280 mm
+/// high), 400 x 300 (147, 220 and 280) and 300 x 200 (147); hand pallet trucks (forks
+/// 800-1150 mm, 1.2-2.0 m long with the handle upright, 520-720 mm wide, 1.2-1.35 m high); mesh
+/// and steel stillages (1000-1300 x 800-1000 x 800-1200); counterbalance forklifts with their forks (2.2-3.8 m long, 0.9-1.4 m
 /// wide, 2.0-2.5 m to the overhead guard; forks 0.8-1.2 m, 1.1 m taken beyond a seen mast).
 pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
     let p = |length_m, width_m, height_m, on_floor| SizePrior {
@@ -299,7 +439,12 @@ pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
         (
             "small_load_carrier",
             SizePrior {
-                footprints_m: standard(&[[0.6, 0.4], [0.4, 0.3], [0.3, 0.2]]),
+                footprints_m: Footprints::with_heights(&[
+                    ([0.6, 0.4], &[0.147, 0.28]),
+                    ([0.4, 0.3], &[0.147, 0.22, 0.28]),
+                    ([0.3, 0.2], &[0.147]),
+                ])
+                .unwrap_or_default(),
                 ..p(
                     [0.3, 0.6, 0.65],
                     [0.2, 0.4, 0.45],
@@ -1029,7 +1174,24 @@ fn fit_spans_trimmed(
     let along = |axis_a: bool| los.is_some_and(|(along_a, _)| along_a == axis_a);
     let exact_a = sa.whole() && !along(true) && !cap_a;
     let exact_b = sb.whole() && !along(false) && !cap_b;
-    let by_footprint = prior.and_then(|pr| footprint_says_a(pr, (ma, exact_a), (mb, exact_b)));
+    // The footprints that come in the points' height (1 % to 99 %, on a copy: the heights'
+    // order is read below).
+    let of_height = prior
+        .filter(|pr| pr.footprints_m.lists_heights())
+        .and_then(|pr| {
+            scratch.sorted.clone_from(&scratch.h);
+            let seen = quantile(&mut scratch.sorted, 0.99) - quantile(&mut scratch.sorted, 0.01);
+            pr.footprints_m
+                .of_height(seen)
+                .map(|footprints_m| SizePrior {
+                    footprints_m,
+                    ..*pr
+                })
+        });
+    let by_footprint = of_height
+        .as_ref()
+        .or(prior)
+        .and_then(|pr| footprint_says_a(pr, (ma, exact_a), (mb, exact_b)));
     let reading = |m: f64, exact: bool, cap: bool| {
         if cap {
             Extent::Unknown

@@ -473,6 +473,87 @@ fn footprints_are_bounded_and_validated() {
 }
 
 #[test]
+fn a_klts_lone_face_is_its_length_when_its_height_names_the_size() {
+    // A 400 x 300 x 220 KLT seen square-on by a level camera at its mid-height: only its
+    // 0.4 m front, 0.22 m high. By the footprints alone 0.4 m is a 600 x 400's width as much
+    // as a 400 x 300's length; only the 400 x 300 comes 220 mm high.
+    let cam = Cam {
+        h: 0.11,
+        pitch: 0.0,
+    };
+    let klt = Solid::standing(0.1, 3.0, 0.0, [0.4, 0.3, 0.22]);
+    let (_, axis) = truth(&cam, &klt);
+    let p = estimate(&cam, &[klt], &prior("small_load_carrier"));
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    // Footprints of any height: the tie leaves it to the ranges, which read 0.4 m as the
+    // typical width and turn the box a quarter.
+    let any_height = SizePrior {
+        footprints_m: Footprints::new(&[[0.6, 0.4], [0.4, 0.3], [0.3, 0.2]]).unwrap(),
+        ..prior("small_load_carrier")
+    };
+    let q = estimate(&cam, &[klt], &any_height);
+    assert!(axis_error_deg(q.length_axis(), axis) > 80.0, "{q:?}");
+}
+
+#[test]
+fn footprints_are_kept_by_the_height_they_come_in() {
+    let klts = prior("small_load_carrier").footprints_m;
+    assert_eq!(klts.heights(1), &[0.147, 0.22, 0.28]);
+    assert!(klts.heights(MAX_FOOTPRINTS).is_empty());
+    // 216 mm: only the 400 x 300 comes in 220.
+    let kept = klts.of_height(0.216).unwrap();
+    assert_eq!(kept.as_slice(), &[[0.4, 0.3]]);
+    assert_eq!(kept.heights(0), &[0.147, 0.22, 0.28]);
+    // 280 mm: the 600 x 400 and the 400 x 300.
+    let tall = klts.of_height(0.27).unwrap();
+    assert_eq!(tall.as_slice(), &[[0.6, 0.4], [0.4, 0.3]]);
+    // 147 mm (every size), 400 mm (none): the height says nothing.
+    assert!(klts.of_height(0.145).is_none());
+    assert!(klts.of_height(0.4).is_none());
+    // A footprint without heights comes in any.
+    let mixed = Footprints::with_heights(&[([1.2, 0.8], &[]), ([0.8, 0.6], &[0.144])]).unwrap();
+    assert_eq!(mixed.of_height(0.3).unwrap().as_slice(), &[[1.2, 0.8]]);
+    assert!(!prior("pallet").footprints_m.lists_heights());
+    assert!(Footprints::with_heights(&[([0.6, 0.4], &[0.1; MAX_FOOTPRINT_HEIGHTS + 1])]).is_none());
+}
+
+#[test]
+fn footprint_heights_round_trip_and_are_validated() {
+    let mut p = prior("small_load_carrier");
+    let json = serde_json::to_value(p).unwrap();
+    assert_eq!(
+        json["footprints_m"][1],
+        serde_json::json!([0.4, 0.3, 0.147, 0.22, 0.28])
+    );
+    assert_eq!(
+        serde_json::from_value::<SizePrior>(json.clone()).unwrap(),
+        p
+    );
+    // Too many heights, or no width: refused while parsing.
+    for (bad, says) in [
+        (
+            serde_json::json!([[0.6, 0.4, 0.1, 0.2, 0.3, 0.4, 0.43]]),
+            "at most 4 heights",
+        ),
+        (serde_json::json!([[0.6]]), "[length, width]"),
+    ] {
+        let mut j = json.clone();
+        j["footprints_m"] = bad;
+        let err = serde_json::from_value::<SizePrior>(j)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(says), "{err}");
+    }
+    // A height outside the class's height range.
+    for bad in [0.5, 0.1, f64::NAN] {
+        p.footprints_m = Footprints::with_heights(&[([0.6, 0.4], &[0.28, bad])]).unwrap();
+        let (key, why) = p.validate().unwrap_err();
+        assert_eq!(key, "footprints_m", "{bad}");
+        assert!(why.contains("height_m"), "{why}");
+    }
+}
+
+#[test]
 fn priors_are_validated() {
     for (_, p) in default_priors() {
         p.validate().unwrap();

@@ -24,10 +24,13 @@ use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, Ro
 /// part of a side; a neighbouring stack is a side away).
 const STACK_REACH: f64 = 0.7;
 /// ... and the upper one's centre lies at least this share of the lower box's height above the
-/// lower one's (less is side by side) and at most this share of the taller one's (more is a gap:
-/// a rack's shelf, not a stack).
+/// lower one's (less is side by side) ...
 const STACK_RISE_MIN: f64 = 0.5;
-const STACK_RISE_MAX: f64 = 1.5;
+/// ... and at most this share of the shorter one's height above where they would touch (the
+/// upper box's bottom on the lower one's top; more is a gap, a rack's shelf or a box of
+/// another class between them: KLTs on a pallet on KLTs are two stacks, and need not share a
+/// footprint). For two boxes of one height, 1.5 of it.
+const STACK_RISE_SLACK: f64 = 0.5;
 /// A frame's boxes beyond this many are not looked at together (the cost is quadratic).
 pub const MAX_STACKED_BOXES: usize = 512;
 
@@ -177,8 +180,8 @@ fn root(parent: &mut [usize], mut i: usize) -> usize {
 }
 
 /// Whether floor-frame boxes `a` and `b` lie on each other: their centres close seen from
-/// above ([`STACK_REACH`]), one above the other by about a box's height ([`STACK_RISE_MIN`],
-/// [`STACK_RISE_MAX`]).
+/// above ([`STACK_REACH`]), one above the other by about where they touch ([`STACK_RISE_MIN`],
+/// [`STACK_RISE_SLACK`]).
 pub fn on_each_other(a: &FloorBox, b: &FloorBox) -> bool {
     let foot = |f: &FloorBox| f.size[0].min(f.size[2]);
     let apart = (a.center[0] - b.center[0]).hypot(a.center[1] - b.center[1]);
@@ -188,9 +191,10 @@ pub fn on_each_other(a: &FloorBox, b: &FloorBox) -> bool {
         (b, a)
     };
     let rise = upper.center[2] - lower.center[2];
+    let (hl, hu) = (lower.size[1], upper.size[1]);
     apart < STACK_REACH * foot(a).min(foot(b))
-        && rise >= STACK_RISE_MIN * lower.size[1]
-        && rise <= STACK_RISE_MAX * a.size[1].max(b.size[1])
+        && rise >= STACK_RISE_MIN * hl
+        && rise <= (hl + hu) / 2.0 + STACK_RISE_SLACK * hl.min(hu)
 }
 
 /// The box of `fit` turned a quarter ([`AmodalFit::turned_spans`]): with `free_space`, read
@@ -299,12 +303,29 @@ pub(crate) mod tests {
         // The narrower footprint's shorter side is 0.8 m: within 0.56 m, seen from above.
         assert!(on_each_other(&b(0.0, 0.0), &b(0.5, 0.144)));
         assert!(!on_each_other(&b(0.0, 0.0), &b(0.6, 0.144)));
-        // One above the other: at least half the lower's height, at most 1.5 times the taller's.
+        // One above the other: at least half the lower's height, at most half a height past
+        // touching (of one height: 1.5 times it).
         assert!(!on_each_other(&b(0.0, 0.0), &b(0.0, 0.05)));
         assert!(on_each_other(&b(0.0, 0.0), &b(0.0, 0.2)));
         assert!(!on_each_other(&b(0.0, 0.0), &b(0.0, 0.25)));
         // Either order.
         assert!(on_each_other(&b(0.0, 0.144), &b(0.1, 0.0)));
+    }
+
+    #[test]
+    fn boxes_of_unequal_heights_are_on_each_other_only_where_they_touch() {
+        // 300 x 200 x 147 KLTs under a pallet with 400 x 300 x 280 ones on it: the KLTs
+        // touch their own kind only. The pallet (0.144 m) between the two layers puts the
+        // upper layer's centres 0.358 m above the lower's, within 1.5 of the taller's height
+        // (0.42 m) but past touching (0.2135 m) by more than half the shorter's (0.0735 m).
+        let klt = |size: [f64; 3], z0: f64| placed(4, 0.0, 3.0, z0, size, 0.0).floor_box;
+        let (small, tall) = ([0.3, 0.147, 0.2], [0.4, 0.28, 0.3]);
+        let lower = klt(small, 0.147);
+        assert!(on_each_other(&klt(small, 0.0), &lower));
+        assert!(!on_each_other(&lower, &klt(tall, 2.0 * 0.147 + 0.144)));
+        // Touching, or a few centimetres off it (a height read short): one stack.
+        assert!(on_each_other(&lower, &klt(tall, 2.0 * 0.147)));
+        assert!(on_each_other(&lower, &klt(tall, 2.0 * 0.147 + 0.06)));
     }
 
     #[test]

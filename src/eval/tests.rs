@@ -557,8 +557,9 @@ fn the_daemon_and_eval_give_identical_detections() {
 #[test]
 fn eval_scores_the_pose_published_after_the_stack_pass() {
     // A generated staging recording (ideal depth): pallet and KLT stacks, some of whose boxes
-    // the stack pass turns after the inspection hook has seen them. Eval must score the pose
-    // the core publishes, not the one it first made.
+    // the stack pass turns after the inspection hook has seen them (seed 13: since stacks must
+    // touch, the stack pass turns none of seed 11's). Eval must score the pose the core
+    // publishes, not the one it first made.
     let dir = tempfile::tempdir().unwrap();
     let root = dir.path();
     crate::synth::dataset::write_family_dataset(
@@ -566,7 +567,7 @@ fn eval_scores_the_pose_published_after_the_stack_pass() {
             out: root.to_path_buf(),
             scenes: 2,
             images_per_scene: 3,
-            seed: 11,
+            seed: 13,
             sensor: crate::synth::sensor::SensorKind::Ideal,
             width: 320,
             height: 240,

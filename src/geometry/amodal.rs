@@ -173,12 +173,14 @@ impl Footprints {
         Some(f)
     }
 
+    /// Appends a footprint; `None` (and nothing changed) when it does not fit.
     fn push(&mut self, side: [f64; 2], heights: &[f64]) -> Option<()> {
         let i = self.len;
-        *self.items.get_mut(i)? = side;
-        self.heights[i]
-            .get_mut(..heights.len())?
-            .copy_from_slice(heights);
+        if i >= MAX_FOOTPRINTS || heights.len() > MAX_FOOTPRINT_HEIGHTS {
+            return None;
+        }
+        self.items[i] = side;
+        self.heights[i][..heights.len()].copy_from_slice(heights);
         self.n_heights[i] = heights.len();
         self.len += 1;
         Some(())

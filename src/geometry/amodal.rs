@@ -207,18 +207,20 @@ impl Footprints {
         self.n_heights[..self.len].iter().any(|&n| n > 0)
     }
 
-    /// The footprints that come in measured height `h` (within
-    /// [`FOOTPRINT_HEIGHT_TOLERANCE_M`] of one of their heights; one without heights always
-    /// does). `None` when that leaves out none of them, or all: then the height says nothing
-    /// (a face hidden in part, or a size the table lacks).
-    fn of_height(&self, h: f64) -> Option<Self> {
+    /// The footprints that come in measured height `h`, read from points `row_m` apart in
+    /// height (within [`FOOTPRINT_HEIGHT_TOLERANCE_M`] of one of their heights, or short of it
+    /// by up to `row_m` more; one without heights always does). `None` when that leaves out
+    /// none of them, or all: then the height says nothing (a face hidden in part, or a size the
+    /// table lacks).
+    fn of_height(&self, h: f64, row_m: f64) -> Option<Self> {
+        let tol = FOOTPRINT_HEIGHT_TOLERANCE_M;
         let mut kept = Self::default();
         for (i, &side) in self.as_slice().iter().enumerate() {
             let heights = self.heights(i);
             if heights.is_empty()
                 || heights
                     .iter()
-                    .any(|&x| (h - x).abs() <= FOOTPRINT_HEIGHT_TOLERANCE_M)
+                    .any(|&x| x - tol - row_m <= h && h <= x + tol)
             {
                 kept.push(side, heights)?;
             }
@@ -1048,13 +1050,13 @@ pub fn fit(
 ) -> Option<FloorBox> {
     let options = FitOptions {
         trim: true,
-        box_read: false,
+        ..FitOptions::default()
     };
     fit_spans(points, cut, gravity, prior, options, scratch).map(|f| f.reading(Growth::default()))
 }
 
 /// How [`fit_spans`] reads its points.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct FitOptions {
     /// With a prior, a span longer than the class's largest is narrowed to it, and the box
     /// (yaw included) fitted once more, untrimmed, to the points within the narrowed spans.
@@ -1064,6 +1066,11 @@ pub struct FitOptions {
     /// outermost 2 % of the points along each side. A mask's points are the object's, every
     /// one of them up to its sides.
     pub box_read: bool,
+    /// The angle between two sampled image rows, radians (the sampling stride over the focal
+    /// length `fy`; 0: not known): at depth `z` the points lie this times `z` apart in height,
+    /// so a face's height reads short by up to that much. A standard height is matched that
+    /// much further down ([`FOOTPRINT_HEIGHT_TOLERANCE_M`]).
+    pub row_angle: f64,
 }
 
 /// [`fit`]'s measurements before the assumed extents are grown: the length and width spans,
@@ -1183,8 +1190,10 @@ fn fit_spans_trimmed(
         .and_then(|pr| {
             scratch.sorted.clone_from(&scratch.h);
             let seen = quantile(&mut scratch.sorted, 0.99) - quantile(&mut scratch.sorted, 0.01);
+            let depth = points.iter().map(|p| p[2]).sum::<f64>() / points.len() as f64;
+            let row_m = (options.row_angle * depth).max(0.0);
             pr.footprints_m
-                .of_height(seen)
+                .of_height(seen, if row_m.is_finite() { row_m } else { 0.0 })
                 .map(|footprints_m| SizePrior {
                     footprints_m,
                     ..*pr

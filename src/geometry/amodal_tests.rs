@@ -501,18 +501,32 @@ fn footprints_are_kept_by_the_height_they_come_in() {
     assert_eq!(klts.heights(1), &[0.147, 0.22, 0.28]);
     assert!(klts.heights(MAX_FOOTPRINTS).is_empty());
     // 216 mm: only the 400 x 300 comes in 220.
-    let kept = klts.of_height(0.216).unwrap();
+    let kept = klts.of_height(0.216, 0.0).unwrap();
     assert_eq!(kept.as_slice(), &[[0.4, 0.3]]);
     assert_eq!(kept.heights(0), &[0.147, 0.22, 0.28]);
     // 280 mm: the 600 x 400 and the 400 x 300.
-    let tall = klts.of_height(0.27).unwrap();
+    let tall = klts.of_height(0.27, 0.0).unwrap();
     assert_eq!(tall.as_slice(), &[[0.6, 0.4], [0.4, 0.3]]);
     // 147 mm (every size), 400 mm (none): the height says nothing.
-    assert!(klts.of_height(0.145).is_none());
-    assert!(klts.of_height(0.4).is_none());
+    assert!(klts.of_height(0.145, 0.0).is_none());
+    assert!(klts.of_height(0.4, 0.0).is_none());
+    // Read from points 3.5 cm apart in height (a far KLT, a coarse image), 245 mm is a 280 mm
+    // face read a row short as well as a 220 mm one; never a taller one read long.
+    assert_eq!(
+        klts.of_height(0.245, 0.0).unwrap().as_slice(),
+        &[[0.4, 0.3]]
+    );
+    assert_eq!(
+        klts.of_height(0.245, 0.035).unwrap().as_slice(),
+        &[[0.6, 0.4], [0.4, 0.3]]
+    );
+    assert_eq!(
+        klts.of_height(0.20, 0.035).unwrap().as_slice(),
+        &[[0.4, 0.3]]
+    );
     // A footprint without heights comes in any.
     let mixed = Footprints::with_heights(&[([1.2, 0.8], &[]), ([0.8, 0.6], &[0.144])]).unwrap();
-    assert_eq!(mixed.of_height(0.3).unwrap().as_slice(), &[[1.2, 0.8]]);
+    assert_eq!(mixed.of_height(0.3, 0.0).unwrap().as_slice(), &[[1.2, 0.8]]);
     assert!(!prior("pallet").footprints_m.lists_heights());
     assert!(Footprints::with_heights(&[([0.6, 0.4], &[0.1; MAX_FOOTPRINT_HEIGHTS + 1])]).is_none());
 }
@@ -1058,7 +1072,7 @@ fn an_extent_along_the_line_of_sight_counts_as_at_least_what_is_seen() {
     }
     let options = FitOptions {
         trim: true,
-        box_read: false,
+        ..Default::default()
     };
     let fitted = fit_spans(
         &pts,

@@ -89,7 +89,7 @@ fn spans_of(pts: &[[f64; 3]], gravity: &Gravity, pr: &SizePrior) -> amodal::Span
     let cut = vec![0i8; pts.len()];
     let options = amodal::FitOptions {
         trim: true,
-        box_read: false,
+        ..Default::default()
     };
     amodal::fit_spans(
         pts,

@@ -860,6 +860,7 @@ impl PoseEstimator {
             amodal::FitOptions {
                 trim: ctx.trim_to_prior,
                 box_read: !ctx.mask_read,
+                row_angle: stride as f64 / k.fy,
             },
             &mut self.amodal,
         )?;

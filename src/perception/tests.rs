@@ -973,6 +973,26 @@ fn a_masks_sides_are_matched_to_the_standard_footprints_which_change_remotely() 
     }}});
     let only_eur = s.apply_change(&eur, None).unwrap();
     assert_eq!(only_eur.sizes["pallet"].footprints_m.as_slice().len(), 2);
+    // The same for a footprint's standard heights: KLT heights narrowed past the 147 mm ones
+    // are refused naming the footprints; with them, in one go, taken whole.
+    let tall = serde_json::json!({"sizes": {"small_load_carrier": {
+        "length_m": [0.3, 0.6, 0.65], "width_m": [0.2, 0.4, 0.45], "height_m": [0.2, 0.28, 0.43],
+    }}});
+    let e = s.apply_change(&tall, None).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("sizes.small_load_carrier.footprints_m")
+            && e.to_string().contains("height_m"),
+        "{e}"
+    );
+    let tall = serde_json::json!({"sizes": {"small_load_carrier": {
+        "length_m": [0.3, 0.6, 0.65], "width_m": [0.2, 0.4, 0.45], "height_m": [0.2, 0.28, 0.43],
+        "footprints_m": [[0.6, 0.4, 0.28], [0.4, 0.3, 0.22, 0.28]],
+    }}});
+    let only_tall = s.apply_change(&tall, None).unwrap();
+    let klts = only_tall.sizes["small_load_carrier"].footprints_m;
+    assert_eq!(klts.as_slice(), &[[0.6, 0.4], [0.4, 0.3]]);
+    assert_eq!(klts.heights(1), &[0.22, 0.28]);
 }
 
 /// Pallet detections of each of `solids` rendered by `cam` into `depth`, each with its own

@@ -132,7 +132,8 @@ pub struct SizePrior {
     /// visible extents fit one of them clearly better one way round than the other, that
     /// decides which horizontal axis is the length (a 0.97 m front is a EUR 2 pallet's width,
     /// not a length no pallet has). A footprint with heights counts only where the points'
-    /// height is within [`FOOTPRINT_HEIGHT_TOLERANCE_M`] of one of them.
+    /// height is within [`FOOTPRINT_HEIGHT_TOLERANCE_M`] of one of them, or a sampled row
+    /// short of it ([`FitOptions::row_angle`]).
     #[serde(default)]
     pub footprints_m: Footprints,
 }
@@ -158,8 +159,9 @@ impl Footprints {
     /// Footprints of any height. `None` when there are more than [`MAX_FOOTPRINTS`].
     pub fn new(items: &[[f64; 2]]) -> Option<Self> {
         let mut f = Self::default();
-        f.items.get_mut(..items.len())?.copy_from_slice(items);
-        f.len = items.len();
+        for &side in items {
+            f.push(side, &[])?;
+        }
         Some(f)
     }
 
@@ -408,8 +410,9 @@ impl SizePrior {
 /// pallets (1200 x 800, 1200 x 1000, 800 x 600, 144 mm high); KLTs 600 x 400 (147 and 280 mm
 /// high), 400 x 300 (147, 220 and 280) and 300 x 200 (147); hand pallet trucks (forks
 /// 800-1150 mm, 1.2-2.0 m long with the handle upright, 520-720 mm wide, 1.2-1.35 m high); mesh
-/// and steel stillages (1000-1300 x 800-1000 x 800-1200); counterbalance forklifts with their forks (2.2-3.8 m long, 0.9-1.4 m
-/// wide, 2.0-2.5 m to the overhead guard; forks 0.8-1.2 m, 1.1 m taken beyond a seen mast).
+/// and steel stillages (1000-1300 x 800-1000 x 800-1200); counterbalance forklifts with their
+/// forks (2.2-3.8 m long, 0.9-1.4 m wide, 2.0-2.5 m to the overhead guard; forks 0.8-1.2 m,
+/// 1.1 m taken beyond a seen mast).
 pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
     let p = |length_m, width_m, height_m, on_floor| SizePrior {
         length_m,
@@ -1183,22 +1186,26 @@ fn fit_spans_trimmed(
     let along = |axis_a: bool| los.is_some_and(|(along_a, _)| along_a == axis_a);
     let exact_a = sa.whole() && !along(true) && !cap_a;
     let exact_b = sb.whole() && !along(false) && !cap_b;
-    // The footprints that come in the points' height (1 % to 99 %, on a copy: the heights'
-    // order is read below).
-    let of_height = prior
-        .filter(|pr| pr.footprints_m.lists_heights())
-        .and_then(|pr| {
-            scratch.sorted.clone_from(&scratch.h);
-            let seen = quantile(&mut scratch.sorted, 0.99) - quantile(&mut scratch.sorted, 0.01);
-            let depth = points.iter().map(|p| p[2]).sum::<f64>() / points.len() as f64;
-            let row_m = (options.row_angle * depth).max(0.0);
-            pr.footprints_m
-                .of_height(seen, if row_m.is_finite() { row_m } else { 0.0 })
-                .map(|footprints_m| SizePrior {
-                    footprints_m,
-                    ..*pr
-                })
-        });
+    // The points' height (1 % to 99 %), where the footprints list heights: on a copy, as the
+    // heights' order is read below; the box's height below reuses it.
+    let height_span = prior.filter(|pr| pr.footprints_m.lists_heights()).map(|_| {
+        scratch.sorted.clone_from(&scratch.h);
+        (
+            quantile(&mut scratch.sorted, 0.01),
+            quantile(&mut scratch.sorted, 0.99),
+        )
+    });
+    // The footprints that come in that height.
+    let of_height = prior.zip(height_span).and_then(|(pr, (lo, hi))| {
+        let depth = points.iter().map(|p| p[2]).sum::<f64>() / points.len() as f64;
+        let row_m = (options.row_angle * depth).max(0.0);
+        pr.footprints_m
+            .of_height(hi - lo, if row_m.is_finite() { row_m } else { 0.0 })
+            .map(|footprints_m| SizePrior {
+                footprints_m,
+                ..*pr
+            })
+    });
     let by_footprint = of_height
         .as_ref()
         .or(prior)
@@ -1306,10 +1313,12 @@ fn fit_spans_trimmed(
         end_tops(&length, (coords, &scratch.h), &mut scratch.zone)
     });
     // Height.
-    let (h_lo, h_hi) = (
-        quantile(&mut scratch.h, 0.01),
-        quantile(&mut scratch.h, 0.99),
-    );
+    let (h_lo, h_hi) = height_span.unwrap_or_else(|| {
+        (
+            quantile(&mut scratch.h, 0.01),
+            quantile(&mut scratch.h, 0.99),
+        )
+    });
     let floor_known = gravity.offset_m.is_some();
     // Near the floor: within ON_FLOOR_M, and less than half the class's typical height (a
     // pallet on another pallet is not on the floor).

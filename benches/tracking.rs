@@ -60,6 +60,9 @@ fn scene(k: u64, n: usize, skip_every: usize, classes: usize, open: bool) -> Vec
                 surface: hdf3d::geometry::SurfacePoint::Median,
                 points: 2000,
                 cut_by_image: false,
+                // Vehicles: with the fitted velocity, its direction is checked against the
+                // length axis.
+                motion: hdf3d::geometry::ClassMotion::Drives,
             }
         })
         .collect()

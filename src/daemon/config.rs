@@ -1392,6 +1392,34 @@ source = { type = "recorded", dataset = "data" }
     }
 
     #[test]
+    fn a_size_priors_motion_is_read_from_toml_and_checked() {
+        let prior = "[cameras.settings.sizes.pallet]\nlength_m = [1.2, 1.2, 1.2]\n\
+                     width_m = [0.8, 0.8, 1.0]\nheight_m = [0.14, 0.144, 0.16]\n";
+        let motion = |text: &str| {
+            DaemonConfig::from_toml(&format!("{MINIMAL}{prior}{text}"))
+                .map(|c| c.cameras[0].settings.sizes["pallet"].motion)
+        };
+        use crate::geometry::ClassMotion;
+        assert_eq!(
+            motion("motion = \"drives\"\n").unwrap(),
+            ClassMotion::Drives
+        );
+        assert_eq!(
+            motion("motion = \"carried\"\n").unwrap(),
+            ClassMotion::Carried
+        );
+        // Left out: nothing known (an entry replaces the class's default, carried).
+        assert_eq!(motion("").unwrap(), ClassMotion::Any);
+        let defaults = DaemonConfig::from_toml(MINIMAL).unwrap();
+        let sizes = &defaults.cameras[0].settings.sizes;
+        assert_eq!(sizes["pallet"].motion, ClassMotion::Carried);
+        assert_eq!(sizes["forklift"].motion, ClassMotion::Drives);
+        assert_eq!(sizes["pallet_truck"].motion, ClassMotion::Drives);
+        let e = motion("motion = \"flies\"\n").unwrap_err().to_string();
+        assert!(e.contains("flies") && e.contains("drives"), "{e}");
+    }
+
+    #[test]
     fn a_fixed_length_array_of_another_length_is_refused_not_cut() {
         // The `toml` crate leaves a fixed array's extra elements unread: without
         // `num::exact_array` the 9 below would be dropped and the config loaded.

@@ -136,6 +136,29 @@ pub struct SizePrior {
     /// short of it ([`FitOptions::row_angle`]).
     #[serde(default)]
     pub footprints_m: Footprints,
+    /// How objects of the class move, for the tracker ([`ClassMotion`]; `any` when left out).
+    #[serde(default)]
+    pub motion: ClassMotion,
+}
+
+/// How a class's objects move: what the tracker may take for the start of a motion
+/// ([`crate::tracking::TrackerConfig::velocity_fit`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ClassMotion {
+    /// Nothing known: a track's fitted velocity is published once its motion filter gives it
+    /// [`crate::tracking::FIT_MIN_MOVING_PROB`] of moving.
+    #[default]
+    Any,
+    /// Drives itself, along its length (forklifts, pallet trucks): a fitted velocity along the
+    /// track's length axis is published at once ([`crate::tracking::DRIVE_MAX_ANGLE_DEG`],
+    /// [`crate::tracking::DRIVE_MIN_SPEED_MPS`]), one across it as for `any`. Not for vehicles
+    /// that drive sideways (four-way reach trucks, omnidirectional robots).
+    Drives,
+    /// Moves only when carried (pallets, KLTs, stillages): a fitted velocity is published only
+    /// once the motion filter gives the track [`crate::tracking::CARRIED_MIN_MOVING_PROB`] of
+    /// moving. A standing object's surface point slides as the camera passes it.
+    Carried,
 }
 
 /// Standard footprints a [`SizePrior`] holds at most.
@@ -412,7 +435,8 @@ impl SizePrior {
 /// 800-1150 mm, 1.2-2.0 m long with the handle upright, 520-720 mm wide, 1.2-1.35 m high); mesh
 /// and steel stillages (1000-1300 x 800-1000 x 800-1200); counterbalance forklifts with their
 /// forks (2.2-3.8 m long, 0.9-1.4 m wide, 2.0-2.5 m to the overhead guard; forks 0.8-1.2 m,
-/// 1.1 m taken beyond a seen mast).
+/// 1.1 m taken beyond a seen mast). Forklifts and pallet trucks drive ([`ClassMotion::Drives`]),
+/// the others are carried ([`ClassMotion::Carried`]).
 pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
     let p = |length_m, width_m, height_m, on_floor| SizePrior {
         length_m,
@@ -421,6 +445,12 @@ pub fn default_priors() -> Vec<(&'static str, SizePrior)> {
         on_floor,
         forks_m: 0.0,
         footprints_m: Footprints::default(),
+        // The vehicles stand on the floor; the others are carried.
+        motion: if on_floor {
+            ClassMotion::Drives
+        } else {
+            ClassMotion::Carried
+        },
     };
     // Fewer than MAX_FOOTPRINTS: never the empty default.
     let standard = |items: &[[f64; 2]]| Footprints::new(items).unwrap_or_default();

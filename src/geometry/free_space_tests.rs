@@ -22,6 +22,7 @@ fn prior() -> SizePrior {
         on_floor: false,
         forks_m: 0.0,
         footprints_m: Default::default(),
+        motion: Default::default(),
     }
 }
 
@@ -215,6 +216,7 @@ fn a_box_grown_sideways_into_free_space_is_turned_to_grow_where_the_camera_canno
         on_floor: true,
         forks_m: 0.0,
         footprints_m: Default::default(),
+        motion: Default::default(),
     };
     let object = [[0.5, 1.2], [-0.3, 1.0], [3.0, 4.7]];
     let neighbour = [[0.1, 0.45], [-0.3, 1.0], [3.6, 4.7]];

@@ -25,7 +25,7 @@ use std::ops::RangeInclusive;
 
 use crate::image::{with_depth_view, DepthImage, DepthRange, DepthView, Pixel, PixelBox, Roi};
 
-pub use amodal::{Assumed, Gravity, SizePrior, CAMERA_UP};
+pub use amodal::{Assumed, ClassMotion, Gravity, SizePrior, CAMERA_UP};
 pub use mounting::Mounting;
 
 pub mod amodal;

@@ -27,8 +27,8 @@ use crate::geometry::floor::{write_floor_mask, FloorFitter, FloorPlane, RansacPa
 use crate::geometry::gate;
 use crate::geometry::stack::{self, HeightWindow, Placed, Stacks};
 use crate::geometry::{
-    amodal_pose3d, AmodalContext, AmodalFit, Gravity, Intrinsics, Pose3D, PoseEstimator, PoseMode,
-    SizePrior,
+    amodal_pose3d, AmodalContext, AmodalFit, ClassMotion, Gravity, Intrinsics, Pose3D,
+    PoseEstimator, PoseMode, SizePrior,
 };
 use crate::hdf::{HdfDecision, HdfFilter, HdfParams};
 use crate::image::{with_depth_view, DepthImage, DepthRange, PixelBox, Roi};
@@ -384,10 +384,11 @@ impl Perception {
     pub fn length_axes<'a>(
         &'a mut self,
         frame: &'a CameraFrame,
-        config: &Compiled,
+        config: &'a Compiled,
     ) -> FrameAxes<'a> {
         FrameAxes {
             free_space: config.settings.free_space,
+            plans: &config.plans,
             core: self,
             frame,
         }
@@ -580,11 +581,13 @@ impl Perception {
 
 /// A processed frame's amodal boxes as the tracker reads them ([`Perception::length_axes`]): a
 /// box is settled when its class's size prior rules out the other length axis, else open, and
-/// turnable unless it was turned already (to its stack).
+/// turnable unless it was turned already (to its stack); it moves as its class's prior says
+/// ([`SizePrior::motion`]).
 pub struct FrameAxes<'a> {
     core: &'a mut Perception,
     frame: &'a CameraFrame,
     free_space: bool,
+    plans: &'a [ClassPlan],
 }
 
 impl FrameAxes<'_> {
@@ -605,6 +608,13 @@ impl LengthAxes for FrameAxes<'_> {
                 turnable: !f.turned,
             },
         }
+    }
+
+    fn motion(&self, i: usize) -> ClassMotion {
+        self.fitted(i)
+            .and_then(|f| self.plans.get(self.core.fits[f].class_id as usize))
+            .and_then(|plan| plan.prior)
+            .map_or(ClassMotion::Any, |prior| prior.motion)
     }
 
     fn turn(&mut self, i: usize) -> Option<Pose3D> {

@@ -49,10 +49,10 @@ pub struct Settings {
     #[serde(default)]
     pub height_windows: BTreeMap<String, f64>,
     /// Size priors by class name for the amodal pose: `[smallest, typical, largest]` metres for
-    /// `length_m`, `width_m`, `height_m`, `on_floor`, `forks_m` and `footprints_m` ([`SizePrior`]).
-    /// Defaults: the LOCO classes' standard objects ([`crate::geometry::amodal::default_priors`]);
-    /// an entry given replaces the class's default (keys it leaves out: `false`, 0 and no
-    /// footprints).
+    /// `length_m`, `width_m`, `height_m`, `on_floor`, `forks_m`, `footprints_m` and how the
+    /// class moves, for the tracker, `motion` ([`SizePrior`]). Defaults: the LOCO classes'
+    /// standard objects ([`crate::geometry::amodal::default_priors`]); an entry given replaces
+    /// the class's default (keys it leaves out: `false`, 0, no footprints and `any`).
     #[serde(default = "default_sizes")]
     pub sizes: BTreeMap<String, SizePrior>,
     /// What the filter reads of a detection: `mask` (the default: the segment model's mask

@@ -993,6 +993,26 @@ fn a_masks_sides_are_matched_to_the_standard_footprints_which_change_remotely() 
     let klts = only_tall.sizes["small_load_carrier"].footprints_m;
     assert_eq!(klts.as_slice(), &[[0.6, 0.4], [0.4, 0.3]]);
     assert_eq!(klts.heights(1), &[0.22, 0.28]);
+    // How a class moves changes remotely on its own, the rest of the prior kept; a motion
+    // that is none of the three is refused naming it.
+    let driven = s
+        .apply_change(
+            &serde_json::json!({"sizes": {"pallet": {"motion": "drives"}}}),
+            None,
+        )
+        .unwrap();
+    assert_eq!(driven.sizes["pallet"].motion, ClassMotion::Drives);
+    assert_eq!(
+        driven.sizes["pallet"].footprints_m,
+        s.sizes["pallet"].footprints_m
+    );
+    let e = s
+        .apply_change(
+            &serde_json::json!({"sizes": {"pallet": {"motion": "rolls"}}}),
+            None,
+        )
+        .unwrap_err();
+    assert!(e.to_string().contains("sizes.pallet.motion"), "{e}");
 }
 
 /// Pallet detections of each of `solids` rendered by `cam` into `depth`, each with its own
@@ -1233,6 +1253,9 @@ fn the_tracker_reads_each_amodal_boxes_length_axis_and_may_turn_an_open_one() {
     assert_eq!(axes.axis(0), open);
     assert_eq!(axes.axis(2), LengthAxis::Settled);
     assert_eq!(axes.axis(3), LengthAxis::Unknown, "no such detection");
+    // How each box's class moves is its size prior's: pallets are carried.
+    assert_eq!(axes.motion(0), ClassMotion::Carried);
+    assert_eq!(axes.motion(3), ClassMotion::Any, "no such detection");
     assert!(axes.turn(2).is_none(), "a settled box is not turned");
     // Turned, the lower pallet's length is its face, and its centre behind it.
     let turned = axes.turn(0).expect("an open box turns");
@@ -1271,7 +1294,26 @@ fn the_tracker_reads_each_amodal_boxes_length_axis_and_may_turn_an_open_one() {
     core.process(&frame, &dets, &paper, &mut out).unwrap();
     let mut axes = core.length_axes(&frame, &paper);
     assert_eq!(axes.axis(0), LengthAxis::Unknown);
+    assert_eq!(
+        axes.motion(0),
+        ClassMotion::Any,
+        "a paper box's yaw is no length axis"
+    );
     assert!(axes.turn(0).is_none());
+    // A class's motion is set with its prior.
+    let mut sizes = config.settings.sizes.clone();
+    if let Some(p) = sizes.get_mut("pallet") {
+        p.motion = ClassMotion::Drives;
+    }
+    let driven = compiled(Settings {
+        sizes,
+        ..config.settings.clone()
+    });
+    core.process(&frame, &dets, &driven, &mut out).unwrap();
+    assert_eq!(
+        core.length_axes(&frame, &driven).motion(0),
+        ClassMotion::Drives
+    );
 }
 
 #[test]

@@ -20,6 +20,7 @@
 //! Pure arithmetic; no allocation.
 
 use crate::geometry::oriented::normalize_half_turn;
+use crate::geometry::ClassMotion;
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
 /// What a detection's own frame says of which horizontal axis is its length.
@@ -35,14 +36,20 @@ pub enum LengthAxis {
     Open { turnable: bool },
 }
 
-/// A frame's detections' [`LengthAxis`], and their boxes turned a quarter: the perception
-/// core's side of [`super::FrameTracker::track_detections_with`].
+/// A frame's detections' [`LengthAxis`], their boxes turned a quarter, and how their classes
+/// move ([`ClassMotion`]): the perception core's side of
+/// [`super::FrameTracker::track_detections_with`].
 pub trait LengthAxes {
     /// Detection `i`'s length axis evidence.
     fn axis(&self, i: usize) -> LengthAxis;
     /// Detection `i`'s box turned a quarter (its other horizontal axis taken for the length);
     /// `None` when it cannot be.
     fn turn(&mut self, i: usize) -> Option<crate::geometry::Pose3D>;
+    /// How detection `i`'s class moves, by its size prior, where its box's yaw is the
+    /// length axis (an amodal box); [`ClassMotion::Any`] when not known.
+    fn motion(&self, _i: usize) -> ClassMotion {
+        ClassMotion::Any
+    }
 }
 
 /// No length axis evidence: nothing votes, nothing turns.

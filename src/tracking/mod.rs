@@ -17,7 +17,9 @@
 //! [`TrackerConfig::velocity_fit`] (the default) that of a line through the track's recent
 //! surface points (`fit`: the kept points' median, or the silhouette away from a side border
 //! of the image, which does not flip with the box) where one holds them and the object is
-//! likely enough to move. With
+//! likely enough to move: by the motion filter, or, for a class that drives
+//! ([`crate::geometry::ClassMotion`]), by the line running along the track's length axis; a
+//! class that is carried waits for even odds ([`CARRIED_MIN_MOVING_PROB`]). With
 //! [`TrackerConfig::hold_length_axis`] a track holds its object's length axis across frames
 //! (`axis`): a frame whose size prior allows either horizontal axis and that chose the other
 //! one is turned a quarter to the track's, before the track takes it.
@@ -45,7 +47,7 @@
 use pathfinding::kuhn_munkres::kuhn_munkres_min;
 
 use crate::detections::{Detection3D, DetectionFrame, Track as DetectionTrack};
-use crate::geometry::{borders_reached, Intrinsics, Pose3D, Rigid, SurfacePoint};
+use crate::geometry::{borders_reached, ClassMotion, Intrinsics, Pose3D, Rigid, SurfacePoint};
 use crate::image::xyxy_iou;
 use axis::AxisVote;
 use fit::VelocityFit;
@@ -142,9 +144,12 @@ pub struct TrackerConfig {
     /// Publish the velocity of a line fitted through the track's recent surface points
     /// ([`Measurement::surface_m`]), one offset per run of one view ([`fit`]), where such a
     /// line holds them and the motion filter gives the object at least
-    /// [`FIT_MIN_MOVING_PROB`] of moving; the motion filter's velocity otherwise. Faster to see
-    /// an object start moving and closer to a mover's speed, a little noisier on some standing
-    /// objects. The motion filter (positions, association) is the same either way.
+    /// [`FIT_MIN_MOVING_PROB`] of moving ([`CARRIED_MIN_MOVING_PROB`] for a class that is
+    /// carried), or, for a class that drives, where the line runs along the track's length
+    /// axis ([`DRIVE_MAX_ANGLE_DEG`], [`DRIVE_MIN_SPEED_MPS`]); the motion filter's velocity
+    /// otherwise (how a class moves: [`Measurement::motion`]). Faster to see an object start
+    /// moving and closer to a mover's speed, a little noisier on some standing objects. The
+    /// motion filter (positions, association) is the same either way.
     pub velocity_fit: bool,
     /// Hold each track's length axis across frames ([`axis`]): a detection whose size prior
     /// allows either horizontal axis to be the length ([`LengthAxis::Open`]) and that chose the
@@ -203,6 +208,40 @@ impl Default for TrackerConfig {
 /// its start.
 pub const FIT_MIN_MOVING_PROB: f64 = 0.2;
 
+/// For a class that is carried ([`ClassMotion::Carried`]), the least probability of moving at
+/// which the fitted velocity is published: such an object stands unless something carries it,
+/// and a standing one's motion filter weighs the two models about evenly (its amodal centre
+/// jumps as its pose changes), often past [`FIT_MIN_MOVING_PROB`].
+pub const CARRIED_MIN_MOVING_PROB: f64 = 0.5;
+
+/// For a class that drives ([`ClassMotion::Drives`]), a fitted velocity within this of the
+/// track's length axis is published whatever the motion filter says, degrees: a vehicle drives
+/// along its length, while a standing one's surface point slides whichever way the camera's
+/// view of it changes. The filter, whose measurements are the noisy amodal centres, takes a
+/// second or more to see a vehicle that starts from a standstill.
+pub const DRIVE_MAX_ANGLE_DEG: f64 = 15.0;
+
+/// For a class that drives, the least fitted horizontal speed published on its direction
+/// alone, m/s: slower, the filter decides.
+pub const DRIVE_MIN_SPEED_MPS: f64 = 0.25;
+
+/// Whether a track's fitted velocity `v` (in the tracking frame, up +Z) is published: the
+/// motion filter gives it `p_moving` of moving, its class moves as `motion`, and its length
+/// axis points along `length_yaw_rad` (modulo a half turn).
+fn publishes_fit(motion: ClassMotion, p_moving: f64, v: &[f64; 3], length_yaw_rad: f64) -> bool {
+    match motion {
+        ClassMotion::Any => p_moving >= FIT_MIN_MOVING_PROB,
+        ClassMotion::Carried => p_moving >= CARRIED_MIN_MOVING_PROB,
+        ClassMotion::Drives => {
+            let speed = v[0].hypot(v[1]);
+            let off = (v[1].atan2(v[0]) - length_yaw_rad).rem_euclid(std::f64::consts::PI);
+            let along = speed >= DRIVE_MIN_SPEED_MPS
+                && off.min(std::f64::consts::PI - off) <= DRIVE_MAX_ANGLE_DEG.to_radians();
+            p_moving >= FIT_MIN_MOVING_PROB || along
+        }
+    }
+}
+
 /// One detection as the tracker takes it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Measurement {
@@ -228,6 +267,9 @@ pub struct Measurement {
     pub surface: SurfacePoint,
     pub points: usize,
     pub cut_by_image: bool,
+    /// How its class moves ([`TrackerConfig::velocity_fit`]: when a fitted velocity is
+    /// published).
+    pub motion: ClassMotion,
 }
 
 /// The camera a frame was taken with, in the tracking frame: with it, the 2D-box cue compares
@@ -351,9 +393,14 @@ impl Track {
             velocity_mps: self.fit_velocity.unwrap_or_else(|| self.motion.velocity()),
             age_frames: self.age_frames,
             center_m: self.center(),
-            yaw_rad: 0.5 * self.yaw2[1].atan2(self.yaw2[0]),
+            yaw_rad: self.yaw_rad(),
             size_m: self.size_m,
         }
+    }
+
+    /// The smoothed yaw, radians, modulo a half turn.
+    fn yaw_rad(&self) -> f64 {
+        0.5 * self.yaw2[1].atan2(self.yaw2[0])
     }
 }
 
@@ -773,10 +820,11 @@ impl Tracker {
                         source,
                     );
                 }
+                let (p_moving, yaw) = (t.motion.p_moving(), t.yaw_rad());
                 t.fit_velocity = t
                     .fit
                     .velocity(range)
-                    .filter(|_| t.motion.p_moving() >= FIT_MIN_MOVING_PROB);
+                    .filter(|v| publishes_fit(det.motion, p_moving, v, yaw));
             }
             if let (Some(v), true) = (view, t.box_px.is_some() && t.box_update == update) {
                 t.box_anchor = v.anchor(t.center());
@@ -842,7 +890,7 @@ fn measurement(
     t: &Rigid,
     d: &Detection3D,
     pose: &Pose3D,
-    axis: LengthAxis,
+    (axis, motion): (LengthAxis, ClassMotion),
     image_px: Option<[usize; 2]>,
 ) -> Measurement {
     let ax = t.rotate(pose.length_axis());
@@ -866,6 +914,7 @@ fn measurement(
         surface: pose.surface,
         points: pose.points,
         cut_by_image,
+        motion,
     }
 }
 
@@ -956,8 +1005,13 @@ impl FrameTracker {
         let t = &frame.from_camera;
         self.measurements.clear();
         for (i, d) in detections.iter().enumerate() {
-            self.measurements
-                .push(measurement(t, d, &d.pose, axes.axis(i), frame.image_px));
+            self.measurements.push(measurement(
+                t,
+                d,
+                &d.pose,
+                (axes.axis(i), axes.motion(i)),
+                frame.image_px,
+            ));
         }
         let view = frame
             .intrinsics
@@ -979,7 +1033,13 @@ impl FrameTracker {
                 let d = dets.get(j)?;
                 let pose = axes.turn(j)?;
                 turned.push((j, pose));
-                Some(measurement(t, d, &pose, axes.axis(j), frame.image_px))
+                Some(measurement(
+                    t,
+                    d,
+                    &pose,
+                    (axes.axis(j), axes.motion(j)),
+                    frame.image_px,
+                ))
             },
             &mut self.infos,
             &mut self.events,

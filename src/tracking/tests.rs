@@ -31,6 +31,7 @@ fn det(class_id: u32, c: [f64; 3]) -> Measurement {
         surface: SurfacePoint::Median,
         points: 1000,
         cut_by_image: false,
+        motion: ClassMotion::Any,
     }
 }
 
@@ -854,6 +855,11 @@ fn a_centre_above_a_track_is_farther_than_one_beside_it() {
 /// amodal pose whose length axis flipped; its surface point, read from the same points, does
 /// not move with it). Per frame: the track's id, centre and published velocity.
 fn start_with_flips(velocity_fit: bool) -> Vec<(u32, [f64; 3], [f64; 3])> {
+    start_with_flips_as(velocity_fit, ClassMotion::Any)
+}
+
+/// [`start_with_flips`] for a class that moves as `motion`.
+fn start_with_flips_as(velocity_fit: bool, motion: ClassMotion) -> Vec<(u32, [f64; 3], [f64; 3])> {
     let mut t = Tracker::new(TrackerConfig {
         velocity_fit,
         ..Default::default()
@@ -869,6 +875,7 @@ fn start_with_flips(velocity_fit: bool) -> Vec<(u32, [f64; 3], [f64; 3])> {
             let mut m = det(2, [x + noise.normal(0.01), noise.normal(0.01), 0.6]);
             m.camera_m = [0.0, -5.0, 1.0];
             m.size_m = [1.6, 1.3, 0.6];
+            (m.yaw_rad, m.motion) = (0.0, motion);
             if flipped {
                 m.center_m[1] += 0.5;
                 m.yaw_rad += std::f64::consts::FRAC_PI_2;
@@ -1146,7 +1153,7 @@ fn a_box_at_the_images_border_is_cut_off_by_it() {
             &crate::geometry::Rigid::IDENTITY,
             d,
             &d.pose,
-            LengthAxis::Unknown,
+            (LengthAxis::Unknown, ClassMotion::Any),
             image,
         )
         .cut_by_image
@@ -1180,7 +1187,7 @@ fn a_box_at_the_images_border_is_cut_off_by_it() {
         &crate::geometry::Rigid::IDENTITY,
         d,
         &d.pose,
-        LengthAxis::Unknown,
+        (LengthAxis::Unknown, ClassMotion::Any),
         image,
     );
     assert_eq!(
@@ -1245,4 +1252,122 @@ fn two_cameras_in_turn_give_the_filters_velocity_not_a_line_through_both_views()
             .collect::<Vec<_>>()
     };
     assert_eq!(run(true), run(false));
+}
+
+#[test]
+fn a_vehicle_that_drives_off_along_its_length_reads_its_speed_a_frame_after_its_start() {
+    // The pallet truck of `start_with_flips` (its length along x, driving off at 1.4 m/s after
+    // frame 12), as a class that drives and as one of which nothing is known.
+    let (drives, any) = (
+        start_with_flips_as(true, ClassMotion::Drives),
+        start_with_flips(true),
+    );
+    let err = |v: [f64; 3], k: usize| {
+        let truth = if k > 12 { 1.4 } else { 0.0 };
+        ((v[0] - truth).powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt()
+    };
+    for (k, (d, a)) in drives.iter().zip(&any).enumerate() {
+        assert_eq!(
+            (d.0, d.1),
+            (a.0, a.1),
+            "frame {k}: the same track and centre"
+        );
+        match k {
+            ..=12 => assert!(err(d.2, k) < 0.05, "frame {k} standing: {:?}", d.2),
+            // The fit's line along the length is published at once, while the filter is not
+            // yet sure enough of the motion for a class that may not drive.
+            14..=16 => {
+                assert!(err(d.2, k) < 0.1, "frame {k}: {:?}", d.2);
+                assert!(err(a.2, k) > 1.3, "frame {k}: {:?}", a.2);
+            }
+            17.. => assert_eq!(d.2, a.2, "frame {k}: the filter agrees"),
+            _ => {}
+        }
+    }
+}
+
+#[test]
+fn how_a_class_moves_decides_when_a_sliding_surface_point_is_published() {
+    // The standing pallet of the test above (centre jittering 1 cm, length along x), its
+    // surface point sliding 0.3 m/s across its length or along it, as a class of each motion.
+    let run = |motion: ClassMotion, along: bool| -> Vec<[f64; 3]> {
+        let mut t = Tracker::new(TrackerConfig::default());
+        let mut noise = Noise(3);
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        (0..30u64)
+            .map(|k| {
+                let s = k as f64 / 6.0;
+                let mut m = det(1, [5.0 + noise.normal(0.01), noise.normal(0.01), 0.07]);
+                (m.yaw_rad, m.motion) = (0.0, motion);
+                m.surface_m = if along {
+                    [5.0 + 0.3 * s, 0.0, 0.07]
+                } else {
+                    [5.0, 0.3 * s, 0.07]
+                };
+                t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+                out[0].velocity_mps
+            })
+            .collect()
+    };
+    let still = |v: &[f64; 3]| v.iter().all(|x| x.abs() < 0.01);
+    for along in [false, true] {
+        let any = run(ClassMotion::Any, along);
+        // A new track may move (0.5): for its first second the fit is published.
+        assert!(any[3..7].iter().all(|v| v[0].hypot(v[1]) > 0.15), "{any:?}");
+        assert!(any[7..].iter().all(still), "{any:?}");
+        // A carried class waits for the filter to give it even odds of moving: never here.
+        let carried = run(ClassMotion::Carried, along);
+        assert!(carried.iter().all(still), "{carried:?}");
+    }
+    // A vehicle whose fit runs across its length is published as any class is; one whose fit
+    // runs along it, faster than DRIVE_MIN_SPEED_MPS, is taken to drive (what it costs: a
+    // standing vehicle whose surface point slides along it reads as driving).
+    assert_eq!(
+        run(ClassMotion::Drives, false),
+        run(ClassMotion::Any, false)
+    );
+    let along = run(ClassMotion::Drives, true);
+    assert!(
+        along[7..]
+            .iter()
+            .all(|v| (0.25..0.3).contains(&v[0]) && v[1].abs() < 1e-9),
+        "{along:?}"
+    );
+}
+
+#[test]
+fn a_fitted_velocity_is_published_by_its_classs_motion() {
+    let at = |deg: f64, speed: f64| {
+        let a = deg.to_radians();
+        [speed * a.cos(), speed * a.sin(), 0.0]
+    };
+    let yaw = 30f64.to_radians();
+    // Any class: the filter's probability alone.
+    assert!(!publishes_fit(ClassMotion::Any, 0.19, &at(30.0, 1.0), yaw));
+    assert!(publishes_fit(ClassMotion::Any, 0.2, &at(120.0, 1.0), yaw));
+    // Carried: even odds.
+    assert!(!publishes_fit(
+        ClassMotion::Carried,
+        0.49,
+        &at(30.0, 1.0),
+        yaw
+    ));
+    assert!(publishes_fit(
+        ClassMotion::Carried,
+        0.5,
+        &at(120.0, 1.0),
+        yaw
+    ));
+    // Drives: along the length axis (either way), fast enough, whatever the filter says.
+    let drives = |p, v: [f64; 3]| publishes_fit(ClassMotion::Drives, p, &v, yaw);
+    assert!(drives(0.01, at(40.0, 0.3)));
+    assert!(drives(0.01, at(30.0 + 180.0 - 14.0, 0.3)), "backwards");
+    assert!(!drives(0.01, at(50.0, 0.3)), "20 degrees off");
+    assert!(
+        !drives(0.01, at(30.0, 0.2)),
+        "slower than DRIVE_MIN_SPEED_MPS"
+    );
+    assert!(drives(0.2, at(120.0, 0.3)), "across, as any class");
+    // Up does not count towards the speed.
+    assert!(!drives(0.01, [0.1, 0.1 * yaw.tan(), 1.0]));
 }

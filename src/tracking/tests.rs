@@ -850,10 +850,10 @@ fn a_centre_above_a_track_is_farther_than_one_beside_it() {
     assert!(keeps_its_id(on, klt, [0.6, 0.0, 6.0]));
 }
 
-/// A pallet truck at 6 Hz standing 2 s, then driving 1.4 m/s along x, its centre jittering
-/// 1 cm and, every fourth frame, its pose a quarter turn round with the centre 0.5 m aside (an
-/// amodal pose whose length axis flipped; its surface point, read from the same points, does
-/// not move with it). Per frame: the track's id, centre and published velocity.
+/// A pallet truck at 6 Hz standing 2 s, then driving 1.4 m/s along x (its length), its centre
+/// jittering 1 cm and, every fourth frame, its pose a quarter turn round with the centre 0.5 m
+/// aside (an amodal pose whose length axis flipped; its surface point, read from the same
+/// points, does not move with it). Per frame: the track's id, centre and published velocity.
 fn start_with_flips(velocity_fit: bool) -> Vec<(u32, [f64; 3], [f64; 3])> {
     start_with_flips_as(velocity_fit, ClassMotion::Any)
 }

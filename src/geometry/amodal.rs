@@ -150,10 +150,11 @@ pub enum ClassMotion {
     /// [`crate::tracking::FIT_MIN_MOVING_PROB`] of moving.
     #[default]
     Any,
-    /// Drives itself, along its length (forklifts, pallet trucks): a fitted velocity along the
-    /// track's length axis is published at once ([`crate::tracking::DRIVE_MAX_ANGLE_DEG`],
-    /// [`crate::tracking::DRIVE_MIN_SPEED_MPS`]), one across it as for `any`. Not for vehicles
-    /// that drive sideways (four-way reach trucks, omnidirectional robots).
+    /// Drives itself on the floor, along its length (forklifts, pallet trucks): a fitted
+    /// velocity along the track's length axis is published at once
+    /// ([`crate::tracking::DRIVE_MAX_ANGLE_DEG`], [`crate::tracking::DRIVE_MIN_SPEED_MPS`]),
+    /// one across it as for `any`, and the published velocity has no vertical part. Not for
+    /// vehicles that drive sideways (four-way reach trucks, omnidirectional robots).
     Drives,
     /// Moves only when carried (pallets, KLTs, stillages): a fitted velocity is published only
     /// once the motion filter gives the track [`crate::tracking::CARRIED_MIN_MOVING_PROB`] of

@@ -377,6 +377,8 @@ struct Track {
     /// `velocity_fit`.
     fit: VelocityFit,
     fit_velocity: Option<[f64; 3]>,
+    /// How its class moves, by its latest detection.
+    class_motion: ClassMotion,
     /// Its length axis, with `hold_length_axis`.
     axis: AxisVote,
 }
@@ -390,12 +392,24 @@ impl Track {
         TrackInfo {
             id: self.id,
             confirmed: self.state == TrackState::Confirmed,
-            velocity_mps: self.fit_velocity.unwrap_or_else(|| self.motion.velocity()),
+            velocity_mps: self.velocity(),
             age_frames: self.age_frames,
             center_m: self.center(),
             yaw_rad: self.yaw_rad(),
             size_m: self.size_m,
         }
+    }
+
+    /// The published velocity: the fitted one where it is published, else the motion
+    /// filter's; a vehicle's without its vertical part ([`ClassMotion::Drives`]: it drives on
+    /// the floor, and what moves its box's centre or surface point up or down is its view, or
+    /// its mast, not its motion).
+    fn velocity(&self) -> [f64; 3] {
+        let mut v = self.fit_velocity.unwrap_or_else(|| self.motion.velocity());
+        if self.class_motion == ClassMotion::Drives {
+            v[2] = 0.0;
+        }
+        v
     }
 
     /// The smoothed yaw, radians, modulo a half turn.
@@ -799,6 +813,7 @@ impl Tracker {
                         seen_ever: bit,
                         fit: VelocityFit::default(),
                         fit_velocity: None,
+                        class_motion: det.motion,
                         axis: AxisVote::default(),
                     });
                     self.matched.push(true);
@@ -806,6 +821,7 @@ impl Tracker {
                 }
             };
             let t = &mut self.tracks[ti];
+            t.class_motion = det.motion;
             if c.hold_length_axis {
                 t.axis.push(own.yaw_rad, det.yaw_rad, own.axis, c.smoothing);
             }

@@ -1280,16 +1280,46 @@ fn a_vehicle_that_drives_off_along_its_length_reads_its_speed_a_frame_after_its_
                 assert!(err(d.2, k) < 0.1, "frame {k}: {:?}", d.2);
                 assert!(err(a.2, k) > 1.3, "frame {k}: {:?}", a.2);
             }
-            17.. => assert_eq!(d.2, a.2, "frame {k}: the filter agrees"),
+            // The filter agrees; a vehicle's velocity has no vertical part (the test below).
+            17.. => assert_eq!(d.2, [a.2[0], a.2[1], 0.0], "frame {k}: {:?}", a.2),
             _ => {}
         }
     }
 }
 
 #[test]
+fn a_vehicles_velocity_has_no_vertical_part() {
+    // A pallet truck driving 1 m/s along its length (x) for 3 s at 6 Hz, its surface point
+    // rising 0.2 m/s as more of it comes into view from above and its centre's height
+    // jittering 5 cm: the fitted line climbs, but a vehicle drives on the floor.
+    let run = |motion: ClassMotion| {
+        let mut t = Tracker::new(TrackerConfig::default());
+        let mut noise = Noise(7);
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        let mut v = [0.0; 3];
+        for k in 0..18u64 {
+            let s = k as f64 / 6.0;
+            let mut m = det(2, [4.0 + s, 0.0, 0.6 + noise.normal(0.05)]);
+            (m.yaw_rad, m.motion) = (0.0, motion);
+            m.surface_m = [4.0 + s, 0.0, 0.4 + 0.2 * s];
+            t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+            v = out[0].velocity_mps;
+        }
+        v
+    };
+    let (drives, any) = (run(ClassMotion::Drives), run(ClassMotion::Any));
+    assert!((any[2] - 0.2).abs() < 0.02, "{any:?}");
+    assert_eq!(drives[2], 0.0, "{drives:?}");
+    assert_eq!(drives, [any[0], any[1], 0.0]);
+    assert!((drives[0] - 1.0).abs() < 0.05, "{drives:?}");
+}
+
+#[test]
 fn how_a_class_moves_decides_when_a_sliding_surface_point_is_published() {
-    // The standing pallet of the test above (centre jittering 1 cm, length along x), its
-    // surface point sliding 0.3 m/s across its length or along it, as a class of each motion.
+    // The standing pallet of
+    // `a_standing_objects_sliding_surface_point_is_not_published_as_motion` (centre jittering
+    // 1 cm, here its length along x), its surface point sliding 0.3 m/s across its length or
+    // along it, as a class of each motion.
     let run = |motion: ClassMotion, along: bool| -> Vec<[f64; 3]> {
         let mut t = Tracker::new(TrackerConfig::default());
         let mut noise = Noise(3);
@@ -1322,9 +1352,10 @@ fn how_a_class_moves_decides_when_a_sliding_surface_point_is_published() {
     // A vehicle whose fit runs across its length is published as any class is; one whose fit
     // runs along it, faster than DRIVE_MIN_SPEED_MPS, is taken to drive (what it costs: a
     // standing vehicle whose surface point slides along it reads as driving).
+    let horizontal = |vs: Vec<[f64; 3]>| vs.iter().map(|v| [v[0], v[1]]).collect::<Vec<_>>();
     assert_eq!(
-        run(ClassMotion::Drives, false),
-        run(ClassMotion::Any, false)
+        horizontal(run(ClassMotion::Drives, false)),
+        horizontal(run(ClassMotion::Any, false))
     );
     let along = run(ClassMotion::Drives, true);
     assert!(

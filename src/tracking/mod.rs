@@ -18,8 +18,9 @@
 //! surface points (`fit`: the kept points' median, or the silhouette away from a side border
 //! of the image, which does not flip with the box) where one holds them and the object is
 //! likely enough to move: by the motion filter, or, for a class that drives
-//! ([`crate::geometry::ClassMotion`]), by the line running along the track's length axis; a
-//! class that is carried waits for even odds ([`CARRIED_MIN_MOVING_PROB`]). With
+//! ([`crate::geometry::ClassMotion`]), by the line running along the track's length axis (a
+//! vehicle's published velocity has no vertical part); a class that is carried waits for even
+//! odds ([`CARRIED_MIN_MOVING_PROB`]). With
 //! [`TrackerConfig::hold_length_axis`] a track holds its object's length axis across frames
 //! (`axis`): a frame whose size prior allows either horizontal axis and that chose the other
 //! one is turned a quarter to the track's, before the track takes it.

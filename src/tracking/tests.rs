@@ -886,13 +886,16 @@ fn start_with_flips_as(velocity_fit: bool, motion: ClassMotion) -> Vec<(u32, [f6
         .collect()
 }
 
+/// How far velocity `v` published in frame `k` of [`start_with_flips`] is from the truth: 0
+/// until frame 12, then 1.4 m/s along x.
+fn start_error(v: [f64; 3], k: usize) -> f64 {
+    let truth = if k > 12 { 1.4 } else { 0.0 };
+    ((v[0] - truth).powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt()
+}
+
 #[test]
 fn the_fitted_velocity_reads_a_start_through_pose_flips_sooner_and_changes_nothing_else() {
     let (fit, filter) = (start_with_flips(true), start_with_flips(false));
-    let err = |v: [f64; 3], k: usize| {
-        let truth = if k > 12 { 1.4 } else { 0.0 };
-        ((v[0] - truth).powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt()
-    };
     for (k, (a, b)) in fit.iter().zip(&filter).enumerate() {
         assert_eq!(
             (a.0, a.1),
@@ -900,7 +903,7 @@ fn the_fitted_velocity_reads_a_start_through_pose_flips_sooner_and_changes_nothi
             "frame {k}: the same track and centre"
         );
         if k <= 12 {
-            assert!(err(a.2, k) < 0.05, "frame {k} standing: {:?}", a.2);
+            assert!(start_error(a.2, k) < 0.05, "frame {k} standing: {:?}", a.2);
         }
     }
     // For the first four frames after the start the filter gives the object less than
@@ -910,9 +913,9 @@ fn the_fitted_velocity_reads_a_start_through_pose_flips_sooner_and_changes_nothi
         assert_eq!(fit[k].2, filter[k].2, "frame {k}");
     }
     for (k, (a, b)) in fit.iter().zip(&filter).enumerate().skip(17) {
-        assert!(err(a.2, k) < 0.05, "frame {k}: {:?}", a.2);
+        assert!(start_error(a.2, k) < 0.05, "frame {k}: {:?}", a.2);
         if k <= 22 {
-            assert!(err(b.2, k) > 0.4, "frame {k}: {:?}", b.2);
+            assert!(start_error(b.2, k) > 0.4, "frame {k}: {:?}", b.2);
         }
     }
 }
@@ -1262,10 +1265,6 @@ fn a_vehicle_that_drives_off_along_its_length_reads_its_speed_a_frame_after_its_
         start_with_flips_as(true, ClassMotion::Drives),
         start_with_flips(true),
     );
-    let err = |v: [f64; 3], k: usize| {
-        let truth = if k > 12 { 1.4 } else { 0.0 };
-        ((v[0] - truth).powi(2) + v[1].powi(2) + v[2].powi(2)).sqrt()
-    };
     for (k, (d, a)) in drives.iter().zip(&any).enumerate() {
         assert_eq!(
             (d.0, d.1),
@@ -1273,12 +1272,12 @@ fn a_vehicle_that_drives_off_along_its_length_reads_its_speed_a_frame_after_its_
             "frame {k}: the same track and centre"
         );
         match k {
-            ..=12 => assert!(err(d.2, k) < 0.05, "frame {k} standing: {:?}", d.2),
+            ..=12 => assert!(start_error(d.2, k) < 0.05, "frame {k} standing: {:?}", d.2),
             // The fit's line along the length is published at once, while the filter is not
             // yet sure enough of the motion for a class that may not drive.
             14..=16 => {
-                assert!(err(d.2, k) < 0.1, "frame {k}: {:?}", d.2);
-                assert!(err(a.2, k) > 1.3, "frame {k}: {:?}", a.2);
+                assert!(start_error(d.2, k) < 0.1, "frame {k}: {:?}", d.2);
+                assert!(start_error(a.2, k) > 1.3, "frame {k}: {:?}", a.2);
             }
             // The filter agrees; a vehicle's velocity has no vertical part (the test below).
             17.. => assert_eq!(d.2, [a.2[0], a.2[1], 0.0], "frame {k}: {:?}", a.2),

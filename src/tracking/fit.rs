@@ -12,9 +12,9 @@
 //! for a median, when the number of kept points changes by more than [`VIEW_POINTS_RATIO`]
 //! either way (more or less of the object came into view, and the median moved along it; an
 //! edge stays where it is on the object). A detection whose 2D box reaches the image's top or
-//! bottom, or whose surface point is a median at its left or right border (the object cut off
-//! by it, its visible part sliding as it comes into view), starts the buffer afresh and is not
-//! kept. A line with one velocity and an offset per run is fitted through the longest recent
+//! bottom (but a vehicle's, whose published velocity has no vertical part), or whose surface
+//! point is a median at its left or right border (the object cut off by it, its visible part
+//! sliding as it comes into view), starts the buffer afresh and is not kept. A line with one velocity and an offset per run is fitted through the longest recent
 //! stretch whose points all lie within a tolerance of it ([`TOL_BASE_M`] + [`TOL_PER_M`] per
 //! metre of range); an object that starts moving leaves the standing stretch behind within a
 //! few frames. The fitted velocity is shrunk towards zero by its significance (a noise of at

@@ -262,8 +262,8 @@ pub struct Measurement {
     /// A point of its visible surface in the tracking frame ([`Pose3D::surface_m`]) and which
     /// one it is ([`Pose3D::surface`]), the number of kept points it was read from, and
     /// whether the image cuts the object off so that the point slides along it (its 2D box
-    /// reaches the image's top or bottom, or its left or right border with a median for its
-    /// surface point): what [`TrackerConfig::velocity_fit`] fits.
+    /// reaches the image's top or bottom, unless its class drives, or its left or right border
+    /// with a median for its surface point): what [`TrackerConfig::velocity_fit`] fits.
     pub surface_m: [f64; 3],
     pub surface: SurfacePoint,
     pub points: usize,
@@ -913,11 +913,14 @@ fn measurement(
     let ax = t.rotate(pose.length_axis());
     let b = &d.bbox;
     // A surface point on the silhouette away from a left or right border moves with the
-    // object ([`SurfacePoint`]); a median, or a box cut above or below, does not.
+    // object ([`SurfacePoint`]); a median does not. A box cut above or below slides its
+    // surface point up or down as more of the object comes into view: a vehicle's published
+    // velocity has no vertical part ([`ClassMotion::Drives`]), so only another class's is cut.
     let sideways_ok = pose.surface != SurfacePoint::Median;
+    let slides_up = motion != ClassMotion::Drives;
     let cut_by_image = image_px.is_some_and(|[w, h]| {
         let [left, top, right, bottom] = borders_reached(b, w, h);
-        top || bottom || (!sideways_ok && (left || right))
+        (slides_up && (top || bottom)) || (!sideways_ok && (left || right))
     });
     Measurement {
         class_id: d.class_id,

@@ -1151,16 +1151,17 @@ fn a_box_at_the_images_border_is_cut_off_by_it() {
     let mut f = seen(&crate::geometry::Rigid::IDENTITY, [0.0, 0.0, 4.0]);
     let d = &mut f.detections[0];
     let image = Some([640, 480]);
-    let cut = |d: &crate::detections::Detection3D, image: Option<[usize; 2]>| {
+    let cut_as = |d: &crate::detections::Detection3D, image: Option<[usize; 2]>, motion| {
         measurement(
             &crate::geometry::Rigid::IDENTITY,
             d,
             &d.pose,
-            (LengthAxis::Unknown, ClassMotion::Any),
+            (LengthAxis::Unknown, motion),
             image,
         )
         .cut_by_image
     };
+    let cut = |d: &crate::detections::Detection3D, image| cut_as(d, image, ClassMotion::Any);
     for (b, at_border) in [
         ([3, 3, 636, 476], false),
         ([2, 100, 300, 200], true),
@@ -1183,6 +1184,14 @@ fn a_box_at_the_images_border_is_cut_off_by_it() {
         // still counts.
         d.pose.surface = SurfacePoint::LeftEdge;
         assert_eq!(cut(d, image), b[1] <= 2 || b[3] >= 477, "{b:?}");
+        // A vehicle's published velocity has no vertical part, so a cut above or below (its
+        // surface point sliding up or down as more of it comes into view) does not count; a
+        // median at a left or right border still does.
+        assert!(!cut_as(d, image, ClassMotion::Drives), "{b:?}");
+        d.pose.surface = SurfacePoint::Median;
+        let sideways = b[0] <= 2 || b[2] >= 637;
+        assert_eq!(cut_as(d, image, ClassMotion::Drives), sideways, "{b:?}");
+        assert_eq!(cut_as(d, image, ClassMotion::Carried), at_border, "{b:?}");
     }
     d.pose.surface = SurfacePoint::Median;
     // The surface point and the points reach the tracker with it.

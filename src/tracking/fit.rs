@@ -14,11 +14,12 @@
 //! edge stays where it is on the object). A detection whose 2D box reaches the image's top or
 //! bottom (but a vehicle's, whose published velocity has no vertical part), or whose surface
 //! point is a median at its left or right border (the object cut off by it, its visible part
-//! sliding as it comes into view), starts the buffer afresh and is not kept. A line with one velocity and an offset per run is fitted through the longest recent
-//! stretch whose points all lie within a tolerance of it ([`TOL_BASE_M`] + [`TOL_PER_M`] per
-//! metre of range); an object that starts moving leaves the standing stretch behind within a
-//! few frames. The fitted velocity is shrunk towards zero by its significance (a noise of at
-//! least [`NOISE_FLOOR_M`]), so that a standing object's few consistent points do not read as
+//! sliding as it comes into view), starts the buffer afresh and is not kept. A line with one
+//! velocity and an offset per run is fitted through the longest recent stretch whose points
+//! all lie within a tolerance of it ([`TOL_BASE_M`] + [`TOL_PER_M`] per metre of range); an
+//! object that starts moving leaves the standing stretch behind within a few frames. The
+//! fitted velocity is shrunk towards zero by its significance (a noise of at least
+//! [`NOISE_FLOOR_M`]), so that a standing object's few consistent points do not read as
 //! motion. Without a consistent stretch of three points there is no fit, and the motion
 //! filter's velocity is published.
 //!

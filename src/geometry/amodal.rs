@@ -23,7 +23,10 @@
 //!    from the camera), grown away from the camera from the visible faces. A measured extent
 //!    longer than the class's largest is narrowed to it (the points beyond are a neighbour's,
 //!    read with the object): to the densest stretch of that length holding the points' median,
-//!    and the box, yaw included, is fitted again to the points within it. The bottom sits on
+//!    and the box, yaw included, is fitted again to the points within it. When both extents are
+//!    longer than any of the class's lengths, the length axis chosen from them says nothing:
+//!    both ways round are trimmed, and the one holding more of the points is fitted again
+//!    (`Trim`). The bottom sits on
 //!    the floor for classes that stand on it (and for any object whose lowest point is near the
 //!    floor), the top is the highest point seen (or the typical height above the bottom when
 //!    less is seen). With the depth image at hand, [`super::free_space`] may grow an assumed
@@ -1047,6 +1050,58 @@ fn trim_to_largest(sp: &mut Span, coords: &[f64], largest: f64, sorted: &mut Vec
     true
 }
 
+/// Whether coordinate `x` lies within span `sp` for a trimmed box's refit
+/// ([`REFIT_TOLERANCE_M`]).
+fn within_refit(x: f64, sp: &Span) -> bool {
+    x >= sp.lo - REFIT_TOLERANCE_M && x <= sp.hi + REFIT_TOLERANCE_M
+}
+
+/// A fit's spans along its axes `a` and `b` narrowed to the class's largest
+/// ([`trim_to_largest`]) with `a` (else `b`) taken for the length.
+#[derive(Debug, Clone, Copy)]
+struct Trim {
+    sa: Span,
+    sb: Span,
+    a_is_length: bool,
+    trimmed_a: bool,
+    trimmed_b: bool,
+}
+
+impl Trim {
+    /// `(sa, sb)` of the points' coordinates `(a, b)` trimmed to `pr`'s largest; `sorted` is
+    /// scratch.
+    fn new(
+        (mut sa, mut sb): (Span, Span),
+        (a, b): (&[f64], &[f64]),
+        pr: &SizePrior,
+        a_is_length: bool,
+        sorted: &mut Vec<f64>,
+    ) -> Self {
+        let (max_a, max_b) = if a_is_length {
+            (pr.length_m[2], pr.width_m[2])
+        } else {
+            (pr.width_m[2], pr.length_m[2])
+        };
+        let trimmed_a = trim_to_largest(&mut sa, a, max_a, sorted);
+        let trimmed_b = trim_to_largest(&mut sb, b, max_b, sorted);
+        Self {
+            sa,
+            sb,
+            a_is_length,
+            trimmed_a,
+            trimmed_b,
+        }
+    }
+
+    /// How many of the points (coordinates `(a, b)`) the refit would read.
+    fn holds(&self, (a, b): (&[f64], &[f64])) -> usize {
+        a.iter()
+            .zip(b)
+            .filter(|&(&x, &y)| within_refit(x, &self.sa) && within_refit(y, &self.sb))
+            .count()
+    }
+}
+
 /// Of the stretches `largest` long that hold the median of `sorted` (ascending, finite), the
 /// one holding the most of its values (the first on ties): where it starts, and how many it
 /// holds. `None` when `sorted` is empty.
@@ -1257,7 +1312,7 @@ fn fit_spans_trimmed(
                 likelihood_says_a(pr, reading(ma, exact_a, cap_a), reading(mb, exact_b, cap_b))
             })
     });
-    let a_is_length = match (prior, decided) {
+    let mut a_is_length = match (prior, decided) {
         (_, Some(a)) => a,
         (None, None) => ma >= mb,
         (Some(pr), None) => {
@@ -1278,7 +1333,9 @@ fn fit_spans_trimmed(
     };
     // Whether the other axis could be the length too (no extent longer than the class allows
     // that way): then what the camera sees through may decide ([`Spans::swapped`]).
-    let swappable = prior.is_some_and(|pr| cost(pr, !a_is_length) < IMPOSSIBLE);
+    let mut swappable = prior.is_some_and(|pr| cost(pr, !a_is_length) < IMPOSSIBLE);
+    // The same for the other choice, should the trim below take it.
+    let swappable_other = prior.is_some_and(|pr| cost(pr, a_is_length) < IMPOSSIBLE);
     // Which extents are whole: seen nearly end-on, an object's far part hides behind its near
     // part (or a load on it), so along the axis nearer the line of sight only the near end is
     // known. Marked after the length axis is chosen: it says how far an extent may be grown,
@@ -1290,13 +1347,21 @@ fn fit_spans_trimmed(
     // neighbour at the same depth), and the extent keeps the densest stretch of that length
     // holding the points' median, where the box is fitted again.
     if let Some(pr) = prior.filter(|_| options.trim) {
-        let (max_a, max_b) = if a_is_length {
-            (pr.length_m[2], pr.width_m[2])
-        } else {
-            (pr.width_m[2], pr.length_m[2])
-        };
-        let trimmed_a = trim_to_largest(&mut sa, &scratch.a, max_a, &mut scratch.sorted);
-        let trimmed_b = trim_to_largest(&mut sb, &scratch.b, max_b, &mut scratch.sorted);
+        let coords = (scratch.a.as_slice(), scratch.b.as_slice());
+        let mut t = Trim::new((sa, sb), coords, pr, a_is_length, &mut scratch.sorted);
+        // Both extents longer than any of the class's lengths: a neighbour's points made them,
+        // and the length axis chosen from them says nothing. Each way round is trimmed, and
+        // the one whose stretches hold more of the points (the object's, which fill its own
+        // footprint) is kept; a tie keeps the choice made.
+        if ma > pr.length_m[2] && mb > pr.length_m[2] {
+            let other = Trim::new((sa, sb), coords, pr, !a_is_length, &mut scratch.sorted);
+            if other.holds(coords) > t.holds(coords) {
+                t = other;
+                swappable = swappable_other;
+            }
+        }
+        (sa, sb, a_is_length) = (t.sa, t.sb, t.a_is_length);
+        let (trimmed_a, trimmed_b) = (t.trimmed_a, t.trimmed_b);
         // The yaw was fitted to the neighbour's points too: fit again, once, to the points
         // within the stretches kept.
         if trimmed_a || trimmed_b {
@@ -1304,11 +1369,8 @@ fn fit_spans_trimmed(
             let mut kept_cut = std::mem::take(&mut scratch.kept_cut);
             kept.clear();
             kept_cut.clear();
-            let within = |x: f64, sp: &Span| {
-                x >= sp.lo - REFIT_TOLERANCE_M && x <= sp.hi + REFIT_TOLERANCE_M
-            };
             for (i, (&p, &k)) in points.iter().zip(cut).enumerate() {
-                if within(scratch.a[i], &sa) && within(scratch.b[i], &sb) {
+                if within_refit(scratch.a[i], &sa) && within_refit(scratch.b[i], &sb) {
                     kept.push(p);
                     kept_cut.push(k);
                 }

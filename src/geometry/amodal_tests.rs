@@ -717,6 +717,49 @@ fn a_trimmed_box_gets_its_yaw_from_its_own_points() {
     );
 }
 
+#[test]
+fn a_box_read_longer_than_its_class_both_ways_is_trimmed_the_way_that_holds_its_object() {
+    // The pallet truck side-on (its length along the image, x in [-1.3, 0.3]) seen from 2.2 m,
+    // and right of it a low rack 4.4 m deep along the line of sight, of which a loose 2D box
+    // takes a part: the points span more than any pallet truck's length (2.0 m) both ways,
+    // and the first fit takes the depth for the length. Trimmed that way the box keeps a
+    // 0.75 m slice of the truck (the rest assumed); the other way round holds the whole
+    // truck, and more of the points.
+    let cam = Cam {
+        h: 2.2,
+        pitch: 0.35,
+    };
+    let truck = Solid::standing(-0.5, 4.3, 0.0, [1.6, 0.56, 1.3]);
+    let rack = Solid::standing(0.9, 6.2, 0.0, [0.8, 4.4, 0.6]);
+    let (depth, bbox) = render(&cam, &[truck, rack]);
+    let b = bbox.expect("in view");
+    let loose = PixelBox {
+        x2: (b.x2 + 120).min(639),
+        y1: b.y1.saturating_sub(60),
+        ..b
+    };
+    let pr = prior("pallet_truck");
+    let (_, axis) = truth(&cam, &truck);
+    let untrimmed = estimate_box(&cam, &depth, loose, &pr, false);
+    assert!(
+        untrimmed.size_m[0] > 2.0 && untrimmed.size_m[2] > 2.0,
+        "longer than the class both ways: {untrimmed:?}"
+    );
+    assert!(
+        axis_error_deg(untrimmed.length_axis(), axis) > 80.0,
+        "the depth taken for the length: {untrimmed:?}"
+    );
+    let p = estimate_box(&cam, &depth, loose, &pr, true);
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    assert!(!p.assumed.length, "measured, not grown: {:?}", p.assumed);
+    let half = 0.5 * p.size_m[0];
+    assert!(p.size_m[0] <= 2.0 + 1e-9, "{p:?}");
+    assert!(
+        p.center_m[0] - half < -1.3 + 0.1 && p.center_m[0] + half > 0.3 - 0.1,
+        "holds the truck's ends: {p:?}"
+    );
+}
+
 /// A counterbalance forklift of `parts` (each `[x0, x1], [y0, y1], [z0, z1]` in its own frame:
 /// X towards the fork tips, the carriage face at X = 0, Z up) at `(x, y)` turned `yaw`, as
 /// standing solids; the forks themselves (thin, low: what a sensor and a mask miss) are not

@@ -860,6 +860,11 @@ impl Span {
         self.hi - self.lo
     }
 
+    /// Its ends cut off where `other`'s (the same span) are.
+    fn cut_as(&mut self, other: &Span) {
+        (self.open_lo, self.open_hi) = (other.open_lo, other.open_hi);
+    }
+
     fn whole(&self) -> bool {
         !(self.open_lo || self.open_hi)
     }
@@ -906,8 +911,8 @@ fn span(coords: &mut [f64]) -> Span {
 /// Marks the ends of spans `sa` (along `a = (cos t, sin t)`) and `sb` (along `b`, 90 degrees
 /// on) where the object is cut off. A point cut off on its image-right (`cut > 0`) or image-left
 /// side truncates the object along the image's horizontal, which on the floor is `right`
-/// (camera X laid flat): of the two axes, the one nearer that direction, at the end it points
-/// to, when the point lies within tolerance of that end.
+/// (camera X laid flat, or [`across_line_of_sight`]): of the two axes, the one nearer that
+/// direction, at the end it points to, when the point lies within tolerance of that end.
 fn mark_cut_ends(
     sa: &mut Span,
     sb: &mut Span,
@@ -929,6 +934,29 @@ fn mark_cut_ends(
         } else {
             sp.open_lo |= x <= sp.lo + tol;
         }
+    }
+}
+
+/// The horizontal direction in which the image's columns sweep across the bird's-eye points
+/// `bev` (the camera at the origin): a pixel column is a plane through the camera, so where an
+/// occluder or the image's border cuts a silhouette off at its left or right, the object is
+/// cut across the line of sight to the points' mean; that is camera X (`right`, on the floor)
+/// only at the image's centre. Turned to point the way `right` does; `right` for points around
+/// the camera.
+fn across_line_of_sight(bev: &[[f64; 2]], right: [f64; 2]) -> [f64; 2] {
+    let n = bev.len() as f64;
+    let (mx, my) = bev
+        .iter()
+        .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+    let len = mx.hypot(my);
+    if !(len.is_finite() && len > 1e-6) {
+        return right;
+    }
+    let t = [-my / len, mx / len];
+    if t[0] * right[0] + t[1] * right[1] < 0.0 {
+        [-t[0], -t[1]]
+    } else {
+        t
     }
 }
 
@@ -1235,14 +1263,25 @@ fn fit_spans_trimmed(
     let mut sa = span(&mut scratch.sorted);
     scratch.sorted.clone_from(&scratch.b);
     let mut sb = span(&mut scratch.sorted);
-    // Camera X on the floor: the image's horizontal.
+    // Camera X on the floor: the image's horizontal at its centre. The length axis is chosen
+    // with the ends it marks cut off; how far a cut extent grows, with the ends across the line
+    // of sight, where a silhouette off the image's centre is cut ([`across_line_of_sight`]).
     let right = [e1[0], e2[0]];
+    let (mut grown_a, mut grown_b) = (sa, sb);
     mark_cut_ends(
         &mut sa,
         &mut sb,
         (&scratch.a, &scratch.b),
         cut,
         right,
+        (s, c),
+    );
+    mark_cut_ends(
+        &mut grown_a,
+        &mut grown_b,
+        (&scratch.a, &scratch.b),
+        cut,
+        across_line_of_sight(&scratch.bev, right),
         (s, c),
     );
     let (ma, mb) = (sa.len(), sb.len());
@@ -1341,6 +1380,9 @@ fn fit_spans_trimmed(
     // known. Marked after the length axis is chosen: it says how far an extent may be grown,
     // not which side it is (the footprints, above, read such an extent as at least what is
     // seen; the ranges as measured).
+    // From here on the spans say how far they grow.
+    sa.cut_as(&grown_a);
+    sb.cut_as(&grown_b);
     mark_far_end_hidden(&mut sa, &mut sb, los);
     // No object of the class is longer (or wider) than its largest: points beyond that along
     // an axis belong to a neighbour inside the same region (a box read by its depth, a

@@ -315,7 +315,7 @@ fn a_short_face_is_the_width_side() {
     let p = estimate(&cam, &[stillage], &prior("stillage"));
     let (c, axis) = truth(&cam, &stillage);
     assert!(axis_error_deg(p.length_axis(), axis) < 2.0, "{p:?}");
-    assert!(p.assumed.length, "{:?}", p.assumed);
+    assert!(p.assumed.length && !p.assumed.width, "{:?}", p.assumed);
     assert!(dist(p.center_m, c) < 0.05, "{p:?} vs {c:?}");
 }
 
@@ -324,7 +324,7 @@ fn an_occluded_object_keeps_its_visible_faces_and_the_prior_fills_the_rest() {
     // A pallet truck behind a KLT tower that hides its near end.
     let cam = Cam { h: 1.4, pitch: 0.2 };
     let truck = Solid::standing(0.0, 4.5, 0.25, [1.6, 0.56, 1.3]);
-    let tower = Solid::standing(1.25, 3.0, 0.0, [0.3, 0.3, 1.6]);
+    let tower = Solid::standing(-0.35, 3.3, 0.0, [0.6, 0.4, 1.6]);
     let p = estimate(&cam, &[truck, tower], &prior("pallet_truck"));
     let (c, axis) = truth(&cam, &truck);
     assert!(axis_error_deg(p.length_axis(), axis) < 5.0, "{p:?}");
@@ -341,7 +341,7 @@ fn an_object_off_the_images_centre_is_cut_across_its_line_of_sight() {
     // line of sight, along its length, which is then grown towards the cut.
     let cam = Cam { h: 1.4, pitch: 0.2 };
     let truck = Solid::standing(2.6, 4.5, -55f64.to_radians(), [2.0, 0.56, 1.3]);
-    let tower = Solid::standing(1.3, 3.2, 0.0, [0.3, 0.3, 1.6]);
+    let tower = Solid::standing(1.25, 3.0, 0.0, [0.3, 0.3, 1.6]);
     let p = estimate(&cam, &[truck, tower], &prior("pallet_truck"));
     let (c, axis) = truth(&cam, &truck);
     assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
@@ -363,7 +363,7 @@ fn an_object_seen_end_on_is_grown_behind_what_hides_its_far_part() {
     let p = estimate(&cam, &[pallet, load], &prior("pallet"));
     let (c, axis) = truth(&cam, &pallet);
     assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
-    assert!(p.assumed.length, "{:?}", p.assumed);
+    assert!(p.assumed.length && !p.assumed.width, "{:?}", p.assumed);
     assert!((p.size_m[0] - 1.2).abs() < 1e-9, "{p:?}");
     assert!((p.size_m[2] - 0.8).abs() < 0.05, "{p:?}");
     // Grown away from the camera, under the load: the centre is the pallet's.

@@ -937,17 +937,23 @@ fn mark_cut_ends(
     }
 }
 
-/// The horizontal direction in which the image's columns sweep across the bird's-eye points
-/// `bev` (the camera at the origin): a pixel column is a plane through the camera, so where an
-/// occluder or the image's border cuts a silhouette off at its left or right, the object is
-/// cut across the line of sight to the points' mean; that is camera X (`right`, on the floor)
-/// only at the image's centre. Turned to point the way `right` does; `right` for points around
-/// the camera.
-fn across_line_of_sight(bev: &[[f64; 2]], right: [f64; 2]) -> [f64; 2] {
+/// The mean of bird's-eye points `bev` (NaN for none): where the line of sight to them runs
+/// ([`line_of_sight`], [`across_line_of_sight`]).
+fn mean_point(bev: &[[f64; 2]]) -> [f64; 2] {
     let n = bev.len() as f64;
     let (mx, my) = bev
         .iter()
         .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+    [mx, my]
+}
+
+/// The horizontal direction in which the image's columns sweep across bird's-eye points whose
+/// mean is `[mx, my]` ([`mean_point`], the camera at the origin): a pixel column is a plane
+/// through the camera, so where an occluder or the image's border cuts a silhouette off at its
+/// left or right, the object is cut across the line of sight to that mean; that is camera X
+/// (`right`, on the floor) only at the image's centre. Turned to point the way `right` does;
+/// `right` for points around the camera.
+fn across_line_of_sight([mx, my]: [f64; 2], right: [f64; 2]) -> [f64; 2] {
     let len = mx.hypot(my);
     if !(len.is_finite() && len > 1e-6) {
         return right;
@@ -961,14 +967,10 @@ fn across_line_of_sight(bev: &[[f64; 2]], right: [f64; 2]) -> [f64; 2] {
 }
 
 /// Which of the axes `a = (cos t, sin t)` and `b`, 90 degrees on, lies nearer the line of
-/// sight from the camera (at the origin) to the bird's-eye points `bev` (`true`: `a`), and
-/// whether the points lie towards that axis's positive end. `None` for points around the
-/// camera.
-fn line_of_sight(bev: &[[f64; 2]], (s, c): (f64, f64)) -> Option<(bool, bool)> {
-    let n = bev.len() as f64;
-    let (mx, my) = bev
-        .iter()
-        .fold((0.0, 0.0), |(x, y), p| (x + p[0] / n, y + p[1] / n));
+/// sight from the camera (at the origin) to bird's-eye points whose mean is `[mx, my]`
+/// ([`mean_point`]) (`true`: `a`), and whether the points lie towards that axis's positive
+/// end. `None` for points around the camera.
+fn line_of_sight([mx, my]: [f64; 2], (s, c): (f64, f64)) -> Option<(bool, bool)> {
     let (along_a, along_b) = (mx * c + my * s, -mx * s + my * c);
     if !(along_a.is_finite() && along_b.is_finite()) || along_a.hypot(along_b) < 1e-6 {
         return None;
@@ -1267,6 +1269,7 @@ fn fit_spans_trimmed(
     // with the ends it marks cut off; how far a cut extent grows, with the ends across the line
     // of sight, where a silhouette off the image's centre is cut ([`across_line_of_sight`]).
     let right = [e1[0], e2[0]];
+    let centre = mean_point(&scratch.bev);
     let (mut grown_a, mut grown_b) = (sa, sb);
     mark_cut_ends(
         &mut sa,
@@ -1281,7 +1284,7 @@ fn fit_spans_trimmed(
         &mut grown_b,
         (&scratch.a, &scratch.b),
         cut,
-        across_line_of_sight(&scratch.bev, right),
+        across_line_of_sight(centre, right),
         (s, c),
     );
     let (ma, mb) = (sa.len(), sb.len());
@@ -1299,7 +1302,7 @@ fn fit_spans_trimmed(
     // of sight or cut off is at least what is seen; an object half a metre or more one way),
     // else, when neither way is clearly more likely, by the ranges' misfits (a thin extent:
     // its lone face's).
-    let los = line_of_sight(&scratch.bev, (s, c));
+    let los = line_of_sight(centre, (s, c));
     let (cap_a, cap_b) = trimmed.map_or((false, false), |(first_a, ta, tb)| {
         if (2.0 * (theta - first_a)).cos() >= 0.0 {
             (ta, tb)
@@ -1373,16 +1376,19 @@ fn fit_spans_trimmed(
     // Whether the other axis could be the length too (no extent longer than the class allows
     // that way): then what the camera sees through may decide ([`Spans::swapped`]).
     let mut swappable = prior.is_some_and(|pr| cost(pr, !a_is_length) < IMPOSSIBLE);
-    // The same for the other choice, should the trim below take it.
-    let swappable_other = prior.is_some_and(|pr| cost(pr, a_is_length) < IMPOSSIBLE);
+    // Both extents longer than any of the class's lengths: the trim below tries the other
+    // choice too, and then needs the same for it.
+    let too_long_both_ways = prior.is_some_and(|pr| ma > pr.length_m[2] && mb > pr.length_m[2]);
+    let swappable_other =
+        too_long_both_ways && prior.is_some_and(|pr| cost(pr, a_is_length) < IMPOSSIBLE);
+    // From here on the spans say how far they grow.
+    sa.cut_as(&grown_a);
+    sb.cut_as(&grown_b);
     // Which extents are whole: seen nearly end-on, an object's far part hides behind its near
     // part (or a load on it), so along the axis nearer the line of sight only the near end is
     // known. Marked after the length axis is chosen: it says how far an extent may be grown,
     // not which side it is (the footprints, above, read such an extent as at least what is
     // seen; the ranges as measured).
-    // From here on the spans say how far they grow.
-    sa.cut_as(&grown_a);
-    sb.cut_as(&grown_b);
     mark_far_end_hidden(&mut sa, &mut sb, los);
     // No object of the class is longer (or wider) than its largest: points beyond that along
     // an axis belong to a neighbour inside the same region (a box read by its depth, a
@@ -1395,7 +1401,7 @@ fn fit_spans_trimmed(
         // and the length axis chosen from them says nothing. Each way round is trimmed, and
         // the one whose stretches hold more of the points (the object's, which fill its own
         // footprint) is kept; a tie keeps the choice made.
-        if ma > pr.length_m[2] && mb > pr.length_m[2] {
+        if too_long_both_ways {
             let other = Trim::new((sa, sb), coords, pr, !a_is_length, &mut scratch.sorted);
             if other.holds(coords) > t.holds(coords) {
                 t = other;

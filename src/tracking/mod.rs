@@ -13,7 +13,8 @@
 //! ([`TrackerConfig::size_gate_diag`]), and what that assignment leaves over goes to a second
 //! one within a large object's wider gate ([`TrackerConfig::reacquire_diag`]). The update is
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
-//! track little or not at all. The published velocity is the models' mixture, or with
+//! track little or not at all, and a track whose detections stay far from its filter restarts
+//! the filter at them ([`TrackerConfig::restart_after`]). The published velocity is the models' mixture, or with
 //! [`TrackerConfig::velocity_fit`] (the default) that of a line through the track's recent
 //! surface points (`fit`: the kept points' median, or the silhouette away from a side border
 //! of the image, which does not flip with the box) where one holds them and the object is
@@ -131,6 +132,16 @@ pub struct TrackerConfig {
     /// depth filter's region on the wall behind): the track keeps its id and box but its motion
     /// is not updated. Infinite: never.
     pub reject_k: f64,
+    /// After this many matched centres in a row taken as wrong (beyond `reject_k`), each more
+    /// than [`RESTART_DIAG`] of the track's footprint diagonals from it, the motion filter
+    /// starts afresh at the last one (id, box, yaw, size and velocity fit kept): the
+    /// detections the track keeps taking (by their 2D box, or the second association) are its
+    /// object's, and the filter was left behind (a nearer object of the class that drove in
+    /// front of it and took its box; its own centre moved by more than a frame's update can
+    /// follow). Left there, the filter meets each detection far off, and the few it does take
+    /// with their noise inflated (between `huber_k` and `reject_k`) pull it along as a
+    /// velocity of metres a second. One wrong estimate alone still moves nothing. 0: never.
+    pub restart_after: u32,
     /// A new track's speed prior, m/s (standard deviation per axis about standing still): most
     /// things in a warehouse stand, and a few frames of a new track say little about its speed.
     pub initial_speed_sigma_mps: f64,
@@ -191,6 +202,7 @@ impl Default for TrackerConfig {
             iou_gate: 0.3,
             huber_k: 3.5,
             reject_k: 4.3,
+            restart_after: 2,
             initial_speed_sigma_mps: 0.5,
             standing_model: true,
             switch_rate_hz: 0.1,
@@ -378,6 +390,9 @@ struct Track {
     /// `velocity_fit`.
     fit: VelocityFit,
     fit_velocity: Option<[f64; 3]>,
+    /// Its matched centres in a row taken as wrong estimates far from it
+    /// ([`TrackerConfig::restart_after`]).
+    far_rejects: u32,
     /// How its class moves, by its latest detection.
     class_motion: ClassMotion,
     /// Its length axis, with `hold_length_axis`.
@@ -452,6 +467,12 @@ pub struct Tracker {
 
 /// Costs are integer micrometres for the optimal assignment.
 const COST_SCALE: f64 = 1e6;
+/// How far, in the track's footprint diagonals (length and width), a rejected centre must lie
+/// from the track's predicted one to count towards [`TrackerConfig::restart_after`]: nearer,
+/// it is the object's own centre jumping as its view changes, which the filter should not
+/// follow.
+pub const RESTART_DIAG: f64 = 1.0;
+
 /// The widest association gate, metres (whatever size a detection reports).
 pub const MAX_GATE_M: f64 = 100.0;
 /// The narrowest association gate `size_gate_diag` gives, metres (whatever size a detection
@@ -756,6 +777,21 @@ impl Tracker {
                     // A NaN distance (never from finite input) updates like a small one.
                     if rho.is_nan() || rho <= c.reject_k {
                         t.motion.update(&z, r_eff);
+                        t.far_rejects = 0;
+                    } else if weighted_dist(t.motion.center(), z, c.vertical_weight)
+                        > RESTART_DIAG * t.size_m[0].hypot(t.size_m[2])
+                    {
+                        t.far_rejects = t.far_rejects.saturating_add(1);
+                        if c.restart_after > 0 && t.far_rejects >= c.restart_after {
+                            tracing::trace!(
+                                track = t.id,
+                                "motion filter restarted at its detections"
+                            );
+                            t.motion = Kinematics::new(z, r, &mc);
+                            t.far_rejects = 0;
+                        }
+                    } else {
+                        t.far_rejects = 0;
                     }
                     if det.box_px.is_some() {
                         t.box_px = det.box_px;
@@ -814,6 +850,7 @@ impl Tracker {
                         seen_ever: bit,
                         fit: VelocityFit::default(),
                         fit_velocity: None,
+                        far_rejects: 0,
                         class_motion: det.motion,
                         axis: AxisVote::default(),
                     });

@@ -355,6 +355,66 @@ fn a_3d_estimate_that_jumps_keeps_its_track_by_its_2d_box_and_moves_it_little() 
     assert_eq!(out[0].id, 2);
 }
 
+/// A standing track at 7 m (its box at `b`) whose next detections, by an overlapping box, are
+/// 4 m nearer: `far` of them, then back at 7 m for the rest of 6 frames, tracked with
+/// `restart_after`. Per frame: the track's id, published centre and speed.
+fn detections_far_off(restart_after: u32, far: u64) -> Vec<(u32, [f64; 3], f64)> {
+    let config = TrackerConfig {
+        restart_after,
+        velocity_fit: false,
+        ..TrackerConfig::default()
+    };
+    let mut t = Tracker::new(config);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    let b = [100.0, 80.0, 180.0, 140.0];
+    for k in 0..10u64 {
+        t.update(k * DT_NS, &[boxed([7.0, 0.5, 0.0], b)], &mut out, &mut ev);
+    }
+    (0..6u64)
+        .map(|k| {
+            let x = if k < far { 3.0 } else { 7.0 };
+            // The box a little to the side, overlapping the track's by about 0.8.
+            let bk = [105.0, 80.0, 185.0, 140.0];
+            t.update(
+                (10 + k) * DT_NS,
+                &[boxed([x, 0.5, 0.0], bk)],
+                &mut out,
+                &mut ev,
+            );
+            let v = out[0].velocity_mps;
+            (out[0].id, out[0].center_m, v[0].hypot(v[1]).hypot(v[2]))
+        })
+        .collect()
+}
+
+#[test]
+fn a_track_whose_detections_stay_far_off_restarts_its_filter_at_them() {
+    // One far detection moves nothing (a wrong 3D estimate), with or without the restart.
+    for restart_after in [0, 2] {
+        let once = detections_far_off(restart_after, 1);
+        assert!(once.iter().all(|(id, ..)| *id == 1), "{once:?}");
+        assert!(
+            once.iter().all(|(_, c, _)| (c[0] - 7.0).abs() < 0.05),
+            "{once:?}"
+        );
+    }
+    // Two in a row: the filter starts again at the second, under the same id, standing.
+    let kept = detections_far_off(2, 6);
+    assert!(kept.iter().all(|(id, ..)| *id == 1), "{kept:?}");
+    assert!((kept[0].1[0] - 7.0).abs() < 0.05, "{kept:?}");
+    for (_, c, speed) in &kept[1..] {
+        assert!((c[0] - 3.0).abs() < 0.05, "{kept:?}");
+        assert!(*speed < 0.05, "the restart became a velocity: {kept:?}");
+    }
+    // Without the restart the filter stays behind, at the object it lost.
+    let stuck = detections_far_off(0, 6);
+    assert!(stuck.iter().all(|(id, ..)| *id == 1), "{stuck:?}");
+    assert!(
+        stuck.iter().all(|(_, c, _)| (c[0] - 7.0).abs() < 0.05),
+        "{stuck:?}"
+    );
+}
+
 #[test]
 fn the_2d_cue_needs_the_previous_frames_box_and_enough_overlap() {
     let mut t = Tracker::new(TrackerConfig::default());

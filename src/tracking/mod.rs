@@ -14,11 +14,11 @@
 //! one within a large object's wider gate ([`TrackerConfig::reacquire_diag`]). The update is
 //! robust ([`TrackerConfig::huber_k`], [`TrackerConfig::reject_k`]): a wrong 3D estimate moves a
 //! track little or not at all, and a track whose detections stay far from its filter restarts
-//! the filter at them ([`TrackerConfig::restart_after`]). The published velocity is the models' mixture, or with
-//! [`TrackerConfig::velocity_fit`] (the default) that of a line through the track's recent
-//! surface points (`fit`: the kept points' median, or the silhouette away from a side border
-//! of the image, which does not flip with the box) where one holds them and the object is
-//! likely enough to move: by the motion filter, or, for a class that drives
+//! the filter at them ([`TrackerConfig::restart_after`]). The published velocity is the models'
+//! mixture, or with [`TrackerConfig::velocity_fit`] (the default) that of a line through the
+//! track's recent surface points (`fit`: the kept points' median, or the silhouette away from a
+//! side border of the image, which does not flip with the box) where one holds them and the
+//! object is likely enough to move: by the motion filter, or, for a class that drives
 //! ([`crate::geometry::ClassMotion`]), by the line running along the track's length axis (a
 //! vehicle's published velocity has no vertical part); a class that is carried waits for even
 //! odds ([`CARRIED_MIN_MOVING_PROB`]). With

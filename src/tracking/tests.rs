@@ -373,7 +373,7 @@ fn detections_far_off(restart_after: u32, far: u64) -> Vec<(u32, [f64; 3], f64)>
     (0..6u64)
         .map(|k| {
             let x = if k < far { 3.0 } else { 7.0 };
-            // The box a little to the side, overlapping the track's by about 0.8.
+            // The box a little to the side, overlapping the track's by IoU 0.88.
             let bk = [105.0, 80.0, 185.0, 140.0];
             t.update(
                 (10 + k) * DT_NS,

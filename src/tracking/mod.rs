@@ -774,12 +774,16 @@ impl Tracker {
                     } else {
                         r
                     };
+                    // A centre that is not finite (its box matched by the 2D overlap) keeps
+                    // the track alive but moves nothing: the filter would hold NaN from then on.
                     // A NaN distance (never from finite input) updates like a small one.
-                    if rho.is_nan() || rho <= c.reject_k {
+                    let finite = z.iter().all(|v| v.is_finite());
+                    if finite && (rho.is_nan() || rho <= c.reject_k) {
                         t.motion.update(&z, r_eff);
                         t.far_rejects = 0;
-                    } else if weighted_dist(t.motion.center(), z, c.vertical_weight)
-                        > RESTART_DIAG * t.size_m[0].hypot(t.size_m[2])
+                    } else if finite
+                        && weighted_dist(t.motion.center(), z, c.vertical_weight)
+                            > RESTART_DIAG * t.size_m[0].hypot(t.size_m[2])
                     {
                         t.far_rejects = t.far_rejects.saturating_add(1);
                         if c.restart_after > 0 && t.far_rejects >= c.restart_after {

@@ -416,6 +416,33 @@ fn a_track_whose_detections_stay_far_off_restarts_its_filter_at_them() {
 }
 
 #[test]
+fn a_centre_that_is_not_finite_keeps_its_track_and_moves_nothing() {
+    for bad in [f64::INFINITY, f64::NAN] {
+        let mut t = Tracker::new(TrackerConfig::default());
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        let b = [100.0, 80.0, 180.0, 140.0];
+        for k in 0..10u64 {
+            t.update(k * DT_NS, &[boxed([7.0, 0.5, 0.0], b)], &mut out, &mut ev);
+        }
+        for k in 10..13u64 {
+            t.update(k * DT_NS, &[boxed([bad, 0.5, 0.0], b)], &mut out, &mut ev);
+        }
+        t.update(13 * DT_NS, &[boxed([7.0, 0.5, 0.0], b)], &mut out, &mut ev);
+        assert_eq!(out[0].id, 1, "{bad}");
+        assert!(
+            out[0].velocity_mps.iter().all(|v| v.is_finite()),
+            "{bad}: {:?}",
+            out[0]
+        );
+        assert!(
+            (out[0].center_m[0] - 7.0).abs() < 0.05,
+            "{bad}: {:?}",
+            out[0]
+        );
+    }
+}
+
+#[test]
 fn the_2d_cue_needs_the_previous_frames_box_and_enough_overlap() {
     let mut t = Tracker::new(TrackerConfig::default());
     let (mut out, mut ev) = (Vec::new(), Vec::new());

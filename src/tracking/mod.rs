@@ -782,7 +782,7 @@ impl Tracker {
                         t.motion.update(&z, r_eff);
                         t.far_rejects = 0;
                     } else if finite
-                        && weighted_dist(t.motion.center(), z, c.vertical_weight)
+                        && weighted_dist(t.center(), z, c.vertical_weight)
                             > RESTART_DIAG * t.size_m[0].hypot(t.size_m[2])
                     {
                         t.far_rejects = t.far_rejects.saturating_add(1);

@@ -355,21 +355,27 @@ fn a_3d_estimate_that_jumps_keeps_its_track_by_its_2d_box_and_moves_it_little() 
     assert_eq!(out[0].id, 2);
 }
 
-/// A standing track at 7 m (its box at `b`) whose next detections, by an overlapping box, are
-/// 4 m nearer: `far` of them, then back at 7 m for the rest of 6 frames, tracked with
-/// `restart_after`. Per frame: the track's id, published centre and speed.
-fn detections_far_off(restart_after: u32, far: u64) -> Vec<(u32, [f64; 3], f64)> {
-    let config = TrackerConfig {
-        restart_after,
-        velocity_fit: false,
-        ..TrackerConfig::default()
-    };
+/// A tracker under `config` with one track standing at 7 m, its box at `[100, 80, 180, 140]`,
+/// seen for 10 frames (the next frame is frame 10); its output and event buffers.
+fn standing_at_7m(config: TrackerConfig) -> (Tracker, Vec<TrackInfo>, Vec<TrackEvent>) {
     let mut t = Tracker::new(config);
     let (mut out, mut ev) = (Vec::new(), Vec::new());
     let b = [100.0, 80.0, 180.0, 140.0];
     for k in 0..10u64 {
         t.update(k * DT_NS, &[boxed([7.0, 0.5, 0.0], b)], &mut out, &mut ev);
     }
+    (t, out, ev)
+}
+
+/// A standing track at 7 m ([`standing_at_7m`]) whose next detections, by an overlapping box,
+/// are 4 m nearer: `far` of them, then back at 7 m for the rest of 6 frames, tracked with
+/// `restart_after`. Per frame: the track's id, published centre and speed.
+fn detections_far_off(restart_after: u32, far: u64) -> Vec<(u32, [f64; 3], f64)> {
+    let (mut t, mut out, mut ev) = standing_at_7m(TrackerConfig {
+        restart_after,
+        velocity_fit: false,
+        ..TrackerConfig::default()
+    });
     (0..6u64)
         .map(|k| {
             let x = if k < far { 3.0 } else { 7.0 };
@@ -418,12 +424,8 @@ fn a_track_whose_detections_stay_far_off_restarts_its_filter_at_them() {
 #[test]
 fn a_centre_that_is_not_finite_keeps_its_track_and_moves_nothing() {
     for bad in [f64::INFINITY, f64::NAN] {
-        let mut t = Tracker::new(TrackerConfig::default());
-        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        let (mut t, mut out, mut ev) = standing_at_7m(TrackerConfig::default());
         let b = [100.0, 80.0, 180.0, 140.0];
-        for k in 0..10u64 {
-            t.update(k * DT_NS, &[boxed([7.0, 0.5, 0.0], b)], &mut out, &mut ev);
-        }
         for k in 10..13u64 {
             t.update(k * DT_NS, &[boxed([bad, 0.5, 0.0], b)], &mut out, &mut ev);
         }

@@ -225,7 +225,8 @@ impl<'a> SceneFrames<'a> {
             &LayoutParams { images: count },
         );
         if cfg.motion.movers > 0 {
-            // Stream 9: movers, drawn after the scene so that it is the same scene without them.
+            // Stream 9: movers, drawn after the scene so that it is the same scene without them,
+            // in the narrowest sensor's view so that they are the same for every sensor.
             let mut rng = Rng::for_stream(cfg.seed, &[9, u64::from(scene_id)]);
             motion::add_movers(
                 &mut scene,
@@ -233,7 +234,7 @@ impl<'a> SceneFrames<'a> {
                 cfg.motion.movers,
                 count,
                 cfg.motion.robot_speed_mps,
-                cfg.sensor.hfov_deg().to_radians(),
+                SensorKind::narrowest_hfov_deg().to_radians(),
             );
         }
         let randomise = randomise.map(|r| {

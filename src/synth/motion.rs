@@ -5,7 +5,9 @@
 //! `distance_m(i) / speed` seconds ([`image_time_s`]). A mover stands, drives in a straight
 //! line heading where it goes for 3 s or more (up to the whole scene), and stands again, like a
 //! forklift between two pick-ups. It is placed where the camera sees it in at least a quarter
-//! of the images, three of them while it drives; it never passes through anything standing on
+//! of the images, three of them while it drives: within the field of view, and with nothing of
+//! the scene on the line of sight to it (a mover in the next aisle, behind the racking, is never
+//! in sight); it never passes through anything standing on
 //! the floor (every box reaching into the mover's height, racks, walls and the other movers
 //! included), and never comes within a metre of the camera. Placements that cannot be found
 //! within a bounded number of tries are left out (a scene may hold fewer movers than asked
@@ -83,7 +85,15 @@ pub fn add_movers(
         .map(|i| image_time_s(scene, i, count, robot_speed_mps))
         .collect();
     let obstacles = scene.world.box_bounds_between(BLOCK_Z.0, BLOCK_Z.1);
-    let tan_half = (0.5 * hfov_rad).tan();
+    // What may stand between the camera and a mover: everything above the floor's marks.
+    let blockers = scene.world.box_bounds_between(BLOCK_Z.0, f64::INFINITY);
+    let sight = Sight {
+        times: &times,
+        cams: &cams,
+        centres: &centres,
+        tan_half: (0.5 * hfov_rad).tan(),
+        blockers: &blockers,
+    };
     let mut added = 0;
     let t_end = times.last().copied().unwrap_or(0.0);
     // The footprint-centre paths and radii of the movers placed so far.
@@ -140,7 +150,7 @@ pub fn add_movers(
             };
             let ok = clear_path(
                 &lane, course, half, &times, &centres, &obstacles, &placed, radius,
-            ) && seen_enough(&lane, &times, &cams, tan_half);
+            ) && sight.seen_enough(&lane);
             if ok {
                 found = Some((lane, course));
                 break;
@@ -262,21 +272,67 @@ fn clear_path(
     true
 }
 
-/// Whether the footprint centre is in front of the camera, within the horizontal field of view
-/// and 12 m, in at least a quarter of the images (and at least three), three of them while it
-/// drives.
-fn seen_enough(lane: &Lane, times: &[f64], cams: &[Rigid], tan_half: f64) -> bool {
-    let need = (times.len() / 4).max(3).min(times.len());
-    let (mut seen, mut seen_driving) = (0, 0);
-    for (&t, cam) in times.iter().zip(cams) {
-        let q = lane.at(t);
-        let p = cam.apply([q[0], q[1], 0.8]);
-        if p[2] > 1.0 && p[2] < 12.0 && p[0].abs() < tan_half * p[2] {
-            seen += 1;
-            seen_driving += usize::from((lane.drive.0..lane.drive.1).contains(&t));
+/// The camera's views along its path, and what may block them.
+struct Sight<'a> {
+    /// Each image's time, world-to-camera transform and camera centre.
+    times: &'a [f64],
+    cams: &'a [Rigid],
+    centres: &'a [[f64; 3]],
+    /// `tan` of half the horizontal field of view.
+    tan_half: f64,
+    /// World bounds of the boxes that may stand in the line of sight.
+    blockers: &'a [([f64; 3], [f64; 3])],
+}
+
+/// The height of a mover's point that must be in sight, metres (below a pallet truck's top).
+const SIGHT_Z_M: f64 = 0.8;
+
+impl Sight<'_> {
+    /// Whether the footprint centre (at [`SIGHT_Z_M`]) is in front of the camera, within the
+    /// horizontal field of view and 12 m, with no blocker on the line of sight to it, in at
+    /// least a quarter of the images (and at least three), three of them while it drives.
+    fn seen_enough(&self, lane: &Lane) -> bool {
+        let need = (self.times.len() / 4).max(3).min(self.times.len());
+        let (mut seen, mut seen_driving) = (0, 0);
+        for ((&t, cam), &eye) in self.times.iter().zip(self.cams).zip(self.centres) {
+            let q = lane.at(t);
+            let target = [q[0], q[1], SIGHT_Z_M];
+            let p = cam.apply(target);
+            let in_view = p[2] > 1.0 && p[2] < 12.0 && p[0].abs() < self.tan_half * p[2];
+            if in_view
+                && self
+                    .blockers
+                    .iter()
+                    .all(|b| !segment_hits_box(eye, target, b))
+            {
+                seen += 1;
+                seen_driving += usize::from((lane.drive.0..lane.drive.1).contains(&t));
+            }
+        }
+        seen >= need && seen_driving >= need.min(3)
+    }
+}
+
+/// Whether the segment from `a` to `b` passes through the axis-aligned box `(lo, hi)` (the slab
+/// test; touching counts).
+fn segment_hits_box(a: [f64; 3], b: [f64; 3], (lo, hi): &([f64; 3], [f64; 3])) -> bool {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for i in 0..3 {
+        let d = b[i] - a[i];
+        if d.abs() < 1e-12 {
+            if a[i] < lo[i] || a[i] > hi[i] {
+                return false;
+            }
+            continue;
+        }
+        let (u, v) = ((lo[i] - a[i]) / d, (hi[i] - a[i]) / d);
+        t0 = t0.max(u.min(v));
+        t1 = t1.min(u.max(v));
+        if t0 > t1 {
+            return false;
         }
     }
-    seen >= need && seen_driving >= need.min(3)
+    true
 }
 
 #[cfg(test)]
@@ -339,6 +395,52 @@ mod tests {
                 }
             }
             assert!(total >= 6, "{family:?}: only {total} movers in 4 scenes");
+        }
+    }
+
+    #[test]
+    fn a_segment_hits_a_box_only_where_it_passes_through_it() {
+        let unit = ([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]);
+        // Through it, ending inside it, and along its face.
+        assert!(segment_hits_box([-1.0, 0.5, 0.5], [2.0, 0.5, 0.5], &unit));
+        assert!(segment_hits_box([-1.0, 0.5, 0.5], [0.5, 0.5, 0.5], &unit));
+        assert!(segment_hits_box([-1.0, 1.0, 0.5], [2.0, 1.0, 0.5], &unit));
+        // Short of it, beside it, above it, and past its corner diagonally.
+        assert!(!segment_hits_box([-2.0, 0.5, 0.5], [-0.1, 0.5, 0.5], &unit));
+        assert!(!segment_hits_box([-1.0, 1.5, 0.5], [2.0, 1.5, 0.5], &unit));
+        assert!(!segment_hits_box([-1.0, 0.5, 1.2], [2.0, 0.5, 1.1], &unit));
+        assert!(!segment_hits_box([-1.0, 0.5, 0.5], [0.5, 2.5, 0.5], &unit));
+    }
+
+    #[test]
+    fn a_mover_is_placed_only_where_the_camera_sees_it_past_the_scene() {
+        // Every mover's footprint centre has a clear line of sight from the camera in at least
+        // a quarter of the images, with every box of the scene as it stood before the movers.
+        for family in [Family::Aisle, Family::Staging] {
+            for seed in 1..=3 {
+                let images = 40;
+                let plain = build_family_scene(family, seed, 1, &LayoutParams { images });
+                let blockers = plain.world.box_bounds_between(BLOCK_Z.0, f64::INFINITY);
+                let (mut scene, _) = scene_with_movers(family, seed, images);
+                for m in scene.movers.clone() {
+                    let mut clear = 0;
+                    for i in 0..images {
+                        let t = image_time_s(&scene, i, images, 1.5);
+                        scene.set_time(t);
+                        let at = scene.instances[m.instance].model_to_world;
+                        let cam = scene.path.world_to_camera(i, images);
+                        let eye = cam.inverse().t;
+                        // The model box's centre, on the floor, lifted to the sight height.
+                        let (lo, size) = scene.instances[m.instance].kind.model_box();
+                        let mid = at.apply([lo[0] + 0.5 * size[0], lo[1] + 0.5 * size[1], 0.0]);
+                        let target = [mid[0], mid[1], SIGHT_Z_M];
+                        if blockers.iter().all(|b| !segment_hits_box(eye, target, b)) {
+                            clear += 1;
+                        }
+                    }
+                    assert!(clear >= images / 4, "{family:?} seed {seed}: {clear} clear");
+                }
+            }
         }
     }
 

@@ -32,6 +32,16 @@ impl SensorKind {
         }
     }
 
+    /// The narrowest [`Self::hfov_deg`] of the sensor models: the field of view movers are
+    /// placed in ([`super::motion::add_movers`]), so that the data sets of one seed hold the same
+    /// movers whichever sensor they simulate, in view of each.
+    pub fn narrowest_hfov_deg() -> f64 {
+        [Self::Ideal, Self::Kinect, Self::Stereo]
+            .into_iter()
+            .map(Self::hfov_deg)
+            .fold(f64::INFINITY, f64::min)
+    }
+
     /// The range of depths the sensor reports, metres (`None`: everything).
     pub fn range_m(self) -> Option<(f64, f64)> {
         match self {

@@ -12,6 +12,7 @@
 //! - [`dataset`]: a whole data set written in the BOP layout;
 //! - [`motion`]: moving objects (forklifts and pallet trucks driving) and image times, the
 //!   ground truth for tracking;
+//! - [`sight`]: lines of sight through a scene's boxes (where a mover is in view);
 //! - [`randomise`]: domain randomisation for detector training data (scenes, camera, image);
 //! - [`rng`]: the seeded random numbers that make the output a pure function of the seed.
 //!
@@ -26,6 +27,7 @@ pub mod render;
 pub mod rng;
 pub mod scene;
 pub mod sensor;
+pub mod sight;
 pub mod staging;
 
 pub use dataset::{

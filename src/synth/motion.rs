@@ -20,6 +20,7 @@ use super::model::{Look, ModelKind};
 use super::render::Rigid;
 use super::rng::Rng;
 use super::scene::{Instance, Mover, Scene};
+use super::sight::Blockers;
 
 /// How a data set's scenes move.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -86,7 +87,7 @@ pub fn add_movers(
         .collect();
     let obstacles = scene.world.box_bounds_between(BLOCK_Z.0, BLOCK_Z.1);
     // What may stand between the camera and a mover: everything above the floor's marks.
-    let blockers = scene.world.box_bounds_between(BLOCK_Z.0, f64::INFINITY);
+    let blockers = Blockers::new(&scene.world.box_bounds_between(BLOCK_Z.0, f64::INFINITY));
     let sight = Sight {
         times: &times,
         cams: &cams,
@@ -280,8 +281,8 @@ struct Sight<'a> {
     centres: &'a [[f64; 3]],
     /// `tan` of half the horizontal field of view.
     tan_half: f64,
-    /// World bounds of the boxes that may stand in the line of sight.
-    blockers: &'a [([f64; 3], [f64; 3])],
+    /// The boxes that may stand in the line of sight.
+    blockers: &'a Blockers,
 }
 
 /// The height of a mover's point that must be in sight, metres (below a pallet truck's top).
@@ -299,12 +300,7 @@ impl Sight<'_> {
             let target = [q[0], q[1], SIGHT_Z_M];
             let p = cam.apply(target);
             let in_view = p[2] > 1.0 && p[2] < 12.0 && p[0].abs() < self.tan_half * p[2];
-            if in_view
-                && self
-                    .blockers
-                    .iter()
-                    .all(|b| !segment_hits_box(eye, target, b))
-            {
+            if in_view && self.blockers.clear(eye, target) {
                 seen += 1;
                 seen_driving += usize::from((lane.drive.0..lane.drive.1).contains(&t));
             }
@@ -313,32 +309,11 @@ impl Sight<'_> {
     }
 }
 
-/// Whether the segment from `a` to `b` passes through the axis-aligned box `(lo, hi)` (the slab
-/// test; touching counts).
-fn segment_hits_box(a: [f64; 3], b: [f64; 3], (lo, hi): &([f64; 3], [f64; 3])) -> bool {
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for i in 0..3 {
-        let d = b[i] - a[i];
-        if d.abs() < 1e-12 {
-            if a[i] < lo[i] || a[i] > hi[i] {
-                return false;
-            }
-            continue;
-        }
-        let (u, v) = ((lo[i] - a[i]) / d, (hi[i] - a[i]) / d);
-        t0 = t0.max(u.min(v));
-        t1 = t1.min(u.max(v));
-        if t0 > t1 {
-            return false;
-        }
-    }
-    true
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::synth::scene::{build_family_scene, Family, LayoutParams};
+    use crate::synth::sight::segment_hits_box;
 
     fn scene_with_movers(family: Family, seed: u64, images: usize) -> (Scene, usize) {
         let mut scene = build_family_scene(family, seed, 1, &LayoutParams { images });
@@ -399,20 +374,6 @@ mod tests {
     }
 
     #[test]
-    fn a_segment_hits_a_box_only_where_it_passes_through_it() {
-        let unit = ([0.0, 0.0, 0.0], [1.0, 1.0, 1.0]);
-        // Through it, ending inside it, and along its face.
-        assert!(segment_hits_box([-1.0, 0.5, 0.5], [2.0, 0.5, 0.5], &unit));
-        assert!(segment_hits_box([-1.0, 0.5, 0.5], [0.5, 0.5, 0.5], &unit));
-        assert!(segment_hits_box([-1.0, 1.0, 0.5], [2.0, 1.0, 0.5], &unit));
-        // Short of it, beside it, above it, and past its corner diagonally.
-        assert!(!segment_hits_box([-2.0, 0.5, 0.5], [-0.1, 0.5, 0.5], &unit));
-        assert!(!segment_hits_box([-1.0, 1.5, 0.5], [2.0, 1.5, 0.5], &unit));
-        assert!(!segment_hits_box([-1.0, 0.5, 1.2], [2.0, 0.5, 1.1], &unit));
-        assert!(!segment_hits_box([-1.0, 0.5, 0.5], [0.5, 2.5, 0.5], &unit));
-    }
-
-    #[test]
     fn a_mover_is_placed_only_where_the_camera_sees_it_past_the_scene() {
         // Every mover's footprint centre has a clear line of sight from the camera in at least
         // a quarter of the images, with every box of the scene as it stood before the movers.
@@ -420,7 +381,8 @@ mod tests {
             for seed in 1..=3 {
                 let images = 40;
                 let plain = build_family_scene(family, seed, 1, &LayoutParams { images });
-                let blockers = plain.world.box_bounds_between(BLOCK_Z.0, f64::INFINITY);
+                // Every box tested one by one, not through the grid the placement used.
+                let boxes = plain.world.box_bounds_between(BLOCK_Z.0, f64::INFINITY);
                 let (mut scene, _) = scene_with_movers(family, seed, images);
                 for m in scene.movers.clone() {
                     let mut clear = 0;
@@ -434,7 +396,7 @@ mod tests {
                         let (lo, size) = scene.instances[m.instance].kind.model_box();
                         let mid = at.apply([lo[0] + 0.5 * size[0], lo[1] + 0.5 * size[1], 0.0]);
                         let target = [mid[0], mid[1], SIGHT_Z_M];
-                        if blockers.iter().all(|b| !segment_hits_box(eye, target, b)) {
+                        if boxes.iter().all(|b| !segment_hits_box(eye, target, b)) {
                             clear += 1;
                         }
                     }

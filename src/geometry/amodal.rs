@@ -1435,8 +1435,9 @@ fn fit_spans_trimmed(
                 .flatten();
             scratch.kept = kept;
             scratch.kept_cut = kept_cut;
-            if refit.is_some() {
-                return refit;
+            if let Some(mut r) = refit {
+                r.trimmed = true;
+                return Some(r);
             }
         }
     }
@@ -1493,6 +1494,7 @@ fn fit_spans_trimmed(
         forks,
         length_range: prior.map(|p| p.length_m),
         width_range: prior.map(|p| p.width_m),
+        trimmed: false,
     })
 }
 
@@ -1591,9 +1593,34 @@ pub struct Spans {
     forks: f64,
     length_range: Option<[f64; 3]>,
     width_range: Option<[f64; 3]>,
+    /// Whether the spans were fitted again to the points within an extent narrowed to the
+    /// class's largest (the rest a neighbour's, [`trim_to_largest`]).
+    trimmed: bool,
 }
 
 impl Spans {
+    /// Whether the spans were fitted to only part of the points: those within an extent
+    /// narrowed to the class's largest, the rest taken for a neighbour's ([`Self::points_read`]).
+    pub fn trimmed(&self) -> bool {
+        self.trimmed
+    }
+
+    /// The points of `points` (camera frame; the points the spans were fitted to, or a superset)
+    /// within the spans give or take the refit's tolerance (`REFIT_TOLERANCE_M`) along the
+    /// floor frame of `gravity`, into `out`: for a trimmed fit, the ones it read. `out` is left
+    /// empty when `gravity` has no floor frame.
+    pub fn points_read(&self, gravity: &Gravity, points: &[[f64; 3]], out: &mut Vec<[f64; 3]>) {
+        out.clear();
+        let Some(frame) = FloorFrame::new(gravity) else {
+            return;
+        };
+        let (s, c) = self.yaw.sin_cos();
+        out.extend(points.iter().copied().filter(|&p| {
+            let [x, y, _] = frame.to_floor(p);
+            within_refit(x * c + y * s, &self.length) && within_refit(-x * s + y * c, &self.width)
+        }));
+    }
+
     /// Whether the length and the width are assumed (grown from the prior) in the default
     /// reading: the readings of other [`Growth`]s differ only along those.
     pub fn grows(&self) -> (bool, bool) {

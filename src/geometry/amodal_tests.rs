@@ -707,6 +707,11 @@ fn a_neighbour_read_with_the_object_is_trimmed_off_at_the_class_largest() {
         dist(p.center_m, c) < dist(kept.center_m, c) - 0.15,
         "{p:?} vs {c:?} (untrimmed {kept:?})"
     );
+    // The surface point (what a track's velocity follows) is the median of the points the box
+    // was read from, the truck's: near the middle of its face across the image, x = -0.5,
+    // where the untrimmed read's is pulled towards the stillage.
+    assert!((p.surface_m[0] + 0.5).abs() < 0.15, "{p:?}");
+    assert!(kept.surface_m[0] > p.surface_m[0] + 0.1, "{kept:?}");
     // Without a neighbour nothing is trimmed.
     let (alone, tb) = render(&cam, &[truck]);
     let a = estimate_box(&cam, &alone, tb.unwrap(), &pr, true);

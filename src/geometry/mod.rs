@@ -361,7 +361,9 @@ pub struct Pose3D {
     /// The mode that made it.
     pub mode: PoseMode,
     /// A point of the visible surface the estimate was read from, in the pose's frame: in
-    /// amodal mode the median of the kept points the fit read, those clear of the floor, along
+    /// amodal mode the median of the kept points the fit read (of a box read trimmed to its
+    /// class's largest, the part it kept, not its neighbour's: [`amodal::Spans::points_read`]),
+    /// those clear of the floor, along
     /// the floor frame's axes (`median_point`), which does not move when the box's yaw or
     /// assumed extents change between frames (what a track's fitted velocity follows,
     /// [`crate::tracking::TrackerConfig::velocity_fit`]); in paper and oriented mode, and on a
@@ -505,6 +507,8 @@ pub struct PoseEstimator {
     median: [Vec<f64>; 3],
     /// Points with their image column's tangent, for an edge's median (`edge_point`).
     edge: Vec<(f64, [f64; 3])>,
+    /// The points a trimmed amodal fit read ([`amodal::Spans::points_read`]).
+    read: Vec<[f64; 3]>,
     /// The last estimate's amodal fit, when it was an amodal one.
     last_amodal: Option<AmodalFit>,
 }
@@ -875,11 +879,24 @@ impl PoseEstimator {
             (false, true) => SurfacePoint::LeftEdge,
             _ => SurfacePoint::Median,
         };
+        // The surface point of the points a box read was read from: a trimmed fit's own, not
+        // its neighbour's. A mask holds few of a neighbour's points, and its trim flickers on
+        // and off between frames (README, "Tracks", part eleven): a mask read's is of every
+        // kept point.
+        let own = spans.trimmed() && !ctx.mask_read;
+        if own {
+            spans.points_read(&ctx.gravity, &self.points, &mut self.read);
+        }
+        let read = if own && !self.read.is_empty() {
+            &self.read
+        } else {
+            &self.points
+        };
         let surface_m = if surface == SurfacePoint::Median {
-            median_point(&self.points, &ctx.gravity, &mut self.median)?
+            median_point(read, &ctx.gravity, &mut self.median)?
         } else {
             edge_point(
-                &self.points,
+                read,
                 &ctx.gravity,
                 surface == SurfacePoint::RightEdge,
                 &mut self.edge,

@@ -360,17 +360,16 @@ pub struct Pose3D {
     pub assumed: Assumed,
     /// The mode that made it.
     pub mode: PoseMode,
-    /// A point of the visible surface the estimate was read from, in the pose's frame: in
-    /// amodal mode the median of the kept points the fit read (of a box read trimmed to its
-    /// class's largest, the part it kept, not its neighbour's: [`amodal::Spans::points_read`]),
-    /// those clear of the floor, along
-    /// the floor frame's axes (`median_point`), which does not move when the box's yaw or
-    /// assumed extents change between frames (what a track's fitted velocity follows,
-    /// [`crate::tracking::TrackerConfig::velocity_fit`]); in paper and oriented mode, and on a
-    /// pose decoded from the wire, the box centre. When the 2D box reaches the image's left or
-    /// right border and not the other, the silhouette on the side still in view instead
-    /// ([`Self::surface`], `edge_point`): the median slides along an object that comes into
-    /// or leaves the image, while its far side's edge moves with it.
+    /// A point of the visible surface the estimate was read from, in the pose's frame: in amodal
+    /// mode the median of the kept points the fit read (of a box read trimmed to its class's
+    /// largest, the part it kept, not its neighbour's: [`amodal::Spans::points_read`]), those clear
+    /// of the floor, along the floor frame's axes (`median_point`), which does not move when the
+    /// box's yaw or assumed extents change between frames (what a track's fitted velocity follows,
+    /// [`crate::tracking::TrackerConfig::velocity_fit`]); in paper and oriented mode, and on a pose
+    /// decoded from the wire, the box centre. When the 2D box reaches the image's left or right
+    /// border and not the other, the silhouette on the side still in view instead
+    /// ([`Self::surface`], `edge_point`): the median slides along an object that comes into or
+    /// leaves the image, while its far side's edge moves with it.
     pub surface_m: [f64; 3],
     /// Which point of the visible surface [`Self::surface_m`] is.
     #[serde(default)]

@@ -2,16 +2,15 @@
 //! scene at constant velocity while the robot drives its path ([`Motion`]).
 //!
 //! Time: the robot drives its path at [`Motion::robot_speed_mps`], so image `i` is taken at
-//! `distance_m(i) / speed` seconds ([`image_time_s`]). A mover stands, drives in a straight
-//! line heading where it goes for 3 s or more (up to the whole scene), and stands again, like a
-//! forklift between two pick-ups. It is placed where the camera sees it in at least a quarter
-//! of the images, three of them while it drives: within the field of view, and with nothing of
-//! the scene on the line of sight to it (a mover in the next aisle, behind the racking, is never
-//! in sight); it never passes through anything standing on
-//! the floor (every box reaching into the mover's height, racks, walls and the other movers
-//! included), and never comes within a metre of the camera. Placements that cannot be found
-//! within a bounded number of tries are left out (a scene may hold fewer movers than asked
-//! for).
+//! `distance_m(i) / speed` seconds ([`image_time_s`]). A mover stands, drives in a straight line
+//! heading where it goes for 3 s or more (up to the whole scene), and stands again, like a forklift
+//! between two pick-ups. It is placed where the camera sees it in at least a quarter of the images,
+//! three of them while it drives: within the field of view, and with nothing of the scene on the
+//! line of sight to it (a mover in the next aisle, behind the racking, is never in sight); it never
+//! passes through anything standing on the floor (every box reaching into the mover's height,
+//! racks, walls and the other movers included), and never comes within a metre of the camera.
+//! Placements that cannot be found within a bounded number of tries are left out (a scene may hold
+//! fewer movers than asked for).
 //!
 //! Movers are drawn from their own random stream after the scene is built, so a scene without
 //! movers is the same scene as before they existed.

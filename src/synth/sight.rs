@@ -49,7 +49,8 @@ impl Blockers {
         if boxes.is_empty() {
             (lo, hi) = ([0.0; 2], [0.0; 2]);
         }
-        // On whole metres, so that the grid's lines are where a scene's faces often are.
+        // On whole metres: a box corner at round coordinates then sits exactly on a grid
+        // corner, the case the filing margin is for.
         lo = lo.map(f64::floor);
         let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(0.0);
         let cell = CELL_M.max(extent / MAX_CELLS_PER_SIDE as f64);

@@ -1,6 +1,7 @@
 //! `hdf3d synth --movers` and `hdf3d eval --tracks`, through the real binary: the ground truth
 //! for tracks (scene-stable `inst_id`, `vel_w_mps`, `time_s`) is written and read back, movers
-//! really move, and the tracking metrics come out under `tracks` beside `overall`.
+//! really move, every sensor of one seed holds the same movers, and the tracking metrics come out
+//! under `tracks` beside `overall`.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -30,14 +31,57 @@ fn read_json(path: &Path) -> Value {
 }
 
 fn synth(out: &Path, family: &str, sensor: &str) {
+    synth_with(out, family, sensor, &[]);
+}
+
+fn synth_with(out: &Path, family: &str, sensor: &str, extra: &[&str]) {
     let o = out.to_str().unwrap();
-    ok(
-        &hdf3d(&[
-            "synth", "--out", o, "--family", family, "--sensor", sensor, "--scenes", "1",
-            "--images", "24", "--width", "320", "--height", "240", "--seed", "5", "--movers", "3",
-        ]),
-        "synth",
-    );
+    let mut args = vec![
+        "synth", "--out", o, "--family", family, "--sensor", sensor, "--scenes", "1", "--images",
+        "24", "--width", "320", "--height", "240", "--seed", "5", "--movers", "3",
+    ];
+    args.extend_from_slice(extra);
+    ok(&hdf3d(&args), "synth");
+}
+
+/// The instances a data set's first scene lists moving at some image, with their velocity.
+fn movers(root: &Path) -> std::collections::BTreeMap<u64, Vec<f64>> {
+    let gt = read_json(&root.join("test/000001/scene_gt.json"));
+    let mut out = std::collections::BTreeMap::new();
+    for entries in gt.as_object().unwrap().values() {
+        for e in entries.as_array().unwrap() {
+            let v: Vec<f64> = serde_json::from_value(e["vel_w_mps"].clone()).unwrap();
+            if v[0].hypot(v[1]) > 0.1 {
+                out.insert(e["inst_id"].as_u64().unwrap(), v);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn every_sensor_of_one_seed_sees_the_same_movers() {
+    // Movers are placed in the narrowest sensor's field of view, so the wider ones list every
+    // mover the ideal camera does, with the same id and velocity (everything in view listed,
+    // however little of it shows).
+    for family in ["aisle", "staging"] {
+        let all = ["--min-visib-px", "0", "--min-visib-fract", "0"];
+        let sets: Vec<_> = ["ideal", "kinect", "stereo"]
+            .into_iter()
+            .map(|sensor| {
+                let dir = tempfile::tempdir().unwrap();
+                synth_with(dir.path(), family, sensor, &all);
+                (sensor, movers(dir.path()))
+            })
+            .collect();
+        let ideal = &sets[0].1;
+        assert!(!ideal.is_empty(), "{family}: no movers in view");
+        for (sensor, seen) in &sets[1..] {
+            for (id, v) in ideal {
+                assert_eq!(seen.get(id), Some(v), "{family} {sensor}: mover {id}");
+            }
+        }
+    }
 }
 
 #[test]

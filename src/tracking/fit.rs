@@ -11,7 +11,9 @@
 //! starts when the kind of surface point changes, when another camera sees the object, or,
 //! for a median, when the number of kept points changes by more than [`VIEW_POINTS_RATIO`]
 //! either way (more or less of the object came into view, and the median moved along it; an
-//! edge stays where it is on the object). A detection whose 2D box reaches the image's top or
+//! edge stays where it is on the object), or when the surface point lands farther from the last
+//! one than the object could have driven ([`JUMP_M`] + [`MAX_SPEED_MPS`] times the time between
+//! them: the depth read another part of it). A detection whose 2D box reaches the image's top or
 //! bottom (but a vehicle's, whose published velocity has no vertical part), or whose surface
 //! point is a median at its left or right border (the object cut off by it, its visible part
 //! sliding as it comes into view), starts the buffer afresh and is not kept. A line with one
@@ -43,6 +45,13 @@ const SIGNIFICANCE: f64 = 2.0;
 /// A detection with more than this many times the kept points of the one before, or fewer
 /// than its share, starts a new run: its surface point sits elsewhere on the object.
 const VIEW_POINTS_RATIO: f64 = 1.5;
+/// The fastest a tracked object drives, m/s (a warehouse vehicle where people walk: 10-12 km/h),
+/// and how far its surface point may stray besides, metres: a point farther than `JUMP_M +
+/// MAX_SPEED_MPS * dt` from the one before (`dt` seconds earlier) starts a new run, as a new view
+/// does. Measured (README, "Tracks", part twelve): 0.4 and 0.8 m helped on both families and every
+/// sensor, 0.2 less.
+const MAX_SPEED_MPS: f64 = 3.0;
+const JUMP_M: f64 = 0.8;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Point {
@@ -111,7 +120,12 @@ impl VelocityFit {
             return;
         }
         let view = (points, surface, source);
-        if self.view.is_some_and(|v| new_view(v, view)) {
+        let jumped = self.len > 0 && {
+            let q = self.points[self.len - 1];
+            let d = (0..3).map(|i| (p[i] - q.p[i]).powi(2)).sum::<f64>().sqrt();
+            d > JUMP_M + MAX_SPEED_MPS * (t_s - q.t_s)
+        };
+        if jumped || self.view.is_some_and(|v| new_view(v, view)) {
             self.run = self.run.wrapping_add(1);
         }
         self.view = Some(view);
@@ -275,6 +289,32 @@ mod tests {
         }
         let v = h.velocity(5.0).unwrap();
         assert!((v[0] - 1.0).abs() < 0.05 && v[1].abs() < 1e-9, "{v:?}");
+    }
+
+    #[test]
+    fn a_jump_farther_than_the_object_could_drive_is_a_new_view() {
+        // At 1 m/s, 5 Hz, the surface point jumps 2 m sideways from the 7th frame on (the depth
+        // read another part of the object), in the same view: more than 0.8 m + 3 m/s * 0.2 s,
+        // so a new run, whose offset takes the jump, as a new view's would (0.98 of 1 m/s, the
+        // significance weight of nine points in two runs).
+        let mut f = VelocityFit::default();
+        for k in 0..10 {
+            let t = f64::from(k) * 0.2;
+            let dy = if k >= 6 { 2.0 } else { 0.0 };
+            feed(&mut f, t, [t, dy, 0.5], VIEW);
+        }
+        let v = f.velocity(5.0).unwrap();
+        assert!((v[0] - 0.982).abs() < 0.001 && v[1].abs() < 1e-9, "{v:?}");
+        // A vehicle at 2.9 m/s seen at 2 Hz moves 1.45 m a frame, within 0.8 m + 3 m/s * 0.5 s:
+        // one run, its speed read.
+        let mut g = VelocityFit::default();
+        for k in 0..4 {
+            let t = f64::from(k) * 0.5;
+            feed(&mut g, t, [2.9 * t, 0.0, 0.5], VIEW);
+        }
+        assert_eq!(g.run, 0);
+        let w = g.velocity(5.0).unwrap();
+        assert!((w[0] - 2.9).abs() < 0.05, "{w:?}");
     }
 
     #[test]

@@ -52,6 +52,7 @@ const VIEW_POINTS_RATIO: f64 = 1.5;
 /// fell on both families and every sensor model but the ideal sets' standing one (+0.0002 m/s);
 /// 0.2 and 0.4 m each made one of them worse on a family or a sensor.
 const MAX_SPEED_MPS: f64 = 3.0;
+/// How far a surface point may stray past [`MAX_SPEED_MPS`]'s reach and stay in its run, metres.
 const JUMP_M: f64 = 0.8;
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -231,6 +232,17 @@ mod tests {
         f.push(t, p, (view.0, view.1), view.2);
     }
 
+    /// Ten surface points at 5 Hz of an object moving 1 m/s along x, in one view, the point
+    /// `dy` metres further along y from the 7th on.
+    fn shifted_from_the_seventh(dy: f64) -> VelocityFit {
+        let mut f = VelocityFit::default();
+        for k in 0..10 {
+            let t = f64::from(k) * 0.2;
+            feed(&mut f, t, [t, if k >= 6 { dy } else { 0.0 }, 0.5], VIEW);
+        }
+        f
+    }
+
     #[test]
     fn a_steady_mover_reads_its_speed_and_a_standing_object_zero() {
         let (mut moving, mut standing) = (VelocityFit::default(), VelocityFit::default());
@@ -267,12 +279,7 @@ mod tests {
         assert!((v[0] - 0.982).abs() < 0.001 && v[1].abs() < 1e-9, "{v:?}");
         // The same jump in the same view is not a line: the fit falls back to the stretch
         // after it.
-        let mut g = VelocityFit::default();
-        for k in 0..10 {
-            let t = f64::from(k) * 0.2;
-            let dy = if k >= 6 { 0.4 } else { 0.0 };
-            feed(&mut g, t, [t, dy, 0.5], VIEW);
-        }
+        let g = shifted_from_the_seventh(0.4);
         // Four points, 0.95 of it.
         let w = g.velocity(5.0).unwrap();
         assert!((w[0] - 0.949).abs() < 0.001 && w[1].abs() < 1e-9, "{w:?}");
@@ -298,12 +305,8 @@ mod tests {
         // read another part of the object), in the same view: more than 0.8 m + 3 m/s * 0.2 s,
         // so a new run, whose offset takes the jump, as a new view's would (0.98 of 1 m/s, the
         // significance weight of nine points in two runs).
-        let mut f = VelocityFit::default();
-        for k in 0..10 {
-            let t = f64::from(k) * 0.2;
-            let dy = if k >= 6 { 2.0 } else { 0.0 };
-            feed(&mut f, t, [t, dy, 0.5], VIEW);
-        }
+        let f = shifted_from_the_seventh(2.0);
+        assert_eq!(f.run, 1);
         let v = f.velocity(5.0).unwrap();
         assert!((v[0] - 0.982).abs() < 0.001 && v[1].abs() < 1e-9, "{v:?}");
         // A vehicle at 2.9 m/s seen at 2 Hz moves 1.45 m a frame, within 0.8 m + 3 m/s * 0.5 s:

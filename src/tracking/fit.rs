@@ -124,8 +124,7 @@ impl VelocityFit {
         let view = (points, surface, source);
         let jumped = self.len > 0 && {
             let q = self.points[self.len - 1];
-            let d = (0..3).map(|i| (p[i] - q.p[i]).powi(2)).sum::<f64>().sqrt();
-            d > JUMP_M + MAX_SPEED_MPS * (t_s - q.t_s)
+            super::dist(p, q.p) > JUMP_M + MAX_SPEED_MPS * (t_s - q.t_s)
         };
         if jumped || self.view.is_some_and(|v| new_view(v, view)) {
             self.run = self.run.wrapping_add(1);

@@ -404,6 +404,12 @@ impl Track {
         self.motion.center()
     }
 
+    /// The diagonal of its footprint (length and width), metres: what its gates and its
+    /// restart distance scale with.
+    fn footprint_diag(&self) -> f64 {
+        self.size_m[0].hypot(self.size_m[2])
+    }
+
     fn info(&self) -> TrackInfo {
         TrackInfo {
             id: self.id,
@@ -500,8 +506,7 @@ impl Tracker {
     fn gate_of(&self, ti: usize, stage: usize) -> f64 {
         let c = &self.config;
         let gate = self.narrow_gate();
-        let s = self.tracks[ti].size_m;
-        let diag = s[0].hypot(s[2]);
+        let diag = self.tracks[ti].footprint_diag();
         if !diag.is_finite() {
             return gate;
         }
@@ -783,7 +788,7 @@ impl Tracker {
                         t.far_rejects = 0;
                     } else if finite
                         && weighted_dist(t.center(), z, c.vertical_weight)
-                            > RESTART_DIAG * t.size_m[0].hypot(t.size_m[2])
+                            > RESTART_DIAG * t.footprint_diag()
                     {
                         t.far_rejects = t.far_rejects.saturating_add(1);
                         if c.restart_after > 0 && t.far_rejects >= c.restart_after {

@@ -23,7 +23,9 @@
 //! fitted velocity is shrunk towards zero by its significance (a noise of at least
 //! [`NOISE_FLOOR_M`]), so that a standing object's few consistent points do not read as
 //! motion. Without a consistent stretch of three points there is no fit, and the motion
-//! filter's velocity is published.
+//! filter's velocity is published. A track keeps a second buffer of its amodal centres
+//! ([`VelocityFit::push_centre`]: a run per camera and jump), whose line the tracker publishes
+//! where it holds a longer stretch ([`super::published_fit`]).
 //!
 //! Pure arithmetic on a fixed-size buffer; no allocation.
 
@@ -151,10 +153,31 @@ impl VelocityFit {
         self.view = None;
     }
 
+    /// Takes the amodal centre `p` of a detection measured at `t_s` seconds by camera
+    /// `source`, as [`Self::push`] takes a surface point: a new run when another camera sees
+    /// the object or the centre jumps. The number of kept points says nothing of where the
+    /// centre sits on the object (it is the whole box's), so it starts no run.
+    pub(super) fn push_centre(&mut self, t_s: f64, p: [f64; 3], source: u8) {
+        self.push(t_s, p, (0, SurfacePoint::Median), source);
+    }
+
+    /// The velocity of [`Self::fitted`], when there is one.
+    #[cfg(test)]
+    pub(super) fn velocity(&self, range_m: f64) -> Option<[f64; 3]> {
+        self.fitted(range_m).map(|f| f.velocity)
+    }
+
     /// The velocity of the longest recent stretch (at least three points, one degree of
     /// freedom beyond its runs' offsets) whose points all lie within `TOL_BASE_M + TOL_PER_M *
-    /// range_m` of the fitted line, shrunk by its significance; `None` without one.
-    pub(super) fn velocity(&self, range_m: f64) -> Option<[f64; 3]> {
+    /// range_m` of the fitted line, shrunk by its significance, and how many points that
+    /// stretch holds; `None` without one.
+    pub(super) fn fitted(&self, range_m: f64) -> Option<Fitted> {
+        self.fitted_from(range_m, 3)
+    }
+
+    /// [`Self::fitted`] of a stretch of at least `least` points (what would not be used is not
+    /// searched for).
+    pub(super) fn fitted_from(&self, range_m: f64, least: usize) -> Option<Fitted> {
         let range = if range_m.is_finite() {
             range_m.max(0.0)
         } else {
@@ -162,14 +185,26 @@ impl VelocityFit {
         };
         let tol = TOL_BASE_M + TOL_PER_M * range;
         let pts = &self.points[..self.len];
-        (3..=pts.len()).rev().find_map(|n| {
+        (least.max(3)..=pts.len()).rev().find_map(|n| {
             let (v, s) = fit(&pts[pts.len() - n..], tol)?;
             let sigma_v = NOISE_FLOOR_M / s.sqrt();
             let n2: f64 = v.iter().map(|x| x * x).sum();
             let w = n2 / (n2 + 3.0 * (SIGNIFICANCE * sigma_v).powi(2));
-            w.is_finite().then(|| v.map(|x| x * w))
+            w.is_finite().then(|| Fitted {
+                velocity: v.map(|x| x * w),
+                points: n,
+            })
         })
     }
+}
+
+/// A velocity fitted through a stretch of recent points ([`VelocityFit::fitted`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct Fitted {
+    /// Metres per second, in the points' frame.
+    pub(super) velocity: [f64; 3],
+    /// How many points the stretch holds: how long one line has explained them.
+    pub(super) points: usize,
 }
 
 /// The runs of `pts` (consecutive points of one run number): `(start, end)` index ranges.

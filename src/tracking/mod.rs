@@ -17,7 +17,8 @@
 //! the filter at them ([`TrackerConfig::restart_after`]). The published velocity is the models'
 //! mixture, or with [`TrackerConfig::velocity_fit`] (the default) that of a line through the
 //! track's recent surface points (`fit`: the kept points' median, or the silhouette away from a
-//! side border of the image, which does not flip with the box) where one holds them and the
+//! side border of the image, which does not flip with the box; or through its amodal centres
+//! where that line holds longer, [`published_fit`]) where one holds them and the
 //! object is likely enough to move: by the motion filter, or, for a class that drives
 //! ([`crate::geometry::ClassMotion`]), by the line running along the track's length axis (a
 //! vehicle's published velocity has no vertical part); a class that is carried waits for even
@@ -238,6 +239,45 @@ pub const DRIVE_MAX_ANGLE_DEG: f64 = 15.0;
 /// alone, m/s: slower, the filter decides.
 pub const DRIVE_MIN_SPEED_MPS: f64 = 0.25;
 
+/// The fewest points a stretch of centres needs to be published beside `surface`
+/// ([`published_fit`]): a shorter one is not searched for.
+fn centre_fit_least(surface: Option<fit::Fitted>) -> usize {
+    match surface {
+        Some(s) if s.points >= CENTRE_FIT_MIN_POINTS => s.points,
+        Some(s) => s.points + 1,
+        None => CENTRE_FIT_MIN_POINTS,
+    }
+}
+
+/// A fit through the amodal centres replaces the surface point's when its stretch is as long
+/// and holds at least this many points ([`published_fit`]).
+pub const CENTRE_FIT_MIN_POINTS: usize = 5;
+
+/// Which of a track's two fitted lines gives its published velocity: the surface point's
+/// (`surface`), unless the amodal centres' (`centre`) holds a longer stretch, or one as long
+/// (or the surface point has none) of at least [`CENTRE_FIT_MIN_POINTS`].
+///
+/// The surface point slides along an object whose visible part changes within one view (a
+/// vehicle that turns or comes nearer, more of it coming into view a little each frame): its
+/// line bends, and the fit keeps only its last few points. The centre is the whole box's and
+/// does not slide, but it jumps when the pose flips, and a stretch of it breaks there. The
+/// series that one line explains for longer is the one following the object; a short
+/// stretch of centres is as likely one between two flips. Measured (README, "Tracks", part
+/// thirteen): with the centres' line the mean moving and standing errors fell on both
+/// families and every sensor model.
+fn published_fit(surface: Option<fit::Fitted>, centre: Option<fit::Fitted>) -> Option<fit::Fitted> {
+    match (surface, centre) {
+        (Some(s), Some(c))
+            if c.points > s.points
+                || (c.points == s.points && c.points >= CENTRE_FIT_MIN_POINTS) =>
+        {
+            Some(c)
+        }
+        (None, Some(c)) if c.points >= CENTRE_FIT_MIN_POINTS => Some(c),
+        (s, _) => s,
+    }
+}
+
 /// Whether a track's fitted velocity `v` (in the tracking frame, up +Z) is published: the
 /// motion filter gives it `p_moving` of moving, its class moves as `motion`, and its length
 /// axis points along `length_yaw_rad` (modulo a half turn).
@@ -386,9 +426,10 @@ struct Track {
     /// The cameras whose latest frame matched it, and those that ever did (bit per source).
     seen_now: u64,
     seen_ever: u64,
-    /// Its recent centres, and the velocity fitted through them at its last update, with
-    /// `velocity_fit`.
+    /// Its detections' recent surface points and amodal centres, and the velocity fitted
+    /// through one of them at its last update ([`published_fit`]), with `velocity_fit`.
     fit: VelocityFit,
+    centre_fit: VelocityFit,
     fit_velocity: Option<[f64; 3]>,
     /// Its matched centres in a row taken as wrong estimates far from it
     /// ([`TrackerConfig::restart_after`]).
@@ -858,6 +899,7 @@ impl Tracker {
                         seen_now: bit,
                         seen_ever: bit,
                         fit: VelocityFit::default(),
+                        centre_fit: VelocityFit::default(),
                         fit_velocity: None,
                         far_rejects: 0,
                         class_motion: det.motion,
@@ -873,20 +915,20 @@ impl Tracker {
                 t.axis.push(own.yaw_rad, det.yaw_rad, own.axis, c.smoothing);
             }
             if c.velocity_fit {
+                let t_s = time_ns as f64 * 1e-9;
                 if det.cut_by_image {
                     t.fit.clear();
+                    t.centre_fit.clear();
                 } else {
-                    t.fit.push(
-                        time_ns as f64 * 1e-9,
-                        det.surface_m,
-                        (det.points, det.surface),
-                        source,
-                    );
+                    t.fit
+                        .push(t_s, det.surface_m, (det.points, det.surface), source);
+                    t.centre_fit.push_centre(t_s, det.center_m, source);
                 }
                 let (p_moving, yaw) = (t.motion.p_moving(), t.yaw_rad());
-                t.fit_velocity = t
-                    .fit
-                    .velocity(range)
+                let surface = t.fit.fitted(range);
+                let centre = t.centre_fit.fitted_from(range, centre_fit_least(surface));
+                t.fit_velocity = published_fit(surface, centre)
+                    .map(|f| f.velocity)
                     .filter(|v| publishes_fit(det.motion, p_moving, v, yaw));
             }
             if let (Some(v), true) = (view, t.box_px.is_some() && t.box_update == update) {

@@ -1211,28 +1211,52 @@ fn a_detection_cut_off_by_the_image_publishes_the_filters_velocity() {
     );
 }
 
+/// How far a detection's amodal centre sits off the object's in frame `k` when its pose
+/// flips every other frame (an extent measured, then taken from the prior): no line holds
+/// such centres, and the surface point's fit is the one published.
+fn flip_m(k: u64) -> f64 {
+    if k % 2 == 1 {
+        0.2
+    } else {
+        0.0
+    }
+}
+
 #[test]
 fn a_standing_objects_sliding_surface_point_is_not_published_as_motion() {
-    // A pallet standing still (its centre jittering 1 cm) whose surface point slides 0.3 m/s
-    // along it, as when the robot drives past and the view turns: a line holds the points.
-    // A new track may move (a probability of 0.5), and for its first second the fit is
-    // published; then the filter gives it less than FIT_MIN_MOVING_PROB of moving, and its
-    // velocity (near zero) is.
-    let mut t = Tracker::new(TrackerConfig::default());
-    let mut noise = Noise(3);
-    let (mut out, mut ev) = (Vec::new(), Vec::new());
-    for k in 0..30u64 {
-        let s = k as f64 / 6.0;
-        let mut m = det(1, [5.0 + noise.normal(0.01), noise.normal(0.01), 0.07]);
-        m.surface_m = [5.0 + 0.3 * s, 0.0, 0.07];
-        t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
-        let v = out[0].velocity_mps;
-        if k >= 7 {
-            assert!(v.iter().all(|x| x.abs() < 0.01), "frame {k}: {v:?}");
-        } else if k >= 3 {
-            assert!(v[0] > 0.15, "frame {k}: the fit, {v:?}");
-        }
-    }
+    // A pallet standing still whose surface point slides 0.3 m/s along it, as when the robot
+    // drives past and the view turns: a line holds the points.
+    let run = |flips: bool| {
+        let mut t = Tracker::new(TrackerConfig::default());
+        let mut noise = Noise(3);
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        (0..30u64)
+            .map(|k| {
+                let s = k as f64 / 6.0;
+                let off = if flips { flip_m(k) } else { 0.0 };
+                let mut m = det(
+                    1,
+                    [5.0 + off + noise.normal(0.01), noise.normal(0.01), 0.07],
+                );
+                m.surface_m = [5.0 + 0.3 * s, 0.0, 0.07];
+                t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+                out[0].velocity_mps
+            })
+            .collect::<Vec<_>>()
+    };
+    // (The flipping centres move the filter's velocity by up to 2.5 cm/s.)
+    let still = |v: &[f64; 3]| v.iter().all(|x| x.abs() < 0.025);
+    // Its centre flipping: a new track may move (a probability of 0.5), and for its first
+    // second the surface point's fit is published; then the filter gives it less than
+    // FIT_MIN_MOVING_PROB of moving, and its velocity (near zero) is.
+    let flipping = run(true);
+    assert!(flipping[3..7].iter().all(|v| v[0] > 0.15), "{flipping:?}");
+    assert!(flipping[7..].iter().all(still), "{flipping:?}");
+    // Its centre jittering 1 cm: from the fifth frame the centres' line, as long as the
+    // surface point's, is published (CENTRE_FIT_MIN_POINTS).
+    let steady = run(false);
+    assert!(steady[3][0] > 0.15, "{steady:?}");
+    assert!(steady[4..].iter().all(still), "{steady:?}");
 }
 
 #[test]
@@ -1387,8 +1411,9 @@ fn a_vehicle_that_drives_off_along_its_length_reads_its_speed_a_frame_after_its_
 #[test]
 fn a_vehicles_velocity_has_no_vertical_part() {
     // A pallet truck driving 1 m/s along its length (x) for 3 s at 6 Hz, its surface point
-    // rising 0.2 m/s as more of it comes into view from above and its centre's height
-    // jittering 5 cm: the fitted line climbs, but a vehicle drives on the floor.
+    // rising 0.2 m/s as more of it comes into view from above, its centre's height jittering
+    // 5 cm and its pose flipping (`flip_m`): the fitted line climbs, but a vehicle drives on
+    // the floor.
     let run = |motion: ClassMotion| {
         let mut t = Tracker::new(TrackerConfig::default());
         let mut noise = Noise(7);
@@ -1396,7 +1421,7 @@ fn a_vehicles_velocity_has_no_vertical_part() {
         let mut v = [0.0; 3];
         for k in 0..18u64 {
             let s = k as f64 / 6.0;
-            let mut m = det(2, [4.0 + s, 0.0, 0.6 + noise.normal(0.05)]);
+            let mut m = det(2, [4.0 + s + flip_m(k), 0.0, 0.6 + noise.normal(0.05)]);
             (m.yaw_rad, m.motion) = (0.0, motion);
             m.surface_m = [4.0 + s, 0.0, 0.4 + 0.2 * s];
             t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
@@ -1415,8 +1440,8 @@ fn a_vehicles_velocity_has_no_vertical_part() {
 fn how_a_class_moves_decides_when_a_sliding_surface_point_is_published() {
     // The standing pallet of
     // `a_standing_objects_sliding_surface_point_is_not_published_as_motion` (centre jittering
-    // 1 cm, here its length along x), its surface point sliding 0.3 m/s across its length or
-    // along it, as a class of each motion.
+    // 1 cm and flipping, here its length along x), its surface point sliding 0.3 m/s across
+    // its length or along it, as a class of each motion.
     let run = |motion: ClassMotion, along: bool| -> Vec<[f64; 3]> {
         let mut t = Tracker::new(TrackerConfig::default());
         let mut noise = Noise(3);
@@ -1424,7 +1449,12 @@ fn how_a_class_moves_decides_when_a_sliding_surface_point_is_published() {
         (0..30u64)
             .map(|k| {
                 let s = k as f64 / 6.0;
-                let mut m = det(1, [5.0 + noise.normal(0.01), noise.normal(0.01), 0.07]);
+                let c = [
+                    5.0 + flip_m(k) + noise.normal(0.01),
+                    noise.normal(0.01),
+                    0.07,
+                ];
+                let mut m = det(1, c);
                 (m.yaw_rad, m.motion) = (0.0, motion);
                 m.surface_m = if along {
                     [5.0 + 0.3 * s, 0.0, 0.07]
@@ -1436,7 +1466,8 @@ fn how_a_class_moves_decides_when_a_sliding_surface_point_is_published() {
             })
             .collect()
     };
-    let still = |v: &[f64; 3]| v.iter().all(|x| x.abs() < 0.01);
+    // (The flipping centres move the filter's velocity by up to 2.5 cm/s.)
+    let still = |v: &[f64; 3]| v.iter().all(|x| x.abs() < 0.025);
     for along in [false, true] {
         let any = run(ClassMotion::Any, along);
         // A new track may move (0.5): for its first second the fit is published.
@@ -1498,4 +1529,86 @@ fn a_fitted_velocity_is_published_by_its_classs_motion() {
     assert!(drives(0.2, at(120.0, 0.3)), "across, as any class");
     // Up does not count towards the speed.
     assert!(!drives(0.01, [0.1, 0.1 * yaw.tan(), 1.0]));
+}
+
+#[test]
+fn a_vehicle_whose_surface_point_slides_back_along_it_reads_its_centres_speed() {
+    // A forklift driving 1 m/s along its length (x) at 6 Hz, coming nearer: a little more of
+    // it comes into view each frame (its kept points grow 5 % a frame, one view), and its
+    // surface point slides back along it, moving 0.6 m/s. Its amodal centre jitters 1 cm, or
+    // also flips (`flip_m`).
+    let run = |flips: bool| {
+        let mut t = Tracker::new(TrackerConfig::default());
+        let mut noise = Noise(11);
+        let (mut out, mut ev) = (Vec::new(), Vec::new());
+        (0..18u64)
+            .map(|k| {
+                let s = k as f64 / 6.0;
+                let off = if flips { flip_m(k) } else { 0.0 };
+                let c = [4.0 + s + off + noise.normal(0.01), noise.normal(0.01), 0.9];
+                let mut m = det(3, c);
+                (m.yaw_rad, m.motion) = (0.0, ClassMotion::Drives);
+                m.surface_m = [3.0 + 0.6 * s, 0.0, 0.9];
+                m.points = (1000.0 * 1.05f64.powi(k as i32)) as usize;
+                t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+                out[0].velocity_mps[0]
+            })
+            .collect::<Vec<_>>()
+    };
+    // The centres' line is as long as the surface point's from the fifth frame on (shrunk a
+    // little by its significance there).
+    let steady = run(false);
+    assert!(steady[4] > 0.9, "{steady:?}");
+    assert!(
+        steady[5..].iter().all(|v| (v - 1.0).abs() < 0.05),
+        "{steady:?}"
+    );
+    // Flipping centres hold no line: the surface point's fit is published, and reads its
+    // slide.
+    let flipping = run(true);
+    assert!(
+        flipping[6..].iter().all(|v| (v - 0.6).abs() < 0.03),
+        "{flipping:?}"
+    );
+}
+
+#[test]
+fn the_centres_line_is_published_when_it_is_longer_or_as_long_and_long_enough() {
+    let f = |v: f64, points: usize| {
+        Some(fit::Fitted {
+            velocity: [v, 0.0, 0.0],
+            points,
+        })
+    };
+    let n = CENTRE_FIT_MIN_POINTS;
+    let speed = |p: Option<fit::Fitted>| p.map(|p| p.velocity[0]);
+    // (surface, centre) -> which is published (1.0: the surface point's, 2.0: the centres').
+    for (surface, centre, published) in [
+        (f(1.0, 3), f(2.0, 4), Some(2.0)),
+        (f(1.0, 4), f(2.0, 4), Some(1.0)),
+        (f(1.0, n), f(2.0, n), Some(2.0)),
+        (f(1.0, n + 1), f(2.0, n), Some(1.0)),
+        (None, f(2.0, n - 1), None),
+        (None, f(2.0, n), Some(2.0)),
+        (f(1.0, 3), None, Some(1.0)),
+        (None, None, None),
+    ] {
+        assert_eq!(
+            speed(published_fit(surface, centre)),
+            published,
+            "{surface:?} {centre:?}"
+        );
+    }
+    // A stretch of centres shorter than `centre_fit_least` (not searched for) is never the
+    // one published.
+    for surface in [None, f(1.0, 3), f(1.0, n - 1), f(1.0, n), f(1.0, 16)] {
+        for points in 3..=16 {
+            let centres = speed(published_fit(surface, f(2.0, points))) == Some(2.0);
+            assert_eq!(
+                centres,
+                points >= centre_fit_least(surface),
+                "{surface:?} {points}"
+            );
+        }
+    }
 }

@@ -1211,6 +1211,26 @@ fn a_detection_cut_off_by_the_image_publishes_the_filters_velocity() {
     );
 }
 
+/// One track's published velocity after each of `frames` detections at 6 Hz, the `k`-th
+/// made by `make(k, seconds, noise)`, with the default tracker.
+fn velocities(
+    seed: u64,
+    frames: u64,
+    mut make: impl FnMut(u64, f64, &mut Noise) -> Measurement,
+) -> Vec<[f64; 3]> {
+    let mut t = Tracker::new(TrackerConfig::default());
+    let mut noise = Noise(seed);
+    let (mut out, mut ev) = (Vec::new(), Vec::new());
+    (0..frames)
+        .map(|k| {
+            let s = k as f64 / 6.0;
+            let m = make(k, s, &mut noise);
+            t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
+            out[0].velocity_mps
+        })
+        .collect()
+}
+
 /// How far a detection's amodal centre sits off the object's in frame `k` when its pose
 /// flips every other frame (an extent measured, then taken from the prior): no line holds
 /// such centres, and the surface point's fit is the one published.
@@ -1227,22 +1247,15 @@ fn a_standing_objects_sliding_surface_point_is_not_published_as_motion() {
     // A pallet standing still whose surface point slides 0.3 m/s along it, as when the robot
     // drives past and the view turns: a line holds the points.
     let run = |flips: bool| {
-        let mut t = Tracker::new(TrackerConfig::default());
-        let mut noise = Noise(3);
-        let (mut out, mut ev) = (Vec::new(), Vec::new());
-        (0..30u64)
-            .map(|k| {
-                let s = k as f64 / 6.0;
-                let off = if flips { flip_m(k) } else { 0.0 };
-                let mut m = det(
-                    1,
-                    [5.0 + off + noise.normal(0.01), noise.normal(0.01), 0.07],
-                );
-                m.surface_m = [5.0 + 0.3 * s, 0.0, 0.07];
-                t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
-                out[0].velocity_mps
-            })
-            .collect::<Vec<_>>()
+        velocities(3, 30, |k, s, noise| {
+            let off = if flips { flip_m(k) } else { 0.0 };
+            let mut m = det(
+                1,
+                [5.0 + off + noise.normal(0.01), noise.normal(0.01), 0.07],
+            );
+            m.surface_m = [5.0 + 0.3 * s, 0.0, 0.07];
+            m
+        })
     };
     // (The flipping centres move the filter's velocity by up to 2.5 cm/s.)
     let still = |v: &[f64; 3]| v.iter().all(|x| x.abs() < 0.025);
@@ -1442,29 +1455,22 @@ fn how_a_class_moves_decides_when_a_sliding_surface_point_is_published() {
     // `a_standing_objects_sliding_surface_point_is_not_published_as_motion` (centre jittering
     // 1 cm and flipping, here its length along x), its surface point sliding 0.3 m/s across
     // its length or along it, as a class of each motion.
-    let run = |motion: ClassMotion, along: bool| -> Vec<[f64; 3]> {
-        let mut t = Tracker::new(TrackerConfig::default());
-        let mut noise = Noise(3);
-        let (mut out, mut ev) = (Vec::new(), Vec::new());
-        (0..30u64)
-            .map(|k| {
-                let s = k as f64 / 6.0;
-                let c = [
-                    5.0 + flip_m(k) + noise.normal(0.01),
-                    noise.normal(0.01),
-                    0.07,
-                ];
-                let mut m = det(1, c);
-                (m.yaw_rad, m.motion) = (0.0, motion);
-                m.surface_m = if along {
-                    [5.0 + 0.3 * s, 0.0, 0.07]
-                } else {
-                    [5.0, 0.3 * s, 0.07]
-                };
-                t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
-                out[0].velocity_mps
-            })
-            .collect()
+    let run = |motion: ClassMotion, along: bool| {
+        velocities(3, 30, |k, s, noise| {
+            let c = [
+                5.0 + flip_m(k) + noise.normal(0.01),
+                noise.normal(0.01),
+                0.07,
+            ];
+            let mut m = det(1, c);
+            (m.yaw_rad, m.motion) = (0.0, motion);
+            m.surface_m = if along {
+                [5.0 + 0.3 * s, 0.0, 0.07]
+            } else {
+                [5.0, 0.3 * s, 0.07]
+            };
+            m
+        })
     };
     // (The flipping centres move the filter's velocity by up to 2.5 cm/s.)
     let still = |v: &[f64; 3]| v.iter().all(|x| x.abs() < 0.025);
@@ -1538,22 +1544,18 @@ fn a_vehicle_whose_surface_point_slides_back_along_it_reads_its_centres_speed() 
     // surface point slides back along it, moving 0.6 m/s. Its amodal centre jitters 1 cm, or
     // also flips (`flip_m`).
     let run = |flips: bool| {
-        let mut t = Tracker::new(TrackerConfig::default());
-        let mut noise = Noise(11);
-        let (mut out, mut ev) = (Vec::new(), Vec::new());
-        (0..18u64)
-            .map(|k| {
-                let s = k as f64 / 6.0;
-                let off = if flips { flip_m(k) } else { 0.0 };
-                let c = [4.0 + s + off + noise.normal(0.01), noise.normal(0.01), 0.9];
-                let mut m = det(3, c);
-                (m.yaw_rad, m.motion) = (0.0, ClassMotion::Drives);
-                m.surface_m = [3.0 + 0.6 * s, 0.0, 0.9];
-                m.points = (1000.0 * 1.05f64.powi(k as i32)) as usize;
-                t.update((s * 1e9) as u64, &[m], &mut out, &mut ev);
-                out[0].velocity_mps[0]
-            })
-            .collect::<Vec<_>>()
+        let speeds = velocities(11, 18, |k, s, noise| {
+            let off = if flips { flip_m(k) } else { 0.0 };
+            let mut m = det(
+                3,
+                [4.0 + s + off + noise.normal(0.01), noise.normal(0.01), 0.9],
+            );
+            (m.yaw_rad, m.motion) = (0.0, ClassMotion::Drives);
+            m.surface_m = [3.0 + 0.6 * s, 0.0, 0.9];
+            m.points = (1000.0 * 1.05f64.powi(k as i32)) as usize;
+            m
+        });
+        speeds.iter().map(|v| v[0]).collect::<Vec<_>>()
     };
     // The centres' line is as long as the surface point's from the fifth frame on (shrunk a
     // little by its significance there).

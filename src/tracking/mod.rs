@@ -239,16 +239,6 @@ pub const DRIVE_MAX_ANGLE_DEG: f64 = 15.0;
 /// alone, m/s: slower, the filter decides.
 pub const DRIVE_MIN_SPEED_MPS: f64 = 0.25;
 
-/// The fewest points a stretch of centres needs to be published beside `surface`
-/// ([`published_fit`]): a shorter one is not searched for.
-fn centre_fit_least(surface: Option<fit::Fitted>) -> usize {
-    match surface {
-        Some(s) if s.points >= CENTRE_FIT_MIN_POINTS => s.points,
-        Some(s) => s.points + 1,
-        None => CENTRE_FIT_MIN_POINTS,
-    }
-}
-
 /// A fit through the amodal centres replaces the surface point's when its stretch is as long
 /// and holds at least this many points ([`published_fit`]).
 pub const CENTRE_FIT_MIN_POINTS: usize = 5;
@@ -275,6 +265,16 @@ fn published_fit(surface: Option<fit::Fitted>, centre: Option<fit::Fitted>) -> O
         }
         (None, Some(c)) if c.points >= CENTRE_FIT_MIN_POINTS => Some(c),
         (s, _) => s,
+    }
+}
+
+/// The fewest points a stretch of centres needs to be published beside `surface`
+/// ([`published_fit`]): a shorter one is not searched for.
+fn centre_fit_least(surface: Option<fit::Fitted>) -> usize {
+    match surface {
+        Some(s) if s.points >= CENTRE_FIT_MIN_POINTS => s.points,
+        Some(s) => s.points + 1,
+        None => CENTRE_FIT_MIN_POINTS,
     }
 }
 

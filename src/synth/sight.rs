@@ -98,21 +98,9 @@ impl Blockers {
         ];
         let d = [(b[0] - a[0]) / self.cell, (b[1] - a[1]) / self.cell];
         let size = [self.nx as f64, self.ny as f64];
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        for i in 0..2 {
-            if d[i].abs() < 1e-12 {
-                if p0[i] < 0.0 || p0[i] > size[i] {
-                    return true;
-                }
-                continue;
-            }
-            let (u, v) = ((0.0 - p0[i]) / d[i], (size[i] - p0[i]) / d[i]);
-            t0 = t0.max(u.min(v));
-            t1 = t1.min(u.max(v));
-            if t0 > t1 {
-                return true;
-            }
-        }
+        let Some((t0, t1)) = clip(p0, d, [0.0; 2], size) else {
+            return true;
+        };
         // Walks the cells the clipped segment crosses (Amanatides and Woo's traversal).
         let start = [p0[0] + d[0] * t0, p0[1] + d[1] * t0];
         let end = [p0[0] + d[0] * t1, p0[1] + d[1] * t1];
@@ -160,23 +148,34 @@ impl Blockers {
 /// Whether the segment from `a` to `b` passes through the axis-aligned box `(lo, hi)` (the slab
 /// test; touching counts).
 pub fn segment_hits_box(a: [f64; 3], b: [f64; 3], (lo, hi): &Bounds) -> bool {
+    clip(a, std::array::from_fn(|i| b[i] - a[i]), *lo, *hi).is_some()
+}
+
+/// The part `t0..=t1` of `0..=1` over which `a + t * d` lies within `lo..=hi` along every axis
+/// (the slab test; touching counts), `None` when there is none. An axis along which `d` is
+/// (nearly) zero holds the whole segment or none of it.
+fn clip<const N: usize>(
+    a: [f64; N],
+    d: [f64; N],
+    lo: [f64; N],
+    hi: [f64; N],
+) -> Option<(f64, f64)> {
     let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    for i in 0..3 {
-        let d = b[i] - a[i];
-        if d.abs() < 1e-12 {
+    for i in 0..N {
+        if d[i].abs() < 1e-12 {
             if a[i] < lo[i] || a[i] > hi[i] {
-                return false;
+                return None;
             }
             continue;
         }
-        let (u, v) = ((lo[i] - a[i]) / d, (hi[i] - a[i]) / d);
+        let (u, v) = ((lo[i] - a[i]) / d[i], (hi[i] - a[i]) / d[i]);
         t0 = t0.max(u.min(v));
         t1 = t1.min(u.max(v));
         if t0 > t1 {
-            return false;
+            return None;
         }
     }
-    true
+    Some((t0, t1))
 }
 
 #[cfg(test)]

@@ -256,20 +256,14 @@ pub const CENTRE_FIT_MIN_POINTS: usize = 5;
 /// thirteen): with the centres' line the mean moving and standing errors fell on both
 /// families and every sensor model.
 fn published_fit(surface: Option<fit::Fitted>, centre: Option<fit::Fitted>) -> Option<fit::Fitted> {
-    match (surface, centre) {
-        (Some(s), Some(c))
-            if c.points > s.points
-                || (c.points == s.points && c.points >= CENTRE_FIT_MIN_POINTS) =>
-        {
-            Some(c)
-        }
-        (None, Some(c)) if c.points >= CENTRE_FIT_MIN_POINTS => Some(c),
-        (s, _) => s,
-    }
+    centre
+        .filter(|c| c.points >= centre_fit_least(surface))
+        .or(surface)
 }
 
 /// The fewest points a stretch of centres needs to be published beside `surface`
-/// ([`published_fit`]): a shorter one is not searched for.
+/// ([`published_fit`]: more than the surface point's, or as many and at least
+/// [`CENTRE_FIT_MIN_POINTS`]); a shorter one is not searched for.
 fn centre_fit_least(surface: Option<fit::Fitted>) -> usize {
     match surface {
         Some(s) if s.points >= CENTRE_FIT_MIN_POINTS => s.points,

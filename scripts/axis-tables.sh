@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The length-axis table of the README ("A track holds its length axis"): every set of
+# The length-axis table of docs/pose-notes.md ("A track holds its length axis"): every set of
 # scripts/synth-families.sh (aisle and staging x ideal, Kinect-like, ZED2-like; generated there
 # if missing), scored with ground-truth masks (an ideal segmenter) and ground-truth boxes, the
 # daemon's pose and depth gate (`--pose amodal --depth-gate floor`) and its tracker (`--tracks`),

@@ -1,13 +1,15 @@
 #!/usr/bin/env bash
-# The tracking table of the README ("Tracks"): both scene families, the three sensor models, 3
-# scenes x 60 images at 640 x 480 with up to 3 movers a scene, scored with `hdf3d eval --tracks`
-# on ground-truth boxes with the daemon's pose and depth gate (`--pose amodal --depth-gate floor`;
-# DEPTH_GATE=off for the figures without the gate). Writes .cache/tracks/FAMILY-SENSOR/ (again
-# when the generator changed: .synth-stamp) and their eval JSON. HDF3D_BIN=path/to/hdf3d uses a
-# binary already built instead of a release build. SEED=22 SCENES=6 OUT=.cache/tracks2 gives the
-# second, larger sets the README's association figures pool with these. VELOCITY_FIT=false
-# publishes the motion filter's velocity instead of the fitted one (`--velocity-fit`, on by
-# default as in the daemon; README "Tracks", parts five and six).
+# The tracking tables of the README ("Tracks", "Where the tracks stand") and
+# docs/tracks-notes.md: both scene families, the three sensor models, 3 scenes x 60 images at
+# 640 x 480 with up to 3 movers a scene, scored with `hdf3d eval --tracks` on ground-truth boxes
+# with the daemon's pose and depth gate (`--pose amodal --depth-gate floor`; DEPTH_GATE=off for
+# the figures without the gate). Writes .cache/tracks/FAMILY-SENSOR/ (again when the generator
+# changed: .synth-stamp) and their eval JSON. HDF3D_BIN=path/to/hdf3d uses a binary already
+# built instead of a release build. SEED=N OUT=DIR gives another seed's sets (SEED=22 SCENES=6
+# OUT=.cache/tracks2: the second, larger sets docs/tracks-notes.md's association figures pool
+# with these). VELOCITY_FIT=false publishes the motion filter's velocity instead of the fitted
+# one (`--velocity-fit`, on by default as in the daemon; docs/tracks-notes.md, parts five and
+# six).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bin="${HDF3D_BIN:-}"

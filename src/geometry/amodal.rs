@@ -261,7 +261,7 @@ impl Footprints {
 /// A footprint's standard height matches a measured one this close, metres: half the least
 /// gap between the KLTs' standard heights (147, 220 and 280 mm). The robust height (1 % to 99 %
 /// of the points) reads a KLT's to within 1 cm at the median, with ideal depth and with the
-/// Kinect-like model's noise (README, "A KLT's height names its size").
+/// Kinect-like model's noise (docs/pose-notes.md, "A KLT's height names its size").
 pub const FOOTPRINT_HEIGHT_TOLERANCE_M: f64 = 0.03;
 
 impl Serialize for Footprints {

@@ -880,7 +880,7 @@ impl PoseEstimator {
         };
         // The surface point of the points a box read was read from: a trimmed fit's own, not
         // its neighbour's. A mask holds few of a neighbour's points, and its trim flickers on
-        // and off between frames (README, "Tracks", part eleven): a mask read's is of every
+        // and off between frames (docs/tracks-notes.md, part eleven): a mask read's is of every
         // kept point.
         let own = spans.trimmed() && !ctx.mask_read;
         if own {

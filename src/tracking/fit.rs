@@ -50,7 +50,7 @@ const VIEW_POINTS_RATIO: f64 = 1.5;
 /// The fastest a tracked object drives, m/s (a warehouse vehicle where people walk: 10-12 km/h),
 /// and how far its surface point may stray besides, metres: a point farther than `JUMP_M +
 /// MAX_SPEED_MPS * dt` from the one before (`dt` seconds earlier) starts a new run, as a new view
-/// does. Measured (README, "Tracks", part twelve): with 0.8 m the mean moving and standing errors
+/// does. Measured (docs/tracks-notes.md, part twelve): with 0.8 m the mean moving and standing errors
 /// fell on both families and every sensor model but the ideal sets' standing one (+0.0002 m/s);
 /// 0.2 and 0.4 m each made one of them worse on a family or a sensor.
 const MAX_SPEED_MPS: f64 = 3.0;

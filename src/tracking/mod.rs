@@ -252,8 +252,8 @@ pub const CENTRE_FIT_MIN_POINTS: usize = 5;
 /// line bends, and the fit keeps only its last few points. The centre is the whole box's and
 /// does not slide, but it jumps when the pose flips, and a stretch of it breaks there. The
 /// series that one line explains for longer is the one following the object; a short
-/// stretch of centres is as likely one between two flips. Measured (README, "Tracks", part
-/// thirteen): with the centres' line the mean moving and standing errors fell on both
+/// stretch of centres is as likely one between two flips. Measured (docs/tracks-notes.md,
+/// part thirteen): with the centres' line the mean moving and standing errors fell on both
 /// families and every sensor model.
 fn published_fit(surface: Option<fit::Fitted>, centre: Option<fit::Fitted>) -> Option<fit::Fitted> {
     centre

@@ -8,7 +8,9 @@
 //! at its own fixed input size on **one** intra-op thread: `session.run` alone, and the whole
 //! `detect_rgb` (letterbox, run, decode, NMS, masks) on a 640 x 480 `hdf3d synth` frame (the
 //! demo recording's image 25), so that `detect_rgb - session_run` is everything outside
-//! `session.run` (goal: <= 3 % of it).
+//! `session.run` (goal: <= 3 % of it); and those two parts alone, `preprocess_640x480` (the
+//! letterbox into the input tensor) and `postprocess_640x480` (decode, NMS and masks on the
+//! frame's outputs kept from one run), whose sum does not carry `session.run`'s noise.
 //!
 //! `HDF3D_BENCH_THREADS` sets ONNX Runtime's intra-op threads (default 0 = one per core).
 //! Post-processing is measured on two outputs: the model's own (random weights: no anchor passes
@@ -207,6 +209,29 @@ fn bench_shipped(c: &mut Criterion) {
     });
     g.bench_function("detect_rgb_640x480", |b| {
         b.iter(|| det.detect_rgb(black_box(&frame), &mut out).unwrap())
+    });
+    // The two parts outside `session.run`, each alone: the letterbox into the input tensor,
+    // and decode + NMS + masks on this frame's outputs, kept from one run.
+    g.bench_function("preprocess_640x480", |b| {
+        b.iter(|| letterbox_chw_into(black_box(&frame), &lb, &mut scratch, &mut input))
+    });
+    let t = TensorRef::from_array_view(([1usize, 3, h, w], input.as_slice())).unwrap();
+    let outputs = session.run(ort::inputs![t]).unwrap();
+    let [(ps, pd), (qs, qd)] = ["output0", "output1"].map(|n| {
+        let (shape, data) = outputs[n].try_extract_tensor::<f32>().unwrap();
+        (shape.to_vec(), data.to_vec())
+    });
+    drop(outputs);
+    g.bench_function("postprocess_640x480", |b| {
+        b.iter(|| {
+            det.decode_outputs(
+                (frame.width, frame.height),
+                (&ps, black_box(&pd)),
+                Some((&qs, &qd)),
+                &mut out,
+            )
+            .unwrap()
+        })
     });
     g.finish();
 }

@@ -221,6 +221,70 @@ fn tiny_segment_decodes_the_known_masks() {
     assert!(boxes.iter().all(|d| d.mask.is_none()));
 }
 
+/// The segment model's raw outputs for `image`, run outside the detector: `output0` and
+/// `output1`, shapes and data.
+fn raw_outputs(name: &str, image: &RgbImage) -> [(Vec<i64>, Vec<f32>); 2] {
+    use hdf3d::detector::letterbox::{letterbox_chw_into, Letterbox, ResizeScratch};
+    use hdf3d::detector::runtime::open_session;
+    let c = config(name);
+    let det = YoloDetector::new(&c).unwrap();
+    let (w, h) = det.input_size();
+    let lb = Letterbox::new(image.width, image.height, w, h).unwrap();
+    let mut input = Vec::new();
+    letterbox_chw_into(image, &lb, &mut ResizeScratch::default(), &mut input);
+    let mut session = open_session(&c.runtime, &model(name)).unwrap();
+    let t = ort::value::TensorRef::from_array_view(([1usize, 3, h, w], input.as_slice())).unwrap();
+    let outputs = session.run(ort::inputs![t]).unwrap();
+    ["output0", "output1"].map(|n| {
+        let (shape, data) = outputs[n].try_extract_tensor::<f32>().unwrap();
+        (shape.to_vec(), data.to_vec())
+    })
+}
+
+#[test]
+fn decoding_kept_outputs_gives_what_detect_rgb_gives() {
+    let image = grey_image();
+    let [(ps, pd), (qs, qd)] = raw_outputs("tiny-segment.onnx", &image);
+    let mut det = YoloDetector::new(&config("tiny-segment.onnx")).unwrap();
+    let mut whole = Vec::new();
+    det.detect_rgb(&image, &mut whole).unwrap();
+    let mut kept = Vec::new();
+    det.decode_outputs(
+        (image.width, image.height),
+        (&ps, &pd),
+        Some((&qs, &qd)),
+        &mut kept,
+    )
+    .unwrap();
+    assert_eq!(kept.len(), 5);
+    assert_eq!(summary(&kept), summary(&whole));
+    let masks = |d: &[Detection2D]| d.iter().map(|d| d.mask.clone()).collect::<Vec<_>>();
+    assert_eq!(masks(&kept), masks(&whole));
+    // Without prototypes: boxes only. Outputs of the wrong shape are errors, not panics.
+    det.decode_outputs((image.width, image.height), (&ps, &pd), None, &mut kept)
+        .unwrap();
+    assert_eq!(summary(&kept), summary(&whole));
+    assert!(kept.iter().all(|d| d.mask.is_none()));
+    let short = &pd[..pd.len() - 1];
+    assert!(matches!(
+        det.decode_outputs((image.width, image.height), (&ps, short), None, &mut kept),
+        Err(DetectorError::Runtime(_))
+    ));
+    assert!(matches!(
+        det.decode_outputs(
+            (image.width, image.height),
+            (&ps, &pd),
+            Some((&qs[..3], &qd)),
+            &mut kept
+        ),
+        Err(DetectorError::Runtime(_))
+    ));
+    assert!(matches!(
+        det.decode_outputs((0, 0), (&ps, &pd), None, &mut kept),
+        Err(DetectorError::BadInput(_))
+    ));
+}
+
 #[test]
 fn bad_images_and_models_are_errors() {
     let mut det = YoloDetector::new(&config("tiny-detect.onnx")).unwrap();

@@ -354,9 +354,80 @@ impl YoloDetector {
         rgb: &RgbImage,
         out: &mut Vec<Detection2D>,
     ) -> Result<(), DetectorError> {
+        let lb = self.prepare(rgb, out)?;
+        let (w, h) = (self.input_width, self.input_height);
         let Self {
-            session, state: st, ..
+            session,
+            state,
+            pred_output,
+            proto_output,
+            ..
         } = self;
+        let rt = |e: ort::Error| DetectorError::Runtime(e.to_string());
+        let tensor =
+            TensorRef::from_array_view(([1usize, 3, h, w], state.input.as_slice())).map_err(rt)?;
+        let outputs = session.run(ort::inputs![tensor]).map_err(rt)?;
+        let pred = outputs[*pred_output]
+            .try_extract_tensor::<f32>()
+            .map_err(rt)?;
+        let protos = match (*proto_output, self.masks) {
+            (Some(i), true) => Some(outputs[i].try_extract_tensor::<f32>().map_err(rt)?),
+            _ => None,
+        };
+        let post = Post {
+            num_classes: self.class_names.len(),
+            kind: self.kind,
+            thresholds: &self.thresholds,
+            iou: self.iou,
+            class_aware_nms: self.class_aware_nms,
+            max_detections: self.max_detections,
+        };
+        post.run(
+            state,
+            &lb,
+            (rgb.width, rgb.height),
+            (&pred.0[..], pred.1),
+            protos.as_ref().map(|p| (&p.0[..], p.1)),
+            out,
+        )
+    }
+
+    /// What [`Self::detect_rgb`] does after `session.run`, on outputs kept from it: decode,
+    /// NMS and masks for the `width` x `height` image it letterboxed (`output0`'s shape and
+    /// data, and `output1`'s for a segment model with masks on). For benches and tests; the
+    /// shapes are checked as `detect_rgb` checks them.
+    pub fn decode_outputs(
+        &mut self,
+        (width, height): (usize, usize),
+        pred: (&[i64], &[f32]),
+        protos: Option<(&[i64], &[f32])>,
+        out: &mut Vec<Detection2D>,
+    ) -> Result<(), DetectorError> {
+        let lb = Letterbox::new(width, height, self.input_width, self.input_height)
+            .ok_or_else(|| DetectorError::BadInput("empty image".into()))?;
+        self.state
+            .mask_pool
+            .extend(out.drain(..).filter_map(|d| d.mask.map(|m| m.data)));
+        let post = Post {
+            num_classes: self.class_names.len(),
+            kind: self.kind,
+            thresholds: &self.thresholds,
+            iou: self.iou,
+            class_aware_nms: self.class_aware_nms,
+            max_detections: self.max_detections,
+        };
+        let protos = protos.filter(|_| self.masks);
+        post.run(&mut self.state, &lb, (width, height), pred, protos, out)
+    }
+
+    /// What [`Self::detect_rgb`] does before `session.run`: last frame's mask buffers taken
+    /// back from `out`, `rgb` checked and letterboxed into the input tensor's buffer.
+    fn prepare(
+        &mut self,
+        rgb: &RgbImage,
+        out: &mut Vec<Detection2D>,
+    ) -> Result<Letterbox, DetectorError> {
+        let st = &mut self.state;
         // Recycle last frame's mask buffers.
         st.mask_pool
             .extend(out.drain(..).filter_map(|d| d.mask.map(|m| m.data)));
@@ -371,23 +442,38 @@ impl YoloDetector {
         let lb = Letterbox::new(rgb.width, rgb.height, self.input_width, self.input_height)
             .ok_or_else(|| DetectorError::BadInput("empty image".into()))?;
         letterbox_chw_into(rgb, &lb, &mut st.resize, &mut st.input);
+        Ok(lb)
+    }
+}
 
-        let rt = |e: ort::Error| DetectorError::Runtime(e.to_string());
-        let tensor = TensorRef::from_array_view((
-            [1usize, 3, self.input_height, self.input_width],
-            st.input.as_slice(),
-        ))
-        .map_err(rt)?;
-        let outputs = session.run(ort::inputs![tensor]).map_err(rt)?;
-        let (shape, pred) = outputs[self.pred_output]
-            .try_extract_tensor::<f32>()
-            .map_err(rt)?;
+/// The decoding settings of a [`YoloDetector`], borrowed for one frame's post-processing.
+struct Post<'a> {
+    num_classes: usize,
+    kind: ModelKind,
+    thresholds: &'a [f32],
+    iou: f32,
+    class_aware_nms: bool,
+    max_detections: usize,
+}
+
+impl Post<'_> {
+    /// Decode, NMS and (with `protos`) masks of one frame's outputs into `out`, for an
+    /// original image of `width` x `height` letterboxed by `lb`.
+    fn run(
+        &self,
+        st: &mut FrameState,
+        lb: &Letterbox,
+        (width, height): (usize, usize),
+        (shape, pred): (&[i64], &[f32]),
+        protos: Option<(&[i64], &[f32])>,
+        out: &mut Vec<Detection2D>,
+    ) -> Result<(), DetectorError> {
         let num_masks = match self.kind {
             ModelKind::Segment { num_masks } => num_masks,
             ModelKind::Detect => 0,
         };
         let layout = OutputLayout {
-            num_classes: self.class_names.len(),
+            num_classes: self.num_classes,
             num_masks,
             num_anchors: shape
                 .get(2)
@@ -400,15 +486,14 @@ impl YoloDetector {
             || pred.len() != layout.len()
         {
             return Err(DetectorError::Runtime(format!(
-                "prediction output has shape {:?}, expected [1, {}, N]",
-                &shape[..],
+                "prediction output has shape {shape:?}, expected [1, {}, N]",
                 layout.rows()
             )));
         }
         decode(
             pred,
             &layout,
-            &self.thresholds,
+            self.thresholds,
             &mut st.decode,
             &mut st.candidates,
         );
@@ -419,9 +504,8 @@ impl YoloDetector {
             self.class_aware_nms,
         );
 
-        let protos = match (self.proto_output, self.masks) {
-            (Some(i), true) => {
-                let (pshape, pdata) = outputs[i].try_extract_tensor::<f32>().map_err(rt)?;
+        let protos = match protos {
+            Some((pshape, pdata)) if num_masks > 0 => {
                 let p = ProtoLayout {
                     num_masks,
                     height: pshape.get(2).and_then(|&d| dim(d)).unwrap_or(0),
@@ -433,8 +517,7 @@ impl YoloDetector {
                     || p.is_empty()
                 {
                     return Err(DetectorError::Runtime(format!(
-                        "prototype output has shape {:?}, expected [1, {num_masks}, H, W]",
-                        &pshape[..]
+                        "prototype output has shape {pshape:?}, expected [1, {num_masks}, H, W]"
                     )));
                 }
                 Some((p, pdata))
@@ -444,7 +527,7 @@ impl YoloDetector {
 
         for c in &st.candidates {
             let box_xyxy = lb.box_to_original(c.xyxy);
-            let Some(bbox) = pixel_box(&box_xyxy, rgb.width, rgb.height) else {
+            let Some(bbox) = pixel_box(&box_xyxy, width, height) else {
                 continue;
             };
             let mask = protos.map(|(p, pdata)| {
@@ -456,7 +539,7 @@ impl YoloDetector {
                 let mut m = BoxMask {
                     data: st.mask_pool.pop().unwrap_or_default(),
                 };
-                decode_mask(&st.coeffs, pdata, &p, &lb, &bbox, &mut st.mask, &mut m);
+                decode_mask(&st.coeffs, pdata, &p, lb, &bbox, &mut st.mask, &mut m);
                 m
             });
             out.push(Detection2D {

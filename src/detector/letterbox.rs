@@ -222,6 +222,22 @@ fn resized_rows(
         }
         return;
     }
+    if src.width == 2 * lb.new_width && src.height == 2 * lb.new_height {
+        halved_rows(src, scratch, row);
+    } else {
+        interpolated_rows(src, lb, scratch, row);
+    }
+}
+
+/// [`resized_rows`] in general: OpenCV's `INTER_LINEAR` in its fixed point, each source row
+/// resized horizontally once (two kept, as in OpenCV), then each destination row interpolated
+/// vertically between two of them.
+fn interpolated_rows(
+    src: &RgbImage,
+    lb: &Letterbox,
+    scratch: &mut ResizeScratch,
+    mut row: impl FnMut(usize, &[u8]),
+) {
     let key = (src.width, src.height, lb.new_width, lb.new_height);
     if scratch.key != Some(key) {
         let scale_x = src.width as f64 / lb.new_width as f64;
@@ -248,6 +264,39 @@ fn resized_rows(
         for ((o, &s0), &s1) in scratch.line.iter_mut().zip(r0.iter()).zip(r1.iter()) {
             let v = (((b0 * (s0 >> 4)) >> 16) + ((b1 * (s1 >> 4)) >> 16) + 2) >> 2;
             *o = v.clamp(0, 255) as u8;
+        }
+        row(dy, &scratch.line);
+    }
+}
+
+/// [`resized_rows`] of a source exactly twice the resized image each way (640 x 480 to 320 x
+/// 240, 1280 x 720 to 640 x 360), the same bytes in one pass. There every tap of `INTER_LINEAR`
+/// falls halfway between source pixels `2d` and `2d + 1` (weights 1024 and 1024 of 2048, no
+/// edge), so the horizontal sums are `(p0 + p1) << 10` and the vertical step's
+/// `((1024 * (s >> 4)) >> 16)` is `p0 + p1` again: each resized byte is the rounded mean
+/// `(a + b + c + d + 2) >> 2` of its 2 x 2 block.
+fn halved_rows(src: &RgbImage, scratch: &mut ResizeScratch, mut row: impl FnMut(usize, &[u8])) {
+    let stride = src.width * 3;
+    let new_width = src.width / 2;
+    scratch.line.clear();
+    scratch.line.resize(new_width * 3, 0);
+    for (dy, pair) in src.rgb[..stride * src.height]
+        .chunks_exact(2 * stride)
+        .enumerate()
+    {
+        let (top, bottom) = pair.split_at(stride);
+        for ((o, t), b) in scratch
+            .line
+            .chunks_exact_mut(3)
+            .zip(top.chunks_exact(6))
+            .zip(bottom.chunks_exact(6))
+        {
+            for c in 0..3 {
+                let sum =
+                    u16::from(t[c]) + u16::from(t[c + 3]) + u16::from(b[c]) + u16::from(b[c + 3]);
+                // At most (4 * 255 + 2) / 4 = 255.
+                o[c] = ((sum + 2) >> 2) as u8;
+            }
         }
         row(dy, &scratch.line);
     }
@@ -390,6 +439,35 @@ mod tests {
                     + px(2 * dx + 1, 2 * dy + 1);
                 assert_eq!(i32::from(out[(dy * 2 + dx) * 3]), (sum + 2) >> 2);
             }
+        }
+    }
+
+    #[test]
+    fn halving_in_one_pass_gives_the_general_resizes_bytes() {
+        // The shipped model's 640 x 480 -> 320 x 240 and a 640 model's 1280 x 720 -> 640 x 360,
+        // on pseudo-random bytes (every sum and rounding case), and the smallest halving.
+        for (sw, sh) in [(640, 480), (1280, 720), (2, 2), (6, 10)] {
+            let src = image(sw, sh, |x, y, c| {
+                let mut z = ((y * sw + x) * 3 + c) as u64;
+                z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+                (z >> 56) as u8
+            });
+            let lb = Letterbox::new(sw, sh, sw / 2, sh / 2).unwrap();
+            assert_eq!((lb.new_width, lb.new_height), (sw / 2, sh / 2));
+            let collect = |general: bool| {
+                let (mut scratch, mut rows) = (ResizeScratch::default(), Vec::new());
+                let mut push = |dy: usize, r: &[u8]| rows.push((dy, r.to_vec()));
+                if general {
+                    interpolated_rows(&src, &lb, &mut scratch, &mut push);
+                } else {
+                    halved_rows(&src, &mut scratch, &mut push);
+                }
+                rows
+            };
+            let (fast, general) = (collect(false), collect(true));
+            assert_eq!(fast.len(), sh / 2);
+            assert!(fast == general, "{sw}x{sh}");
         }
     }
 

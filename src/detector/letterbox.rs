@@ -7,7 +7,8 @@
 //! OpenCV's `INTER_LINEAR` in its fixed-point 8-bit form (11-bit coefficients, the rounding of its
 //! vectorised vertical pass), which matches Ultralytics' `LetterBox` bit for bit on the committed
 //! fixture (tests/fixtures/letterbox_cv2.json); an image already at the new size is copied
-//! unchanged, as Ultralytics does.
+//! unchanged, as Ultralytics does, and one exactly twice the new size each way (640 x 480 for a
+//! 320 model, 1280 x 720 for a 640 one) is halved in one pass that gives the same bytes.
 //!
 //! Both stages write into caller-owned buffers that keep their capacity between frames.
 

@@ -124,16 +124,13 @@ pub struct YoloDetector {
     session: Session,
     name: String,
     class_names: Vec<String>,
-    kind: ModelKind,
     input_width: usize,
     input_height: usize,
     /// Index of `output0` and (segment) `output1` among the session outputs.
     pred_output: usize,
     proto_output: Option<usize>,
-    thresholds: Vec<f32>,
-    iou: f32,
-    class_aware_nms: bool,
-    max_detections: usize,
+    /// How `session.run`'s outputs become detections.
+    post: Post,
     masks: bool,
     state: FrameState,
 }
@@ -142,7 +139,7 @@ impl std::fmt::Debug for YoloDetector {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("YoloDetector")
             .field("name", &self.name)
-            .field("kind", &self.kind)
+            .field("kind", &self.post.kind)
             .field("input", &(self.input_width, self.input_height))
             .field("class_names", &self.class_names)
             .finish_non_exhaustive()
@@ -321,26 +318,30 @@ impl YoloDetector {
             None => ModelKind::Detect,
         };
         tracing::info!(model = %path.display(), ?kind, input_width, input_height, classes = class_names.len(), "loaded YOLO model");
+        let num_classes = class_names.len();
         Ok(Self {
             session,
             name: path.display().to_string(),
             class_names,
-            kind,
             input_width,
             input_height,
             pred_output,
             proto_output,
-            thresholds,
-            iou: config.iou,
-            class_aware_nms: config.class_aware_nms,
-            max_detections: config.max_detections,
+            post: Post {
+                num_classes,
+                kind,
+                thresholds,
+                iou: config.iou,
+                class_aware_nms: config.class_aware_nms,
+                max_detections: config.max_detections,
+            },
             masks: config.masks,
             state: FrameState::default(),
         })
     }
 
     pub fn kind(&self) -> ModelKind {
-        self.kind
+        self.post.kind
     }
 
     /// The model input `(width, height)`.
@@ -374,15 +375,7 @@ impl YoloDetector {
             (Some(i), true) => Some(outputs[i].try_extract_tensor::<f32>().map_err(rt)?),
             _ => None,
         };
-        let post = Post {
-            num_classes: self.class_names.len(),
-            kind: self.kind,
-            thresholds: &self.thresholds,
-            iou: self.iou,
-            class_aware_nms: self.class_aware_nms,
-            max_detections: self.max_detections,
-        };
-        post.run(
+        self.post.run(
             state,
             &lb,
             (rgb.width, rgb.height),
@@ -408,16 +401,9 @@ impl YoloDetector {
         self.state
             .mask_pool
             .extend(out.drain(..).filter_map(|d| d.mask.map(|m| m.data)));
-        let post = Post {
-            num_classes: self.class_names.len(),
-            kind: self.kind,
-            thresholds: &self.thresholds,
-            iou: self.iou,
-            class_aware_nms: self.class_aware_nms,
-            max_detections: self.max_detections,
-        };
         let protos = protos.filter(|_| self.masks);
-        post.run(&mut self.state, &lb, (width, height), pred, protos, out)
+        self.post
+            .run(&mut self.state, &lb, (width, height), pred, protos, out)
     }
 
     /// What [`Self::detect_rgb`] does before `session.run`: last frame's mask buffers taken
@@ -446,17 +432,19 @@ impl YoloDetector {
     }
 }
 
-/// The decoding settings of a [`YoloDetector`], borrowed for one frame's post-processing.
-struct Post<'a> {
+/// How a [`YoloDetector`] turns its outputs into detections: its classes, kind, per-class
+/// score thresholds and NMS settings.
+#[derive(Debug)]
+struct Post {
     num_classes: usize,
     kind: ModelKind,
-    thresholds: &'a [f32],
+    thresholds: Vec<f32>,
     iou: f32,
     class_aware_nms: bool,
     max_detections: usize,
 }
 
-impl Post<'_> {
+impl Post {
     /// Decode, NMS and (with `protos`) masks of one frame's outputs into `out`, for an
     /// original image of `width` x `height` letterboxed by `lb`.
     fn run(
@@ -493,7 +481,7 @@ impl Post<'_> {
         decode(
             pred,
             &layout,
-            self.thresholds,
+            &self.thresholds,
             &mut st.decode,
             &mut st.candidates,
         );

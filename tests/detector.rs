@@ -279,10 +279,13 @@ fn decoding_kept_outputs_gives_what_detect_rgb_gives() {
         ),
         Err(DetectorError::Runtime(_))
     ));
+    det.decode_outputs((image.width, image.height), (&ps, &pd), None, &mut kept)
+        .unwrap();
     assert!(matches!(
         det.decode_outputs((0, 0), (&ps, &pd), None, &mut kept),
         Err(DetectorError::BadInput(_))
     ));
+    assert!(kept.is_empty(), "an error leaves no stale detections");
 }
 
 #[test]

@@ -396,11 +396,12 @@ impl YoloDetector {
         protos: Option<(&[i64], &[f32])>,
         out: &mut Vec<Detection2D>,
     ) -> Result<(), DetectorError> {
-        let lb = Letterbox::new(width, height, self.input_width, self.input_height)
-            .ok_or_else(|| DetectorError::BadInput("empty image".into()))?;
+        // As `detect_rgb`: last frame's detections go first, so an error leaves `out` empty.
         self.state
             .mask_pool
             .extend(out.drain(..).filter_map(|d| d.mask.map(|m| m.data)));
+        let lb = Letterbox::new(width, height, self.input_width, self.input_height)
+            .ok_or_else(|| DetectorError::BadInput("empty image".into()))?;
         let protos = protos.filter(|_| self.masks);
         self.post
             .run(&mut self.state, &lb, (width, height), pred, protos, out)

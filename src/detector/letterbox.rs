@@ -7,8 +7,9 @@
 //! OpenCV's `INTER_LINEAR` in its fixed-point 8-bit form (11-bit coefficients, the rounding of its
 //! vectorised vertical pass), which matches Ultralytics' `LetterBox` bit for bit on the committed
 //! fixture (tests/fixtures/letterbox_cv2.json); an image already at the new size is copied
-//! unchanged, as Ultralytics does, and one exactly twice the new size each way (640 x 480 for a
-//! 320 model, 1280 x 720 for a 640 one) is halved in one pass that gives the same bytes.
+//! unchanged, as Ultralytics does, and one an integer factor times the new size each way (640 x
+//! 480 for a 320 model, 1280 x 720 or 1920 x 1080 for a 640 one) is reduced in one pass that
+//! gives the same bytes.
 //!
 //! Both stages write into caller-owned buffers that keep their capacity between frames.
 
@@ -223,8 +224,9 @@ fn resized_rows(
         }
         return;
     }
-    if src.width == 2 * lb.new_width && src.height == 2 * lb.new_height {
-        halved_rows(src, scratch, row);
+    let factor = src.width / lb.new_width.max(1);
+    if factor >= 2 && src.width == factor * lb.new_width && src.height == factor * lb.new_height {
+        reduced_rows(src, factor, scratch, row);
     } else {
         interpolated_rows(src, lb, scratch, row);
     }
@@ -270,33 +272,56 @@ fn interpolated_rows(
     }
 }
 
-/// [`resized_rows`] of a source exactly twice the resized image each way (640 x 480 to 320 x
-/// 240, 1280 x 720 to 640 x 360), the same bytes in one pass. There every tap of `INTER_LINEAR`
-/// falls halfway between source pixels `2d` and `2d + 1` (weights 1024 and 1024 of 2048, no
-/// edge), so the horizontal sums are `(p0 + p1) << 10` and the vertical step's
-/// `((1024 * (s >> 4)) >> 16)` is `p0 + p1` again: each resized byte is the rounded mean
-/// `(a + b + c + d + 2) >> 2` of its 2 x 2 block.
-fn halved_rows(src: &RgbImage, scratch: &mut ResizeScratch, mut row: impl FnMut(usize, &[u8])) {
+/// [`resized_rows`] of a source exactly `factor` (at least 2) times the resized image each way
+/// (640 x 480 to 320 x 240, 1280 x 720 to 640 x 360 or 320 x 180, 1920 x 1080 to 640 x 360),
+/// the same bytes in one pass. There `INTER_LINEAR`'s source coordinate of `d` is `factor * d
+/// + (factor - 1) / 2`. For an even factor it falls halfway between two pixels (weights 1024
+/// and 1024 of 2048, never at an edge), so the horizontal sums are `(p0 + p1) << 10` and the
+/// vertical step's `((1024 * (s >> 4)) >> 16)` is `p0 + p1` again: each resized byte is the
+/// rounded mean `(a + b + c + d + 2) >> 2` of the 2 x 2 block there. For an odd factor it
+/// falls on a pixel (weights 2048 and 0), and `((2048 * (s >> 4)) >> 16 + 2) >> 2` gives that
+/// pixel back.
+fn reduced_rows(
+    src: &RgbImage,
+    factor: usize,
+    scratch: &mut ResizeScratch,
+    mut row: impl FnMut(usize, &[u8]),
+) {
     let stride = src.width * 3;
-    let new_width = src.width / 2;
+    let new_width = src.width / factor;
+    // The first of the (one or two) source pixels each resized pixel reads, each way.
+    let first = (factor - 1) / 2;
+    let pair = factor.is_multiple_of(2);
     scratch.line.clear();
     scratch.line.resize(new_width * 3, 0);
-    for (dy, pair) in src.rgb[..stride * src.height]
-        .chunks_exact(2 * stride)
+    for (dy, band) in src.rgb[..stride * src.height]
+        .chunks_exact(factor * stride)
         .enumerate()
     {
-        let (top, bottom) = pair.split_at(stride);
+        let top = &band[first * stride..(first + 1) * stride];
+        let bottom = if pair {
+            &band[(first + 1) * stride..(first + 2) * stride]
+        } else {
+            top
+        };
         for ((o, t), b) in scratch
             .line
             .chunks_exact_mut(3)
-            .zip(top.chunks_exact(6))
-            .zip(bottom.chunks_exact(6))
+            .zip(top.chunks_exact(3 * factor))
+            .zip(bottom.chunks_exact(3 * factor))
         {
-            for c in 0..3 {
-                let sum =
-                    u16::from(t[c]) + u16::from(t[c + 3]) + u16::from(b[c]) + u16::from(b[c + 3]);
-                // At most (4 * 255 + 2) / 4 = 255.
-                o[c] = ((sum + 2) >> 2) as u8;
+            let at = 3 * first;
+            if pair {
+                for c in 0..3 {
+                    let sum = u16::from(t[at + c])
+                        + u16::from(t[at + c + 3])
+                        + u16::from(b[at + c])
+                        + u16::from(b[at + c + 3]);
+                    // At most (4 * 255 + 2) / 4 = 255.
+                    o[c] = ((sum + 2) >> 2) as u8;
+                }
+            } else {
+                o.copy_from_slice(&t[at..at + 3]);
             }
         }
         row(dy, &scratch.line);
@@ -444,31 +469,42 @@ mod tests {
     }
 
     #[test]
-    fn halving_in_one_pass_gives_the_general_resizes_bytes() {
-        // The shipped model's 640 x 480 -> 320 x 240 and a 640 model's 1280 x 720 -> 640 x 360,
-        // on pseudo-random bytes (every sum and rounding case), and the smallest halving.
-        for (sw, sh) in [(640, 480), (1280, 720), (2, 2), (6, 10)] {
+    fn an_integer_reduction_in_one_pass_gives_the_general_resizes_bytes() {
+        // The shipped model's 640 x 480 -> 320 x 240, a 640 model's 1280 x 720 -> 640 x 360 and
+        // 1920 x 1080 -> 640 x 360, a 320 model's 1280 x 720 -> 320 x 180, on pseudo-random
+        // bytes (every sum and rounding case), and the smallest of each factor.
+        for (sw, sh, k) in [
+            (640, 480, 2),
+            (1280, 720, 2),
+            (1920, 1080, 3),
+            (1280, 720, 4),
+            (2, 2, 2),
+            (6, 10, 2),
+            (3, 3, 3),
+            (20, 5, 5),
+            (12, 24, 6),
+        ] {
             let src = image(sw, sh, |x, y, c| {
                 let mut z = ((y * sw + x) * 3 + c) as u64;
                 z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
                 z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
                 (z >> 56) as u8
             });
-            let lb = Letterbox::new(sw, sh, sw / 2, sh / 2).unwrap();
-            assert_eq!((lb.new_width, lb.new_height), (sw / 2, sh / 2));
+            let lb = Letterbox::new(sw, sh, sw / k, sh / k).unwrap();
+            assert_eq!((lb.new_width, lb.new_height), (sw / k, sh / k));
             let collect = |general: bool| {
                 let (mut scratch, mut rows) = (ResizeScratch::default(), Vec::new());
                 let mut push = |dy: usize, r: &[u8]| rows.push((dy, r.to_vec()));
                 if general {
                     interpolated_rows(&src, &lb, &mut scratch, &mut push);
                 } else {
-                    halved_rows(&src, &mut scratch, &mut push);
+                    reduced_rows(&src, k, &mut scratch, &mut push);
                 }
                 rows
             };
             let (fast, general) = (collect(false), collect(true));
-            assert_eq!(fast.len(), sh / 2);
-            assert!(fast == general, "{sw}x{sh}");
+            assert_eq!(fast.len(), sh / k);
+            assert!(fast == general, "{sw}x{sh} by {k}");
         }
     }
 

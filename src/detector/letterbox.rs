@@ -274,13 +274,13 @@ fn interpolated_rows(
 
 /// [`resized_rows`] of a source exactly `factor` (at least 2) times the resized image each way
 /// (640 x 480 to 320 x 240, 1280 x 720 to 640 x 360 or 320 x 180, 1920 x 1080 to 640 x 360),
-/// the same bytes in one pass. There `INTER_LINEAR`'s source coordinate of `d` is `factor * d
-/// + (factor - 1) / 2`. For an even factor it falls halfway between two pixels (weights 1024
-/// and 1024 of 2048, never at an edge), so the horizontal sums are `(p0 + p1) << 10` and the
-/// vertical step's `((1024 * (s >> 4)) >> 16)` is `p0 + p1` again: each resized byte is the
-/// rounded mean `(a + b + c + d + 2) >> 2` of the 2 x 2 block there. For an odd factor it
-/// falls on a pixel (weights 2048 and 0), and `((2048 * (s >> 4)) >> 16 + 2) >> 2` gives that
-/// pixel back.
+/// the same bytes in one pass. There `INTER_LINEAR`'s source coordinate of `d` is
+/// `factor * d + (factor - 1) / 2`. For an even factor it falls halfway between two pixels
+/// (weights 1024 and 1024 of 2048, never at an edge), so the horizontal sums are
+/// `(p0 + p1) << 10` and the vertical step's `((1024 * (s >> 4)) >> 16)` is `p0 + p1` again:
+/// each resized byte is the rounded mean `(a + b + c + d + 2) >> 2` of the 2 x 2 block there.
+/// For an odd factor it falls on a pixel (weights 2048 and 0), and
+/// `((2048 * (s >> 4)) >> 16 + 2) >> 2` gives that pixel back.
 fn reduced_rows(
     src: &RgbImage,
     factor: usize,

@@ -622,4 +622,36 @@ mod tests {
             ]
         );
     }
+
+    proptest::proptest! {
+        /// Any size and integer factor, any bytes: the one-pass reduction is the general
+        /// resize, and the letterbox routes such a source through it.
+        #[test]
+        fn any_integer_reduction_is_the_general_resize(
+            new_w in 1usize..24,
+            new_h in 1usize..24,
+            k in 2usize..7,
+            seed in proptest::prelude::any::<u64>(),
+        ) {
+            let (sw, sh) = (new_w * k, new_h * k);
+            let src = image(sw, sh, |x, y, c| {
+                let mut z = seed ^ ((y * sw + x) * 3 + c) as u64;
+                z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+                (z >> 56) as u8
+            });
+            // A letterbox whose resized image is `new_w` x `new_h`: the input is that size.
+            let lb = Letterbox::new(sw, sh, new_w, new_h).unwrap();
+            proptest::prop_assert_eq!((lb.new_width, lb.new_height), (new_w, new_h));
+            let (mut fast, mut general) = (Vec::new(), Vec::new());
+            reduced_rows(&src, k, &mut ResizeScratch::default(), |_, r| fast.extend_from_slice(r));
+            interpolated_rows(&src, &lb, &mut ResizeScratch::default(), |_, r| {
+                general.extend_from_slice(r)
+            });
+            proptest::prop_assert_eq!(&fast, &general);
+            let mut out = Vec::new();
+            letterbox_into(&src, &lb, &mut ResizeScratch::default(), &mut out);
+            proptest::prop_assert_eq!(&out, &general);
+        }
+    }
 }

@@ -119,6 +119,14 @@ struct FrameState {
     mask_pool: Vec<Vec<u8>>,
 }
 
+impl FrameState {
+    /// Takes last frame's detections out of `out`, keeping their mask buffers for reuse.
+    fn recycle(&mut self, out: &mut Vec<Detection2D>) {
+        self.mask_pool
+            .extend(out.drain(..).filter_map(|d| d.mask.map(|m| m.data)));
+    }
+}
+
 /// A YOLO detector on one ONNX Runtime session.
 pub struct YoloDetector {
     session: Session,
@@ -397,11 +405,8 @@ impl YoloDetector {
         out: &mut Vec<Detection2D>,
     ) -> Result<(), DetectorError> {
         // As `detect_rgb`: last frame's detections go first, so an error leaves `out` empty.
-        self.state
-            .mask_pool
-            .extend(out.drain(..).filter_map(|d| d.mask.map(|m| m.data)));
-        let lb = Letterbox::new(width, height, self.input_width, self.input_height)
-            .ok_or_else(|| DetectorError::BadInput("empty image".into()))?;
+        self.state.recycle(out);
+        let lb = self.letterbox(width, height)?;
         let protos = protos.filter(|_| self.masks);
         self.post
             .run(&mut self.state, &lb, (width, height), pred, protos, out)
@@ -414,10 +419,7 @@ impl YoloDetector {
         rgb: &RgbImage,
         out: &mut Vec<Detection2D>,
     ) -> Result<Letterbox, DetectorError> {
-        let st = &mut self.state;
-        // Recycle last frame's mask buffers.
-        st.mask_pool
-            .extend(out.drain(..).filter_map(|d| d.mask.map(|m| m.data)));
+        self.state.recycle(out);
         if rgb.width == 0 || rgb.height == 0 || rgb.rgb.len() != rgb.width * rgb.height * 3 {
             return Err(DetectorError::BadInput(format!(
                 "RGB image {}x{} with {} bytes",
@@ -426,10 +428,16 @@ impl YoloDetector {
                 rgb.rgb.len()
             )));
         }
-        let lb = Letterbox::new(rgb.width, rgb.height, self.input_width, self.input_height)
-            .ok_or_else(|| DetectorError::BadInput("empty image".into()))?;
+        let lb = self.letterbox(rgb.width, rgb.height)?;
+        let st = &mut self.state;
         letterbox_chw_into(rgb, &lb, &mut st.resize, &mut st.input);
         Ok(lb)
+    }
+
+    /// Where a `width` x `height` image lands in the model's input.
+    fn letterbox(&self, width: usize, height: usize) -> Result<Letterbox, DetectorError> {
+        Letterbox::new(width, height, self.input_width, self.input_height)
+            .ok_or_else(|| DetectorError::BadInput("empty image".into()))
     }
 }
 

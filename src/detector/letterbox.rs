@@ -291,6 +291,7 @@ fn reduced_rows(
     let new_width = src.width / factor;
     // The first of the (one or two) source pixels each resized pixel reads, each way.
     let first = (factor - 1) / 2;
+    let at = 3 * first;
     let pair = factor.is_multiple_of(2);
     scratch.line.clear();
     scratch.line.resize(new_width * 3, 0);
@@ -310,7 +311,6 @@ fn reduced_rows(
             .zip(top.chunks_exact(3 * factor))
             .zip(bottom.chunks_exact(3 * factor))
         {
-            let at = 3 * first;
             if pair {
                 for c in 0..3 {
                     let sum = u16::from(t[at + c])
@@ -468,6 +468,15 @@ mod tests {
         }
     }
 
+    /// A pseudo-random byte for index `i` of stream `seed` (splitmix64's mixer): every sum and
+    /// rounding case of a resize.
+    fn noise(seed: u64, i: usize) -> u8 {
+        let mut z = seed ^ i as u64;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        (z >> 56) as u8
+    }
+
     #[test]
     fn an_integer_reduction_in_one_pass_gives_the_general_resizes_bytes() {
         // The shipped model's 640 x 480 -> 320 x 240, a 640 model's 1280 x 720 -> 640 x 360 and
@@ -484,12 +493,7 @@ mod tests {
             (20, 5, 5),
             (12, 24, 6),
         ] {
-            let src = image(sw, sh, |x, y, c| {
-                let mut z = ((y * sw + x) * 3 + c) as u64;
-                z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-                z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-                (z >> 56) as u8
-            });
+            let src = image(sw, sh, |x, y, c| noise(0, (y * sw + x) * 3 + c));
             let lb = Letterbox::new(sw, sh, sw / k, sh / k).unwrap();
             assert_eq!((lb.new_width, lb.new_height), (sw / k, sh / k));
             let collect = |general: bool| {
@@ -634,12 +638,7 @@ mod tests {
             seed in proptest::prelude::any::<u64>(),
         ) {
             let (sw, sh) = (new_w * k, new_h * k);
-            let src = image(sw, sh, |x, y, c| {
-                let mut z = seed ^ ((y * sw + x) * 3 + c) as u64;
-                z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-                z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-                (z >> 56) as u8
-            });
+            let src = image(sw, sh, |x, y, c| noise(seed, (y * sw + x) * 3 + c));
             // A letterbox whose resized image is `new_w` x `new_h`: the input is that size.
             let lb = Letterbox::new(sw, sh, new_w, new_h).unwrap();
             proptest::prop_assert_eq!((lb.new_width, lb.new_height), (new_w, new_h));

@@ -567,8 +567,9 @@ fn quantile(values: &mut [f64], q: f64) -> f64 {
     *v
 }
 
-/// The `k + 1` least and greatest values seen along one axis (`k` at most
-/// [`MAX_EDGE_OUTLIERS`]): the last of each is where that side lies past the `k` outermost.
+/// The least and greatest values seen along one axis, up to [`MAX_EDGE_OUTLIERS`]` + 1` of
+/// each: the `k + 1`-th of each (`k` at most [`MAX_EDGE_OUTLIERS`]) is where that side lies past
+/// the `k` outermost, whatever order the values came in.
 #[derive(Debug, Clone, Copy)]
 struct Sides {
     /// Ascending.
@@ -593,26 +594,37 @@ impl Sides {
         (self.lo[self.n - 1], self.hi[self.n - 1])
     }
 
-    /// Takes `x`, which lies beyond a side (callers test [`Sides::sides`] first: most values
-    /// lie between them).
+    /// Takes `x` (callers test [`Sides::sides`] first: most values lie between them, and
+    /// would not move them). Without branches on the values: each side's `i`-th becomes the middle
+    /// of its `i - 1`-th, its `i`-th and `x`.
     fn push(&mut self, x: f64) {
-        let n = self.n;
-        if x < self.lo[n - 1] {
-            let mut i = n - 1;
-            while i > 0 && self.lo[i - 1] > x {
-                self.lo[i] = self.lo[i - 1];
-                i -= 1;
-            }
-            self.lo[i] = x;
+        for i in (1..self.lo.len()).rev() {
+            self.lo[i] = lesser(self.lo[i], greater(self.lo[i - 1], x));
+            self.hi[i] = greater(self.hi[i], lesser(self.hi[i - 1], x));
         }
-        if x > self.hi[n - 1] {
-            let mut i = n - 1;
-            while i > 0 && self.hi[i - 1] < x {
-                self.hi[i] = self.hi[i - 1];
-                i -= 1;
-            }
-            self.hi[i] = x;
-        }
+        self.lo[0] = lesser(self.lo[0], x);
+        self.hi[0] = greater(self.hi[0], x);
+    }
+}
+
+/// The lesser of `a` and `b`, for values that are not NaN: one instruction where
+/// [`f64::min`], which must pass NaN by, takes several.
+#[inline]
+fn lesser(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// The greater of `a` and `b`, for values that are not NaN ([`lesser`]).
+#[inline]
+fn greater(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
     }
 }
 
@@ -629,81 +641,96 @@ fn scattering_stride(m: usize) -> usize {
     (start..start + m).find(|&s| gcd(s, m) == 1).unwrap_or(1)
 }
 
-/// The sides `[lo, hi]` of the rectangle at orientation `(sin, cos)` along its first axis and
-/// its second, past the `outliers` outermost points `pts` along each side.
-fn rectangle(pts: &[[f64; 2]], (s, c): (f64, f64), outliers: usize) -> [f64; 4] {
-    if outliers == 0 {
-        let (mut lo1, mut hi1, mut lo2, mut hi2) = (
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-        );
-        for p in pts {
-            let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
-            lo1 = lo1.min(c1);
-            hi1 = hi1.max(c1);
-            lo2 = lo2.min(c2);
-            hi2 = hi2.max(c2);
-        }
-        return [lo1, hi1, lo2, hi2];
-    }
-    let (mut s1, mut s2) = (Sides::new(outliers), Sides::new(outliers));
-    let ((mut lo1, mut hi1), (mut lo2, mut hi2)) = (s1.sides(), s2.sides());
-    for p in pts {
-        let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
-        if c1 < lo1 || c1 > hi1 {
-            s1.push(c1);
-            (lo1, hi1) = s1.sides();
-        }
-        if c2 < lo2 || c2 > hi2 {
-            s2.push(c2);
-            (lo2, hi2) = s2.sides();
-        }
-    }
-    [lo1, hi1, lo2, hi2]
-}
+/// The coarse orientations the yaw search scores: every 3 degrees of a quarter turn.
+const COARSE_STEPS: usize = 30;
+/// ... and the fine ones around the best: half a degree apart, five either side.
+const FINE_STEPS: usize = 10;
 
-/// The closeness score of orientation `theta` for bird's-eye points `pts`: each point scores
-/// the inverse of its distance to the nearer of the rectangle's edges (higher is a better
-/// fit). The rectangle's sides lie past the `outliers` outermost points along each side; with
-/// none, every point is between them.
-fn closeness(pts: &[[f64; 2]], theta: f64, outliers: usize) -> f64 {
-    let (s, c) = theta.sin_cos();
-    let [lo1, hi1, lo2, hi2] = rectangle(pts, (s, c), outliers);
-    let mut score = 0.0;
+/// The closeness scores of the `N` orientations `thetas` for bird's-eye points `pts`: each
+/// point scores the inverse of its distance to the nearer of the orientation's rectangle's
+/// edges (higher is a better fit). The rectangle's sides lie past the `outliers` outermost
+/// points along each side; with none, every point is between them.
+///
+/// One pass over the points finds every orientation's rectangle and one more scores them,
+/// each orientation in a lane of its own: its score sums the same terms in the points' order
+/// as scoring it alone would (the same value to the bit), while the lanes, independent, run
+/// side by side.
+fn closeness<const N: usize>(pts: &[[f64; 2]], thetas: &[f64; N], outliers: usize) -> [f64; N] {
+    let (mut sin, mut cos) = ([0.0; N], [0.0; N]);
+    for (j, t) in thetas.iter().enumerate() {
+        (sin[j], cos[j]) = t.sin_cos();
+    }
+    // Each point's coordinates along an orientation's two axes.
+    let along = |p: &[f64; 2], c1: &mut [f64; N], c2: &mut [f64; N]| {
+        for j in 0..N {
+            c1[j] = p[0] * cos[j] + p[1] * sin[j];
+            c2[j] = -p[0] * sin[j] + p[1] * cos[j];
+        }
+    };
+    let (mut c1, mut c2) = ([0.0; N], [0.0; N]);
+    let (mut lo1, mut hi1) = ([f64::INFINITY; N], [f64::NEG_INFINITY; N]);
+    let (mut lo2, mut hi2) = ([f64::INFINITY; N], [f64::NEG_INFINITY; N]);
+    if outliers == 0 {
+        for p in pts {
+            along(p, &mut c1, &mut c2);
+            for j in 0..N {
+                lo1[j] = lesser(lo1[j], c1[j]);
+                hi1[j] = greater(hi1[j], c1[j]);
+                lo2[j] = lesser(lo2[j], c2[j]);
+                hi2[j] = greater(hi2[j], c2[j]);
+            }
+        }
+    } else {
+        // The `outliers + 1`-th outermost value is the same whatever order the values come in.
+        let (mut s1, mut s2) = ([Sides::new(outliers); N], [Sides::new(outliers); N]);
+        for p in pts {
+            along(p, &mut c1, &mut c2);
+            for j in 0..N {
+                if c1[j] < lo1[j] || c1[j] > hi1[j] {
+                    s1[j].push(c1[j]);
+                    (lo1[j], hi1[j]) = s1[j].sides();
+                }
+                if c2[j] < lo2[j] || c2[j] > hi2[j] {
+                    s2[j].push(c2[j]);
+                    (lo2[j], hi2[j]) = s2[j].sides();
+                }
+            }
+        }
+    }
+    let mut score = [0.0; N];
     for p in pts {
-        let (c1, c2) = (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
-        // A point past a side is as far from it as it lies beyond.
-        let d1 = (hi1 - c1).abs().min((c1 - lo1).abs());
-        let d2 = (hi2 - c2).abs().min((c2 - lo2).abs());
-        score += 1.0 / d1.min(d2).max(CLOSENESS_FLOOR_M);
+        along(p, &mut c1, &mut c2);
+        for j in 0..N {
+            // A point past a side is as far from it as it lies beyond.
+            let d1 = lesser((hi1[j] - c1[j]).abs(), (c1[j] - lo1[j]).abs());
+            let d2 = lesser((hi2[j] - c2[j]).abs(), (c2[j] - lo2[j]).abs());
+            score[j] += 1.0 / greater(lesser(d1, d2), CLOSENESS_FLOOR_M);
+        }
     }
     score
 }
 
 /// The orientation in `[0, pi/2)` whose rectangle the points hug closest: 3-degree steps, then
-/// half-degree steps around the best. The rectangle lies past the `outliers` outermost points
-/// along each side ([`closeness`]).
+/// half-degree steps around the best (the first best of equals). The rectangle lies past the
+/// `outliers` outermost points along each side ([`closeness`]).
 fn fit_orientation(pts: &[[f64; 2]], outliers: usize) -> f64 {
     let quarter = std::f64::consts::FRAC_PI_2;
     let step = 3f64.to_radians();
+    let coarse: [f64; COARSE_STEPS] = std::array::from_fn(|i| i as f64 * step);
     let mut best = (f64::NEG_INFINITY, 0.0);
-    for i in 0..30 {
-        let t = f64::from(i) * step;
-        let s = closeness(pts, t, outliers);
+    for (&t, s) in coarse.iter().zip(closeness(pts, &coarse, outliers)) {
         if s > best.0 {
             best = (s, t);
         }
     }
     let centre = best.1;
-    let fine = 0.5f64.to_radians();
-    for i in -5..=5 {
-        if i == 0 {
-            continue;
-        }
-        let t = centre + f64::from(i) * fine;
-        let s = closeness(pts, t, outliers);
+    let fine_step = 0.5f64.to_radians();
+    // -5..=5 without 0.
+    let fine: [f64; FINE_STEPS] = std::array::from_fn(|i| {
+        let i = i as f64 - (FINE_STEPS / 2) as f64;
+        centre + if i < 0.0 { i } else { i + 1.0 } * fine_step
+    });
+    for (&t, s) in fine.iter().zip(closeness(pts, &fine, outliers)) {
         if s > best.0 {
             best = (s, t);
         }

@@ -10,6 +10,7 @@ use crate::geometry::{
     FLOOR_BAND_MIN_POINTS, HEIGHT_TRIM_TOLERANCE_M,
 };
 use crate::image::{DepthImage, DepthRange, PixelBox, Roi};
+use proptest::strategy::Strategy as _;
 
 pub(crate) const K: Intrinsics = Intrinsics {
     fx: 400.0,
@@ -1222,4 +1223,80 @@ fn the_likelihood_decides_the_length_axis_only_when_one_way_is_clearly_likelier(
         likelihood_says_a(&square, Extent::About(3.0), Extent::AtLeast(1.0)),
         None
     );
+}
+
+/// The closeness score of one orientation as the criterion states it, independently of
+/// [`closeness`]'s lanes: the rectangle's sides from the sorted coordinates (the `outliers +
+/// 1`-th from each end; none while there are too few), each point's term summed in order.
+fn closeness_of_one(pts: &[[f64; 2]], theta: f64, outliers: usize) -> f64 {
+    let (s, c) = theta.sin_cos();
+    let along = |p: &[f64; 2]| (p[0] * c + p[1] * s, -p[0] * s + p[1] * c);
+    let n = outliers.min(MAX_EDGE_OUTLIERS) + 1;
+    let sides = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        if v.len() < n {
+            (f64::INFINITY, f64::NEG_INFINITY)
+        } else {
+            (v[n - 1], v[v.len() - n])
+        }
+    };
+    let (lo1, hi1) = sides(pts.iter().map(|p| along(p).0).collect());
+    let (lo2, hi2) = sides(pts.iter().map(|p| along(p).1).collect());
+    let mut score = 0.0;
+    for p in pts {
+        let (c1, c2) = along(p);
+        let d1 = (hi1 - c1).abs().min((c1 - lo1).abs());
+        let d2 = (hi2 - c2).abs().min((c2 - lo2).abs());
+        score += 1.0 / d1.min(d2).max(CLOSENESS_FLOOR_M);
+    }
+    score
+}
+
+/// [`fit_orientation`] as a plain search over [`closeness_of_one`]: 3-degree steps, then
+/// half-degree steps around the best, the first best of equals.
+fn fit_orientation_one_by_one(pts: &[[f64; 2]], outliers: usize) -> f64 {
+    let mut best = (f64::NEG_INFINITY, 0.0);
+    let mut take = |t: f64| {
+        let s = closeness_of_one(pts, t, outliers);
+        if s > best.0 {
+            best = (s, t);
+        }
+    };
+    for i in 0..30 {
+        take(f64::from(i) * 3f64.to_radians());
+    }
+    let centre = best.1;
+    for i in (-5..=5).filter(|&i| i != 0) {
+        let t = centre + f64::from(i) * 0.5f64.to_radians();
+        let s = closeness_of_one(pts, t, outliers);
+        if s > best.0 {
+            best = (s, t);
+        }
+    }
+    best.1.rem_euclid(std::f64::consts::FRAC_PI_2)
+}
+
+proptest::proptest! {
+    /// Scoring orientations side by side gives each the score it gets alone, to the bit, and
+    /// so the same yaw: any points (repeated ones, fewer than the outliers), any outliers.
+    #[test]
+    fn orientations_scored_side_by_side_score_as_each_alone(
+        pts in proptest::collection::vec(
+            (-8.0f64..8.0, 0.0f64..12.0).prop_map(|(x, y)| [x, y]), 1..300),
+        repeat in 0usize..4,
+        outliers in 0usize..10,
+        thetas in proptest::array::uniform10(-1.0f64..3.0),
+    ) {
+        let mut pts = pts;
+        let first = pts[0];
+        pts.extend(std::iter::repeat_n(first, repeat));
+        let scores = closeness(&pts, &thetas, outliers);
+        for (t, s) in thetas.iter().zip(scores) {
+            proptest::prop_assert_eq!(s.to_bits(), closeness_of_one(&pts, *t, outliers).to_bits(), "{}", t);
+        }
+        proptest::prop_assert_eq!(
+            fit_orientation(&pts, outliers).to_bits(),
+            fit_orientation_one_by_one(&pts, outliers).to_bits()
+        );
+    }
 }

@@ -2,7 +2,9 @@
 //! code) on realistic crops of a generated 640 x 480 frame: a level camera 1 m above a floor, a
 //! back wall at 9 m, and ten box-shaped objects (some yawed) at 1.5-7 m, with sensor-like noise
 //! and holes, as raw 16-bit millimetres like a depth camera or a BOP depth PNG gives them (and
-//! the same frame as `f32` metres, the ROS `32FC1` / ZED type).
+//! the same frame as `f32` metres, the ROS `32FC1` / ZED type). The `masked` rows give each
+//! detection its object's silhouette in the box, as a segmentation model's mask (the daemon's
+//! `roi = "mask"` with the shipped model).
 //!
 //! Goals (issue 8): filter + paper pose <= 50 us for a 200 x 150 box, <= 0.5 ms for the full
 //! frame with 10 boxes, on one core; (issue 9) the amodal pose at most 2x the paper pose (and
@@ -13,7 +15,7 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hdf3d::detections::Detection2D;
+use hdf3d::detections::{BoxMask, Detection2D};
 use hdf3d::detector::LOCO_CLASSES;
 use hdf3d::frame::CameraFrame;
 use hdf3d::geometry::{Intrinsics, PoseMode, SurfacePoint};
@@ -85,10 +87,12 @@ fn objects() -> Vec<Object> {
 }
 
 /// Ray-casts the scene: floor at Y = +CAMERA_HEIGHT (Y points down), wall at Z = WALL_Z, boxes.
-fn render(objects: &[Object]) -> DepthImage {
+/// With it, which object each pixel sees (its index + 1; 0 for the floor or the wall).
+fn render(objects: &[Object]) -> (DepthImage, Vec<u8>) {
     let k = intrinsics();
     let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
     let mut raw = vec![0u16; W * H];
+    let mut seen = vec![0u8; W * H];
     for v in 0..H {
         for u in 0..W {
             let (dx, dy) = ((u as f64 - k.cx) / k.fx, (v as f64 - k.cy) / k.fy);
@@ -97,7 +101,7 @@ fn render(objects: &[Object]) -> DepthImage {
             if dy > 0.0 {
                 z = z.min(CAMERA_HEIGHT / dy);
             }
-            for o in objects {
+            for (id, o) in (1u8..).zip(objects) {
                 // Slab test in the box's frame: X-Z rotated by -yaw, Y from floor up.
                 let (c, s) = (o.yaw.cos(), o.yaw.sin());
                 let (ox, oz) = (-o.x, -o.z);
@@ -124,8 +128,9 @@ fn render(objects: &[Object]) -> DepthImage {
                 } else if !(y_top..=y_bottom).contains(&0.0) {
                     t1 = -1.0;
                 }
-                if t0 <= t1 && t0 > 0.0 {
-                    z = z.min(t0);
+                if t0 <= t1 && t0 > 0.0 && t0 < z {
+                    z = t0;
+                    seen[v * W + u] = id;
                 }
             }
             // Noise growing with distance, holes, millimetre quantisation.
@@ -138,7 +143,8 @@ fn render(objects: &[Object]) -> DepthImage {
             };
         }
     }
-    DepthImage::from_raw_u16(W, H, raw, 1.0).expect("a 640 x 480 frame")
+    let depth = DepthImage::from_raw_u16(W, H, raw, 1.0).expect("a 640 x 480 frame");
+    (depth, seen)
 }
 
 /// The objects' 2D boxes, padded by 8 pixels like a detector's, clipped to the image.
@@ -172,7 +178,8 @@ fn boxes(objects: &[Object]) -> Vec<PixelBox> {
         .collect()
 }
 
-/// A 200 x 150 box around the near pallet and the floor in front of it.
+/// A 200 x 150 box around the forklift-sized box (half of its pixels), the small carrier
+/// before it and the floor.
 fn box_200x150() -> PixelBox {
     PixelBox {
         x1: 20,
@@ -180,6 +187,27 @@ fn box_200x150() -> PixelBox {
         x2: 219,
         y2: 399,
     }
+}
+
+/// `detections`, each with the silhouette of object `ids[i]` (its index + 1 in `seen`, the
+/// renderer's) inside its box as its mask; those it hides wholly (a segmenter would not see
+/// them) left out.
+fn masked(detections: &[Detection2D], ids: &[u8], seen: &[u8]) -> Vec<Detection2D> {
+    detections
+        .iter()
+        .zip(ids)
+        .filter_map(|(d, &id)| {
+            let b = d.bbox;
+            let data: Vec<u8> = (b.y1..=b.y2)
+                .flat_map(|v| seen[v * W + b.x1..=v * W + b.x2].iter())
+                .map(|&s| if s == id { 255 } else { 0 })
+                .collect();
+            data.contains(&255).then(|| Detection2D {
+                mask: Some(BoxMask { data }),
+                ..d.clone()
+            })
+        })
+        .collect()
 }
 
 /// The boxes as a detector's detections (class 0, score 1).
@@ -198,7 +226,7 @@ fn detections(boxes: &[PixelBox]) -> Vec<Detection2D> {
 
 fn bench(c: &mut Criterion) {
     let objs = objects();
-    let depth = render(&objs);
+    let (depth, seen) = render(&objs);
     let all = boxes(&objs);
     assert_eq!(all.len(), 10, "every object is in view");
     let crop = box_200x150();
@@ -224,6 +252,15 @@ fn bench(c: &mut Criterion) {
     let names: Vec<String> = LOCO_CLASSES.iter().map(|s| s.to_string()).collect();
     let one = detections(&[crop]);
     let ten = detections(&all);
+    // The crop's object is the forklift-sized box (object 4); box `i` is object `i + 1`'s.
+    let one_masked = masked(&one, &[4], &seen);
+    let ids: Vec<u8> = (1..=10).collect();
+    let ten_masked = masked(&ten, &ids, &seen);
+    assert_eq!(one_masked.len(), 1, "the crop's object is in view");
+    eprintln!(
+        "masked: {} of the 10 objects show pixels in their box",
+        ten_masked.len()
+    );
     let mut core = Perception::new();
     let mut out = Vec::new();
 
@@ -307,6 +344,19 @@ fn bench(c: &mut Criterion) {
                         })
                     },
                 );
+            }
+            // Mask reads (the daemon's default roi with a segmentation model), the paper pose
+            // and the daemon's.
+            if label == "r1_p5_bg_paper" || label == "r1_p5_bg_amodal_gate" {
+                for (what, dets) in [("200x150", &one_masked), ("640x480 10 boxes", &ten_masked)] {
+                    c.bench_function(&format!("filter+pose {what} masked {label}"), |b| {
+                        b.iter(|| {
+                            core.process(black_box(&raw_frame), black_box(dets), &config, &mut out)
+                                .expect("a valid frame");
+                            black_box(out.len())
+                        })
+                    });
+                }
             }
             // The daemon's default, the crop moved to the image's left border (its surface
             // point the silhouette on the right, `geometry::SurfacePoint`) against the same

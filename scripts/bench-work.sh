@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# The work one iteration of a `filter` benchmark row takes, counted rather than timed: wall
+# times on a shared 2-core machine move by up to 2x between runs, instruction counts do not.
+# Each row runs once under callgrind (`--bench --test`), less a run of the bench's
+# `baseline one pass 200x150` row (criterion's own work for a row, and the bench's scene, which
+# is rendered either way; the pass itself is some 0.05 M instructions).
+#
+#   scripts/bench-work.sh [BENCH_BINARY] [ROW_REGEX ...]      (about a minute a row)
+#
+# BENCH_BINARY defaults to the `filter` bench built from this tree (an older build copied
+# elsewhere compares two versions); the rows default to the paper pose and the daemon's amodal
+# pose, box and mask reads, on the 10-box frame. Prints instructions, conditional branches and
+# their simulated mispredictions. Needs valgrind (installed here with apt-get if missing).
+set -euo pipefail
+root="$(cd "$(dirname "$0")/.." && pwd)"
+command -v valgrind >/dev/null || apt-get install -y -qq valgrind >&2
+if [ "$#" -ge 1 ] && [ -x "$1" ]; then
+  bin="$1"
+  shift
+else
+  bin="$(cargo bench --manifest-path "$root/Cargo.toml" --bench filter --no-run \
+    --message-format json 2>/dev/null |
+    python3 -c 'import json, sys
+for line in sys.stdin:
+    m = json.loads(line)
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "filter":
+        print(m["executable"])' | tail -n 1)"
+fi
+if [ "$#" -eq 0 ]; then
+  set -- 'filter\+pose 640x480 10 boxes r1_p5_bg_paper$' \
+    'filter\+pose 640x480 10 boxes r1_p5_bg_amodal_gate$' \
+    'filter\+pose 640x480 10 boxes masked r1_p5_bg_paper$' \
+    'filter\+pose 640x480 10 boxes masked r1_p5_bg_amodal_gate$'
+fi
+out="$(mktemp -d)"
+trap 'rm -rf "$out"' EXIT
+# Instructions, conditional branches, their mispredictions: the totals of one run.
+totals() {
+  valgrind --tool=callgrind --branch-sim=yes --callgrind-out-file="$out/cg" "$bin" --bench \
+    --test "$1" >/dev/null 2>&1
+  callgrind_annotate "$out/cg" | grep -m1 'PROGRAM TOTALS' | tr -d ',' |
+    awk '{print $1, $3, $5}'
+}
+printf '%-60s %12s %10s %10s\n' row instructions branches mispredicted
+read -r i0 b0 m0 < <(totals 'baseline one pass 200x150$')
+for row in "$@"; do
+  read -r i b m < <(totals "$row")
+  printf '%-60s %12d %10d %10d\n' "$row" $((i - i0)) $((b - b0)) $((m - m0))
+done

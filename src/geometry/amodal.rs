@@ -728,7 +728,7 @@ fn fit_orientation(pts: &[[f64; 2]], outliers: usize) -> f64 {
     // -5..=5 without 0.
     let fine: [f64; FINE_STEPS] = std::array::from_fn(|i| {
         let i = i as f64 - (FINE_STEPS / 2) as f64;
-        centre + if i < 0.0 { i } else { i + 1.0 } * fine_step
+        centre + (if i < 0.0 { i } else { i + 1.0 }) * fine_step
     });
     for (&t, s) in fine.iter().zip(closeness(pts, &fine, outliers)) {
         if s > best.0 {

@@ -1255,25 +1255,24 @@ fn closeness_of_one(pts: &[[f64; 2]], theta: f64, outliers: usize) -> f64 {
 /// [`fit_orientation`] as a plain search over [`closeness_of_one`]: 3-degree steps, then
 /// half-degree steps around the best, the first best of equals.
 fn fit_orientation_one_by_one(pts: &[[f64; 2]], outliers: usize) -> f64 {
-    let mut best = (f64::NEG_INFINITY, 0.0);
-    let mut take = |t: f64| {
+    let best_of = |best: (f64, f64), t: f64| {
         let s = closeness_of_one(pts, t, outliers);
         if s > best.0 {
-            best = (s, t);
+            (s, t)
+        } else {
+            best
         }
     };
-    for i in 0..30 {
-        take(f64::from(i) * 3f64.to_radians());
-    }
+    let best = (0..30)
+        .map(|i| f64::from(i) * 3f64.to_radians())
+        .fold((f64::NEG_INFINITY, 0.0), best_of);
     let centre = best.1;
-    for i in (-5..=5).filter(|&i| i != 0) {
-        let t = centre + f64::from(i) * 0.5f64.to_radians();
-        let s = closeness_of_one(pts, t, outliers);
-        if s > best.0 {
-            best = (s, t);
-        }
-    }
-    best.1.rem_euclid(std::f64::consts::FRAC_PI_2)
+    let fine = (-5..=5)
+        .filter(|&i| i != 0)
+        .map(|i| centre + f64::from(i) * 0.5f64.to_radians());
+    fine.fold(best, best_of)
+        .1
+        .rem_euclid(std::f64::consts::FRAC_PI_2)
 }
 
 proptest::proptest! {

@@ -37,13 +37,25 @@ trap 'rm -rf "$out"' EXIT
 # Instructions, conditional branches, their mispredictions: the totals of one run.
 totals() {
   valgrind --tool=callgrind --branch-sim=yes --callgrind-out-file="$out/cg" "$bin" --bench \
-    --test "$1" >/dev/null 2>&1
-  callgrind_annotate "$out/cg" | grep -m1 'PROGRAM TOTALS' | tr -d ',' |
-    awk '{print $1, $3, $5}'
+    --test "$1" >"$out/log" 2>&1
+  if [ "$(grep -c '^Testing ' "$out/log")" != 1 ]; then
+    echo "bench-work: '$1' names $(grep -c '^Testing ' "$out/log") rows of the filter bench, not one" >&2
+    return 1
+  fi
+  local t
+  t="$(callgrind_annotate "$out/cg" 2>/dev/null | grep -m1 'PROGRAM TOTALS' | tr -d ',' |
+    awk '{print $1, $3, $5}')"
+  if ! [[ "$t" =~ ^[0-9]+\ [0-9]+\ [0-9]+$ ]]; then
+    echo "bench-work: no totals for '$1' (is it a row of the filter bench?)" >&2
+    return 1
+  fi
+  echo "$t"
 }
 printf '%-60s %12s %10s %10s\n' row instructions branches mispredicted
-read -r i0 b0 m0 < <(totals 'baseline one pass 200x150$')
+base="$(totals 'baseline one pass 200x150$')"
+read -r i0 b0 m0 <<<"$base"
 for row in "$@"; do
-  read -r i b m < <(totals "$row")
+  t="$(totals "$row")"
+  read -r i b m <<<"$t"
   printf '%-60s %12d %10d %10d\n' "$row" $((i - i0)) $((b - b0)) $((m - m0))
 done

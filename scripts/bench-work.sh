@@ -26,6 +26,10 @@ for line in sys.stdin:
     if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "filter":
         print(m["executable"])' | tail -n 1)"
 fi
+if ! [ -x "$bin" ]; then
+  echo "bench-work: no filter bench binary (did \`cargo bench --bench filter --no-run\` build?)" >&2
+  exit 1
+fi
 if [ "$#" -eq 0 ]; then
   set -- 'filter\+pose 640x480 10 boxes r1_p5_bg_paper$' \
     'filter\+pose 640x480 10 boxes r1_p5_bg_amodal_gate$' \

@@ -377,6 +377,7 @@ fn eval_max_depth_and_floor_classes() {
         &["--floor-band", "keep"],
         &["--floor-band", "all"],
         &["--trim-height", "false"],
+        &["--align-rows", "false"],
     ] {
         let mut args = vec!["eval", "--dataset", d, "--boxes", "gt", "--pose", "amodal"];
         args.extend_from_slice(extra);
@@ -398,6 +399,7 @@ fn eval_max_depth_and_floor_classes() {
         ),
         (vec!["--floor-band", "floor"], "--floor-band"),
         (vec!["--trim-height", "yes"], "--trim-height"),
+        (vec!["--align-rows", "yes"], "--align-rows"),
         (vec!["--max-depth=-1"], "max depth"),
         (vec!["--max-depth", "1"], "within --max-depth 1 m"),
         (

@@ -222,6 +222,12 @@ pub struct Args {
     /// too). Only with --pose amodal.
     #[arg(long = "align-stacks", default_value_t = true, action = clap::ArgAction::Set)]
     pub align_stacks: bool,
+    /// Whether, with --align-stacks, masked boxes of a carried class lying side by side in a
+    /// row share a length axis too, and boxes whose prior settles their axis lead their stack
+    /// or row (ours; `align_rows` in the daemon's settings, on there too). Only with --pose
+    /// amodal; boxes read whole keep the stack rule alone.
+    #[arg(long = "align-rows", default_value_t = true, action = clap::ArgAction::Set)]
+    pub align_rows: bool,
     /// Whether a box read whole keeps a depth region that reaches all four sides of the box,
     /// when the filter's misses one (ours; `frame_check` in the daemon's settings, on there
     /// too). Not with --roi mask and a mask, nor with --pose paper.
@@ -468,6 +474,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     settings.trim_to_prior = args.trim_to_prior;
     settings.trim_height = args.trim_height;
     settings.align_stacks = args.align_stacks;
+    settings.align_rows = args.align_rows;
     settings.frame_check = args.frame_check;
     let dataset = Dataset::open(&args.dataset)
         .with_context(|| format!("opening dataset {}", args.dataset.display()))?;

@@ -13,6 +13,10 @@
 //!   finds, among a frame's amodal boxes, those stacked under a box of their class whose length
 //!   axis is a quarter turn from theirs; the perception core turns them
 //!   ([`turn`]), the free-space check choosing again how far their assumed part grows.
+//!   Goods stored side by side share their axis too (KLTs in a layer on a pallet, a row of
+//!   pallets): among boxes read through their masks, a stack or a row ([`side_by_side`]) whose
+//!   members include boxes their prior settles turns its open members to the settled ones'
+//!   axis, ahead of the top box's.
 
 use super::amodal::FloorBox;
 use super::oriented::normalize_half_turn;
@@ -33,6 +37,22 @@ const STACK_RISE_MIN: f64 = 0.5;
 const STACK_RISE_SLACK: f64 = 0.5;
 /// A frame's boxes beyond this many are not looked at together (the cost is quadratic).
 pub const MAX_STACKED_BOXES: usize = 512;
+/// Two boxes side by side lie level: their bottoms within this share of the lower one's
+/// height of each other ...
+const ROW_LEVEL_SHARE: f64 = 0.5;
+/// ... their orientations within this of each other modulo a quarter turn, radians (as a
+/// track's orientation check: 12 degrees) ...
+const ROW_ALIGN_RAD: f64 = 12.0 * std::f64::consts::PI / 180.0;
+/// ... their centres apart along one of their common axes by at least this share of the
+/// narrower footprint's shorter side (less overlaps: one object, or a stack) and at most the
+/// two longer sides' half-sum plus [`ROW_GAP_M`] (a footprint read a quarter off is no
+/// longer than that) ...
+const ROW_MIN_APART_SHARE: f64 = 0.5;
+const ROW_GAP_M: f64 = 0.1;
+/// ... and across it by at most this share of the wider footprint's shorter side (the front
+/// faces of a row lie in line; a box grown the wrong way from its face moves its centre back
+/// by part of a side).
+const ROW_ACROSS_SHARE: f64 = 0.5;
 
 /// Reusable state of the height window: the kept pixels' heights and the box-local mask.
 #[derive(Debug, Default, Clone)]
@@ -107,12 +127,20 @@ impl HeightWindow {
 }
 
 /// One amodal box of a frame for [`Stacks::misaligned`]: its class and its box in the frame's
-/// floor frame (the one gravity of the frame), and whether it may be turned.
+/// floor frame (the one gravity of the frame), and whether it may be turned (else its prior
+/// settles its length axis, or it was turned already).
 #[derive(Debug, Clone, Copy)]
 pub struct Placed {
     pub class_id: u32,
     pub floor_box: FloorBox,
     pub can_turn: bool,
+    /// Read through its detection's mask. A box read whole holds what else lies at the
+    /// object's depth, and its faces are as often theirs: it neither votes nor is turned by
+    /// votes, only to its stack's top box.
+    pub masked: bool,
+    /// Its class is stored side by side in rows ([`crate::geometry::ClassMotion::Carried`]:
+    /// goods, not vehicles).
+    pub in_rows: bool,
 }
 
 /// Reusable state of [`Stacks::misaligned`].
@@ -121,6 +149,10 @@ pub struct Stacks {
     parent: Vec<usize>,
     /// The top box of each stack, by root.
     top: Vec<usize>,
+    /// Each box's stack (its root in `parent`).
+    stack: Vec<usize>,
+    /// The union-find forest of stacks and rows.
+    group: Vec<usize>,
 }
 
 impl Stacks {
@@ -129,11 +161,16 @@ impl Stacks {
     }
 
     /// The indices (ascending) of the boxes of `boxes` to turn a quarter, into `out` (cleared
-    /// first): those that may be turned whose stack's top box (the one whose top is highest;
-    /// the first on ties) has its length axis more than 45 degrees from theirs. A stack is the
-    /// boxes of one class linked by being on each other ([`on_each_other`]). Nothing when there
-    /// are more than [`MAX_STACKED_BOXES`].
-    pub fn misaligned(&mut self, boxes: &[Placed], out: &mut Vec<usize>) {
+    /// first): those that may be turned whose length axis is more than 45 degrees from their
+    /// group's. A stack is the boxes of one class linked by being on each other
+    /// ([`on_each_other`]); a group is the masked boxes of one class linked by a stack or by
+    /// lying side by side in a row ([`side_by_side`], classes stored in rows only). A masked
+    /// box follows the settled masked boxes of its group (it is turned when more of them lie
+    /// a quarter from it than along it); any other box, and one whose group has none settled,
+    /// follows its stack's top box (the one whose top is highest; the first on ties). Without
+    /// `settled_lead`, every box follows its stack's top box (and no rows are joined). Nothing
+    /// when there are more than [`MAX_STACKED_BOXES`].
+    pub fn misaligned(&mut self, boxes: &[Placed], settled_lead: bool, out: &mut Vec<usize>) {
         out.clear();
         let n = boxes.len();
         if !(2..=MAX_STACKED_BOXES).contains(&n) {
@@ -153,16 +190,63 @@ impl Stacks {
         let top_of = |f: &FloorBox| f.center[2] + f.size[1] / 2.0;
         self.top.clear();
         self.top.extend(0..n);
+        self.stack.clear();
         for i in 0..n {
             let r = root(&mut self.parent, i);
+            self.stack.push(r);
             if top_of(&boxes[i].floor_box) > top_of(&boxes[self.top[r]].floor_box) {
                 self.top[r] = i;
             }
         }
+        // Groups: the stacks, joined where masked boxes of a class stored in rows lie side by
+        // side.
+        self.group.clone_from(&self.stack);
+        for i in 0..n {
+            for j in i + 1..n {
+                let (a, b) = (&boxes[i], &boxes[j]);
+                if settled_lead
+                    && a.class_id == b.class_id
+                    && a.masked
+                    && b.masked
+                    && a.in_rows
+                    && b.in_rows
+                    && side_by_side(&a.floor_box, &b.floor_box)
+                {
+                    let (ri, rj) = (root(&mut self.group, i), root(&mut self.group, j));
+                    self.group[ri.max(rj)] = ri.min(rj);
+                }
+            }
+        }
+        for i in 0..n {
+            self.group[i] = root(&mut self.group, i);
+        }
+        let quarter_off = |a: &Placed, b: &Placed| {
+            normalize_half_turn(a.floor_box.yaw_rad - b.floor_box.yaw_rad).abs()
+                > std::f64::consts::FRAC_PI_4
+        };
         for (i, b) in boxes.iter().enumerate() {
-            let top = &boxes[self.top[root(&mut self.parent, i)]].floor_box;
-            let off = normalize_half_turn(b.floor_box.yaw_rad - top.yaw_rad).abs();
-            if b.can_turn && off > std::f64::consts::FRAC_PI_4 {
+            if !b.can_turn {
+                continue;
+            }
+            // The settled masked boxes of its group, a quarter from it or along it.
+            let (mut off, mut along) = (0usize, 0usize);
+            if settled_lead && b.masked {
+                for (j, o) in boxes.iter().enumerate() {
+                    if j != i && o.masked && !o.can_turn && self.group[j] == self.group[i] {
+                        if quarter_off(b, o) {
+                            off += 1;
+                        } else {
+                            along += 1;
+                        }
+                    }
+                }
+            }
+            let turn = if off + along > 0 {
+                off > along
+            } else {
+                quarter_off(b, &boxes[self.top[self.stack[i]]])
+            };
+            if turn {
                 out.push(i);
             }
         }
@@ -195,6 +279,32 @@ pub fn on_each_other(a: &FloorBox, b: &FloorBox) -> bool {
     apart < STACK_REACH * foot(a).min(foot(b))
         && rise >= STACK_RISE_MIN * hl
         && rise <= (hl + hu) / 2.0 + STACK_RISE_SLACK * hl.min(hu)
+}
+
+/// Whether floor-frame boxes `a` and `b` lie side by side in a row: level
+/// ([`ROW_LEVEL_SHARE`]), turned alike modulo a quarter ([`ROW_ALIGN_RAD`]), and their centres
+/// apart along one of `a`'s axes by about a side ([`ROW_MIN_APART_SHARE`], [`ROW_GAP_M`]) and
+/// in line across it ([`ROW_ACROSS_SHARE`]). Which side is the length does not matter: that is
+/// what a row is asked to tell.
+pub fn side_by_side(a: &FloorBox, b: &FloorBox) -> bool {
+    let bottom = |f: &FloorBox| f.center[2] - f.size[1] / 2.0;
+    if (bottom(a) - bottom(b)).abs() > ROW_LEVEL_SHARE * a.size[1].min(b.size[1]) {
+        return false;
+    }
+    let quarter = std::f64::consts::FRAC_PI_2;
+    let turn = (a.yaw_rad - b.yaw_rad).rem_euclid(quarter);
+    if turn.min(quarter - turn) > ROW_ALIGN_RAD {
+        return false;
+    }
+    let (dx, dy) = (b.center[0] - a.center[0], b.center[1] - a.center[1]);
+    let (s, c) = a.yaw_rad.sin_cos();
+    let (u, v) = ((dx * c + dy * s).abs(), (-dx * s + dy * c).abs());
+    let (apart, across) = (u.max(v), u.min(v));
+    let longer = |f: &FloorBox| f.size[0].max(f.size[2]);
+    let shorter = |f: &FloorBox| f.size[0].min(f.size[2]);
+    apart >= ROW_MIN_APART_SHARE * shorter(a).min(shorter(b))
+        && apart <= (longer(a) + longer(b)) / 2.0 + ROW_GAP_M
+        && across <= ROW_ACROSS_SHARE * shorter(a).max(shorter(b))
 }
 
 /// The box of `fit` turned a quarter ([`AmodalFit::turned_spans`]): with `free_space`, read
@@ -251,6 +361,8 @@ pub(crate) mod tests {
                 assumed: Default::default(),
             },
             can_turn: true,
+            masked: true,
+            in_rows: true,
         }
     }
 
@@ -274,27 +386,138 @@ pub(crate) mod tests {
         ];
         let mut stacks = Stacks::new();
         let mut out = vec![99];
-        stacks.misaligned(&boxes, &mut out);
+        stacks.misaligned(&boxes, true, &mut out);
         assert_eq!(out, vec![1]);
-        // A box the prior lets be only one way round stays.
+        // A box the prior lets be only one way round stays, and decides its stack: the top
+        // (a quarter off it) and the bottom (60 degrees off) are turned to it.
         boxes[1].can_turn = false;
-        stacks.misaligned(&boxes, &mut out);
+        stacks.misaligned(&boxes, true, &mut out);
+        assert_eq!(out, vec![0, 2]);
+        // Without the settled lead, the top decides and the settled one stays.
+        stacks.misaligned(&boxes, false, &mut out);
         assert!(out.is_empty());
+        // Read whole (not through masks), they follow the top box: the settled one stays.
+        for b in &mut boxes {
+            b.masked = false;
+        }
+        stacks.misaligned(&boxes, true, &mut out);
+        assert!(out.is_empty());
+        for b in &mut boxes {
+            b.masked = true;
+        }
         // The top decides: with the middle two swapped, the turned one on top, the bottom one
         // (60 degrees off it) and the one below it (a quarter off) are turned.
         boxes[1].can_turn = true;
         boxes[1].floor_box.center[2] += h;
         boxes[2].floor_box.center[2] -= h;
-        stacks.misaligned(&boxes, &mut out);
+        stacks.misaligned(&boxes, true, &mut out);
         assert_eq!(out, vec![0, 2]);
         // Within 45 degrees of the top: left alone.
         boxes[0].floor_box.yaw_rad = 0.1 + FRAC_PI_2 - 40f64.to_radians();
-        stacks.misaligned(&boxes, &mut out);
+        stacks.misaligned(&boxes, true, &mut out);
         assert_eq!(out, vec![2]);
         // Too many boxes to look at together: none.
         let many = vec![boxes[0]; MAX_STACKED_BOXES + 1];
-        stacks.misaligned(&many, &mut out);
+        stacks.misaligned(&many, true, &mut out);
         assert!(out.is_empty());
+    }
+
+    #[test]
+    fn a_row_takes_the_axis_of_its_settled_members() {
+        use std::f64::consts::FRAC_PI_2;
+        // 400 x 300 x 280 KLTs side by side on the floor, their 0.4 m faces in line along X
+        // (4 m ahead): the one at the row's end (settled: its side seen too) along X, the
+        // others read a quarter off, a few degrees apart.
+        let klt = [0.4, 0.28, 0.3];
+        let (r, x) = (0.03f64, [0.0, 0.41, 0.82, 1.23]);
+        let mut boxes: Vec<Placed> = x
+            .iter()
+            .map(|&x| placed(3, x, 4.0, 0.0, klt, FRAC_PI_2 + r))
+            .collect();
+        // Read a quarter off, the footprint is 0.3 m along X and grown 0.4 m back: the
+        // centres lie 0.05 m further back.
+        for b in &mut boxes {
+            b.floor_box.center[1] += 0.05;
+        }
+        boxes[3] = placed(3, 1.23, 4.0, 0.0, klt, -r);
+        boxes[3].can_turn = false;
+        let mut stacks = Stacks::new();
+        let mut out = Vec::new();
+        stacks.misaligned(&boxes, true, &mut out);
+        assert_eq!(out, vec![0, 1, 2]);
+        // Without the settled lead: no row, each box its own stack's top.
+        stacks.misaligned(&boxes, false, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        // One settled each way turns nothing.
+        boxes[0] = placed(3, 0.0, 4.0, 0.0, klt, FRAC_PI_2);
+        boxes[0].can_turn = false;
+        stacks.misaligned(&boxes, true, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        // Two settled a quarter off the third outvote it: the open one along the third is
+        // turned.
+        boxes[1].can_turn = false;
+        boxes[2].floor_box.yaw_rad = -r;
+        stacks.misaligned(&boxes, true, &mut out);
+        assert_eq!(out, vec![2]);
+        boxes[2].floor_box.yaw_rad = FRAC_PI_2 + r;
+        boxes[1].can_turn = true;
+        boxes[0].can_turn = true;
+        boxes[0].floor_box.yaw_rad = FRAC_PI_2 + r;
+        // A box read whole neither votes, nor follows the votes (alone, it is its stack's
+        // top), nor links a row: the one beyond it stays.
+        boxes[1].masked = false;
+        stacks.misaligned(&boxes, true, &mut out);
+        assert_eq!(out, vec![2]);
+        boxes[3].masked = false;
+        stacks.misaligned(&boxes, true, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        boxes[1].masked = true;
+        boxes[3].masked = true;
+        // A class not stored in rows (vehicles): no row.
+        for b in &mut boxes {
+            b.in_rows = false;
+        }
+        stacks.misaligned(&boxes, true, &mut out);
+        assert!(out.is_empty(), "{out:?}");
+        for b in &mut boxes {
+            b.in_rows = true;
+        }
+        // Another class between them breaks the row: only the neighbour of the settled one
+        // follows it.
+        boxes[1].class_id = 1;
+        stacks.misaligned(&boxes, true, &mut out);
+        assert_eq!(out, vec![2]);
+    }
+
+    #[test]
+    fn side_by_side_is_level_aligned_and_about_a_side_apart_in_line() {
+        use std::f64::consts::FRAC_PI_2;
+        let eur = [1.2, 0.144, 0.8];
+        let b = |x: f64, y: f64, z0: f64, yaw: f64| placed(1, x, y, z0, eur, yaw).floor_box;
+        let a = b(0.0, 5.0, 0.0, 0.2);
+        let (s, c) = 0.2f64.sin_cos();
+        // Along a's width axis by 0.8 m (touching), or along its length by 1.2 m.
+        let at = |u: f64, v: f64| (u * c - v * s, 5.0 + u * s + v * c);
+        let (x, y) = at(0.0, 0.8);
+        assert!(side_by_side(&a, &b(x, y, 0.0, 0.2)));
+        // Whichever way round either is read.
+        assert!(side_by_side(&a, &b(x, y, 0.0, 0.2 + FRAC_PI_2 + 0.1)));
+        let (x, y) = at(1.2, 0.0);
+        assert!(side_by_side(&a, &b(x, y, 0.0, 0.2)));
+        // Too far for any side (the longer sides' half-sum and 0.1 m: 1.3 m).
+        let (x, y) = at(1.35, 0.0);
+        assert!(!side_by_side(&a, &b(x, y, 0.0, 0.2)));
+        // Overlapping: less than half the shorter side apart.
+        let (x, y) = at(0.35, 0.0);
+        assert!(!side_by_side(&a, &b(x, y, 0.0, 0.2)));
+        // Out of line: 0.45 m across (half the shorter side: 0.4 m).
+        let (x, y) = at(1.2, 0.45);
+        assert!(!side_by_side(&a, &b(x, y, 0.0, 0.2)));
+        // Turned 20 degrees from it, or on a level above (a stack's, or a rack's).
+        let (x, y) = at(1.2, 0.0);
+        assert!(!side_by_side(&a, &b(x, y, 0.0, 0.2 + 20f64.to_radians())));
+        assert!(!side_by_side(&a, &b(x, y, 0.144, 0.2)));
+        assert!(side_by_side(&a, &b(x, y, 0.05, 0.2)));
     }
 
     #[test]

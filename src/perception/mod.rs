@@ -537,28 +537,40 @@ impl Perception {
         }
         if s.align_stacks && self.fits.len() > 1 {
             let t = Instant::now();
-            self.align_stacks(depth, &k, s.free_space, out);
+            let plans = s.align_rows.then_some(config.plans.as_slice());
+            self.align_stacks(depth, &k, s.free_space, plans, out);
             report.pose_us += t.elapsed().as_secs_f64() * 1e6;
         }
         Ok(report)
     }
 
-    /// One length axis a stack: turns the frame's boxes that lie a quarter turn from their
-    /// stack's top box ([`Stacks::misaligned`]) in `out`, and lists them in `restacked`.
+    /// One length axis a stack (and, with `rows`, the class plans, a row): turns the frame's
+    /// boxes that lie a quarter turn from their group's axis ([`Stacks::misaligned`]: with
+    /// rows, the settled masked boxes of their stack or row, else their stack's top box) in
+    /// `out`, and lists them in `restacked`.
     fn align_stacks(
         &mut self,
         depth: &DepthImage,
         k: &Intrinsics,
         free_space: bool,
+        rows: Option<&[ClassPlan]>,
         out: &mut [Detection3D],
     ) {
         self.placed.clear();
-        self.placed.extend(self.fits.iter().map(|f| Placed {
-            class_id: f.class_id,
-            floor_box: f.fit.fitted,
-            can_turn: f.fit.can_turn(),
+        self.placed.extend(self.fits.iter().map(|f| {
+            Placed {
+                class_id: f.class_id,
+                floor_box: f.fit.fitted,
+                can_turn: f.fit.can_turn(),
+                masked: f.masked,
+                in_rows: rows
+                    .and_then(|plans| plans.get(f.class_id as usize))
+                    .and_then(|plan| plan.prior)
+                    .is_some_and(|prior| prior.motion == ClassMotion::Carried),
+            }
         }));
-        self.stacks.misaligned(&self.placed, &mut self.turns);
+        self.stacks
+            .misaligned(&self.placed, rows.is_some(), &mut self.turns);
         for &i in &self.turns {
             let f = &mut self.fits[i];
             let Some(d) = out.get_mut(f.out) else {

@@ -127,6 +127,15 @@ pub struct Settings {
     /// box as its own fit made it.
     #[serde(default = "default_align_stacks")]
     pub align_stacks: bool,
+    /// Whether, with `align_stacks`, goods stored side by side share a length axis too, and
+    /// settled boxes lead (ours; `true`, the default): of a frame's boxes read through masks,
+    /// those of one carried class (`motion = "carried"`: pallets, KLTs, stillages) lying in a
+    /// row or a stack form a group, and a box of a group that holds boxes whose prior settles
+    /// their axis (one seen from its side or top as well) takes their axis, ahead of its
+    /// stack's top box ([`crate::geometry::stack::Stacks::misaligned`]). Boxes read whole keep
+    /// the stack rule alone. `false`: the stack's top box alone, as before.
+    #[serde(default = "default_align_rows")]
+    pub align_rows: bool,
     /// Whether a box read whole keeps a depth region that reaches all four sides of the box
     /// (ours; `true`, the default): a detector draws its box around the object's visible
     /// pixels, so the object's depths are found along every side of it (in a band of 30 % of
@@ -234,6 +243,13 @@ fn default_frame_check() -> bool {
 /// One length axis a stack: on, as it lowers the yaw error with ground-truth masks and boxes
 /// on both synthetic scene families and every sensor model (README, "3D boxes").
 fn default_align_stacks() -> bool {
+    true
+}
+
+/// Rows and settled boxes leading: on, as with ground-truth masks they lower the yaw error on
+/// both synthetic scene families, every sensor model and a second seed, and leave box reads as
+/// they were (README, "3D boxes").
+fn default_align_rows() -> bool {
     true
 }
 
@@ -402,6 +418,7 @@ impl Default for Settings {
             trim_to_prior: default_trim_to_prior(),
             trim_height: default_trim_height(),
             align_stacks: default_align_stacks(),
+            align_rows: default_align_rows(),
             frame_check: default_frame_check(),
             output_frame: None,
         }

@@ -1035,6 +1035,31 @@ fn pallet_detections(cam: &Cam, depth: &DepthImage, solids: &[Solid]) -> Vec<Det
         .collect()
 }
 
+/// Detections of class `class` of the first `n` of `solids` rendered by `cam` into `depth`
+/// (the rest are seen, not detected), each with its own pixels as mask.
+fn detections_of(
+    cam: &Cam,
+    depth: &DepthImage,
+    solids: &[Solid],
+    n: usize,
+    class: &str,
+) -> Vec<Detection2D> {
+    let id = loco().iter().position(|c| c == class).unwrap() as u32;
+    (0..n)
+        .map(|i| {
+            let mut order = solids.to_vec();
+            order.swap(0, i);
+            let b = render(cam, &order).1.expect("in view");
+            Detection2D {
+                mask: Some(BoxMask {
+                    data: own_mask(cam, depth, b, &solids[i]),
+                }),
+                ..det(id, b)
+            }
+        })
+        .collect()
+}
+
 /// `solids` seen by `cam`: the frame (floor from the extrinsics) and their pallet detections.
 fn frame_of(cam: &Cam, solids: &[Solid]) -> (CameraFrame, Vec<Detection2D>) {
     let (depth, _) = render(cam, solids);
@@ -1143,6 +1168,73 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
         settings,
     );
     bool_setting_changes_remotely("align_stacks", serde_json::json!("yes"), |s| s.align_stacks);
+}
+
+#[test]
+fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
+    // KLTs side by side along X, their fronts in line 2.6 m ahead of a level camera 0.2 m up
+    // (below their tops): a 600 x 400 x 280 one, its 0.6 m length across the line of sight
+    // (longer than any KLT's width: settled), then two 400 x 300 x 280 ones whose 0.4 m fronts
+    // alone could be a 600 x 400's width or a 400 x 300's length.
+    let cam = Cam {
+        h: 0.2,
+        pitch: 0.0,
+    };
+    let klt = |x: f64, size: [f64; 3]| Solid::standing(x, 2.6 + size[1] / 2.0, 0.0, size);
+    let row = vec![
+        klt(0.2, [0.6, 0.4, 0.28]),
+        klt(0.71, [0.4, 0.3, 0.28]),
+        klt(1.12, [0.4, 0.3, 0.28]),
+    ];
+    let (depth, _) = render(&cam, &row);
+    let dets = detections_of(&cam, &depth, &row, row.len(), "small_load_carrier");
+    let frame = extrinsics_frame(&cam, depth);
+    let settings = |align_rows, pose| Settings {
+        align_rows,
+        pose,
+        ..extrinsics_settings()
+    };
+    assert!(Settings::default().align_rows);
+    let off = run(&frame, &dets, settings(false, PoseMode::Amodal));
+    let on = run(&frame, &dets, settings(true, PoseMode::Amodal));
+    let yaw_err = |p: &Pose3D, s: &Solid| axis_error_deg(p.length_axis(), truth(&cam, s).1);
+    assert_eq!((off.len(), on.len()), (3, 3));
+    assert!(yaw_err(&off[0].pose, &row[0]) < 5.0, "{:?}", off[0].pose);
+    for i in [1, 2] {
+        // Alone, each front is taken for a 600 x 400's width ...
+        assert!(yaw_err(&off[i].pose, &row[i]) > 85.0, "{:?}", off[i].pose);
+        // ... in the row, for the length, as the settled one's: measured, the width grown
+        // behind it.
+        let p = &on[i].pose;
+        assert!(yaw_err(p, &row[i]) < 5.0, "{p:?}");
+        assert!((p.size_m[0] - 0.4).abs() < 0.03 && !p.assumed.length, "{p:?}");
+        assert!(p.assumed.width, "{p:?}");
+        let centre = truth(&cam, &row[i]).0;
+        assert!(centre_miss(p, centre) < centre_miss(&off[i].pose, centre), "{p:?}");
+    }
+    assert_eq!(on[0].pose, off[0].pose);
+    // Read whole (no masks), the boxes keep the stack rule alone: nothing turned.
+    let unmasked: Vec<Detection2D> = dets
+        .iter()
+        .map(|d| Detection2D {
+            mask: None,
+            ..d.clone()
+        })
+        .collect();
+    let poses = |align| {
+        run(&frame, &unmasked, settings(align, PoseMode::Amodal))
+            .iter()
+            .map(|d| d.pose)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(poses(false), poses(true));
+    assert_same_poses(
+        &frame,
+        &dets,
+        &[PoseMode::Paper, PoseMode::Oriented],
+        settings,
+    );
+    bool_setting_changes_remotely("align_rows", serde_json::json!("yes"), |s| s.align_rows);
 }
 
 #[test]

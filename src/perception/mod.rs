@@ -10,8 +10,8 @@
 //! `floor_band`, every read trimmed to the class's largest height, `trim_height`, extents
 //! trimmed to the class's largest, `trim_to_prior`, and the free-space
 //! check, `free_space`) -> minimum points; then, once the
-//! frame's boxes are all posed, one length axis a stack (amodal pose, `align_stacks`,
-//! [`crate::geometry::stack`]).
+//! frame's boxes are all posed, one length axis a stack (amodal pose, `align_stacks`), and
+//! for masked goods a row, settled boxes leading (`align_rows`, [`crate::geometry::stack`]).
 //!
 //! Owns: [`Settings`] (the one configuration type, [`settings`]), [`Compiled`] (those settings
 //! turned into tables indexed by class id whenever they change, so the per-box path does no

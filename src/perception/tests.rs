@@ -864,10 +864,14 @@ fn assert_same_poses(
     poses: &[PoseMode],
     settings: impl Fn(bool, PoseMode) -> Settings,
 ) {
+    let poses_of = |on, pose| {
+        run(frame, dets, settings(on, pose))
+            .iter()
+            .map(|d| d.pose)
+            .collect::<Vec<_>>()
+    };
     for &pose in poses {
-        let a = run(frame, dets, settings(false, pose));
-        let b = run(frame, dets, settings(true, pose));
-        assert_eq!(a[0].pose, b[0].pose, "{pose:?}");
+        assert_eq!(poses_of(false, pose), poses_of(true, pose), "{pose:?}");
     }
 }
 
@@ -1153,13 +1157,7 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
         ..upper
     };
     let (f, d) = frame_of(&cam, &[lower, beside]);
-    let poses = |align| {
-        run(&f, &d, settings(align, PoseMode::Amodal))
-            .iter()
-            .map(|d| d.pose)
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(poses(false), poses(true));
+    assert_same_poses(&f, &d, &[PoseMode::Amodal], settings);
     // Paper and oriented mode are as they were.
     assert_same_poses(
         &frame,
@@ -1176,10 +1174,7 @@ fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
     // (below their tops): a 600 x 400 x 280 one, its 0.6 m length across the line of sight
     // (longer than any KLT's width: settled), then two 400 x 300 x 280 ones whose 0.4 m fronts
     // alone could be a 600 x 400's width or a 400 x 300's length.
-    let cam = Cam {
-        h: 0.2,
-        pitch: 0.0,
-    };
+    let cam = Cam { h: 0.2, pitch: 0.0 };
     let klt = |x: f64, size: [f64; 3]| Solid::standing(x, 2.6 + size[1] / 2.0, 0.0, size);
     let row = vec![
         klt(0.2, [0.6, 0.4, 0.28]),
@@ -1207,10 +1202,16 @@ fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
         // behind it.
         let p = &on[i].pose;
         assert!(yaw_err(p, &row[i]) < 5.0, "{p:?}");
-        assert!((p.size_m[0] - 0.4).abs() < 0.03 && !p.assumed.length, "{p:?}");
+        assert!(
+            (p.size_m[0] - 0.4).abs() < 0.03 && !p.assumed.length,
+            "{p:?}"
+        );
         assert!(p.assumed.width, "{p:?}");
         let centre = truth(&cam, &row[i]).0;
-        assert!(centre_miss(p, centre) < centre_miss(&off[i].pose, centre), "{p:?}");
+        assert!(
+            centre_miss(p, centre) < centre_miss(&off[i].pose, centre),
+            "{p:?}"
+        );
     }
     assert_eq!(on[0].pose, off[0].pose);
     // Read whole (no masks), the boxes keep the stack rule alone: nothing turned.
@@ -1221,13 +1222,8 @@ fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
             ..d.clone()
         })
         .collect();
-    let poses = |align| {
-        run(&frame, &unmasked, settings(align, PoseMode::Amodal))
-            .iter()
-            .map(|d| d.pose)
-            .collect::<Vec<_>>()
-    };
-    assert_eq!(poses(false), poses(true));
+    assert_same_poses(&frame, &unmasked, &[PoseMode::Amodal], settings);
+    // Paper and oriented mode are as they were.
     assert_same_poses(
         &frame,
         &dets,

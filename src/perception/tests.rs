@@ -844,16 +844,42 @@ fn the_free_space_check_shortens_an_assumed_extent_the_camera_sees_past() {
         (a.yaw_rad, a.size_m[0], a.size_m[1], a.assumed),
         (b.yaw_rad, b.size_m[0], b.size_m[1], b.assumed)
     );
-    // Paper and oriented mode are as they were.
+    amodal_setting(&frame, &dets, settings, "free_space", "sometimes", |s| {
+        s.free_space
+    });
+}
+
+/// The amodal pose's detections of `dets` in `frame` with the setting `settings` makes off, and
+/// on.
+fn amodal_off_and_on(
+    frame: &CameraFrame,
+    dets: &[Detection2D],
+    settings: impl Fn(bool, PoseMode) -> Settings,
+) -> (Vec<Detection3D>, Vec<Detection3D>) {
+    (
+        run(frame, dets, settings(false, PoseMode::Amodal)),
+        run(frame, dets, settings(true, PoseMode::Amodal)),
+    )
+}
+
+/// A setting of the amodal pose that `settings` turns off and on: paper and oriented mode give
+/// the same poses of `dets` in `frame` either way, and it changes remotely
+/// ([`bool_setting_changes_remotely`], `bad` refused).
+fn amodal_setting(
+    frame: &CameraFrame,
+    dets: &[Detection2D],
+    settings: impl Fn(bool, PoseMode) -> Settings,
+    key: &str,
+    bad: &str,
+    get: impl Fn(&Settings) -> bool,
+) {
     assert_same_poses(
-        &frame,
-        &dets,
+        frame,
+        dets,
         &[PoseMode::Paper, PoseMode::Oriented],
         settings,
     );
-    bool_setting_changes_remotely("free_space", serde_json::json!("sometimes"), |s| {
-        s.free_space
-    });
+    bool_setting_changes_remotely(key, serde_json::json!(bad), get);
 }
 
 /// The poses of `dets` in `frame` are the same with the setting `settings` makes off and on, in
@@ -1022,35 +1048,16 @@ fn a_masks_sides_are_matched_to_the_standard_footprints_which_change_remotely() 
 /// Pallet detections of each of `solids` rendered by `cam` into `depth`, each with its own
 /// pixels as mask.
 fn pallet_detections(cam: &Cam, depth: &DepthImage, solids: &[Solid]) -> Vec<Detection2D> {
-    let pallet = loco().iter().position(|c| c == "pallet").unwrap() as u32;
+    detections_of(cam, depth, solids, "pallet")
+}
+
+/// Detections of class `class` of each of `solids` rendered by `cam` into `depth`, each with
+/// its own pixels as mask.
+fn detections_of(cam: &Cam, depth: &DepthImage, solids: &[Solid], class: &str) -> Vec<Detection2D> {
+    let id = loco().iter().position(|c| c == class).unwrap() as u32;
     (0..solids.len())
         .map(|i| {
             // The renderer boxes its first solid.
-            let mut order = solids.to_vec();
-            order.swap(0, i);
-            let b = render(cam, &order).1.expect("in view");
-            Detection2D {
-                mask: Some(BoxMask {
-                    data: own_mask(cam, depth, b, &solids[i]),
-                }),
-                ..det(pallet, b)
-            }
-        })
-        .collect()
-}
-
-/// Detections of class `class` of the first `n` of `solids` rendered by `cam` into `depth`
-/// (the rest are seen, not detected), each with its own pixels as mask.
-fn detections_of(
-    cam: &Cam,
-    depth: &DepthImage,
-    solids: &[Solid],
-    n: usize,
-    class: &str,
-) -> Vec<Detection2D> {
-    let id = loco().iter().position(|c| c == class).unwrap() as u32;
-    (0..n)
-        .map(|i| {
             let mut order = solids.to_vec();
             order.swap(0, i);
             let b = render(cam, &order).1.expect("in view");
@@ -1127,8 +1134,7 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
         ..extrinsics_settings()
     };
     assert!(Settings::default().align_stacks);
-    let off = run(&frame, &dets, settings(false, PoseMode::Amodal));
-    let on = run(&frame, &dets, settings(true, PoseMode::Amodal));
+    let (off, on) = amodal_off_and_on(&frame, &dets, settings);
     assert_eq!((off.len(), on.len()), (2, 2));
     let yaw_err = |p: &Pose3D, s: &Solid| axis_error_deg(p.length_axis(), truth(&cam, s).1);
     assert!(yaw_err(&off[1].pose, &upper) < 5.0, "{:?}", off[1].pose);
@@ -1158,14 +1164,9 @@ fn a_pallet_under_another_takes_the_length_axis_of_the_top_one() {
     };
     let (f, d) = frame_of(&cam, &[lower, beside]);
     assert_same_poses(&f, &d, &[PoseMode::Amodal], settings);
-    // Paper and oriented mode are as they were.
-    assert_same_poses(
-        &frame,
-        &dets,
-        &[PoseMode::Paper, PoseMode::Oriented],
-        settings,
-    );
-    bool_setting_changes_remotely("align_stacks", serde_json::json!("yes"), |s| s.align_stacks);
+    amodal_setting(&frame, &dets, settings, "align_stacks", "yes", |s| {
+        s.align_stacks
+    });
 }
 
 #[test]
@@ -1182,7 +1183,7 @@ fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
         klt(1.12, [0.4, 0.3, 0.28]),
     ];
     let (depth, _) = render(&cam, &row);
-    let dets = detections_of(&cam, &depth, &row, row.len(), "small_load_carrier");
+    let dets = detections_of(&cam, &depth, &row, "small_load_carrier");
     let frame = extrinsics_frame(&cam, depth);
     let settings = |align_rows, pose| Settings {
         align_rows,
@@ -1190,8 +1191,7 @@ fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
         ..extrinsics_settings()
     };
     assert!(Settings::default().align_rows);
-    let off = run(&frame, &dets, settings(false, PoseMode::Amodal));
-    let on = run(&frame, &dets, settings(true, PoseMode::Amodal));
+    let (off, on) = amodal_off_and_on(&frame, &dets, settings);
     let yaw_err = |p: &Pose3D, s: &Solid| axis_error_deg(p.length_axis(), truth(&cam, s).1);
     assert_eq!((off.len(), on.len()), (3, 3));
     assert!(yaw_err(&off[0].pose, &row[0]) < 5.0, "{:?}", off[0].pose);
@@ -1223,14 +1223,9 @@ fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
         })
         .collect();
     assert_same_poses(&frame, &unmasked, &[PoseMode::Amodal], settings);
-    // Paper and oriented mode are as they were.
-    assert_same_poses(
-        &frame,
-        &dets,
-        &[PoseMode::Paper, PoseMode::Oriented],
-        settings,
-    );
-    bool_setting_changes_remotely("align_rows", serde_json::json!("yes"), |s| s.align_rows);
+    amodal_setting(&frame, &dets, settings, "align_rows", "yes", |s| {
+        s.align_rows
+    });
 }
 
 #[test]

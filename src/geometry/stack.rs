@@ -37,7 +37,7 @@ const STACK_RISE_MIN: f64 = 0.5;
 const STACK_RISE_SLACK: f64 = 0.5;
 /// A frame's boxes beyond this many are not looked at together (the cost is quadratic).
 pub const MAX_STACKED_BOXES: usize = 512;
-/// Two boxes side by side lie level: their bottoms within this share of the lower one's
+/// Two boxes side by side lie level: their bottoms within this share of the shorter one's
 /// height of each other ...
 const ROW_LEVEL_SHARE: f64 = 0.5;
 /// ... their orientations within this of each other modulo a quarter turn, radians (as a
@@ -128,7 +128,7 @@ impl HeightWindow {
 
 /// One amodal box of a frame for [`Stacks::misaligned`]: its class and its box in the frame's
 /// floor frame (the one gravity of the frame), and whether it may be turned (else its prior
-/// settles its length axis, or it was turned already).
+/// settles its length axis: [`AmodalFit::can_turn`]).
 #[derive(Debug, Clone, Copy)]
 pub struct Placed {
     pub class_id: u32,

@@ -131,8 +131,8 @@ pub struct Settings {
     /// settled boxes lead (ours; `true`, the default): of a frame's boxes read through masks,
     /// those of one carried class (`motion = "carried"`: pallets, KLTs, stillages) lying in a
     /// row or a stack form a group, and a box of a group that holds boxes whose prior settles
-    /// their axis (one seen from its side or top as well) takes their axis, ahead of its
-    /// stack's top box ([`crate::geometry::stack::Stacks::misaligned`]). Boxes read whole keep
+    /// their axis (a side seen longer than any width of the class) takes their axis, ahead of
+    /// its stack's top box ([`crate::geometry::stack::Stacks::misaligned`]). Boxes read whole keep
     /// the stack rule alone. `false`: the stack's top box alone, as before.
     #[serde(default = "default_align_rows")]
     pub align_rows: bool,
@@ -246,9 +246,9 @@ fn default_align_stacks() -> bool {
     true
 }
 
-/// Rows and settled boxes leading: on, as with ground-truth masks they lower the yaw error on
-/// both synthetic scene families, every sensor model and a second seed, and leave box reads as
-/// they were (README, "3D boxes").
+/// Rows and settled boxes leading: on, as with ground-truth masks they lower the yaw error (or
+/// leave it) on both synthetic scene families, every sensor model and four more seeds, and
+/// leave box reads as they were (README, "3D boxes").
 fn default_align_rows() -> bool {
     true
 }

@@ -581,7 +581,7 @@ impl Perception {
                     detection = f.index,
                     yaw_from = d.pose.yaw_rad,
                     yaw_to = pose.yaw_rad,
-                    "turned to its stack's top box"
+                    "turned to its stack's or row's length axis"
                 );
                 d.pose = pose;
                 f.turned = true;

@@ -103,6 +103,14 @@ pub enum PerceptionError {
     },
 }
 
+/// How objects of class `class_id` move, by its size prior ([`ClassMotion::Any`] without one).
+fn class_motion(plans: &[ClassPlan], class_id: u32) -> ClassMotion {
+    plans
+        .get(class_id as usize)
+        .and_then(|plan| plan.prior)
+        .map_or(ClassMotion::Any, |prior| prior.motion)
+}
+
 /// What the per-box path needs of one class, looked up by class id.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct ClassPlan {
@@ -537,40 +545,34 @@ impl Perception {
         }
         if s.align_stacks && self.fits.len() > 1 {
             let t = Instant::now();
-            let plans = s.align_rows.then_some(config.plans.as_slice());
-            self.align_stacks(depth, &k, s.free_space, plans, out);
+            self.align_stacks(depth, &k, s.free_space, (&config.plans, s.align_rows), out);
             report.pose_us += t.elapsed().as_secs_f64() * 1e6;
         }
         Ok(report)
     }
 
-    /// One length axis a stack (and, with `rows`, the class plans, a row): turns the frame's
-    /// boxes that lie a quarter turn from their group's axis ([`Stacks::misaligned`]: with
-    /// rows, the settled masked boxes of their stack or row, else their stack's top box) in
-    /// `out`, and lists them in `restacked`.
+    /// One length axis a stack (and, with `align_rows`, a row of the classes `plans` say are
+    /// carried): turns the frame's boxes that lie a quarter turn from their group's axis
+    /// ([`Stacks::misaligned`]: with `align_rows`, the settled masked boxes of their stack or
+    /// row, else their stack's top box) in `out`, and lists them in `restacked`.
     fn align_stacks(
         &mut self,
         depth: &DepthImage,
         k: &Intrinsics,
         free_space: bool,
-        rows: Option<&[ClassPlan]>,
+        (plans, align_rows): (&[ClassPlan], bool),
         out: &mut [Detection3D],
     ) {
         self.placed.clear();
-        self.placed.extend(self.fits.iter().map(|f| {
-            Placed {
-                class_id: f.class_id,
-                floor_box: f.fit.fitted,
-                can_turn: f.fit.can_turn(),
-                masked: f.masked,
-                in_rows: rows
-                    .and_then(|plans| plans.get(f.class_id as usize))
-                    .and_then(|plan| plan.prior)
-                    .is_some_and(|prior| prior.motion == ClassMotion::Carried),
-            }
+        self.placed.extend(self.fits.iter().map(|f| Placed {
+            class_id: f.class_id,
+            floor_box: f.fit.fitted,
+            can_turn: f.fit.can_turn(),
+            masked: f.masked,
+            in_rows: class_motion(plans, f.class_id) == ClassMotion::Carried,
         }));
         self.stacks
-            .misaligned(&self.placed, rows.is_some(), &mut self.turns);
+            .misaligned(&self.placed, align_rows, &mut self.turns);
         for &i in &self.turns {
             let f = &mut self.fits[i];
             let Some(d) = out.get_mut(f.out) else {
@@ -623,10 +625,9 @@ impl LengthAxes for FrameAxes<'_> {
     }
 
     fn motion(&self, i: usize) -> ClassMotion {
-        self.fitted(i)
-            .and_then(|f| self.plans.get(self.core.fits[f].class_id as usize))
-            .and_then(|plan| plan.prior)
-            .map_or(ClassMotion::Any, |prior| prior.motion)
+        self.fitted(i).map_or(ClassMotion::Any, |f| {
+            class_motion(self.plans, self.core.fits[f].class_id)
+        })
     }
 
     fn turn(&mut self, i: usize) -> Option<Pose3D> {

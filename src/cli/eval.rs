@@ -188,18 +188,20 @@ pub struct Args {
     /// paper (paper mode is the paper's filter).
     #[arg(long = "depth-gate", value_enum, default_value_t = DepthGateArg::Off)]
     pub depth_gate: DepthGateArg,
-    /// What the amodal pose reads of a mask along depth (ours; region = the filter's kept
-    /// region, as in paper mode, and the daemon's default): `grown` grows the kept depth range
-    /// over the mask's dense readings, up to the class's largest size and within the depth
-    /// gate's limits. Needs --pose amodal and --roi mask.
-    #[arg(long = "mask-depth", value_enum, default_value_t = MaskDepthArg::Region)]
-    pub mask_depth: MaskDepthArg,
+    /// What the amodal pose reads of a mask along depth (ours; `mask_depth` in the daemon's
+    /// settings, `grown` there too): `grown` grows the filter's kept depth range over the mask's
+    /// dense readings, up to the class's largest size and within the depth gate's limits;
+    /// `region` is the filter's kept region, as in paper mode. Only amodal mask reads grow
+    /// (default: grown where that applies); asked for explicitly, `grown` needs --pose amodal
+    /// and --roi mask.
+    #[arg(long = "mask-depth", value_enum)]
+    pub mask_depth: Option<MaskDepthArg>,
     /// Which reads the amodal pose leaves the floor band out of: the points within 2 cm of the
     /// floor plane, plus 0.5 cm a metre of depth (ours; `floor_band` in the daemon's settings,
-    /// `boxes` there too): `boxes` a box read whole, `all` a mask's too, `keep` none. Only with
-    /// --pose amodal, and where the floor is known (--floor, or a RANSAC floor fitted for the
-    /// pose).
-    #[arg(long = "floor-band", value_enum, default_value_t = FloorBandArg::Boxes)]
+    /// `all` there too): `all` every read, a box's and a mask's, `boxes` a box read whole only,
+    /// `keep` none. Only with --pose amodal, and where the floor is known (--floor, or a RANSAC
+    /// floor fitted for the pose).
+    #[arg(long = "floor-band", value_enum, default_value_t = FloorBandArg::All)]
     pub floor_band: FloorBandArg,
     /// Whether the amodal pose checks how far a box's assumed extents reach against what the
     /// camera sees through (ours; `free_space` in the daemon's settings, on there too). Only
@@ -463,11 +465,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     settings.depth_gate = args.depth_gate.into();
-    if args.mask_depth == MaskDepthArg::Grown {
-        if args.pose != PoseArg::Amodal || args.roi != RoiArg::Mask {
+    match args.mask_depth {
+        Some(MaskDepthArg::Grown) if args.pose != PoseArg::Amodal || args.roi != RoiArg::Mask => {
             anyhow::bail!("--mask-depth grown needs --pose amodal and --roi mask");
         }
-        settings.mask_depth = MaskDepth::Grown;
+        Some(MaskDepthArg::Grown) => settings.mask_depth = MaskDepth::Grown,
+        Some(MaskDepthArg::Region) => settings.mask_depth = MaskDepth::Region,
+        // The daemon's default: only amodal mask reads grow.
+        None => {}
     }
     settings.floor_band = args.floor_band.into();
     settings.free_space = args.free_space;

@@ -70,23 +70,26 @@ pub struct Settings {
     /// nor is paper mode (`pose = "paper"`: the paper's filter, whatever this says).
     #[serde(default = "default_depth_gate")]
     pub depth_gate: DepthGate,
-    /// What the amodal pose reads of a detection's mask along depth (ours): `region` (the
-    /// default; the filter's kept region, as in paper mode) or `grown`: the kept depth range
-    /// grown over the mask's own readings while they stay dense, up to the class's largest
-    /// size beyond it and within the depth gate's limits ([`super::grow`]), so that the whole
-    /// visible object makes the box, not its dominant depth slice. Better with an accurate
-    /// segmenter, not yet with the shipped model's coarse masks (README, "3D boxes"). Only with
-    /// `pose = "amodal"`, a mask read (`roi = "mask"` and a segmentation model) and a size
-    /// prior; the 2D kept mask stays the filter's.
+    /// What the amodal pose reads of a detection's mask along depth (ours): `grown` (the
+    /// default): the filter's kept depth range grown over the mask's own readings while they
+    /// stay dense, up to the class's largest size beyond it and within the depth gate's limits
+    /// ([`super::grow`]), so that the whole visible object makes the box, not its dominant
+    /// depth slice; `region`: the filter's kept region, as in paper mode. With the floor band
+    /// left out of mask reads too ([`Self::floor_band`]), `grown` makes better boxes from
+    /// ground-truth masks and from the shipped model's on both synthetic scene families and
+    /// every sensor model (README, "3D boxes"). Only with `pose = "amodal"`, a mask read
+    /// (`roi = "mask"` and a segmentation model) and a size prior; the 2D kept mask stays the
+    /// filter's.
     #[serde(default)]
     pub mask_depth: MaskDepth,
     /// Which reads the amodal pose leaves the floor band out of (ours): the points within
     /// 2 cm of the floor plane, plus 0.5 cm a metre of depth ([`crate::geometry::FLOOR_BAND_M`]).
-    /// `boxes` (the default): a box read whole, whose region holds the floor around the object
-    /// at its depth, which the yaw search and the extents take for the object's; `all`: a
-    /// mask's too (better boxes from a segmenter whose masks spill onto the floor, as the
-    /// shipped model's do, not better tracks on every set; a perfect mask loses a pallet's
-    /// bottom boards and a forklift's lowered forks); `keep`: no read. Only with `pose = "amodal"` and the floor known (the plane of `floor`,
+    /// `all` (the default): every read, a box's (whose region holds the floor around the
+    /// object at its depth, which the yaw search and the extents would take for the object's)
+    /// and a mask's (a segmenter's masks spill onto the floor at the object's base, and a mask
+    /// grown along depth, [`Self::mask_depth`], would grow into it; a perfect mask loses a
+    /// pallet's bottom boards and a forklift's lowered forks); `boxes`: a box read whole only
+    /// (the default before masks were grown); `keep`: no read. Only with `pose = "amodal"` and the floor known (the plane of `floor`,
     /// or a RANSAC floor fitted for the pose); kept when fewer than 10 points would stay. The
     /// filter's decision and the 2D kept mask do not change.
     #[serde(default)]
@@ -176,9 +179,9 @@ pub enum DepthGate {
 #[serde(rename_all = "snake_case")]
 pub enum MaskDepth {
     /// The filter's kept region (paper mode's).
-    #[default]
     Region,
     /// The kept range grown over the mask's dense readings.
+    #[default]
     Grown,
 }
 
@@ -190,9 +193,10 @@ pub enum FloorBand {
     Keep,
     /// A box read whole (no mask): better boxes from ground-truth and model boxes on both
     /// synthetic scene families and every sensor model (README, "3D boxes").
-    #[default]
     Boxes,
-    /// A mask read too.
+    /// A mask read too: with masks grown along depth ([`MaskDepth::Grown`]), better boxes
+    /// from ground-truth and model masks alike.
+    #[default]
     All,
 }
 
@@ -412,7 +416,7 @@ impl Default for Settings {
             sizes: default_sizes(),
             roi: RoiMode::default(),
             depth_gate: default_depth_gate(),
-            mask_depth: MaskDepth::Region,
+            mask_depth: MaskDepth::default(),
             floor_band: FloorBand::default(),
             free_space: default_free_space(),
             trim_to_prior: default_trim_to_prior(),

@@ -705,7 +705,8 @@ fn floor_out_leaves_the_floor_out_of_a_box_read_whole() {
         settings(DepthGate::Floor),
     );
     assert_eq!(limits[0].pose.points, off[0].pose.points);
-    // A mask is read as it is: the gate takes no floor out of it.
+    // A mask is read as it is: the gate takes no floor out of it (what the pose then leaves
+    // out of a mask read, `floor_band`, is the same either way).
     let b = forklift_box();
     let masked = Detection2D {
         mask: Some(BoxMask {
@@ -713,7 +714,14 @@ fn floor_out_leaves_the_floor_out_of_a_box_read_whole() {
         }),
         ..forklift
     };
-    let read = run(&frame, &[masked], settings(DepthGate::FloorOut));
+    let read = |gate| run(&frame, std::slice::from_ref(&masked), settings(gate))[0].pose;
+    assert_eq!(read(DepthGate::FloorOut), read(DepthGate::Floor));
+    let as_it_is = Settings {
+        mask_depth: MaskDepth::Region,
+        floor_band: FloorBand::Boxes,
+        ..settings(DepthGate::FloorOut)
+    };
+    let read = run(&frame, &[masked], as_it_is);
     assert_eq!(read[0].pose.points, off[0].pose.points);
 }
 
@@ -762,7 +770,7 @@ fn a_grown_mask_gives_the_amodal_pose_the_whole_visible_object() {
         depth_gate: DepthGate::Off,
         ..Settings::default()
     };
-    assert_eq!(Settings::default().mask_depth, MaskDepth::Region);
+    assert_eq!(Settings::default().mask_depth, MaskDepth::Grown);
     let region = run(
         &frame,
         std::slice::from_ref(&d),
@@ -807,9 +815,9 @@ fn a_grown_mask_gives_the_amodal_pose_the_whole_visible_object() {
     );
     assert_eq!(a[0].pose, b[0].pose);
     // Changeable remotely; a bad value is refused naming the field.
-    let change = change_from_pairs(&["mask_depth=grown"]).unwrap();
+    let change = change_from_pairs(&["mask_depth=region"]).unwrap();
     let s = Settings::default().apply_change(&change, None).unwrap();
-    assert_eq!(s.mask_depth, MaskDepth::Grown);
+    assert_eq!(s.mask_depth, MaskDepth::Region);
     let e = s
         .apply_change(&serde_json::json!({"mask_depth": "deep"}), None)
         .unwrap_err();
@@ -1174,7 +1182,9 @@ fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
     // KLTs side by side along X, their fronts in line 2.6 m ahead of a level camera 0.2 m up
     // (below their tops): a 600 x 400 x 280 one, its 0.6 m length across the line of sight
     // (longer than any KLT's width: settled), then two 400 x 300 x 280 ones whose 0.4 m fronts
-    // alone could be a 600 x 400's width or a 400 x 300's length.
+    // alone could be a 600 x 400's width or a 400 x 300's length. The masks are read as the
+    // filter keeps them, floor band and all (`mask_depth = "region"`, `floor_band = "boxes"`):
+    // read the daemon's default way, each crate is read right alone here.
     let cam = Cam { h: 0.2, pitch: 0.0 };
     let klt = |x: f64, size: [f64; 3]| Solid::standing(x, 2.6 + size[1] / 2.0, 0.0, size);
     let row = vec![
@@ -1188,6 +1198,8 @@ fn a_row_of_crates_takes_the_axis_of_the_one_whose_side_is_seen() {
     let settings = |align_rows, pose| Settings {
         align_rows,
         pose,
+        mask_depth: MaskDepth::Region,
+        floor_band: FloorBand::Boxes,
         ..extrinsics_settings()
     };
     assert!(Settings::default().align_rows);
@@ -1400,7 +1412,7 @@ fn the_tracker_reads_each_amodal_boxes_length_axis_and_may_turn_an_open_one() {
 }
 
 #[test]
-fn the_floor_band_is_left_out_of_box_reads_by_default_and_of_masks_with_all() {
+fn the_floor_band_is_left_out_of_every_read_by_default_and_of_box_reads_alone_with_boxes() {
     // The known answer (a box read's floor taken for faces) is in `geometry::amodal`'s tests;
     // here the chain: a EUR pallet turned 30 degrees on a floor, its 2D box read whole and
     // through its own mask, the floor from the extrinsics, the daemon's other defaults.
@@ -1422,7 +1434,7 @@ fn the_floor_band_is_left_out_of_box_reads_by_default_and_of_masks_with_all() {
         pose,
         ..extrinsics_settings()
     };
-    assert_eq!(Settings::default().floor_band, FloorBand::Boxes);
+    assert_eq!(Settings::default().floor_band, FloorBand::All);
     let pose = |band, d: &Detection2D, roi| {
         let out = run(
             &frame,
@@ -1461,9 +1473,9 @@ fn the_floor_band_is_left_out_of_box_reads_by_default_and_of_masks_with_all() {
         },
     );
     // Changeable remotely; a bad value is refused naming the field.
-    let change = change_from_pairs(&["floor_band=all"]).unwrap();
+    let change = change_from_pairs(&["floor_band=boxes"]).unwrap();
     let s = Settings::default().apply_change(&change, None).unwrap();
-    assert_eq!(s.floor_band, FloorBand::All);
+    assert_eq!(s.floor_band, FloorBand::Boxes);
     let e = s
         .apply_change(&serde_json::json!({"floor_band": "floor"}), None)
         .unwrap_err();

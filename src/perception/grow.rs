@@ -12,9 +12,12 @@
 //! range within the depth gate's limits when the gate is on. The 2D kept mask stays the
 //! filter's.
 //!
-//! Pure: no I/O; the histogram buffer is reused.
+//! Raw 16-bit depth is counted by raw value first and each value's count put in its bin: the
+//! same bins as converting each pixel, one conversion a value instead of one a pixel.
+//!
+//! Pure: no I/O; the histogram and raw-value buffers are reused.
 
-use crate::image::{with_depth_view, DepthImage, DepthRange, Roi};
+use crate::image::{key_raw, raw_key, DepthImage, DepthPixels, DepthRange, DepthView, Pixel, Roi};
 
 /// The growth's depth step, metres.
 pub const BIN_M: f64 = 0.05;
@@ -29,6 +32,10 @@ const MAX_BINS: usize = 4096;
 #[derive(Debug, Default, Clone)]
 pub struct Growth {
     hist: Vec<u32>,
+    /// Raw depth: the mask's readings counted by raw value first (one array slot a value within
+    /// reach, at most 65 536), then each value's count put in its bin: the same bins as reading
+    /// each pixel's metres, without a conversion a pixel.
+    raw_counts: Vec<u32>,
 }
 
 impl Growth {
@@ -66,18 +73,32 @@ impl Growth {
             lo_m: base,
             hi_m: base + bins as f64 * BIN_M,
         };
-        let hist = &mut self.hist;
-        let mut n = 0u64;
-        with_depth_view!(depth, |view| {
-            if let Some(keys) = view.key_range(&band) {
-                roi.for_each_kept(&view, &keys, |_, _, key| {
-                    if let Some(h) = hist.get_mut(((view.metres(key) - base) / BIN_M) as usize) {
-                        *h += 1;
-                        n += 1;
-                    }
-                });
+        let n = match depth.pixels() {
+            DepthPixels::Raw16 { raw, scale } => {
+                let view = DepthView::<u16> {
+                    width: depth.width,
+                    height: depth.height,
+                    data: raw,
+                    scale: *scale,
+                };
+                count_by_value(
+                    &view,
+                    roi,
+                    (band, base),
+                    &mut self.raw_counts,
+                    &mut self.hist,
+                )
             }
-        });
+            DepthPixels::Metres32(m) => {
+                let view = DepthView::<f32> {
+                    width: depth.width,
+                    height: depth.height,
+                    data: m,
+                    scale: 1.0,
+                };
+                count_by_pixel(&view, roi, (band, base), &mut self.hist)
+            }
+        };
         if n == 0 {
             return kept;
         }
@@ -95,6 +116,64 @@ impl Growth {
             hi_m: (base + (hi + 1) as f64 * BIN_M).clamp(kept.hi_m, kept.hi_m + reach_m),
         }
     }
+}
+
+/// Adds to `hist` (bins of [`BIN_M`] from `base`) the readings of `roi`'s mask within `band`,
+/// each pixel's metres read on its own. Returns how many were added.
+fn count_by_pixel<P: Pixel>(
+    view: &DepthView<'_, P>,
+    roi: &Roi<'_>,
+    (band, base): (DepthRange, f64),
+    hist: &mut [u32],
+) -> u64 {
+    let mut n = 0u64;
+    if let Some(keys) = view.key_range(&band) {
+        roi.for_each_kept(view, &keys, |_, _, key| {
+            if let Some(h) = hist.get_mut(((view.metres(key) - base) / BIN_M) as usize) {
+                *h += 1;
+                n += 1;
+            }
+        });
+    }
+    n
+}
+
+/// [`count_by_pixel`] for raw depth, to the same counts: the readings counted by raw value into
+/// `counts` first (one slot a value within `band`, at most 65 536), then each value's count
+/// added to its bin, one conversion a value instead of one a pixel.
+fn count_by_value(
+    view: &DepthView<'_, u16>,
+    roi: &Roi<'_>,
+    (band, base): (DepthRange, f64),
+    counts: &mut Vec<u32>,
+    hist: &mut [u32],
+) -> u64 {
+    let Some(keys) = view.key_range(&band) else {
+        return 0;
+    };
+    let lo = usize::from(key_raw(*keys.start()));
+    let span = usize::from(key_raw(*keys.end())).saturating_sub(lo) + 1;
+    counts.clear();
+    counts.resize(span, 0);
+    roi.for_each_kept(view, &keys, |_, _, key| {
+        if let Some(c) = counts.get_mut(usize::from(key_raw(key)).wrapping_sub(lo)) {
+            *c += 1;
+        }
+    });
+    let mut n = 0u64;
+    for (value, &c) in (lo..).zip(counts.iter()) {
+        let Ok(value) = u16::try_from(value) else {
+            break;
+        };
+        if c == 0 {
+            continue;
+        }
+        if let Some(h) = hist.get_mut(((view.metres(raw_key(value)) - base) / BIN_M) as usize) {
+            *h += c;
+            n += u64::from(c);
+        }
+    }
+    n
 }
 
 #[cfg(test)]
@@ -136,6 +215,69 @@ mod tests {
         // The reach bounds it: 0.1 m beyond the kept range at most.
         let g = Growth::default().grow(&depth, &roi, kept, 0.1);
         assert!(g.hi_m <= 2.6 + 1e-9 && g.hi_m > 2.55, "{g:?}");
+    }
+
+    #[test]
+    fn raw_depth_is_counted_by_value_to_the_same_bins_as_pixel_by_pixel() {
+        // Raw values over a wide span (a few at the band's ends and past it, repeats, no
+        // readings), at depth scales that put bin edges between and on raw values; the mask
+        // keeps about two pixels of three.
+        let (w, h) = (64, 48);
+        let raw: Vec<u16> = (0..w * h)
+            .map(|i| match i % 97 {
+                0 => 0,
+                1 => u16::MAX,
+                _ => (800 + (i * 7919) % 9000) as u16,
+            })
+            .collect();
+        let mask: Vec<u8> = (0..w * h).map(|i| u8::from(i % 3 != 0)).collect();
+        let bbox = PixelBox {
+            x1: 0,
+            y1: 0,
+            x2: w - 1,
+            y2: h - 1,
+        };
+        let roi = Roi::masked(bbox, &mask);
+        let mut counted = 0;
+        for scale in [1.0, 0.1, 0.25, 2.5] {
+            let view = DepthView::<u16> {
+                width: w,
+                height: h,
+                data: &raw,
+                scale,
+            };
+            for (lo_m, hi_m) in [(1.0, 3.0), (0.5, 9.0), (2.349, 2.351), (30.0, 40.0)] {
+                let base = lo_m - 0.3;
+                let bins = ((hi_m + 0.3 - base) / BIN_M).ceil() as usize;
+                let band = DepthRange {
+                    lo_m: base,
+                    hi_m: base + bins as f64 * BIN_M,
+                };
+                let (mut a, mut b) = (vec![0u32; bins], vec![0u32; bins]);
+                let n = count_by_pixel(&view, &roi, (band, base), &mut a);
+                let m = count_by_value(&view, &roi, (band, base), &mut Vec::new(), &mut b);
+                assert_eq!((n, &a), (m, &b), "scale {scale}, {lo_m}..{hi_m}");
+                counted += n;
+            }
+        }
+        assert!(counted > 5_000, "{counted}");
+    }
+
+    #[test]
+    fn raw_depth_grows_as_metric_depth_does() {
+        // The receding surface of `receding` in raw millimetres (2 cm a column), without the
+        // fringe.
+        let raw: Vec<u16> = (0..400).map(|i| 2000 + 20 * (i % 40) as u16).collect();
+        let depth = DepthImage::from_raw_u16(40, 10, raw, 1.0).unwrap();
+        let (_, mask, bbox) = receding();
+        let roi = Roi::masked(bbox, &mask);
+        let kept = DepthRange {
+            lo_m: 2.0,
+            hi_m: 2.5,
+        };
+        let g = Growth::default().grow(&depth, &roi, kept, 5.0);
+        assert!((1.95 - 1e-9..=2.0).contains(&g.lo_m), "{g:?}");
+        assert!((2.78..=2.85 + 1e-9).contains(&g.hi_m), "{g:?}");
     }
 
     #[test]

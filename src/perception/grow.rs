@@ -198,6 +198,21 @@ mod tests {
         (depth, vec![1u8; 400], bbox)
     }
 
+    /// `depth` (the mask and box of [`receding`]) grown from 2.0 .. 2.5 m with a 5 m reach,
+    /// checked to reach the receding surface's 2.0 .. 2.78 m, to the bin edges around it.
+    fn grown_over_the_surface(depth: &DepthImage) -> DepthRange {
+        let (_, mask, bbox) = receding();
+        let roi = Roi::masked(bbox, &mask);
+        let kept = DepthRange {
+            lo_m: 2.0,
+            hi_m: 2.5,
+        };
+        let g = Growth::default().grow(depth, &roi, kept, 5.0);
+        assert!((1.95 - 1e-9..=2.0).contains(&g.lo_m), "{g:?}");
+        assert!((2.78..=2.85 + 1e-9).contains(&g.hi_m), "{g:?}");
+        g
+    }
+
     #[test]
     fn the_kept_range_grows_over_the_dense_readings_and_stops_at_a_sparse_fringe() {
         let (depth, mask, bbox) = receding();
@@ -206,10 +221,7 @@ mod tests {
             lo_m: 2.0,
             hi_m: 2.5,
         };
-        let g = Growth::default().grow(&depth, &roi, kept, 5.0);
-        // The surface: 2.0 .. 2.78 m, to the bin edges around it.
-        assert!((1.95 - 1e-9..=2.0).contains(&g.lo_m), "{g:?}");
-        assert!((2.78..=2.85 + 1e-9).contains(&g.hi_m), "{g:?}");
+        let g = grown_over_the_surface(&depth);
         // The fringe pixels lie past empty bins: not reached.
         assert!(g.hi_m < 5.0 && g.lo_m > 1.5, "{g:?}");
         // The reach bounds it: 0.1 m beyond the kept range at most.
@@ -269,15 +281,7 @@ mod tests {
         // fringe.
         let raw: Vec<u16> = (0..400).map(|i| 2000 + 20 * (i % 40) as u16).collect();
         let depth = DepthImage::from_raw_u16(40, 10, raw, 1.0).unwrap();
-        let (_, mask, bbox) = receding();
-        let roi = Roi::masked(bbox, &mask);
-        let kept = DepthRange {
-            lo_m: 2.0,
-            hi_m: 2.5,
-        };
-        let g = Growth::default().grow(&depth, &roi, kept, 5.0);
-        assert!((1.95 - 1e-9..=2.0).contains(&g.lo_m), "{g:?}");
-        assert!((2.78..=2.85 + 1e-9).contains(&g.hi_m), "{g:?}");
+        grown_over_the_surface(&depth);
     }
 
     #[test]

@@ -6,5 +6,5 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let root = hdf3d_fuzz::dataset_with("test/000001/scene_camera.json", data);
-    hdf3d_fuzz::evaluate_dataset(root, data.len() % 2 == 1);
+    hdf3d_fuzz::evaluate_dataset(root, data.len());
 });

@@ -11,5 +11,5 @@ fuzz_target!(|data: &[u8]| {
     if let Ok(image) = hdf3d::recording::read_rgb_image(&root.join("test/000001/rgb/000000.png")) {
         assert_eq!(image.rgb.len(), image.width * image.height * 3);
     }
-    hdf3d_fuzz::evaluate_dataset(root, data.len() % 2 == 1);
+    hdf3d_fuzz::evaluate_dataset(root, data.len());
 });

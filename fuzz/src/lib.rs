@@ -10,11 +10,13 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use hdf3d::eval::tracks::TrackEval;
 use hdf3d::eval::{evaluate, EvalConfig, Selection};
 use hdf3d::geometry::floor::RansacParams;
 use hdf3d::geometry::PoseMode;
 use hdf3d::perception::Settings;
 use hdf3d::recording::Dataset;
+use hdf3d::tracking::TrackerConfig;
 
 /// The committed fixture the scratch copies start from.
 pub fn fixture_dir() -> PathBuf {
@@ -61,24 +63,34 @@ pub fn dataset_with(relative: &str, data: &[u8]) -> &'static Path {
 /// What `hdf3d eval --boxes gt` does with a dataset: opens it, reads every frame of every
 /// scene with its masks and ground truth, filters and scores each instance. Errors are the
 /// expected outcome for most inputs; only a panic, an abort or unbounded memory is a failure.
-/// `oriented` picks the pose mode (both are exercised across inputs).
-pub fn evaluate_dataset(root: &Path, oriented: bool) {
+/// `pick` chooses the pose mode (modulo 3: paper, oriented, amodal; all three are exercised
+/// across inputs). With the amodal pose, the daemon's default, the frames' detections are also
+/// tracked and scored as `eval --tracks` does.
+pub fn evaluate_dataset(root: &Path, pick: usize) {
     let Ok(dataset) = Dataset::open(root) else {
         return;
+    };
+    let pose = match pick % 3 {
+        0 => PoseMode::Paper,
+        1 => PoseMode::Oriented,
+        _ => PoseMode::Amodal,
     };
     let config = EvalConfig {
         selection: Selection::default(),
         settings: Settings {
-            pose: if oriented {
-                PoseMode::Oriented
-            } else {
-                PoseMode::Paper
-            },
+            pose,
             min_score: 0.0,
             ..Settings::default()
         },
         ransac: RansacParams::default(),
         dump_masks: None,
     };
-    let _ = evaluate(&dataset, &config, |_, _| Ok(()));
+    let mut tracks = (pose == PoseMode::Amodal).then(|| {
+        TrackEval::new(
+            TrackerConfig::default(),
+            None,
+            config.settings.mounting.base_from_optical(),
+        )
+    });
+    let _ = evaluate(&dataset, &config, tracks.as_mut(), |_, _| Ok(()));
 }

@@ -8,8 +8,8 @@
 
 use hdf3d::frame::CameraFrame;
 use hdf3d::image::{DepthImage, RgbImage};
-use hdf3d::ros2::frames::{colour_into, decode_pair, depth_into, intrinsics};
 use hdf3d::pose::tf::TfTree;
+use hdf3d::ros2::frames::{colour_into, decode_pair, depth_into, intrinsics};
 use hdf3d::ros2::msgs::{CameraInfo, Detection3DArray, Image, TfMessage};
 use libfuzzer_sys::fuzz_target;
 

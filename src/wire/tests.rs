@@ -345,22 +345,65 @@ proptest! {
 }
 
 /// A frame decoded from untrusted bytes: if the encoder can represent it, it encodes and
-/// decodes to itself, point counts saturated at [`MAX_POINT_COUNT`].
+/// decodes to itself, point counts saturated at [`MAX_POINT_COUNT`] and the up vector within
+/// [`UP_TOLERANCE`] (the decoder scales an `up_e4` within 1 % of unit length to unit length, and
+/// that vector's components need not round to the codes it came from).
 fn check_decoded(bytes: &[u8]) -> Result<(), TestCaseError> {
     let Ok(frame) = decode_frame(bytes) else {
         return Ok(());
     };
     if frame_to_wire(&frame).is_ok() {
         let mut enc = FrameEncoder::new();
-        let again = decode_frame(enc.encode(&frame)).unwrap();
+        let mut again = decode_frame(enc.encode(&frame)).unwrap();
         prop_assert!(enc.last_skipped.is_empty());
         let mut expected = frame;
-        for d in &mut expected.detections {
+        for (d, a) in expected.detections.iter_mut().zip(&mut again.detections) {
             d.pose.points = d.pose.points.min(MAX_POINT_COUNT as usize);
+            prop_assert!(
+                up_close(d.pose.up, a.pose.up),
+                "{:?} {:?}",
+                d.pose.up,
+                a.pose.up
+            );
+            a.pose.up = d.pose.up;
         }
         prop_assert_eq!(again, expected);
     }
     Ok(())
+}
+
+/// How far a decoded up vector's components may move through an encode and a decode: one
+/// quantum of `up_e4`, and the renormalisation's rounding (at most `sqrt(3) / 2` quanta of
+/// length).
+const UP_TOLERANCE: f64 = 1.5 / UP_SCALE;
+
+fn up_close(a: [f64; 3], b: [f64; 3]) -> bool {
+    a.iter().zip(&b).all(|(x, y)| (x - y).abs() <= UP_TOLERANCE)
+}
+
+/// An `up_e4` 0.3 % short of unit length (the `wire_decode` fuzz target's find): decoded to a unit
+/// vector, which encodes to other codes and decodes to within a quantum of itself, and stays
+/// there.
+#[test]
+fn an_up_short_of_unit_length_decodes_to_unit_length_and_round_trips_within_a_quantum() {
+    let bytes: [u8; 114] = [
+        10, 7, 114, 111, 98, 111, 117, 45, 49, 18, 5, 102, 114, 111, 110, 116, 24, 8, 33, 124, 0,
+        0, 0, 0, 0, 0, 0, 41, 129, 0, 0, 0, 0, 0, 0, 0, 50, 34, 8, 1, 16, 168, 70, 26, 4, 10, 20,
+        30, 40, 34, 6, 243, 3, 200, 1, 160, 31, 42, 6, 176, 9, 144, 1, 160, 6, 48, 216, 4, 56, 96,
+        64, 20, 50, 32, 8, 1, 16, 189, 68, 26, 4, 10, 20, 30, 40, 34, 6, 243, 3, 200, 1, 160, 31,
+        42, 6, 176, 9, 144, 1, 160, 6, 48, 161, 12, 56, 96, 66, 6, 0, 175, 153, 1, 143, 27,
+    ];
+    let frame = decode_frame(&bytes).unwrap();
+    assert_eq!(frame_to_wire(&frame).unwrap().up_e4.len(), 3);
+    let up = frame.detections[0].pose.up;
+    assert!((up.iter().map(|c| c * c).sum::<f64>().sqrt() - 1.0).abs() < 1e-12);
+    let mut enc = FrameEncoder::new();
+    let once = decode_frame(enc.encode(&frame)).unwrap();
+    assert_ne!(once.detections[0].pose.up, up, "the codes changed");
+    assert!(up_close(up, once.detections[0].pose.up));
+    let twice = decode_frame(enc.encode(&once)).unwrap();
+    assert!(up_close(up, twice.detections[0].pose.up));
+    check_decoded(&bytes).unwrap();
 }
 
 proptest! {

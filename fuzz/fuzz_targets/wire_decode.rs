@@ -1,7 +1,7 @@
 //! `wire::decode_frame` on arbitrary bytes: a typed error or a frame, never a panic. A decoded
 //! frame the encoder can represent encodes and decodes to itself (point counts saturated at
 //! `MAX_POINT_COUNT`, as the encoder documents; the up vector within one of its quanta: the
-//! decoder scales a `up_e4` within 1 % of unit length to unit length, and that vector's
+//! decoder scales an `up_e4` within 1 % of unit length to unit length, and that vector's
 //! components need not round to the codes it came from).
 #![no_main]
 

@@ -223,30 +223,22 @@ impl<P: Pixel> DepthView<'_, P> {
     }
 }
 
+/// A depth image's [`DepthView`] in its own pixel type ([`DepthImage::view`]): for code that
+/// reads the two types differently.
+#[derive(Debug, Clone, Copy)]
+pub enum TypedDepthView<'a> {
+    Raw16(DepthView<'a, u16>),
+    Metres32(DepthView<'a, f32>),
+}
+
 /// Calls `$body` with `$view` bound to the image's [`DepthView`] of its pixel type.
 #[macro_export]
 #[doc(hidden)]
 macro_rules! with_depth_view {
     ($depth:expr, |$view:ident| $body:expr) => {
-        match $depth.pixels() {
-            $crate::image::DepthPixels::Raw16 { raw, scale } => {
-                let $view = $crate::image::DepthView::<u16> {
-                    width: $depth.width,
-                    height: $depth.height,
-                    data: &raw[..],
-                    scale: *scale,
-                };
-                $body
-            }
-            $crate::image::DepthPixels::Metres32(m) => {
-                let $view = $crate::image::DepthView::<f32> {
-                    width: $depth.width,
-                    height: $depth.height,
-                    data: &m[..],
-                    scale: 1.0,
-                };
-                $body
-            }
+        match $depth.view() {
+            $crate::image::TypedDepthView::Raw16($view) => $body,
+            $crate::image::TypedDepthView::Metres32($view) => $body,
         }
     };
 }
@@ -384,6 +376,25 @@ impl DepthImage {
 
     pub fn pixels(&self) -> &DepthPixels {
         &self.pixels
+    }
+
+    /// The image borrowed as a [`DepthView`] of its pixel type (metres have scale 1).
+    pub fn view(&self) -> TypedDepthView<'_> {
+        let (width, height) = (self.width, self.height);
+        match &self.pixels {
+            DepthPixels::Raw16 { raw, scale } => TypedDepthView::Raw16(DepthView {
+                width,
+                height,
+                data: raw,
+                scale: *scale,
+            }),
+            DepthPixels::Metres32(m) => TypedDepthView::Metres32(DepthView {
+                width,
+                height,
+                data: m,
+                scale: 1.0,
+            }),
+        }
     }
 
     /// Number of pixels held (`width * height` for any image built through this type).

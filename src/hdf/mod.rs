@@ -16,7 +16,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::image::{
-    is_valid_depth, raw_key, DepthImage, DepthPixels, DepthRange, DepthView, Pixel, Roi,
+    is_valid_depth, raw_key, DepthImage, DepthRange, DepthView, Pixel, Roi, TypedDepthView,
 };
 
 /// Most histogram bins a filter call may use (`max(depth) * resolution`). Larger requests are
@@ -194,25 +194,9 @@ impl HdfFilter {
         if roi.check(depth.width, depth.height).is_err() {
             return HdfDecision::Empty;
         }
-        match depth.pixels() {
-            DepthPixels::Raw16 { raw, scale } => {
-                let view = DepthView {
-                    width: depth.width,
-                    height: depth.height,
-                    data: &raw[..],
-                    scale: *scale,
-                };
-                self.run_raw16(&view, roi, params)
-            }
-            DepthPixels::Metres32(m) => {
-                let view = DepthView {
-                    width: depth.width,
-                    height: depth.height,
-                    data: &m[..],
-                    scale: 1.0,
-                };
-                self.run_metres32(&view, roi, params)
-            }
+        match depth.view() {
+            TypedDepthView::Raw16(view) => self.run_raw16(&view, roi, params),
+            TypedDepthView::Metres32(view) => self.run_metres32(&view, roi, params),
         }
     }
 

@@ -17,7 +17,9 @@
 //!
 //! Pure: no I/O; the histogram and raw-value buffers are reused.
 
-use crate::image::{key_raw, raw_key, DepthImage, DepthPixels, DepthRange, DepthView, Pixel, Roi};
+use crate::image::{
+    key_raw, raw_key, DepthImage, DepthRange, DepthView, Pixel, Roi, TypedDepthView,
+};
 
 /// The growth's depth step, metres.
 pub const BIN_M: f64 = 0.05;
@@ -73,29 +75,15 @@ impl Growth {
             lo_m: base,
             hi_m: base + bins as f64 * BIN_M,
         };
-        let n = match depth.pixels() {
-            DepthPixels::Raw16 { raw, scale } => {
-                let view = DepthView::<u16> {
-                    width: depth.width,
-                    height: depth.height,
-                    data: raw,
-                    scale: *scale,
-                };
-                count_by_value(
-                    &view,
-                    roi,
-                    (band, base),
-                    &mut self.raw_counts,
-                    &mut self.hist,
-                )
-            }
-            DepthPixels::Metres32(m) => {
-                let view = DepthView::<f32> {
-                    width: depth.width,
-                    height: depth.height,
-                    data: m,
-                    scale: 1.0,
-                };
+        let n = match depth.view() {
+            TypedDepthView::Raw16(view) => count_by_value(
+                &view,
+                roi,
+                (band, base),
+                &mut self.raw_counts,
+                &mut self.hist,
+            ),
+            TypedDepthView::Metres32(view) => {
                 count_by_pixel(&view, roi, (band, base), &mut self.hist)
             }
         };

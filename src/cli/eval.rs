@@ -335,6 +335,15 @@ pub enum MaskDepthArg {
     Grown,
 }
 
+impl From<MaskDepthArg> for MaskDepth {
+    fn from(m: MaskDepthArg) -> Self {
+        match m {
+            MaskDepthArg::Region => MaskDepth::Region,
+            MaskDepthArg::Grown => MaskDepth::Grown,
+        }
+    }
+}
+
 /// What the filter reads.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum RoiArg {
@@ -465,14 +474,14 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     settings.depth_gate = args.depth_gate.into();
-    match args.mask_depth {
-        Some(MaskDepthArg::Grown) if args.pose != PoseArg::Amodal || args.roi != RoiArg::Mask => {
-            anyhow::bail!("--mask-depth grown needs --pose amodal and --roi mask");
-        }
-        Some(MaskDepthArg::Grown) => settings.mask_depth = MaskDepth::Grown,
-        Some(MaskDepthArg::Region) => settings.mask_depth = MaskDepth::Region,
-        // The daemon's default: only amodal mask reads grow.
-        None => {}
+    if args.mask_depth == Some(MaskDepthArg::Grown)
+        && (args.pose != PoseArg::Amodal || args.roi != RoiArg::Mask)
+    {
+        anyhow::bail!("--mask-depth grown needs --pose amodal and --roi mask");
+    }
+    // Unset: the daemon's default (only amodal mask reads grow).
+    if let Some(m) = args.mask_depth {
+        settings.mask_depth = m.into();
     }
     settings.floor_band = args.floor_band.into();
     settings.free_space = args.free_space;

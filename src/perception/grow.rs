@@ -141,15 +141,25 @@ fn count_by_value(
     };
     let lo = usize::from(key_raw(*keys.start()));
     let span = usize::from(key_raw(*keys.end())).saturating_sub(lo) + 1;
+    // One slot a raw value within the band, and one past them for every other pixel (outside
+    // the band, no reading, or off the mask): each pixel adds to a slot without a branch.
     counts.clear();
-    counts.resize(span, 0);
-    roi.for_each_kept(view, &keys, |_, _, key| {
-        if let Some(c) = counts.get_mut(usize::from(key_raw(key)).wrapping_sub(lo)) {
-            *c += 1;
+    counts.resize(span + 1, 0);
+    let slot = |raw: u16| usize::from(raw).wrapping_sub(lo).min(span);
+    roi.for_each_row(view, |_, row, mask| match mask {
+        Some(m) => {
+            for (&raw, &mv) in row.iter().zip(m) {
+                counts[slot(raw)] += u32::from(mv != 0);
+            }
+        }
+        None => {
+            for &raw in row {
+                counts[slot(raw)] += 1;
+            }
         }
     });
     let mut n = 0u64;
-    for (value, &c) in (lo..).zip(counts.iter()) {
+    for (value, &c) in (lo..).zip(&counts[..span]) {
         let Ok(value) = u16::try_from(value) else {
             break;
         };
@@ -220,8 +230,8 @@ mod tests {
     #[test]
     fn raw_depth_is_counted_by_value_to_the_same_bins_as_pixel_by_pixel() {
         // Raw values over a wide span (a few at the band's ends and past it, repeats, no
-        // readings), at depth scales that put bin edges between and on raw values; the mask
-        // keeps about two pixels of three.
+        // readings), at depth scales that put bin edges between and on raw values; through a
+        // mask that keeps about two pixels of three, and through the whole box.
         let (w, h) = (64, 48);
         let raw: Vec<u16> = (0..w * h)
             .map(|i| match i % 97 {
@@ -237,9 +247,11 @@ mod tests {
             x2: w - 1,
             y2: h - 1,
         };
-        let roi = Roi::masked(bbox, &mask);
         let mut counted = 0;
-        for scale in [1.0, 0.1, 0.25, 2.5] {
+        for (roi, scale) in [1.0, 0.1, 0.25, 2.5]
+            .into_iter()
+            .flat_map(|scale| [(Roi::masked(bbox, &mask), scale), (Roi::boxed(bbox), scale)])
+        {
             let view = DepthView::<u16> {
                 width: w,
                 height: h,

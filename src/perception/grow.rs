@@ -35,8 +35,8 @@ const MAX_BINS: usize = 4096;
 pub struct Growth {
     hist: Vec<u32>,
     /// Raw depth: the mask's readings counted by raw value first (one array slot a value within
-    /// reach, at most 65 536), then each value's count put in its bin: the same bins as reading
-    /// each pixel's metres, without a conversion a pixel.
+    /// reach, at most 65 536, and one for every other pixel), then each value's count put in its
+    /// bin: the same bins as reading each pixel's metres, without a conversion a pixel.
     raw_counts: Vec<u32>,
 }
 
@@ -127,8 +127,9 @@ fn count_by_pixel<P: Pixel>(
 }
 
 /// [`count_by_pixel`] for raw depth, to the same counts: the readings counted by raw value into
-/// `counts` first (one slot a value within `band`, at most 65 536), then each value's count
-/// added to its bin, one conversion a value instead of one a pixel.
+/// `counts` first (one slot a value within `band`, at most 65 536, and one past them for every
+/// other pixel), then each value's count added to its bin, one conversion a value instead of one
+/// a pixel.
 fn count_by_value(
     view: &DepthView<'_, u16>,
     roi: &Roi<'_>,

@@ -567,6 +567,10 @@ fn quantile(values: &mut [f64], q: f64) -> f64 {
     *v
 }
 
+/// A point's cut-off value ([`fit`]'s `cut`) where the image's border, not an occluder, cuts
+/// its object off: times the side's sign.
+pub const CUT_BY_BORDER: i8 = 2;
+
 /// The least and greatest values seen along one axis, up to [`MAX_EDGE_OUTLIERS`]` + 1` of
 /// each: the `k + 1`-th of each (`k` at most [`MAX_EDGE_OUTLIERS`]) is where that side lies past
 /// the `k` outermost, whatever order the values came in.
@@ -1183,8 +1187,9 @@ pub fn densest_stretch(sorted: &[f64], largest: f64) -> Option<(f64, usize)> {
 
 /// Fits the amodal box to camera-frame points `points` (`[x, y, z]`) under `gravity`, with the
 /// class's `prior` when there is one (else every extent is measured). `cut[i]` says that point
-/// `i` lies where the object is cut off on its image-right (`1`) or image-left (`-1`) side (the
-/// image border, or a nearer occluder next to it), `0` not.
+/// `i` lies where the object is cut off on its image-right (positive) or image-left (negative)
+/// side, `0` not: `±1` by a nearer occluder next to it, `±`[`CUT_BY_BORDER`] by the image's
+/// border.
 /// `scratch` holds the floor-frame points between calls. `None` without points, or when the
 /// gravity has no heading (camera looking straight along `up`).
 pub fn fit(
@@ -1381,6 +1386,17 @@ fn fit_spans_trimmed(
                 likelihood_says_a(pr, reading(ma, exact_a, cap_a), reading(mb, exact_b, cap_b))
             })
     });
+    // A mask read the image's side border cuts off, where the marks across camera X and those
+    // across the line of sight put the cut on the same one axis: that axis, when nothing else
+    // tells (the misfits tie). What is cut off is more often the longer side, as a lone face's
+    // rule says ([`face_is_length`]); a box read's cuts are as often its neighbours'. Measured
+    // (docs/pose-notes.md, "Objects the image's side border cuts off"): better on 18 of 20 mask
+    // sets, worse with boxes.
+    let cut_at_border = (!options.box_read
+        && sa.whole() != sb.whole()
+        && (grown_a.whole(), grown_b.whole()) == (sa.whole(), sb.whole())
+        && cut.iter().any(|&k| k.abs() == CUT_BY_BORDER))
+    .then(|| !sa.whole());
     let mut a_is_length = match (prior, decided) {
         (_, Some(a)) => a,
         (None, None) => ma >= mb,
@@ -1394,6 +1410,8 @@ fn fit_spans_trimmed(
                 let (cost_a, cost_b) = (cost(pr, true), cost(pr, false));
                 if (cost_a - cost_b).abs() > 1e-9 {
                     cost_a < cost_b
+                } else if let Some(cut_a) = cut_at_border {
+                    cut_a
                 } else {
                     ma >= mb
                 }

@@ -372,6 +372,25 @@ fn an_object_seen_end_on_is_grown_behind_what_hides_its_far_part() {
 }
 
 #[test]
+fn a_pallet_the_images_side_border_cuts_off_takes_its_cut_axis_for_the_length() {
+    // A EUR pallet whose centre is 42 degrees left of the camera's axis, past the image's left
+    // border (39 degrees), its length along camera X: the border cuts its length to 0.65 m,
+    // its 0.8 m width runs along the line of sight. Neither extent is exact, and the class's
+    // sizes allow either way round (a half pallet's 0.8 m length and 0.6 m width), so the
+    // misfits tie: the axis the border cuts is the length, not the longer extent seen (the
+    // tie's rule elsewhere), which is its width.
+    let cam = Cam {
+        h: 1.5,
+        pitch: 0.35,
+    };
+    let pallet = Solid::standing(-2.95, 3.3, 0.0, [1.2, 0.8, 0.144]);
+    let p = estimate(&cam, &[pallet], &prior("pallet"));
+    let (_, axis) = truth(&cam, &pallet);
+    assert!(axis_error_deg(p.length_axis(), axis) < 3.0, "{p:?}");
+    assert!(p.assumed.length, "{:?}", p.assumed);
+}
+
+#[test]
 fn an_object_cut_off_by_the_image_border_gets_its_prior_length() {
     // A forklift whose front half is out of the image on the right.
     let cam = Cam { h: 1.0, pitch: 0.1 };

@@ -827,8 +827,9 @@ impl PoseEstimator {
                 let x = (u as f64 - k.cx) / k.fx;
                 pts.push([x * z, y * z, z]);
                 // Cut off sideways (what makes a horizontal extent unknown): a left or right
-                // neighbour beyond the image, or not kept and nearer (an occluder in front of
-                // the object). Cut off above or below says nothing of the footprint.
+                // neighbour beyond the image (marked [`amodal::CUT_BY_BORDER`] that way), or not
+                // kept and nearer (an occluder in front of the object). Cut off above or below
+                // says nothing of the footprint.
                 let nearer = |nu: usize, nv: usize| {
                     !kept_at(nu, nv) && {
                         let nk = view.data[nv * w + nu].key();
@@ -837,7 +838,13 @@ impl PoseEstimator {
                 };
                 let left = u < reach || nearer(u - reach, v);
                 let right = u + reach >= w || nearer(u + reach, v);
-                open.push(i8::from(right) - i8::from(left));
+                let side = i8::from(right) - i8::from(left);
+                let at_border = (side > 0 && u + reach >= w) || (side < 0 && u < reach);
+                open.push(if at_border {
+                    side * amodal::CUT_BY_BORDER
+                } else {
+                    side
+                });
             }
         });
         if ctx.floor_band {

@@ -1391,12 +1391,14 @@ fn fit_spans_trimmed(
     // tells (the misfits tie). What is cut off is more often the longer side, as a lone face's
     // rule says ([`face_is_length`]); a box read's cuts are as often its neighbours'. Measured
     // (docs/pose-notes.md, "Objects the image's side border cuts off"): better on 18 of 20 mask
-    // sets, worse with boxes.
-    let cut_at_border = (!options.box_read
-        && sa.whole() != sb.whole()
-        && (grown_a.whole(), grown_b.whole()) == (sa.whole(), sb.whole())
-        && cut.iter().any(|&k| k.abs() == CUT_BY_BORDER))
-    .then(|| !sa.whole());
+    // sets, worse with boxes. Read only where the misfits tie.
+    let cut_at_border = || {
+        (!options.box_read
+            && sa.whole() != sb.whole()
+            && (grown_a.whole(), grown_b.whole()) == (sa.whole(), sb.whole())
+            && cut.iter().any(|&k| k.abs() == CUT_BY_BORDER))
+        .then(|| !sa.whole())
+    };
     let mut a_is_length = match (prior, decided) {
         (_, Some(a)) => a,
         (None, None) => ma >= mb,
@@ -1410,7 +1412,7 @@ fn fit_spans_trimmed(
                 let (cost_a, cost_b) = (cost(pr, true), cost(pr, false));
                 if (cost_a - cost_b).abs() > 1e-9 {
                     cost_a < cost_b
-                } else if let Some(cut_a) = cut_at_border {
+                } else if let Some(cut_a) = cut_at_border() {
                     cut_a
                 } else {
                     ma >= mb

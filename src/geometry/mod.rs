@@ -836,10 +836,11 @@ impl PoseEstimator {
                         nk != P::NO_READING && view.metres(nk) < z - amodal::OCCLUDER_GAP_M
                     }
                 };
-                let left = u < reach || nearer(u - reach, v);
-                let right = u + reach >= w || nearer(u + reach, v);
+                let (past_left, past_right) = (u < reach, u + reach >= w);
+                let left = past_left || nearer(u - reach, v);
+                let right = past_right || nearer(u + reach, v);
                 let side = i8::from(right) - i8::from(left);
-                let at_border = (side > 0 && u + reach >= w) || (side < 0 && u < reach);
+                let at_border = (side > 0 && past_right) || (side < 0 && past_left);
                 open.push(if at_border {
                     side * amodal::CUT_BY_BORDER
                 } else {
